@@ -1,0 +1,1 @@
+"""Sub-command groups of the ``trajset`` CLI (see :mod:`trajset_ros.cli`)."""
