@@ -184,8 +184,8 @@ class DrivableAreaRaster:
         if pts.shape[-1:] != (2,):
             raise TrajectoryArrayError(f"points: expected shape (..., 2), got {pts.shape}")
         inv_res = 1.0 / self.resolution_m  # the same arithmetic as the numba kernel
-        col = np.floor((pts[..., 0] - self.x0) * inv_res)
-        row = np.floor((pts[..., 1] - self.y0) * inv_res)
+        col = np.floor(pts[..., 0] * inv_res + (0.0 - self.x0) * inv_res)
+        row = np.floor(pts[..., 1] * inv_res + (0.0 - self.y0) * inv_res)
         h, w = self.grid.shape
         inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)  # False for NaN too
         out = np.zeros(pts.shape[:-1], dtype=bool)
@@ -193,68 +193,96 @@ class DrivableAreaRaster:
         return out
 
 
-@nb.njit(cache=True, parallel=True)
-def _dac_kernel(
-    grid: NDArrayUInt8, x0: float, y0: float, inv_res: float, trajs: NDArrayFloat64
-) -> NDArrayBool:
-    h, w = grid.shape
-    out = np.empty(trajs.shape[0], dtype=np.bool_)
-    for i in nb.prange(trajs.shape[0]):
-        ok = True
-        for t in range(trajs.shape[1]):
-            fc = (trajs[i, t, 0] - x0) * inv_res
-            fr = (trajs[i, t, 1] - y0) * inv_res
-            if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
-                ok = False
-                break
-            if grid[int(fr), int(fc)] == 0:
-                ok = False
-                break
-        out[i] = ok
-    return out
-
-
-@nb.njit(cache=True, parallel=True)
-def _dac_pose_kernel(
+@nb.njit(cache=True, inline="always")
+def _traj_ok(
     grid: NDArrayUInt8,
     x0: float,
     y0: float,
     inv_res: float,
-    local: NDArrayFloat,
+    traj: NDArrayFloat,
+    ox: float,
+    oy: float,
+    c: float,
+    s: float,
+) -> bool:
+    """All points of one trajectory drivable (placed by rotation (c, s) and offset)."""
+    h, w = grid.shape
+    bx = (ox - x0) * inv_res
+    by = (oy - y0) * inv_res
+    c *= inv_res
+    s *= inv_res
+    for t in range(traj.shape[0]):
+        lx = float(traj[t, 0])
+        ly = float(traj[t, 1])
+        fc = c * lx - s * ly + bx
+        fr = s * lx + c * ly + by
+        if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):  # off the raster, or NaN
+            return False
+        if grid[int(fr), int(fc)] == 0:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def _dac_kernel(
+    grid: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    inv_res: float,
+    trajs: NDArrayFloat,
     ox: float,
     oy: float,
     c: float,
     s: float,
 ) -> NDArrayBool:
-    h, w = grid.shape
-    out = np.empty(local.shape[0], dtype=np.bool_)
-    bx = (ox - x0) * inv_res
-    by = (oy - y0) * inv_res
-    c *= inv_res
-    s *= inv_res
-    for i in nb.prange(local.shape[0]):
-        ok = True
-        for t in range(local.shape[1]):
-            lx = float(local[i, t, 0])
-            ly = float(local[i, t, 1])
-            fc = c * lx - s * ly + bx
-            fr = s * lx + c * ly + by
-            if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
-                ok = False
-                break
-            if grid[int(fr), int(fc)] == 0:
-                ok = False
-                break
-        out[i] = ok
+    out = np.empty(trajs.shape[0], dtype=np.bool_)
+    for i in range(trajs.shape[0]):
+        out[i] = _traj_ok(grid, x0, y0, inv_res, trajs[i], ox, oy, c, s)
     return out
 
 
-def dac_mask(raster: DrivableAreaRaster, trajectories_map: NDArrayFloat) -> NDArrayBool:
+@nb.njit(cache=True, parallel=True)
+def _dac_kernel_parallel(
+    grid: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    inv_res: float,
+    trajs: NDArrayFloat,
+    ox: float,
+    oy: float,
+    c: float,
+    s: float,
+) -> NDArrayBool:
+    out = np.empty(trajs.shape[0], dtype=np.bool_)
+    for i in nb.prange(trajs.shape[0]):
+        out[i] = _traj_ok(grid, x0, y0, inv_res, trajs[i], ox, oy, c, s)
+    return out
+
+
+def _run(
+    raster: DrivableAreaRaster,
+    trajs: NDArrayFloat,
+    pose: tuple[float, float, float, float],
+    parallel: bool,
+) -> NDArrayBool:
+    kernel = _dac_kernel_parallel if parallel else _dac_kernel
+    inv_res = 1.0 / raster.resolution_m
+    out: NDArrayBool = kernel(raster.grid, raster.x0, raster.y0, inv_res, trajs, *pose)
+    return out
+
+
+def dac_mask(
+    raster: DrivableAreaRaster, trajectories_map: NDArrayFloat, *, parallel: bool = False
+) -> NDArrayBool:
     """Per-trajectory compliance: all points in the drivable area (numba, early exit).
+
+    Serial by default: a 5,000 x 60 set takes well under a millisecond on one core, and a
+    thread launch on a busy 2-core machine costs more than it saves (docs/benchmarks.md).
 
     Args:
         raster: the map's drivable-area raster.
         trajectories_map: (K, T, 2) trajectories in the map frame.
+        parallel: run the parallel kernel (for very large sets).
 
     Returns:
         (K,) bool, True where every point is drivable.
@@ -263,7 +291,7 @@ def dac_mask(raster: DrivableAreaRaster, trajectories_map: NDArrayFloat) -> NDAr
         TrajectoryArrayError: wrong shape or NaN coordinates.
     """
     trajs = check_trajectories("trajectories_map", trajectories_map, allow_empty=True)
-    return _dac_kernel(raster.grid, raster.x0, raster.y0, 1.0 / raster.resolution_m, trajs)
+    return _run(raster, trajs, (0.0, 0.0, 1.0, 0.0), parallel)
 
 
 def dac_mask_at_pose(
@@ -271,6 +299,8 @@ def dac_mask_at_pose(
     trajectories_local: NDArrayFloat,
     origin: NDArrayFloat,
     heading_rad: float,
+    *,
+    parallel: bool = False,
 ) -> NDArrayBool:
     """:func:`dac_mask` of an actor-frame set placed at a pose, without materializing it.
 
@@ -281,6 +311,7 @@ def dac_mask_at_pose(
         trajectories_local: (K, T, 2) set in the actor frame (float32 or float64).
         origin: (2,) pose position in the map frame.
         heading_rad: pose yaw.
+        parallel: run the parallel kernel.
 
     Returns:
         (K,) bool compliance mask.
@@ -299,17 +330,8 @@ def dac_mask_at_pose(
     o = np.asarray(origin, dtype=np.float64).reshape(-1)
     if o.shape != (2,) or not np.isfinite(o).all() or not math.isfinite(heading_rad):
         raise TrajectoryArrayError("origin/heading_rad: the pose must be finite, origin (2,)")
-    return _dac_pose_kernel(
-        raster.grid,
-        raster.x0,
-        raster.y0,
-        1.0 / raster.resolution_m,
-        arr,
-        float(o[0]),
-        float(o[1]),
-        math.cos(heading_rad),
-        math.sin(heading_rad),
-    )
+    pose = (float(o[0]), float(o[1]), math.cos(heading_rad), math.sin(heading_rad))
+    return _run(raster, arr, pose, parallel)
 
 
 def dac_mask_exact(polygons: Sequence[NDArrayFloat], trajectories_map: NDArrayFloat) -> NDArrayBool:

@@ -42,7 +42,7 @@ from trajset_ros.set_validation import check_trajectories
 NUM_SEGMENTS: Final[int] = 6
 _SLACK: Final[float] = 1.0 + 1e-12
 _SLACK2: Final[float] = _SLACK * _SLACK
-_REFERENCE_CHUNK_PAIRS: Final[int] = 2_000_000
+_REFERENCE_CHUNK_PAIRS: Final[int] = 100_000
 
 
 @dataclass(frozen=True)

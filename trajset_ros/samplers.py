@@ -42,10 +42,11 @@ SAMPLERS: Final[tuple[str, ...]] = ("metric", "random", "random-threshold", "rid
 SET_SIZES: Final[tuple[int, ...]] = (1000, 1500, 2000, 2500, 3000, 4000, 5000)
 DEFAULT_TAU_M: Final[float] = 0.2
 DEFAULT_COVER_EPS_M: Final[float] = 2.0
-DEFAULT_METRIC_QUERIES: Final[int] = 20_000
+DEFAULT_METRIC_QUERIES: Final[int] = 10_000
 DEFAULT_COVER_UNIVERSE: Final[int] = 20_000
-DEFAULT_STOCHASTIC_DELTA: Final[float] = 0.01
+DEFAULT_STOCHASTIC_DELTA: Final[float] = 0.05
 _INITIAL_COST_M: Final[float] = 1.0e3
+_LAZY_BATCH: Final[int] = 4
 
 
 class SamplerError(TrajectoryArrayError):
@@ -492,6 +493,12 @@ def _metric(trajs: NDArrayFloat64, k: int, seed: int, params: dict[str, Any]) ->
     cell_max = np.where(np.diff(cell_start) > 0, _INITIAL_COST_M, 0.0)
     available = np.ones(n, dtype=bool)
     chosen = np.empty(k, dtype=np.int64)
+    # Lazy evaluation: a gain never grows as the set grows (the objective is submodular), so
+    # the last computed gain of a candidate bounds its current gain. Candidates are evaluated
+    # in decreasing order of that bound and the rest skipped once the bound falls below the
+    # best gain found: the pick is the same as evaluating every candidate of the subset.
+    bound = np.full(n, np.inf)
+    evaluated = 0
     for step in range(k):
         avail_idx = np.flatnonzero(available)
         if len(avail_idx) <= cps:
@@ -501,8 +508,24 @@ def _metric(trajs: NDArrayFloat64, k: int, seed: int, params: dict[str, Any]) ->
             cand = avail_idx[cand].astype(np.int64)
         gmax = float(cell_max.max())
         args = (p_mx, p_my, q_trajs, q_segm, q_mx, q_my, cur, cell_start, cell_max, grid_lo)
-        gains = _gains(cand, trajs, p_segm, *args, cell_size, ncx, ncy, gmax, starts)
-        best = int(cand[int(np.argmax(gains))])
+        by_bound = np.argsort(-bound[cand], kind="stable")
+        best_gain, best_pos = -1.0, -1
+        b0 = 0
+        while b0 < len(by_bound):
+            top = bound[cand[by_bound[b0]]]
+            if best_pos >= 0 and top * (1.0 + 1e-9) < best_gain:
+                break
+            # Never-evaluated candidates (bound inf) go in one batch, the others by few.
+            b1 = b0 + (int(np.isinf(bound[cand[by_bound[b0:]]]).sum()) or _LAZY_BATCH)
+            block = by_bound[b0:b1]
+            gains = _gains(cand[block], trajs, p_segm, *args, cell_size, ncx, ncy, gmax, starts)
+            evaluated += len(block)
+            bound[cand[block]] = gains
+            for pos, g in zip(block.tolist(), gains.tolist(), strict=True):
+                if g > best_gain or (g == best_gain and pos < best_pos):
+                    best_gain, best_pos = g, pos
+            b0 = b1
+        best = int(cand[best_pos])
         _apply(best, trajs, p_segm, *args, cell_size, ncx, ncy, gmax, starts)
         chosen[step] = best
         available[best] = False
@@ -511,5 +534,6 @@ def _metric(trajs: NDArrayFloat64, k: int, seed: int, params: dict[str, Any]) ->
         "candidates_per_step": int(cps),
         "delta": delta,
         "bag_lb_min_ade": round(float(cur.mean()), 6),
+        "gain_evaluations": int(evaluated),
     }
     return SampleResult(chosen, info)

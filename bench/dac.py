@@ -1,0 +1,181 @@
+"""Benchmark: DAC mask of a 5,000 x 60 set on the real AV2 fixture map.
+
+The set (trajset_ros.motion_profiles, actor frame) is placed at the fixture's focal pose
+(-421.92, 1445.48, heading 1.4896 rad). Same-run baselines: shapely ``contains_xy`` (exact, the
+reference), numpy indexing of the same raster, and av2's ``get_raster_layer_points_boolean``
+(forecasting maps carry no raster: the layer is built with av2's own
+``DrivableAreaMapLayer.from_vector_data`` at av2's resolution and attached to the map object).
+Also reports the raster build time for the fixture map (and the sensor log's city map).
+
+Usage: .venv/bin/python bench/dac.py [--set-size 5000] [--repeats 200]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from trajset_ros import drivable_area as da
+from trajset_ros.geometry import to_map_frame
+from trajset_ros.motion_profiles import GENERATOR_NAME, generate_futures
+from trajset_ros.vector_map import VectorMap
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXTURES = Path(os.environ.get("TRAJSET_AV2_FIXTURES", ROOT.parent / "shared" / "fixtures" / "av2"))
+SCENARIO = "0a1e6f0a-1817-4a98-b02e-db8c9327d151"
+MAP_PATH = FIXTURES / "forecasting" / SCENARIO / f"log_map_archive_{SCENARIO}.json"
+SENSOR_MAP_DIR = FIXTURES / "sensor" / "7fab2350-7eaf-3b7e-a39d-6937a4c1bede" / "map"
+FOCAL_XY = np.array([-421.92, 1445.48])
+FOCAL_HEADING = 1.4896
+
+
+def timeit(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
+    """Median and min wall time in milliseconds."""
+    fn()
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return float(np.median(times) * 1e3), float(np.min(times) * 1e3)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--set-size", type=int, default=5000)
+    ap.add_argument("--repeats", type=int, default=200)
+    ap.add_argument("--resolution", type=float, default=0.1)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    vmap = VectorMap.from_file(MAP_PATH)
+    da.DrivableAreaRaster.from_polygons(vmap.drivable_areas[:1], 1.0)  # JIT warm-up
+    t = time.perf_counter()
+    raster = da.DrivableAreaRaster.from_map(vmap, args.resolution)
+    build_ms = (time.perf_counter() - t) * 1e3
+    build_med, _ = timeit(lambda: da.DrivableAreaRaster.from_map(vmap, args.resolution), 10)
+    print(
+        f"fixture map raster {raster.grid.shape} at {args.resolution} m: "
+        f"first build {build_ms:.1f} ms, median {build_med:.1f} ms"
+    )
+    sensor_info: dict[str, object] = {}
+    sensor_maps = sorted(SENSOR_MAP_DIR.glob("log_map_archive_*.json"))
+    if sensor_maps:
+        smap = VectorMap.from_file(sensor_maps[0])
+        s_med, _ = timeit(lambda: da.DrivableAreaRaster.from_map(smap, args.resolution), 3)
+        sr = da.DrivableAreaRaster.from_map(smap, args.resolution)
+        sensor_info = {
+            "shape": list(sr.grid.shape),
+            "polygons": len(smap.drivable_areas),
+            "build_ms": round(s_med, 1),
+        }
+        print(
+            f"sensor-log city map raster {sr.grid.shape} ({len(smap.drivable_areas)} "
+            f"polygons): build {s_med:.1f} ms"
+        )
+
+    local = generate_futures(args.set_size, seed=args.seed)
+    traj_map = to_map_frame(local, FOCAL_XY, FOCAL_HEADING)
+    print(f"data: {GENERATOR_NAME}: {local.shape} placed at the focal pose")
+
+    exact = da.dac_mask_exact(vmap.drivable_areas, traj_map)
+    fast = da.dac_mask(raster, traj_map)
+    at_pose = da.dac_mask_at_pose(raster, local, FOCAL_XY, FOCAL_HEADING)
+    disagree = float((fast != exact).mean())
+    print(
+        f"DAC exact {da.dac(exact):.4f}, raster {da.dac(fast):.4f}; "
+        f"disagreement {disagree * 100:.3f}% of trajectories (target <= 0.5%)"
+    )
+
+    kern_med, kern_min = timeit(lambda: da.dac_mask(raster, traj_map), args.repeats)
+    pose_med, _ = timeit(
+        lambda: da.dac_mask_at_pose(raster, local, FOCAL_XY, FOCAL_HEADING), args.repeats
+    )
+    np_med, _ = timeit(lambda: raster.contains(traj_map).all(axis=1), max(10, args.repeats // 10))
+
+    import shapely
+
+    union = shapely.union_all([shapely.Polygon(p) for p in vmap.drivable_areas])
+    shapely.prepare(union)
+    xs, ys = traj_map[..., 0].ravel(), traj_map[..., 1].ravel()
+    shp_med, _ = timeit(
+        lambda: shapely.contains_xy(union, xs, ys).reshape(traj_map.shape[:2]).all(axis=1), 10
+    )
+
+    av2_info: dict[str, object] = {}
+    try:
+        from av2.map.map_api import (
+            ONLINE_RASTER_RESOLUTION_M,
+            ArgoverseStaticMap,
+            DrivableAreaMapLayer,
+            RasterLayerType,
+        )
+
+        amap = ArgoverseStaticMap.from_json(MAP_PATH)
+        amap.raster_drivable_area_layer = DrivableAreaMapLayer.from_vector_data(
+            list(amap.vector_drivable_areas.values())
+        )
+        pts = np.concatenate([traj_map.reshape(-1, 2), np.zeros((traj_map[..., 0].size, 1))], 1)
+
+        def av2_mask() -> np.ndarray:
+            inside = amap.get_raster_layer_points_boolean(pts, RasterLayerType.DRIVABLE_AREA)
+            return np.asarray(inside).reshape(traj_map.shape[:2]).all(axis=1)
+
+        av2_med, _ = timeit(av2_mask, 10)
+        av2_dis = float((av2_mask() != exact).mean())
+        av2_info = {
+            "median_ms": round(av2_med, 2),
+            "resolution_m": ONLINE_RASTER_RESOLUTION_M,
+            "disagreement": round(av2_dis, 5),
+            "note": "layer built with DrivableAreaMapLayer.from_vector_data "
+            "(forecasting maps have no raster; from_map_dir(build_raster=True) "
+            "needs a ground-height file they lack)",
+        }
+        print(
+            f"av2 get_raster_layer_points_boolean ({ONLINE_RASTER_RESOLUTION_M} m): "
+            f"{av2_med:.2f} ms, disagreement {av2_dis * 100:.2f}%"
+        )
+    except Exception as exc:
+        av2_info = {"error": repr(exc)}
+        print(f"av2 baseline not usable: {exc!r}")
+
+    print(
+        f"dac_mask kernel: median {kern_med:.3f} ms (min {kern_min:.3f}) over {args.repeats}; "
+        f"dac_mask_at_pose {pose_med:.3f} ms; numpy raster {np_med:.2f} ms; "
+        f"shapely contains_xy {shp_med:.2f} ms"
+    )
+    print(
+        json.dumps(
+            {
+                "benchmark": "dac",
+                "generator": GENERATOR_NAME,
+                "set_shape": list(local.shape),
+                "resolution_m": args.resolution,
+                "raster_shape": list(raster.grid.shape),
+                "raster_build_ms": round(build_med, 2),
+                "raster_first_build_ms": round(build_ms, 2),
+                "sensor_city_map": sensor_info,
+                "dac_exact": round(da.dac(exact), 5),
+                "dac_raster": round(da.dac(fast), 5),
+                "disagreement_fraction": disagree,
+                "pose_kernel_vs_kernel_mismatches": int((at_pose != fast).sum()),
+                "kernel_median_ms": round(kern_med, 4),
+                "kernel_min_ms": round(kern_min, 4),
+                "pose_kernel_median_ms": round(pose_med, 4),
+                "baseline_numpy_raster_ms": round(np_med, 3),
+                "baseline_shapely_contains_xy_ms": round(shp_med, 3),
+                "baseline_av2": av2_info,
+                "cores": os.cpu_count(),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
