@@ -72,13 +72,16 @@ def main() -> None:
             mem.reset()
             base_mb = mem.peak_mb
             t = time.perf_counter()
+            c = time.process_time()
             res = samplers.sample(name, pool, k, seed=args.seed, tau=args.tau)
             secs = time.perf_counter() - t
+            cpu = time.process_time() - c
             row = {
                 "sampler": name,
                 "k": k,
                 "size": len(res.indices),
                 "seconds": round(secs, 3),
+                "cpu_seconds": round(cpu, 3),
                 "peak_rss_mb": round(mem.peak_mb, 1),
                 "peak_extra_mb": round(mem.peak_mb - base_mb, 1),
             }

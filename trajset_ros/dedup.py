@@ -135,19 +135,24 @@ def greedy_dedup(
     lim = len(order_arr) if limit is None else int(limit)
     if lim < 0:
         raise TrajectoryArrayError(f"limit: must be >= 0, got {limit}")
-    if n == 0 or len(order_arr) == 0 or lim == 0:
+    return _greedy(trajs, tau, order_arr, lim)
+
+
+def _greedy(trajs: NDArrayFloat64, tau: float, order: NDArrayInt, limit: int) -> GreedyResult:
+    """:func:`greedy_dedup` on validated input; only the ordered items are touched."""
+    if len(trajs) == 0 or len(order) == 0 or limit == 0:
         return GreedyResult(np.empty(0, np.int64), 0)
-    starts = segment_starts(trajs.shape[1])
-    segm = segment_means(trajs, starts)
-    w = np.diff(starts) / trajs.shape[1]
+    sub = np.ascontiguousarray(trajs[order], dtype=np.float64)
+    starts = segment_starts(sub.shape[1])
+    segm = segment_means(sub, starts)
+    w = np.diff(starts) / sub.shape[1]
     mean = np.einsum("nsk,s->nk", segm, w)
     cells = np.floor(mean / tau).astype(np.int64)
     cells -= cells.min(axis=0) - 1  # >= 1 so that neighbours (-1) stay >= 0
     mult = int(cells[:, 1].max()) + 2
-    keys = cells[:, 0] * mult + cells[:, 1]
-    ukeys = np.unique(keys[order_arr])
+    ukeys = np.unique(cells[:, 0] * mult + cells[:, 1])
     kept, processed = _greedy_kernel(
-        trajs,
+        sub,
         segm,
         np.ascontiguousarray(mean[:, 0]),
         np.ascontiguousarray(mean[:, 1]),
@@ -155,12 +160,12 @@ def greedy_dedup(
         np.ascontiguousarray(cells[:, 1]),
         mult,
         ukeys,
-        order_arr,
-        lim,
+        np.arange(len(sub), dtype=np.int64),
+        limit,
         tau,
         starts,
     )
-    return GreedyResult(kept, int(processed))
+    return GreedyResult(order[kept], int(processed))
 
 
 def dedup_within(trajectories: NDArrayFloat, tau: float) -> NDArrayInt:

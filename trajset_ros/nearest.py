@@ -82,11 +82,23 @@ def segment_means(trajectories: NDArrayFloat64, starts: NDArrayInt) -> NDArrayFl
     Returns:
         (N, S, 2) float64 segment means.
     """
-    csum = np.concatenate(
-        [np.zeros((len(trajectories), 1, 2)), np.cumsum(trajectories, axis=1)], axis=1
-    )
-    lengths = np.diff(starts).astype(np.float64)
-    out: NDArrayFloat64 = (csum[:, starts[1:]] - csum[:, starts[:-1]]) / lengths[None, :, None]
+    return _segment_means_kernel(np.ascontiguousarray(trajectories, dtype=np.float64), starts)
+
+
+@nb.njit(cache=True, parallel=True)
+def _segment_means_kernel(trajs: NDArrayFloat64, starts: NDArrayInt) -> NDArrayFloat64:
+    nseg = starts.shape[0] - 1
+    out = np.empty((trajs.shape[0], nseg, 2), dtype=np.float64)
+    for i in nb.prange(trajs.shape[0]):
+        for s in range(nseg):
+            sx = 0.0
+            sy = 0.0
+            for t in range(starts[s], starts[s + 1]):
+                sx += trajs[i, t, 0]
+                sy += trajs[i, t, 1]
+            inv = 1.0 / (starts[s + 1] - starts[s])
+            out[i, s, 0] = sx * inv
+            out[i, s, 1] = sy * inv
     return out
 
 

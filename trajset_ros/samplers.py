@@ -29,7 +29,7 @@ import numba as nb
 import numpy as np
 
 from trajset_ros.array_types import NDArrayFloat, NDArrayFloat64, NDArrayInt
-from trajset_ros.dedup import greedy_dedup
+from trajset_ros.dedup import _greedy
 from trajset_ros.nearest import _SLACK, _SLACK2, _ade_bounded, segment_means, segment_starts
 from trajset_ros.set_validation import (
     TrajectoryArrayError,
@@ -156,7 +156,7 @@ def _random(trajs: NDArrayFloat64, k: int, seed: int) -> SampleResult:
 
 def _random_threshold(trajs: NDArrayFloat64, k: int, seed: int, tau: float) -> SampleResult:
     drawn = _random(trajs, k, seed).indices
-    res = greedy_dedup(trajs, tau, order=drawn)
+    res = _greedy(trajs, tau, drawn, len(drawn))
     return SampleResult(
         res.kept, {"tau": tau, "drawn": k, "kept": len(res.kept), "removed": k - len(res.kept)}
     )
@@ -172,8 +172,15 @@ def _rids(trajs: NDArrayFloat64, k: int, seed: int, tau: float, allow_short: boo
     """
     rng = np.random.default_rng(seed)
     perm = rng.permutation(len(trajs)).astype(np.int64)
-    res = greedy_dedup(trajs, tau, order=perm, limit=k)
-    first_round_kept = len(greedy_dedup(trajs, tau, order=perm[:k]).kept)
+    # The greedy pass over a prefix of the permutation gives the same first picks as over the
+    # whole permutation, so examine a growing prefix (2k, 4k, ...) until k are kept.
+    m = min(len(perm), 2 * k)
+    while True:
+        res = _greedy(trajs, tau, perm[:m], k)
+        if len(res.kept) >= k or m == len(perm):
+            break
+        m = min(len(perm), 2 * m)
+    first_round_kept = len(_greedy(trajs, tau, perm[:k], k).kept)
     # Count the refill rounds of the recursive description.
     kept_flags = np.zeros(len(trajs), dtype=bool)
     kept_flags[res.kept] = True
