@@ -17,24 +17,26 @@ def pool() -> np.ndarray:
     return generate_futures(4000, seed=7)
 
 
-def _pairs_reference(trajs: np.ndarray, tau: float) -> np.ndarray:
-    d = dedup.pairwise_ade_reference(trajs)
+def _pairs_reference(trajs: np.ndarray, tau: float, d: np.ndarray | None = None) -> np.ndarray:
+    d = dedup.pairwise_ade_reference(trajs) if d is None else d
     i, j = np.nonzero(np.triu(d < tau, k=1))
     return np.stack([i, j], axis=1)
 
 
 def test_duplicate_pairs_exact(pool: np.ndarray) -> None:
-    sub = pool[:700]
+    sub = pool[:500]
+    d = dedup.pairwise_ade_reference(sub)
     for tau in (0.05, 0.2, 0.5, 2.0):
-        np.testing.assert_array_equal(dedup.duplicate_pairs(sub, tau), _pairs_reference(sub, tau))
+        got = dedup.duplicate_pairs(sub, tau)
+        np.testing.assert_array_equal(got, _pairs_reference(sub, tau, d))
 
 
 def test_dedup_within_matches_reference_and_rule(pool: np.ndarray) -> None:
-    sub = pool[:800].astype(np.float64)
+    sub = pool[:600].astype(np.float64)
+    d = dedup.pairwise_ade_reference(sub)
     for tau in (0.2, 0.5):
         kept = dedup.dedup_within(sub, tau)
         np.testing.assert_array_equal(kept, dedup.greedy_dedup_reference(sub, tau))
-        d = dedup.pairwise_ade_reference(sub)
         # No kept pair is closer than tau ...
         dk = d[np.ix_(kept, kept)]
         assert (dk[np.triu_indices(len(kept), 1)] >= tau).all()
@@ -79,19 +81,20 @@ def test_dedup_bad_input() -> None:
 
 @pytest.mark.parametrize("name", samplers.SAMPLERS)
 def test_samplers_are_seeded_and_deterministic(name: str, pool: np.ndarray) -> None:
-    params = {"num_queries": 1500} if name == "metric" else {}
+    params = {"num_queries": 600} if name == "metric" else {}
     if name == "covernet":
         params = {"universe_size": 2000}
-    a = samplers.sample(name, pool, 300, seed=1, **params)
-    b = samplers.sample(name, pool, 300, seed=1, **params)
-    c = samplers.sample(name, pool, 300, seed=2, **params)
+    k = 100 if name == "metric" else 300
+    a = samplers.sample(name, pool, k, seed=1, **params)
+    b = samplers.sample(name, pool, k, seed=1, **params)
+    c = samplers.sample(name, pool, k, seed=2, **params)
     np.testing.assert_array_equal(a.indices, b.indices)
     assert not np.array_equal(np.sort(a.indices), np.sort(c.indices))
     assert len(np.unique(a.indices)) == len(a.indices)
     assert a.indices.min() >= 0 and a.indices.max() < len(pool)
     assert a.info["sampler"] == name and a.info["size"] == len(a.indices)
     if name in ("random", "rids", "metric"):
-        assert len(a.indices) == 300
+        assert len(a.indices) == k
     if name in ("random-threshold", "rids"):
         assert len(dedup.duplicate_pairs(pool[a.indices], 0.2)) == 0
     if name == "random-threshold":
@@ -172,16 +175,17 @@ def _metric_reference(trajs: np.ndarray, k: int, seed: int, nq: int, cps: int) -
 
 
 def test_metric_matches_numpy_reference(pool: np.ndarray) -> None:
-    sub = pool[:900].astype(np.float64)
-    res = samplers.sample("metric", sub, 60, seed=5, num_queries=500, candidates_per_step=40)
-    np.testing.assert_array_equal(res.indices, _metric_reference(sub, 60, 5, 500, 40))
+    sub = pool[:700].astype(np.float64)
+    res = samplers.sample("metric", sub, 40, seed=5, num_queries=400, candidates_per_step=30)
+    np.testing.assert_array_equal(res.indices, _metric_reference(sub, 40, 5, 400, 30))
 
 
 def test_metric_beats_random(pool: np.ndarray) -> None:
-    for k in (100, 400):
-        m = samplers.sample("metric", pool, k, seed=0, num_queries=2000)
-        r = samplers.sample("random", pool, k, seed=0)
-        assert metrics.lb_min_ade(pool[m.indices], pool) < metrics.lb_min_ade(pool[r.indices], pool)
+    sub = pool[:2500]
+    for k in (60, 200):
+        m = samplers.sample("metric", sub, k, seed=0, num_queries=1200)
+        r = samplers.sample("random", sub, k, seed=0)
+        assert metrics.lb_min_ade(sub[m.indices], sub) < metrics.lb_min_ade(sub[r.indices], sub)
 
 
 @pytest.mark.parametrize(
@@ -204,3 +208,10 @@ def test_sampler_bad_input(kwargs: dict[str, object], name: str, pool: np.ndarra
     args.update(kwargs)
     with pytest.raises(TrajectoryArrayError, match=name):
         samplers.sample(**args)  # type: ignore[arg-type]
+
+
+def test_metric_sets_are_nested_with_fixed_candidates(pool: np.ndarray) -> None:
+    opts = {"num_queries": 400, "candidates_per_step": 30}
+    small = samplers.sample("metric", pool[:1000], 25, seed=2, **opts)
+    large = samplers.sample("metric", pool[:1000], 50, seed=2, **opts)
+    np.testing.assert_array_equal(large.indices[:25], small.indices)

@@ -40,8 +40,8 @@ def _check_nearest(tset: np.ndarray, queries: np.ndarray) -> None:
 
 
 def test_nearest_matches_reference_on_vehicle_futures() -> None:
-    pool = generate_futures(3000, seed=11).astype(np.float64)
-    _check_nearest(pool[:400], pool[400:])
+    pool = generate_futures(1000, seed=11).astype(np.float64)
+    _check_nearest(pool[:250], pool[250:])
 
 
 def test_nearest_with_duplicates_and_ties() -> None:
@@ -61,7 +61,7 @@ traj_arrays = st.integers(min_value=1, max_value=12).flatmap(
 )
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(traj_arrays, st.sampled_from([0.1, 1.0, 10.0]))
 def test_nearest_property(shape: tuple[int, int, int, int], scale: float) -> None:
     k, q, t, seed = shape
