@@ -3,7 +3,8 @@
 Benchmarks and tests of the set kernels need trajectories shaped like AV2 focal futures (the
 real T_full is not on these machines): many near-stationary vehicles, a wide spread of speeds,
 turns of various radii, lane changes, stops and accelerations. This generator draws them from a
-mixture of simple kinematic manoeuvres, fully vectorized (200k futures in well under a second).
+mixture of simple kinematic manoeuvres, vectorized over chunks of 16,384 futures (200k futures
+in a few seconds, with bounded memory).
 
 Each future is (60, 2) in the actor frame (SPEC section 2): the vehicle is at the origin heading
 along +x at t=49 and the 60 points are its positions at t=50..109 (0.1 s .. 6.0 s). The speed
@@ -45,6 +46,7 @@ DEFAULT_WEIGHTS: Final[tuple[float, ...]] = (0.14, 0.28, 0.10, 0.10, 0.08, 0.20,
 MAX_SPEED_MPS: Final[float] = 25.0
 MAX_LATERAL_ACCEL_MPS2: Final[float] = 4.0
 JITTER_STD_M: Final[float] = 0.02
+CHUNK: Final[int] = 16_384
 
 
 def generate_futures(
@@ -65,7 +67,8 @@ def generate_futures(
         jitter_std_m: standard deviation of the white position noise.
 
     Returns:
-        (n, num_steps, 2) float32 futures, x forward and y left of the t=49 pose.
+        (n, num_steps, 2) float32 futures, x forward and y left of the t=49 pose. Chunk i of
+        :data:`CHUNK` futures draws from the i-th child of ``SeedSequence(seed)``.
 
     Raises:
         TrajectoryArrayError: negative ``n``, bad ``weights`` or ``num_steps``.
@@ -75,10 +78,24 @@ def generate_futures(
     w = np.asarray(weights, dtype=np.float64)
     if w.shape != (len(MANEUVERS),) or not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
         raise TrajectoryArrayError(f"weights: expected {len(MANEUVERS)} non-negative numbers")
-    rng = np.random.default_rng(seed)
+    out = np.empty((n, num_steps, 2), dtype=np.float32)
+    num_chunks = -(-n // CHUNK)
+    children = np.random.SeedSequence(seed).spawn(num_chunks)
+    for i, child in enumerate(children):
+        lo, hi = i * CHUNK, min(n, (i + 1) * CHUNK)
+        out[lo:hi] = _generate_chunk(
+            hi - lo, np.random.default_rng(child), w / w.sum(), num_steps, jitter_std_m
+        )
+    return out
+
+
+def _generate_chunk(
+    n: int, rng: np.random.Generator, p: NDArrayFloat64, num_steps: int, jitter_std_m: float
+) -> NDArrayFloat32:
+    """One chunk of :func:`generate_futures`."""
     dt = 1.0 / SAMPLE_RATE_HZ
     t = (np.arange(num_steps, dtype=np.float64) + 1.0) * dt  # (T,) 0.1 .. 6.0 s
-    kind = rng.choice(len(MANEUVERS), size=n, p=w / w.sum())
+    kind = rng.choice(len(MANEUVERS), size=n, p=p)
 
     # Initial speed: mostly urban speeds, some highway.
     v0 = np.where(rng.random(n) < 0.45, rng.uniform(0.5, 8.0, n), rng.uniform(8.0, 25.0, n))
