@@ -211,7 +211,11 @@ def _traj_ok(
     by = (oy - y0) * inv_res
     c *= inv_res
     s *= inv_res
-    for t in range(traj.shape[0]):
+    last = traj.shape[0] - 1
+    for k in range(traj.shape[0]):
+        # The final point first: off-road futures mostly leave the road late, so this exits
+        # early for most non-compliant ones; then the others in order.
+        t = last if k == 0 else k - 1
         lx = float(traj[t, 0])
         ly = float(traj[t, 1])
         fc = c * lx - s * ly + bx
