@@ -45,10 +45,13 @@ def main() -> None:
     nearest.nearest_ade_bruteforce(tset[:50], pool[:50])
 
     times = []
+    cpu = []
     for _ in range(args.repeats):
         t = time.perf_counter()
+        c = time.process_time()
         res = nearest.nearest_ade(tset, pool)
         times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
     fast_s = float(np.median(times))
     lb = float(res.distance.mean())
     print(
@@ -58,8 +61,10 @@ def main() -> None:
 
     sub = pool[rng.permutation(len(pool))[: args.baseline_queries]]
     t = time.perf_counter()
+    c = time.process_time()
     brute = nearest.nearest_ade_bruteforce(tset, sub)
     brute_s = time.perf_counter() - t
+    brute_cpu = time.process_time() - c
     brute_full = brute_s * len(pool) / len(sub)
     fast_sub = nearest.nearest_ade(tset, sub)
     max_diff = float(np.abs(fast_sub.distance - brute.distance).max())
@@ -102,9 +107,12 @@ def main() -> None:
                 "set_size": len(tset),
                 "lb_min_ade_m": round(lb, 6),
                 "exact_search_s": round(fast_s, 3),
+                "exact_search_min_s": round(min(times), 3),
+                "exact_search_cpu_s": round(float(np.median(cpu)), 3),
                 "numba_bruteforce_subsample_queries": len(sub),
                 "numba_bruteforce_subsample_s": round(brute_s, 3),
                 "numba_bruteforce_extrapolated_s": round(brute_full, 2),
+                "numba_bruteforce_extrapolated_cpu_s": round(brute_cpu * len(pool) / len(sub), 2),
                 "numpy_reference_extrapolated_s": round(numpy_full, 1),
                 "speedup_vs_numba_bruteforce": round(ratio, 2),
                 "max_abs_diff_vs_bruteforce_m": max_diff,
