@@ -193,7 +193,7 @@ class DrivableAreaRaster:
         return out
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _traj_ok(
     grid: NDArrayUInt8,
     x0: float,

@@ -102,7 +102,7 @@ def _segment_means_kernel(trajs: NDArrayFloat64, starts: NDArrayInt) -> NDArrayF
     return out
 
 
-@nb.njit(cache=True, fastmath=False, inline="always")
+@nb.njit(cache=True)
 def _ade_pair(a: NDArrayFloat64, b: NDArrayFloat64) -> float:
     """ADE of two (T, 2) trajectories."""
     acc = 0.0
@@ -113,7 +113,7 @@ def _ade_pair(a: NDArrayFloat64, b: NDArrayFloat64) -> float:
     return float(acc / a.shape[0])
 
 
-@nb.njit(cache=True, fastmath=False, inline="always")
+@nb.njit(cache=True)
 def _ade_bounded(
     a: NDArrayFloat64,
     b: NDArrayFloat64,
@@ -215,8 +215,15 @@ def _bruteforce_kernel(
     for qi in nb.prange(num_q):
         best = math.inf
         bi = 0
+        q = queries[qi]
         for j in range(trajectory_set.shape[0]):
-            d = _ade_pair(queries[qi], trajectory_set[j])
+            b = trajectory_set[j]
+            acc = 0.0  # the ADE written out (no call) so the baseline is as fast as numba gets
+            for t in range(q.shape[0]):
+                dx = q[t, 0] - b[t, 0]
+                dy = q[t, 1] - b[t, 1]
+                acc += math.sqrt(dx * dx + dy * dy)
+            d = acc / q.shape[0]
             if d < best:
                 best = d
                 bi = j

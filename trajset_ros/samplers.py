@@ -212,7 +212,7 @@ def _rids(trajs: NDArrayFloat64, k: int, seed: int, tau: float, allow_short: boo
 # --- covernet -------------------------------------------------------------------------------
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _max_dist_within(a: NDArrayFloat64, b: NDArrayFloat64, eps2: float) -> bool:
     """Whether max_t ||a_t - b_t|| <= eps (endpoint first: it rejects most pairs)."""
     last = a.shape[0] - 1
