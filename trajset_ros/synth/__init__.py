@@ -1,0 +1,27 @@
+"""Synthetic AV2 motion-forecasting scenarios (maps, focal maneuvers, agents), core, no ROS.
+
+``generate_scene(seed, index)`` builds one scene; ``write_scene`` writes it in the AV2 dataset
+layout; ``generate_dataset(out, n, seed, workers)`` writes many. See docs/synthetic.md.
+"""
+
+from trajset_ros.synth.scenes import (
+    MANEUVERS,
+    SyntheticScene,
+    WrittenScene,
+    future_in_intersection,
+    generate_dataset,
+    generate_scene,
+    scenario_uuid,
+    write_scene,
+)
+
+__all__ = [
+    "MANEUVERS",
+    "SyntheticScene",
+    "WrittenScene",
+    "future_in_intersection",
+    "generate_dataset",
+    "generate_scene",
+    "scenario_uuid",
+    "write_scene",
+]
