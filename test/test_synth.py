@@ -8,6 +8,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import shapely
 
@@ -111,3 +112,179 @@ def test_cli_writes_scenes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert summary["scenes"] == 3
     assert len(_scenes(tmp_path / "o")) == 3
     assert cli_main(["synth", str(tmp_path / "o"), "--scenes", "-1"]) == 2
+
+
+@pytest.fixture(scope="module")
+def scenes() -> list[Any]:
+    """200 generated (not written) scenes of another seed, for distribution checks."""
+    from trajset_ros.synth import generate_scene
+
+    return [generate_scene(11, i) for i in range(200)]
+
+
+def test_fast_writer_writes_the_bytes_of_av2s_serializer(tmp_path: Path) -> None:
+    from trajset_ros.synth import generate_scene, write_scene
+
+    for i in range(5):
+        scene = generate_scene(3, i)
+        a = write_scene(scene, tmp_path / "av2", writer="av2")
+        b = write_scene(scene, tmp_path / "fast", writer="fast")
+        assert a.parquet_path.read_bytes() == b.parquet_path.read_bytes()
+        assert a.map_path.read_bytes() == b.map_path.read_bytes()
+    with pytest.raises(ValueError, match="writer"):
+        write_scene(generate_scene(3, 0), tmp_path, writer="csv")
+
+
+def test_maps_are_valid_av2_local_maps(dataset: Path) -> None:
+    dangling = total = 0
+    kinds: Counter[str] = Counter()
+    for d in _scenes(dataset):
+        m = VectorMap.from_file(d / f"log_map_archive_{d.name}.json")
+        meta = _meta(d)
+        kinds[meta["map_kind"]] += 1
+        assert m.drivable_areas
+        lanes = m.lanes
+        assert {ln.lane_type for ln in lanes.values()} <= {"VEHICLE", "BIKE"}
+        for ln in lanes.values():
+            for s in ln.successors:  # links are symmetric where both ends are in the crop
+                if s in lanes:
+                    assert ln.id in lanes[s].predecessors
+            for nb in (ln.left_neighbor_id, ln.right_neighbor_id):
+                assert nb is None or nb in lanes
+            length = float(np.linalg.norm(np.diff(ln.centerline, axis=0), axis=1).sum())
+            if ln.is_intersection:
+                assert 4.0 <= length <= 60.0
+                assert not ln.left_neighbor_id and not ln.right_neighbor_id
+            else:
+                assert 10.0 <= length <= 65.0, (d.name, ln.id, length)
+            # centerline between its boundaries
+            poly = shapely.Polygon(ln.polygon)
+            mid = ln.centerline[len(ln.centerline) // 2]
+            assert poly.buffer(0.05).contains(shapely.Point(mid))
+        n_dangling = len(m.dangling_successors())
+        dangling += n_dangling
+        total += sum(len(ln.successors) for ln in lanes.values())
+        assert n_dangling >= 1  # every crop cuts some lane
+        assert meta["num_dangling_successors"] == n_dangling
+        assert meta["junction_in_map"] == any(ln.is_intersection for ln in lanes.values())
+        if meta["map_kind"] in ("straight_road", "curved_road"):
+            assert not meta["junction_in_map"]
+    assert 0.03 <= dangling / total <= 0.4  # partly dangling, like real crops (8 of 87)
+    assert set(kinds) == {"four_way", "t_junction", "straight_road", "curved_road"}
+
+
+def test_junction_maps_have_turn_connectors_and_bike_lanes(scenes: list[Any]) -> None:
+    turns: Counter[str] = Counter()
+    with_bike = with_neighbours = 0
+    for sc in scenes:
+        lanes = sc.vector_map.lanes
+        with_bike += any(ln.lane_type == "BIKE" for ln in lanes.values())
+        with_neighbours += any(ln.left_neighbor_id is not None for ln in lanes.values())
+        for ln in lanes.values():
+            if not (ln.is_intersection and ln.lane_type == "VEHICLE"):
+                continue
+            d = np.diff(ln.centerline, axis=0)
+            h = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+            delta = np.degrees(h[-1] - h[0])
+            turns["left" if delta > 45 else "right" if delta < -45 else "straight"] += 1
+            # a connector joins lanes of the map or dangles into the crop edge
+            assert len(ln.successors) == 1 and len(ln.predecessors) == 1
+    assert min(turns.values()) >= 20, turns
+    assert with_bike >= 50 and with_neighbours >= 100
+
+
+def test_drivable_area_covers_the_focal_track(scenes: list[Any]) -> None:
+    covered = []
+    for sc in scenes:
+        area = shapely.union_all([shapely.Polygon(a) for a in sc.vector_map.drivable_areas])
+        xy = sc.focal.states.positions
+        covered.append(bool(shapely.contains_xy(area, xy[:, 0], xy[:, 1]).all()))
+    assert np.mean(covered) >= 0.95
+
+
+def test_focal_kinematics_are_bounded_and_smooth(scenes: list[Any]) -> None:
+    for sc in scenes:
+        st = sc.focal.states
+        assert len(st.timesteps) == 110
+        speed = np.linalg.norm(st.velocities, axis=1)
+        assert speed.max() <= 25.5
+        # speed from positions over 1 s windows
+        disp = np.linalg.norm(st.positions[10:] - st.positions[:-10], axis=1)
+        assert disp.max() <= 25.5
+        # acceleration from the velocity column over 0.5 s windows: bounded
+        acc = np.linalg.norm(st.velocities[5:] - st.velocities[:-5], axis=1) / 0.5
+        assert acc.max() <= 5.5, (sc.scenario_id, acc.max())
+        # second difference of positions over 1 s: smooth (no jumps)
+        p = st.positions
+        acc_pos = np.linalg.norm(p[20:] - 2 * p[10:-10] + p[:-20], axis=1) / 1.0
+        assert acc_pos.max() <= 5.5
+        # heading consistent with the direction of motion while moving
+        moving = speed > 2.0
+        motion = np.arctan2(st.velocities[:, 1], st.velocities[:, 0])
+        err = np.abs((st.headings - motion + np.pi) % (2 * np.pi) - np.pi)
+        assert (err[moving] < 0.12).all(), (sc.scenario_id, err[moving].max())
+
+
+def test_maneuver_mix_and_labels(scenes: list[Any]) -> None:
+    from trajset_ros.synth import MANEUVERS
+
+    mix = Counter(sc.meta["maneuver"] for sc in scenes)
+    assert set(mix) == set(MANEUVERS)
+    assert all(mix[m] >= 6 for m in MANEUVERS), mix
+    placements = Counter(sc.meta["placement"] for sc in scenes)
+    assert set(placements) == {"approach", "inside", "departed", "far", "no_junction"}
+    enters = np.mean([sc.meta["enters_intersection"] for sc in scenes])
+    assert 0.2 <= enters <= 0.6
+    far_with_junction = [
+        sc for sc in scenes if sc.meta["junction_in_map"] and not sc.meta["enters_intersection"]
+    ]
+    assert len(far_with_junction) >= 10  # junction in the map, not reached by the future
+    for sc in scenes:
+        m, st = sc.meta, sc.focal.states
+        turn = np.degrees(np.unwrap(st.headings)[-1] - np.unwrap(st.headings)[0])
+        if m["maneuver"] == "left_turn":
+            assert turn > 30.0, (sc.scenario_id, turn)
+        if m["maneuver"] == "right_turn":
+            assert turn < -30.0, (sc.scenario_id, turn)
+        speed = np.linalg.norm(st.velocities, axis=1)
+        if m["maneuver"] == "stop_and_go":
+            assert m["stopped_steps"] > 0
+            assert speed.min() < 0.5 and speed.max() > 2.0  # standstill and moving
+        if m["maneuver"] == "lane_change":
+            assert m["map_kind"] in ("straight_road", "curved_road") or m["placement"] == "far"
+        if m["placement"] == "inside":
+            assert m["path_distance_to_junction_m"] <= 0.0
+
+
+def test_sidecar_fields_agree_with_the_scene(scenes: list[Any]) -> None:
+    from trajset_ros.synth import future_in_intersection
+
+    for sc in scenes:
+        m = sc.meta
+        inside = future_in_intersection(sc.vector_map, sc.focal.states.positions[50:])
+        assert m["enters_intersection"] == bool(inside.any())
+        if m["enters_intersection"]:
+            assert m["junction_in_map"]
+            assert 50 <= m["first_intersection_step"] <= 109
+            assert inside[m["first_intersection_step"] - 50]
+        else:
+            assert m["first_intersection_step"] is None
+        assert m["speed_at_current_mps"] <= 25.0
+        assert m["num_tracks"] == len(sc.tracks)
+        types = {t.object_type for t in sc.tracks}
+        assert types <= {"vehicle", "bus", "motorcyclist", "pedestrian", "cyclist"}
+        assert sc.tracks[1].track_id == "AV" and len(sc.tracks[1].states.timesteps) == 110
+        assert 2 <= len(sc.tracks) - 2 <= 5
+        for t in sc.tracks[2:]:
+            assert len(t.states.timesteps) >= 10
+            assert t.category in (0, 1, 2)
+            if t.category == 2:
+                assert len(t.states.timesteps) == 110
+
+
+def test_size_per_scenario(dataset: Path) -> None:
+    sizes = []
+    for d in _scenes(dataset):
+        sizes.append(sum(p.stat().st_size for p in d.iterdir() if not p.name.startswith("synth_")))
+    assert np.mean(sizes) <= 60_000, np.mean(sizes)
+    assert np.max(sizes) <= 150_000

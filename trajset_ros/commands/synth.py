@@ -33,6 +33,15 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--start-index", type=int, default=0, help="index of the first scene (extend a dataset)"
     )
+    p.add_argument(
+        "--writer",
+        choices=("av2", "fast"),
+        default="av2",
+        help=(
+            "parquet writer: av2's serialize_argoverse_scenario_parquet (default) or 'fast', "
+            "which builds the same DataFrame column-wise and writes the same bytes"
+        ),
+    )
     p.set_defaults(func=run)
 
 
@@ -54,11 +63,18 @@ def run(args: argparse.Namespace) -> int:
     workers = default_workers() if args.workers == 0 else args.workers
     t0 = time.perf_counter()
     summary = generate_dataset(
-        args.out, args.scenes, args.seed, workers=workers, start_index=args.start_index
+        args.out,
+        args.scenes,
+        args.seed,
+        workers=workers,
+        start_index=args.start_index,
+        writer=args.writer,
     )
     elapsed = time.perf_counter() - t0
     summary["seconds"] = round(elapsed, 3)
     summary["scenes_per_s"] = round(args.scenes / elapsed, 1) if elapsed > 0 else None
     summary["out"] = str(args.out)
+    summary["writer"] = args.writer
+    summary["workers"] = workers
     print(json.dumps(summary))
     return 0

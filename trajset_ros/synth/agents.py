@@ -104,23 +104,11 @@ def _len(c: NDArrayFloat64) -> float:
 def _window(rng: np.random.Generator, category: int) -> tuple[int, int]:
     if category in (CATEGORY_SCORED, CATEGORY_FOCAL):
         return 0, NUM_TOTAL_STEPS - 1
-    if category == CATEGORY_UNSCORED and rng.random() < 0.5:
+    if category == CATEGORY_UNSCORED and rng.random() < 0.25:
         return 0, NUM_TOTAL_STEPS - 1
-    t0 = int(rng.integers(0, 70))
-    t1 = min(NUM_TOTAL_STEPS - 1, t0 + int(rng.integers(10, 90)))
+    t0 = int(rng.integers(0, 90))
+    t1 = min(NUM_TOTAL_STEPS - 1, t0 + int(rng.integers(10, 50)))
     return t0, t1
-
-
-def _lanes_near(
-    net: RoadNetwork, point: NDArrayFloat64, radius: float, lane_type: str
-) -> list[int]:
-    out = []
-    for i, ln in net.lanes.items():
-        if ln.lane_type != lane_type:
-            continue
-        if np.min(((ln.centerline - point) ** 2).sum(axis=1)) <= radius**2:
-            out.append(i)
-    return out
 
 
 def av_track(
@@ -145,7 +133,7 @@ def av_track(
     Returns:
         The AV track.
     """
-    if rng.random() < 0.5:
+    if rng.random() < 0.7:
         headway = float(rng.uniform(1.5, 2.5))
         gap = 7.0 + headway * focal_profile.v
         kern = np.ones(15) / 15.0
@@ -156,7 +144,7 @@ def av_track(
             st = states_from_motion(xy, tan, rng)
             return AgentTrack("AV", "vehicle", CATEGORY_UNSCORED, st)
     center = focal_path.sample(focal_profile.s[49:50])[0][0]
-    near = _lanes_near(net, center, 40.0, "VEHICLE") or [focal_lane_at_current]
+    near = net.lanes_near(center, 40.0, "VEHICLE") or [focal_lane_at_current]
     path = random_walk_path(net, near[int(rng.integers(len(near)))], rng, back_lanes=3)
     v = float(rng.uniform(3.0, 14.0))
     s0 = float(rng.uniform(0.0, max(1.0, path.length - v * 11.0 - 30.0)))
@@ -185,8 +173,8 @@ def other_agents(
         The tracks.
     """
     out: list[AgentTrack] = []
-    vehicle_lanes = _lanes_near(net, center, 60.0, "VEHICLE")
-    bike_lanes = _lanes_near(net, center, 60.0, "BIKE")
+    vehicle_lanes = net.lanes_near(center, 60.0, "VEHICLE")
+    bike_lanes = net.lanes_near(center, 60.0, "BIKE")
     for n in range(count):
         track_id = str(first_id + n * int(rng.integers(1, 40)) + n)
         u = rng.random()
@@ -219,7 +207,7 @@ def _vehicle(
         kind = "bus"
     elif u < 0.08:
         kind = "motorcyclist"
-    category = CATEGORY_UNSCORED if parked else int(rng.choice([0, 1, 2], p=[0.45, 0.3, 0.25]))
+    category = CATEGORY_UNSCORED if parked else int(rng.choice([0, 1, 2], p=[0.5, 0.3, 0.2]))
     t0, t1 = _window(rng, category)
     st = states_from_motion(xy, tan, rng).window(t0, t1)
     return AgentTrack(track_id, kind, category, st)

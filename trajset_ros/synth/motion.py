@@ -89,10 +89,10 @@ def make_path(
         The path (duplicate joint points dropped).
     """
     parts = [centerlines[0]] + [c[1:] for c in centerlines[1:]]
-    pts = np.concatenate(parts)
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    good = np.concatenate([[True], seg > 1e-6])
-    pts = pts[good]
+    raw = np.concatenate(parts)
+    seg = np.linalg.norm(np.diff(raw, axis=0), axis=1)
+    raw = raw[np.concatenate([[True], seg > 0.3])]
+    pts = catmull_rom(raw, PATH_SUBDIVISIONS)
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     d = np.diff(pts, axis=0)
@@ -102,6 +102,9 @@ def make_path(
     ds = 0.5 * (seg[1:] + seg[:-1])
     kappa_mid = dh / np.maximum(ds, 1e-6)
     curvature = np.concatenate([[0.0], kappa_mid, [0.0]])
+    # smooth the curvature estimate over about 3 m so the speed limit sees whole curves
+    kern = np.ones(2 * PATH_SUBDIVISIONS + 1) / (2 * PATH_SUBDIVISIONS + 1)
+    curvature = np.maximum(curvature, np.convolve(curvature, kern, mode="same"))
     lens = [float(np.linalg.norm(np.diff(c, axis=0), axis=1).sum()) for c in centerlines]
     starts = np.concatenate([[0.0], np.cumsum(lens)[:-1]])
     return LanePath(
@@ -113,6 +116,38 @@ def make_path(
         lane_start_s=starts,
         in_intersection=tuple(bool(v) for v in in_intersection),
     )
+
+
+PATH_SUBDIVISIONS: Final[int] = 6
+
+
+def catmull_rom(points: NDArrayFloat64, subdivisions: int) -> NDArrayFloat64:
+    """Uniform Catmull-Rom spline through ``points`` (it passes through every vertex).
+
+    Lane centerlines are polylines with vertices 2-4 m apart; a track moving along the raw
+    polyline would turn abruptly at each vertex. The spline keeps the vertices and rounds the
+    corners between them.
+
+    Args:
+        points: (N, 2) vertices, N >= 2.
+        subdivisions: samples per polyline segment.
+
+    Returns:
+        ((N - 1) * subdivisions + 1, 2) spline samples.
+    """
+    n = len(points)
+    if n < 3:
+        t = np.linspace(0.0, 1.0, subdivisions + 1)[:, None]
+        return points[0] + t * (points[-1] - points[0])
+    pad = np.vstack([2 * points[0] - points[1], points, 2 * points[-1] - points[-2]])
+    p0, p1, p2, p3 = pad[:-3], pad[1:-2], pad[2:-1], pad[3:]
+    t = (np.arange(subdivisions, dtype=np.float64) / subdivisions)[None, :, None]
+    a = 2.0 * p1
+    b = p2 - p0
+    c = 2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3
+    d = -p0 + 3.0 * p1 - 3.0 * p2 + p3
+    out = 0.5 * (a[:, None] + b[:, None] * t + c[:, None] * t**2 + d[:, None] * t**3)
+    return np.vstack([out.reshape(-1, 2), points[-1:]])
 
 
 @dataclass(frozen=True)
@@ -212,17 +247,39 @@ def simulate_longitudinal(
     released = [False] * len(all_stops)
     stopped_at = [-1.0] * len(all_stops)
     s, v, a = float(s0), float(max(v0, 0.0)), 0.0
-    out_s = np.empty(num_steps)
-    out_v = np.empty(num_steps)
-    out_a = np.empty(num_steps)
+    out_s: list[float] = []
+    out_v: list[float] = []
+    out_a: list[float] = []
     n_stopped = 0
     jmax = MAX_JERK_MPS3 * DT
+    grid = path.s.tolist()
+    lim = v_lim.tolist()
+    last = len(grid) - 1
+    idx = 0  # s only grows: walk the grid instead of a search per step
+    lag = 1.0 / gain
+    idx_now = 0
     for k in range(num_steps):
-        out_s[k], out_v[k], out_a[k] = s, v, a
+        out_s.append(s)
+        out_v.append(v)
+        out_a.append(a)
         if v < 0.1:
             n_stopped += 1
         t = k * DT
-        v_des = min(v_cruise, float(np.interp(s, path.s, v_lim)))
+        # the limit is read ahead by the distance the speed loop lags (v / gain)
+        s_look = s + v * lag
+        while idx < last - 1 and grid[idx + 1] <= s_look:
+            idx += 1
+        if s_look <= grid[0]:
+            v_here = lim[0]
+        elif s_look >= grid[last]:
+            v_here = lim[last]
+        else:
+            w = (s_look - grid[idx]) / max(grid[idx + 1] - grid[idx], 1e-9)
+            v_here = lim[idx] + w * (lim[idx + 1] - lim[idx])
+        while idx_now < last - 1 and grid[idx_now + 1] <= s:
+            idx_now += 1
+        v_here = min(v_here, lim[idx_now], lim[min(idx_now + 1, last)])
+        v_des = min(v_cruise, v_here)
         for j, st in enumerate(all_stops):
             if released[j]:
                 continue
@@ -241,14 +298,13 @@ def simulate_longitudinal(
                     continue
             v_des = min(v_des, math.sqrt(2.0 * st.decel * max(gap, 0.0)))
         a_cmd = min(max(gain * (v_des - v), -MAX_BRAKE_MPS2), accel)
-        # brake harder when a stop would otherwise be overrun (still jerk limited)
-        a = a + min(max(a_cmd - a, -jmax), jmax)
+        a = a + min(max(a_cmd - a, -jmax), jmax)  # jerk limit
         v_next = v + a * DT
         if v_next < 0.0:
             v_next, a = 0.0, 0.0
         s += 0.5 * (v + v_next) * DT
         v = v_next
-    return LongitudinalProfile(out_s, out_v, out_a, n_stopped)
+    return LongitudinalProfile(np.array(out_s), np.array(out_v), np.array(out_a), n_stopped)
 
 
 def quintic_blend(t: NDArrayFloat64, t0: float, duration: float) -> NDArrayFloat64:

@@ -31,7 +31,7 @@ from trajset_ros.vector_map import LaneSegment
 
 AXIS_STEP_M: Final[float] = 4.0
 """Spacing of road axis samples; road-lane centerlines keep every sample."""
-MIN_SEGMENT_M: Final[float] = 16.0
+MIN_SEGMENT_M: Final[float] = 20.0
 MAX_SEGMENT_M: Final[float] = 60.0
 CONNECTOR_STEP_M: Final[float] = 3.0
 COORD_DECIMALS: Final[int] = 2  # AV2 map files carry centimetres
@@ -161,6 +161,28 @@ class RoadNetwork:
     junction_polygon: NDArrayFloat64 | None
     crossings: list[tuple[NDArrayFloat64, NDArrayFloat64, int]]
     city_name: str = "austin"
+    _points: tuple[NDArrayFloat64, NDArrayInt, NDArrayInt] | None = field(default=None, repr=False)
+
+    def centerline_points(self) -> tuple[NDArrayFloat64, NDArrayInt, NDArrayInt]:
+        """All centerline points of the network, computed once.
+
+        Returns:
+            (P, 2) points, (P,) id of the lane of each point, (L,) index of each lane's first
+            point (lanes in ``self.lanes`` order).
+        """
+        if self._points is None:
+            cls = [ln.centerline for ln in self.lanes.values()]
+            counts = np.array([len(c) for c in cls], dtype=np.int64)
+            owner = np.repeat(np.fromiter(self.lanes, dtype=np.int64, count=len(cls)), counts)
+            starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+            self._points = (np.concatenate(cls), owner, starts)
+        return self._points
+
+    def lanes_near(self, point: NDArrayFloat64, radius: float, lane_type: str) -> list[int]:
+        """Ids (ascending) of ``lane_type`` lanes with a centerline point within ``radius``."""
+        pts, owner, _ = self.centerline_points()
+        near = ((pts - point) ** 2).sum(axis=1) <= radius**2
+        return [int(i) for i in np.unique(owner[near]) if self.lanes[int(i)].lane_type == lane_type]
 
     @property
     def has_junction(self) -> bool:
@@ -229,8 +251,8 @@ def _cuts(n_samples: int, rng: np.random.Generator, first_max: float | None = No
             top = max(lo + 1, int(first_max / AXIS_STEP_M))
         cuts.append(cuts[-1] + int(rng.integers(lo, top + 1)))
     cuts[-1] = n_samples - 1
-    if len(cuts) > 2 and cuts[-1] - cuts[-2] < lo // 2:
-        del cuts[-2]
+    if len(cuts) > 2 and cuts[-1] - cuts[-2] < lo:  # split the last two pieces evenly
+        cuts[-2] = (cuts[-3] + cuts[-1]) // 2
     return np.asarray(cuts, dtype=np.int64)
 
 
@@ -245,7 +267,7 @@ def _thin_boundary(curvature: NDArrayFloat64) -> NDArrayBool:
     keep = np.zeros(n, dtype=bool)
     keep[0] = keep[-1] = True
     curved = curvature != 0.0
-    sharp = np.abs(curvature) > 1.0 / 100.0
+    sharp = np.abs(curvature) > 1.0 / 50.0
     keep |= sharp | (curved & (idx % 2 == 0))
     change = np.flatnonzero(np.diff(curved.astype(np.int8)) != 0)
     keep[change] = True
@@ -427,14 +449,18 @@ def _connector(
     h1 = math.atan2(*(b.centerline[1] - b.centerline[0])[::-1])
     pts, tan = _bezier(p0, h0, p1, h1)
     right_n = np.stack([tan[:, 1], -tan[:, 0]], axis=1)
+    keep = np.ones(len(pts), dtype=bool)
+    if turn == TURN_STRAIGHT:  # straight connectors: sparse boundaries, as on straight roads
+        keep[1:-1] = False
+        keep[len(pts) // 2] = True
     cid = ids.take()
     lanes[cid] = LaneDraft(
         id=cid,
         lane_type=lane_type,
         is_intersection=True,
         centerline=pts,
-        left=pts - 0.5 * width * right_n,
-        right=pts + 0.5 * width * right_n,
+        left=(pts - 0.5 * width * right_n)[keep],
+        right=(pts + 0.5 * width * right_n)[keep],
         turn=turn,
         successors=[dst],
         predecessors=[src],
@@ -478,13 +504,13 @@ def build_network(kind: str, rng: np.random.Generator, arm_length_m: float = 320
         raise ValueError(f"unknown map kind {kind!r}; expected one of {MAP_KINDS}")
     lanes: dict[int, LaneDraft] = {}
     ids = _Ids(rng)
-    origin = rng.uniform(-4000.0, 4000.0, size=2).round(1)
+    origin = rng.uniform(-2500.0, 2500.0, size=2).round(1)
     phi = float(rng.uniform(-math.pi, math.pi))
     city = CITY_NAMES[int(rng.integers(len(CITY_NAMES)))]
     lane_width = float(rng.uniform(3.2, 3.8))
     roads: list[Road] = []
     if kind in ("straight_road", "curved_road"):
-        n = int(rng.choice([1, 2, 2, 3], p=[0.3, 0.3, 0.2, 0.2]))
+        n = int(rng.choice([1, 2, 3], p=[0.35, 0.45, 0.2]))
         n_bwd = n if rng.random() < 0.85 else max(1, n - 1)
         bike = float(rng.uniform(1.5, 2.0)) if rng.random() < 0.5 else 0.0
         median = float(rng.choice([0.0, 0.0, 2.0]))
@@ -522,7 +548,7 @@ def build_network(kind: str, rng: np.random.Generator, arm_length_m: float = 320
         specs.append((n_out, n_in, bike, median))
     half = max(0.5 * m + max(a, b) * lane_width + bk for a, b, bk, m in specs)
     min_sep = float(np.min(np.diff(np.concatenate([angles, [angles[0] + 2 * math.pi]]))))
-    r_j = half / math.tan(0.5 * min(min_sep, 0.5 * math.pi + 0.2)) + float(rng.uniform(1.5, 4.0))
+    r_j = half / math.tan(0.5 * min(min_sep, 0.5 * math.pi + 0.2)) + float(rng.uniform(3.0, 6.5))
     for k, (n_out, n_in, bike, median) in enumerate(specs):
         start = origin + r_j * np.array([math.cos(angles[k]), math.sin(angles[k])])
         sections = []
@@ -667,11 +693,14 @@ def crop_network(net: RoadNetwork, keep_points: NDArrayFloat64, radius_m: float)
         The cropped map.
     """
     ids = list(net.lanes)
-    cls = [net.lanes[i].centerline for i in ids]
-    counts = np.array([len(c) for c in cls])
-    allpts = np.concatenate(cls)
-    d2 = ((allpts[:, None, :] - keep_points[None, :, :]) ** 2).sum(axis=2).min(axis=1)
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    allpts, _, starts = net.centerline_points()
+    lo = keep_points.min(axis=0) - radius_m
+    hi = keep_points.max(axis=0) + radius_m
+    d2 = np.full(len(allpts), np.inf)
+    box = np.flatnonzero(((allpts >= lo) & (allpts <= hi)).all(axis=1))
+    if len(box):
+        diff = allpts[box, None, :] - keep_points[None, :, :]
+        d2[box] = (diff**2).sum(axis=2).min(axis=1)
     lane_min = np.minimum.reduceat(d2, starts)
     kept_ids = [i for i, m in zip(ids, lane_min, strict=True) if m <= radius_m**2]
     kept = set(kept_ids)

@@ -42,6 +42,7 @@ from trajset_ros.synth.motion import (
     LanePath,
     LongitudinalProfile,
     StopPoint,
+    curve_speed_limit,
     lane_change_motion,
     make_path,
     simulate_longitudinal,
@@ -227,10 +228,10 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
             maneuver = _choice(
                 rng,
                 {
-                    "straight": 0.3,
-                    "left_turn": 0.25,
-                    "right_turn": 0.2,
-                    "slow_for_intersection": 0.25,
+                    "straight": 0.24,
+                    "left_turn": 0.3,
+                    "right_turn": 0.26,
+                    "slow_for_intersection": 0.2,
                 },
             )
         elif placement == "departed":
@@ -257,12 +258,14 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
             s49 = float(rng.uniform(v_cruise * 4.9 + 5.0, v_cruise * 4.9 + 80.0))
         else:
             s_j = span[0]
+            turning = maneuver in ("left_turn", "right_turn")
             if placement == "approach":
-                s49 = s_j - v_cruise * float(rng.uniform(0.3, 5.5)) - float(rng.uniform(0, 4))
+                t_arr = float(rng.uniform(0.3, 3.0 if turning else 5.5))
+                s49 = s_j - v_cruise * t_arr - float(rng.uniform(0, 4))
             elif placement == "inside":
                 s49 = s_j + float(rng.uniform(0.2, 0.9)) * (span[1] - span[0])
             elif placement == "departed":
-                s49 = span[1] + v_cruise * float(rng.uniform(0.3, 4.0)) + 2.0
+                s49 = span[1] + v_cruise * float(rng.uniform(0.3, 2.0 if turning else 4.0)) + 2.0
             else:
                 s49 = s_j - v_cruise * 6.0 - float(rng.uniform(10.0, 110.0))
             if maneuver == "slow_for_intersection":
@@ -314,7 +317,7 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
         path_b = None
     final_path = path_b if path_b is not None else path
     s0 = max(1.0, s49 - v_cruise * CURRENT_STEP * DT)
-    v0 = v_cruise
+    v0 = min(v_cruise, float(np.interp(s0, final_path.s, curve_speed_limit(final_path, 2.5, 1.5))))
     if maneuver == "stop_and_go" and rng.random() < 0.3:
         v0 = 0.0  # starts from standstill (queue released)
     profile = simulate_longitudinal(
@@ -339,12 +342,33 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
         xy, tangent = lane_change_motion(path, path_b, profile, lc_start, lc_duration)
     else:
         xy, tangent = final_path.sample(profile.s)
+    placement = _realized_placement(final_path, profile, placement)
     turn = _covered_turn(net, final_path, profile)
     if maneuver in ("left_turn", "right_turn") and turn != maneuver.split("_")[0]:
         maneuver = "straight"
-    if maneuver == "stop_and_go" and profile.stopped_steps == 0:
-        maneuver = "straight"
+    if maneuver == "stop_and_go" and (profile.stopped_steps == 0 or profile.v.max() < 2.5):
+        maneuver = "straight"  # stop and go: at standstill at some step, moving at another
     return FocalPlan(final_path, profile, xy, tangent, maneuver, placement, turn)
+
+
+def _realized_placement(path: LanePath, profile: LongitudinalProfile, planned: str) -> str:
+    """Where the focal vehicle is relative to the junction on its path, from its motion.
+
+    ``inside``: in a connector at t=49; ``approach``: before it at t=49 and reaching it by
+    t=109; ``departed``: through it during the observed steps; ``far``: a junction map whose
+    junction the path does not meet within the 110 steps; ``no_junction``: a plain road.
+    """
+    if planned == "no_junction":
+        return planned
+    span = path.junction_span()
+    if span is None:
+        return "far"
+    s0, s49, s109 = (float(profile.s[k]) for k in (0, CURRENT_STEP, NUM_TOTAL_STEPS - 1))
+    if span[0] <= s49 <= span[1]:
+        return "inside"
+    if s49 < span[0]:
+        return "approach" if s109 >= span[0] else "far"
+    return "departed" if s0 <= span[1] else "far"
 
 
 def _covered_turn(net: RoadNetwork, path: LanePath, profile: LongitudinalProfile) -> str | None:
@@ -409,7 +433,7 @@ def generate_scene(seed: int, index: int) -> SyntheticScene:
     focal = AgentTrack(str(focal_id), "vehicle", CATEGORY_FOCAL, focal_states)
     # crop the map around the focal and AV paths
     keep_pts = np.vstack([focal_states.positions[::5], av.states.positions[::10]])
-    radius = float(rng.uniform(15.0, 28.0))
+    radius = float(rng.uniform(10.0, 18.0))
     cropped = crop_network(net, keep_pts, radius)
     vmap = VectorMap(
         map_id=scenario_id,
@@ -512,6 +536,50 @@ def to_av2_scenario(scene: SyntheticScene) -> Any:
     )
 
 
+WRITERS: Final[tuple[str, ...]] = ("av2", "fast")
+
+
+def scenario_frame(scene: SyntheticScene) -> Any:
+    """The scene as the ``pandas.DataFrame`` that av2's serializer builds, built column-wise.
+
+    Same columns, order, dtypes and index as ``serialize_argoverse_scenario_parquet`` (its
+    ``_convert_tracks_to_tabular_format`` plus the scenario columns), so ``to_parquet`` writes
+    the same bytes (tested), without av2's per-track ``DataFrame`` assembly.
+    """
+    import pandas as pd
+
+    tracks = scene.tracks
+    n = [len(t.states.timesteps) for t in tracks]
+    steps = np.concatenate([t.states.timesteps for t in tracks]).astype(np.int64)
+    pos = np.concatenate([t.states.positions for t in tracks])
+    vel = np.concatenate([t.states.velocities for t in tracks])
+    total = int(sum(n))
+    ts = scene.start_timestamp_ns + STEP_NS * np.arange(NUM_TOTAL_STEPS, dtype=np.int64)
+    cols: dict[str, Any] = {
+        "observed": steps < NUM_OBSERVED_STEPS,
+        "track_id": np.repeat(np.array([t.track_id for t in tracks], dtype=object), n),
+        "object_type": np.repeat(np.array([t.object_type for t in tracks], dtype=object), n),
+        "object_category": np.repeat(np.array([t.category for t in tracks], dtype=np.int64), n),
+        "timestep": steps,
+        "position_x": pos[:, 0],
+        "position_y": pos[:, 1],
+        "heading": np.concatenate([t.states.headings for t in tracks]),
+        "velocity_x": vel[:, 0],
+        "velocity_y": vel[:, 1],
+    }
+    df = pd.DataFrame(cols)
+    for key in ("track_id", "object_type"):
+        df[key] = df[key].astype("str")
+    df["scenario_id"] = scene.scenario_id
+    df["start_timestamp"] = ts[0]
+    df["end_timestamp"] = ts[-1]
+    df["num_timestamps"] = len(ts)
+    df["focal_track_id"] = scene.focal.track_id
+    df["city"] = scene.city_name
+    assert len(df) == total
+    return df
+
+
 @dataclass(frozen=True)
 class WrittenScene:
     """Paths of one written scenario and its sidecar facts."""
@@ -523,38 +591,49 @@ class WrittenScene:
     meta: dict[str, Any]
 
 
-def write_scene(scene: SyntheticScene, out_root: Path) -> WrittenScene:
+def write_scene(scene: SyntheticScene, out_root: Path, writer: str = "av2") -> WrittenScene:
     """Write a scene in the AV2 dataset layout (``OUT/<id>/...``).
 
-    The parquet file is written by av2's ``serialize_argoverse_scenario_parquet``; the map by
-    ``VectorMap.to_json_dict()`` (orjson, compact); the sidecar ``synth_meta_<id>.json``.
+    The parquet file is written by av2's ``serialize_argoverse_scenario_parquet`` (``writer=
+    "av2"``) or by :func:`scenario_frame` + ``to_parquet`` (``writer="fast"``: the same bytes,
+    several times faster); the map by ``VectorMap.to_json_dict()`` (orjson, compact); the
+    sidecar ``synth_meta_<id>.json``.
 
     Args:
         scene: the scene.
         out_root: dataset root.
+        writer: ``av2`` or ``fast``.
 
     Returns:
         The written paths.
-    """
-    from av2.datasets.motion_forecasting.scenario_serialization import (
-        serialize_argoverse_scenario_parquet,
-    )
 
+    Raises:
+        ValueError: unknown writer.
+    """
+    if writer not in WRITERS:
+        raise ValueError(f"unknown writer {writer!r}; expected one of {WRITERS}")
     sid = scene.scenario_id
     d = out_root / sid
     d.mkdir(parents=True, exist_ok=True)
     pq = d / f"scenario_{sid}.parquet"
     mp = d / f"log_map_archive_{sid}.json"
     meta_p = d / f"synth_meta_{sid}.json"
-    serialize_argoverse_scenario_parquet(pq, to_av2_scenario(scene))
+    if writer == "av2":
+        from av2.datasets.motion_forecasting.scenario_serialization import (
+            serialize_argoverse_scenario_parquet,
+        )
+
+        serialize_argoverse_scenario_parquet(pq, to_av2_scenario(scene))
+    else:
+        scenario_frame(scene).to_parquet(pq)
     mp.write_bytes(orjson.dumps(scene.vector_map.to_json_dict()))
     meta_p.write_bytes(orjson.dumps(scene.meta, option=orjson.OPT_INDENT_2 | orjson.OPT_SORT_KEYS))
     return WrittenScene(d, pq, mp, meta_p, scene.meta)
 
 
-def _work(args: tuple[int, int, str]) -> dict[str, Any]:
-    seed, index, out = args
-    return write_scene(generate_scene(seed, index), Path(out)).meta
+def _work(args: tuple[int, int, str, str]) -> dict[str, Any]:
+    seed, index, out, writer = args
+    return write_scene(generate_scene(seed, index), Path(out), writer).meta
 
 
 def _indices(n: int, chunk: int) -> Iterator[range]:
@@ -568,6 +647,7 @@ def generate_dataset(
     seed: int,
     workers: int = 1,
     start_index: int = 0,
+    writer: str = "av2",
 ) -> dict[str, Any]:
     """Write ``num_scenes`` synthetic scenarios under ``out_root``.
 
@@ -577,6 +657,7 @@ def generate_dataset(
         seed: dataset seed.
         workers: processes (1: in this process).
         start_index: index of the first scene (to extend a dataset).
+        writer: parquet writer, ``av2`` (av2's serializer) or ``fast`` (same bytes).
 
     Returns:
         Summary: counts per maneuver, map kind, placement and ground truth.
@@ -585,9 +666,11 @@ def generate_dataset(
         raise ValueError(f"--scenes must be >= 0, got {num_scenes}")
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
+    if writer not in WRITERS:
+        raise ValueError(f"unknown writer {writer!r}; expected one of {WRITERS}")
     out = Path(out_root)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [(seed, start_index + i, str(out)) for i in range(num_scenes)]
+    jobs = [(seed, start_index + i, str(out), writer) for i in range(num_scenes)]
     metas: list[dict[str, Any]]
     if workers == 1 or num_scenes < 8:
         metas = [_work(j) for j in jobs]
