@@ -138,7 +138,8 @@ def catmull_rom(points: NDArrayFloat64, subdivisions: int) -> NDArrayFloat64:
     n = len(points)
     if n < 3:
         t = np.linspace(0.0, 1.0, subdivisions + 1)[:, None]
-        return points[0] + t * (points[-1] - points[0])
+        line: NDArrayFloat64 = points[0] + t * (points[-1] - points[0])
+        return line
     pad = np.vstack([2 * points[0] - points[1], points, 2 * points[-1] - points[-2]])
     p0, p1, p2, p3 = pad[:-3], pad[1:-2], pad[2:-1], pad[3:]
     t = (np.arange(subdivisions, dtype=np.float64) / subdivisions)[None, :, None]
