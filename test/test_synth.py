@@ -250,8 +250,8 @@ def test_maneuver_mix_and_labels(scenes: list[Any]) -> None:
         if m["maneuver"] == "stop_and_go":
             assert m["stopped_steps"] > 0
             assert speed.min() < 0.5 and speed.max() > 2.0  # standstill and moving
-        if m["maneuver"] == "lane_change":
-            assert m["map_kind"] in ("straight_road", "curved_road") or m["placement"] == "far"
+        if m["maneuver"] == "lane_change":  # never through a junction while changing
+            assert m["placement"] != "inside" and speed.max() >= 6.0
         if m["placement"] == "inside":
             assert m["path_distance_to_junction_m"] <= 0.0
 
@@ -288,3 +288,22 @@ def test_size_per_scenario(dataset: Path) -> None:
         sizes.append(sum(p.stat().st_size for p in d.iterdir() if not p.name.startswith("synth_")))
     assert np.mean(sizes) <= 60_000, np.mean(sizes)
     assert np.max(sizes) <= 150_000
+
+
+def test_focal_starts_on_an_aligned_vehicle_lane(scenes: list[Any]) -> None:
+    """SPEC 3 candidates exist for most scenes: a VEHICLE centerline within 5 m, within 10 deg."""
+    found = []
+    for sc in scenes:
+        st = sc.focal.states
+        p, h = st.positions[49], st.headings[49]
+        ok = False
+        for ln in sc.vector_map.vehicle_lanes().values():
+            c = ln.centerline
+            seg = np.diff(c, axis=0)
+            mids = 0.5 * (c[1:] + c[:-1])
+            near = np.linalg.norm(mids - p, axis=1) <= 5.0 + 0.5 * np.linalg.norm(seg, axis=1)
+            dirs = seg / np.linalg.norm(seg, axis=1, keepdims=True)
+            aligned = dirs @ np.array([np.cos(h), np.sin(h)]) >= np.cos(np.radians(10.0))
+            ok = ok or bool((near & aligned).any())
+        found.append(ok)
+    assert np.mean(found) >= 0.95

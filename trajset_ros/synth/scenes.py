@@ -239,7 +239,7 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
                 rng, {"straight": 0.4, "left_turn": 0.22, "right_turn": 0.2, "stop_and_go": 0.18}
             )
         else:
-            maneuver = _choice(rng, {"straight": 0.45, "lane_change": 0.3, "stop_and_go": 0.25})
+            maneuver = _choice(rng, {"straight": 0.4, "lane_change": 0.35, "stop_and_go": 0.25})
         want = {"left_turn": TURN_LEFT, "right_turn": TURN_RIGHT}.get(maneuver)
         if want is None and rng.random() < 0.6:
             want = TURN_STRAIGHT
@@ -280,18 +280,27 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
                     )
                 )
                 s49 = min(s49, s_stop - float(rng.uniform(0.0, 40.0)))
-            if maneuver == "lane_change" and placement == "far" and span is not None:
+            if maneuver == "lane_change" and placement == "far":
                 alt = _swap_incoming_lane(net, arm, lane_i, rng)
                 if alt is not None:
                     path_b = _path_of(net, alt)
+        if maneuver == "lane_change" and span is None:  # downstream: on the outgoing arm
+            first = net.lanes[seq[0]]
+            out_road = net.roads[first.road]
+            nbrs = [
+                k for k in (first.lane_index - 1, first.lane_index + 1) if 0 <= k < out_road.n_fwd
+            ]
+            if nbrs:
+                path_b = _path_of(net, list(out_road.fwd[nbrs[int(rng.integers(len(nbrs)))]]))
     else:
         placement = "no_junction"
-        maneuver = _choice(rng, {"straight": 0.45, "lane_change": 0.3, "stop_and_go": 0.25})
+        maneuver = _choice(rng, {"straight": 0.4, "lane_change": 0.35, "stop_and_go": 0.25})
         road = net.roads[0]
         forward = bool(rng.random() < 0.5)
         tables = road.fwd if forward else road.bwd
-        if not tables:
-            forward, tables = not forward, (road.bwd if forward else road.fwd)
+        other = road.bwd if forward else road.fwd
+        if not tables or (maneuver == "lane_change" and len(tables) < 2 <= len(other)):
+            forward, tables = not forward, other
         lane_i = int(rng.integers(len(tables)))
         path = _path_of(net, _lane_seq(tables[lane_i], forward))
         v_cruise = (
@@ -312,9 +321,19 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
                 decel=float(rng.uniform(1.5, 3.0)),
             )
         )
-    if maneuver == "lane_change" and (path_b is None or v_cruise < 6.0):
-        maneuver = "straight"
-        path_b = None
+    if maneuver == "lane_change" and path_b is None:  # no neighbour lane: drive on
+        maneuver = "straight" if rng.random() < 0.6 else "stop_and_go"
+    if maneuver == "lane_change":
+        v_cruise = max(v_cruise, float(rng.uniform(7.0, 16.0)))
+    if maneuver == "stop_and_go" and not stops:
+        t_stop = float(rng.uniform(1.5, 8.0))
+        stops.append(
+            StopPoint(
+                s=s49 + v_cruise * (t_stop - 4.9) * 0.8,
+                wait_s=float(rng.uniform(0.5, 4.0)),
+                decel=float(rng.uniform(1.5, 3.0)),
+            )
+        )
     final_path = path_b if path_b is not None else path
     s0 = max(1.0, s49 - v_cruise * CURRENT_STEP * DT)
     v0 = min(v_cruise, float(np.interp(s0, final_path.s, curve_speed_limit(final_path, 2.5, 1.5))))
@@ -346,6 +365,8 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
     turn = _covered_turn(net, final_path, profile)
     if maneuver in ("left_turn", "right_turn") and turn != maneuver.split("_")[0]:
         maneuver = "straight"
+    if maneuver == "slow_for_intersection" and profile.v.min() > 0.7 * profile.v.max():
+        maneuver = "straight"  # the slow-down is not within the 110 steps
     if maneuver == "stop_and_go" and (profile.stopped_steps == 0 or profile.v.max() < 2.5):
         maneuver = "straight"  # stop and go: at standstill at some step, moving at another
     return FocalPlan(final_path, profile, xy, tangent, maneuver, placement, turn)
