@@ -94,12 +94,13 @@ def test_enters_intersection_matches_independent_shapely(dataset: Path) -> None:
         focal = next(t for t in scenario.tracks if t.track_id == scenario.focal_track_id)
         future = [s.position for s in focal.object_states if s.timestep >= 50]
         static_map = ArgoverseStaticMap.from_json(d / f"log_map_archive_{sid}.json")
-        polys = [
-            shapely.Polygon(ls.polygon_boundary[:, :2])
+        polys = [  # the vehicle's lane types (SPEC 3: nodes usable by the actor)
+            shapely.Polygon(ls.polygon_boundary[:, :2]).buffer(0)
             for ls in static_map.vector_lane_segments.values()
-            if ls.is_intersection
+            if ls.is_intersection and ls.lane_type.value in ("VEHICLE", "BUS")
         ]
-        expected = any(p.intersects(shapely.Point(xy)) for xy in future for p in polys)
+        path = shapely.LineString(future)
+        expected = any(p.intersects(path) for p in polys)
         meta = _meta(d)
         assert meta["enters_intersection"] is expected, sid
         truth[expected] += 1

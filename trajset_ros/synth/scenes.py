@@ -29,7 +29,7 @@ import numpy as np
 import orjson
 import shapely
 
-from trajset_ros.array_types import NDArrayFloat64
+from trajset_ros.array_types import NDArrayBool, NDArrayFloat64
 from trajset_ros.constants import CURRENT_STEP, NUM_OBSERVED_STEPS, NUM_TOTAL_STEPS
 from trajset_ros.synth.agents import (
     CATEGORY_FOCAL,
@@ -56,7 +56,7 @@ from trajset_ros.synth.road_network import (
     build_network,
     crop_network,
 )
-from trajset_ros.vector_map import VectorMap
+from trajset_ros.vector_map import VEHICLE_LANE_TYPES, VectorMap
 
 GENERATOR_VERSION: Final[int] = 1
 META_FORMAT: Final[str] = "trajset-synth-meta"
@@ -406,20 +406,54 @@ def _covered_turn(net: RoadNetwork, path: LanePath, profile: LongitudinalProfile
     return None
 
 
-def intersection_polygons(vector_map: VectorMap) -> Any:
-    """Union (shapely geometry) of the polygons of every ``is_intersection`` lane, or None."""
-    polys = [shapely.Polygon(ln.polygon) for ln in vector_map.lanes.values() if ln.is_intersection]
+def intersection_polygons(
+    vector_map: VectorMap, lane_types: frozenset[str] = VEHICLE_LANE_TYPES
+) -> Any:
+    """Union (shapely geometry) of the ``is_intersection`` lane polygons of ``lane_types``.
+
+    Returns:
+        The union, or None when the map has no such lane.
+    """
+    polys = [
+        shapely.Polygon(ln.polygon)
+        for ln in vector_map.lanes.values()
+        if ln.is_intersection and ln.lane_type in lane_types
+    ]
     if not polys:
         return None
-    return shapely.union_all(polys)
+    return shapely.union_all(shapely.make_valid(polys))
 
 
-def future_in_intersection(vector_map: VectorMap, future_xy: NDArrayFloat64) -> NDArrayFloat64:
-    """(T,) bool: which future points lie in (or on) an intersection lane polygon (SPEC 3)."""
-    geom = intersection_polygons(vector_map)
-    if geom is None:
-        return np.zeros(len(future_xy), dtype=bool)
-    return np.asarray(shapely.intersects_xy(geom, future_xy[:, 0], future_xy[:, 1]), dtype=bool)
+def future_in_intersection(
+    vector_map: VectorMap,
+    future_xy: NDArrayFloat64,
+    lane_types: frozenset[str] = VEHICLE_LANE_TYPES,
+) -> NDArrayBool:
+    """Per step: has the track reached an intersection lane polygon (SPEC section 3).
+
+    The future is a polyline: step t counts when its position lies in (or on) the union of
+    the intersection lane polygons of the actor's lane types (VEHICLE and BUS for a vehicle),
+    or when the segment from step t-1 to t crosses it (a fast track jumping over a narrow
+    polygon). ``any()`` of the result is the ground truth "the true future enters an
+    intersection lane polygon", the same as the project's ``future_enters_intersection``.
+
+    Args:
+        vector_map: the map.
+        future_xy: (T, 2) positions (t = 50..109 for the ground truth).
+        lane_types: lane types whose intersection polygons count.
+
+    Returns:
+        (T,) bool.
+    """
+    xy = np.asarray(future_xy, dtype=np.float64)
+    geom = intersection_polygons(vector_map, lane_types)
+    if geom is None or len(xy) == 0:
+        return np.zeros(len(xy), dtype=bool)
+    hit = np.asarray(shapely.intersects_xy(geom, xy[:, 0], xy[:, 1]), dtype=bool)
+    if len(xy) > 1:
+        segments = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
+        hit[1:] |= np.asarray(shapely.intersects(geom, segments), dtype=bool)
+    return hit
 
 
 def generate_scene(seed: int, index: int) -> SyntheticScene:
