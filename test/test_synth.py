@@ -11,8 +11,11 @@ from typing import Any
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from trajset_ros.cli import main as cli_main
+from trajset_ros.synth import MANEUVERS as MANEUVERS_ALL
 from trajset_ros.synth import generate_dataset
 from trajset_ros.vector_map import VectorMap
 
@@ -308,3 +311,28 @@ def test_focal_starts_on_an_aligned_vehicle_lane(scenes: list[Any]) -> None:
             ok = ok or bool((near & aligned).any())
         found.append(ok)
     assert np.mean(found) >= 0.95
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**40), index=st.integers(0, 10**6))
+def test_any_seed_and_index_give_a_valid_deterministic_scene(seed: int, index: int) -> None:
+    import uuid
+
+    import orjson
+
+    from trajset_ros.synth import generate_scene, scenario_uuid
+
+    a, b = generate_scene(seed, index), generate_scene(seed, index)
+    assert a.meta == b.meta
+    assert a.scenario_id == scenario_uuid(seed, index)
+    assert uuid.UUID(a.scenario_id).version == 4
+    for ta, tb in zip(a.tracks, b.tracks, strict=True):
+        np.testing.assert_array_equal(ta.states.positions, tb.states.positions)
+        assert np.isfinite(ta.states.positions).all() and np.isfinite(ta.states.headings).all()
+    doc = orjson.loads(orjson.dumps(a.vector_map.to_json_dict()))
+    parsed = VectorMap.from_dict(doc, source="hypothesis")
+    assert set(parsed.lanes) == set(a.vector_map.lanes) and parsed.vehicle_lanes()
+    focal = a.focal.states
+    assert len(focal.timesteps) == 110
+    assert np.linalg.norm(focal.velocities, axis=1).max() <= 25.5
+    assert a.meta["maneuver"] in MANEUVERS_ALL
