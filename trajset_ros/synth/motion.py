@@ -253,12 +253,13 @@ def simulate_longitudinal(
     out_a: list[float] = []
     n_stopped = 0
     jmax = MAX_JERK_MPS3 * DT
-    grid = path.s.tolist()
-    lim = v_lim.tolist()
-    last = len(grid) - 1
-    idx = 0  # s only grows: walk the grid instead of a search per step
+    # the limit on a uniform 1 m grid (min over each cell), read in O(1) per step
+    n_cells = int(path.length) + 2
+    grid_s = np.arange(n_cells + 1, dtype=np.float64)
+    at = np.interp(grid_s, path.s, v_lim)
+    lim = np.minimum(at[:-1], at[1:]).tolist()
+    last = len(lim) - 1
     lag = 1.0 / gain
-    idx_now = 0
     for k in range(num_steps):
         out_s.append(s)
         out_v.append(v)
@@ -266,20 +267,10 @@ def simulate_longitudinal(
         if v < 0.1:
             n_stopped += 1
         t = k * DT
-        # the limit is read ahead by the distance the speed loop lags (v / gain)
-        s_look = s + v * lag
-        while idx < last - 1 and grid[idx + 1] <= s_look:
-            idx += 1
-        if s_look <= grid[0]:
-            v_here = lim[0]
-        elif s_look >= grid[last]:
-            v_here = lim[last]
-        else:
-            w = (s_look - grid[idx]) / max(grid[idx + 1] - grid[idx], 1e-9)
-            v_here = lim[idx] + w * (lim[idx + 1] - lim[idx])
-        while idx_now < last - 1 and grid[idx_now + 1] <= s:
-            idx_now += 1
-        v_here = min(v_here, lim[idx_now], lim[min(idx_now + 1, last)])
+        # the limit here and ahead by the distance the speed loop lags (v / gain)
+        i_now = min(max(int(s), 0), last)
+        i_look = min(max(int(s + v * lag), 0), last)
+        v_here = min(lim[i_now], lim[min(i_now + 1, last)], lim[i_look])
         v_des = min(v_cruise, v_here)
         for j, st in enumerate(all_stops):
             if released[j]:
