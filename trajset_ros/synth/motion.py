@@ -247,6 +247,7 @@ def simulate_longitudinal(
     all_stops = [*stops, end_stop]
     released = [False] * len(all_stops)
     stopped_at = [-1.0] * len(all_stops)
+    braking = [False] * len(all_stops)
     s, v, a = float(s0), float(max(v0, 0.0)), 0.0
     out_s: list[float] = []
     out_v: list[float] = []
@@ -272,6 +273,7 @@ def simulate_longitudinal(
         i_look = min(max(int(s + v * lag), 0), last)
         v_here = min(lim[i_now], lim[min(i_now + 1, last)], lim[i_look])
         v_des = min(v_cruise, v_here)
+        a_ff = math.inf  # feed-forward braking that reaches a stop line's speed at the line
         for j, st in enumerate(all_stops):
             if released[j]:
                 continue
@@ -281,15 +283,23 @@ def simulate_longitudinal(
                     released[j] = True
                     continue
                 v_des = min(v_des, math.sqrt(st.pass_speed**2 + 2.0 * st.decel * gap))
-                continue
-            if gap < 8.0 and v < 0.15:
-                if stopped_at[j] < 0.0:
-                    stopped_at[j] = t
-                if t - stopped_at[j] >= st.wait_s:
-                    released[j] = True
-                    continue
-            v_des = min(v_des, math.sqrt(2.0 * st.decel * max(gap, 0.0)))
-        a_cmd = min(max(gain * (v_des - v), -MAX_BRAKE_MPS2), accel)
+            else:
+                if gap < 8.0 and v < 0.15:
+                    if stopped_at[j] < 0.0:
+                        stopped_at[j] = t
+                    if t - stopped_at[j] >= st.wait_s:
+                        released[j] = True
+                        continue
+                v_des = min(v_des, math.sqrt(2.0 * st.decel * max(gap, 0.0)))
+            if v > st.pass_speed:
+                margin = 1.0 if st.pass_speed == 0.0 else 0.0  # aim 1 m before a stop line
+                a_req = -(v * v - st.pass_speed**2) / (2.0 * max(gap - margin, 0.3))
+                if braking[j] or a_req < -0.8 * st.decel:
+                    braking[j] = True
+                    if st.pass_speed == 0.0 and gap - margin < 0.5:
+                        a_req = -MAX_BRAKE_MPS2  # at the line: come to a halt, no creeping
+                    a_ff = min(a_ff, a_req)
+        a_cmd = min(max(min(gain * (v_des - v), a_ff), -MAX_BRAKE_MPS2), accel)
         a = a + min(max(a_cmd - a, -jmax), jmax)  # jerk limit
         v_next = v + a * DT
         if v_next < 0.0:

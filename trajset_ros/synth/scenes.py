@@ -58,7 +58,7 @@ from trajset_ros.synth.road_network import (
 )
 from trajset_ros.vector_map import VEHICLE_LANE_TYPES, VectorMap
 
-GENERATOR_VERSION: Final[int] = 1
+GENERATOR_VERSION: Final[int] = 2
 META_FORMAT: Final[str] = "trajset-synth-meta"
 MANEUVERS: Final[tuple[str, ...]] = (
     "straight",
