@@ -228,10 +228,10 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
             maneuver = _choice(
                 rng,
                 {
-                    "straight": 0.24,
-                    "left_turn": 0.3,
-                    "right_turn": 0.26,
-                    "slow_for_intersection": 0.2,
+                    "straight": 0.18,
+                    "left_turn": 0.28,
+                    "right_turn": 0.24,
+                    "slow_for_intersection": 0.3,
                 },
             )
         elif placement == "departed":
