@@ -173,8 +173,8 @@ def other_agents(
         The tracks.
     """
     out: list[AgentTrack] = []
-    vehicle_lanes = net.lanes_near(center, 60.0, "VEHICLE")
-    bike_lanes = net.lanes_near(center, 60.0, "BIKE")
+    vehicle_lanes = net.lanes_near(center, 30.0, "VEHICLE")
+    bike_lanes = net.lanes_near(center, 30.0, "BIKE")
     for n in range(count):
         track_id = str(first_id + n * int(rng.integers(1, 40)) + n)
         u = rng.random()
@@ -233,7 +233,7 @@ def _pedestrian(
     road = net.roads[int(rng.integers(len(net.roads)))]
     d2 = ((road.axis - center) ** 2).sum(axis=1)
     i_mid = int(np.argmin(d2))
-    i0, i1 = max(0, i_mid - 20), min(len(road.axis) - 1, i_mid + 20)
+    i0, i1 = max(0, i_mid - 10), min(len(road.axis) - 1, i_mid + 10)
     side = 1.0 if rng.random() < 0.5 else -1.0
     edge = road.half_right if side > 0 else road.half_left
     walk = road.offset(side * (edge + float(rng.uniform(1.5, 3.0))), i0, i1)

@@ -33,6 +33,8 @@ from trajset_ros.array_types import NDArrayBool, NDArrayFloat64
 from trajset_ros.constants import CURRENT_STEP, NUM_OBSERVED_STEPS, NUM_TOTAL_STEPS
 from trajset_ros.synth.agents import (
     CATEGORY_FOCAL,
+    CATEGORY_SCORED,
+    CATEGORY_UNSCORED,
     AgentTrack,
     av_track,
     other_agents,
@@ -372,6 +374,37 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
     return FocalPlan(final_path, profile, xy, tangent, maneuver, placement, turn)
 
 
+def _clip_to_crop(track: AgentTrack, keep_pts: NDArrayFloat64, radius: float) -> AgentTrack | None:
+    """Keep the longest run of steps (>= 10) a track spends near the map crop.
+
+    Agents on random paths may drive far out of the cropped map; AV2 tracks are observed around
+    the AV. A track that leaves the area keeps its longest contiguous run of steps within
+    ``radius`` of the crop centres; a scored track that loses steps becomes unscored; a track
+    with fewer than 10 such steps is None (dropped unless the scene needs it to keep two).
+    """
+    pos = track.states.positions
+    d2 = ((pos[:, None, :] - keep_pts[None, :, :]) ** 2).sum(axis=2).min(axis=1)
+    inside = d2 <= radius**2
+    if inside.all():
+        return track
+    best, start, run = (0, 0), None, 0
+    for k, flag in enumerate([*inside.tolist(), False]):
+        if flag and start is None:
+            start = k
+        if not flag and start is not None:
+            if k - start > run:
+                run, best = k - start, (start, k - 1)
+            start = None
+    if run < 10:
+        return None
+    steps = track.states.timesteps
+    st = track.states.window(int(steps[best[0]]), int(steps[best[1]]))
+    category = track.category
+    if category == CATEGORY_SCORED and len(st.timesteps) < NUM_TOTAL_STEPS:
+        category = CATEGORY_UNSCORED
+    return AgentTrack(track.track_id, track.object_type, category, st)
+
+
 def _realized_placement(path: LanePath, profile: LongitudinalProfile, planned: str) -> str:
     """Where the focal vehicle is relative to the junction on its path, from its motion.
 
@@ -490,6 +523,10 @@ def generate_scene(seed: int, index: int) -> SyntheticScene:
     keep_pts = np.vstack([focal_states.positions[::5], av.states.positions[::10]])
     radius = float(rng.uniform(10.0, 18.0))
     cropped = crop_network(net, keep_pts, radius)
+    clipped = [_clip_to_crop(t, keep_pts, radius + 15.0) for t in others]
+    near = [t for t in clipped if t is not None]
+    far = [o for o, c in zip(others, clipped, strict=True) if c is None]
+    others = near + far[: max(0, 2 - len(near))]  # at least two other agents
     vmap = VectorMap(
         map_id=scenario_id,
         lanes=cropped.lanes,
