@@ -278,7 +278,7 @@ def test_sidecar_fields_agree_with_the_scene(scenes: list[Any]) -> None:
         types = {t.object_type for t in sc.tracks}
         assert types <= {"vehicle", "bus", "motorcyclist", "pedestrian", "cyclist"}
         assert sc.tracks[1].track_id == "AV" and len(sc.tracks[1].states.timesteps) == 110
-        assert 2 <= len(sc.tracks) - 2 <= 5
+        assert 2 <= len(sc.tracks) - 2 <= 6
         for t in sc.tracks[2:]:
             assert len(t.states.timesteps) >= 10
             assert t.category in (0, 1, 2)

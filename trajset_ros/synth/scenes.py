@@ -516,7 +516,7 @@ def generate_scene(seed: int, index: int) -> SyntheticScene:
     lane_at_current = plan.path.lane_ids[max(lane_k, 0)]
     av = av_track(net, plan.path, plan.profile, lane_at_current, rng)
     focal_id = int(rng.integers(10_000, 900_000))
-    n_others = int(rng.integers(2, 6))
+    n_others = int(rng.integers(2, 7))
     others = other_agents(net, focal_states.positions[CURRENT_STEP], rng, focal_id + 13, n_others)
     focal = AgentTrack(str(focal_id), "vehicle", CATEGORY_FOCAL, focal_states)
     # crop the map around the focal and AV paths
