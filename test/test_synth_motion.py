@@ -101,3 +101,32 @@ def test_quintic_blend_and_heading_follow_motion() -> None:
         np.zeros((110, 2)), np.full(110, 0.7), np.random.default_rng(0), 0.0, 0.0, 0.0
     )
     np.testing.assert_allclose(standing.headings, 0.7)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n_stops=st.integers(0, 3),
+    v0=st.floats(0.0, 24.0),
+    cruise=st.floats(0.0, 24.0),
+    gain=st.floats(0.5, 1.2),
+)
+def test_numba_controller_equals_the_python_reference(
+    seed: int, n_stops: int, v0: float, cruise: float, gain: float
+) -> None:
+    from trajset_ros.synth.motion import _longitudinal_kernel, longitudinal_reference
+
+    rng = np.random.default_rng(seed)
+    lim = np.minimum(25.0, rng.uniform(2.0, 30.0, size=400))
+    stops = np.array(
+        [
+            (rng.uniform(0, 300), rng.choice([0.0, 3.0]), rng.choice([np.inf, 2.0]), 2.0)
+            for _ in range(n_stops)
+        ]
+        + [(398.0, 0.0, np.inf, 2.5)]
+    )
+    out_nb, out_py = np.empty((110, 3)), np.empty((110, 3))
+    n_nb = _longitudinal_kernel(lim, stops, 3.0, v0, cruise, 2.0, gain, out_nb)
+    n_py = longitudinal_reference(lim, stops, 3.0, v0, cruise, 2.0, gain, out_py)
+    assert n_nb == n_py
+    np.testing.assert_allclose(out_nb, out_py, rtol=0, atol=1e-9)

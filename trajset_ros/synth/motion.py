@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
+from numba import njit
 
 from trajset_ros.array_types import NDArrayFloat64
 from trajset_ros.constants import NUM_TOTAL_STEPS, SAMPLE_RATE_HZ
@@ -245,26 +246,59 @@ def simulate_longitudinal(
     v_lim = curve_speed_limit(path, lateral_accel, 1.5)
     end_stop = StopPoint(s=path.length - 2.0, decel=2.5)
     all_stops = [*stops, end_stop]
-    released = [False] * len(all_stops)
-    stopped_at = [-1.0] * len(all_stops)
-    braking = [False] * len(all_stops)
-    s, v, a = float(s0), float(max(v0, 0.0)), 0.0
-    out_s: list[float] = []
-    out_v: list[float] = []
-    out_a: list[float] = []
-    n_stopped = 0
-    jmax = MAX_JERK_MPS3 * DT
+    stop_arr = np.array(
+        [(st.s, st.pass_speed, st.wait_s, st.decel) for st in all_stops], dtype=np.float64
+    )
     # the limit on a uniform 1 m grid (min over each cell), read in O(1) per step
     n_cells = int(path.length) + 2
     grid_s = np.arange(n_cells + 1, dtype=np.float64)
     at = np.interp(grid_s, path.s, v_lim)
-    lim = np.minimum(at[:-1], at[1:]).tolist()
-    last = len(lim) - 1
+    lim = np.minimum(at[:-1], at[1:])
+    out = np.empty((num_steps, 3), dtype=np.float64)
+    n_stopped = _longitudinal_kernel(
+        lim, stop_arr, float(s0), float(max(v0, 0.0)), v_cruise, accel, gain, out
+    )
+    return LongitudinalProfile(out[:, 0].copy(), out[:, 1].copy(), out[:, 2].copy(), n_stopped)
+
+
+def longitudinal_reference(
+    lim: NDArrayFloat64,
+    stops: NDArrayFloat64,
+    s0: float,
+    v0: float,
+    v_cruise: float,
+    accel: float,
+    gain: float,
+    out: NDArrayFloat64,
+) -> int:
+    """The controller loop of :func:`simulate_longitudinal` (plain Python; numba compiles it).
+
+    Args:
+        lim: (C,) speed limit per 1 m cell of the path.
+        stops: (S, 4) stop points: arclength, pass speed, wait time, planned deceleration.
+        s0: arclength at step 0.
+        v0: speed at step 0.
+        v_cruise: cruise speed.
+        accel: acceleration limit.
+        gain: speed-error gain (1/s).
+        out: (T, 3) filled with arclength, speed and acceleration per step.
+
+    Returns:
+        The number of steps at standstill (speed < 0.1 m/s).
+    """
+    n_stops = stops.shape[0]
+    released = np.zeros(n_stops, dtype=np.bool_)
+    braking = np.zeros(n_stops, dtype=np.bool_)
+    stopped_at = np.full(n_stops, -1.0)
+    s, v, a = s0, v0, 0.0
+    n_stopped = 0
+    jmax = MAX_JERK_MPS3 * DT
+    last = lim.shape[0] - 1
     lag = 1.0 / gain
-    for k in range(num_steps):
-        out_s.append(s)
-        out_v.append(v)
-        out_a.append(a)
+    for k in range(out.shape[0]):
+        out[k, 0] = s
+        out[k, 1] = v
+        out[k, 2] = a
         if v < 0.1:
             n_stopped += 1
         t = k * DT
@@ -274,39 +308,44 @@ def simulate_longitudinal(
         v_here = min(lim[i_now], lim[min(i_now + 1, last)], lim[i_look])
         v_des = min(v_cruise, v_here)
         a_ff = math.inf  # feed-forward braking that reaches a stop line's speed at the line
-        for j, st in enumerate(all_stops):
+        for j in range(n_stops):
             if released[j]:
                 continue
-            gap = st.s - s
-            if st.pass_speed > 0.0:
+            st_s, st_pass, st_wait, st_decel = stops[j, 0], stops[j, 1], stops[j, 2], stops[j, 3]
+            gap = st_s - s
+            if st_pass > 0.0:
                 if gap < 0.0:
                     released[j] = True
                     continue
-                v_des = min(v_des, math.sqrt(st.pass_speed**2 + 2.0 * st.decel * gap))
+                v_des = min(v_des, math.sqrt(st_pass * st_pass + 2.0 * st_decel * gap))
             else:
                 if gap < 8.0 and v < 0.15:
                     if stopped_at[j] < 0.0:
                         stopped_at[j] = t
-                    if t - stopped_at[j] >= st.wait_s:
+                    if t - stopped_at[j] >= st_wait:
                         released[j] = True
                         continue
-                v_des = min(v_des, math.sqrt(2.0 * st.decel * max(gap, 0.0)))
-            if v > st.pass_speed:
-                margin = 1.0 if st.pass_speed == 0.0 else 0.0  # aim 1 m before a stop line
-                a_req = -(v * v - st.pass_speed**2) / (2.0 * max(gap - margin, 0.3))
-                if braking[j] or a_req < -0.8 * st.decel:
+                v_des = min(v_des, math.sqrt(2.0 * st_decel * max(gap, 0.0)))
+            if v > st_pass:
+                margin = 1.0 if st_pass == 0.0 else 0.0  # aim 1 m before a stop line
+                a_req = -(v * v - st_pass * st_pass) / (2.0 * max(gap - margin, 0.3))
+                if braking[j] or a_req < -0.8 * st_decel:
                     braking[j] = True
-                    if st.pass_speed == 0.0 and gap - margin < 0.5:
+                    if st_pass == 0.0 and gap - margin < 0.5:
                         a_req = -MAX_BRAKE_MPS2  # at the line: come to a halt, no creeping
                     a_ff = min(a_ff, a_req)
         a_cmd = min(max(min(gain * (v_des - v), a_ff), -MAX_BRAKE_MPS2), accel)
         a = a + min(max(a_cmd - a, -jmax), jmax)  # jerk limit
         v_next = v + a * DT
         if v_next < 0.0:
-            v_next, a = 0.0, 0.0
+            v_next = 0.0
+            a = 0.0
         s += 0.5 * (v + v_next) * DT
         v = v_next
-    return LongitudinalProfile(np.array(out_s), np.array(out_v), np.array(out_a), n_stopped)
+    return n_stopped
+
+
+_longitudinal_kernel = njit(cache=True)(longitudinal_reference)
 
 
 def quintic_blend(t: NDArrayFloat64, t0: float, duration: float) -> NDArrayFloat64:
