@@ -21,8 +21,8 @@ $(STAMP): requirements.txt requirements-av2.txt requirements-dev.txt setup.py pa
 	touch $(STAMP)
 
 lint: venv
-	$(BIN)/ruff check trajset_ros test bench
-	$(BIN)/ruff format --check trajset_ros test bench
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 typecheck: venv
 	$(BIN)/mypy trajset_ros
