@@ -9,6 +9,7 @@ the lane boundaries exactly as av2 does (``compute_midpoint_line`` with 10 point
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -134,7 +135,12 @@ class VectorMap:
         try:
             doc = orjson.loads(raw_bytes)
         except orjson.JSONDecodeError as exc:
-            raise MapFormatError(f"{source}: malformed JSON: {exc}") from exc
+            # Python's json writes NaN / Infinity literals, which orjson rejects: parse them so
+            # that the coordinate check below names the point instead of a "malformed" file.
+            try:
+                doc = json.loads(raw_bytes)
+            except ValueError:
+                raise MapFormatError(f"{source}: malformed JSON: {exc}") from exc
         if map_id is None:
             map_id = "sha1:" + hashlib.sha1(raw_bytes).hexdigest()[:16]
         return cls.from_dict(doc, source=source, map_id=map_id)
