@@ -156,6 +156,38 @@ def find_scenarios(root: Path | str) -> list[ScenarioFiles]:
     return found
 
 
+def read_scenario_table(parquet_path: Path | str, columns: Sequence[str] | None = None) -> Any:
+    """Read columns of an AV2 scenario table as a ``pyarrow.Table``.
+
+    Args:
+        parquet_path: the ``scenario_<id>.parquet`` file.
+        columns: names to read (default: all).
+
+    Returns:
+        The table (one row per track and timestep).
+
+    Raises:
+        ScenarioError: missing or unreadable file, or a column missing (names file and field).
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    p = Path(parquet_path)
+    try:
+        pf = pq.ParquetFile(p)
+        if columns is not None:
+            names = set(pf.schema_arrow.names)
+            missing = [c for c in columns if c not in names]
+            if missing:
+                raise ScenarioError(f"{p}: missing column '{missing[0]}'")
+        # ParquetFile.read skips the dataset layer of read_table: about 2x faster per file.
+        return pf.read(columns=None if columns is None else list(columns), use_threads=False)
+    except FileNotFoundError as exc:
+        raise ScenarioError(f"{p}: scenario file not found") from exc
+    except (pa.ArrowException, OSError) as exc:
+        raise ScenarioError(f"{p}: unreadable parquet file: {exc}") from exc
+
+
 def read_scenario_columns(
     parquet_path: Path | str, columns: Sequence[str] | None = None
 ) -> dict[str, npt.NDArray[Any]]:
@@ -172,37 +204,8 @@ def read_scenario_columns(
     Raises:
         ScenarioError: missing or unreadable file, or a column missing (names file and field).
     """
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    p = Path(parquet_path)
-    try:
-        table = pq.read_table(p, columns=None if columns is None else list(columns))
-    except FileNotFoundError as exc:
-        raise ScenarioError(f"{p}: scenario file not found") from exc
-    except (pa.ArrowException, OSError) as exc:
-        missing = _missing_columns(p, columns)
-        if missing:
-            raise ScenarioError(f"{p}: missing column '{missing[0]}'") from exc
-        raise ScenarioError(f"{p}: unreadable parquet file: {exc}") from exc
-    out: dict[str, npt.NDArray[Any]] = {}
-    for name in table.column_names:
-        col = table.column(name)
-        out[name] = col.to_numpy(zero_copy_only=False)
-    return out
-
-
-def _missing_columns(path: Path, columns: Sequence[str] | None) -> list[str]:
-    if columns is None:
-        return []
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    try:
-        names = set(pq.read_schema(path).names)
-    except (pa.ArrowException, OSError):
-        return []
-    return [c for c in columns if c not in names]
+    table = read_scenario_table(parquet_path, columns)
+    return {name: table.column(name).to_numpy(zero_copy_only=False) for name in table.column_names}
 
 
 def scenario_timestamps_ns(
@@ -292,8 +295,19 @@ def load_focal_track(files: ScenarioFiles | Path | str) -> FocalTrack:
     Raises:
         ScenarioError: missing or corrupt file, missing column, no focal rows.
     """
+    import pyarrow.compute as pc
+
     path = files.parquet_path if isinstance(files, ScenarioFiles) else Path(files)
-    cols = read_scenario_columns(path, FOCAL_COLUMNS)
+    table = read_scenario_table(path, FOCAL_COLUMNS)
+    if table.num_rows == 0:
+        raise ScenarioError(f"{path}: the scenario table has no rows")
+    # Select the focal rows in arrow, so only they are converted to numpy.
+    focal_id = table.column("focal_track_id")[0].as_py()
+    focal = table.filter(pc.equal(table.column("track_id"), focal_id))
+    first = table.slice(0, 1)
+    cols = {name: focal.column(name).to_numpy(zero_copy_only=False) for name in FOCAL_COLUMNS}
+    for name in ("focal_track_id", "scenario_id", "city"):
+        cols[name] = first.column(name).to_numpy(zero_copy_only=False)
     return focal_track_from_columns(cols, source=str(path))
 
 
