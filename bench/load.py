@@ -2,11 +2,11 @@
 
 Fast path: ``load_focal_track`` (pyarrow, only the focal columns) + ``VectorMap.from_file``
 (orjson). Baseline: av2's ``load_argoverse_scenario_parquet`` + ``ArgoverseStaticMap.from_json``.
-Inputs: the real fixture scenario read ``--repeat`` times, and ``--windows`` real scenarios written
-from the fixture sensor log (about 100 tracks each, the log's full city map). The last line is
-one JSON object with the figures.
+Inputs: the real fixture scenario read ``--repeat`` times, ``--windows`` real scenarios written
+from the fixture sensor log (about 100 tracks each, the log's full city map) and ``--synth``
+synthetic scenes (``trajset synth``). The last line is one JSON object with the figures.
 
-    .venv/bin/python bench/load.py [--repeat 200] [--windows 100]
+    .venv/bin/python bench/load.py [--repeat 200] [--windows 100] [--synth 100]
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=200, help="reads of the fixture scenario")
     ap.add_argument("--windows", type=int, default=100, help="scenarios written from the log")
+    ap.add_argument("--synth", type=int, default=100, help="synthetic scenes (trajset synth)")
     ap.add_argument("--min-seconds", type=float, default=1.0, help="time per measurement")
     args = ap.parse_args()
 
@@ -91,6 +92,13 @@ def main() -> int:
         written = [write_window(log, w, Path(tmp), map_bytes) for w in picks]
         results["log_windows_written_per_s"] = round(len(written) / (time.perf_counter() - t0), 1)
         sets = {"fixture": [fixture] * args.repeat, "sensor_log_windows": written}
+        try:
+            from trajset_ros.synth import generate_dataset
+        except ImportError:  # the synth branch is not merged
+            generate_dataset = None
+        if generate_dataset is not None and args.synth > 0:
+            generate_dataset(Path(tmp) / "synth", args.synth, seed=0, workers=1)
+            sets["synthetic"] = find_scenarios(Path(tmp) / "synth")
         for name, items in sets.items():
             row: dict[str, float] = {}
             for label, fn in (

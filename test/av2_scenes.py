@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +15,7 @@ def write_scenario(
     scenario_id: str,
     seed: int = 0,
     focal_type: str = "vehicle",
-    focal_steps: range = range(110),
+    focal_steps: Sequence[int] = range(110),
     num_others: int = 3,
     with_map: bool = True,
 ) -> Path:
@@ -33,7 +34,7 @@ def write_scenario(
     rng = np.random.default_rng(seed)
     folder.mkdir(parents=True, exist_ok=True)
 
-    def track(track_id: str, obj: str, cat: int, steps: range) -> Track:
+    def track(track_id: str, obj: str, cat: int, steps: Sequence[int]) -> Track:
         start = rng.uniform(-100, 100, size=2)
         heading = rng.uniform(-np.pi, np.pi)
         speed = rng.uniform(0, 15)

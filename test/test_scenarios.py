@@ -6,6 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from av2_scenes import write_scenario
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from trajset_ros.focal import (
     SKIP_BAD_MAP,
@@ -191,3 +193,56 @@ def test_scan_skips_counts_and_goes_on(fixture_scenario_dir: Path, tmp_path: Pat
         MapFormatError, match=r"log_map_archive_nokey.json: .*missing key 'lane_type'"
     ):
         load_map(find_scenarios(tmp_path / "nokey")[0])
+
+
+def test_fast_and_av2_paths_agree_on_synthetic_scenes(tmp_path: Path) -> None:
+    from trajset_ros.synth import generate_dataset
+
+    generate_dataset(tmp_path, 6, seed=3, workers=1)
+    found = find_scenarios(tmp_path)
+    assert len(found) == 6
+    for files in found:
+        assert load_focal_track(files).same_as(load_focal_track_av2(files)), files.scenario_id
+        _assert_same_lanes(files.map_path)
+    assert summarize(tmp_path).num_scenarios == 6
+
+
+@settings(
+    max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    steps=st.sets(st.integers(0, 109), min_size=1, max_size=110),
+    obj=st.sampled_from(["vehicle", "bus", "pedestrian", "cyclist", "unknown"]),
+    seed=st.integers(0, 2**16),
+)
+def test_fast_and_av2_paths_agree_property(
+    tmp_path: Path, steps: set[int], obj: str, seed: int
+) -> None:
+    from trajset_ros.focal import check_focal
+
+    path = write_scenario(
+        tmp_path / f"p{seed}", f"p{seed}", seed, obj, sorted(steps), num_others=2, with_map=False
+    )
+    fast, ref = load_focal_track(path), load_focal_track_av2(path)
+    assert fast.same_as(ref)
+    np.testing.assert_array_equal(fast.timesteps, sorted(steps))
+    reason = check_focal(fast)
+    assert (reason is None) == (obj == "vehicle" and len(steps) == 110)
+
+
+def test_focal_id_without_rows_is_counted(tmp_path: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from trajset_ros.focal import SKIP_NO_FOCAL
+    from trajset_ros.scenarios import NoFocalTrackError
+
+    path = write_scenario(tmp_path / "s", "ghost", 0)
+    table = pq.read_table(path)
+    idx = table.column_names.index("focal_track_id")
+    table = table.set_column(idx, "focal_track_id", pa.array(["ghost"] * table.num_rows))
+    pq.write_table(table, path)
+    with pytest.raises(NoFocalTrackError, match=r"scenario_ghost.parquet: focal_track_id 'ghost'"):
+        load_focal_track(path)
+    s = summarize(tmp_path)
+    assert s.skip_reasons == {SKIP_NO_FOCAL: 1} and s.num_kept == 0
