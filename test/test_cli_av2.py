@@ -32,7 +32,7 @@ def test_from_sensor_log_then_info(
     assert (doc["num_windows"], doc["num_vehicle_tracks"]) == (1562, 40)
     assert not out.exists()
     args = ["av2", "from-sensor-log", str(fixture_sensor_log.parent), str(out), "--stride", "50"]
-    assert main([*args, "--limit", "4"]) == 0
+    assert main([*args, "--limit", "4", "--map-radius", "40"]) == 0
     doc = json.loads(capsys.readouterr().out.splitlines()[0])
     assert doc["num_written"] == 4 and doc["stride"] == 50
     assert main(["av2", "info", str(out), "--json"]) == 0

@@ -179,3 +179,32 @@ def test_bad_logs_name_file_and_field(fixture_sensor_log: Path, tmp_path: Path) 
     (d / "annotations.feather").write_bytes(raw[: len(raw) // 3])
     with pytest.raises(SensorLogError, match=r"annotations.feather: unreadable feather"):
         load_sensor_log(d)
+
+
+def test_map_crop_keeps_what_is_near_the_window(log: SensorLog, tmp_path: Path) -> None:
+    import shapely
+    from av2.map.map_api import ArgoverseStaticMap
+
+    from trajset_ros.sensor_log import ForecastingMap, window_region
+    from trajset_ros.vector_map import VectorMap
+
+    fmap = ForecastingMap.from_log(log)
+    full = VectorMap.from_file(log.map_path)
+    w = enumerate_windows(log, stride=1)[300]
+    files = write_window(log, w, tmp_path, map_radius_m=30.0, forecasting_map=fmap)
+    assert files.map_path.stat().st_mode & 0o777 == 0o644
+    ArgoverseStaticMap.from_json(files.map_path)
+    crop = VectorMap.from_file(files.map_path)
+    path = shapely.LineString(window_region(log, w))
+    near = {i for i, ln in full.lanes.items() if shapely.Polygon(ln.polygon).distance(path) <= 30.0}
+    assert set(crop.lanes) == near and 0 < len(near) < len(full.lanes)
+    for lane_id in near:
+        np.testing.assert_array_equal(
+            crop.lanes[lane_id].centerline, full.lanes[lane_id].centerline
+        )
+    assert 0 < len(crop.drivable_areas) <= len(full.drivable_areas)
+    assert crop.dangling_successors()  # a crop leaves successors outside it, as AV2 maps do
+    with pytest.raises(ValueError, match="map radius must be > 0"):
+        from trajset_ros.sensor_log import convert_sensor_log
+
+        convert_sensor_log(log.log_dir, tmp_path / "x", map_radius_m=0.0)

@@ -562,12 +562,97 @@ def forecasting_map_bytes(log: SensorLog) -> bytes:
     return orjson.dumps(VectorMap.from_file(log.map_path).to_json_dict())
 
 
+@dataclass(frozen=True, eq=False)
+class ForecastingMap:
+    """The log's map as a forecasting map document, with an index to crop it per window.
+
+    Attributes:
+        doc: the full forecasting map document (:meth:`VectorMap.to_json_dict`).
+        keys: (section, key) of every lane segment, drivable area and pedestrian crossing.
+        tree: a ``shapely.STRtree`` over their footprints (lane polygons, area polygons,
+            crossing hulls), in the order of :attr:`keys`.
+    """
+
+    doc: dict[str, Any]
+    keys: tuple[tuple[str, str], ...]
+    tree: Any
+
+    @classmethod
+    def from_log(cls, log: SensorLog) -> ForecastingMap:
+        """Parse the log's map and index it.
+
+        Raises:
+            MapFormatError: the sensor map is malformed (names file and field).
+        """
+        import shapely
+
+        vmap = VectorMap.from_file(log.map_path)
+        doc = vmap.to_json_dict()
+        keys: list[tuple[str, str]] = []
+        geoms: list[Any] = []
+        for lane_id, lane in vmap.lanes.items():
+            keys.append(("lane_segments", str(lane_id)))
+            geoms.append(shapely.Polygon(lane.polygon).buffer(0))
+        for key, area in doc["drivable_areas"].items():
+            keys.append(("drivable_areas", key))
+            geoms.append(shapely.Polygon([(p["x"], p["y"]) for p in area["area_boundary"]]))
+        for key, xing in doc.get("pedestrian_crossings", {}).items():
+            pts = [(p["x"], p["y"]) for edge in ("edge1", "edge2") for p in xing.get(edge, [])]
+            if pts:
+                keys.append(("pedestrian_crossings", key))
+                geoms.append(shapely.MultiPoint(pts).convex_hull)
+        return cls(doc=doc, keys=tuple(keys), tree=shapely.STRtree(geoms))
+
+    def to_bytes(self) -> bytes:
+        """The full map as JSON."""
+        return orjson.dumps(self.doc)
+
+    def crop_bytes(self, points_xy: NDArrayFloat64, radius_m: float) -> bytes:
+        """The map cropped to the elements within ``radius_m`` of a path, as JSON.
+
+        Elements are kept whole (lanes, drivable areas, crossings that come within the radius),
+        so successors of kept lanes may name lanes outside the crop, as in AV2 forecasting maps.
+
+        Args:
+            points_xy: (N, 2) city-frame points (the window's focal and AV positions).
+            radius_m: crop radius in metres.
+
+        Returns:
+            The cropped forecasting map document as JSON.
+        """
+        import shapely
+
+        pts = np.asarray(points_xy, dtype=np.float64)
+        path = shapely.LineString(pts) if len(pts) > 1 else shapely.Point(pts[0])
+        hits = self.tree.query(path.buffer(radius_m), predicate="intersects")
+        keep: dict[str, set[str]] = {}
+        for i in np.asarray(hits).tolist():
+            section, key = self.keys[i]
+            keep.setdefault(section, set()).add(key)
+        out = dict(self.doc)
+        for section in ("lane_segments", "drivable_areas", "pedestrian_crossings"):
+            if section in self.doc:
+                chosen = keep.get(section, set())
+                out[section] = {k: v for k, v in self.doc[section].items() if k in chosen}
+        return orjson.dumps(out)
+
+
+def window_region(log: SensorLog, window: Window) -> NDArrayFloat64:
+    """(M, 2) the focal track's and the AV's positions over a window (the map-crop path)."""
+    f0, f1 = window.start_frame, window.start_frame + NUM_TOTAL_STEPS
+    focal = log.tracks[window.track_id]
+    sel = (focal.frames >= f0) & (focal.frames < f1)
+    return np.vstack([focal.positions[sel], log.ego.positions[f0:f1]])
+
+
 def write_window(
     log: SensorLog,
     window: Window,
     out_root: Path,
     map_bytes: bytes | None = None,
     use_av2_serializer: bool = False,
+    map_radius_m: float | None = None,
+    forecasting_map: ForecastingMap | None = None,
 ) -> ScenarioFiles:
     """Write one window as ``out_root/<id>/scenario_<id>.parquet`` + ``log_map_archive_<id>.json``.
 
@@ -581,6 +666,9 @@ def write_window(
         out_root: output dataset root.
         map_bytes: :func:`forecasting_map_bytes` (computed when None; pass it for many windows).
         use_av2_serializer: write through av2's serializer.
+        map_radius_m: crop the map to this radius around the window's focal and AV paths
+            (:meth:`ForecastingMap.crop_bytes`); None writes the full log map.
+        forecasting_map: the indexed map for cropping (built when None).
 
     Returns:
         The files written.
@@ -600,7 +688,17 @@ def write_window(
     else:
         write_scenario_columns(parquet, window_columns(log, window))
     map_path = folder / f"{MAP_PREFIX}{sid}.json"
-    atomic_write_bytes(map_path, map_bytes if map_bytes is not None else forecasting_map_bytes(log))
+    if map_radius_m is not None:
+        fmap = forecasting_map if forecasting_map is not None else ForecastingMap.from_log(log)
+        data = fmap.crop_bytes(window_region(log, window), map_radius_m)
+    elif map_bytes is not None:
+        data = map_bytes
+    elif forecasting_map is not None:
+        data = forecasting_map.to_bytes()
+    else:
+        data = forecasting_map_bytes(log)
+    atomic_write_bytes(map_path, data)
+    map_path.chmod(0o644)  # like the parquet file (the temp file of the atomic write is 0600)
     return ScenarioFiles(scenario_id=sid, parquet_path=parquet, map_path=map_path)
 
 
@@ -628,20 +726,34 @@ class ConversionSummary:
 
 
 def iter_convert(
-    log: SensorLog, out_root: Path, windows: Sequence[Window]
+    log: SensorLog,
+    out_root: Path,
+    windows: Sequence[Window],
+    map_radius_m: float | None = None,
 ) -> Iterator[ScenarioFiles]:
-    """Write the given windows one by one (the map JSON is built once).
+    """Write the given windows one by one (the map is parsed and indexed once).
+
+    Args:
+        log: the sensor log.
+        out_root: output dataset root.
+        windows: the windows to write.
+        map_radius_m: crop each map to this radius (None: the full log map).
 
     Yields:
         The files of each scenario written.
     """
-    map_bytes = forecasting_map_bytes(log)
+    fmap = ForecastingMap.from_log(log)
+    full = fmap.to_bytes() if map_radius_m is None else None
     for w in windows:
-        yield write_window(log, w, out_root, map_bytes)
+        yield write_window(log, w, out_root, full, map_radius_m=map_radius_m, forecasting_map=fmap)
 
 
 def convert_sensor_log(
-    log_dir: Path | str, out_root: Path | str, stride: int = 1, limit: int | None = None
+    log_dir: Path | str,
+    out_root: Path | str,
+    stride: int = 1,
+    limit: int | None = None,
+    map_radius_m: float | None = None,
 ) -> ConversionSummary:
     """Convert a sensor log into forecasting scenarios (module docstring).
 
@@ -650,6 +762,8 @@ def convert_sensor_log(
         out_root: output dataset root (created).
         stride: frames between window starts of one track.
         limit: write at most this many windows (the first ones in order); None for all.
+        map_radius_m: crop each scenario's map to this radius around the window's focal and
+            AV paths (None: the full log map).
 
     Returns:
         Counts.
@@ -661,7 +775,9 @@ def convert_sensor_log(
     log = load_sensor_log(log_dir)
     windows = enumerate_windows(log, stride)
     todo = windows if limit is None else windows[: max(limit, 0)]
-    n = sum(1 for _ in iter_convert(log, Path(out_root), todo))
+    if map_radius_m is not None and not map_radius_m > 0:
+        raise ValueError(f"map radius must be > 0, got {map_radius_m}")
+    n = sum(1 for _ in iter_convert(log, Path(out_root), todo, map_radius_m))
     return ConversionSummary(
         log_id=log.log_id,
         num_frames=len(log.timestamps_ns),

@@ -42,6 +42,14 @@ def register(subparsers: Any) -> None:
         "--stride", type=int, default=10, help="frames between windows of a track (default 10)"
     )
     conv.add_argument("--limit", type=int, default=None, help="write at most N scenarios per log")
+    conv.add_argument(
+        "--map-radius",
+        type=float,
+        default=None,
+        metavar="M",
+        help="crop each scenario's map to M metres around the focal and AV paths "
+        "(default: the full log map)",
+    )
     conv.add_argument("--count-only", action="store_true", help="count the windows, write nothing")
     conv.set_defaults(func=cmd_from_sensor_log)
 
@@ -99,7 +107,10 @@ def cmd_from_sensor_log(args: argparse.Namespace) -> int:
                 "stride": args.stride,
             }
         else:
-            doc = asdict(convert_sensor_log(log_dir, args.out, args.stride, args.limit))
+            summary = convert_sensor_log(
+                log_dir, args.out, args.stride, args.limit, args.map_radius
+            )
+            doc = asdict(summary)
             total += doc["num_written"]
         print(json.dumps(doc, sort_keys=True))
     if not args.count_only:
