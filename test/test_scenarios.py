@@ -177,6 +177,8 @@ def test_scan_skips_counts_and_goes_on(fixture_scenario_dir: Path, tmp_path: Pat
     (tmp_path / "nokey" / "log_map_archive_nokey.json").write_text(json.dumps(doc))
 
     s = summarize(tmp_path)
+    par = summarize(tmp_path, workers=2, chunk_size=2)  # the same counts from a process pool
+    assert par.to_dict() == s.to_dict()
     assert s.num_scenarios == 7 and s.num_kept == 1
     assert s.skip_reasons == {
         SKIP_NOT_VEHICLE: 1,

@@ -36,6 +36,7 @@ from trajset_ros.focal import (
 from trajset_ros.vector_map import MapFormatError, VectorMap
 
 SCENARIO_GLOB: Final[str] = "**/scenario_*.parquet"
+SCAN_CHUNK: Final[int] = 256  # scenarios per task of a parallel scan
 SCENARIO_PREFIX: Final[str] = "scenario_"
 MAP_PREFIX: Final[str] = "log_map_archive_"
 
@@ -484,21 +485,55 @@ class ScanSummary:
             "examples": dict(sorted(self.examples.items())),
         }
 
+    def merge(self, other: ScanSummary) -> None:
+        """Add the counts of another summary (of other scenarios)."""
+        self.num_scenarios += other.num_scenarios
+        self.num_kept += other.num_kept
+        self.focal_types.update(other.focal_types)
+        self.skip_reasons.update(other.skip_reasons)
+        self.cities.update(other.cities)
+        for reason, msg in other.examples.items():
+            self.examples.setdefault(reason, msg)
 
-def summarize(root: Path | str, load_vector_map: bool = True) -> ScanSummary:
+
+def _summarize_chunk(scenarios: Sequence[ScenarioFiles], load_vector_map: bool) -> ScanSummary:
+    summary = ScanSummary()
+    for record in scan_scenarios(scenarios, load_vector_map):
+        summary.add(record)
+    return summary
+
+
+def summarize(
+    root: Path | str,
+    load_vector_map: bool = True,
+    workers: int = 1,
+    chunk_size: int = SCAN_CHUNK,
+) -> ScanSummary:
     """Scan every scenario under ``root`` and count types and skip reasons.
 
     Args:
         root: dataset root (see :func:`find_scenarios`).
         load_vector_map: also parse each map (catches bad maps; slower).
+        workers: processes to scan with (1 scans in this process).
+        chunk_size: scenarios per task of a parallel scan.
 
     Returns:
-        The counts.
+        The counts (the same for any number of workers, examples aside).
 
     Raises:
         ScenarioError: the path holds no scenario.
+        ValueError: workers < 1.
     """
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    found = find_scenarios(root)
+    if workers == 1 or len(found) <= chunk_size:
+        return _summarize_chunk(found, load_vector_map)
+    from concurrent.futures import ProcessPoolExecutor
+
+    chunks = [found[i : i + chunk_size] for i in range(0, len(found), max(chunk_size, 1))]
     summary = ScanSummary()
-    for record in scan_scenarios(find_scenarios(root), load_vector_map):
-        summary.add(record)
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for part in pool.map(_summarize_chunk, chunks, [load_vector_map] * len(chunks)):
+            summary.merge(part)
     return summary

@@ -25,6 +25,7 @@ def register(subparsers: Any) -> None:
         "--no-map", action="store_true", help="do not parse the maps (faster; misses bad maps)"
     )
     info.add_argument("--json", action="store_true", help="print the counts as one JSON object")
+    info.add_argument("--workers", type=int, default=1, help="processes to scan with")
     info.set_defaults(func=cmd_info)
 
     conv = sub.add_parser(
@@ -58,7 +59,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     """``trajset av2 info PATH``."""
     from trajset_ros.scenarios import summarize
 
-    summary = summarize(args.path, load_vector_map=not args.no_map)
+    summary = summarize(args.path, load_vector_map=not args.no_map, workers=args.workers)
     doc = summary.to_dict()
     if args.json:
         print(json.dumps(doc, sort_keys=True))
