@@ -167,19 +167,22 @@ class VectorMap:
                 raise MapFormatError(f"{source}: missing key '{key}'")
             if not isinstance(doc[key], Mapping):
                 raise MapFormatError(f"{source}: '{key}' must be an object keyed by id")
-        lanes: dict[int, LaneSegment] = {}
+        batch = _PointBatch()
+        pending: list[tuple[dict[str, Any], dict[str, int]]] = []
         for key, lane_doc in doc["lane_segments"].items():
-            lane = _parse_lane(lane_doc, f"{source}: lane_segments[{key}]")
-            lanes[lane.id] = lane
-        areas: list[NDArrayFloat64] = []
+            pending.append(_parse_lane(lane_doc, f"{source}: lane_segments[{key}]", batch))
+        area_slots: list[int] = []
         for key, area_doc in doc["drivable_areas"].items():
             where = f"{source}: drivable_areas[{key}]"
             if not isinstance(area_doc, Mapping) or "area_boundary" not in area_doc:
                 raise MapFormatError(f"{where}: missing key 'area_boundary'")
-            poly = _points(area_doc["area_boundary"], f"{where}.area_boundary")
-            if len(poly) < 3:
-                raise MapFormatError(f"{where}.area_boundary: a polygon needs 3 or more points")
-            areas.append(poly)
+            area_slots.append(batch.add(area_doc["area_boundary"], f"{where}.area_boundary", 3))
+        arrays = batch.arrays()
+        lanes: dict[int, LaneSegment] = {}
+        for fields, slots in pending:
+            fields.update({name: arrays[slot] for name, slot in slots.items()})
+            lanes[fields["id"]] = LaneSegment(**fields)
+        areas = [arrays[slot] for slot in area_slots]
         return cls(map_id=map_id, lanes=lanes, drivable_areas=areas, source=source, raw=doc)
 
     def vehicle_lanes(self) -> dict[int, LaneSegment]:
@@ -257,6 +260,49 @@ def _points(value: Any, where: str, with_z: bool = False) -> NDArrayFloat64:
     return arr
 
 
+class _PointBatch:
+    """Collects the point lists of a map and converts them to arrays in one numpy call.
+
+    Converting every lane's lists separately costs more than parsing the JSON; one conversion and
+    one finiteness check for the whole map are several times faster, and a bad point is still
+    reported with the field it sits in.
+    """
+
+    def __init__(self) -> None:
+        self._rows: list[tuple[float, float]] = []
+        self._spans: list[tuple[str, int, int]] = []
+
+    def add(self, value: Any, where: str, min_points: int = 1) -> int:
+        """Queue a point list; returns its slot for :meth:`arrays`."""
+        if not isinstance(value, Sequence) or isinstance(value, str | bytes) or len(value) == 0:
+            raise MapFormatError(f"{where}: expected a non-empty list of points")
+        if len(value) < min_points:
+            raise MapFormatError(f"{where}: needs {min_points} or more points")
+        start = len(self._rows)
+        try:
+            self._rows.extend([(p["x"], p["y"]) for p in value])
+        except (KeyError, TypeError) as exc:
+            raise MapFormatError(f"{where}: every point needs 'x' and 'y' ({exc!r})") from exc
+        self._spans.append((where, start, len(self._rows)))
+        return len(self._spans) - 1
+
+    def arrays(self) -> list[NDArrayFloat64]:
+        """(N_i, 2) float64 array per slot, after checking every coordinate."""
+        try:
+            flat = np.array(self._rows, dtype=np.float64).reshape(-1, 2)
+        except (TypeError, ValueError):
+            flat = np.full((len(self._rows), 2), np.nan)
+            for where, a, b in self._spans:  # find the list with a non-numeric coordinate
+                _points(self._rows[a:b], where)
+        finite = np.isfinite(flat).all(axis=1)
+        if not finite.all():
+            bad = int(np.flatnonzero(~finite)[0])
+            for where, a, b in self._spans:
+                if a <= bad < b:
+                    raise MapFormatError(f"{where}[{bad - a}]: NaN or infinite coordinate")
+        return [flat[a:b] for _, a, b in self._spans]
+
+
 def _opt_id(value: Any, where: str) -> int | None:
     if value is None:
         return None
@@ -266,7 +312,14 @@ def _opt_id(value: Any, where: str) -> int | None:
         raise MapFormatError(f"{where}: expected an integer id or null, got {value!r}") from exc
 
 
-def _parse_lane(lane_doc: Any, where: str) -> LaneSegment:
+def _parse_lane(
+    lane_doc: Any, where: str, batch: _PointBatch
+) -> tuple[dict[str, Any], dict[str, int]]:
+    """Check one lane document; its point lists go to ``batch``.
+
+    Returns:
+        The lane's scalar fields and, per array field, its slot in ``batch``.
+    """
     if not isinstance(lane_doc, Mapping):
         raise MapFormatError(f"{where}: a lane segment must be an object")
     for key in _REQUIRED_LANE_KEYS:
@@ -281,38 +334,43 @@ def _parse_lane(lane_doc: Any, where: str) -> LaneSegment:
     is_intersection = lane_doc["is_intersection"]
     if not isinstance(is_intersection, bool):
         raise MapFormatError(f"{where}.is_intersection: expected true or false")
-    has_centerline = "centerline" in lane_doc
-    left = _points(
-        lane_doc["left_lane_boundary"], f"{where}.left_lane_boundary", not has_centerline
-    )
-    right = _points(
-        lane_doc["right_lane_boundary"], f"{where}.right_lane_boundary", not has_centerline
-    )
-    if has_centerline:
-        centerline = _points(lane_doc["centerline"], f"{where}.centerline")
-    else:  # sensor-dataset map: derive in 3-D, as av2 does, then keep x, y
-        centerline = derive_centerline(left, right)
-        left, right = left[:, :2].copy(), right[:, :2].copy()
-    if len(centerline) < 2:
-        raise MapFormatError(f"{where}.centerline: a centerline needs 2 or more points")
     succ = lane_doc["successors"]
     pred = lane_doc.get("predecessors", [])
     if not isinstance(succ, list) or not isinstance(pred, list):
         raise MapFormatError(f"{where}: 'successors' and 'predecessors' must be lists of ids")
-    return LaneSegment(
-        id=lane_id,
-        lane_type=lane_type,
-        is_intersection=is_intersection,
-        centerline=centerline,
-        left_boundary=left,
-        right_boundary=right,
-        successors=tuple(int(s) for s in succ),
-        predecessors=tuple(int(s) for s in pred),
-        left_neighbor_id=_opt_id(lane_doc.get("left_neighbor_id"), f"{where}.left_neighbor_id"),
-        right_neighbor_id=_opt_id(lane_doc.get("right_neighbor_id"), f"{where}.right_neighbor_id"),
-        left_mark_type=str(lane_doc.get("left_lane_mark_type", "NONE")),
-        right_mark_type=str(lane_doc.get("right_lane_mark_type", "NONE")),
+    fields: dict[str, Any] = {
+        "id": lane_id,
+        "lane_type": lane_type,
+        "is_intersection": is_intersection,
+        "successors": tuple(int(s) for s in succ),
+        "predecessors": tuple(int(s) for s in pred),
+        "left_neighbor_id": _opt_id(lane_doc.get("left_neighbor_id"), f"{where}.left_neighbor_id"),
+        "right_neighbor_id": _opt_id(
+            lane_doc.get("right_neighbor_id"), f"{where}.right_neighbor_id"
+        ),
+        "left_mark_type": str(lane_doc.get("left_lane_mark_type", "NONE")),
+        "right_mark_type": str(lane_doc.get("right_lane_mark_type", "NONE")),
+    }
+    if "centerline" in lane_doc:
+        slots = {
+            "left_boundary": batch.add(
+                lane_doc["left_lane_boundary"], f"{where}.left_lane_boundary"
+            ),
+            "right_boundary": batch.add(
+                lane_doc["right_lane_boundary"], f"{where}.right_lane_boundary"
+            ),
+            "centerline": batch.add(lane_doc["centerline"], f"{where}.centerline", 2),
+        }
+        return fields, slots
+    # Sensor-dataset map: derive the centerline in 3-D, as av2 does, then keep x, y.
+    left = _points(lane_doc["left_lane_boundary"], f"{where}.left_lane_boundary", True)
+    right = _points(lane_doc["right_lane_boundary"], f"{where}.right_lane_boundary", True)
+    fields.update(
+        centerline=derive_centerline(left, right),
+        left_boundary=left[:, :2].copy(),
+        right_boundary=right[:, :2].copy(),
     )
+    return fields, {}
 
 
 def derive_centerline(left: NDArrayFloat64, right: NDArrayFloat64) -> NDArrayFloat64:
