@@ -29,10 +29,12 @@ import numpy as np
 import orjson
 import shapely
 
-from trajset_ros.array_types import NDArrayFloat64
+from trajset_ros.array_types import NDArrayBool, NDArrayFloat64
 from trajset_ros.constants import CURRENT_STEP, NUM_OBSERVED_STEPS, NUM_TOTAL_STEPS
 from trajset_ros.synth.agents import (
     CATEGORY_FOCAL,
+    CATEGORY_SCORED,
+    CATEGORY_UNSCORED,
     AgentTrack,
     av_track,
     other_agents,
@@ -42,6 +44,7 @@ from trajset_ros.synth.motion import (
     LanePath,
     LongitudinalProfile,
     StopPoint,
+    curve_speed_limit,
     lane_change_motion,
     make_path,
     simulate_longitudinal,
@@ -55,9 +58,9 @@ from trajset_ros.synth.road_network import (
     build_network,
     crop_network,
 )
-from trajset_ros.vector_map import VectorMap
+from trajset_ros.vector_map import VEHICLE_LANE_TYPES, VectorMap
 
-GENERATOR_VERSION: Final[int] = 1
+GENERATOR_VERSION: Final[int] = 2
 META_FORMAT: Final[str] = "trajset-synth-meta"
 MANEUVERS: Final[tuple[str, ...]] = (
     "straight",
@@ -227,10 +230,10 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
             maneuver = _choice(
                 rng,
                 {
-                    "straight": 0.3,
-                    "left_turn": 0.25,
-                    "right_turn": 0.2,
-                    "slow_for_intersection": 0.25,
+                    "straight": 0.18,
+                    "left_turn": 0.28,
+                    "right_turn": 0.24,
+                    "slow_for_intersection": 0.3,
                 },
             )
         elif placement == "departed":
@@ -238,7 +241,7 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
                 rng, {"straight": 0.4, "left_turn": 0.22, "right_turn": 0.2, "stop_and_go": 0.18}
             )
         else:
-            maneuver = _choice(rng, {"straight": 0.45, "lane_change": 0.3, "stop_and_go": 0.25})
+            maneuver = _choice(rng, {"straight": 0.4, "lane_change": 0.35, "stop_and_go": 0.25})
         want = {"left_turn": TURN_LEFT, "right_turn": TURN_RIGHT}.get(maneuver)
         if want is None and rng.random() < 0.6:
             want = TURN_STRAIGHT
@@ -257,12 +260,14 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
             s49 = float(rng.uniform(v_cruise * 4.9 + 5.0, v_cruise * 4.9 + 80.0))
         else:
             s_j = span[0]
+            turning = maneuver in ("left_turn", "right_turn")
             if placement == "approach":
-                s49 = s_j - v_cruise * float(rng.uniform(0.3, 5.5)) - float(rng.uniform(0, 4))
+                t_arr = float(rng.uniform(0.3, 3.0 if turning else 5.5))
+                s49 = s_j - v_cruise * t_arr - float(rng.uniform(0, 4))
             elif placement == "inside":
                 s49 = s_j + float(rng.uniform(0.2, 0.9)) * (span[1] - span[0])
             elif placement == "departed":
-                s49 = span[1] + v_cruise * float(rng.uniform(0.3, 4.0)) + 2.0
+                s49 = span[1] + v_cruise * float(rng.uniform(0.3, 2.0 if turning else 4.0)) + 2.0
             else:
                 s49 = s_j - v_cruise * 6.0 - float(rng.uniform(10.0, 110.0))
             if maneuver == "slow_for_intersection":
@@ -277,18 +282,27 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
                     )
                 )
                 s49 = min(s49, s_stop - float(rng.uniform(0.0, 40.0)))
-            if maneuver == "lane_change" and placement == "far" and span is not None:
+            if maneuver == "lane_change" and placement == "far":
                 alt = _swap_incoming_lane(net, arm, lane_i, rng)
                 if alt is not None:
                     path_b = _path_of(net, alt)
+        if maneuver == "lane_change" and span is None:  # downstream: on the outgoing arm
+            first = net.lanes[seq[0]]
+            out_road = net.roads[first.road]
+            nbrs = [
+                k for k in (first.lane_index - 1, first.lane_index + 1) if 0 <= k < out_road.n_fwd
+            ]
+            if nbrs:
+                path_b = _path_of(net, list(out_road.fwd[nbrs[int(rng.integers(len(nbrs)))]]))
     else:
         placement = "no_junction"
-        maneuver = _choice(rng, {"straight": 0.45, "lane_change": 0.3, "stop_and_go": 0.25})
+        maneuver = _choice(rng, {"straight": 0.4, "lane_change": 0.35, "stop_and_go": 0.25})
         road = net.roads[0]
         forward = bool(rng.random() < 0.5)
         tables = road.fwd if forward else road.bwd
-        if not tables:
-            forward, tables = not forward, (road.bwd if forward else road.fwd)
+        other = road.bwd if forward else road.fwd
+        if not tables or (maneuver == "lane_change" and len(tables) < 2 <= len(other)):
+            forward, tables = not forward, other
         lane_i = int(rng.integers(len(tables)))
         path = _path_of(net, _lane_seq(tables[lane_i], forward))
         v_cruise = (
@@ -309,12 +323,22 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
                 decel=float(rng.uniform(1.5, 3.0)),
             )
         )
-    if maneuver == "lane_change" and (path_b is None or v_cruise < 6.0):
-        maneuver = "straight"
-        path_b = None
+    if maneuver == "lane_change" and path_b is None:  # no neighbour lane: drive on
+        maneuver = "straight" if rng.random() < 0.6 else "stop_and_go"
+    if maneuver == "lane_change":
+        v_cruise = max(v_cruise, float(rng.uniform(7.0, 16.0)))
+    if maneuver == "stop_and_go" and not stops:
+        t_stop = float(rng.uniform(1.5, 8.0))
+        stops.append(
+            StopPoint(
+                s=s49 + v_cruise * (t_stop - 4.9) * 0.8,
+                wait_s=float(rng.uniform(0.5, 4.0)),
+                decel=float(rng.uniform(1.5, 3.0)),
+            )
+        )
     final_path = path_b if path_b is not None else path
     s0 = max(1.0, s49 - v_cruise * CURRENT_STEP * DT)
-    v0 = v_cruise
+    v0 = min(v_cruise, float(np.interp(s0, final_path.s, curve_speed_limit(final_path, 2.5, 1.5))))
     if maneuver == "stop_and_go" and rng.random() < 0.3:
         v0 = 0.0  # starts from standstill (queue released)
     profile = simulate_longitudinal(
@@ -339,12 +363,66 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
         xy, tangent = lane_change_motion(path, path_b, profile, lc_start, lc_duration)
     else:
         xy, tangent = final_path.sample(profile.s)
+    placement = _realized_placement(final_path, profile, placement)
     turn = _covered_turn(net, final_path, profile)
     if maneuver in ("left_turn", "right_turn") and turn != maneuver.split("_")[0]:
         maneuver = "straight"
-    if maneuver == "stop_and_go" and profile.stopped_steps == 0:
-        maneuver = "straight"
+    if maneuver == "slow_for_intersection" and profile.v.min() > 0.7 * profile.v.max():
+        maneuver = "straight"  # the slow-down is not within the 110 steps
+    if maneuver == "stop_and_go" and (profile.stopped_steps == 0 or profile.v.max() < 2.5):
+        maneuver = "straight"  # stop and go: at standstill at some step, moving at another
     return FocalPlan(final_path, profile, xy, tangent, maneuver, placement, turn)
+
+
+def _clip_to_crop(track: AgentTrack, keep_pts: NDArrayFloat64, radius: float) -> AgentTrack | None:
+    """Keep the longest run of steps (>= 10) a track spends near the map crop.
+
+    Agents on random paths may drive far out of the cropped map; AV2 tracks are observed around
+    the AV. A track that leaves the area keeps its longest contiguous run of steps within
+    ``radius`` of the crop centres; a scored track that loses steps becomes unscored; a track
+    with fewer than 10 such steps is None (dropped unless the scene needs it to keep two).
+    """
+    pos = track.states.positions
+    d2 = ((pos[:, None, :] - keep_pts[None, :, :]) ** 2).sum(axis=2).min(axis=1)
+    inside = d2 <= radius**2
+    if inside.all():
+        return track
+    best, start, run = (0, 0), None, 0
+    for k, flag in enumerate([*inside.tolist(), False]):
+        if flag and start is None:
+            start = k
+        if not flag and start is not None:
+            if k - start > run:
+                run, best = k - start, (start, k - 1)
+            start = None
+    if run < 10:
+        return None
+    steps = track.states.timesteps
+    st = track.states.window(int(steps[best[0]]), int(steps[best[1]]))
+    category = track.category
+    if category == CATEGORY_SCORED and len(st.timesteps) < NUM_TOTAL_STEPS:
+        category = CATEGORY_UNSCORED
+    return AgentTrack(track.track_id, track.object_type, category, st)
+
+
+def _realized_placement(path: LanePath, profile: LongitudinalProfile, planned: str) -> str:
+    """Where the focal vehicle is relative to the junction on its path, from its motion.
+
+    ``inside``: in a connector at t=49; ``approach``: before it at t=49 and reaching it by
+    t=109; ``departed``: through it during the observed steps; ``far``: a junction map whose
+    junction the path does not meet within the 110 steps; ``no_junction``: a plain road.
+    """
+    if planned == "no_junction":
+        return planned
+    span = path.junction_span()
+    if span is None:
+        return "far"
+    s0, s49, s109 = (float(profile.s[k]) for k in (0, CURRENT_STEP, NUM_TOTAL_STEPS - 1))
+    if span[0] <= s49 <= span[1]:
+        return "inside"
+    if s49 < span[0]:
+        return "approach" if s109 >= span[0] else "far"
+    return "departed" if s0 <= span[1] else "far"
 
 
 def _covered_turn(net: RoadNetwork, path: LanePath, profile: LongitudinalProfile) -> str | None:
@@ -361,20 +439,54 @@ def _covered_turn(net: RoadNetwork, path: LanePath, profile: LongitudinalProfile
     return None
 
 
-def intersection_polygons(vector_map: VectorMap) -> Any:
-    """Union (shapely geometry) of the polygons of every ``is_intersection`` lane, or None."""
-    polys = [shapely.Polygon(ln.polygon) for ln in vector_map.lanes.values() if ln.is_intersection]
+def intersection_polygons(
+    vector_map: VectorMap, lane_types: frozenset[str] = VEHICLE_LANE_TYPES
+) -> Any:
+    """Union (shapely geometry) of the ``is_intersection`` lane polygons of ``lane_types``.
+
+    Returns:
+        The union, or None when the map has no such lane.
+    """
+    polys = [
+        shapely.Polygon(ln.polygon)
+        for ln in vector_map.lanes.values()
+        if ln.is_intersection and ln.lane_type in lane_types
+    ]
     if not polys:
         return None
-    return shapely.union_all(polys)
+    return shapely.union_all(shapely.make_valid(polys))
 
 
-def future_in_intersection(vector_map: VectorMap, future_xy: NDArrayFloat64) -> NDArrayFloat64:
-    """(T,) bool: which future points lie in (or on) an intersection lane polygon (SPEC 3)."""
-    geom = intersection_polygons(vector_map)
-    if geom is None:
-        return np.zeros(len(future_xy), dtype=bool)
-    return np.asarray(shapely.intersects_xy(geom, future_xy[:, 0], future_xy[:, 1]), dtype=bool)
+def future_in_intersection(
+    vector_map: VectorMap,
+    future_xy: NDArrayFloat64,
+    lane_types: frozenset[str] = VEHICLE_LANE_TYPES,
+) -> NDArrayBool:
+    """Per step: has the track reached an intersection lane polygon (SPEC section 3).
+
+    The future is a polyline: step t counts when its position lies in (or on) the union of
+    the intersection lane polygons of the actor's lane types (VEHICLE and BUS for a vehicle),
+    or when the segment from step t-1 to t crosses it (a fast track jumping over a narrow
+    polygon). ``any()`` of the result is the ground truth "the true future enters an
+    intersection lane polygon", the same as the project's ``future_enters_intersection``.
+
+    Args:
+        vector_map: the map.
+        future_xy: (T, 2) positions (t = 50..109 for the ground truth).
+        lane_types: lane types whose intersection polygons count.
+
+    Returns:
+        (T,) bool.
+    """
+    xy = np.asarray(future_xy, dtype=np.float64)
+    geom = intersection_polygons(vector_map, lane_types)
+    if geom is None or len(xy) == 0:
+        return np.zeros(len(xy), dtype=bool)
+    hit = np.asarray(shapely.intersects_xy(geom, xy[:, 0], xy[:, 1]), dtype=bool)
+    if len(xy) > 1:
+        segments = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
+        hit[1:] |= np.asarray(shapely.intersects(geom, segments), dtype=bool)
+    return hit
 
 
 def generate_scene(seed: int, index: int) -> SyntheticScene:
@@ -404,13 +516,17 @@ def generate_scene(seed: int, index: int) -> SyntheticScene:
     lane_at_current = plan.path.lane_ids[max(lane_k, 0)]
     av = av_track(net, plan.path, plan.profile, lane_at_current, rng)
     focal_id = int(rng.integers(10_000, 900_000))
-    n_others = int(rng.integers(2, 6))
+    n_others = int(rng.integers(2, 7))
     others = other_agents(net, focal_states.positions[CURRENT_STEP], rng, focal_id + 13, n_others)
     focal = AgentTrack(str(focal_id), "vehicle", CATEGORY_FOCAL, focal_states)
     # crop the map around the focal and AV paths
     keep_pts = np.vstack([focal_states.positions[::5], av.states.positions[::10]])
-    radius = float(rng.uniform(15.0, 28.0))
+    radius = float(rng.uniform(10.0, 18.0))
     cropped = crop_network(net, keep_pts, radius)
+    clipped = [_clip_to_crop(t, keep_pts, radius + 15.0) for t in others]
+    near = [t for t in clipped if t is not None]
+    far = [o for o, c in zip(others, clipped, strict=True) if c is None]
+    others = near + far[: max(0, 2 - len(near))]  # at least two other agents
     vmap = VectorMap(
         map_id=scenario_id,
         lanes=cropped.lanes,
@@ -512,6 +628,50 @@ def to_av2_scenario(scene: SyntheticScene) -> Any:
     )
 
 
+WRITERS: Final[tuple[str, ...]] = ("av2", "fast")
+
+
+def scenario_frame(scene: SyntheticScene) -> Any:
+    """The scene as the ``pandas.DataFrame`` that av2's serializer builds, built column-wise.
+
+    Same columns, order, dtypes and index as ``serialize_argoverse_scenario_parquet`` (its
+    ``_convert_tracks_to_tabular_format`` plus the scenario columns), so ``to_parquet`` writes
+    the same bytes (tested), without av2's per-track ``DataFrame`` assembly.
+    """
+    import pandas as pd
+
+    tracks = scene.tracks
+    n = [len(t.states.timesteps) for t in tracks]
+    steps = np.concatenate([t.states.timesteps for t in tracks]).astype(np.int64)
+    pos = np.concatenate([t.states.positions for t in tracks])
+    vel = np.concatenate([t.states.velocities for t in tracks])
+    total = int(sum(n))
+    ts = scene.start_timestamp_ns + STEP_NS * np.arange(NUM_TOTAL_STEPS, dtype=np.int64)
+    cols: dict[str, Any] = {
+        "observed": steps < NUM_OBSERVED_STEPS,
+        "track_id": np.repeat(np.array([t.track_id for t in tracks], dtype=object), n),
+        "object_type": np.repeat(np.array([t.object_type for t in tracks], dtype=object), n),
+        "object_category": np.repeat(np.array([t.category for t in tracks], dtype=np.int64), n),
+        "timestep": steps,
+        "position_x": pos[:, 0],
+        "position_y": pos[:, 1],
+        "heading": np.concatenate([t.states.headings for t in tracks]),
+        "velocity_x": vel[:, 0],
+        "velocity_y": vel[:, 1],
+    }
+    df = pd.DataFrame(cols)
+    for key in ("track_id", "object_type"):
+        df[key] = df[key].astype("str")
+    df["scenario_id"] = scene.scenario_id
+    df["start_timestamp"] = ts[0]
+    df["end_timestamp"] = ts[-1]
+    df["num_timestamps"] = len(ts)
+    df["focal_track_id"] = scene.focal.track_id
+    df["city"] = scene.city_name
+    assert len(df) == total
+    return df
+
+
 @dataclass(frozen=True)
 class WrittenScene:
     """Paths of one written scenario and its sidecar facts."""
@@ -523,38 +683,49 @@ class WrittenScene:
     meta: dict[str, Any]
 
 
-def write_scene(scene: SyntheticScene, out_root: Path) -> WrittenScene:
+def write_scene(scene: SyntheticScene, out_root: Path, writer: str = "av2") -> WrittenScene:
     """Write a scene in the AV2 dataset layout (``OUT/<id>/...``).
 
-    The parquet file is written by av2's ``serialize_argoverse_scenario_parquet``; the map by
-    ``VectorMap.to_json_dict()`` (orjson, compact); the sidecar ``synth_meta_<id>.json``.
+    The parquet file is written by av2's ``serialize_argoverse_scenario_parquet`` (``writer=
+    "av2"``) or by :func:`scenario_frame` + ``to_parquet`` (``writer="fast"``: the same bytes,
+    several times faster); the map by ``VectorMap.to_json_dict()`` (orjson, compact); the
+    sidecar ``synth_meta_<id>.json``.
 
     Args:
         scene: the scene.
         out_root: dataset root.
+        writer: ``av2`` or ``fast``.
 
     Returns:
         The written paths.
-    """
-    from av2.datasets.motion_forecasting.scenario_serialization import (
-        serialize_argoverse_scenario_parquet,
-    )
 
+    Raises:
+        ValueError: unknown writer.
+    """
+    if writer not in WRITERS:
+        raise ValueError(f"unknown writer {writer!r}; expected one of {WRITERS}")
     sid = scene.scenario_id
     d = out_root / sid
     d.mkdir(parents=True, exist_ok=True)
     pq = d / f"scenario_{sid}.parquet"
     mp = d / f"log_map_archive_{sid}.json"
     meta_p = d / f"synth_meta_{sid}.json"
-    serialize_argoverse_scenario_parquet(pq, to_av2_scenario(scene))
+    if writer == "av2":
+        from av2.datasets.motion_forecasting.scenario_serialization import (
+            serialize_argoverse_scenario_parquet,
+        )
+
+        serialize_argoverse_scenario_parquet(pq, to_av2_scenario(scene))
+    else:
+        scenario_frame(scene).to_parquet(pq)
     mp.write_bytes(orjson.dumps(scene.vector_map.to_json_dict()))
     meta_p.write_bytes(orjson.dumps(scene.meta, option=orjson.OPT_INDENT_2 | orjson.OPT_SORT_KEYS))
     return WrittenScene(d, pq, mp, meta_p, scene.meta)
 
 
-def _work(args: tuple[int, int, str]) -> dict[str, Any]:
-    seed, index, out = args
-    return write_scene(generate_scene(seed, index), Path(out)).meta
+def _work(args: tuple[int, int, str, str]) -> dict[str, Any]:
+    seed, index, out, writer = args
+    return write_scene(generate_scene(seed, index), Path(out), writer).meta
 
 
 def _indices(n: int, chunk: int) -> Iterator[range]:
@@ -568,6 +739,7 @@ def generate_dataset(
     seed: int,
     workers: int = 1,
     start_index: int = 0,
+    writer: str = "av2",
 ) -> dict[str, Any]:
     """Write ``num_scenes`` synthetic scenarios under ``out_root``.
 
@@ -577,6 +749,7 @@ def generate_dataset(
         seed: dataset seed.
         workers: processes (1: in this process).
         start_index: index of the first scene (to extend a dataset).
+        writer: parquet writer, ``av2`` (av2's serializer) or ``fast`` (same bytes).
 
     Returns:
         Summary: counts per maneuver, map kind, placement and ground truth.
@@ -585,9 +758,11 @@ def generate_dataset(
         raise ValueError(f"--scenes must be >= 0, got {num_scenes}")
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
+    if writer not in WRITERS:
+        raise ValueError(f"unknown writer {writer!r}; expected one of {WRITERS}")
     out = Path(out_root)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [(seed, start_index + i, str(out)) for i in range(num_scenes)]
+    jobs = [(seed, start_index + i, str(out), writer) for i in range(num_scenes)]
     metas: list[dict[str, Any]]
     if workers == 1 or num_scenes < 8:
         metas = [_work(j) for j in jobs]
