@@ -1,0 +1,106 @@
+"""``trajset classify`` and the agreement evaluation, on the real AV2 fixture."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import orjson
+import pytest
+
+from trajset_ros.classifier_eval import (
+    Confusion,
+    classify_files,
+    evaluate,
+    resolve_settings,
+    scenarios_from_paths,
+)
+from trajset_ros.cli import main
+from trajset_ros.scene_type import SETTING_PRESETS
+
+
+def test_classify_lines(av2_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["classify", str(av2_root)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 1
+    line = lines[0]
+    assert line.startswith("0a1e6f0a-1817-4a98-b02e-db8c9327d151  scene=intersection")
+    assert "source=205119377" in line and "truth=0" in line and "reason=-" in line
+    goals = line.split("goals=")[1].split()[0].split(",")
+    assert goals[0] == "205119377"
+    assert set(goals) == {"205119377", "205119424", "205119435", "205119385", "205119357"}
+
+
+def test_classify_json(fixture_scenario_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    parquet = next(fixture_scenario_dir.glob("scenario_*.parquet"))
+    assert main(["classify", str(parquet), "--json", "--max-goal-distance", "5"]) == 0
+    rec = orjson.loads(capsys.readouterr().out)
+    assert rec["source_lane"] == 205119377
+    assert rec["goal_lanes"] == [205119377]  # the intersection starts ~10 m ahead
+    assert rec["tag"] == 0 and rec["scene_type"] == "non_intersection"
+    assert rec["ground_truth"] == 0
+    assert [c["lane_id"] for c in rec["candidates"]] == [205119377, 205119494]
+    assert rec["goal_distance_bound_m"] == 5.0
+
+
+def test_classify_eval(av2_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["classify", "--eval", str(av2_root)]) == 0
+    out = capsys.readouterr().out
+    assert "1 of 1 scenarios evaluated" in out
+    for name in SETTING_PRESETS:
+        assert f"| {name} |" in out
+    # paper default: tag 1 against truth 0 -> agreement 0 on this one scene
+    assert "| paper | 0 | 1 | 0 | 0 | 0 | 0 | 0.0% |" in out
+    assert main(["classify", "--eval", str(av2_root), "--json", "--settings", "paper"]) == 0
+    report = orjson.loads(capsys.readouterr().out)
+    assert report["settings"]["paper"]["truth0_tag1"] == 1
+    assert report["settings"]["paper"]["agreement"] == 0.0
+
+
+def test_bad_scenarios_are_skipped(
+    tmp_path: Path, fixture_scenario_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    good = tmp_path / "good"
+    shutil.copytree(fixture_scenario_dir, good)
+    no_map = tmp_path / "no_map"
+    no_map.mkdir()
+    shutil.copy(next(fixture_scenario_dir.glob("scenario_*.parquet")), no_map)
+    corrupt = tmp_path / "corrupt"
+    corrupt.mkdir()
+    (corrupt / "scenario_broken.parquet").write_bytes(b"not parquet")
+    bad_map = tmp_path / "bad_map"
+    shutil.copytree(fixture_scenario_dir, bad_map)
+    next(bad_map.glob("log_map_archive_*.json")).write_text("{")
+    files = scenarios_from_paths([tmp_path])
+    settings = resolve_settings(["paper"])
+    recs = {f.parquet_path.parent.name: classify_files(f, settings) for f in files}
+    assert recs["good"].skip_reason is None and recs["good"].results["paper"].tag == 1
+    assert recs["no_map"].skip_reason == "missing_map"
+    assert recs["corrupt"].skip_reason == "bad_scenario_file"
+    assert recs["bad_map"].skip_reason == "bad_map_file"
+    assert "bad_map" in (recs["bad_map"].error or "")
+    report = evaluate(recs.values(), settings)
+    assert report.num_evaluated == 1
+    assert report.skipped == {"missing_map": 1, "bad_scenario_file": 1, "bad_map_file": 1}
+    assert main(["classify", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 4 and sum("scene=skipped" in ln for ln in lines) == 3
+
+
+def test_usage_errors(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    assert main(["classify"]) == 2
+    assert main(["classify", str(tmp_path / "missing")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    assert main(["classify", "--eval", str(tmp_path), "--settings", "nope"]) == 2
+    assert main(["classify", str(tmp_path), "--search-radius", "-1"]) == 2
+    assert "search_radius_m" in capsys.readouterr().err
+
+
+def test_confusion_figures() -> None:
+    c = Confusion()
+    for truth, tag in [(0, 0), (0, 0), (1, 1), (1, 0), (1, None)]:
+        c.add(truth, tag)
+    assert c.total == 5 and c.unknown == 1
+    assert c.agreement == pytest.approx(3 / 5)
+    assert c.agreement_classified == pytest.approx(3 / 4)
+    assert c.unknown_share == pytest.approx(1 / 5)
