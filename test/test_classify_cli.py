@@ -5,6 +5,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import numpy as np
 import orjson
 import pytest
 
@@ -104,3 +105,63 @@ def test_confusion_figures() -> None:
     assert c.agreement == pytest.approx(3 / 5)
     assert c.agreement_classified == pytest.approx(3 / 4)
     assert c.unknown_share == pytest.approx(1 / 5)
+
+
+def av2_ground_truth(map_path: Path, future: np.ndarray) -> int:
+    """Independent reference: av2's map API polygons, matplotlib point-in-polygon on a
+    densified future (0.05 m steps)."""
+    from av2.map.map_api import ArgoverseStaticMap
+    from matplotlib.path import Path as MplPath
+
+    avm = ArgoverseStaticMap.from_json(map_path)
+    steps = [
+        np.linspace(
+            future[i], future[i + 1], 2 + int(np.linalg.norm(future[i + 1] - future[i]) / 0.05)
+        )
+        for i in range(len(future) - 1)
+    ]
+    pts = np.vstack(steps)
+    for ls in avm.get_scenario_lane_segments():
+        if not ls.is_intersection or ls.lane_type.value == "BIKE":
+            continue
+        poly = MplPath(ls.polygon_boundary[:, :2])
+        if (
+            poly.contains_points(pts, radius=1e-6).any()
+            or poly.contains_points(pts, radius=-1e-6).any()
+        ):
+            return 1
+    return 0
+
+
+def test_eval_real_sensor_windows(fixture_sensor_log: Path, tmp_path: Path) -> None:
+    """~50 real windows from the fixture sensor log: every record is consistent, the ground
+    truth matches an independent av2 reference, the matrix adds up."""
+    from trajset_ros.scenarios import load_focal_track
+    from trajset_ros.sensor_log import convert_sensor_log
+
+    summary = convert_sensor_log(fixture_sensor_log, tmp_path, stride=30, limit=50)
+    assert summary.num_written >= 40
+    files = scenarios_from_paths([tmp_path])
+    settings = resolve_settings(SETTING_PRESETS)
+    recs = [classify_files(f, settings) for f in files]
+    assert all(r.skip_reason is None for r in recs)
+    truths = set()
+    for f, rec in zip(files, recs, strict=True):
+        future = load_focal_track(f).future_map()
+        assert rec.truth == av2_ground_truth(f.map_path, future), f.scenario_id
+        truths.add(rec.truth)
+        for name, res in rec.results.items():
+            if res.tag is None:
+                assert res.reason and not res.goal_lanes
+            elif SETTING_PRESETS[name].tag_rule == "any":
+                vm_inter = [c.is_intersection for c in res.candidates]
+                assert res.candidates[0].lane_id == res.source_lane
+                assert res.tag == 1 or not any(vm_inter[:1])
+    assert truths == {0, 1}  # both labels occur in these windows
+    report = evaluate(recs, settings)
+    for c in report.confusion.values():
+        assert c.total == len(recs)
+    # a bound can only drop goal lanes: never more intersection tags than unbounded
+    paper, bounded = report.confusion["paper"], report.confusion["speed_bound"]
+    assert bounded.get(0, 1) + bounded.get(1, 1) <= paper.get(0, 1) + paper.get(1, 1)
+    assert bounded.unknown == paper.unknown
