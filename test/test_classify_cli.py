@@ -165,3 +165,25 @@ def test_eval_real_sensor_windows(fixture_sensor_log: Path, tmp_path: Path) -> N
     paper, bounded = report.confusion["paper"], report.confusion["speed_bound"]
     assert bounded.get(0, 1) + bounded.get(1, 1) <= paper.get(0, 1) + paper.get(1, 1)
     assert bounded.unknown == paper.unknown
+
+
+def test_eval_synthetic_scenes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """48 synthetic scenes (branch synth): the map-computed ground truth equals the generator's
+    own label, and Algorithm 1 agrees with it on most scenes (2,000-scene figures: bench)."""
+    from trajset_ros.synth import generate_dataset
+
+    generate_dataset(tmp_path, 48, 11, workers=1)
+    assert main(["classify", "--eval", str(tmp_path), "--json"]) == 0
+    report = orjson.loads(capsys.readouterr().out)
+    assert report["num_evaluated"] == 48
+    assert report["synth_label_checked"] == 48
+    assert report["synth_label_agree"] == 48
+    assert 0 < report["truth_positive"] < 48
+    s = report["settings"]
+    # the seeded 48 scenes: paper and speed bound 48/48 when written (2,000 scenes: ~95-97%)
+    assert s["paper"]["agreement"] >= 0.85
+    assert s["speed_bound"]["agreement"] >= s["paper"]["agreement"]
+    # unbounded DFS never misses an intersection the future enters (recall 1 on these maps)
+    assert s["paper"]["truth1_tag0"] == 0
+    # the literal reading (source lane decides) misses approaches: worse than "any"
+    assert s["literal_first_lane"]["agreement"] < s["paper"]["agreement"]
