@@ -33,6 +33,7 @@ from trajset_ros.classifier_eval import (
 )
 
 ROOT = Path(__file__).resolve().parents[1]
+MOVING_M = 2.0
 SENSOR_LOG = ROOT.parent / "shared" / "fixtures" / "av2" / "sensor"
 
 
@@ -46,8 +47,10 @@ def run_eval(name: str, root: Path, names: list[str], jobs: int, limit: int | No
     settings = resolve_settings(names)
     scenarios = scenarios_from_paths([root])[:limit]
     t0 = time.perf_counter()
-    report: EvalReport = evaluate(classify_many(scenarios, settings, jobs=jobs), settings)
+    records = list(classify_many(scenarios, settings, jobs=jobs))
+    report: EvalReport = evaluate(records, settings)
     dt = time.perf_counter() - t0
+    moving = evaluate(records, settings, min_displacement_m=MOVING_M)
     print(f"\n## {name}: {root}")
     print(
         f"{report.num_evaluated} of {report.num_scenarios} scenarios evaluated "
@@ -58,7 +61,10 @@ def run_eval(name: str, root: Path, names: list[str], jobs: int, limit: int | No
         print(f"sidecar label == map ground truth: {report.synth_agree}/{report.synth_checked}")
     print(report.table())
     print(f"best: {report.best_setting()}")
+    print(f"\nmoving scenes (focal moves >= {MOVING_M} m over the future): {moving.num_evaluated}")
+    print(moving.table())
     out = report.to_dict()
+    out["moving"] = moving.to_dict()
     out["seconds"] = round(dt, 2)
     return out
 

@@ -187,3 +187,11 @@ def test_eval_synthetic_scenes(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert s["paper"]["truth1_tag0"] == 0
     # the literal reading (source lane decides) misses approaches: worse than "any"
     assert s["literal_first_lane"]["agreement"] < s["paper"]["agreement"]
+
+
+def test_eval_moving_split(av2_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # the fixture focal track moves ~2.1 m over its future
+    assert main(["classify", "--eval", str(av2_root), "--json", "--min-displacement", "2"]) == 0
+    assert orjson.loads(capsys.readouterr().out)["moving"]["num_evaluated"] == 1
+    assert main(["classify", "--eval", str(av2_root), "--json", "--min-displacement", "3"]) == 0
+    assert orjson.loads(capsys.readouterr().out)["moving"]["num_evaluated"] == 0

@@ -50,6 +50,7 @@ class ScenarioClassification:
         error: the message behind a file-level skip.
         truth: ground-truth label (1: the true future enters an intersection lane polygon).
         speed: focal speed at t=49 (m/s).
+        displacement_m: distance from the t=49 position to the t=109 position (m).
         results: setting name -> result.
         synth_label: ``enters_intersection`` of a synthetic scene's sidecar, if any.
     """
@@ -60,6 +61,7 @@ class ScenarioClassification:
     error: str | None = None
     truth: int | None = None
     speed: float | None = None
+    displacement_m: float | None = None
     results: Mapping[str, SceneResult] = field(default_factory=dict)
     synth_label: int | None = None
 
@@ -70,6 +72,9 @@ class ScenarioClassification:
             "path": self.path,
             "ground_truth": self.truth,
             "speed_mps": None if self.speed is None else round(self.speed, 3),
+            "displacement_m": None
+            if self.displacement_m is None
+            else round(self.displacement_m, 3),
         }
         if self.synth_label is not None:
             out["synth_label"] = self.synth_label
@@ -139,9 +144,17 @@ def classify_files(
     results = {
         name: classify_scene(graph, pos, heading, s, speed=speed) for name, s in settings.items()
     }
-    truth = int(future_enters_intersection(vm, focal.future_map()))
+    future = focal.future_map()
+    truth = int(future_enters_intersection(vm, future))
+    moved = float(math.hypot(*(future[-1] - pos)))
     return ScenarioClassification(
-        sid, path, truth=truth, speed=speed, results=results, synth_label=synth
+        sid,
+        path,
+        truth=truth,
+        speed=speed,
+        displacement_m=moved,
+        results=results,
+        synth_label=synth,
     )
 
 
@@ -324,13 +337,17 @@ def _pct(x: float) -> str:
 
 
 def evaluate(
-    records: Iterable[ScenarioClassification], settings: Mapping[str, ClassifierSettings]
+    records: Iterable[ScenarioClassification],
+    settings: Mapping[str, ClassifierSettings],
+    min_displacement_m: float | None = None,
 ) -> EvalReport:
     """Confusion matrices per setting over classified scenarios.
 
     Args:
         records: from :func:`classify_many`.
         settings: the settings the records were classified with.
+        min_displacement_m: count only scenes whose focal track moves at least this far
+            between t=49 and t=109 (a reporting split, e.g. 2 m for "moving"); None: all.
 
     Returns:
         The report.
@@ -339,7 +356,10 @@ def evaluate(
     for name in settings:
         report.confusion[name] = Confusion()
     for rec in records:
-        report.add(rec)
+        if min_displacement_m is None or rec.skip_reason is not None:
+            report.add(rec)
+        elif rec.displacement_m is not None and rec.displacement_m >= min_displacement_m:
+            report.add(rec)
     return report
 
 

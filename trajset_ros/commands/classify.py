@@ -46,6 +46,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--heading-threshold", type=float, help="heading_threshold_deg (paper: 10)")
     p.add_argument("--max-goal-distance", type=float, help="max_goal_distance_m (paper: none)")
     p.add_argument("--dfs-roots", choices=DFS_ROOTS, help="source (default) or all_candidates")
+    p.add_argument(
+        "--min-displacement",
+        type=float,
+        metavar="M",
+        help="--eval: also report scenes whose focal track moves >= M metres over the future",
+    )
     p.add_argument("--limit", type=int, help="use only the first N scenarios (sorted by path)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     p.set_defaults(func=run)
@@ -102,9 +108,16 @@ def _run_eval(args: argparse.Namespace) -> int:
     names = args.settings.split(",") if args.settings else list(DEFAULT_EVAL_SETTINGS)
     settings = resolve_settings(n.strip() for n in names)
     scenarios = scenarios_from_paths(args.eval)[: args.limit]
-    report = evaluate(classify_many(scenarios, settings, jobs=args.jobs), settings)
+    records = list(classify_many(scenarios, settings, jobs=args.jobs))
+    report = evaluate(records, settings)
+    moving = None
+    if args.min_displacement is not None:
+        moving = evaluate(records, settings, min_displacement_m=args.min_displacement)
     if args.json:
-        sys.stdout.write(orjson.dumps(report.to_dict()).decode() + "\n")
+        doc = report.to_dict()
+        if moving is not None:
+            doc["moving"] = {"min_displacement_m": args.min_displacement, **moving.to_dict()}
+        sys.stdout.write(orjson.dumps(doc).decode() + "\n")
         return 0
     print(
         f"{report.num_evaluated} of {report.num_scenarios} scenarios evaluated "
@@ -118,4 +131,11 @@ def _run_eval(args: argparse.Namespace) -> int:
     print("T = ground truth (true future enters an intersection lane polygon); ? = unknown tag")
     print(report.table())
     print(f"best setting: {report.best_setting()}")
+    if moving is not None:
+        print(
+            f"\nscenes whose focal track moves >= {args.min_displacement} m over the future: "
+            f"{moving.num_evaluated}"
+        )
+        print(moving.table())
+        print(f"best setting: {moving.best_setting()}")
     return 0
