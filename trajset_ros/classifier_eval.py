@@ -356,11 +356,16 @@ def evaluate(
     for name in settings:
         report.confusion[name] = Confusion()
     for rec in records:
-        if min_displacement_m is None or rec.skip_reason is not None:
-            report.add(rec)
-        elif rec.displacement_m is not None and rec.displacement_m >= min_displacement_m:
+        if _moves(rec, min_displacement_m):
             report.add(rec)
     return report
+
+
+def _moves(rec: ScenarioClassification, min_displacement_m: float | None) -> bool:
+    """Whether a record passes the displacement split (skipped records always pass)."""
+    if min_displacement_m is None or rec.skip_reason is not None:
+        return True
+    return rec.displacement_m is not None and rec.displacement_m >= min_displacement_m
 
 
 def resolve_settings(names: Iterable[str]) -> dict[str, ClassifierSettings]:
