@@ -190,8 +190,8 @@ def test_eval_synthetic_scenes(tmp_path: Path, capsys: pytest.CaptureFixture[str
 
 
 def test_eval_moving_split(av2_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    # the fixture focal track moves ~2.1 m over its future
-    assert main(["classify", "--eval", str(av2_root), "--json", "--min-displacement", "2"]) == 0
+    # the fixture focal track ends 1.89 m from its t=49 position (it creeps ~2.1 m of path)
+    assert main(["classify", "--eval", str(av2_root), "--json", "--min-displacement", "1.8"]) == 0
     assert orjson.loads(capsys.readouterr().out)["moving"]["num_evaluated"] == 1
-    assert main(["classify", "--eval", str(av2_root), "--json", "--min-displacement", "3"]) == 0
+    assert main(["classify", "--eval", str(av2_root), "--json", "--min-displacement", "2"]) == 0
     assert orjson.loads(capsys.readouterr().out)["moving"]["num_evaluated"] == 0
