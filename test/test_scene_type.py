@@ -177,6 +177,18 @@ def test_graph_cache(fixture_map: VectorMap) -> None:
     other = make_map([lane_doc(1, straight(0, 0, 10, 0), [])], map_id="other")
     assert get_lane_graph(other) is not g1
     assert get_lane_graph(fixture_map) is g1
+    # the same file parsed again: same content, the cached graph is reused
+    again = VectorMap.from_file(Path(fixture_map.source))
+    assert again is not fixture_map and get_lane_graph(again) is g1
+    # same map_id, different content (e.g. maps built in memory with one id): never shared
+    a = make_map([lane_doc(1, straight(0, 0, 10, 0), [])], map_id="same")
+    b = make_map([lane_doc(1, straight(0, 0, 10, 0), [], is_intersection=True)], map_id="same")
+    ga, gb = get_lane_graph(a), get_lane_graph(b)
+    assert ga is not gb and bool(gb.is_intersection[0]) and not bool(ga.is_intersection[0])
+    assert classify_scene(get_lane_graph(a), (5.0, 0.0), 0.0).tag == 0
+    assert classify_scene(get_lane_graph(b), (5.0, 0.0), 0.0).tag == 1
+    assert not future_enters_intersection(a, straight(0, 0, 10, 0, 60))
+    assert future_enters_intersection(b, straight(0, 0, 10, 0, 60))
 
 
 # ----------------------------------------------------------------------------- semantics

@@ -12,11 +12,13 @@ many tracks on one map does not rebuild it.
 
 from __future__ import annotations
 
+import hashlib
 import threading
+import weakref
 from collections import OrderedDict
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Final
+from typing import Final, Generic, TypeVar
 
 import networkx as nx
 import numpy as np
@@ -24,6 +26,7 @@ import numpy as np
 from trajset_ros.array_types import NDArrayBool, NDArrayFloat64, NDArrayInt
 from trajset_ros.vector_map import VEHICLE_LANE_TYPES, VectorMap
 
+T = TypeVar("T")
 GRAPH_CACHE_SIZE: Final[int] = 64
 """Number of lane graphs :func:`get_lane_graph` keeps (least recently used are dropped)."""
 MIN_SEGMENT_LENGTH_M: Final[float] = 1e-9
@@ -205,36 +208,80 @@ def _dfs_preorder(root: int, indptr: NDArrayInt, indices: NDArrayInt) -> list[in
     return order
 
 
-_CACHE: OrderedDict[str, LaneGraph] = OrderedDict()
-_CACHE_LOCK = threading.Lock()
+def map_fingerprint(vector_map: VectorMap) -> str:
+    """A digest of what the lane graph depends on (lane ids, types, flags, successors, points).
+
+    Two maps with the same ``map_id`` but different lanes (a map edited in place, or maps
+    built in memory without an id) get different fingerprints, so caches keyed by ``map_id``
+    never serve a graph of another map.
+    """
+    h = hashlib.blake2b(vector_map.map_id.encode(), digest_size=16)
+    for lane_id in sorted(vector_map.lanes):
+        ln = vector_map.lanes[lane_id]
+        h.update(f"|{lane_id}:{ln.lane_type}:{int(ln.is_intersection)}:{ln.successors}".encode())
+        h.update(np.ascontiguousarray(ln.centerline).tobytes())
+        h.update(np.ascontiguousarray(ln.left_boundary).tobytes())
+        h.update(np.ascontiguousarray(ln.right_boundary).tobytes())
+    return h.hexdigest()
+
+
+class MapKeyedCache(Generic[T]):
+    """A small LRU cache of values derived from a map, keyed by ``map_id``.
+
+    A hit on the same :class:`VectorMap` object is a dictionary lookup; a different object
+    with a cached ``map_id`` is checked against the cached map's :func:`map_fingerprint` and
+    rebuilt when its content differs. Thread-safe.
+    """
+
+    def __init__(self, build: Callable[[VectorMap], T], size: int = GRAPH_CACHE_SIZE) -> None:
+        self._build = build
+        self._size = size
+        self._items: OrderedDict[str, tuple[T, weakref.ref[VectorMap], str]] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, vector_map: VectorMap) -> T:
+        """The value for ``vector_map``, built on a miss."""
+        key = vector_map.map_id
+        with self._lock:
+            item = self._items.get(key)
+            if item is not None and item[1]() is vector_map:
+                self._items.move_to_end(key)
+                return item[0]
+        fingerprint = map_fingerprint(vector_map)
+        same = item is not None and item[2] == fingerprint
+        value = item[0] if item is not None and same else self._build(vector_map)
+        with self._lock:
+            self._items[key] = (value, weakref.ref(vector_map), fingerprint)
+            self._items.move_to_end(key)
+            while len(self._items) > self._size:
+                self._items.popitem(last=False)
+        return value
+
+    def clear(self) -> None:
+        """Forget every cached value."""
+        with self._lock:
+            self._items.clear()
+
+
+_GRAPHS: MapKeyedCache[LaneGraph] = MapKeyedCache(LaneGraph.from_map)
 
 
 def get_lane_graph(vector_map: VectorMap) -> LaneGraph:
     """The lane graph of a map, built once and cached by ``map_id``.
 
+    Repeated calls with the same map object cost a dictionary lookup. Another object with the
+    same ``map_id`` and the same content (the same file parsed again) reuses the graph; one
+    with different content gets its own graph (see :class:`MapKeyedCache`).
+
     Args:
-        vector_map: the parsed map; maps with the same ``map_id`` share one graph (the node
-            replaces a map by giving it a new content-hash id).
+        vector_map: the parsed map.
 
     Returns:
         The cached or freshly built :class:`LaneGraph`.
     """
-    key = vector_map.map_id
-    with _CACHE_LOCK:
-        graph = _CACHE.get(key)
-        if graph is not None:
-            _CACHE.move_to_end(key)
-            return graph
-    graph = LaneGraph.from_map(vector_map)
-    with _CACHE_LOCK:
-        _CACHE[key] = graph
-        _CACHE.move_to_end(key)
-        while len(_CACHE) > GRAPH_CACHE_SIZE:
-            _CACHE.popitem(last=False)
-    return graph
+    return _GRAPHS.get(vector_map)
 
 
 def clear_lane_graph_cache() -> None:
     """Forget every cached lane graph."""
-    with _CACHE_LOCK:
-        _CACHE.clear()
+    _GRAPHS.clear()

@@ -29,8 +29,6 @@ from __future__ import annotations
 
 import heapq
 import math
-import threading
-from collections import OrderedDict
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, Final, Literal
@@ -40,7 +38,7 @@ import shapely
 
 from trajset_ros.array_types import NDArrayFloat, NDArrayInt
 from trajset_ros.constants import scene_type_name
-from trajset_ros.lane_graph import LaneGraph
+from trajset_ros.lane_graph import LaneGraph, MapKeyedCache
 from trajset_ros.vector_map import VEHICLE_LANE_TYPES, VectorMap
 
 DfsRoots = Literal["source", "all_candidates"]
@@ -504,40 +502,37 @@ def _bounded_goals(
 
 
 # ----------------------------------------------------------------------------- ground truth
-_GT_CACHE: OrderedDict[tuple[str, frozenset[str]], Any] = OrderedDict()
-_GT_LOCK = threading.Lock()
-_GT_CACHE_SIZE: Final[int] = 64
+def _build_intersection_area(vector_map: VectorMap, lane_types: frozenset[str]) -> Any:
+    polygons = [
+        shapely.make_valid(shapely.Polygon(ln.polygon))
+        for ln in vector_map.lanes.values()
+        if ln.is_intersection and ln.lane_type in lane_types
+    ]
+    area = shapely.union_all(polygons) if polygons else shapely.Polygon()
+    shapely.prepare(area)
+    return area
+
+
+_VEHICLE_AREAS: MapKeyedCache[Any] = MapKeyedCache(
+    lambda vm: _build_intersection_area(vm, frozenset(VEHICLE_LANE_TYPES))
+)
 
 
 def intersection_area(vector_map: VectorMap, lane_types: Iterable[str] = VEHICLE_LANE_TYPES) -> Any:
-    """Union of the intersection lane polygons of a map (prepared shapely geometry, cached).
+    """Union of the intersection lane polygons of a map (prepared shapely geometry).
 
     Args:
-        vector_map: the map; the result is cached by ``map_id``.
+        vector_map: the map; for the default lane types the result is cached by ``map_id``
+            (content-checked, as the lane graph).
         lane_types: lane types that count (default VEHICLE and BUS: the actor's lanes).
 
     Returns:
         A prepared shapely geometry (empty when the map has no intersection lane).
     """
     types = frozenset(lane_types)
-    key = (vector_map.map_id, types)
-    with _GT_LOCK:
-        area = _GT_CACHE.get(key)
-        if area is not None:
-            _GT_CACHE.move_to_end(key)
-            return area
-    polygons = [
-        shapely.make_valid(shapely.Polygon(ln.polygon))
-        for ln in vector_map.lanes.values()
-        if ln.is_intersection and ln.lane_type in types
-    ]
-    area = shapely.union_all(polygons) if polygons else shapely.Polygon()
-    shapely.prepare(area)
-    with _GT_LOCK:
-        _GT_CACHE[key] = area
-        while len(_GT_CACHE) > _GT_CACHE_SIZE:
-            _GT_CACHE.popitem(last=False)
-    return area
+    if types == VEHICLE_LANE_TYPES:
+        return _VEHICLE_AREAS.get(vector_map)
+    return _build_intersection_area(vector_map, types)
 
 
 def future_enters_intersection(
