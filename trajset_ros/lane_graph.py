@@ -55,6 +55,8 @@ class LaneGraph:
         seg_unit: (S, 2) unit direction of each segment.
         seg_lane: (S,) lane index of each segment.
         seg_offset: (S,) centerline length from the lane start to the segment start.
+        seg_xmin: (S,) bounding box of each segment (with ``seg_xmax``, ``seg_ymin``,
+            ``seg_ymax``), contiguous, for the box prefilter of the candidate search.
         succ_indptr: (L + 1,) CSR row pointer of the successor table.
         succ_indices: (E,) successor lane indices (map order within a row).
         index_of: lane id -> lane index.
@@ -73,11 +75,18 @@ class LaneGraph:
     seg_unit: NDArrayFloat64
     seg_lane: NDArrayInt
     seg_offset: NDArrayFloat64
+    seg_xmin: NDArrayFloat64
+    seg_xmax: NDArrayFloat64
+    seg_ymin: NDArrayFloat64
+    seg_ymax: NDArrayFloat64
     succ_indptr: NDArrayInt
     succ_indices: NDArrayInt
     index_of: dict[int, int]
     dropped_successors: tuple[tuple[int, int], ...]
     _reachable: dict[int, tuple[int, ...]] = field(default_factory=dict, repr=False, compare=False)
+    _goal_info: dict[int, tuple[tuple[int, ...], bool]] = field(
+        default_factory=dict, repr=False, compare=False
+    )
 
     @classmethod
     def from_map(
@@ -156,6 +165,10 @@ class LaneGraph:
             seg_unit=seg_unit,
             seg_lane=seg_lane_arr,
             seg_offset=seg_offset,
+            seg_xmin=np.minimum(seg_start[:, 0], seg_start[:, 0] + seg_vec[:, 0]),
+            seg_xmax=np.maximum(seg_start[:, 0], seg_start[:, 0] + seg_vec[:, 0]),
+            seg_ymin=np.minimum(seg_start[:, 1], seg_start[:, 1] + seg_vec[:, 1]),
+            seg_ymax=np.maximum(seg_start[:, 1], seg_start[:, 1] + seg_vec[:, 1]),
             succ_indptr=indptr,
             succ_indices=np.array(indices, dtype=np.int64),
             index_of=index_of,
@@ -190,6 +203,21 @@ class LaneGraph:
         result = tuple(_dfs_preorder(k, self.succ_indptr, self.succ_indices))
         self._reachable[k] = result
         return result
+
+    def reachable_ids(self, k: int) -> tuple[tuple[int, ...], bool]:
+        """AV2 ids of :meth:`reachable_from` ``k`` and whether any is an intersection lane.
+
+        Memoized: the unbounded goal lanes and tag of Algorithm 1, lines 7-13, for source ``k``.
+        """
+        info = self._goal_info.get(k)
+        if info is None:
+            order = list(self.reachable_from(k))
+            info = (
+                tuple(self.lane_ids[order].tolist()),
+                bool(self.is_intersection[order].any()),
+            )
+            self._goal_info[k] = info
+        return info
 
 
 def _dfs_preorder(root: int, indptr: NDArrayInt, indices: NDArrayInt) -> list[int]:

@@ -287,16 +287,10 @@ def _nearest_within(
     """
     start = graph.seg_start
     # cheap box test first: only segments whose bounding box, grown by the radius, holds p
-    sx = start[:, 0]
-    sy = start[:, 1]
-    ex = sx + graph.seg_vec[:, 0]
-    ey = sy + graph.seg_vec[:, 1]
-    near = (
-        (np.minimum(sx, ex) - radius <= x)
-        & (np.maximum(sx, ex) + radius >= x)
-        & (np.minimum(sy, ey) - radius <= y)
-        & (np.maximum(sy, ey) + radius >= y)
-    )
+    near = graph.seg_xmin <= x + radius
+    near &= graph.seg_xmax >= x - radius
+    near &= graph.seg_ymin <= y + radius
+    near &= graph.seg_ymax >= y - radius
     idx = np.flatnonzero(near)
     if len(idx) == 0:
         empty = np.zeros(0)
@@ -402,21 +396,24 @@ def classify_scene(
     # Algorithm 1, line 7: goal lanes by DFS from the source (or from every candidate)
     roots = cand_lanes if s.dfs_roots == "all_candidates" else [source]
     bound = s.goal_distance_bound(speed)
-    if bound is None:
-        goals = _union_preorder(graph.reachable_from(k) for k in roots)
+    if bound is None and len(roots) == 1:
+        goal_ids, any_inter = graph.reachable_ids(source)  # memoized per source lane
     else:
-        along = cand_along if s.dfs_roots == "all_candidates" else cand_along[:1]
-        goals = _bounded_goals(graph, roots, along, bound)
+        if bound is None:
+            goals = _union_preorder(graph.reachable_from(k) for k in roots)
+        else:
+            along = cand_along if s.dfs_roots == "all_candidates" else cand_along[:1]
+            goals = _bounded_goals(graph, roots, along, bound)
+        goal_ids = tuple(lane_ids[list(goals)].tolist())
+        any_inter = bool(inter[list(goals)].any())
     # Algorithm 1, lines 8-13: 1 if any goal lane is in an intersection, else 0
-    if s.tag_rule == "first":
-        tag = int(bool(inter[goals[0]]))
-    else:
-        tag = int(bool(inter[list(goals)].any()))
+    # (tag_rule "first": the literal reading, the first goal lane, i.e. the source, decides)
+    tag = int(bool(inter[source])) if s.tag_rule == "first" else int(any_inter)
     return SceneResult(
         tag=tag,
         scene_type=scene_type_name(tag),
         source_lane=int(lane_ids[source]),
-        goal_lanes=tuple(lane_ids[list(goals)].tolist()),
+        goal_lanes=goal_ids,
         candidates=candidates,
         reason=None,
         goal_distance_bound_m=bound,
