@@ -291,6 +291,9 @@ def test_settings_validation() -> None:
     for bad in (
         {"search_radius_m": 0.0},
         {"search_radius_m": math.nan},
+        {"search_radius_m": "5"},
+        {"search_radius_m": True},
+        {"goal_horizon_s": -6.0},
         {"heading_threshold_deg": 200.0},
         {"max_goal_distance_m": -1.0},
         {"dfs_roots": "everything"},

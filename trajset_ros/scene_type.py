@@ -160,13 +160,17 @@ class ClassifierSettings:
         return cls(**doc)
 
 
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
 def _positive(name: str, value: float) -> None:
-    if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+    if not _is_number(value) or not math.isfinite(value) or value <= 0:
         raise ClassifierSettingsError(f"{name}: must be a finite number > 0, got {value!r}")
 
 
 def _non_negative(name: str, value: float) -> None:
-    if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+    if not _is_number(value) or not math.isfinite(value) or value < 0:
         raise ClassifierSettingsError(f"{name}: must be a finite number >= 0, got {value!r}")
 
 
