@@ -25,6 +25,7 @@ def register(subparsers: Any) -> None:
         "--no-map", action="store_true", help="do not parse the maps (faster; misses bad maps)"
     )
     info.add_argument("--json", action="store_true", help="print the counts as one JSON object")
+    info.add_argument("--workers", type=int, default=1, help="processes to scan with")
     info.set_defaults(func=cmd_info)
 
     conv = sub.add_parser(
@@ -42,6 +43,14 @@ def register(subparsers: Any) -> None:
         "--stride", type=int, default=10, help="frames between windows of a track (default 10)"
     )
     conv.add_argument("--limit", type=int, default=None, help="write at most N scenarios per log")
+    conv.add_argument(
+        "--map-radius",
+        type=float,
+        default=None,
+        metavar="M",
+        help="crop each scenario's map to M metres around the focal and AV paths "
+        "(default: the full log map)",
+    )
     conv.add_argument("--count-only", action="store_true", help="count the windows, write nothing")
     conv.set_defaults(func=cmd_from_sensor_log)
 
@@ -50,7 +59,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     """``trajset av2 info PATH``."""
     from trajset_ros.scenarios import summarize
 
-    summary = summarize(args.path, load_vector_map=not args.no_map)
+    summary = summarize(args.path, load_vector_map=not args.no_map, workers=args.workers)
     doc = summary.to_dict()
     if args.json:
         print(json.dumps(doc, sort_keys=True))
@@ -99,7 +108,10 @@ def cmd_from_sensor_log(args: argparse.Namespace) -> int:
                 "stride": args.stride,
             }
         else:
-            doc = asdict(convert_sensor_log(log_dir, args.out, args.stride, args.limit))
+            summary = convert_sensor_log(
+                log_dir, args.out, args.stride, args.limit, args.map_radius
+            )
+            doc = asdict(summary)
             total += doc["num_written"]
         print(json.dumps(doc, sort_keys=True))
     if not args.count_only:
