@@ -7,7 +7,8 @@ Sources (any combination; each gets its own table):
   ``trajset av2 from-sensor-log`` (branch ``data``), reported, not tuned to;
 - ``--root DIR``: any AV2 forecasting root (e.g. the real training set).
 
-Usage: .venv/bin/python bench/classifier_eval.py --synth 2000 --sensor-log [--jobs 2]
+Usage: .venv/bin/python bench/classifier_eval.py --synth 2000 --sensor-log [--map-radius 50]
+       [--jobs 2] [--keep DIR]
 The last line printed is a JSON object with every figure.
 """
 
@@ -75,6 +76,13 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--sensor-log", action="store_true", help="the fixture sensor-log windows")
     ap.add_argument("--stride", type=int, default=10, help="sensor-log window stride")
+    ap.add_argument(
+        "--map-radius",
+        type=float,
+        action="append",
+        default=[],
+        help="also evaluate sensor-log windows with maps cropped to M metres (repeatable)",
+    )
     ap.add_argument("--root", type=Path, action="append", default=[], help="an AV2 root")
     ap.add_argument("--keep", type=Path, help="make data here instead of a temp folder")
     ap.add_argument("--settings", default=",".join(DEFAULT_EVAL_SETTINGS))
@@ -95,12 +103,22 @@ def main() -> int:
             if not logs:
                 print(f"no sensor log under {SENSOR_LOG}", file=sys.stderr)
                 return 1
-            out = work / f"sensor_windows_stride{args.stride}"
-            if not out.exists():
-                trajset(
-                    "av2", "from-sensor-log", str(logs[0]), str(out), "--stride", str(args.stride)
-                )
-            results["sensor_log"] = run_eval("sensor-log windows", out, names, args.jobs, None)
+            for radius in [None, *args.map_radius]:
+                tag = "full_map" if radius is None else f"map_radius_{radius:g}m"
+                out = work / f"sensor_windows_stride{args.stride}_{tag}"
+                if not out.exists():
+                    extra = [] if radius is None else ["--map-radius", f"{radius:g}"]
+                    trajset(
+                        "av2",
+                        "from-sensor-log",
+                        str(logs[0]),
+                        str(out),
+                        "--stride",
+                        str(args.stride),
+                        *extra,
+                    )
+                key = "sensor_log" if radius is None else f"sensor_log_{tag}"
+                results[key] = run_eval(f"sensor-log windows ({tag})", out, names, args.jobs, None)
         for root in args.root:
             results[str(root)] = run_eval("root", root, names, args.jobs, args.limit)
     if not results:
