@@ -195,3 +195,16 @@ def test_eval_moving_split(av2_root: Path, capsys: pytest.CaptureFixture[str]) -
     assert orjson.loads(capsys.readouterr().out)["moving"]["num_evaluated"] == 1
     assert main(["classify", "--eval", str(av2_root), "--json", "--min-displacement", "2"]) == 0
     assert orjson.loads(capsys.readouterr().out)["moving"]["num_evaluated"] == 0
+
+
+def test_classify_many_jobs(tmp_path: Path, fixture_scenario_dir: Path) -> None:
+    from trajset_ros.classifier_eval import classify_many
+
+    for name in ("a", "b", "c"):
+        shutil.copytree(fixture_scenario_dir, tmp_path / name)
+    files = scenarios_from_paths([tmp_path])
+    settings = resolve_settings(["paper", "speed_bound"])
+    serial = [r.to_dict() for r in classify_many(files, settings, jobs=1)]
+    parallel = [r.to_dict() for r in classify_many(files, settings, jobs=2)]
+    assert serial == parallel and len(serial) == 3
+    assert [r["path"] for r in serial] == [str(f.parquet_path) for f in files]

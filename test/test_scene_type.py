@@ -256,6 +256,18 @@ def test_cycle_terminates() -> None:
     for s in (ClassifierSettings(), ClassifierSettings(max_goal_distance_m=1e6)):
         r = classify_scene(g, (5.0, 0.0), 0.0, s)
         assert r.tag == 1 and sorted(r.goal_lanes) == [0, 1, 2, 3]
+    # a long ring (5,000 lanes): iterative searches, no recursion limit, bounded or not
+    n = 5000
+    long_ring = [
+        lane_doc(k, np.array([[2.0 * k, 0.0], [2.0 * k + 2.0, 0.0]]), [(k + 1) % n])
+        for k in range(n)
+    ]
+    long_ring[n - 1]["is_intersection"] = True
+    g = LaneGraph.from_map(make_map(long_ring, map_id="long_ring"))
+    r = classify_scene(g, (1.0, 0.0), 0.0)
+    assert r.tag == 1 and len(r.goal_lanes) == n
+    r = classify_scene(g, (1.0, 0.0), 0.0, ClassifierSettings(max_goal_distance_m=100.0))
+    assert r.tag == 0 and len(r.goal_lanes) == 51  # lanes entered within 100 m: 0..50
     # a self-loop
     g = LaneGraph.from_map(make_map([lane_doc(7, straight(0, 0, 10, 0), [7])]))
     assert classify_scene(g, (2.0, 0.0), 0.0).goal_lanes == (7,)
