@@ -134,13 +134,15 @@ def av2_ground_truth(map_path: Path, future: np.ndarray) -> int:
 
 
 def test_eval_real_sensor_windows(fixture_sensor_log: Path, tmp_path: Path) -> None:
-    """~50 real windows from the fixture sensor log: every record is consistent, the ground
+    """40 real windows from the fixture sensor log (maps cropped to 50 m, as AV2 local maps): every record is consistent, the ground
     truth matches an independent av2 reference, the matrix adds up."""
     from trajset_ros.scenarios import load_focal_track
     from trajset_ros.sensor_log import convert_sensor_log
 
-    summary = convert_sensor_log(fixture_sensor_log, tmp_path, stride=30, limit=50)
-    assert summary.num_written >= 40
+    summary = convert_sensor_log(
+        fixture_sensor_log, tmp_path, stride=30, limit=40, map_radius_m=50.0
+    )
+    assert summary.num_written == 40
     files = scenarios_from_paths([tmp_path])
     settings = resolve_settings(SETTING_PRESETS)
     recs = [classify_files(f, settings) for f in files]
