@@ -134,8 +134,9 @@ def av2_ground_truth(map_path: Path, future: np.ndarray) -> int:
 
 
 def test_eval_real_sensor_windows(fixture_sensor_log: Path, tmp_path: Path) -> None:
-    """40 real windows from the fixture sensor log (maps cropped to 50 m, as AV2 local maps): every record is consistent, the ground
-    truth matches an independent av2 reference, the matrix adds up."""
+    """40 real windows from the fixture sensor log (maps cropped to 50 m, as AV2 local maps):
+    every record is consistent, the ground truth matches an independent av2 reference, the
+    matrix adds up."""
     from trajset_ros.scenarios import load_focal_track
     from trajset_ros.sensor_log import convert_sensor_log
 
