@@ -14,7 +14,11 @@ import sys
 from collections.abc import Sequence
 from typing import Final
 
-COMMAND_MODULES: Final[tuple[str, ...]] = ("trajset_ros.commands.synth",)
+COMMAND_MODULES: Final[tuple[str, ...]] = (
+    "trajset_ros.commands.av2",
+    "trajset_ros.commands.classify",
+    "trajset_ros.commands.synth",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
