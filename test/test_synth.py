@@ -336,3 +336,16 @@ def test_any_seed_and_index_give_a_valid_deterministic_scene(seed: int, index: i
     assert len(focal.timesteps) == 110
     assert np.linalg.norm(focal.velocities, axis=1).max() <= 25.5
     assert a.meta["maneuver"] in MANEUVERS_ALL
+
+
+def test_sidecar_truth_equals_the_project_ground_truth_on_written_files(dataset: Path) -> None:
+    """The data layer's fast reader + the classifier's ground truth agree with the sidecar."""
+    from trajset_ros.scenarios import find_scenarios, load_focal_track, load_map
+    from trajset_ros.scene_type import future_enters_intersection
+
+    files = find_scenarios(dataset)
+    assert len(files) == N_SCENES  # the sidecar does not match the scenario glob
+    for f in files:
+        track = load_focal_track(f)
+        truth = future_enters_intersection(load_map(f), track.positions[50:])
+        assert _meta(dataset / f.scenario_id)["enters_intersection"] is truth, f.scenario_id
