@@ -536,9 +536,9 @@ def generate_scene(seed: int, index: int) -> SyntheticScene:
     )
     future = focal_states.positions[NUM_OBSERVED_STEPS:]
     inside = future_in_intersection(vmap, future)
-    current_inside = bool(
-        future_in_intersection(vmap, focal_states.positions[CURRENT_STEP : CURRENT_STEP + 1])[0]
-    )
+    area = intersection_polygons(vmap)
+    p49 = focal_states.positions[CURRENT_STEP]
+    current_inside = area is not None and bool(shapely.intersects_xy(area, p49[0], p49[1]))
     span = plan.path.junction_span()
     s49 = float(plan.profile.s[CURRENT_STEP])
     meta: dict[str, Any] = {
