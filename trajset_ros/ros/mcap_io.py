@@ -22,6 +22,7 @@ No rclpy here: messages go in and come out as CDR bytes.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import tempfile
@@ -31,7 +32,6 @@ from pathlib import Path
 from typing import IO, Any, Final
 
 import yaml
-from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Schema
 from mcap.writer import CompressionType, Writer
@@ -57,6 +57,18 @@ COMPRESSIONS: Final[dict[str, CompressionType]] = {
     "lz4": CompressionType.LZ4,
     "zstd": CompressionType.ZSTD,
 }
+
+
+_Dumper: Any = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+_Loader: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def _dump_yaml(doc: Any) -> str:
+    return str(yaml.dump(doc, Dumper=_Dumper, sort_keys=False, default_flow_style=False))
+
+
+def _load_yaml(text: str) -> Any:
+    return yaml.load(text, Loader=_Loader)  # a safe loader
 
 
 class BagError(ValueError):
@@ -165,7 +177,9 @@ def _time(value: Any) -> tuple[int, int]:
     return (int(value.get("sec", 0)), int(value.get("nsec", 0)))
 
 
-def parse_qos_profiles(text: str | Sequence[Any], where: str = "offered_qos_profiles") -> list[QosProfile]:
+def parse_qos_profiles(
+    text: str | Sequence[Any], where: str = "offered_qos_profiles"
+) -> list[QosProfile]:
     """Parse ``offered_qos_profiles`` (rosbag2 v8 integers or v9 names, string or parsed YAML).
 
     Raises:
@@ -175,7 +189,7 @@ def parse_qos_profiles(text: str | Sequence[Any], where: str = "offered_qos_prof
         if not text.strip():
             return []
         try:
-            doc = yaml.safe_load(text)
+            doc = _load_yaml(text)
         except yaml.YAMLError as exc:
             raise BagError(f"{where}: not YAML ({exc})") from None
     else:
@@ -325,12 +339,12 @@ class BagWriter:
                 "topic_type_hash": type_hash(type_name),
             },
         )
-        self._topics[spec.name] = _TopicState(
-            TopicSpec(spec.name, type_name, spec.qos), channel_id
-        )
+        self._topics[spec.name] = _TopicState(TopicSpec(spec.name, type_name, spec.qos), channel_id)
         return channel_id
 
-    def write(self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None) -> None:
+    def write(
+        self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None
+    ) -> None:
         """Append one CDR message to a registered topic."""
         state = self._topics[topic]
         state.sequence += 1
@@ -396,10 +410,8 @@ class BagWriter:
         if self._closed:
             return self.path
         meta = self.metadata()
-        self._writer.add_metadata(
-            METADATA_NAME, {METADATA_KEY: yaml.safe_dump(meta, sort_keys=False)}
-        )
-        self._writer.finish()
+        self._writer.add_metadata(METADATA_NAME, {METADATA_KEY: _dump_yaml(meta)})
+        self._writer.finish()  # type: ignore[no-untyped-call]
         self._closed = True
         try:
             if self._buffer is not None:
@@ -421,9 +433,7 @@ class BagWriter:
             else:
                 os.replace(self._tmp_file, self._tmp_dir / self.file_name)
                 doc = {"rosbag2_bagfile_information": meta}
-                (self._tmp_dir / "metadata.yaml").write_text(
-                    yaml.safe_dump(doc, sort_keys=False), encoding="utf-8"
-                )
+                (self._tmp_dir / "metadata.yaml").write_text(_dump_yaml(doc), encoding="utf-8")
                 _replace_dir(self._tmp_dir, self.path)
         except BaseException:
             self._cleanup()
@@ -434,10 +444,8 @@ class BagWriter:
         """Drop everything written; nothing appears at the destination."""
         self._closed = True
         if self._buffer is None:
-            try:
+            with contextlib.suppress(OSError):
                 self._fh.close()
-            except OSError:
-                pass
         self._cleanup()
 
     def _cleanup(self) -> None:
@@ -531,8 +539,10 @@ class BagContents:
                     yield channel.topic, message.log_time, message.data
         except BagError:
             raise
-        except (McapError, ValueError, EOFError, KeyError, IndexError, OSError, Exception) as exc:
-            raise BagError(f"{self.path}: corrupt MCAP data ({type(exc).__name__}: {exc})") from None
+        except Exception as exc:  # McapError, zstd, struct, EOF ...
+            raise BagError(
+                f"{self.path}: corrupt MCAP data ({type(exc).__name__}: {exc})"
+            ) from None
 
 
 def resolve_bag_file(path: Path | str) -> Path:
@@ -545,7 +555,9 @@ def resolve_bag_file(path: Path | str) -> Path:
     if p.is_dir():
         files = sorted(p.glob("*.mcap"))
         if len(files) != 1:
-            raise BagError(f"{p}: a bag folder must hold exactly one .mcap file, found {len(files)}")
+            raise BagError(
+                f"{p}: a bag folder must hold exactly one .mcap file, found {len(files)}"
+            )
         return files[0]
     if not p.is_file():
         raise BagError(f"{p}: no such bag file")
@@ -590,20 +602,24 @@ def open_bag(path: Path | str, verify: bool = True) -> BagContents:
             metadata: dict[str, Any] = {}
             for rec in reader.iter_metadata():
                 if rec.name == METADATA_NAME and METADATA_KEY in rec.metadata:
-                    doc = yaml.safe_load(rec.metadata[METADATA_KEY])
+                    doc = _load_yaml(rec.metadata[METADATA_KEY])
                     if isinstance(doc, dict):
                         metadata = doc
     except BagError:
         raise
     except Exception as exc:  # the mcap library raises many kinds on a bad file
-        raise BagError(f"{file}: truncated or corrupt MCAP file ({type(exc).__name__}: {exc})") from None
+        raise BagError(
+            f"{file}: truncated or corrupt MCAP file ({type(exc).__name__}: {exc})"
+        ) from None
     if header.profile != PROFILE:
         raise BagError(f"{file}: MCAP profile is {header.profile!r}, not {PROFILE!r}")
     if summary is None:
         raise BagError(f"{file}: MCAP file has no summary section (truncated or unfinished)")
     if summary.statistics is None:
         raise BagError(f"{file}: MCAP file has no statistics record")
-    topics = _topics_of(file, summary.schemas, summary.channels, summary.statistics.channel_message_counts)
+    topics = _topics_of(
+        file, summary.schemas, summary.channels, summary.statistics.channel_message_counts
+    )
     stats = summary.statistics
     contents = BagContents(
         path=file,

@@ -66,7 +66,9 @@ _PRIMITIVES: Final[frozenset[str]] = frozenset(
     }
 )
 # rosbag2's MSG_FIELD_TYPE_REGEX: the first word of a line (array suffix allowed), then blanks.
-_FIELD_TYPE_RE: Final[re.Pattern[str]] = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+_FIELD_TYPE_RE: Final[re.Pattern[str]] = re.compile(
+    r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+"
+)
 _NAME_RE: Final[re.Pattern[str]] = re.compile(
     r"^([a-zA-Z][a-zA-Z0-9_]*)/(?:([a-zA-Z][a-zA-Z0-9_]*)/)?([a-zA-Z][a-zA-Z0-9_]*)$"
 )
@@ -145,11 +147,11 @@ def msg_dependencies(text: str, package: str) -> list[str]:
 
 
 def full_definition(type_name: str, roots: Sequence[Path] | None = None) -> str:
-    """The complete ``ros2msg`` definition of a type, built from the installed ``.msg`` files.
+    r"""The complete ``ros2msg`` definition of a type, built from the installed ``.msg`` files.
 
     Mirrors rosbag2_cpp's ``LocalMessageDefinitionSource::get_full_text``: the root text, then
-    for each dependency not seen yet (sorted per file, depth first) ``"\\n" + SEPARATOR + "\\n" +
-    "MSG: pkg/Type\\n"`` and that type's own full text.
+    for each dependency not seen yet (sorted per file, depth first) ``"\n" + SEPARATOR + "\n" +
+    "MSG: pkg/Type\n"`` and that type's own full text.
 
     Args:
         type_name: ``pkg/msg/Type``.
@@ -224,9 +226,7 @@ def type_hash(type_name: str, roots: tuple[Path, ...] | None = None) -> str:
     return ""
 
 
-def write_project_definitions(
-    out_dir: Path, types: Iterable[str] = PROJECT_TYPES
-) -> list[Path]:
+def write_project_definitions(out_dir: Path, types: Iterable[str] = PROJECT_TYPES) -> list[Path]:
     """Write the installed definitions of ``types`` into ``out_dir`` (one file per type)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []

@@ -1,0 +1,204 @@
+"""``trajset bag play``: publish bags into live topics with their recorded QoS (SPEC section 7).
+
+Each topic gets a publisher with the recorded offered QoS (reliability, durability, history
+depth; a profile recorded with unknown history gets keep-last of depth 100), so the latched map
+(transient local) reaches subscribers that join late. Messages go out as recorded CDR bytes
+(``Publisher.publish(bytes)``), in log-time order, paced by ``rate`` (1.0 = real time, 0 = as
+fast as possible). Several bags play one after the other; ``loop`` repeats the list.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from trajset_ros.ros.bag_info import check_playable, message_class
+from trajset_ros.ros.mcap_io import BagContents, BagError, QosProfile, open_bag
+
+UNKNOWN_HISTORY_DEPTH = 100
+
+
+def to_rclpy_qos(profiles: Sequence[QosProfile]) -> QoSProfile:
+    """The QoS to offer when replaying a topic recorded with ``profiles`` (as rosbag2 adapts).
+
+    All profiles agreeing on reliability and durability -> those; otherwise reliable volatile.
+    """
+    if profiles and all(
+        (p.reliability, p.durability) == (profiles[0].reliability, profiles[0].durability)
+        for p in profiles
+    ):
+        p = profiles[0]
+        reliability = (
+            ReliabilityPolicy.BEST_EFFORT
+            if p.reliability == "best_effort"
+            else ReliabilityPolicy.RELIABLE
+        )
+        durability = DurabilityPolicy.TRANSIENT_LOCAL if p.latched else DurabilityPolicy.VOLATILE
+        if p.history == "keep_all":
+            return QoSProfile(  # type: ignore[no-untyped-call]
+                history=HistoryPolicy.KEEP_ALL, reliability=reliability, durability=durability
+            )
+        depth = p.depth if p.history == "keep_last" and p.depth > 0 else UNKNOWN_HISTORY_DEPTH
+        return QoSProfile(  # type: ignore[no-untyped-call]
+            depth=depth, reliability=reliability, durability=durability
+        )
+    return QoSProfile(depth=UNKNOWN_HISTORY_DEPTH)  # type: ignore[no-untyped-call]
+
+
+@dataclass
+class PlayStats:
+    """What a play run did.
+
+    Attributes:
+        published: messages published per (remapped) topic.
+        wall_s: wall time of the run.
+        bag_s: bag time covered (sum over bags and loops).
+    """
+
+    published: dict[str, int] = field(default_factory=dict)
+    wall_s: float = 0.0
+    bag_s: float = 0.0
+
+    @property
+    def total(self) -> int:
+        """All messages published."""
+        return sum(self.published.values())
+
+    @property
+    def speedup(self) -> float:
+        """Bag time over wall time."""
+        return self.bag_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+class BagPlayer:
+    """Replays bags through publishers of a node.
+
+    Args:
+        node: the node that owns the publishers (it need not spin).
+        bags: ``.mcap`` files or bag folders.
+        rate: playback rate factor (1.0 real time; 0 or less: no pacing).
+        loop: repeat the bag list until :meth:`stop`.
+        topics: only these topics (default all).
+        remap: bag topic -> published topic.
+        wait_for_subscribers: seconds to wait, before the first message of each bag, for every
+            publisher to have a matched subscription (0: do not wait).
+
+    Raises:
+        BagError: a bag is corrupt, has an unknown schema, or is a scene bag with no map (checked
+            for every bag before anything is published).
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        bags: Sequence[Path | str],
+        rate: float = 1.0,
+        loop: bool = False,
+        topics: Sequence[str] | None = None,
+        remap: Mapping[str, str] | None = None,
+        wait_for_subscribers: float = 0.0,
+    ) -> None:
+        if not bags:
+            raise BagError("bag play: no bag given")
+        self.node = node
+        self.rate = rate
+        self.loop = loop
+        self.remap = dict(remap or {})
+        self.wait_for_subscribers = wait_for_subscribers
+        self.bags: list[BagContents] = []
+        for b in bags:
+            bag = open_bag(b, verify=True)
+            check_playable(bag)
+            self.bags.append(bag)
+        wanted = set(topics) if topics else None
+        if wanted:
+            known = {t for bag in self.bags for t in bag.topics}
+            missing = sorted(wanted - known)
+            if missing:
+                raise BagError(f"{self.bags[0].path}: no topic {missing[0]!r} in the bag(s)")
+        self.topics = wanted
+        self._publishers: dict[str, Publisher] = {}
+        self._stop = threading.Event()
+        for bag in self.bags:
+            for info in bag.topics.values():
+                if wanted is not None and info.name not in wanted:
+                    continue
+                out = self.remap.get(info.name, info.name)
+                if out not in self._publishers:
+                    cls = message_class(info.type, f"{bag.path}: topic {info.name!r}")
+                    self._publishers[out] = node.create_publisher(cls, out, to_rclpy_qos(info.qos))
+
+    @property
+    def publishers(self) -> dict[str, Publisher]:
+        """Published topic -> publisher."""
+        return dict(self._publishers)
+
+    def stop(self) -> None:
+        """Ask a running :meth:`play` to return."""
+        self._stop.set()
+
+    def _wait_matched(self) -> None:
+        deadline = time.monotonic() + self.wait_for_subscribers
+        while time.monotonic() < deadline and not self._stop.is_set():
+            if all(p.get_subscription_count() > 0 for p in self._publishers.values()):
+                return
+            time.sleep(0.01)
+
+    def play(self) -> PlayStats:
+        """Publish every bag once (or until :meth:`stop` with ``loop``); returns the counts."""
+        stats = PlayStats(published=dict.fromkeys(self._publishers, 0))
+        start_wall = time.monotonic()
+        while True:
+            for bag in self.bags:
+                if self._stop.is_set():
+                    break
+                self._play_bag(bag, stats)
+            if not self.loop or self._stop.is_set():
+                break
+        for pub in self._publishers.values():
+            if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
+                pub.wait_for_all_acked(Duration(seconds=2.0))
+        stats.wall_s = time.monotonic() - start_wall
+        return stats
+
+    def _play_bag(self, bag: BagContents, stats: PlayStats) -> None:
+        if self.wait_for_subscribers > 0:
+            self._wait_matched()
+        selected = list(self.topics) if self.topics is not None else None
+        t_first: int | None = None
+        t_last = 0
+        wall0 = time.monotonic()
+        for topic, t_ns, data in bag.messages(selected):
+            if self._stop.is_set():
+                break
+            if t_first is None:
+                t_first = t_ns
+            t_last = t_ns
+            if self.rate > 0:
+                due = wall0 + (t_ns - t_first) / 1e9 / self.rate
+                delay = due - time.monotonic()
+                if delay > 0 and self._stop.wait(delay):
+                    break
+            out = self.remap.get(topic, topic)
+            self._publishers[out].publish(data)
+            stats.published[out] += 1
+        if t_first is not None:
+            stats.bag_s += (t_last - t_first) / 1e9
+
+
+def play(
+    node: Node,
+    bags: Sequence[Path | str],
+    **kwargs: Any,
+) -> PlayStats:
+    """Build a :class:`BagPlayer` and play once."""
+    return BagPlayer(node, bags, **kwargs).play()
