@@ -1,0 +1,180 @@
+"""Bags through live rclpy topics: play with recorded QoS (latched map), record, read back."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+from typing import Any
+
+import pytest
+from conftest import RosHarness
+from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import QosDurability
+from std_msgs.msg import String
+
+from trajset_ros.ros.bag_convert import (
+    TOPIC_AGENTS,
+    TOPIC_FOCAL,
+    TOPIC_MAP,
+    collect_scenarios,
+    convert_scene,
+)
+from trajset_ros.ros.bag_play import BagPlayer
+from trajset_ros.ros.bag_record import BagRecorder
+from trajset_ros.ros.mcap_io import BagError, open_bag
+
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@pytest.fixture(scope="module")
+def scene_bag(fixture_scenario_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return convert_scene(
+        collect_scenarios([fixture_scenario_dir])[0], tmp_path_factory.mktemp("rosbags")
+    )
+
+
+def test_play_publishes_every_message_and_latches_the_map(
+    ros: RosHarness, scene_bag: Path, fixture_map_path: Path
+) -> None:
+    sub_node = ros.node("bag_test_sub")
+    got: list[Odometry] = []
+    sub_node.create_subscription(Odometry, "/replay/focal", got.append, RELIABLE)
+    player = BagPlayer(
+        ros.node("bag_test_player"),
+        [scene_bag],
+        rate=0.0,
+        topics=[TOPIC_MAP, TOPIC_FOCAL],
+        remap={TOPIC_FOCAL: "/replay/focal"},
+        wait_for_subscribers=0.0,
+    )
+    assert set(player.publishers) == {TOPIC_MAP, "/replay/focal"}
+    assert player.publishers[TOPIC_MAP].qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert ros.wait_for(lambda: player.publishers["/replay/focal"].get_subscription_count() > 0)
+    stats = player.play()
+    assert stats.published == {TOPIC_MAP: 1, "/replay/focal": 50}
+    assert ros.wait_for(lambda: len(got) == 50, timeout=5.0)
+    assert [o.child_frame_id for o in got] == ["138951"] * 50
+    # A subscriber that joins after the replay still gets the map (transient local).
+    maps: list[String] = []
+    late = ros.node("bag_test_late")
+    late.create_subscription(String, TOPIC_MAP, maps.append, LATCHED)
+    assert ros.wait_for(lambda: len(maps) == 1, timeout=5.0)
+    assert maps[0].data == fixture_map_path.read_text(encoding="utf-8")
+
+
+def test_play_paces_by_rate(ros: RosHarness, scene_bag: Path) -> None:
+    player = BagPlayer(ros.node("bag_test_rate"), [scene_bag], rate=10.0, topics=[TOPIC_FOCAL])
+    stats = player.play()
+    # 4.9 s of bag at 10x: at least 0.49 s of wall time.
+    assert stats.published[TOPIC_FOCAL] == 50
+    assert stats.wall_s >= 0.45
+    assert stats.bag_s == pytest.approx(4.9, abs=1e-6)
+
+
+def test_play_refuses_missing_topic(ros: RosHarness, scene_bag: Path) -> None:
+    with pytest.raises(BagError, match="no topic '/nope'"):
+        BagPlayer(ros.node("bag_test_bad"), [scene_bag], topics=["/nope"])
+
+
+def test_record_live_topics_reads_back_equal(
+    ros: RosHarness, scene_bag: Path, tmp_path: Path
+) -> None:
+    play_node = ros.node("bag_test_src")
+    player = BagPlayer(
+        play_node, [scene_bag], rate=0.0, topics=[TOPIC_MAP, TOPIC_FOCAL, TOPIC_AGENTS]
+    )
+    rec_node = ros.node("bag_test_rec")
+    out = tmp_path / "rec.mcap"
+    recorder = BagRecorder(rec_node, [TOPIC_MAP, TOPIC_FOCAL, TOPIC_AGENTS], out)
+    assert recorder.wait_for_topics(5.0), recorder.missing
+    assert ros.wait_for(
+        lambda: all(p.get_subscription_count() > 0 for p in player.publishers.values())
+    )
+    player.play()
+    want = {TOPIC_MAP: 1, TOPIC_FOCAL: 50, TOPIC_AGENTS: 50}
+    assert ros.wait_for(lambda: recorder.counts == want, timeout=10.0), recorder.counts
+    assert not out.exists()  # only the temporary file exists until stop()
+    assert recorder.stop() == out
+
+    source = open_bag(scene_bag)
+    original: dict[str, list[bytes]] = {}
+    for topic, _, data in source.messages(list(want)):
+        original.setdefault(topic, []).append(data)
+    recorded: dict[str, list[bytes]] = {}
+    with AnyReader([out]) as reader:
+        conns = {c.topic: c for c in reader.connections}
+        for conn, _, raw in reader.messages():
+            msg: Any = reader.deserialize(raw, conn.msgtype)
+            assert msg is not None
+            recorded.setdefault(conn.topic, []).append(bytes(raw))
+    assert recorded == original  # byte-identical CDR, in order
+    assert conns[TOPIC_MAP].ext.offered_qos_profiles[0].durability == QosDurability.TRANSIENT_LOCAL
+    assert conns[TOPIC_FOCAL].ext.offered_qos_profiles[0].durability == QosDurability.VOLATILE
+    assert open_bag(out).message_count == 101
+
+
+def test_recorder_abort_leaves_no_file(ros: RosHarness, tmp_path: Path) -> None:
+    node = ros.node("bag_test_abort")
+    recorder = BagRecorder(node, ["/never_published"], tmp_path / "x.mcap")
+    assert recorder.missing == ["/never_published"]
+    recorder.abort()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_loop_until_stopped(ros: RosHarness, scene_bag: Path) -> None:
+    player = BagPlayer(
+        ros.node("bag_test_loop"), [scene_bag], rate=0.0, loop=True, topics=[TOPIC_FOCAL]
+    )
+    timer = threading.Timer(0.3, player.stop)
+    timer.start()
+    stats = player.play()
+    timer.join()
+    assert stats.published[TOPIC_FOCAL] > 50
+
+
+def test_cli_play_into_cli_record(scene_bag: Path, tmp_path: Path) -> None:
+    """``trajset bag record`` and ``trajset bag play`` as processes on this test's domain."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "cli.mcap"
+    trajset = [sys.executable, "-m", "trajset_ros.cli"]
+    env = dict(os.environ)
+    limits = ["--max-messages", "51", "--duration", "30"]
+    play_args = ["--rate", "0", "--topics", TOPIC_MAP, TOPIC_FOCAL, "--wait-for-subscribers", "20"]
+    rec = subprocess.Popen(
+        [*trajset, "bag", "record", TOPIC_MAP, TOPIC_FOCAL, "--out", str(out), *limits],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        play = subprocess.run(
+            [*trajset, "bag", "play", str(scene_bag), *play_args],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert play.returncode == 0, play.stderr
+        assert json.loads(play.stdout.strip().splitlines()[-1])["published"] == {
+            TOPIC_MAP: 1,
+            TOPIC_FOCAL: 50,
+        }
+        stdout, stderr = rec.communicate(timeout=40)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    assert rec.returncode == 0, stderr
+    assert json.loads(stdout.strip().splitlines()[-1])["counts"] == {TOPIC_MAP: 1, TOPIC_FOCAL: 50}
+    with AnyReader([out]) as reader:
+        n = sum(1 for conn, _, raw in reader.messages() if reader.deserialize(raw, conn.msgtype))
+    assert n == 51
