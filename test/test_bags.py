@@ -9,6 +9,9 @@ from typing import Any
 
 import numpy as np
 import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from mcap.reader import make_reader
 from mcap.writer import Writer
 from rosbags.highlevel import AnyReader
@@ -33,6 +36,7 @@ from trajset_ros.ros.mcap_io import (
     BagWriter,
     QosProfile,
     TopicSpec,
+    _dump_yaml,
     dump_qos_profiles,
     open_bag,
     parse_qos_profiles,
@@ -358,3 +362,34 @@ def test_failed_write_leaves_nothing_behind(tmp_path: Path) -> None:
             w.write("/m", 1, b"\x00\x01\x00\x00\x01\x00\x00\x00\x00")
             raise RuntimeError("boom")
         assert list(out.iterdir()) == []
+
+
+def _text(max_size: int, min_size: int = 0) -> st.SearchStrategy[str]:
+    return st.text(st.characters(exclude_categories=("Cs",)), min_size=min_size, max_size=max_size)
+
+
+_yaml_scalars = st.none() | st.booleans() | st.integers(-(2**63), 2**63) | _text(12)
+_yaml_docs = st.recursive(
+    _yaml_scalars,
+    lambda kids: (
+        st.lists(kids, max_size=4)
+        | st.dictionaries(
+            _text(8, 1),
+            kids,
+            max_size=4,
+        )
+    ),
+    max_leaves=20,
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    doc=st.dictionaries(
+        _text(8, 1),
+        _yaml_docs,
+        max_size=5,
+    )
+)
+def test_metadata_yaml_emitter_round_trips_through_pyyaml(doc: dict[str, Any]) -> None:
+    assert yaml.safe_load(_dump_yaml(doc)) == (doc or None)

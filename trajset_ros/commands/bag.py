@@ -32,6 +32,9 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="write rosbag2 bag folders (<id>/metadata.yaml + <id>/<id>_0.mcap)",
     )
+    p.add_argument(
+        "--fsync", action="store_true", help="fsync every file before its rename (durable)"
+    )
     p.set_defaults(func=cmd_from_av2)
 
     p = sub.add_parser("play", help="publish bags into live topics with their recorded QoS")
@@ -73,7 +76,12 @@ def cmd_from_av2(args: argparse.Namespace) -> int:
     scenarios = collect_scenarios(args.inputs)
     t0 = time.perf_counter()
     results = convert_many(
-        scenarios, args.out, jobs=args.jobs, compression=args.compression, bag_dir=args.bag_dirs
+        scenarios,
+        args.out,
+        jobs=args.jobs,
+        compression=args.compression,
+        bag_dir=args.bag_dirs,
+        fsync=args.fsync,
     )
     wall = time.perf_counter() - t0
     failed = [r for r in results if r.error is not None]

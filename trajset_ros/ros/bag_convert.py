@@ -338,7 +338,11 @@ def output_path(out_dir: Path, scenario_id: str, bag_dir: bool = False) -> Path:
 
 
 def convert_scene(
-    files: ScenarioFiles, out_dir: Path, compression: str = "zstd", bag_dir: bool = False
+    files: ScenarioFiles,
+    out_dir: Path,
+    compression: str = "zstd",
+    bag_dir: bool = False,
+    fsync: bool = False,
 ) -> Path:
     """Convert one scenario into one bag (written atomically).
 
@@ -347,6 +351,8 @@ def convert_scene(
         out_dir: output folder.
         compression: chunk compression (``none``, ``lz4``, ``zstd``).
         bag_dir: write a rosbag2 bag folder (``metadata.yaml`` + ``<id>_0.mcap``).
+        fsync: fsync each file before its rename (off by default: the rename already keeps
+            half-written files out of sight; fsync only adds durability against power loss).
 
     Returns:
         The written path.
@@ -364,7 +370,12 @@ def convert_scene(
     }
     dest = output_path(out_dir, scene.scenario_id, bag_dir)
     with BagWriter(
-        dest, compression=compression, custom_data=custom, bag_dir=bag_dir, in_memory=True
+        dest,
+        compression=compression,
+        custom_data=custom,
+        bag_dir=bag_dir,
+        in_memory=True,
+        fsync=fsync,
     ) as writer:
         for spec in TOPICS:
             writer.add_topic(spec)
@@ -382,11 +393,11 @@ class ConversionResult:
     error: str | None = None
 
 
-def _convert_one(args: tuple[ScenarioFiles, Path, str, bool]) -> ConversionResult:
-    files, out_dir, compression, bag_dir = args
+def _convert_one(args: tuple[ScenarioFiles, Path, str, bool, bool]) -> ConversionResult:
+    files, out_dir, compression, bag_dir, fsync = args
     try:
         return ConversionResult(
-            str(files.parquet_path), convert_scene(files, out_dir, compression, bag_dir)
+            str(files.parquet_path), convert_scene(files, out_dir, compression, bag_dir, fsync)
         )
     except (ValueError, OSError) as exc:
         return ConversionResult(str(files.parquet_path), None, str(exc))
@@ -414,6 +425,7 @@ def convert_many(
     jobs: int | None = None,
     compression: str = "zstd",
     bag_dir: bool = False,
+    fsync: bool = False,
 ) -> list[ConversionResult]:
     """Convert scenarios on a process pool; a bad scenario is reported, the rest still convert.
 
@@ -423,13 +435,14 @@ def convert_many(
         jobs: worker processes (default: CPU count; 1 runs in this process).
         compression: chunk compression.
         bag_dir: write rosbag2 bag folders.
+        fsync: fsync each file before its rename.
 
     Returns:
         One result per scenario, in input order.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     n = jobs if jobs is not None else (os.cpu_count() or 1)
-    tasks = [(f, out_dir, compression, bag_dir) for f in scenarios]
+    tasks = [(f, out_dir, compression, bag_dir, fsync) for f in scenarios]
     if n <= 1 or len(tasks) <= 1:
         return [_convert_one(t) for t in tasks]
     chunk = max(1, min(64, len(tasks) // (4 * n)))

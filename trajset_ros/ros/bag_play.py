@@ -89,8 +89,9 @@ class BagPlayer:
         loop: repeat the bag list until :meth:`stop`.
         topics: only these topics (default all).
         remap: bag topic -> published topic.
-        wait_for_subscribers: seconds to wait, before the first message of each bag, for every
-            publisher to have a matched subscription (0: do not wait).
+        wait_for_subscribers: seconds to wait, before the first message, for every publisher of
+            a volatile topic to have a matched subscription (latched topics need no wait: a late
+            subscriber still gets them). 0: do not wait.
 
     Raises:
         BagError: a bag is corrupt, has an unknown schema, or is a scene bag with no map (checked
@@ -149,13 +150,23 @@ class BagPlayer:
     def _wait_matched(self) -> None:
         deadline = time.monotonic() + self.wait_for_subscribers
         while time.monotonic() < deadline and not self._stop.is_set():
-            if all(p.get_subscription_count() > 0 for p in self._publishers.values()):
+            if all(
+                p.get_subscription_count() > 0
+                for p in self._publishers.values()
+                if p.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL
+            ):
                 return
             time.sleep(0.01)
 
     def play(self) -> PlayStats:
-        """Publish every bag once (or until :meth:`stop` with ``loop``); returns the counts."""
+        """Publish every bag once (or until :meth:`stop` with ``loop``); returns the counts.
+
+        The wall time counts from the first message (after any wait for subscribers) to the
+        last acknowledgement of the reliable publishers (at most 2 s).
+        """
         stats = PlayStats(published=dict.fromkeys(self._publishers, 0))
+        if self.wait_for_subscribers > 0:
+            self._wait_matched()
         start_wall = time.monotonic()
         while True:
             for bag in self.bags:
@@ -171,8 +182,6 @@ class BagPlayer:
         return stats
 
     def _play_bag(self, bag: BagContents, stats: PlayStats) -> None:
-        if self.wait_for_subscribers > 0:
-            self._wait_matched()
         selected = list(self.topics) if self.topics is not None else None
         t_first: int | None = None
         t_last = 0

@@ -25,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import re
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -59,12 +60,88 @@ COMPRESSIONS: Final[dict[str, CompressionType]] = {
 }
 
 
-_Dumper: Any = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 _Loader: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
+_PLAIN_RE: Final[re.Pattern[str]] = re.compile(r"^[A-Za-z_/][A-Za-z0-9_./-]*$")
+_YAML_WORDS: Final[frozenset[str]] = frozenset(
+    {"true", "false", "yes", "no", "on", "off", "null", "y", "n"}
+)
+
+
+def _scalar(value: Any) -> str:
+    if value is None:
+        return "~"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    text = str(value)
+    if _PLAIN_RE.match(text) and text.lower() not in _YAML_WORDS:
+        return text
+    return '"' + "".join(_escape(c) for c in text) + '"'
+
+
+def _escape(c: str) -> str:
+    """One character inside a YAML double-quoted scalar."""
+    if c in '"\\':
+        return "\\" + c
+    code = ord(c)
+    if code < 0x20 or 0x7F <= code <= 0x9F or c in "\u2028\u2029\ufeff" or not c.isprintable():
+        return (
+            f"\\x{code:02x}"
+            if code <= 0xFF
+            else f"\\u{code:04x}"
+            if code <= 0xFFFF
+            else f"\\U{code:08x}"
+        )
+    return c
+
+
+def _inline(value: Any) -> str:
+    if isinstance(value, Mapping):
+        return "{}"
+    if isinstance(value, list):
+        return "[]"
+    return _scalar(value)
+
+
+def _emit(value: Any, indent: int, lines: list[str]) -> None:
+    pad = " " * indent
+    if isinstance(value, Mapping):
+        for key, item in value.items():
+            if isinstance(item, Mapping) and item:
+                lines.append(f"{pad}{_scalar(key)}:")
+                _emit(item, indent + 2, lines)
+            elif isinstance(item, list) and item:
+                lines.append(f"{pad}{_scalar(key)}:")
+                _emit(item, indent, lines)
+            else:
+                lines.append(f"{pad}{_scalar(key)}: {_inline(item)}")
+    elif isinstance(value, list):
+        for item in value:
+            if isinstance(item, (Mapping, list)) and item:
+                sub: list[str] = []
+                _emit(item, indent + 2, sub)
+                sub[0] = f"{pad}- {sub[0][indent + 2 :]}"
+                lines.extend(sub)
+            else:
+                lines.append(f"{pad}- {_inline(item)}")
+    else:
+        lines.append(f"{pad}{_scalar(value)}")
+
+
 def _dump_yaml(doc: Any) -> str:
-    return str(yaml.dump(doc, Dumper=_Dumper, sort_keys=False, default_flow_style=False))
+    """Block-style YAML of dicts, lists, str, int, bool and None (as rosbag2's metadata looks).
+
+    Hand-written because PyYAML's representer costs milliseconds per bag; a test checks that
+    PyYAML parses it back to the same document.
+    """
+    lines: list[str] = []
+    _emit(doc, 0, lines)
+    return "\n".join(lines) + "\n"
 
 
 def _load_yaml(text: str) -> Any:
@@ -255,6 +332,8 @@ class BagWriter:
         custom_data: string pairs for the metadata's ``custom_data``.
         bag_dir: write a rosbag2 bag folder instead of a lone file.
         in_memory: build the file in memory and write it once at close (small bags, fast).
+        fsync: flush the file to disk before the rename (durable against power loss; the
+            rename alone already guarantees that no half-written file appears after a crash).
     """
 
     def __init__(
@@ -265,11 +344,13 @@ class BagWriter:
         custom_data: Mapping[str, str] | None = None,
         bag_dir: bool = False,
         in_memory: bool = False,
+        fsync: bool = True,
     ) -> None:
         if compression not in COMPRESSIONS:
             raise BagError(f"{path}: unknown compression {compression!r} (none, lz4, zstd)")
         self.path = Path(path)
         self.bag_dir = bag_dir
+        self.fsync = fsync
         self.custom_data = dict(custom_data or {})
         self._topics: dict[str, _TopicState] = {}
         self._schemas: dict[str, int] = {}
@@ -422,10 +503,12 @@ class BagWriter:
                 with os.fdopen(fd, "wb") as fh:
                     fh.write(data)
                     fh.flush()
-                    os.fsync(fh.fileno())
+                    if self.fsync:
+                        os.fsync(fh.fileno())
             else:
                 self._fh.flush()
-                os.fsync(self._fh.fileno())
+                if self.fsync:
+                    os.fsync(self._fh.fileno())
                 self._fh.close()
             assert self._tmp_file is not None
             if self._tmp_dir is None:
