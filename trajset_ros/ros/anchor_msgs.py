@@ -1,0 +1,296 @@
+"""Anchor sets as ROS messages, filled from numpy without per-element Python (SPEC section 6).
+
+- :func:`anchors_msg`: ``std_msgs/Float32MultiArray`` with layout dims ``anchor`` (K kept),
+  ``step`` (60), ``xy`` (2); ``data`` is an ``array.array('f')`` filled by one buffer copy.
+- :func:`anchor_cloud_msg`: ``sensor_msgs/PointCloud2`` of height K and width 60 with fields
+  ``x``, ``y`` (float32) and ``anchor_id`` (uint32); the 12-byte points are packed by a numba
+  kernel straight into the message's ``array.array('B')`` buffer.
+- :func:`anchor_ids_msg`: ``std_msgs/UInt32MultiArray`` of each kept anchor's index in its set.
+- :class:`MarkerArrayEncoder`: ``visualization_msgs/MarkerArray`` with one ``LINE_LIST`` marker,
+  produced as serialized CDR bytes (``Publisher.publish`` accepts them). A ``Marker``'s points
+  are ``geometry_msgs/Point`` objects, so a message object would cost one Python object per
+  point; instead the marker without points is serialized by rclpy and the points block
+  (``uint32`` count, alignment, then ``x, y, z`` float64 triples) is spliced in from numpy.
+  Tests deserialize the bytes with rclpy and compare them with a marker built point by point.
+"""
+
+from __future__ import annotations
+
+import array
+import struct
+from typing import Any, Final
+
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import Point
+from numba import njit
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import ColorRGBA, Float32MultiArray, Header, MultiArrayDimension, UInt32MultiArray
+from visualization_msgs.msg import Marker, MarkerArray
+
+from trajset_ros.array_types import NDArrayFloat32
+from trajset_ros.constants import NUM_FUTURE_STEPS
+
+CLOUD_POINT_STEP: Final[int] = 12  # x float32, y float32, anchor_id uint32
+CLOUD_FIELDS: Final[tuple[tuple[str, int, int], ...]] = (
+    ("x", 0, PointField.FLOAT32),
+    ("y", 4, PointField.FLOAT32),
+    ("anchor_id", 8, PointField.UINT32),
+)
+MARKER_NS_PREFIX: Final[str] = "trajset/"
+MARKER_LINE_WIDTH_M: Final[float] = 0.05
+MARKER_LIFETIME_NS: Final[int] = 500_000_000
+_CDR_LE_HEADER: Final[bytes] = b"\x00\x01"
+_CDR_ORIGIN: Final[int] = 4  # CDR alignment counts from the end of the encapsulation header
+
+
+def stamp_from_ns(stamp_ns: int) -> Time:
+    """``builtin_interfaces/Time`` of a nanosecond stamp."""
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def _check_anchors(anchors: NDArrayFloat32) -> NDArrayFloat32:
+    if anchors.ndim != 3 or anchors.shape[1:] != (NUM_FUTURE_STEPS, 2):
+        raise ValueError(f"anchors: expected shape (K, {NUM_FUTURE_STEPS}, 2), got {anchors.shape}")
+    return np.ascontiguousarray(anchors, dtype=np.float32)
+
+
+def anchors_msg(anchors: NDArrayFloat32) -> Float32MultiArray:
+    """The kept anchors as a ``Float32MultiArray`` (layout ``anchor`` x ``step`` x ``xy``).
+
+    Args:
+        anchors: (K, 60, 2) float32 anchors in the output frame (K may be 0).
+
+    Returns:
+        The message; ``data`` is row-major (anchor, step, xy), ``data_offset`` 0.
+    """
+    arr = _check_anchors(anchors)
+    k = int(arr.shape[0])
+    msg = Float32MultiArray()
+    msg.layout.dim = [
+        MultiArrayDimension(label="anchor", size=k, stride=k * NUM_FUTURE_STEPS * 2),
+        MultiArrayDimension(label="step", size=NUM_FUTURE_STEPS, stride=NUM_FUTURE_STEPS * 2),
+        MultiArrayDimension(label="xy", size=2, stride=2),
+    ]
+    data = array.array("f")
+    data.frombytes(memoryview(arr.reshape(-1)).cast("B"))
+    msg.data = data
+    return msg
+
+
+def anchors_from_msg(msg: Float32MultiArray) -> NDArrayFloat32:
+    """Inverse of :func:`anchors_msg` for consumers and tests: (K, 60, 2) float32.
+
+    Raises:
+        ValueError: a layout other than ``anchor`` x ``step`` x ``xy``.
+    """
+    dims = [(d.label, int(d.size)) for d in msg.layout.dim]
+    if [d[0] for d in dims] != ["anchor", "step", "xy"] or dims[1][1] != NUM_FUTURE_STEPS:
+        raise ValueError(f"anchors: unexpected layout {dims}")
+    flat = np.frombuffer(msg.data, dtype=np.float32)
+    return flat.reshape(dims[0][1], NUM_FUTURE_STEPS, 2)
+
+
+def anchor_ids_msg(anchor_ids: Any) -> UInt32MultiArray:
+    """Each kept anchor's index in its set, as a ``UInt32MultiArray`` (dim ``anchor``).
+
+    Args:
+        anchor_ids: (K,) indices.
+
+    Returns:
+        The message.
+    """
+    ids = np.ascontiguousarray(anchor_ids, dtype=np.uint32).reshape(-1)
+    msg = UInt32MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label="anchor", size=ids.size, stride=ids.size)]
+    data = array.array("I")
+    data.frombytes(memoryview(ids).cast("B"))
+    msg.data = data
+    return msg
+
+
+@njit(cache=True)  # type: ignore[untyped-decorator]
+def _pack_cloud(anchors: Any, anchor_ids: Any, out_f32: Any, out_u32: Any) -> None:  # pragma: no cover
+    k, t = anchors.shape[0], anchors.shape[1]
+    for i in range(k):
+        aid = anchor_ids[i]
+        for j in range(t):
+            base = (i * t + j) * 3
+            out_f32[base] = anchors[i, j, 0]
+            out_f32[base + 1] = anchors[i, j, 1]
+            out_u32[base + 2] = aid
+
+
+def pack_cloud_reference(anchors: NDArrayFloat32, anchor_ids: Any) -> bytes:
+    """Plain-numpy reference of the cloud's point bytes (what :func:`_pack_cloud` writes)."""
+    k = anchors.shape[0]
+    rec = np.empty((k, anchors.shape[1]), dtype=[("x", "<f4"), ("y", "<f4"), ("anchor_id", "<u4")])
+    rec["x"] = anchors[..., 0]
+    rec["y"] = anchors[..., 1]
+    rec["anchor_id"] = np.asarray(anchor_ids, dtype=np.uint32)[:, None]
+    return rec.tobytes()
+
+
+def anchor_cloud_msg(anchors: NDArrayFloat32, anchor_ids: Any, header: Header) -> PointCloud2:
+    """The kept anchors as a ``PointCloud2``: one row per anchor, one column per future step.
+
+    Args:
+        anchors: (K, 60, 2) float32 anchors in the output frame.
+        anchor_ids: (K,) each anchor's index in its set (the ``anchor_id`` field).
+        header: the input's stamp and the output frame.
+
+    Returns:
+        The message (height K, width 60, point_step 12, little endian, dense).
+    """
+    arr = _check_anchors(anchors)
+    ids = np.ascontiguousarray(anchor_ids, dtype=np.uint32).reshape(-1)
+    if ids.shape[0] != arr.shape[0]:
+        raise ValueError(f"anchor_ids: {ids.shape[0]} ids for {arr.shape[0]} anchors")
+    k, t = int(arr.shape[0]), int(arr.shape[1])
+    msg = PointCloud2()
+    msg.header = header
+    msg.height = k
+    msg.width = t
+    msg.fields = [
+        PointField(name=name, offset=offset, datatype=dtype, count=1)
+        for name, offset, dtype in CLOUD_FIELDS
+    ]
+    msg.is_bigendian = False
+    msg.point_step = CLOUD_POINT_STEP
+    msg.row_step = CLOUD_POINT_STEP * t
+    msg.is_dense = True
+    nbytes = k * t * CLOUD_POINT_STEP
+    data = array.array("B", b"\x00") * nbytes
+    if nbytes:
+        buf = np.frombuffer(data, dtype=np.uint8)
+        _pack_cloud(arr, ids, buf.view(np.float32), buf.view(np.uint32))
+    msg.data = data
+    return msg
+
+
+def cloud_to_arrays(msg: PointCloud2) -> tuple[NDArrayFloat32, Any]:
+    """Inverse of :func:`anchor_cloud_msg`: ((K, 60, 2) float32 xy, (K,) uint32 ids)."""
+    rec = np.frombuffer(
+        msg.data, dtype=[("x", "<f4"), ("y", "<f4"), ("anchor_id", "<u4")]
+    ).reshape(msg.height, msg.width)
+    xy = np.stack([rec["x"], rec["y"]], axis=-1)
+    ids = rec["anchor_id"][:, 0].copy() if msg.height else np.zeros(0, np.uint32)
+    return xy, ids
+
+
+def line_list_points(anchors: NDArrayFloat32, max_anchors: int) -> Any:
+    """LINE_LIST vertices of the first ``max_anchors`` anchors: (A * 59 * 2, 3) float64.
+
+    Each anchor contributes the segments (p_t, p_t+1), t = 0..58, at z = 0.
+
+    Args:
+        anchors: (K, 60, 2) anchors.
+        max_anchors: cap on the anchors drawn (the set's order: for the greedy samplers, the
+            first anchors are the most representative).
+
+    Returns:
+        (P, 3) float64 vertices, P = 2 * 59 * min(K, max_anchors).
+    """
+    sel = np.asarray(anchors[: max(0, max_anchors)], dtype=np.float64)
+    a, t = sel.shape[0], sel.shape[1]
+    out = np.zeros((a, t - 1, 2, 3), dtype=np.float64)
+    out[:, :, 0, :2] = sel[:, :-1]
+    out[:, :, 1, :2] = sel[:, 1:]
+    return out.reshape(-1, 3)
+
+
+class MarkerArrayEncoder:
+    """Serialized ``MarkerArray`` bytes of one LINE_LIST marker, points spliced from numpy.
+
+    The marker is first serialized by rclpy without points; the points count sits at an offset
+    computed from the field layout (:meth:`points_count_offset`); the fields after it (empty
+    colors, texture, uv coordinates, strings, mesh) need at most 4-byte alignment, so they are
+    kept as serialized when the 8-aligned points block is spliced in.
+    """
+
+    @staticmethod
+    def points_count_offset(frame_id: str, ns: str) -> int:
+        """Byte offset of the points count in a serialized one-marker ``MarkerArray``.
+
+        The fields before ``points`` (CDR, little endian, alignment from the end of the 4-byte
+        encapsulation header): markers count, header (stamp, frame_id), ns, id, type, action,
+        pose (7 float64), scale (3 float64), color (4 float32), lifetime, frame_locked.
+
+        Args:
+            frame_id: the header's frame id.
+            ns: the marker namespace.
+
+        Returns:
+            The absolute offset of the uint32 points count.
+        """
+
+        def align(pos: int, n: int) -> int:
+            return pos + (-pos) % n
+
+        pos = 4 + 8  # markers count, stamp (positions relative to the CDR origin)
+        pos += 4 + len(frame_id.encode()) + 1
+        pos = align(pos, 4) + 4 + len(ns.encode()) + 1
+        pos = align(pos, 4) + 12  # id, type, action
+        pos = align(pos, 8) + 10 * 8  # pose, scale
+        pos += 16 + 8 + 1  # color, lifetime, frame_locked
+        return align(pos, 4) + _CDR_ORIGIN
+
+    @staticmethod
+    def _marker(header: Header, ns: str, color: ColorRGBA, points: list[Point]) -> Marker:
+        m = Marker()
+        m.header = header
+        m.ns = ns
+        m.id = 0
+        m.type = Marker.LINE_LIST
+        m.action = Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = MARKER_LINE_WIDTH_M
+        m.color = color
+        m.lifetime = Duration(sec=0, nanosec=MARKER_LIFETIME_NS)
+        m.frame_locked = False
+        m.points = points
+        return m
+
+    def _serialize_template(
+        self, header: Header, ns: str, color: ColorRGBA, points: list[Point]
+    ) -> bytes:
+        out: bytes = serialize_message(
+            MarkerArray(markers=[self._marker(header, ns, color, points)])
+        )
+        return out
+
+    def reference(
+        self, header: Header, ns: str, color: ColorRGBA, vertices: Any
+    ) -> MarkerArray:
+        """The same message built point by point (slow; for tests)."""
+        pts = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in np.asarray(vertices)]
+        return MarkerArray(markers=[self._marker(header, ns, color, pts)])
+
+    def encode(self, header: Header, ns: str, color: ColorRGBA, vertices: Any) -> bytes:
+        """Serialized ``MarkerArray`` with one LINE_LIST marker.
+
+        Args:
+            header: stamp and frame of the marker.
+            ns: marker namespace (one per track).
+            color: line color.
+            vertices: (P, 3) float64 LINE_LIST vertices (P even).
+
+        Returns:
+            CDR bytes, publishable with ``Publisher.publish``.
+        """
+        pts = np.ascontiguousarray(vertices, dtype="<f8").reshape(-1, 3)
+        raw = self._serialize_template(header, ns, color, [])
+        if raw[:2] != _CDR_LE_HEADER:
+            raise RuntimeError("unexpected CDR encapsulation from rclpy serialization")
+        off = self.points_count_offset(header.frame_id, ns)
+        if raw[off : off + 4] != b"\x00\x00\x00\x00":
+            raise RuntimeError("could not locate the points field of the serialized marker")
+        n = int(pts.shape[0])
+        if n == 0:
+            return raw
+        pad = (-(off + 4 - _CDR_ORIGIN)) % 8
+        return b"".join(
+            (raw[:off], struct.pack("<I", n), b"\x00" * pad, pts.tobytes(), raw[off + 4 :])
+        )
