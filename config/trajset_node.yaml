@@ -1,21 +1,32 @@
-# Parameters of trajset_node (SPEC section 6). Every key is declared with a descriptor and
-# validated at start; a bad value is refused with the parameter's name.
+# Parameters of trajset_node (SPEC section 6; docs/node.md). Every key is declared with a
+# descriptor (read-only: restart the node to change one) and validated at start; a bad value
+# is refused with the parameter's name and the node does not start.
 /**:
   ros__parameters:
-    # manifest.json of a set folder written by `trajset build` (or the folder itself).
+    # manifest.json of a set folder written by `trajset build` (or the folder itself). Required.
     manifest_path: ""
+    # Frame id the focal-track poses must carry (the AV2 city frame); others are rejected.
+    map_frame: "map"
     # Scene classifier (SPEC section 3, the paper's Algorithm 1).
     classifier:
-      search_radius_m: 5.0
-      heading_threshold_deg: 10.0
-      max_goal_distance_m: -1.0   # < 0: unbounded (the paper)
-      dfs_roots: "source"         # "source" or "all_candidates"
-    # Driving-area compliance pruning of the placed set.
+      search_radius_m: 5.0          # > 0
+      heading_threshold_deg: 10.0   # (0, 180]
+      max_goal_distance_m: -1.0     # DFS bound on travelled length; < 0: unbounded (the paper)
+      dfs_roots: "source"           # "source" or "all_candidates" (the paper's text)
+      goal_horizon_s: -1.0          # >= 0: bound = speed * horizon + goal_margin_m; < 0: off
+      goal_margin_m: 10.0           # >= 0
+      tag_rule: "any"               # "any" goal lane in an intersection, or the "first" one
+    # Driving-area compliance pruning of the placed set (raster built once per map).
     dac:
       enabled: true
-      raster_resolution_m: 0.1
-    # "map": anchors placed at the track's pose; "actor": anchors in the actor frame.
+      raster_resolution_m: 0.1      # (0, 5]
+    # "map": anchors placed at the track's pose (frame map_frame);
+    # "actor": anchors as stored, in the track's frame (frame id = the track id).
     output_frame: "map"
     markers:
       enabled: true
-      max_anchors: 500
+      max_anchors: 200              # the set's first (kept) anchors drawn, >= 1
+    diagnostics_period_s: 1.0       # > 0
+    latency_window: 2000            # answers covered by the latency percentiles, >= 10
+    input_depth: 100                # queue depth of ~/input/focal_track, >= 1
+    output_depth: 10                # queue depth of the outputs, >= 1

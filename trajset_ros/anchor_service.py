@@ -36,7 +36,7 @@ from trajset_ros.array_types import NDArrayBool, NDArrayFloat32, NDArrayFloat64
 from trajset_ros.artifacts import TrajectorySet, load_manifest
 from trajset_ros.constants import NUM_FUTURE_STEPS, SCENE_TYPES, SCENE_UNKNOWN
 from trajset_ros.drivable_area import DrivableAreaRaster, dac_mask
-from trajset_ros.lane_graph import LaneGraph
+from trajset_ros.lane_graph import LaneGraph, get_lane_graph
 from trajset_ros.scene_type import ClassifierSettings, SceneResult, classify_scene
 from trajset_ros.vector_map import MapFormatError, VectorMap
 
@@ -116,6 +116,7 @@ class TrackQuery:
         x: position x in the map frame.
         y: position y in the map frame.
         yaw: heading in radians (NaN for an unusable orientation).
+        speed: speed in m/s (used only by a speed-dependent goal bound of the classifier).
     """
 
     track_id: str
@@ -124,6 +125,7 @@ class TrackQuery:
     x: float
     y: float
     yaw: float
+    speed: float = math.nan
 
 
 def yaw_from_orientation(qx: float, qy: float, qz: float, qw: float) -> float:
@@ -315,7 +317,7 @@ class AnchorService:
             raise MapRejectedError(
                 f"{vector_map.source}: the map has no drivable area", MAP_REJECT_INVALID
             )
-        graph = LaneGraph.from_map(vector_map)
+        graph = get_lane_graph(vector_map)
         raster = (
             DrivableAreaRaster.from_map(vector_map, self.settings.raster_resolution_m)
             if self.settings.dac_enabled
@@ -413,7 +415,10 @@ class AnchorService:
         if reason is not None or state is None:
             return self._rejected(query, reason or REJECT_NO_MAP, t0, map_id)
         position = np.array([query.x, query.y], dtype=np.float64)
-        scene = classify_scene(state.lane_graph, position, query.yaw, self.settings.classifier)
+        speed = query.speed if math.isfinite(query.speed) else None
+        scene = classify_scene(
+            state.lane_graph, position, query.yaw, self.settings.classifier, speed=speed
+        )
         served = self.sets[scene.scene_type]
         local = served.trajectories
         k_total = int(local.shape[0])

@@ -84,7 +84,12 @@ from trajset_ros.ros.anchor_msgs import (  # noqa: E402
     anchors_msg,
     line_list_points,
 )
-from trajset_ros.scene_type import ClassifierSettings  # noqa: E402
+from trajset_ros.scene_type import (  # noqa: E402
+    DFS_ROOTS,
+    TAG_RULES,
+    ClassifierSettings,
+    ClassifierSettingsError,
+)
 
 NODE_NAME: Final[str] = "trajset_node"
 TOPIC_MAP: Final[str] = "~/input/vector_map"
@@ -95,7 +100,6 @@ TOPIC_IDS: Final[str] = "~/output/anchor_ids"
 TOPIC_SCENE: Final[str] = "~/output/scene"
 TOPIC_MARKERS: Final[str] = "~/output/markers"
 TOPIC_DIAGNOSTICS: Final[str] = "/diagnostics"
-DFS_ROOTS: Final[tuple[str, str]] = ("source", "all_candidates")
 REJECT_INTERNAL: Final[str] = "internal_error"
 SCENE_COLORS: Final[dict[str, tuple[float, float, float, float]]] = {
     SCENE_INTERSECTION: (1.0, 0.55, 0.0, 0.6),
@@ -183,6 +187,24 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "source",
         "DFS from the source lane only, or from every candidate (the paper's text)",
         _one_of(DFS_ROOTS),
+    ),
+    ParamSpec(
+        "classifier.goal_horizon_s",
+        -1.0,
+        "speed-dependent DFS bound: speed * horizon + goal_margin_m (s); < 0: off",
+        _goal_distance,
+    ),
+    ParamSpec(
+        "classifier.goal_margin_m",
+        10.0,
+        "margin of the speed-dependent DFS bound (m)",
+        lambda v: None if math.isfinite(v) and v >= 0 else "must be a finite number >= 0",
+    ),
+    ParamSpec(
+        "classifier.tag_rule",
+        "any",
+        "tag 1 if any goal lane is an intersection lane, or if the first one is",
+        _one_of(TAG_RULES),
     ),
     ParamSpec("dac.enabled", True, "prune anchors that leave the drivable area"),
     ParamSpec(
@@ -310,19 +332,7 @@ class TrajsetNode(Node):  # type: ignore[misc]
         t_start = time.perf_counter()
         super().__init__(node_name, **kwargs)
         self.params: dict[str, Any] = self._declare_and_validate()
-        goal = float(self.params["classifier.max_goal_distance_m"])
-        settings = ServiceSettings(
-            classifier=ClassifierSettings(
-                search_radius_m=float(self.params["classifier.search_radius_m"]),
-                heading_threshold_deg=float(self.params["classifier.heading_threshold_deg"]),
-                max_goal_distance_m=goal if goal >= 0.0 else None,
-                dfs_roots=self.params["classifier.dfs_roots"],
-            ),
-            dac_enabled=bool(self.params["dac.enabled"]),
-            raster_resolution_m=float(self.params["dac.raster_resolution_m"]),
-            output_frame=str(self.params["output_frame"]),
-            map_frame=str(self.params["map_frame"]),
-        )
+        settings = self._settings()
         self.service = AnchorService.from_manifest(self.params["manifest_path"], settings)
         self.markers_enabled = bool(self.params["markers.enabled"])
         self.max_marker_anchors = int(self.params["markers.max_anchors"])
@@ -389,6 +399,33 @@ class TrajsetNode(Node):  # type: ignore[misc]
                     raise ParameterError(f"parameter '{spec.name}' = {value!r}: {complaint}")
             values[spec.name] = value
         return values
+
+    def _settings(self) -> ServiceSettings:
+        p = self.params
+        goal = float(p["classifier.max_goal_distance_m"])
+        horizon = float(p["classifier.goal_horizon_s"])
+        try:
+            classifier = ClassifierSettings(
+                search_radius_m=float(p["classifier.search_radius_m"]),
+                heading_threshold_deg=float(p["classifier.heading_threshold_deg"]),
+                max_goal_distance_m=goal if goal >= 0.0 else None,
+                dfs_roots=p["classifier.dfs_roots"],
+                goal_horizon_s=horizon if horizon >= 0.0 else None,
+                goal_margin_m=float(p["classifier.goal_margin_m"]),
+                tag_rule=p["classifier.tag_rule"],
+            )
+        except ClassifierSettingsError as exc:
+            raise ParameterError(f"parameter classifier.{exc}") from exc
+        try:
+            return ServiceSettings(
+                classifier=classifier,
+                dac_enabled=bool(p["dac.enabled"]),
+                raster_resolution_m=float(p["dac.raster_resolution_m"]),
+                output_frame=str(p["output_frame"]),
+                map_frame=str(p["map_frame"]),
+            )
+        except ValueError as exc:
+            raise ParameterError(f"parameter {exc}") from exc
 
     # ----------------------------------------------------------------------------- helpers
     def _log_once(self, cause: str, text: str) -> None:
@@ -460,6 +497,7 @@ class TrajsetNode(Node):  # type: ignore[misc]
             x=float(pose.position.x),
             y=float(pose.position.y),
             yaw=yaw_from_orientation(q.x, q.y, q.z, q.w),
+            speed=math.hypot(msg.twist.twist.linear.x, msg.twist.twist.linear.y),
         )
         result = self.service.answer(query)
         if not result.valid:

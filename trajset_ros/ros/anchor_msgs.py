@@ -281,6 +281,10 @@ class MarkerArrayEncoder:
             CDR bytes, publishable with ``Publisher.publish``.
         """
         pts = np.ascontiguousarray(vertices, dtype="<f8").reshape(-1, 3)
+        # CDR strings end at the first NUL: cut there so the layout below stays exact.
+        ns = ns.split("\x00", 1)[0]
+        if "\x00" in header.frame_id:
+            header = Header(stamp=header.stamp, frame_id=header.frame_id.split("\x00", 1)[0])
         raw = self._serialize_template(header, ns, color, [])
         if raw[:2] != _CDR_LE_HEADER:
             raise RuntimeError("unexpected CDR encapsulation from rclpy serialization")

@@ -1,0 +1,124 @@
+"""Anchor messages filled from numpy equal the messages built field by field (rclpy CDR)."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import ColorRGBA, Float32MultiArray, Header, UInt32MultiArray
+from visualization_msgs.msg import Marker, MarkerArray
+
+from trajset_ros.ros.anchor_msgs import (
+    MarkerArrayEncoder,
+    anchor_cloud_msg,
+    anchor_ids_msg,
+    anchors_from_msg,
+    anchors_msg,
+    cloud_to_arrays,
+    line_list_points,
+    pack_cloud_reference,
+)
+
+ENCODER = MarkerArrayEncoder()
+
+
+def _anchors(k: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return (rng.normal(size=(k, 60, 2)) * 50.0 + [-420.0, 1445.0]).astype(np.float32)
+
+
+def _header(frame: str = "map", sec: int = 12, nanosec: int = 345) -> Header:
+    h = Header(frame_id=frame)
+    h.stamp.sec, h.stamp.nanosec = sec, nanosec
+    return h
+
+
+@given(k=st.integers(0, 30), seed=st.integers(0, 1000))
+@settings(max_examples=25, deadline=None)
+def test_anchors_msg_layout_and_roundtrip(k: int, seed: int) -> None:
+    a = _anchors(k, seed)
+    msg = deserialize_message(serialize_message(anchors_msg(a)), Float32MultiArray)
+    assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [
+        ("anchor", k, k * 120),
+        ("step", 60, 120),
+        ("xy", 2, 2),
+    ]
+    assert msg.layout.data_offset == 0
+    assert list(msg.data) == a.reshape(-1).tolist()  # the slow way: per element
+    np.testing.assert_array_equal(anchors_from_msg(msg), a)
+
+
+def test_anchor_ids_msg() -> None:
+    ids = np.array([0, 3, 7, 4_000_000_000], dtype=np.int64)
+    msg = deserialize_message(serialize_message(anchor_ids_msg(ids)), UInt32MultiArray)
+    assert list(msg.data) == ids.tolist()
+    assert [(d.label, d.size) for d in msg.layout.dim] == [("anchor", 4)]
+
+
+@given(k=st.integers(0, 25), seed=st.integers(0, 1000))
+@settings(max_examples=25, deadline=None)
+def test_cloud_bytes_equal_numpy_reference(k: int, seed: int) -> None:
+    a = _anchors(k, seed)
+    ids = np.sort(np.random.default_rng(seed).choice(10_000, size=k, replace=False))
+    msg = anchor_cloud_msg(a, ids, _header())
+    assert bytes(msg.data) == pack_cloud_reference(a, ids)
+    back = deserialize_message(serialize_message(msg), PointCloud2)
+    assert (back.height, back.width, back.point_step, back.row_step) == (k, 60, 12, 720)
+    assert [(f.name, f.offset, f.datatype, f.count) for f in back.fields] == [
+        ("x", 0, PointField.FLOAT32, 1),
+        ("y", 4, PointField.FLOAT32, 1),
+        ("anchor_id", 8, PointField.UINT32, 1),
+    ]
+    assert back.header.stamp.sec == 12 and back.header.stamp.nanosec == 345
+    assert back.header.frame_id == "map" and back.is_dense and not back.is_bigendian
+    xy, got_ids = cloud_to_arrays(back)
+    np.testing.assert_array_equal(xy, a)
+    np.testing.assert_array_equal(got_ids, ids)
+    if k:  # every point of a row carries its anchor's id
+        rec = np.frombuffer(bytes(back.data), dtype="<u4").reshape(k, 60, 3)[:, :, 2]
+        assert (rec == ids[:, None]).all()
+
+
+def test_cloud_rejects_mismatched_ids() -> None:
+    import pytest
+
+    with pytest.raises(ValueError, match="anchor_ids"):
+        anchor_cloud_msg(_anchors(3), np.arange(2), _header())
+
+
+def test_line_list_vertices_pair_consecutive_steps() -> None:
+    a = _anchors(4)
+    v = line_list_points(a, max_anchors=3)
+    assert v.shape == (3 * 59 * 2, 3)
+    seg = v.reshape(3, 59, 2, 3)
+    np.testing.assert_array_equal(seg[:, :, 0, :2], a[:3, :-1].astype(np.float64))
+    np.testing.assert_array_equal(seg[:, :, 1, :2], a[:3, 1:].astype(np.float64))
+    assert (seg[..., 2] == 0).all()
+
+
+@given(
+    frame=st.text(min_size=0, max_size=12),
+    ns=st.text(min_size=0, max_size=20),
+    n_anchors=st.integers(0, 3),
+    sec=st.integers(0, 2**31 - 1),
+)
+@settings(max_examples=40, deadline=None)
+def test_marker_bytes_deserialize_to_the_marker_built_point_by_point(
+    frame: str, ns: str, n_anchors: int, sec: int
+) -> None:
+    a = _anchors(3, seed=sec % 97)
+    header = _header(frame, sec=sec, nanosec=sec % 1_000_000_000)
+    color = ColorRGBA(r=1.0, g=0.5, b=0.25, a=0.75)  # exact in float32
+    vertices = line_list_points(a, n_anchors)
+    raw = ENCODER.encode(header, ns, color, vertices)
+    got = deserialize_message(raw, MarkerArray)
+    cut = Header(stamp=header.stamp, frame_id=frame.split("\x00", 1)[0])
+    want = ENCODER.reference(cut, ns.split("\x00", 1)[0], color, vertices)
+    assert got == want
+    (marker,) = got.markers
+    assert marker.type == Marker.LINE_LIST and marker.action == Marker.ADD
+    assert len(marker.points) == 2 * 59 * n_anchors
+    if n_anchors:
+        assert marker.points[1].x == float(a[0, 1, 0]) and marker.points[1].y == float(a[0, 1, 1])
