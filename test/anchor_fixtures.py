@@ -54,7 +54,9 @@ def build_artifacts(root: Path, sizes: dict[str, int] | None = None, seed: int =
 
 def drivable_union(vector_map: VectorMap) -> shapely.Geometry:
     """Exact union of a map's drivable-area polygons (shapely)."""
-    return shapely.union_all([shapely.Polygon(p[:, :2]).buffer(0) for p in vector_map.drivable_areas])
+    return shapely.union_all(
+        [shapely.Polygon(p[:, :2]).buffer(0) for p in vector_map.drivable_areas]
+    )
 
 
 def exact_inside(union: shapely.Geometry, trajectories: NDArrayFloat) -> NDArrayBool:

@@ -37,7 +37,6 @@ from trajset_ros.anchor_service import (
     yaw_from_orientation,
 )
 from trajset_ros.artifacts import load_manifest
-from trajset_ros.drivable_area import dac_mask
 from trajset_ros.geometry import quaternion_from_yaw, to_map_frame, yaw_from_quaternion
 from trajset_ros.vector_map import VectorMap
 
@@ -59,8 +58,12 @@ def _service(manifest: Path, vector_map: VectorMap | None = None, **kw: object) 
     return svc
 
 
-def _q(xy: tuple[float, float], yaw: float, track: str = "138951", frame: str = "map") -> TrackQuery:
-    return TrackQuery(track_id=track, frame_id=frame, stamp_ns=49_000_000_000, x=xy[0], y=xy[1], yaw=yaw)
+def _q(
+    xy: tuple[float, float], yaw: float, track: str = "138951", frame: str = "map"
+) -> TrackQuery:
+    return TrackQuery(
+        track_id=track, frame_id=frame, stamp_ns=49_000_000_000, x=xy[0], y=xy[1], yaw=yaw
+    )
 
 
 @given(
@@ -106,14 +109,26 @@ def test_fixture_pose_is_intersection_and_keeps_exactly_the_compliant_anchors(
     assert np.all(np.diff(r.anchor_ids.astype(np.int64)) > 0)
     placed_all = to_map_frame(served.trajectories, np.array(FOCAL_XY), FOCAL_YAW)
     np.testing.assert_allclose(r.anchors, placed_all[r.anchor_ids], atol=1e-3)
-    # The kept set is what the raster DAC says about the whole placed set ...
-    raster_mask = dac_mask(svc.map_state.raster, placed_all)  # type: ignore[union-attr]
-    np.testing.assert_array_equal(np.flatnonzero(raster_mask), r.anchor_ids)
+    # Exact polygon containment (shapely): kept = exactly the anchors wholly inside.
+    union = drivable_union(fixture_map)
+    np.testing.assert_array_equal(np.flatnonzero(exact_inside(union, placed_all)), r.anchor_ids)
+    assert exact_inside(union, r.anchors).all()
     assert r.dac == pytest.approx(r.k_kept / r.k_total)
     assert 0 < r.k_kept < r.k_total  # some anchors leave this small map crop
-    # ... and against exact polygon containment: every kept anchor is inside.
-    union = drivable_union(fixture_map)
-    assert exact_inside(union, r.anchors).all()
+
+
+@pytest.mark.parametrize(
+    ("xy", "yaw"), [(FOCAL_XY, FOCAL_YAW), (STRAIGHT_XY, STRAIGHT_YAW), (AGAINST_XY, AGAINST_YAW)]
+)
+def test_5k_set_pruning_equals_exact_containment(
+    tmp_path: Path, fixture_map: VectorMap, xy: tuple[float, float], yaw: float
+) -> None:
+    big = build_artifacts(tmp_path, {"intersection": 5000, "non_intersection": 5000, "all": 5000})
+    svc = _service(big, fixture_map)
+    r = svc.answer(_q(xy, yaw))
+    placed_all = to_map_frame(svc.sets[r.scene_type].trajectories, np.array(xy), yaw)
+    want = np.flatnonzero(exact_inside(drivable_union(fixture_map), placed_all))
+    np.testing.assert_array_equal(r.anchor_ids, want)
 
 
 def test_other_scene_types_and_the_fallback(manifest: Path, fixture_map: VectorMap) -> None:

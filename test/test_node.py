@@ -70,9 +70,15 @@ class Client:
             k: [] for k in ("anchors", "anchor_cloud", "anchor_ids", "scene", "markers", "diag")
         }
         n = self.node
-        n.create_subscription(Float32MultiArray, f"{target}/output/anchors", self._rec("anchors"), 50)
-        n.create_subscription(PointCloud2, f"{target}/output/anchor_cloud", self._rec("anchor_cloud"), 50)
-        n.create_subscription(UInt32MultiArray, f"{target}/output/anchor_ids", self._rec("anchor_ids"), 50)
+        n.create_subscription(
+            Float32MultiArray, f"{target}/output/anchors", self._rec("anchors"), 50
+        )
+        n.create_subscription(
+            PointCloud2, f"{target}/output/anchor_cloud", self._rec("anchor_cloud"), 50
+        )
+        n.create_subscription(
+            UInt32MultiArray, f"{target}/output/anchor_ids", self._rec("anchor_ids"), 50
+        )
         n.create_subscription(String, f"{target}/output/scene", self._rec("scene"), 50)
         n.create_subscription(MarkerArray, f"{target}/output/markers", self._rec("markers"), 50)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._rec("diag"), 50)
@@ -97,9 +103,11 @@ class Client:
 
     def connect(self) -> None:
         assert self.ros.wait_for(
-            lambda: self.pub_track.get_subscription_count() > 0
-            and self.pub_map.get_subscription_count() > 0
-            and self.node.count_publishers("/trajset_node/output/scene") > 0,
+            lambda: (
+                self.pub_track.get_subscription_count() > 0
+                and self.pub_map.get_subscription_count() > 0
+                and self.node.count_publishers("/trajset_node/output/scene") > 0
+            ),
             timeout=10.0,
         )
         time.sleep(0.2)  # let the outputs' subscriptions match too
@@ -225,7 +233,9 @@ def test_several_tracks_interleaved_are_answered_each_for_its_own(
         kept.setdefault(tid, set()).add(s["k_kept"])
     assert all(len(v) == 1 for v in kept.values())  # same pose, same answer every round
     # Responses come in input order; each cloud matches its input by stamp.
-    cloud_stamps = [c.header.stamp.sec * 10**9 + c.header.stamp.nanosec for c in client.got["anchor_cloud"]]
+    cloud_stamps = [
+        c.header.stamp.sec * 10**9 + c.header.stamp.nanosec for c in client.got["anchor_cloud"]
+    ]
     assert cloud_stamps == sorted(sent)
     for c, s in zip(client.got["anchor_cloud"], scenes, strict=True):
         assert c.height == s["k_kept"]
@@ -446,7 +456,9 @@ def test_console_entry_refuses_a_bad_parameter_and_exits_2(manifest: Path) -> No
     assert "output_frame" in proc.stderr + proc.stdout
 
 
-def test_markers_payload_deserializes(ros: RosHarness, manifest: Path, fixture_map_path: Path) -> None:
+def test_markers_payload_deserializes(
+    ros: RosHarness, manifest: Path, fixture_map_path: Path
+) -> None:
     node, client = _start(ros, manifest, **{"markers.max_anchors": 3})
     client.send_map(fixture_map_path.read_text())
     assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)

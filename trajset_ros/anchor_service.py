@@ -11,7 +11,8 @@ answer never sees a half-built map). :meth:`AnchorService.answer` handles one fo
    ``unknown``);
 4. place the set at the track's pose (``xy = local @ R(yaw).T + p``, SPEC section 2);
 5. keep the anchors whose 60 points all lie in the drivable area (the paper's DAC,
-   ``DAC = (|T'| - n) / |T'|`` with n the off-road anchors), on the raster built once per map.
+   ``DAC = (|T'| - n) / |T'|`` with n the off-road anchors), on the raster built once per map,
+   its boundary cells decided exactly by the polygons (``trajset_ros.drivable_exact``).
 
 The node (``trajset_ros/node.py``) and the latency benchmark use it; it never raises on a bad
 track state: a rejected input comes back as an :class:`AnchorResult` with ``valid`` False, a
@@ -35,7 +36,8 @@ from numba import njit
 from trajset_ros.array_types import NDArrayBool, NDArrayFloat32, NDArrayFloat64
 from trajset_ros.artifacts import TrajectorySet, load_manifest
 from trajset_ros.constants import NUM_FUTURE_STEPS, SCENE_TYPES, SCENE_UNKNOWN
-from trajset_ros.drivable_area import DrivableAreaRaster, dac_mask
+from trajset_ros.drivable_area import DrivableAreaRaster
+from trajset_ros.drivable_exact import ExactDrivableArea, dac_mask_exact_at_pose
 from trajset_ros.lane_graph import LaneGraph, get_lane_graph
 from trajset_ros.scene_type import ClassifierSettings, SceneResult, classify_scene
 from trajset_ros.vector_map import MapFormatError, VectorMap
@@ -96,7 +98,9 @@ class ServiceSettings:
 
     def __post_init__(self) -> None:
         if self.output_frame not in OUTPUT_FRAMES:
-            raise ValueError(f"output_frame: expected one of {OUTPUT_FRAMES}, got {self.output_frame!r}")
+            raise ValueError(
+                f"output_frame: expected one of {OUTPUT_FRAMES}, got {self.output_frame!r}"
+            )
         if not (math.isfinite(self.raster_resolution_m) and 0.0 < self.raster_resolution_m <= 5.0):
             raise ValueError(
                 f"raster_resolution_m: expected a value in (0, 5] m, got {self.raster_resolution_m}"
@@ -157,16 +161,21 @@ class MapState:
     Attributes:
         vector_map: the parsed map.
         lane_graph: its lane graph (Algorithm 1's G).
-        raster: its drivable-area raster (None when DAC is off).
+        area: its drivable area: the raster, boundary cells decided exactly (None: DAC off).
         bounds: (4,) xmin, ymin, xmax, ymax of its lanes and drivable areas.
         build_seconds: time taken to build graph and raster.
     """
 
     vector_map: VectorMap
     lane_graph: LaneGraph
-    raster: DrivableAreaRaster | None
+    area: ExactDrivableArea | None
     bounds: NDArrayFloat64
     build_seconds: float
+
+    @property
+    def raster(self) -> DrivableAreaRaster | None:
+        """The drivable-area raster (None when DAC is off)."""
+        return self.area.raster if self.area is not None else None
 
     @property
     def map_id(self) -> str:
@@ -224,8 +233,10 @@ class AnchorResult:
         return int(self.anchors.shape[0])
 
 
-@njit(cache=True)  # type: ignore[untyped-decorator]
-def _place_kernel(local: Any, c: float, s: float, px: float, py: float, out: Any) -> None:  # pragma: no cover
+@njit(cache=True)
+def _place_kernel(
+    local: Any, c: float, s: float, px: float, py: float, out: Any
+) -> None:  # pragma: no cover
     k, t = local.shape[0], local.shape[1]
     for i in range(k):
         for j in range(t):
@@ -318,15 +329,15 @@ class AnchorService:
                 f"{vector_map.source}: the map has no drivable area", MAP_REJECT_INVALID
             )
         graph = get_lane_graph(vector_map)
-        raster = (
-            DrivableAreaRaster.from_map(vector_map, self.settings.raster_resolution_m)
+        area = (
+            ExactDrivableArea.from_map(vector_map, self.settings.raster_resolution_m)
             if self.settings.dac_enabled
             else None
         )
         return MapState(
             vector_map=vector_map,
             lane_graph=graph,
-            raster=raster,
+            area=area,
             bounds=map_bounds(vector_map),
             build_seconds=time.perf_counter() - t0,
         )
@@ -422,25 +433,22 @@ class AnchorService:
         served = self.sets[scene.scene_type]
         local = served.trajectories
         k_total = int(local.shape[0])
-        placed: NDArrayFloat32 | None = None
-        mask: NDArrayBool | None = None
-        if state.raster is not None:
-            placed = place_set(local, query.x, query.y, query.yaw)
-            mask = np.asarray(dac_mask(state.raster, placed), dtype=bool)
-        if self.settings.output_frame == OUTPUT_FRAME_MAP:
-            if placed is None:
-                placed = place_set(local, query.x, query.y, query.yaw)
-            source, frame_id = placed, self.settings.map_frame
-        else:
-            source, frame_id = local, query.track_id
-        if mask is None:
+        if state.area is None:
             ids = np.arange(k_total, dtype=np.uint32)
-            anchors = np.ascontiguousarray(source)
-            dac = None
-        else:
+            dac: float | None = None
+        else:  # the placed set is tested without materializing it (fused kernel)
+            mask: NDArrayBool = dac_mask_exact_at_pose(
+                state.area, local, query.x, query.y, query.yaw
+            )
             ids = np.flatnonzero(mask).astype(np.uint32)
-            anchors = np.ascontiguousarray(source[ids])
             dac = float(ids.size) / float(k_total)
+        kept_local = local if ids.size == k_total else local[ids]
+        if self.settings.output_frame == OUTPUT_FRAME_MAP:
+            anchors = place_set(kept_local, query.x, query.y, query.yaw)
+            frame_id = self.settings.map_frame
+        else:
+            anchors = np.ascontiguousarray(kept_local)
+            frame_id = query.track_id
         return AnchorResult(
             track_id=query.track_id,
             stamp_ns=query.stamp_ns,

@@ -108,7 +108,7 @@ SCENE_COLORS: Final[dict[str, tuple[float, float, float, float]]] = {
 UNKNOWN_COLOR: Final[tuple[float, float, float, float]] = (0.6, 0.6, 0.6, 0.6)
 
 # The latched map: a late-joining node still receives the last map published.
-MAP_QOS: Final[QoSProfile] = QoSProfile(
+MAP_QOS: Final[QoSProfile] = QoSProfile(  # type: ignore[no-untyped-call]
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
     reliability=ReliabilityPolicy.RELIABLE,
@@ -315,7 +315,7 @@ class LatencyWindow:
         }
 
 
-class TrajsetNode(Node):  # type: ignore[misc]
+class TrajsetNode(Node):
     """The online node (see the module docstring and docs/node.md).
 
     Args:
@@ -356,11 +356,11 @@ class TrajsetNode(Node):  # type: ignore[misc]
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, 10)
         # The map is built in its own callback group: with a multi-threaded executor, tracks
         # keep being answered on the old map while a new one is built, then one swap.
-        self._map_group = MutuallyExclusiveCallbackGroup()
+        self._map_group = MutuallyExclusiveCallbackGroup()  # type: ignore[no-untyped-call]
         self.sub_map = self.create_subscription(
             String, TOPIC_MAP, self._on_map, MAP_QOS, callback_group=self._map_group
         )
-        track_qos = QoSProfile(
+        track_qos = QoSProfile(  # type: ignore[no-untyped-call]
             history=HistoryPolicy.KEEP_LAST,
             depth=int(self.params["input_depth"]),
             reliability=ReliabilityPolicy.RELIABLE,
@@ -372,10 +372,13 @@ class TrajsetNode(Node):  # type: ignore[misc]
         )
         self.startup_seconds = time.perf_counter() - t_start
         sets = ", ".join(f"{t}={s.name} (K={s.size})" for t, s in self.service.sets.items())
-        self.get_logger().info(
+        self._log().info(
             f"ready in {self.startup_seconds * 1e3:.0f} ms: sets {sets}; waiting for a map on "
             f"{self.sub_map.topic_name}"
         )
+
+    def _log(self) -> Any:
+        return self.get_logger()  # type: ignore[no-untyped-call]
 
     # ----------------------------------------------------------------------------- parameters
     def _declare_and_validate(self) -> dict[str, Any]:
@@ -432,7 +435,7 @@ class TrajsetNode(Node):  # type: ignore[misc]
         if cause in self._logged_causes:
             return
         self._logged_causes.add(cause)
-        self.get_logger().warning(f"{text} [{cause}: logged once, counted in /diagnostics]")
+        self._log().warning(f"{text} [{cause}: logged once, counted in /diagnostics]")
 
     def _scene_json(self, result: AnchorResult, latency_s: float) -> String:
         scene = result.scene
@@ -473,7 +476,7 @@ class TrajsetNode(Node):  # type: ignore[misc]
             self._log_once("map:build_error", f"map refused, could not build it: {exc!r}")
             return
         vm = state.vector_map
-        self.get_logger().info(
+        self._log().info(
             f"map {state.map_id}: {len(vm.lanes)} lanes, {len(vm.drivable_areas)} drivable "
             f"areas, built in {state.build_seconds * 1e3:.0f} ms"
         )
@@ -586,7 +589,7 @@ def main(args: Sequence[str] | None = None) -> int:
         try:
             node = TrajsetNode()
         except (ParameterError, ArtifactError) as exc:
-            rclpy.logging.get_logger(NODE_NAME).error(str(exc))
+            rclpy.logging.get_logger(NODE_NAME).error(str(exc))  # type: ignore[no-untyped-call]
             return 2
         executor = MultiThreadedExecutor(num_threads=2)
         executor.add_node(node)
@@ -596,9 +599,9 @@ def main(args: Sequence[str] | None = None) -> int:
             pass
         finally:
             executor.shutdown()
-            node.destroy_node()
+            node.destroy_node()  # type: ignore[no-untyped-call]
     finally:
-        if rclpy.ok():
+        if rclpy.utilities.ok():
             rclpy.shutdown()
     return 0
 

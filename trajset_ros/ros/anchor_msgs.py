@@ -75,7 +75,7 @@ def anchors_msg(anchors: NDArrayFloat32) -> Float32MultiArray:
         MultiArrayDimension(label="xy", size=2, stride=2),
     ]
     data = array.array("f")
-    data.frombytes(memoryview(arr.reshape(-1)).cast("B"))
+    data.frombytes(arr.reshape(-1).view(np.uint8).data)
     msg.data = data
     return msg
 
@@ -106,13 +106,15 @@ def anchor_ids_msg(anchor_ids: Any) -> UInt32MultiArray:
     msg = UInt32MultiArray()
     msg.layout.dim = [MultiArrayDimension(label="anchor", size=ids.size, stride=ids.size)]
     data = array.array("I")
-    data.frombytes(memoryview(ids).cast("B"))
+    data.frombytes(ids.view(np.uint8).data)
     msg.data = data
     return msg
 
 
-@njit(cache=True)  # type: ignore[untyped-decorator]
-def _pack_cloud(anchors: Any, anchor_ids: Any, out_f32: Any, out_u32: Any) -> None:  # pragma: no cover
+@njit(cache=True)
+def _pack_cloud(
+    anchors: Any, anchor_ids: Any, out_f32: Any, out_u32: Any
+) -> None:  # pragma: no cover
     k, t = anchors.shape[0], anchors.shape[1]
     for i in range(k):
         aid = anchor_ids[i]
@@ -172,9 +174,9 @@ def anchor_cloud_msg(anchors: NDArrayFloat32, anchor_ids: Any, header: Header) -
 
 def cloud_to_arrays(msg: PointCloud2) -> tuple[NDArrayFloat32, Any]:
     """Inverse of :func:`anchor_cloud_msg`: ((K, 60, 2) float32 xy, (K,) uint32 ids)."""
-    rec = np.frombuffer(
-        msg.data, dtype=[("x", "<f4"), ("y", "<f4"), ("anchor_id", "<u4")]
-    ).reshape(msg.height, msg.width)
+    rec = np.frombuffer(msg.data, dtype=[("x", "<f4"), ("y", "<f4"), ("anchor_id", "<u4")]).reshape(
+        msg.height, msg.width
+    )
     xy = np.stack([rec["x"], rec["y"]], axis=-1)
     ids = rec["anchor_id"][:, 0].copy() if msg.height else np.zeros(0, np.uint32)
     return xy, ids
@@ -261,9 +263,7 @@ class MarkerArrayEncoder:
         )
         return out
 
-    def reference(
-        self, header: Header, ns: str, color: ColorRGBA, vertices: Any
-    ) -> MarkerArray:
+    def reference(self, header: Header, ns: str, color: ColorRGBA, vertices: Any) -> MarkerArray:
         """The same message built point by point (slow; for tests)."""
         pts = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in np.asarray(vertices)]
         return MarkerArray(markers=[self._marker(header, ns, color, pts)])

@@ -1,0 +1,359 @@
+# ruff: noqa: RUF046  (numba needs the explicit int() around math.floor / math.ceil)
+"""Exact driving-area compliance on a raster: boundary cells are decided by the polygons.
+
+The drivable-area raster (``trajset_ros.drivable_area``) decides a point by its cell's centre,
+so a point within half a cell diagonal of a polygon edge can be judged wrongly (at 0.1 m, about
+one anchor in two thousand flips on the real fixture map). The node promises that every anchor
+it publishes lies in the drivable area, so here each raster cell is given one of three states:
+
+- 0 / 1: no polygon edge comes within half a cell diagonal of the cell centre, so every point
+  of the cell has the centre's status (the raster's value is exact);
+- 2 (boundary): the point is decided exactly. For every polygon with an edge near the cell,
+  ``inside_k(p) = inside_k(c) XOR (number of its edges crossing the segment c-p mod 2)``, with
+  ``c`` a fixed reference point of the cell (slightly off the centre: AV2 vertices lie on a 1 cm
+  grid, and so do the centres of a 0.1 m raster): the segment stays in the cell, so only the
+  cell's edges can cross it. ``inside_k(c)`` comes from shapely at build time; polygons without
+  an edge near the cell keep their status at ``c``. The union of the polygons is the drivable
+  area (SPEC section 4).
+
+:func:`dac_mask_exact_at_pose` is the numba kernel (early exit at the first off-road point);
+``trajset_ros.drivable_area.dac_mask_exact`` (shapely) is the reference the tests compare with.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numba as nb
+import numpy as np
+import shapely
+
+from trajset_ros.array_types import (
+    NDArrayBool,
+    NDArrayFloat,
+    NDArrayFloat64,
+    NDArrayInt,
+    NDArrayUInt8,
+)
+from trajset_ros.drivable_area import DrivableAreaRaster
+from trajset_ros.vector_map import VectorMap
+
+STATE_OFF = 0
+STATE_ON = 1
+STATE_BOUNDARY = 2
+# The reference point of a boundary cell, in cell units from its lower-left corner: off the
+# centre, because AV2 vertices sit on a 1 cm grid and so do the centres of a 0.1 m raster.
+REF_FX = 0.5 + 0.0123456789
+REF_FY = 0.5 - 0.0234567891
+
+
+@nb.njit(cache=True)
+def _edge_cells(
+    edges: NDArrayFloat64,
+    x0: float,
+    y0: float,
+    res: float,
+    height: int,
+    width: int,
+    fill: bool,
+    out_cell: NDArrayInt,
+    out_edge: NDArrayInt,
+) -> int:  # pragma: no cover - numba
+    """Cells whose centre is within half a diagonal (+ slack) of each edge: count or fill."""
+    rad = res * 0.7072
+    rad2 = rad * rad
+    n = 0
+    for e in range(edges.shape[0]):
+        ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+        c0 = max(0, int(math.ceil((min(ax, bx) - rad - x0) / res - 0.5)))
+        c1 = min(width - 1, int(math.floor((max(ax, bx) + rad - x0) / res - 0.5)))
+        r0 = max(0, int(math.ceil((min(ay, by) - rad - y0) / res - 0.5)))
+        r1 = min(height - 1, int(math.floor((max(ay, by) + rad - y0) / res - 0.5)))
+        dx, dy = bx - ax, by - ay
+        len2 = dx * dx + dy * dy
+        for r in range(r0, r1 + 1):
+            cy = y0 + (r + 0.5) * res
+            for c in range(c0, c1 + 1):
+                cx = x0 + (c + 0.5) * res
+                t = 0.0
+                if len2 > 0.0:
+                    t = ((cx - ax) * dx + (cy - ay) * dy) / len2
+                    t = min(1.0, max(0.0, t))
+                ex = ax + t * dx - cx
+                ey = ay + t * dy - cy
+                if ex * ex + ey * ey <= rad2:
+                    if fill:
+                        out_cell[n] = r * width + c
+                        out_edge[n] = e
+                    n += 1
+    return n
+
+
+@nb.njit(cache=True)
+def _point_on_road(
+    px: float,
+    py: float,
+    state: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    res: float,
+    cells: NDArrayInt,
+    base: NDArrayUInt8,
+    group_start: NDArrayInt,
+    group_inside: NDArrayUInt8,
+    group_edge_start: NDArrayInt,
+    edges: NDArrayFloat64,
+) -> bool:  # pragma: no cover - numba
+    h, w = state.shape
+    fc = (px - x0) / res
+    fr = (py - y0) / res
+    if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
+        return False
+    col, row = int(fc), int(fr)
+    s = state[row, col]
+    if s != STATE_BOUNDARY:
+        return bool(s == STATE_ON)
+    b = np.searchsorted(cells, row * w + col)
+    if base[b]:
+        return True
+    cx = x0 + (col + REF_FX) * res
+    cy = y0 + (row + REF_FY) * res
+    for g in range(group_start[b], group_start[b + 1]):
+        parity = 0
+        for e in range(group_edge_start[g], group_edge_start[g + 1]):
+            ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+            # Edge a-b straddles the line c-p (half-open rule at vertices) ...
+            oa = (px - cx) * (ay - cy) - (py - cy) * (ax - cx)
+            ob = (px - cx) * (by - cy) - (py - cy) * (bx - cx)
+            if (oa > 0.0) == (ob > 0.0):
+                continue
+            # ... and c, p lie on opposite sides of the edge's line.
+            oc = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+            op = (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+            if (oc > 0.0 and op < 0.0) or (oc < 0.0 and op > 0.0):
+                parity ^= 1
+        if group_inside[g] ^ parity:
+            return True
+    return False
+
+
+@dataclass(frozen=True)
+class ExactDrivableArea:
+    """A drivable-area raster whose boundary cells are decided exactly by the polygons.
+
+    Attributes:
+        raster: the underlying raster (cell-centre rule).
+        state: (H, W) uint8: 0 off-road, 1 drivable, 2 boundary (decided per point).
+        cells: (B,) sorted linear indices ``row * W + col`` of the boundary cells.
+        base: (B,) 1 where the cell's reference point lies in a polygon with no edge near it.
+        group_start: (B + 1,) per boundary cell, its range of (cell, polygon) groups.
+        group_inside: (G,) 1 where the cell's reference point lies in the group's polygon.
+        group_edge_start: (G + 1,) per group, its range of rows in ``edges``.
+        edges: (E, 4) float64 edges ``ax, ay, bx, by`` of each group.
+    """
+
+    raster: DrivableAreaRaster
+    state: NDArrayUInt8
+    cells: NDArrayInt
+    base: NDArrayUInt8
+    group_start: NDArrayInt
+    group_inside: NDArrayUInt8
+    group_edge_start: NDArrayInt
+    edges: NDArrayFloat64
+
+    @classmethod
+    def from_polygons(
+        cls, polygons: Sequence[NDArrayFloat], raster: DrivableAreaRaster
+    ) -> ExactDrivableArea:
+        """Mark the boundary cells of ``raster`` and index the edges near each.
+
+        Args:
+            polygons: (P_i, 2) drivable-area rings (as rasterized into ``raster``).
+            raster: their raster.
+
+        Returns:
+            The exact drivable area.
+        """
+        res, x0, y0 = raster.resolution_m, raster.x0, raster.y0
+        h, w = raster.grid.shape
+        rings = [np.asarray(p, dtype=np.float64)[:, :2] for p in polygons]
+        edge_list, poly_list = [], []
+        for k, ring in enumerate(rings):
+            closed = ring if np.array_equal(ring[0], ring[-1]) else np.vstack([ring, ring[:1]])
+            edge_list.append(np.hstack([closed[:-1], closed[1:]]))
+            poly_list.append(np.full(len(closed) - 1, k, dtype=np.int64))
+        all_edges = np.ascontiguousarray(np.vstack(edge_list)) if edge_list else np.zeros((0, 4))
+        edge_poly = np.concatenate(poly_list) if poly_list else np.zeros(0, dtype=np.int64)
+        dummy = np.zeros(0, dtype=np.int64)
+        n = _edge_cells(all_edges, x0, y0, res, h, w, False, dummy, dummy)
+        cell_of = np.empty(n, dtype=np.int64)
+        edge_of = np.empty(n, dtype=np.int64)
+        _edge_cells(all_edges, x0, y0, res, h, w, True, cell_of, edge_of)
+        poly_of = edge_poly[edge_of]
+        order = np.lexsort((edge_of, poly_of, cell_of))
+        cell_of, edge_of, poly_of = cell_of[order], edge_of[order], poly_of[order]
+        cells, cell_first = np.unique(cell_of, return_index=True)
+        key = cell_of * max(1, len(rings)) + poly_of
+        new_group = np.ones(n, dtype=bool)
+        new_group[1:] = key[1:] != key[:-1]
+        group_first = np.flatnonzero(new_group)
+        group_cell = np.searchsorted(cells, cell_of[group_first])
+        group_poly = poly_of[group_first]
+        group_start = np.searchsorted(group_first, cell_first).astype(np.int64)
+        group_start = np.append(group_start, len(group_first)).astype(np.int64)
+        group_edge_start = np.append(group_first, n).astype(np.int64)
+        centres_x = x0 + (cells % w + REF_FX) * res
+        centres_y = y0 + (cells // w + REF_FY) * res
+        # Which polygons contain each boundary cell's reference point (exact, shapely).
+        shapes = [shapely.Polygon(r) for r in rings]
+        in_poly = np.zeros((len(cells), 0), dtype=bool)
+        if shapes and len(cells):
+            in_poly = np.stack(
+                [shapely.contains_xy(s, centres_x, centres_y) for s in shapes], axis=1
+            )
+        group_inside = (
+            in_poly[group_cell, group_poly].astype(np.uint8)
+            if len(group_first)
+            else np.zeros(0, np.uint8)
+        )
+        touching = np.zeros_like(in_poly)
+        if len(group_first):
+            touching[group_cell, group_poly] = True
+        base: NDArrayUInt8 = np.asarray((in_poly & ~touching).any(axis=1), dtype=np.uint8)
+        state = raster.grid.copy()
+        state.reshape(-1)[cells] = STATE_BOUNDARY
+        return cls(
+            raster=raster,
+            state=state,
+            cells=cells.astype(np.int64),
+            base=base,
+            group_start=group_start,
+            group_inside=group_inside,
+            group_edge_start=group_edge_start,
+            edges=np.ascontiguousarray(all_edges[edge_of]),
+        )
+
+    @classmethod
+    def from_map(cls, vector_map: VectorMap, resolution_m: float) -> ExactDrivableArea:
+        """Rasterize a map's drivable areas and mark the boundary cells."""
+        raster = DrivableAreaRaster.from_map(vector_map, resolution_m)
+        return cls.from_polygons(vector_map.drivable_areas, raster)
+
+    @property
+    def num_boundary_cells(self) -> int:
+        """Number of cells decided per point."""
+        return int(self.cells.shape[0])
+
+    def contains(self, points: NDArrayFloat) -> NDArrayBool:
+        """Exact: whether points lie in the union of the drivable areas.
+
+        Args:
+            points: (..., 2) map-frame points.
+
+        Returns:
+            (...) bool.
+        """
+        pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+        out = np.asarray(_contains_kernel(pts, *self._arrays()), dtype=bool)
+        return out.reshape(np.shape(points)[:-1])
+
+    def _arrays(self) -> tuple[Any, ...]:
+        r = self.raster
+        return (
+            self.state,
+            r.x0,
+            r.y0,
+            r.resolution_m,
+            self.cells,
+            self.base,
+            self.group_start,
+            self.group_inside,
+            self.group_edge_start,
+            self.edges,
+        )
+
+
+@nb.njit(cache=True)
+def _contains_kernel(
+    pts: NDArrayFloat64,
+    state: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    res: float,
+    cells: NDArrayInt,
+    base: NDArrayUInt8,
+    gs: NDArrayInt,
+    gi: NDArrayUInt8,
+    ges: NDArrayInt,
+    edges: NDArrayFloat64,
+) -> NDArrayBool:  # pragma: no cover - numba
+    out = np.empty(pts.shape[0], dtype=np.bool_)
+    for i in range(pts.shape[0]):
+        out[i] = _point_on_road(
+            pts[i, 0], pts[i, 1], state, x0, y0, res, cells, base, gs, gi, ges, edges
+        )
+    return out
+
+
+@nb.njit(cache=True)
+def _dac_pose_kernel(
+    local: NDArrayFloat,
+    ox: float,
+    oy: float,
+    c: float,
+    s: float,
+    state: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    res: float,
+    cells: NDArrayInt,
+    base: NDArrayUInt8,
+    gs: NDArrayInt,
+    gi: NDArrayUInt8,
+    ges: NDArrayInt,
+    edges: NDArrayFloat64,
+) -> NDArrayBool:  # pragma: no cover - numba
+    out = np.empty(local.shape[0], dtype=np.bool_)
+    for i in range(local.shape[0]):
+        ok = True
+        for t in range(local.shape[1]):
+            lx = float(local[i, t, 0])
+            ly = float(local[i, t, 1])
+            px = c * lx - s * ly + ox
+            py = s * lx + c * ly + oy
+            if not _point_on_road(px, py, state, x0, y0, res, cells, base, gs, gi, ges, edges):
+                ok = False
+                break
+        out[i] = ok
+    return out
+
+
+def dac_mask_exact_at_pose(
+    area: ExactDrivableArea, trajectories_local: NDArrayFloat, x: float, y: float, yaw: float
+) -> NDArrayBool:
+    """Exact per-anchor compliance of an actor-frame set placed at a pose (the paper's DAC).
+
+    The placement ``xy = local @ R(yaw).T + p`` (SPEC section 2) is fused into the kernel, which
+    stops at an anchor's first off-road point.
+
+    Args:
+        area: the map's exact drivable area.
+        trajectories_local: (K, T, 2) float32 or float64 set in the actor frame (finite).
+        x: pose x.
+        y: pose y.
+        yaw: pose heading in radians.
+
+    Returns:
+        (K,) bool, True where all T placed points lie in the drivable area.
+    """
+    arr = np.asarray(trajectories_local)
+    if arr.dtype not in (np.float32, np.float64):
+        arr = arr.astype(np.float64)
+    arr = np.ascontiguousarray(arr)
+    out: NDArrayBool = _dac_pose_kernel(
+        arr, float(x), float(y), math.cos(yaw), math.sin(yaw), *area._arrays()
+    )
+    return out
