@@ -12,7 +12,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from trajset_ros.drivable_area import DrivableAreaRaster, dac_mask_exact
-from trajset_ros.drivable_exact import ExactDrivableArea, dac_mask_exact_at_pose
+from trajset_ros.drivable_exact import (
+    ExactDrivableArea,
+    dac_mask_exact_at_pose,
+    place_and_prune_exact,
+)
 from trajset_ros.geometry import to_map_frame
 from trajset_ros.motion_profiles import generate_futures
 from trajset_ros.vector_map import VectorMap
@@ -111,3 +115,15 @@ def test_dac_at_pose_matches_the_shapely_reference(fixture_map_path: Path) -> No
         got = dac_mask_exact_at_pose(area, local, xy[0], xy[1], yaw)
         want = dac_mask_exact(vm.drivable_areas, to_map_frame(local, np.array(xy), yaw))
         np.testing.assert_array_equal(got, want)
+
+
+def test_place_and_prune_returns_the_kept_anchors_placed(fixture_map_path: Path) -> None:
+    vm = VectorMap.from_file(fixture_map_path)
+    area = ExactDrivableArea.from_map(vm, 0.1)
+    local = generate_futures(2000, seed=5)
+    xy, yaw = (-421.92, 1445.48), 1.4896
+    mask, placed = place_and_prune_exact(area, local, xy[0], xy[1], yaw)
+    np.testing.assert_array_equal(mask, dac_mask_exact_at_pose(area, local, xy[0], xy[1], yaw))
+    assert placed.dtype == np.float32 and placed.shape == (int(mask.sum()), 60, 2)
+    want = to_map_frame(local[mask], np.array(xy), yaw)
+    np.testing.assert_allclose(placed, want, rtol=0, atol=1e-3)

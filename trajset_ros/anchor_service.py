@@ -33,11 +33,11 @@ import numpy.typing as npt
 import orjson
 from numba import njit
 
-from trajset_ros.array_types import NDArrayBool, NDArrayFloat32, NDArrayFloat64
+from trajset_ros.array_types import NDArrayFloat32, NDArrayFloat64
 from trajset_ros.artifacts import TrajectorySet, load_manifest
 from trajset_ros.constants import NUM_FUTURE_STEPS, SCENE_TYPES, SCENE_UNKNOWN
 from trajset_ros.drivable_area import DrivableAreaRaster
-from trajset_ros.drivable_exact import ExactDrivableArea, dac_mask_exact_at_pose
+from trajset_ros.drivable_exact import ExactDrivableArea, place_and_prune_exact
 from trajset_ros.lane_graph import LaneGraph, get_lane_graph
 from trajset_ros.scene_type import ClassifierSettings, SceneResult, classify_scene
 from trajset_ros.vector_map import MapFormatError, VectorMap
@@ -433,22 +433,17 @@ class AnchorService:
         served = self.sets[scene.scene_type]
         local = served.trajectories
         k_total = int(local.shape[0])
+        to_map = self.settings.output_frame == OUTPUT_FRAME_MAP
+        frame_id = self.settings.map_frame if to_map else query.track_id
+        dac: float | None = None
         if state.area is None:
             ids = np.arange(k_total, dtype=np.uint32)
-            dac: float | None = None
-        else:  # the placed set is tested without materializing it (fused kernel)
-            mask: NDArrayBool = dac_mask_exact_at_pose(
-                state.area, local, query.x, query.y, query.yaw
-            )
+            anchors = place_set(local, query.x, query.y, query.yaw) if to_map else local
+        else:  # one fused kernel: place, test (exact), keep the placed compliant anchors
+            mask, placed = place_and_prune_exact(state.area, local, query.x, query.y, query.yaw)
             ids = np.flatnonzero(mask).astype(np.uint32)
             dac = float(ids.size) / float(k_total)
-        kept_local = local if ids.size == k_total else local[ids]
-        if self.settings.output_frame == OUTPUT_FRAME_MAP:
-            anchors = place_set(kept_local, query.x, query.y, query.yaw)
-            frame_id = self.settings.map_frame
-        else:
-            anchors = np.ascontiguousarray(kept_local)
-            frame_id = query.track_id
+            anchors = placed if to_map else np.ascontiguousarray(local[ids])
         return AnchorResult(
             track_id=query.track_id,
             stamp_ns=query.stamp_ns,

@@ -34,6 +34,7 @@ import shapely
 from trajset_ros.array_types import (
     NDArrayBool,
     NDArrayFloat,
+    NDArrayFloat32,
     NDArrayFloat64,
     NDArrayInt,
     NDArrayUInt8,
@@ -93,10 +94,12 @@ def _edge_cells(
 
 
 @nb.njit(cache=True)
-def _point_on_road(
+def _boundary_on_road(
     px: float,
     py: float,
-    state: NDArrayUInt8,
+    row: int,
+    col: int,
+    width: int,
     x0: float,
     y0: float,
     res: float,
@@ -107,16 +110,8 @@ def _point_on_road(
     group_edge_start: NDArrayInt,
     edges: NDArrayFloat64,
 ) -> bool:  # pragma: no cover - numba
-    h, w = state.shape
-    fc = (px - x0) / res
-    fr = (py - y0) / res
-    if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
-        return False
-    col, row = int(fc), int(fr)
-    s = state[row, col]
-    if s != STATE_BOUNDARY:
-        return bool(s == STATE_ON)
-    b = np.searchsorted(cells, row * w + col)
+    """Exact status of a point in boundary cell (row, col) (see the module docstring)."""
+    b = np.searchsorted(cells, row * width + col)
     if base[b]:
         return True
     cx = x0 + (col + REF_FX) * res
@@ -290,11 +285,24 @@ def _contains_kernel(
     ges: NDArrayInt,
     edges: NDArrayFloat64,
 ) -> NDArrayBool:  # pragma: no cover - numba
+    h, w = state.shape
+    inv = 1.0 / res
     out = np.empty(pts.shape[0], dtype=np.bool_)
     for i in range(pts.shape[0]):
-        out[i] = _point_on_road(
-            pts[i, 0], pts[i, 1], state, x0, y0, res, cells, base, gs, gi, ges, edges
-        )
+        px, py = pts[i, 0], pts[i, 1]
+        fc = (px - x0) * inv
+        fr = (py - y0) * inv
+        if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
+            out[i] = False
+            continue
+        col, row = int(fc), int(fr)
+        st = state[row, col]
+        if st == STATE_BOUNDARY:
+            out[i] = _boundary_on_road(
+                px, py, row, col, w, x0, y0, res, cells, base, gs, gi, ges, edges
+            )
+        else:
+            out[i] = st == STATE_ON
     return out
 
 
@@ -315,19 +323,43 @@ def _dac_pose_kernel(
     gi: NDArrayUInt8,
     ges: NDArrayInt,
     edges: NDArrayFloat64,
+    placed: NDArrayFloat32,
 ) -> NDArrayBool:  # pragma: no cover - numba
+    h, w = state.shape
+    inv = 1.0 / res
+    write = placed.shape[0] > 0
+    kept = 0
     out = np.empty(local.shape[0], dtype=np.bool_)
+    last = local.shape[1] - 1
     for i in range(local.shape[0]):
         ok = True
-        for t in range(local.shape[1]):
+        for k in range(local.shape[1] + 1):
+            t = last if k == 0 else k - 1  # the final point first: most leavers fail there
             lx = float(local[i, t, 0])
             ly = float(local[i, t, 1])
             px = c * lx - s * ly + ox
             py = s * lx + c * ly + oy
-            if not _point_on_road(px, py, state, x0, y0, res, cells, base, gs, gi, ges, edges):
+            fc = (px - x0) * inv
+            fr = (py - y0) * inv
+            if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
                 ok = False
                 break
+            col, row = int(fc), int(fr)
+            st = state[row, col]
+            if st == STATE_OFF:
+                ok = False
+                break
+            if st == STATE_BOUNDARY and not _boundary_on_road(
+                px, py, row, col, w, x0, y0, res, cells, base, gs, gi, ges, edges
+            ):
+                ok = False
+                break
+            if write:  # row `kept` is overwritten by the next anchor if this one fails
+                placed[kept, t, 0] = px
+                placed[kept, t, 1] = py
         out[i] = ok
+        if ok:
+            kept += 1
     return out
 
 
@@ -337,7 +369,7 @@ def dac_mask_exact_at_pose(
     """Exact per-anchor compliance of an actor-frame set placed at a pose (the paper's DAC).
 
     The placement ``xy = local @ R(yaw).T + p`` (SPEC section 2) is fused into the kernel, which
-    stops at an anchor's first off-road point.
+    tests an anchor's final point first and stops at its first off-road point.
 
     Args:
         area: the map's exact drivable area.
@@ -349,11 +381,61 @@ def dac_mask_exact_at_pose(
     Returns:
         (K,) bool, True where all T placed points lie in the drivable area.
     """
+    mask, _ = _run_pose_kernel(area, trajectories_local, x, y, yaw, place=False)
+    return mask
+
+
+def place_and_prune_exact(
+    area: ExactDrivableArea, trajectories_local: NDArrayFloat, x: float, y: float, yaw: float
+) -> tuple[NDArrayBool, NDArrayFloat32]:
+    """:func:`dac_mask_exact_at_pose` that also returns the kept anchors placed at the pose.
+
+    Args:
+        area: the map's exact drivable area.
+        trajectories_local: (K, T, 2) set in the actor frame (finite).
+        x: pose x.
+        y: pose y.
+        yaw: pose heading in radians.
+
+    Returns:
+        (K,) compliance mask, and (M, T, 2) float32 placed kept anchors (M = mask.sum(), in
+        set order; each point computed in float64 as ``to_map_frame`` does).
+    """
+    return _run_pose_kernel(area, trajectories_local, x, y, yaw, place=True)
+
+
+def _run_pose_kernel(
+    area: ExactDrivableArea,
+    trajectories_local: NDArrayFloat,
+    x: float,
+    y: float,
+    yaw: float,
+    place: bool,
+) -> tuple[NDArrayBool, NDArrayFloat32]:
     arr = np.asarray(trajectories_local)
     if arr.dtype not in (np.float32, np.float64):
         arr = arr.astype(np.float64)
     arr = np.ascontiguousarray(arr)
-    out: NDArrayBool = _dac_pose_kernel(
-        arr, float(x), float(y), math.cos(yaw), math.sin(yaw), *area._arrays()
+    shape = (arr.shape[0] if place else 0, arr.shape[1], 2)
+    placed = np.empty(shape, dtype=np.float32)
+    r = area.raster
+    mask: NDArrayBool = _dac_pose_kernel(
+        arr,
+        float(x),
+        float(y),
+        math.cos(yaw),
+        math.sin(yaw),
+        area.state,
+        r.x0,
+        r.y0,
+        r.resolution_m,
+        area.cells,
+        area.base,
+        area.group_start,
+        area.group_inside,
+        area.group_edge_start,
+        area.edges,
+        placed,
     )
-    return out
+    kept = int(np.count_nonzero(mask)) if place else 0
+    return mask, placed[:kept]
