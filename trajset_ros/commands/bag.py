@@ -52,6 +52,13 @@ def register(subparsers: Any) -> None:
         metavar="S",
         help="wait up to S seconds for every topic to have a subscriber",
     )
+    p.add_argument(
+        "--latch-delay",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="pause S seconds after each bag's latched messages (let the node load the map)",
+    )
     p.set_defaults(func=cmd_play)
 
     p = sub.add_parser("record", help="record live topics into one MCAP file")
@@ -124,6 +131,7 @@ def cmd_play(args: argparse.Namespace) -> int:
             topics=args.topics,
             remap=remap,
             wait_for_subscribers=args.wait_for_subscribers,
+            latch_delay=args.latch_delay,
         )
         signal.signal(signal.SIGINT, lambda *_: player.stop())
         stats = player.play()

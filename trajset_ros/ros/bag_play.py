@@ -62,11 +62,13 @@ class PlayStats:
         published: messages published per (remapped) topic.
         wall_s: wall time of the run.
         bag_s: bag time covered (sum over bags and loops).
+        paused_s: wall time spent in ``latch_delay`` pauses (not counted in :attr:`speedup`).
     """
 
     published: dict[str, int] = field(default_factory=dict)
     wall_s: float = 0.0
     bag_s: float = 0.0
+    paused_s: float = 0.0
 
     @property
     def total(self) -> int:
@@ -75,8 +77,9 @@ class PlayStats:
 
     @property
     def speedup(self) -> float:
-        """Bag time over wall time."""
-        return self.bag_s / self.wall_s if self.wall_s > 0 else float("inf")
+        """Bag time over wall time (pauses excluded)."""
+        busy = self.wall_s - self.paused_s
+        return self.bag_s / busy if busy > 0 else float("inf")
 
 
 class BagPlayer:
@@ -92,6 +95,8 @@ class BagPlayer:
         wait_for_subscribers: seconds to wait, before the first message, for every publisher of
             a volatile topic to have a matched subscription (latched topics need no wait: a late
             subscriber still gets them). 0: do not wait.
+        latch_delay: seconds to pause after each bag's leading latched messages (the map), so
+            that subscribers can digest them before the stream starts (0: no pause, as rosbag2).
 
     Raises:
         BagError: a bag is corrupt, has an unknown schema, or is a scene bag with no map (checked
@@ -107,6 +112,7 @@ class BagPlayer:
         topics: Sequence[str] | None = None,
         remap: Mapping[str, str] | None = None,
         wait_for_subscribers: float = 0.0,
+        latch_delay: float = 0.0,
     ) -> None:
         if not bags:
             raise BagError("bag play: no bag given")
@@ -115,6 +121,7 @@ class BagPlayer:
         self.loop = loop
         self.remap = dict(remap or {})
         self.wait_for_subscribers = wait_for_subscribers
+        self.latch_delay = latch_delay
         self.bags: list[BagContents] = []
         for b in bags:
             bag = open_bag(b, verify=True)
@@ -186,9 +193,19 @@ class BagPlayer:
         t_first: int | None = None
         t_last = 0
         wall0 = time.monotonic()
+        leading = self.latch_delay > 0
         for topic, t_ns, data in bag.messages(selected):
             if self._stop.is_set():
                 break
+            out = self.remap.get(topic, topic)
+            pub = self._publishers[out]
+            if leading and pub.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+                leading = False
+                paused = time.monotonic()
+                if self._stop.wait(self.latch_delay):
+                    break
+                wall0 += time.monotonic() - paused
+                stats.paused_s += time.monotonic() - paused
             if t_first is None:
                 t_first = t_ns
             t_last = t_ns
@@ -197,8 +214,7 @@ class BagPlayer:
                 delay = due - time.monotonic()
                 if delay > 0 and self._stop.wait(delay):
                     break
-            out = self.remap.get(topic, topic)
-            self._publishers[out].publish(data)
+            pub.publish(data)
             stats.published[out] += 1
         if t_first is not None:
             stats.bag_s += (t_last - t_first) / 1e9
