@@ -6,11 +6,16 @@ converted by ``convert_many`` with 1 and with 2 worker processes (scenes/s, targ
 loader a converter built on av2 would start from), scenes/s on one process.
 
 Replay: M converted bags (default 20, 98 s of scene time) replayed back to back at ``--rate``
-(default 50x) and as fast as possible, reliable QoS, into a subscriber in another process-local
-node that counts every focal-track and agents message (lost = published - received). With
-``--node`` (default when ``trajset_ros.node`` imports), the same bags go through the node:
-``/av2/map`` -> ``/trajset_node/input/vector_map``, ``/av2/focal_track`` ->
-``/trajset_node/input/focal_track``, and every input must be answered on ``~/output/scene``.
+(default 50x) and as fast as possible, reliable QoS, into a subscriber node in the same process
+that counts every focal-track and agents message (lost = published - received). With
+``--node`` (default when ``trajset_ros.node`` imports), the same bags go through trajset_node
+(sets of 1000 motion-profile futures per cluster, the paper's smallest; input queue depth
+2000): ``/av2/map`` -> ``/trajset_node/input/vector_map``, ``/av2/focal_track`` ->
+``/trajset_node/input/focal_track``; every input must be answered on ``~/output/scene``
+(lost = inputs - answers). A warm-up replay of one bag first lets the node compile its
+kernels on the first map (not counted); the bags are copies of one scene, so the node always
+has the right map. Figures: the player's pace (bag time / publishing wall time) and end to end
+(bag time / time from the first message to the last answer received).
 
 Usage: ``.venv/bin/python bench/bags.py [--scenes 400] [--replay-bags 20] [--rate 50]``.
 The last line is one JSON object with the figures. Timings on a shared 2-core machine are noisy.
@@ -25,6 +30,8 @@ ensure_local_dds()
 import argparse  # noqa: E402
 import json  # noqa: E402
 import shutil  # noqa: E402
+import signal  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import threading  # noqa: E402
@@ -82,7 +89,35 @@ def bench_convert(tmp: Path, n: int, baseline_n: int) -> dict[str, Any]:
     return out
 
 
-def bench_replay(bags: list[Path], rate: float, through_node: bool) -> dict[str, Any]:
+def make_manifest(root: Path, k: int = 1000) -> Path:
+    """Sets of ``k`` vehicle-like futures per cluster (motion profiles) and their manifest."""
+    from trajset_ros.artifacts import save_set, write_manifest
+    from trajset_ros.motion_profiles import generate_futures
+
+    sets = {}
+    for i, cluster in enumerate(("intersection", "non_intersection", "all")):
+        name = f"{cluster}_random_k{k}"
+        sets[name] = save_set(
+            root / f"{name}.npz",
+            generate_futures(k, seed=11 + i),
+            {"cluster": cluster, "sampler": "random", "seed": 11 + i, "params": {}},
+        )
+    serve = {
+        "intersection": f"intersection_random_k{k}",
+        "non_intersection": f"non_intersection_random_k{k}",
+        "unknown": f"all_random_k{k}",
+    }
+    return write_manifest(root, sets, serve, {"source": "motion_profiles (bench)"})
+
+
+def bench_replay(
+    bags: list[Path],
+    rate: float,
+    through_node: bool,
+    manifest: Path | None = None,
+    input_depth: int = 2000,
+    node_process: bool = True,
+) -> dict[str, Any]:
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.context import Context
@@ -98,6 +133,7 @@ def bench_replay(bags: list[Path], rate: float, through_node: bool) -> dict[str,
     rclpy.init(args=[], context=ctx)
     executor = MultiThreadedExecutor(num_threads=2, context=ctx)
     counts = {"focal": 0, "agents": 0, "scene": 0, "valid": 0, "intersection": 0}
+    last_answer = [0.0]
     lock = threading.Lock()
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     sink = rclpy.create_node("bench_bag_sink", context=ctx)
@@ -109,15 +145,37 @@ def bench_replay(bags: list[Path], rate: float, through_node: bool) -> dict[str,
         def cb(msg: Any) -> None:
             with lock:
                 counts[key] += 1
+                last_answer[0] = time.monotonic()
 
         return cb
 
-    if through_node:
-        from trajset_ros.node import TrajsetNode  # type: ignore[attr-defined]
+    proc: subprocess.Popen[bytes] | None = None
+    if through_node and node_process:  # trajset_node as a process of its own (as deployed)
+        proc = subprocess.Popen(
+            [
+                *(sys.executable, "-m", "trajset_ros.node", "--ros-args"),
+                *("-p", f"manifest_path:={manifest}", "-p", f"input_depth:={input_depth}"),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    elif through_node:
+        from rclpy.parameter import Parameter
 
-        node = TrajsetNode(context=ctx)
+        from trajset_ros.node import TrajsetNode
+
+        node = TrajsetNode(
+            context=ctx,
+            parameter_overrides=[
+                Parameter("manifest_path", value=str(manifest)),
+                # Deep enough for the whole replay: reliable delivery then loses nothing even
+                # where the node answers slower than the replay's pace.
+                Parameter("input_depth", value=input_depth),
+            ],
+        )
         executor.add_node(node)
         extra.append(node)
+    if through_node:
         remap = {
             TOPIC_MAP: "/trajset_node/input/vector_map",
             TOPIC_FOCAL: "/trajset_node/input/focal_track",
@@ -129,6 +187,7 @@ def bench_replay(bags: list[Path], rate: float, through_node: bool) -> dict[str,
                 counts["scene"] += 1
                 counts["valid"] += bool(doc.get("valid", True))
                 counts["intersection"] += doc.get("scene_type") == "intersection"
+                last_answer[0] = time.monotonic()
 
         sink.create_subscription(String, "/trajset_node/output/scene", on_scene, qos)
         topics = [TOPIC_MAP, TOPIC_FOCAL]
@@ -140,8 +199,38 @@ def bench_replay(bags: list[Path], rate: float, through_node: bool) -> dict[str,
     spin.start()
     player_node = rclpy.create_node("bench_bag_player", context=ctx)
     player = BagPlayer(
-        player_node, bags, rate=rate, topics=topics, remap=remap, wait_for_subscribers=10.0
+        player_node,
+        bags,
+        rate=rate,
+        topics=topics,
+        remap=remap,
+        wait_for_subscribers=10.0,
     )
+    if through_node:  # warm-up (the node's first map build compiles its kernels): not counted
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and not (
+            sink.count_publishers("/trajset_node/output/scene") > 0
+            and sink.count_subscribers("/trajset_node/input/focal_track") > 0
+        ):
+            time.sleep(0.05)
+        time.sleep(0.3)
+        warm = BagPlayer(
+            player_node,
+            bags[:1],
+            rate=0.0,
+            topics=topics,
+            remap=remap,
+            latch_delay=2.0,
+            wait_for_subscribers=30.0,
+        )
+        warm.play()
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline and counts["scene"] < 50:
+            time.sleep(0.02)
+        time.sleep(0.2)
+        with lock:
+            for k in counts:
+                counts[k] = 0
     stats = player.play()
     published_focal = stats.published[remap.get(TOPIC_FOCAL, TOPIC_FOCAL)]
     key = "scene" if through_node else "focal"
@@ -156,22 +245,33 @@ def bench_replay(bags: list[Path], rate: float, through_node: bool) -> dict[str,
         time.sleep(0.02)
     with lock:
         got = dict(counts)
+    e2e_s = last_answer[0] - stats.start_monotonic - stats.paused_s
     lost = published_focal - got[key]
     if not through_node:
         lost += stats.published[TOPIC_AGENTS] - got["agents"]
+    if proc is not None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
     executor.shutdown(timeout_sec=2.0)
     for n in (player_node, sink, *extra):
         n.destroy_node()
     rclpy.shutdown(context=ctx)
-    label = "node" if through_node else "relay"
+    label = ("node_process" if node_process else "node") if through_node else "relay"
     rate_label = "max" if rate <= 0 else f"{rate:g}x"
     print(
         f"replay {len(bags)} bags ({stats.bag_s:.1f} s of scene time) at {rate_label} into {label}:"
-        f" {stats.wall_s:.2f} s wall = {stats.speedup:.1f}x real time,"
-        f" published {stats.total}, lost {lost}, answers {got}"
+        f" {stats.wall_s - stats.paused_s:.2f} s wall (+{stats.paused_s:.1f} s map pauses)"
+        f" = {stats.speedup:.1f}x real time,"
+        f" published {stats.total}, lost {lost}, answers {got};"
+        f" last answer after {e2e_s:.2f} s = {stats.bag_s / e2e_s:.1f}x real time end to end"
     )
     return {
         f"replay_{label}_{rate_label}_speedup": round(stats.speedup, 1),
+        f"replay_{label}_{rate_label}_e2e_speedup": round(stats.bag_s / e2e_s, 1),
         f"replay_{label}_{rate_label}_lost": lost,
         f"replay_{label}_{rate_label}_published": stats.total,
         **({f"replay_{label}_{rate_label}_answers": got} if through_node else {}),
@@ -185,11 +285,18 @@ def main() -> int:
     parser.add_argument("--replay-bags", type=int, default=20)
     parser.add_argument("--rate", type=float, default=50.0)
     parser.add_argument("--node", choices=("auto", "yes", "no"), default="auto")
+    parser.add_argument("--only", choices=("all", "convert", "replay"), default="all")
     args = parser.parse_args()
     figures: dict[str, Any] = {"bench": "bags"}
     with tempfile.TemporaryDirectory(prefix="bench_bags_") as tmp_name:
         tmp = Path(tmp_name)
-        figures.update(bench_convert(tmp, args.scenes, args.baseline_scenes))
+        n = args.scenes if args.only != "replay" else args.replay_bags
+        conv = bench_convert(tmp, n, args.baseline_scenes if args.only != "replay" else 1)
+        if args.only != "replay":
+            figures.update(conv)
+        if args.only == "convert":
+            print(json.dumps(figures))
+            return 0
         bags = sorted((tmp / "out2").glob("*.mcap"))[: args.replay_bags]
         for rate in (args.rate, 0.0):
             figures.update(bench_replay(bags, rate, through_node=False))
@@ -202,8 +309,14 @@ def main() -> int:
             except Exception as exc:  # not merged yet, or it cannot start here
                 print(f"node replay skipped: {exc!r}")
         if use_node:
-            for rate in (args.rate, 0.0):
-                figures.update(bench_replay(bags, rate, through_node=True))
+            manifest = make_manifest(tmp / "sets")
+            for in_process in (False, True):
+                for rate in (args.rate, 0.0):
+                    figures.update(
+                        bench_replay(
+                            bags, rate, True, manifest=manifest, node_process=not in_process
+                        )
+                    )
     print(json.dumps(figures))
     return 0
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,12 +25,21 @@ from trajset_ros.ros.bag_info import check_playable, message_class
 from trajset_ros.ros.mcap_io import BagContents, BagError, QosProfile, open_bag
 
 UNKNOWN_HISTORY_DEPTH = 100
+MIN_STREAM_DEPTH = 1000
+"""History depth offered at least for volatile topics: a reliable writer only redelivers what is
+still in its history, so a fast replay with the recorded depth (10) can overwrite messages a
+subscriber has not acknowledged yet. History plays no part in QoS compatibility."""
+PRELOAD_BYTES = 64 * 1024 * 1024
+"""Bags whose files add up to at most this are read into memory before playing (no file or
+decompression work between messages, nor between bags); larger ones are streamed."""
 
 
 def to_rclpy_qos(profiles: Sequence[QosProfile]) -> QoSProfile:
     """The QoS to offer when replaying a topic recorded with ``profiles`` (as rosbag2 adapts).
 
     All profiles agreeing on reliability and durability -> those; otherwise reliable volatile.
+    The recorded keep-last depth is kept for latched topics (depth 1: only the last map reaches a
+    late subscriber) and raised to :data:`MIN_STREAM_DEPTH` for volatile ones.
     """
     if profiles and all(
         (p.reliability, p.durability) == (profiles[0].reliability, profiles[0].durability)
@@ -48,10 +57,12 @@ def to_rclpy_qos(profiles: Sequence[QosProfile]) -> QoSProfile:
                 history=HistoryPolicy.KEEP_ALL, reliability=reliability, durability=durability
             )
         depth = p.depth if p.history == "keep_last" and p.depth > 0 else UNKNOWN_HISTORY_DEPTH
+        if not p.latched:
+            depth = max(depth, MIN_STREAM_DEPTH)
         return QoSProfile(  # type: ignore[no-untyped-call]
             depth=depth, reliability=reliability, durability=durability
         )
-    return QoSProfile(depth=UNKNOWN_HISTORY_DEPTH)  # type: ignore[no-untyped-call]
+    return QoSProfile(depth=MIN_STREAM_DEPTH)  # type: ignore[no-untyped-call]
 
 
 @dataclass
@@ -63,12 +74,14 @@ class PlayStats:
         wall_s: wall time of the run.
         bag_s: bag time covered (sum over bags and loops).
         paused_s: wall time spent in ``latch_delay`` pauses (not counted in :attr:`speedup`).
+        start_monotonic: ``time.monotonic()`` when the first message was due.
     """
 
     published: dict[str, int] = field(default_factory=dict)
     wall_s: float = 0.0
     bag_s: float = 0.0
     paused_s: float = 0.0
+    start_monotonic: float = 0.0
 
     @property
     def total(self) -> int:
@@ -134,8 +147,13 @@ class BagPlayer:
             if missing:
                 raise BagError(f"{self.bags[0].path}: no topic {missing[0]!r} in the bag(s)")
         self.topics = wanted
+        selected = list(wanted) if wanted is not None else None
+        self._preloaded: list[list[tuple[str, int, bytes]]] | None = None
+        if sum(b.path.stat().st_size for b in self.bags) <= PRELOAD_BYTES:
+            self._preloaded = [list(b.messages(selected)) for b in self.bags]
         self._publishers: dict[str, Publisher] = {}
         self._stop = threading.Event()
+        self._due = time.monotonic()
         for bag in self.bags:
             for info in bag.topics.values():
                 if wanted is not None and info.name not in wanted:
@@ -168,18 +186,27 @@ class BagPlayer:
     def play(self) -> PlayStats:
         """Publish every bag once (or until :meth:`stop` with ``loop``); returns the counts.
 
-        The wall time counts from the first message (after any wait for subscribers) to the
-        last acknowledgement of the reliable publishers (at most 2 s).
+        The schedule is continuous over the bag list: each bag starts when the previous one's
+        last message was due, so per-bag work does not accumulate as lag. The wall time counts
+        from the first message (after any wait for subscribers) to the last acknowledgement of
+        the reliable publishers (at most 2 s).
         """
         stats = PlayStats(published=dict.fromkeys(self._publishers, 0))
         if self.wait_for_subscribers > 0:
             self._wait_matched()
         start_wall = time.monotonic()
+        stats.start_monotonic = start_wall
+        self._due = start_wall
         while True:
-            for bag in self.bags:
+            for k, bag in enumerate(self.bags):
                 if self._stop.is_set():
                     break
-                self._play_bag(bag, stats)
+                source = (
+                    self._preloaded[k]
+                    if self._preloaded is not None
+                    else bag.messages(list(self.topics) if self.topics is not None else None)
+                )
+                self._play_bag(source, stats)
             if not self.loop or self._stop.is_set():
                 break
         for pub in self._publishers.values():
@@ -188,13 +215,12 @@ class BagPlayer:
         stats.wall_s = time.monotonic() - start_wall
         return stats
 
-    def _play_bag(self, bag: BagContents, stats: PlayStats) -> None:
-        selected = list(self.topics) if self.topics is not None else None
+    def _play_bag(self, messages: Iterable[tuple[str, int, bytes]], stats: PlayStats) -> None:
         t_first: int | None = None
         t_last = 0
-        wall0 = time.monotonic()
+        wall0 = self._due
         leading = self.latch_delay > 0
-        for topic, t_ns, data in bag.messages(selected):
+        for topic, t_ns, data in messages:
             if self._stop.is_set():
                 break
             out = self.remap.get(topic, topic)
@@ -204,16 +230,18 @@ class BagPlayer:
                 paused = time.monotonic()
                 if self._stop.wait(self.latch_delay):
                     break
-                wall0 += time.monotonic() - paused
-                stats.paused_s += time.monotonic() - paused
+                wall0 = max(wall0, paused) + self.latch_delay
+                stats.paused_s += self.latch_delay
             if t_first is None:
                 t_first = t_ns
             t_last = t_ns
             if self.rate > 0:
-                due = wall0 + (t_ns - t_first) / 1e9 / self.rate
-                delay = due - time.monotonic()
+                self._due = wall0 + (t_ns - t_first) / 1e9 / self.rate
+                delay = self._due - time.monotonic()
                 if delay > 0 and self._stop.wait(delay):
                     break
+            else:
+                self._due = time.monotonic()
             pub.publish(data)
             stats.published[out] += 1
         if t_first is not None:
