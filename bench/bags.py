@@ -29,6 +29,7 @@ ensure_local_dds()
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import resource  # noqa: E402
 import shutil  # noqa: E402
 import signal  # noqa: E402
 import subprocess  # noqa: E402
@@ -58,6 +59,13 @@ def make_root(root: Path, n: int) -> Path:
     return root
 
 
+def _cpu_seconds() -> float:
+    """CPU time of this process and its finished children (the pool's workers)."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def bench_convert(tmp: Path, n: int, baseline_n: int) -> dict[str, Any]:
     from trajset_ros.ros.bag_convert import collect_scenarios, convert_many
 
@@ -67,13 +75,20 @@ def bench_convert(tmp: Path, n: int, baseline_n: int) -> dict[str, Any]:
     for jobs in (1, 2):
         dest = tmp / f"out{jobs}"
         t0 = time.perf_counter()
+        cpu0 = _cpu_seconds()
         results = convert_many(scenarios, dest, jobs=jobs)
         wall = time.perf_counter() - t0
+        cpu = _cpu_seconds() - cpu0
+        out[f"convert_cpu_ms_per_scene_jobs{jobs}"] = round(cpu / n * 1e3, 2)
         bad = [r.error for r in results if r.error]
         if bad:
             raise SystemExit(f"conversion failed: {bad[0]}")
         out[f"convert_scenes_per_s_jobs{jobs}"] = round(n / wall, 1)
-        print(f"convert {n} scenes, {jobs} process(es): {wall:.2f} s = {n / wall:.1f} scenes/s")
+        print(
+            f"convert {n} scenes, {jobs} process(es): {wall:.2f} s = {n / wall:.1f} scenes/s;"
+            f" CPU {cpu / n * 1e3:.2f} ms a scene (2 idle cores: {2 * n / cpu:.0f} scenes/s)"
+        )
+    out["convert_scenes_per_s_2_idle_cores"] = round(2e3 / out["convert_cpu_ms_per_scene_jobs2"])
     size = sum(p.stat().st_size for p in (tmp / "out2").iterdir()) / n
     out["bag_kib_per_scene"] = round(size / 1024, 1)
     from av2.datasets.motion_forecasting.scenario_serialization import (
@@ -81,11 +96,17 @@ def bench_convert(tmp: Path, n: int, baseline_n: int) -> dict[str, Any]:
     )
 
     t0 = time.perf_counter()
+    cpu0 = _cpu_seconds()
     for s in scenarios[:baseline_n]:
         load_argoverse_scenario_parquet(s.parquet_path)
     wall = time.perf_counter() - t0
+    cpu = _cpu_seconds() - cpu0
     out["baseline_av2_loader_scenes_per_s_jobs1"] = round(baseline_n / wall, 1)
-    print(f"baseline: av2 load_argoverse_scenario_parquet alone: {baseline_n / wall:.1f} scenes/s")
+    out["baseline_av2_loader_cpu_ms_per_scene"] = round(cpu / baseline_n * 1e3, 2)
+    print(
+        f"baseline: av2 load_argoverse_scenario_parquet alone: {baseline_n / wall:.1f} scenes/s;"
+        f" CPU {cpu / baseline_n * 1e3:.2f} ms a scene"
+    )
     return out
 
 
