@@ -393,3 +393,22 @@ _yaml_docs = st.recursive(
 )
 def test_metadata_yaml_emitter_round_trips_through_pyyaml(doc: dict[str, Any]) -> None:
     assert yaml.safe_load(_dump_yaml(doc)) == (doc or None)
+
+
+def test_play_refuses_bad_bags_before_publishing(
+    fixture_bag: Path, tmp_path: Path, capsys: Any
+) -> None:
+    """``trajset bag play`` validates every bag first: exit 2 naming the file, nothing sent."""
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(fixture_bag.read_bytes()[:-100])
+    bag = open_bag(fixture_bag)
+    focal = [d for _, _, d in bag.messages([TOPIC_FOCAL])]
+    nomap = _write_custom_bag(
+        tmp_path / "nomap.mcap", [(TopicSpec(TOPIC_FOCAL, "nav_msgs/msg/Odometry"), None, focal)]
+    )
+    for bad, what in ((cut, "truncated"), (nomap, "has no map")):
+        assert cli_main(["bag", "play", str(fixture_bag), str(bad), "--rate", "0"]) == 2
+        err = capsys.readouterr().err
+        assert bad.name in err and what in err
+    assert cli_main(["bag", "play", str(fixture_bag), "--remap", "nonsense"]) == 2
+    assert "FROM:=TO" in capsys.readouterr().err
