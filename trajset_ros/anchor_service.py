@@ -312,6 +312,16 @@ class AnchorService:
         """
         return cls(load_manifest(path).load_served(), settings)
 
+    def warm_up(self) -> None:
+        """Load the compiled kernels (numba cache) on a tiny map, so the first answer is fast."""
+        square = np.array([[-50.0, -50.0], [50.0, -50.0], [50.0, 50.0], [-50.0, 50.0]])
+        area = ExactDrivableArea.from_polygons(
+            [square], DrivableAreaRaster.from_polygons([square], 1.0)
+        )
+        local = self.sets[SCENE_UNKNOWN].trajectories[:2]
+        place_and_prune_exact(area, local, 0.0, 0.0, 0.0)
+        place_set(local, 0.0, 0.0, 0.0)
+
     @property
     def map_state(self) -> MapState | None:
         """The map in force (None before the first good map)."""

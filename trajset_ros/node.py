@@ -371,11 +371,33 @@ class TrajsetNode(Node):
             float(self.params["diagnostics_period_s"]), self.publish_diagnostics
         )
         self.startup_seconds = time.perf_counter() - t_start
+        # Ready: sets loaded. The compiled kernels (numba cache) load in the background while
+        # the node waits for its map; the first map callback waits for them.
+        self.warm_seconds: float | None = None
+        self._warm_thread = threading.Thread(
+            target=self._warm_up, args=(t_start,), name="trajset_warm_up", daemon=True
+        )
+        self._warm_thread.start()
         sets = ", ".join(f"{t}={s.name} (K={s.size})" for t, s in self.service.sets.items())
         self._log().info(
             f"ready in {self.startup_seconds * 1e3:.0f} ms: sets {sets}; waiting for a map on "
             f"{self.sub_map.topic_name}"
         )
+
+    def _warm_up(self, t_start: float) -> None:
+        try:
+            self.service.warm_up()
+            local = self.service.sets[SCENE_TYPES[0]].trajectories[:1]
+            anchor_cloud_msg(local, np.zeros(1, np.uint32), Header())
+            self._marker_encoder.encode(Header(), "", ColorRGBA(), line_list_points(local, 1))
+        except Exception as exc:  # a failed warm-up only costs the first answer time
+            self._log().warning(f"kernel warm-up failed: {exc!r}")
+        self.warm_seconds = time.perf_counter() - t_start
+
+    def wait_warm(self, timeout: float | None = None) -> bool:
+        """Wait until the kernels are loaded; True when they are."""
+        self._warm_thread.join(timeout)
+        return not self._warm_thread.is_alive()
 
     def _log(self) -> Any:
         return self.get_logger()  # type: ignore[no-untyped-call]
@@ -463,6 +485,7 @@ class TrajsetNode(Node):
     # ----------------------------------------------------------------------------- callbacks
     def _on_map(self, msg: String) -> None:
         self.maps_received += 1
+        self.wait_warm()
         try:
             state = self.service.load_map_json(msg.data, source=self.sub_map.topic_name)
         except MapRejectedError as exc:

@@ -1,0 +1,127 @@
+"""trajset_node start-up to ready (sets loaded) for a manifest of three 5,000-anchor sets.
+
+- in process: ``TrajsetNode(...)`` construction -> ready (parameters validated, manifest and
+  sets loaded and verified, publishers and subscriptions made); and -> warm (the compiled
+  numba kernels loaded in the background, which the first map waits for);
+- as a process: ``python -m trajset_ros.node`` spawned -> its "ready" log line, beside the
+  floor: a process that imports rclpy and makes an empty node (same-run baseline).
+
+Run: ``.venv/bin/python bench/node_startup.py`` (``--runs``, ``--anchors``). Last line: JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from trajset_ros.ros_env import ensure_local_dds
+
+ensure_local_dds()
+
+import rclpy  # noqa: E402
+from node_bench_common import build_manifest, percentiles_ms  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from trajset_ros.node import TrajsetNode  # noqa: E402
+
+FLOOR_CODE = """
+import time, sys
+t0 = time.perf_counter()
+from trajset_ros.ros_env import ensure_local_dds
+ensure_local_dds()
+import rclpy
+rclpy.init()
+n = rclpy.create_node("startup_floor")
+n.get_logger().info("ready")
+sys.stdout.flush()
+time.sleep(30)
+"""
+
+
+def time_process(cmd: list[str], marker: str, timeout: float = 60.0) -> float:
+    """Seconds from spawning ``cmd`` to a log line containing ``marker``."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=dict(os.environ)
+    )
+    try:
+        assert proc.stdout is not None
+        while True:
+            line = proc.stdout.readline()
+            if not line:
+                raise RuntimeError(f"process ended before '{marker}': {cmd}")
+            if marker in line:
+                return time.perf_counter() - t0
+            if time.perf_counter() - t0 > timeout:
+                raise RuntimeError(f"no '{marker}' within {timeout} s")
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--anchors", type=int, default=5000)
+    ap.add_argument("--runs", type=int, default=5)
+    args = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="trajset_startup_"))
+    manifest = build_manifest(tmp, args.anchors)
+    ready, warm = [], []
+    for i in range(args.runs):
+        ctx = Context()
+        rclpy.init(context=ctx)
+        t0 = time.perf_counter()
+        node = TrajsetNode(
+            f"trajset_node_{i}",
+            context=ctx,
+            parameter_overrides=[Parameter("manifest_path", value=str(manifest))],
+        )
+        ready.append(time.perf_counter() - t0)
+        node.wait_warm()
+        warm.append(node.warm_seconds or 0.0)
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    figures: dict[str, object] = {
+        "anchors_per_set": args.anchors,
+        "sets": 3,
+        "in_process_ready_ms": percentiles_ms(ready),
+        "in_process_warm_ms": percentiles_ms(warm),
+        "first_construction_ready_ms": round(ready[0] * 1e3, 1),
+    }
+    print(f"in process, construction -> ready (ms): {figures['in_process_ready_ms']}")
+    print(f"in process, construction -> kernels warm (ms): {figures['in_process_warm_ms']}")
+    node_cmd = [
+        sys.executable,
+        "-m",
+        "trajset_ros.node",
+        "--ros-args",
+        "-p",
+        f"manifest_path:={manifest}",
+    ]
+    proc_runs = max(1, min(3, args.runs))
+    node_proc = [time_process(node_cmd, "ready in") for _ in range(proc_runs)]
+    floor = [time_process([sys.executable, "-c", FLOOR_CODE], "ready") for _ in range(proc_runs)]
+    figures["process_spawn_to_ready_ms"] = percentiles_ms(node_proc)
+    figures["floor_process_rclpy_node_ms"] = percentiles_ms(floor)
+    print(f"process spawn -> ready (ms): {figures['process_spawn_to_ready_ms']}")
+    print(f"floor: spawn -> rclpy node up (ms): {figures['floor_process_rclpy_node_ms']}")
+    figures["target_ready_le_1s"] = bool(max(ready) <= 1.0)
+    figures["note"] = "2 shared cores, other jobs running: noisy"
+    print(json.dumps(figures))
+
+
+if __name__ == "__main__":
+    main()
