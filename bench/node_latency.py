@@ -20,6 +20,7 @@ The last line printed is one JSON object with every figure.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import subprocess
@@ -300,10 +301,8 @@ def sink_main(prefixes: list[str]) -> None:
             node.create_subscription(TYPES[k], f"{prefix}/output/{k}", cb(k), 100)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-    try:
+    with contextlib.suppress(BaseException):  # killed by the parent
         ex.spin()
-    except BaseException:  # killed by the parent
-        pass
 
 
 def wait_matched(pub: Any, n: int, timeout: float = 15.0) -> None:

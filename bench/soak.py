@@ -1,0 +1,244 @@
+"""Soak: 10 tracks at 10 Hz into one trajset_node process for 60 s; no missed response, RSS.
+
+The node runs as its own process (``python -m trajset_ros.node`` with config/trajset_node.yaml,
+three 5,000-anchor sets, DAC on the real fixture map, markers on). This process publishes the
+map, then every 100 ms one odometry per track (10 tracks on vehicle lanes of the map, moving
+along them), and subscribes to ``~/output/scene`` and ``~/output/anchor_cloud``. A response is
+missed when its scene or (for a valid answer) its cloud never arrives. The node's resident
+memory is sampled each second; growth is measured from the end of the first 10% of the run
+(after warm-up) to the end. Baseline in the same run: the node's RSS before the first track.
+
+Run: ``.venv/bin/python bench/soak.py`` (``--seconds 20`` for a shorter run). Last line: JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from trajset_ros.ros_env import ensure_local_dds
+
+ensure_local_dds()
+
+import numpy as np  # noqa: E402
+import psutil  # noqa: E402
+import rclpy  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from node_bench_common import (  # noqa: E402
+    REPO_ROOT,
+    build_manifest,
+    percentiles_ms,
+    require_fixture_map,
+)
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import PointCloud2  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from trajset_ros.geometry import quaternion_from_yaw  # noqa: E402
+from trajset_ros.vector_map import VectorMap  # noqa: E402
+
+TARGET = "/trajset_node"
+MAP_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+
+
+def lane_tracks(vector_map: VectorMap, n: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``n`` tracks, each a densified centerline (points, headings) of a vehicle lane."""
+    out = []
+    for lane_id in sorted(vector_map.vehicle_lanes())[:n]:
+        c = vector_map.lanes[lane_id].centerline
+        seg = np.linalg.norm(np.diff(c, axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        fine = np.linspace(0.0, s[-1], max(2, int(s[-1] / 0.5)))
+        pts = np.column_stack([np.interp(fine, s, c[:, 0]), np.interp(fine, s, c[:, 1])])
+        d = np.gradient(pts, axis=0)
+        out.append((pts, np.arctan2(d[:, 1], d[:, 0])))
+    return out
+
+
+class Driver:
+    """Publishes the map and the tracks; counts the answers by (track, stamp)."""
+
+    def __init__(self, ctx: Context) -> None:
+        self.node = rclpy.create_node("trajset_soak_driver", context=ctx)
+        self.pub = self.node.create_publisher(Odometry, f"{TARGET}/input/focal_track", 200)
+        self.pub_map = self.node.create_publisher(String, f"{TARGET}/input/vector_map", MAP_QOS)
+        self.lock = threading.Lock()
+        self.scenes: dict[tuple[str, int], dict[str, Any]] = {}
+        self.clouds: set[tuple[str, int]] = set()
+        self.t_sent: dict[int, float] = {}
+        self.t_scene: dict[int, float] = {}
+        self.cloud_stamps: set[int] = set()
+        self.node.create_subscription(String, f"{TARGET}/output/scene", self._scene, 500)
+        self.node.create_subscription(
+            PointCloud2, f"{TARGET}/output/anchor_cloud", self._cloud, 500
+        )
+
+    def _scene(self, msg: String) -> None:
+        doc = json.loads(msg.data)
+        stamp = doc["stamp"]["sec"] * 1_000_000_000 + doc["stamp"]["nanosec"]
+        with self.lock:
+            self.scenes[(doc["track_id"], stamp)] = doc
+            self.t_scene[stamp] = time.perf_counter()
+
+    def _cloud(self, msg: PointCloud2) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        with self.lock:
+            self.cloud_stamps.add(stamp)
+
+    def send(self, track: str, xy: np.ndarray, yaw: float, stamp_ns: int) -> None:
+        m = Odometry()
+        m.header.frame_id = "map"
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        m.child_frame_id = track
+        m.pose.pose.position.x, m.pose.pose.position.y = float(xy[0]), float(xy[1])
+        o = m.pose.pose.orientation
+        o.x, o.y, o.z, o.w = quaternion_from_yaw(float(yaw))
+        m.twist.twist.linear.x = 5.0
+        self.t_sent[stamp_ns] = time.perf_counter()
+        self.pub.publish(m)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--tracks", type=int, default=10)
+    ap.add_argument("--rate-hz", type=float, default=10.0)
+    ap.add_argument("--anchors", type=int, default=5000)
+    args = ap.parse_args()
+    map_path = require_fixture_map()
+    vector_map = VectorMap.from_file(map_path)
+    tmp = Path(tempfile.mkdtemp(prefix="trajset_soak_"))
+    manifest = build_manifest(tmp, args.anchors)
+    cmd = [
+        sys.executable,
+        "-m",
+        "trajset_ros.node",
+        "--ros-args",
+        "--params-file",
+        str(REPO_ROOT / "config" / "trajset_node.yaml"),
+        "-p",
+        f"manifest_path:={manifest}",
+        "-p",
+        "output_depth:=200",
+        "-p",
+        "input_depth:=200",
+    ]
+    node_proc = subprocess.Popen(cmd, env=dict(os.environ))
+    ps = psutil.Process(node_proc.pid)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    drv = Driver(ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(drv.node)
+    threading.Thread(target=ex.spin, daemon=True).start()
+    figures: dict[str, Any] = {"tracks": args.tracks, "rate_hz": args.rate_hz}
+    try:
+        deadline = time.monotonic() + 60.0
+        while drv.pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        rss_idle = ps.memory_info().rss
+        drv.pub_map.publish(String(data=map_path.read_text()))
+        tracks = lane_tracks(vector_map, args.tracks)
+        # Wait until the map is in force: a probe is answered as valid.
+        probe = 1
+        while time.monotonic() < deadline:
+            drv.send("probe", tracks[0][0][len(tracks[0][0]) // 2], tracks[0][1][0], probe)
+            time.sleep(0.2)
+            with drv.lock:
+                doc = drv.scenes.get(("probe", probe))
+            if doc is not None and doc["valid"]:
+                break
+            probe += 1
+        period = 1.0 / args.rate_hz
+        ticks = int(args.seconds * args.rate_hz)
+        rss: list[tuple[float, int]] = []
+        sent: list[tuple[str, int]] = []
+        t0 = time.monotonic()
+        next_rss = t0
+        for tick in range(ticks):
+            target = t0 + tick * period
+            delay = target - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            for k, (pts, yaws) in enumerate(tracks):
+                j = tick % len(pts)
+                stamp = 10_000_000_000 + tick * 100_000_000 + k
+                drv.send(f"track{k}", pts[j], yaws[j], stamp)
+                sent.append((f"track{k}", stamp))
+            if time.monotonic() >= next_rss:
+                rss.append((time.monotonic() - t0, ps.memory_info().rss))
+                next_rss += 1.0
+        wall = time.monotonic() - t0
+        drain = time.monotonic() + 5.0
+        while time.monotonic() < drain:
+            with drv.lock:
+                if len(drv.scenes) >= len(sent) + probe:
+                    break
+            time.sleep(0.1)
+        time.sleep(0.5)
+        rss.append((time.monotonic() - t0, ps.memory_info().rss))
+        with drv.lock:
+            answered = [drv.scenes.get(key) for key in sent]
+            missed_scene = sum(1 for a in answered if a is None)
+            valid = [(key, a) for key, a in zip(sent, answered, strict=True) if a and a["valid"]]
+            missed_cloud = sum(1 for key, _ in valid if key[1] not in drv.cloud_stamps)
+            lat = [a["latency_ms"] / 1e3 for a in answered if a is not None]
+            e2e = [drv.t_scene[s] - drv.t_sent[s] for _, s in sent if s in drv.t_scene]
+            types: dict[str, int] = {}
+            for a in answered:
+                if a is not None:
+                    key = a["scene_type"] if a["valid"] else f"rejected:{a['reason']}"
+                    types[key] = types.get(key, 0) + 1
+        warm_i = max(1, len(rss) // 10)
+        rss_start, rss_end = rss[warm_i][1], rss[-1][1]
+        figures.update(
+            {
+                "seconds": round(wall, 1),
+                "sent": len(sent),
+                "achieved_rate_msgs_per_s": round(len(sent) / wall, 1),
+                "missed_scene": missed_scene,
+                "missed_cloud": missed_cloud,
+                "answers_by_type": types,
+                "node_latency_ms": percentiles_ms(lat),
+                "publish_to_scene_ms": percentiles_ms(e2e),
+                "rss_idle_mb": round(rss_idle / 2**20, 1),
+                "rss_after_warmup_mb": round(rss_start / 2**20, 1),
+                "rss_end_mb": round(rss_end / 2**20, 1),
+                "rss_max_mb": round(max(r for _, r in rss) / 2**20, 1),
+                "rss_growth_pct": round(100.0 * (rss_end - rss_start) / rss_start, 2),
+                "note": "2 shared cores, other jobs running: noisy",
+            }
+        )
+        figures["target_no_missed"] = missed_scene == 0 and missed_cloud == 0
+        figures["target_rss_growth_lt_5pct"] = figures["rss_growth_pct"] < 5.0
+        for k, v in figures.items():
+            print(f"{k}: {v}")
+    finally:
+        node_proc.terminate()
+        try:
+            node_proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            node_proc.kill()
+        ex.shutdown(timeout_sec=1.0)
+        rclpy.shutdown(context=ctx)
+    print(json.dumps(figures))
+
+
+if __name__ == "__main__":
+    main()
+    os._exit(0)
