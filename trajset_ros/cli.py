@@ -17,6 +17,7 @@ from typing import Final
 COMMAND_MODULES: Final[tuple[str, ...]] = (
     "trajset_ros.commands.av2",
     "trajset_ros.commands.classify",
+    "trajset_ros.commands.synth",
 )
 
 
