@@ -122,3 +122,27 @@ def test_marker_bytes_deserialize_to_the_marker_built_point_by_point(
     assert len(marker.points) == 2 * 59 * n_anchors
     if n_anchors:
         assert marker.points[1].x == float(a[0, 1, 0]) and marker.points[1].y == float(a[0, 1, 1])
+
+
+@given(
+    k=st.integers(1, 40),
+    seed=st.integers(0, 1000),
+    x=st.floats(-3000, 3000),
+    y=st.floats(-3000, 3000),
+    yaw=st.floats(-3.2, 3.2),
+    placed=st.booleans(),
+)
+@settings(max_examples=30, deadline=None)
+def test_fused_messages_equal_the_messages_of_the_placed_anchors(
+    k: int, seed: int, x: float, y: float, yaw: float, placed: bool
+) -> None:
+    from trajset_ros.anchor_service import place_set
+    from trajset_ros.ros.anchor_msgs import anchor_messages
+
+    local = (np.random.default_rng(seed).normal(size=(k, 60, 2)) * 20).astype(np.float32)
+    ids = np.flatnonzero(np.random.default_rng(seed + 1).random(k) < 0.6).astype(np.uint32)
+    want = place_set(local[ids], x, y, yaw) if placed else local[ids]
+    a, c = anchor_messages(local, ids, (x, y, yaw), placed, _header())
+    ref_a, ref_c = anchors_msg(want), anchor_cloud_msg(want, ids, _header())
+    assert a.data == ref_a.data and a.layout == ref_a.layout
+    assert c == ref_c

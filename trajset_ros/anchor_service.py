@@ -25,6 +25,7 @@ import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Final
 
@@ -37,7 +38,11 @@ from trajset_ros.array_types import NDArrayFloat32, NDArrayFloat64
 from trajset_ros.artifacts import TrajectorySet, load_manifest
 from trajset_ros.constants import NUM_FUTURE_STEPS, SCENE_TYPES, SCENE_UNKNOWN
 from trajset_ros.drivable_area import DrivableAreaRaster
-from trajset_ros.drivable_exact import ExactDrivableArea, place_and_prune_exact
+from trajset_ros.drivable_exact import (
+    ExactDrivableArea,
+    dac_mask_exact_at_pose,
+    place_and_prune_exact,
+)
 from trajset_ros.lane_graph import LaneGraph, get_lane_graph
 from trajset_ros.scene_type import ClassifierSettings, SceneResult, classify_scene
 from trajset_ros.vector_map import MapFormatError, VectorMap
@@ -202,8 +207,10 @@ class AnchorResult:
         scene_type: ``intersection``, ``non_intersection`` or ``unknown``.
         set_name: the served set's name (None when rejected).
         k_total: the served set's size K.
-        anchors: (M, 60, 2) float32 kept anchors in the output frame.
         anchor_ids: (M,) uint32 index of each kept anchor in its set (ascending).
+        local_set: (K, 60, 2) float32 the served set in the actor frame (not a copy).
+        pose: (x, y, yaw) the set is placed at.
+        placed: whether the output frame is the map (anchors placed at ``pose``).
         frame_id: the output frame: the map frame, or the track id for ``actor``.
         dac: share of the placed set inside the drivable area, M / K (None: DAC off or
             rejected).
@@ -219,8 +226,10 @@ class AnchorResult:
     scene_type: str
     set_name: str | None
     k_total: int
-    anchors: NDArrayFloat32
     anchor_ids: NDArrayUInt32
+    local_set: NDArrayFloat32
+    pose: tuple[float, float, float]
+    placed: bool
     frame_id: str
     dac: float | None
     scene: SceneResult | None
@@ -230,7 +239,21 @@ class AnchorResult:
     @property
     def k_kept(self) -> int:
         """Number of kept anchors M."""
-        return int(self.anchors.shape[0])
+        return int(self.anchor_ids.shape[0])
+
+    @cached_property
+    def anchors(self) -> NDArrayFloat32:
+        """(M, 60, 2) float32 kept anchors in the output frame (computed on first use).
+
+        The node does not use this: ``ros.anchor_msgs.anchor_messages`` places the kept anchors
+        straight into the message buffers, with the same arithmetic as :func:`place_set`.
+        """
+        if self.k_kept == 0:
+            return _empty_anchors()[0]
+        kept = self.local_set[self.anchor_ids]
+        if not self.placed:
+            return np.ascontiguousarray(kept)
+        return place_set(kept, *self.pose)
 
 
 @njit(cache=True)
@@ -397,8 +420,10 @@ class AnchorService:
             scene_type=SCENE_UNKNOWN,
             set_name=None,
             k_total=0,
-            anchors=anchors,
             anchor_ids=ids,
+            local_set=anchors,
+            pose=(query.x, query.y, query.yaw),
+            placed=False,
             frame_id=self.settings.map_frame,
             dac=None,
             scene=None,
@@ -448,12 +473,10 @@ class AnchorService:
         dac: float | None = None
         if state.area is None:
             ids = np.arange(k_total, dtype=np.uint32)
-            anchors = place_set(local, query.x, query.y, query.yaw) if to_map else local
-        else:  # one fused kernel: place, test (exact), keep the placed compliant anchors
-            mask, placed = place_and_prune_exact(state.area, local, query.x, query.y, query.yaw)
+        else:  # one fused kernel: place and test (exact) without materializing the set
+            mask = dac_mask_exact_at_pose(state.area, local, query.x, query.y, query.yaw)
             ids = np.flatnonzero(mask).astype(np.uint32)
             dac = float(ids.size) / float(k_total)
-            anchors = placed if to_map else np.ascontiguousarray(local[ids])
         return AnchorResult(
             track_id=query.track_id,
             stamp_ns=query.stamp_ns,
@@ -462,8 +485,10 @@ class AnchorService:
             scene_type=scene.scene_type,
             set_name=served.name,
             k_total=k_total,
-            anchors=anchors,
             anchor_ids=ids,
+            local_set=local,
+            pose=(query.x, query.y, query.yaw),
+            placed=to_map,
             frame_id=frame_id,
             dac=dac,
             scene=scene,

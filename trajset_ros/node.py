@@ -72,6 +72,7 @@ from trajset_ros.anchor_service import (  # noqa: E402
 )
 from trajset_ros.artifacts import ArtifactError  # noqa: E402
 from trajset_ros.constants import (  # noqa: E402
+    NUM_FUTURE_STEPS,
     SCENE_INTERSECTION,
     SCENE_NON_INTERSECTION,
     SCENE_TYPES,
@@ -79,9 +80,8 @@ from trajset_ros.constants import (  # noqa: E402
 from trajset_ros.ros.anchor_msgs import (  # noqa: E402
     MARKER_NS_PREFIX,
     MarkerArrayEncoder,
-    anchor_cloud_msg,
     anchor_ids_msg,
-    anchors_msg,
+    anchor_messages,
     line_list_points,
 )
 from trajset_ros.scene_type import (  # noqa: E402
@@ -388,7 +388,7 @@ class TrajsetNode(Node):
         try:
             self.service.warm_up()
             local = self.service.sets[SCENE_TYPES[0]].trajectories[:1]
-            anchor_cloud_msg(local, np.zeros(1, np.uint32), Header())
+            anchor_messages(local, np.zeros(1, np.uint32), (0.0, 0.0, 0.0), True, Header())
             self._marker_encoder.encode(Header(), "", ColorRGBA(), line_list_points(local, 1))
         except Exception as exc:  # a failed warm-up only costs the first answer time
             self._log().warning(f"kernel warm-up failed: {exc!r}")
@@ -537,17 +537,21 @@ class TrajsetNode(Node):
             self.pub_scene.publish(self._scene_json(result, time.perf_counter() - t0))
             return
         header = Header(stamp=stamp, frame_id=result.frame_id)
+        anchors, cloud = anchor_messages(
+            result.local_set, result.anchor_ids, result.pose, result.placed, header
+        )
         self.pub_ids.publish(anchor_ids_msg(result.anchor_ids))
-        self.pub_anchors.publish(anchors_msg(result.anchors))
-        self.pub_cloud.publish(anchor_cloud_msg(result.anchors, result.anchor_ids, header))
+        self.pub_anchors.publish(anchors)
+        self.pub_cloud.publish(cloud)
         if self.markers_enabled:
+            kept = np.frombuffer(anchors.data, dtype=np.float32).reshape(-1, NUM_FUTURE_STEPS, 2)
             r, g, b, a = SCENE_COLORS.get(result.scene_type, UNKNOWN_COLOR)
             self.pub_markers.publish(
                 self._marker_encoder.encode(
                     header,
                     MARKER_NS_PREFIX + result.track_id,
                     ColorRGBA(r=r, g=g, b=b, a=a),
-                    line_list_points(result.anchors, self.max_marker_anchors),
+                    line_list_points(kept, self.max_marker_anchors),
                 )
             )
         self.answered += 1

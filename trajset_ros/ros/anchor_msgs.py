@@ -5,6 +5,8 @@
 - :func:`anchor_cloud_msg`: ``sensor_msgs/PointCloud2`` of height K and width 60 with fields
   ``x``, ``y`` (float32) and ``anchor_id`` (uint32); the 12-byte points are packed by a numba
   kernel straight into the message's ``array.array('B')`` buffer.
+- :func:`anchor_messages`: both of the above for the kept anchors of a set, placed at a pose by
+  one numba pass straight into the two buffers (what the node publishes).
 - :func:`anchor_ids_msg`: ``std_msgs/UInt32MultiArray`` of each kept anchor's index in its set.
 - :class:`MarkerArrayEncoder`: ``visualization_msgs/MarkerArray`` with one ``LINE_LIST`` marker,
   produced as serialized CDR bytes (``Publisher.publish`` accepts them). A ``Marker``'s points
@@ -17,6 +19,7 @@
 from __future__ import annotations
 
 import array
+import math
 import struct
 from typing import Any, Final
 
@@ -151,6 +154,103 @@ def anchor_cloud_msg(anchors: NDArrayFloat32, anchor_ids: Any, header: Header) -
     if ids.shape[0] != arr.shape[0]:
         raise ValueError(f"anchor_ids: {ids.shape[0]} ids for {arr.shape[0]} anchors")
     k, t = int(arr.shape[0]), int(arr.shape[1])
+    nbytes = k * t * CLOUD_POINT_STEP
+    data = array.array("B", b"\x00") * nbytes
+    if nbytes:
+        buf = np.frombuffer(data, dtype=np.uint8)
+        _pack_cloud(arr, ids, buf.view(np.float32), buf.view(np.uint32))
+    return _cloud_shell(header, k, t, data)
+
+
+@njit(cache=True)
+def _place_pack(
+    local: Any,
+    ids: Any,
+    place: bool,
+    c: float,
+    s: float,
+    px: float,
+    py: float,
+    out_xy: Any,
+    cloud_f32: Any,
+    cloud_u32: Any,
+) -> None:  # pragma: no cover
+    t_steps = local.shape[1]
+    for j in range(ids.shape[0]):
+        i = ids[j]
+        for t in range(t_steps):
+            lx = np.float64(local[i, t, 0])
+            ly = np.float64(local[i, t, 1])
+            if place:  # the arithmetic of anchor_service.place_set
+                x = np.float32(c * lx - s * ly + px)
+                y = np.float32(s * lx + c * ly + py)
+            else:
+                x = np.float32(lx)
+                y = np.float32(ly)
+            k = j * t_steps + t
+            out_xy[2 * k] = x
+            out_xy[2 * k + 1] = y
+            cloud_f32[3 * k] = x
+            cloud_f32[3 * k + 1] = y
+            cloud_u32[3 * k + 2] = i
+
+
+def anchor_messages(
+    local_set: NDArrayFloat32,
+    anchor_ids: Any,
+    pose: tuple[float, float, float],
+    placed: bool,
+    header: Header,
+) -> tuple[Float32MultiArray, PointCloud2]:
+    """``anchors`` and ``anchor_cloud`` of the kept anchors, placed straight into the buffers.
+
+    One numba pass reads each kept anchor of the actor-frame set, places it at the pose (if
+    ``placed``) and writes it into both messages' ``array.array`` buffers; equal to
+    ``anchors_msg(a)`` and ``anchor_cloud_msg(a, ids, header)`` of the placed anchors ``a``.
+
+    Args:
+        local_set: (K, 60, 2) float32 set in the actor frame.
+        anchor_ids: (M,) indices of the kept anchors in the set.
+        pose: (x, y, yaw) to place at.
+        placed: place at the pose (output frame ``map``) or keep the actor frame.
+        header: the cloud's header (input stamp, output frame).
+
+    Returns:
+        (Float32MultiArray, PointCloud2).
+    """
+    local = _check_anchors(local_set)
+    ids = np.ascontiguousarray(anchor_ids, dtype=np.uint32).reshape(-1)
+    m, t = int(ids.shape[0]), int(local.shape[1])
+    if m and int(ids.max()) >= local.shape[0]:
+        raise ValueError(f"anchor_ids: index {int(ids.max())} outside a set of {local.shape[0]}")
+    xy = array.array("f", [0.0]) * (m * t * 2)
+    cloud = array.array("B", b"\x00") * (m * t * CLOUD_POINT_STEP)
+    if m:
+        x, y, yaw = pose
+        buf = np.frombuffer(cloud, dtype=np.uint8)
+        _place_pack(
+            local,
+            ids,
+            placed,
+            math.cos(yaw),
+            math.sin(yaw),
+            float(x),
+            float(y),
+            np.frombuffer(xy, dtype=np.float32),
+            buf.view(np.float32),
+            buf.view(np.uint32),
+        )
+    msg = Float32MultiArray()
+    msg.layout.dim = [
+        MultiArrayDimension(label="anchor", size=m, stride=m * t * 2),
+        MultiArrayDimension(label="step", size=t, stride=t * 2),
+        MultiArrayDimension(label="xy", size=2, stride=2),
+    ]
+    msg.data = xy
+    return msg, _cloud_shell(header, m, t, cloud)
+
+
+def _cloud_shell(header: Header, k: int, t: int, data: array.array[int]) -> PointCloud2:
     msg = PointCloud2()
     msg.header = header
     msg.height = k
@@ -163,11 +263,6 @@ def anchor_cloud_msg(anchors: NDArrayFloat32, anchor_ids: Any, header: Header) -
     msg.point_step = CLOUD_POINT_STEP
     msg.row_step = CLOUD_POINT_STEP * t
     msg.is_dense = True
-    nbytes = k * t * CLOUD_POINT_STEP
-    data = array.array("B", b"\x00") * nbytes
-    if nbytes:
-        buf = np.frombuffer(data, dtype=np.uint8)
-        _pack_cloud(arr, ids, buf.view(np.float32), buf.view(np.uint32))
     msg.data = data
     return msg
 
