@@ -1,5 +1,8 @@
 """Anchor sets as ROS messages, filled from numpy without per-element Python (SPEC section 6).
 
+Messages are made with ``check_fields=True``: with rclpy's default (no field checks) the
+``array.array`` setters copy the buffer; with checks on they keep it after a typecode check.
+
 - :func:`anchors_msg`: ``std_msgs/Float32MultiArray`` with layout dims ``anchor`` (K kept),
   ``step`` (60), ``xy`` (2); ``data`` is an ``array.array('f')`` filled by one buffer copy.
 - :func:`anchor_cloud_msg`: ``sensor_msgs/PointCloud2`` of height K and width 60 with fields
@@ -71,7 +74,7 @@ def anchors_msg(anchors: NDArrayFloat32) -> Float32MultiArray:
     """
     arr = _check_anchors(anchors)
     k = int(arr.shape[0])
-    msg = Float32MultiArray()
+    msg = Float32MultiArray(check_fields=True)  # setter keeps our buffer
     msg.layout.dim = [
         MultiArrayDimension(label="anchor", size=k, stride=k * NUM_FUTURE_STEPS * 2),
         MultiArrayDimension(label="step", size=NUM_FUTURE_STEPS, stride=NUM_FUTURE_STEPS * 2),
@@ -106,7 +109,7 @@ def anchor_ids_msg(anchor_ids: Any) -> UInt32MultiArray:
         The message.
     """
     ids = np.ascontiguousarray(anchor_ids, dtype=np.uint32).reshape(-1)
-    msg = UInt32MultiArray()
+    msg = UInt32MultiArray(check_fields=True)  # setter keeps our buffer
     msg.layout.dim = [MultiArrayDimension(label="anchor", size=ids.size, stride=ids.size)]
     data = array.array("I")
     data.frombytes(ids.view(np.uint8).data)
@@ -240,7 +243,7 @@ def anchor_messages(
             buf.view(np.float32),
             buf.view(np.uint32),
         )
-    msg = Float32MultiArray()
+    msg = Float32MultiArray(check_fields=True)  # setter keeps our buffer
     msg.layout.dim = [
         MultiArrayDimension(label="anchor", size=m, stride=m * t * 2),
         MultiArrayDimension(label="step", size=t, stride=t * 2),
@@ -251,7 +254,7 @@ def anchor_messages(
 
 
 def _cloud_shell(header: Header, k: int, t: int, data: array.array[int]) -> PointCloud2:
-    msg = PointCloud2()
+    msg = PointCloud2(check_fields=True)  # setter keeps our buffer
     msg.header = header
     msg.height = k
     msg.width = t
@@ -277,10 +280,24 @@ def cloud_to_arrays(msg: PointCloud2) -> tuple[NDArrayFloat32, Any]:
     return xy, ids
 
 
+@njit(cache=True)
+def _line_list(anchors: Any, a: int, out: Any) -> None:  # pragma: no cover
+    t_steps = anchors.shape[1]
+    for i in range(a):
+        for t in range(t_steps - 1):
+            k = 2 * (i * (t_steps - 1) + t)
+            out[k, 0] = anchors[i, t, 0]
+            out[k, 1] = anchors[i, t, 1]
+            out[k, 2] = 0.0
+            out[k + 1, 0] = anchors[i, t + 1, 0]
+            out[k + 1, 1] = anchors[i, t + 1, 1]
+            out[k + 1, 2] = 0.0
+
+
 def line_list_points(anchors: NDArrayFloat32, max_anchors: int) -> Any:
     """LINE_LIST vertices of the first ``max_anchors`` anchors: (A * 59 * 2, 3) float64.
 
-    Each anchor contributes the segments (p_t, p_t+1), t = 0..58, at z = 0.
+    Each anchor contributes the segments (p_t, p_t+1), t = 0..58, at z = 0 (numba, one pass).
 
     Args:
         anchors: (K, 60, 2) anchors.
@@ -290,12 +307,13 @@ def line_list_points(anchors: NDArrayFloat32, max_anchors: int) -> Any:
     Returns:
         (P, 3) float64 vertices, P = 2 * 59 * min(K, max_anchors).
     """
-    sel = np.asarray(anchors[: max(0, max_anchors)], dtype=np.float64)
-    a, t = sel.shape[0], sel.shape[1]
-    out = np.zeros((a, t - 1, 2, 3), dtype=np.float64)
-    out[:, :, 0, :2] = sel[:, :-1]
-    out[:, :, 1, :2] = sel[:, 1:]
-    return out.reshape(-1, 3)
+    arr = np.ascontiguousarray(anchors)
+    a = min(int(arr.shape[0]), max(0, int(max_anchors)))
+    t = int(arr.shape[1])
+    out = np.empty((2 * a * (t - 1), 3), dtype=np.float64)
+    if a:
+        _line_list(arr, a, out)
+    return out
 
 
 class MarkerArrayEncoder:
@@ -390,6 +408,4 @@ class MarkerArrayEncoder:
         if n == 0:
             return raw
         pad = (-(off + 4 - _CDR_ORIGIN)) % 8
-        return b"".join(
-            (raw[:off], struct.pack("<I", n), b"\x00" * pad, pts.tobytes(), raw[off + 4 :])
-        )
+        return b"".join((raw[:off], struct.pack("<I", n), b"\x00" * pad, pts.data, raw[off + 4 :]))
