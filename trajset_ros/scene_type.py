@@ -29,8 +29,6 @@ from __future__ import annotations
 
 import heapq
 import math
-import threading
-from collections import OrderedDict
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, Final, Literal
@@ -40,7 +38,7 @@ import shapely
 
 from trajset_ros.array_types import NDArrayFloat, NDArrayInt
 from trajset_ros.constants import scene_type_name
-from trajset_ros.lane_graph import LaneGraph
+from trajset_ros.lane_graph import LaneGraph, MapKeyedCache
 from trajset_ros.vector_map import VEHICLE_LANE_TYPES, VectorMap
 
 DfsRoots = Literal["source", "all_candidates"]
@@ -162,13 +160,17 @@ class ClassifierSettings:
         return cls(**doc)
 
 
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
 def _positive(name: str, value: float) -> None:
-    if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+    if not _is_number(value) or not math.isfinite(value) or value <= 0:
         raise ClassifierSettingsError(f"{name}: must be a finite number > 0, got {value!r}")
 
 
 def _non_negative(name: str, value: float) -> None:
-    if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+    if not _is_number(value) or not math.isfinite(value) or value < 0:
         raise ClassifierSettingsError(f"{name}: must be a finite number >= 0, got {value!r}")
 
 
@@ -289,16 +291,10 @@ def _nearest_within(
     """
     start = graph.seg_start
     # cheap box test first: only segments whose bounding box, grown by the radius, holds p
-    sx = start[:, 0]
-    sy = start[:, 1]
-    ex = sx + graph.seg_vec[:, 0]
-    ey = sy + graph.seg_vec[:, 1]
-    near = (
-        (np.minimum(sx, ex) - radius <= x)
-        & (np.maximum(sx, ex) + radius >= x)
-        & (np.minimum(sy, ey) - radius <= y)
-        & (np.maximum(sy, ey) + radius >= y)
-    )
+    near = graph.seg_xmin <= x + radius
+    near &= graph.seg_xmax >= x - radius
+    near &= graph.seg_ymin <= y + radius
+    near &= graph.seg_ymax >= y - radius
     idx = np.flatnonzero(near)
     if len(idx) == 0:
         empty = np.zeros(0)
@@ -404,21 +400,24 @@ def classify_scene(
     # Algorithm 1, line 7: goal lanes by DFS from the source (or from every candidate)
     roots = cand_lanes if s.dfs_roots == "all_candidates" else [source]
     bound = s.goal_distance_bound(speed)
-    if bound is None:
-        goals = _union_preorder(graph.reachable_from(k) for k in roots)
+    if bound is None and len(roots) == 1:
+        goal_ids, any_inter = graph.reachable_ids(source)  # memoized per source lane
     else:
-        along = cand_along if s.dfs_roots == "all_candidates" else cand_along[:1]
-        goals = _bounded_goals(graph, roots, along, bound)
+        if bound is None:
+            goals = _union_preorder(graph.reachable_from(k) for k in roots)
+        else:
+            along = cand_along if s.dfs_roots == "all_candidates" else cand_along[:1]
+            goals = _bounded_goals(graph, roots, along, bound)
+        goal_ids = tuple(lane_ids[list(goals)].tolist())
+        any_inter = bool(inter[list(goals)].any())
     # Algorithm 1, lines 8-13: 1 if any goal lane is in an intersection, else 0
-    if s.tag_rule == "first":
-        tag = int(bool(inter[goals[0]]))
-    else:
-        tag = int(bool(inter[list(goals)].any()))
+    # (tag_rule "first": the literal reading, the first goal lane, i.e. the source, decides)
+    tag = int(bool(inter[source])) if s.tag_rule == "first" else int(any_inter)
     return SceneResult(
         tag=tag,
         scene_type=scene_type_name(tag),
         source_lane=int(lane_ids[source]),
-        goal_lanes=tuple(lane_ids[list(goals)].tolist()),
+        goal_lanes=goal_ids,
         candidates=candidates,
         reason=None,
         goal_distance_bound_m=bound,
@@ -504,40 +503,37 @@ def _bounded_goals(
 
 
 # ----------------------------------------------------------------------------- ground truth
-_GT_CACHE: OrderedDict[tuple[str, frozenset[str]], Any] = OrderedDict()
-_GT_LOCK = threading.Lock()
-_GT_CACHE_SIZE: Final[int] = 64
+def _build_intersection_area(vector_map: VectorMap, lane_types: frozenset[str]) -> Any:
+    polygons = [
+        shapely.make_valid(shapely.Polygon(ln.polygon))
+        for ln in vector_map.lanes.values()
+        if ln.is_intersection and ln.lane_type in lane_types
+    ]
+    area = shapely.union_all(polygons) if polygons else shapely.Polygon()
+    shapely.prepare(area)
+    return area
+
+
+_VEHICLE_AREAS: MapKeyedCache[Any] = MapKeyedCache(
+    lambda vm: _build_intersection_area(vm, frozenset(VEHICLE_LANE_TYPES))
+)
 
 
 def intersection_area(vector_map: VectorMap, lane_types: Iterable[str] = VEHICLE_LANE_TYPES) -> Any:
-    """Union of the intersection lane polygons of a map (prepared shapely geometry, cached).
+    """Union of the intersection lane polygons of a map (prepared shapely geometry).
 
     Args:
-        vector_map: the map; the result is cached by ``map_id``.
+        vector_map: the map; for the default lane types the result is cached by ``map_id``
+            (content-checked, as the lane graph).
         lane_types: lane types that count (default VEHICLE and BUS: the actor's lanes).
 
     Returns:
         A prepared shapely geometry (empty when the map has no intersection lane).
     """
     types = frozenset(lane_types)
-    key = (vector_map.map_id, types)
-    with _GT_LOCK:
-        area = _GT_CACHE.get(key)
-        if area is not None:
-            _GT_CACHE.move_to_end(key)
-            return area
-    polygons = [
-        shapely.make_valid(shapely.Polygon(ln.polygon))
-        for ln in vector_map.lanes.values()
-        if ln.is_intersection and ln.lane_type in types
-    ]
-    area = shapely.union_all(polygons) if polygons else shapely.Polygon()
-    shapely.prepare(area)
-    with _GT_LOCK:
-        _GT_CACHE[key] = area
-        while len(_GT_CACHE) > _GT_CACHE_SIZE:
-            _GT_CACHE.popitem(last=False)
-    return area
+    if types == VEHICLE_LANE_TYPES:
+        return _VEHICLE_AREAS.get(vector_map)
+    return _build_intersection_area(vector_map, types)
 
 
 def future_enters_intersection(
