@@ -204,13 +204,23 @@ def test_mcap_layout_is_rosbag2s(fixture_bag: Path) -> None:
 
 
 def test_cdr_bytes_are_rclpy_serialize_message(fixture_bag: Path) -> None:
+    """rclpy reads back what it wrote; re-serializing gives the same message and size.
+
+    (Bytes are not compared: rmw's CDR leaves the alignment padding uninitialized.)
+    """
     from nav_msgs.msg import Odometry
     from rclpy.serialization import deserialize_message, serialize_message
 
     bag = open_bag(fixture_bag)
+    n = 0
     for topic, _, data in bag.messages([TOPIC_FOCAL]):
         assert topic == TOPIC_FOCAL
-        assert serialize_message(deserialize_message(data, Odometry)) == data
+        msg = deserialize_message(data, Odometry)
+        again = serialize_message(msg)
+        assert len(again) == len(data)
+        assert deserialize_message(again, Odometry) == msg
+        n += 1
+    assert n == 50
 
 
 def test_qos_yaml_round_trip_and_rosbag2_v8_integers() -> None:

@@ -79,7 +79,7 @@ def _scalar(value: Any) -> str:
     if isinstance(value, float):
         return repr(value)
     text = str(value)
-    if _PLAIN_RE.match(text) and text.lower() not in _YAML_WORDS:
+    if _PLAIN_RE.fullmatch(text) and text.lower() not in _YAML_WORDS:
         return text
     return '"' + "".join(_escape(c) for c in text) + '"'
 
