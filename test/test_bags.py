@@ -422,3 +422,29 @@ def test_play_refuses_bad_bags_before_publishing(
         assert bad.name in err and what in err
     assert cli_main(["bag", "play", str(fixture_bag), "--remap", "nonsense"]) == 2
     assert "FROM:=TO" in capsys.readouterr().err
+
+
+def test_partial_focal_track_and_av2_serializer_scene(tmp_path: Path) -> None:
+    """A scene written by av2's own serializer whose focal track misses steps 0-9 and 100-109."""
+    from av2.datasets.motion_forecasting.scenario_serialization import (
+        load_argoverse_scenario_parquet,
+    )
+    from av2_scenes import write_scenario
+
+    parquet = write_scenario(tmp_path / "in" / "s", "partial", seed=4, focal_steps=range(10, 100))
+    bag = convert_scene(collect_scenarios([parquet])[0], tmp_path / "out")
+    msgs, _ = _read_all(bag)
+    sc = load_argoverse_scenario_parquet(parquet)
+    focal = {t.track_id: t for t in sc.tracks}[sc.focal_track_id]
+    states = {s.timestep: s for s in focal.object_states}
+    ts = np.rint(np.asarray(sc.timestamps_ns, dtype=np.float64)).astype(np.int64)
+    odos = msgs[TOPIC_FOCAL]
+    assert [t for t, _ in odos] == [int(ts[k]) for k in range(10, 50)]
+    for (_, odo), k in zip(odos, range(10, 50), strict=True):
+        assert (odo.pose.pose.position.x, odo.pose.pose.position.y) == states[k].position
+    assert len(msgs[TOPIC_AGENTS]) == 50  # the other tracks are observed at every step
+    assert all(c.width == 4 for _, c in msgs[TOPIC_AGENTS])  # 3 pedestrians + the AV
+    ((_, path_msg),) = msgs[TOPIC_FUTURE]
+    assert [_stamp_ns(p.header.stamp) for p in path_msg.poses] == [
+        int(ts[k]) for k in range(50, 100)
+    ]
