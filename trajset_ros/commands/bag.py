@@ -176,10 +176,14 @@ def cmd_record(args: argparse.Namespace) -> int:
             if args.max_messages is not None and sum(recorder.counts.values()) >= args.max_messages:
                 break
         path = recorder.stop()
-        print(
-            json.dumps({"path": str(path), "counts": recorder.counts, "missing": recorder.missing})
-        )
-        return 0
+        report = {
+            "path": str(path),
+            "counts": recorder.counts,
+            "missing": recorder.missing,
+            "errors": recorder.errors,
+        }
+        print(json.dumps(report))
+        return 1 if recorder.errors else 0
     except BaseException:
         recorder.abort()
         raise

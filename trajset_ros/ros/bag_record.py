@@ -81,6 +81,8 @@ class BagRecorder:
         self._lock = threading.Lock()
         self._subs: dict[str, Subscription] = {}
         self._counts: dict[str, int] = {}
+        self.errors: dict[str, str] = {}
+        """Topics that cannot be recorded (type not installed), with the reason."""
         self._closed = False
         self._discover()
         self._timer = node.create_timer(0.1, self._discover)
@@ -99,7 +101,7 @@ class BagRecorder:
     @property
     def missing(self) -> list[str]:
         """Requested topics not (yet) in the graph."""
-        return [t for t in self.wanted if t not in self._subs]
+        return [t for t in self.wanted if t not in self._subs and t not in self.errors]
 
     def _discover(self) -> None:
         if self._closed or not self.missing:
@@ -109,8 +111,15 @@ class BagRecorder:
             types = graph.get(topic)
             if not types:
                 continue
-            type_name = normalize_type_name(types[0])
-            cls = message_class(type_name, f"topic {topic!r}")
+            try:
+                type_name = normalize_type_name(types[0])
+                cls = message_class(type_name, f"topic {topic!r}")
+            except ValueError as exc:  # never raise in a timer callback: report and skip
+                self.errors[topic] = str(exc)
+                self.node.get_logger().error(  # type: ignore[no-untyped-call]
+                    f"bag record: not recording: {exc}"
+                )
+                continue
             infos = self.node.get_publishers_info_by_topic(topic)
             if not infos:
                 continue
