@@ -448,3 +448,18 @@ def test_partial_focal_track_and_av2_serializer_scene(tmp_path: Path) -> None:
     assert [_stamp_ns(p.header.stamp) for p in path_msg.poses] == [
         int(ts[k]) for k in range(50, 100)
     ]
+
+
+def test_written_bags_get_the_umask_mode_not_the_temp_files(tmp_path: Path) -> None:
+    import os
+
+    umask = os.umask(0)
+    os.umask(umask)
+    for bag_dir in (False, True):
+        with BagWriter(tmp_path / f"m{bag_dir}.mcap", bag_dir=bag_dir) as w:
+            w.add_topic(TopicSpec("/m", "std_msgs/msg/String", (LATCHED_QOS,)))
+        path = w.path
+        assert path.stat().st_mode & 0o777 == (0o777 if bag_dir else 0o666) & ~umask
+        if bag_dir:
+            for f in path.iterdir():
+                assert f.stat().st_mode & 0o777 == 0o666 & ~umask

@@ -511,12 +511,14 @@ class BagWriter:
                     os.fsync(self._fh.fileno())
                 self._fh.close()
             assert self._tmp_file is not None
+            _publish_mode(self._tmp_file)
             if self._tmp_dir is None:
                 os.replace(self._tmp_file, self.path)
             else:
                 os.replace(self._tmp_file, self._tmp_dir / self.file_name)
                 doc = {"rosbag2_bagfile_information": meta}
                 (self._tmp_dir / "metadata.yaml").write_text(_dump_yaml(doc), encoding="utf-8")
+                _publish_mode(self._tmp_dir, is_dir=True)
                 _replace_dir(self._tmp_dir, self.path)
         except BaseException:
             self._cleanup()
@@ -538,6 +540,22 @@ class BagWriter:
             for p in self._tmp_dir.iterdir():
                 p.unlink(missing_ok=True)
             self._tmp_dir.rmdir()
+
+
+def _umask() -> int:
+    """The process umask, read without changing it (Linux ``/proc``; else the usual 022)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0o022
+
+
+def _publish_mode(path: Path, is_dir: bool = False) -> None:
+    """Give a temporary file (0600) or folder (0700) the mode a plain create would give."""
+    os.chmod(path, (0o777 if is_dir else 0o666) & ~_umask())
 
 
 def _replace_dir(src: Path, dst: Path) -> None:
