@@ -81,6 +81,12 @@ def cmd_from_av2(args: argparse.Namespace) -> int:
     from trajset_ros.ros.bag_convert import collect_scenarios, convert_many
 
     scenarios = collect_scenarios(args.inputs)
+    step = max(1, len(scenarios) // 20)
+
+    def progress(done: int, total: int) -> None:
+        if total >= 100 and (done % step == 0 or done == total):
+            print(f"converted {done}/{total}", file=sys.stderr, flush=True)
+
     t0 = time.perf_counter()
     results = convert_many(
         scenarios,
@@ -89,6 +95,7 @@ def cmd_from_av2(args: argparse.Namespace) -> int:
         compression=args.compression,
         bag_dir=args.bag_dirs,
         fsync=args.fsync,
+        progress=progress,
     )
     wall = time.perf_counter() - t0
     failed = [r for r in results if r.error is not None]

@@ -33,7 +33,7 @@ integer nanoseconds). The scenario table is read with the data layer's pyarrow c
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -426,6 +426,7 @@ def convert_many(
     compression: str = "zstd",
     bag_dir: bool = False,
     fsync: bool = False,
+    progress: Callable[[int, int], None] | None = None,
 ) -> list[ConversionResult]:
     """Convert scenarios on a process pool; a bad scenario is reported, the rest still convert.
 
@@ -436,6 +437,7 @@ def convert_many(
         compression: chunk compression.
         bag_dir: write rosbag2 bag folders.
         fsync: fsync each file before its rename.
+        progress: called as ``progress(done, total)`` after each scenario.
 
     Returns:
         One result per scenario, in input order.
@@ -443,8 +445,18 @@ def convert_many(
     out_dir.mkdir(parents=True, exist_ok=True)
     n = jobs if jobs is not None else (os.cpu_count() or 1)
     tasks = [(f, out_dir, compression, bag_dir, fsync) for f in scenarios]
+    results: list[ConversionResult] = []
     if n <= 1 or len(tasks) <= 1:
-        return [_convert_one(t) for t in tasks]
+        stream: Iterable[ConversionResult] = map(_convert_one, tasks)
+        for r in stream:
+            results.append(r)
+            if progress is not None:
+                progress(len(results), len(tasks))
+        return results
     chunk = max(1, min(64, len(tasks) // (4 * n)))
     with ProcessPoolExecutor(max_workers=n) as pool:
-        return list(pool.map(_convert_one, tasks, chunksize=chunk))
+        for r in pool.map(_convert_one, tasks, chunksize=chunk):
+            results.append(r)
+            if progress is not None:
+                progress(len(results), len(tasks))
+    return results
