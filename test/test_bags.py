@@ -463,3 +463,21 @@ def test_written_bags_get_the_umask_mode_not_the_temp_files(tmp_path: Path) -> N
         if bag_dir:
             for f in path.iterdir():
                 assert f.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_mcap_ros2_support_decodes_every_message_too(fixture_bag: Path) -> None:
+    """A second independent decoder (mcap-ros2-support) parses our schemas and CDR."""
+    from mcap_ros2.decoder import DecoderFactory
+
+    rosbags_msgs, _ = _read_all(fixture_bag)
+    with fixture_bag.open("rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        decoded: dict[str, list[Any]] = {}
+        for _, channel, _, msg in reader.iter_decoded_messages():
+            decoded.setdefault(channel.topic, []).append(msg)
+    assert {k: len(v) for k, v in decoded.items()} == {k: len(v) for k, v in rosbags_msgs.items()}
+    for a, (_, b) in zip(decoded[TOPIC_FOCAL], rosbags_msgs[TOPIC_FOCAL], strict=True):
+        assert a.child_frame_id == b.child_frame_id
+        assert a.pose.pose.position.x == b.pose.pose.position.x
+        assert a.twist.twist.linear.y == b.twist.twist.linear.y
+    assert bytes(decoded[TOPIC_AGENTS][7].data) == bytes(rosbags_msgs[TOPIC_AGENTS][7][1].data)
