@@ -18,6 +18,7 @@ COMMAND_MODULES: Final[tuple[str, ...]] = (
     "trajset_ros.commands.av2",
     "trajset_ros.commands.classify",
     "trajset_ros.commands.synth",
+    "trajset_ros.commands.bag",
 )
 
 
