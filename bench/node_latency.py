@@ -4,9 +4,11 @@ Set-up: three 5,000-anchor sets (motion_profiles futures), the real fixture map,
 default configuration (markers on, 200 anchors drawn). Track states cycle over three poses on
 the map (intersection, non-intersection, unknown -> fallback set) and ten track ids.
 
-1. Processing latency of ``TrajsetNode``: one message in flight at a time; the outputs are
-   subscribed by a sink in another process (so every publish is delivered, as in a real
-   stack, without sharing this process's GIL). The node records callback entry -> last publish.
+1. Processing latency of the node, callback entry -> last publish, one message in flight at a
+   time, every output subscribed by a sink in another process (so every publish is delivered,
+   as in a real stack): (a) the node as its own process (``python -m trajset_ros.node``, as
+   deployed; figures from its /diagnostics over the last ``--messages`` answers), and (b) a
+   ``TrajsetNode`` in this process, sharing the GIL with the driver.
 2. Same-run baseline: the straightforward implementation of the same callback (numpy placement,
    shapely containment of every point, ``.tolist()`` message filling, Marker points as objects).
 3. End to end: odometry published -> anchors / anchor_cloud received by another node in this
@@ -41,6 +43,7 @@ import numpy as np  # noqa: E402
 import orjson  # noqa: E402
 import rclpy  # noqa: E402
 import shapely  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import Point  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from node_bench_common import (  # noqa: E402
@@ -305,6 +308,79 @@ def sink_main(prefixes: list[str]) -> None:
         ex.spin()
 
 
+def node_process_latency(
+    ctx: Context, manifest: Path, map_text: str, n: int, warmup: int, cap: int
+) -> dict[str, Any]:
+    """Processing latency of ``python -m trajset_ros.node`` (read from its /diagnostics)."""
+    cmd = [
+        sys.executable,
+        "-m",
+        "trajset_ros.node",
+        "--ros-args",
+        "-r",
+        "__node:=trajset_node_proc",
+        "-p",
+        f"manifest_path:={manifest}",
+        "-p",
+        f"latency_window:={n}",
+        "-p",
+        "diagnostics_period_s:=0.25",
+        "-p",
+        f"markers.max_anchors:={cap}",
+    ]
+    proc = subprocess.Popen(cmd, env=dict(os.environ))
+    sink = subprocess.Popen(
+        [sys.executable, __file__, "--sink", "/trajset_node_proc"], env=dict(os.environ)
+    )
+    node = rclpy.create_node("trajset_bench_proc_driver", context=ctx)
+    drv = Driver(node, "/trajset_node_proc", big_outputs=False)
+    diag: list[dict[str, str]] = []
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            if st.name.startswith("trajset_node_proc"):
+                diag.append({kv.key: kv.value for kv in st.values})
+
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
+    ex = spin_in_thread(ctx, node)
+    try:
+        wait_matched(drv.pub, 1, timeout=60.0)
+        deadline = time.monotonic() + 60.0
+        while node.count_subscribers("/trajset_node_proc/output/anchor_cloud") < 1:
+            if time.monotonic() > deadline:
+                raise RuntimeError("sink did not subscribe")
+            time.sleep(0.05)
+        drv.pub_map.publish(String(data=map_text))
+        while not (diag and diag[-1].get("map_loaded") == "true"):
+            if time.monotonic() > deadline:
+                raise RuntimeError("node process did not load the map")
+            time.sleep(0.05)
+        drv.run(warmup, offset=0)
+        _, missed = drv.run(n, offset=warmup)
+        total = warmup + n
+        while not (diag and diag[-1].get("answered") == str(total)):
+            if time.monotonic() > deadline + 120:
+                raise RuntimeError("diagnostics did not report every answer")
+            time.sleep(0.05)
+        last = diag[-1]
+        return {
+            "p50": float(last["latency_p50_ms"]),
+            "p90": float(last["latency_p90_ms"]),
+            "p99": float(last["latency_p99_ms"]),
+            "max": float(last["latency_max_ms"]),
+            "n": int(last["latency_samples"]),
+            "missed": missed,
+        }
+    finally:
+        ex.shutdown(timeout_sec=1.0)
+        for p in (proc, sink):
+            p.terminate()
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
 def wait_matched(pub: Any, n: int, timeout: float = 15.0) -> None:
     deadline = time.monotonic() + timeout
     while pub.get_subscription_count() < n and time.monotonic() < deadline:
@@ -358,15 +434,21 @@ def main() -> None:
             time.sleep(0.01)
         figures["map_build_ms"] = round(node.service.map_state.build_seconds * 1e3, 1)
 
-        # 1. processing latency, outputs delivered to the sink process.
+        # 1a. processing latency of a node process (as deployed), outputs to the sink process.
+        figures["processing_node_process_ms"] = node_process_latency(
+            ctx, manifest, map_text, args.messages, args.warmup, args.max_marker_anchors
+        )
+        print(f"node process: processing latency (ms): {figures['processing_node_process_ms']}")
+
+        # 1b. processing latency in this process (sharing its GIL with the driver).
         driver.run(args.warmup)
         n0 = node.latency.count
         _, missed = driver.run(args.messages, offset=args.warmup)
         samples = node.latency._buf[n0 : node.latency.count].copy()
         proc = percentiles_ms(list(samples))
-        figures["processing_ms"] = proc
+        figures["processing_in_process_ms"] = proc
         figures["processing_missed"] = missed
-        print(f"processing latency over {len(samples)} messages (ms): {proc}")
+        print(f"in process: processing latency over {len(samples)} messages (ms): {proc}")
 
         # 2. baseline, same set-up.
         base = BaselineNode(ctx, manifest, vector_map, args.max_marker_anchors)
@@ -382,6 +464,7 @@ def main() -> None:
         bproc = percentiles_ms(base.latency)
         figures["baseline_processing_ms"] = bproc
         figures["baseline_ratio_p50"] = round(bproc["p50"] / proc["p50"], 1)
+        figures["baseline_note"] = "baseline runs in this process: compare with in-process"
         print(f"baseline (shapely + .tolist()) over {len(base.latency)} messages (ms): {bproc}")
         print(f"speed-up at p50: {figures['baseline_ratio_p50']}x")
 
@@ -439,9 +522,10 @@ def main() -> None:
         print(f"end to end odometry -> anchor_cloud (ms): {figures['e2e_cloud_ms']}")
         print(f"floor (relay of prebuilt messages) -> anchors (ms): {figures['floor_anchors_ms']}")
         print(f"floor -> anchor_cloud (ms): {figures['floor_cloud_ms']}")
+        npp = figures["processing_node_process_ms"]
         figures["targets"] = {
-            "processing_p50_le_2ms": proc["p50"] <= 2.0,
-            "processing_p99_le_5ms": proc["p99"] <= 5.0,
+            "processing_p50_le_2ms": npp["p50"] <= 2.0,
+            "processing_p99_le_5ms": npp["p99"] <= 5.0,
         }
         figures["note"] = "2 shared cores, other jobs running: noisy"
     finally:
