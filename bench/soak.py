@@ -7,6 +7,8 @@ along them), and subscribes to ``~/output/scene`` and ``~/output/anchor_cloud``.
 missed when its scene or (for a valid answer) its cloud never arrives. The node's resident
 memory is sampled each second; growth is measured from the end of the first 10% of the run
 (after warm-up) to the end. Baseline in the same run: the node's RSS before the first track.
+The outputs keep the default depth (10): a reliable KEEP_LAST writer holds up to ``depth``
+samples of a few MB each, so a deep output queue shows up as resident memory.
 
 Run: ``.venv/bin/python bench/soak.py`` (``--seconds 20`` for a shorter run). Last line: JSON.
 """
@@ -132,8 +134,6 @@ def main() -> None:
         str(REPO_ROOT / "config" / "trajset_node.yaml"),
         "-p",
         f"manifest_path:={manifest}",
-        "-p",
-        "output_depth:=200",
         "-p",
         "input_depth:=200",
     ]

@@ -29,4 +29,5 @@
     diagnostics_period_s: 1.0       # > 0
     latency_window: 2000            # answers covered by the latency percentiles, >= 10
     input_depth: 100                # queue depth of ~/input/focal_track, >= 1
+    executor_threads: 1             # 1: lowest latency; >= 2: a new map builds while answering
     output_depth: 10                # queue depth of the outputs, >= 1

@@ -41,7 +41,11 @@ from rcl_interfaces.msg import (  # noqa: E402
     ParameterType,
 )
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup  # noqa: E402
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
+from rclpy.executors import (  # noqa: E402
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import (  # noqa: E402
     DurabilityPolicy,
@@ -248,6 +252,14 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "queue depth of ~/input/focal_track (several tracks share it)",
         lambda v: None if v >= 1 else "must be >= 1",
         int_range=(1, 100_000),
+    ),
+    ParamSpec(
+        "executor_threads",
+        1,
+        "threads of the executor main() spins (1: single-threaded, lowest latency, a new map "
+        "blocks answers while it builds; >= 2: answers continue on the old map meanwhile)",
+        lambda v: None if 1 <= v <= 16 else "must be in [1, 16]",
+        int_range=(1, 16),
     ),
     ParamSpec(
         "output_depth",
@@ -618,7 +630,12 @@ def main(args: Sequence[str] | None = None) -> int:
         except (ParameterError, ArtifactError) as exc:
             rclpy.logging.get_logger(NODE_NAME).error(str(exc))  # type: ignore[no-untyped-call]
             return 2
-        executor = MultiThreadedExecutor(num_threads=2)
+        threads = int(node.params["executor_threads"])
+        executor: SingleThreadedExecutor | MultiThreadedExecutor = (
+            SingleThreadedExecutor()
+            if threads == 1
+            else MultiThreadedExecutor(num_threads=threads)
+        )
         executor.add_node(node)
         try:
             executor.spin()
