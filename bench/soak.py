@@ -7,8 +7,9 @@ along them), and subscribes to ``~/output/scene`` and ``~/output/anchor_cloud``.
 missed when its scene or (for a valid answer) its cloud never arrives. The node's resident
 memory is sampled each second; growth is measured from the end of the first 10% of the run
 (after warm-up) to the end. Baseline in the same run: the node's RSS before the first track.
-The outputs keep the default depth (10): a reliable KEEP_LAST writer holds up to ``depth``
-samples of a few MB each, so a deep output queue shows up as resident memory.
+Output depth 30 (three ticks of 10 answers of slack for this subscriber): a reliable KEEP_LAST
+writer holds up to ``depth`` samples of a few MB each per topic, which is resident memory (the
+plateau is reached within the warm-up); at depth 200 that alone is about 700 MB.
 
 Run: ``.venv/bin/python bench/soak.py`` (``--seconds 20`` for a shorter run). Last line: JSON.
 """
@@ -136,6 +137,8 @@ def main() -> None:
         f"manifest_path:={manifest}",
         "-p",
         "input_depth:=200",
+        "-p",
+        "output_depth:=30",
     ]
     node_proc = subprocess.Popen(cmd, env=dict(os.environ))
     ps = psutil.Process(node_proc.pid)
