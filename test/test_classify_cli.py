@@ -134,13 +134,16 @@ def av2_ground_truth(map_path: Path, future: np.ndarray) -> int:
 
 
 def test_eval_real_sensor_windows(fixture_sensor_log: Path, tmp_path: Path) -> None:
-    """~50 real windows from the fixture sensor log: every record is consistent, the ground
-    truth matches an independent av2 reference, the matrix adds up."""
+    """40 real windows from the fixture sensor log (maps cropped to 50 m, as AV2 local maps):
+    every record is consistent, the ground truth matches an independent av2 reference, the
+    matrix adds up."""
     from trajset_ros.scenarios import load_focal_track
     from trajset_ros.sensor_log import convert_sensor_log
 
-    summary = convert_sensor_log(fixture_sensor_log, tmp_path, stride=30, limit=50)
-    assert summary.num_written >= 40
+    summary = convert_sensor_log(
+        fixture_sensor_log, tmp_path, stride=30, limit=40, map_radius_m=50.0
+    )
+    assert summary.num_written == 40
     files = scenarios_from_paths([tmp_path])
     settings = resolve_settings(SETTING_PRESETS)
     recs = [classify_files(f, settings) for f in files]
@@ -195,3 +198,16 @@ def test_eval_moving_split(av2_root: Path, capsys: pytest.CaptureFixture[str]) -
     assert orjson.loads(capsys.readouterr().out)["moving"]["num_evaluated"] == 1
     assert main(["classify", "--eval", str(av2_root), "--json", "--min-displacement", "2"]) == 0
     assert orjson.loads(capsys.readouterr().out)["moving"]["num_evaluated"] == 0
+
+
+def test_classify_many_jobs(tmp_path: Path, fixture_scenario_dir: Path) -> None:
+    from trajset_ros.classifier_eval import classify_many
+
+    for name in ("a", "b", "c"):
+        shutil.copytree(fixture_scenario_dir, tmp_path / name)
+    files = scenarios_from_paths([tmp_path])
+    settings = resolve_settings(["paper", "speed_bound"])
+    serial = [r.to_dict() for r in classify_many(files, settings, jobs=1)]
+    parallel = [r.to_dict() for r in classify_many(files, settings, jobs=2)]
+    assert serial == parallel and len(serial) == 3
+    assert [r["path"] for r in serial] == [str(f.parquet_path) for f in files]
