@@ -632,9 +632,7 @@ def main(args: Sequence[str] | None = None) -> int:
             return 2
         threads = int(node.params["executor_threads"])
         executor: SingleThreadedExecutor | MultiThreadedExecutor = (
-            SingleThreadedExecutor()
-            if threads == 1
-            else MultiThreadedExecutor(num_threads=threads)
+            SingleThreadedExecutor() if threads == 1 else MultiThreadedExecutor(num_threads=threads)
         )
         executor.add_node(node)
         try:
