@@ -29,7 +29,7 @@ import numba as nb
 import numpy as np
 
 from trajset_ros.array_types import NDArrayFloat, NDArrayFloat64, NDArrayInt
-from trajset_ros.dedup import greedy_dedup
+from trajset_ros.dedup import _greedy
 from trajset_ros.nearest import _SLACK, _SLACK2, _ade_bounded, segment_means, segment_starts
 from trajset_ros.set_validation import (
     TrajectoryArrayError,
@@ -42,10 +42,11 @@ SAMPLERS: Final[tuple[str, ...]] = ("metric", "random", "random-threshold", "rid
 SET_SIZES: Final[tuple[int, ...]] = (1000, 1500, 2000, 2500, 3000, 4000, 5000)
 DEFAULT_TAU_M: Final[float] = 0.2
 DEFAULT_COVER_EPS_M: Final[float] = 2.0
-DEFAULT_METRIC_QUERIES: Final[int] = 20_000
+DEFAULT_METRIC_QUERIES: Final[int] = 10_000
 DEFAULT_COVER_UNIVERSE: Final[int] = 20_000
-DEFAULT_STOCHASTIC_DELTA: Final[float] = 0.01
+DEFAULT_STOCHASTIC_DELTA: Final[float] = 0.05
 _INITIAL_COST_M: Final[float] = 1.0e3
+_LAZY_BATCH: Final[int] = 4
 
 
 class SamplerError(TrajectoryArrayError):
@@ -155,7 +156,7 @@ def _random(trajs: NDArrayFloat64, k: int, seed: int) -> SampleResult:
 
 def _random_threshold(trajs: NDArrayFloat64, k: int, seed: int, tau: float) -> SampleResult:
     drawn = _random(trajs, k, seed).indices
-    res = greedy_dedup(trajs, tau, order=drawn)
+    res = _greedy(trajs, tau, drawn, len(drawn))
     return SampleResult(
         res.kept, {"tau": tau, "drawn": k, "kept": len(res.kept), "removed": k - len(res.kept)}
     )
@@ -171,8 +172,15 @@ def _rids(trajs: NDArrayFloat64, k: int, seed: int, tau: float, allow_short: boo
     """
     rng = np.random.default_rng(seed)
     perm = rng.permutation(len(trajs)).astype(np.int64)
-    res = greedy_dedup(trajs, tau, order=perm, limit=k)
-    first_round_kept = len(greedy_dedup(trajs, tau, order=perm[:k]).kept)
+    # The greedy pass over a prefix of the permutation gives the same first picks as over the
+    # whole permutation, so examine a growing prefix (2k, 4k, ...) until k are kept.
+    m = min(len(perm), 2 * k)
+    while True:
+        res = _greedy(trajs, tau, perm[:m], k)
+        if len(res.kept) >= k or m == len(perm):
+            break
+        m = min(len(perm), 2 * m)
+    first_round_kept = len(_greedy(trajs, tau, perm[:k], k).kept)
     # Count the refill rounds of the recursive description.
     kept_flags = np.zeros(len(trajs), dtype=bool)
     kept_flags[res.kept] = True
@@ -492,6 +500,12 @@ def _metric(trajs: NDArrayFloat64, k: int, seed: int, params: dict[str, Any]) ->
     cell_max = np.where(np.diff(cell_start) > 0, _INITIAL_COST_M, 0.0)
     available = np.ones(n, dtype=bool)
     chosen = np.empty(k, dtype=np.int64)
+    # Lazy evaluation: a gain never grows as the set grows (the objective is submodular), so
+    # the last computed gain of a candidate bounds its current gain. Candidates are evaluated
+    # in decreasing order of that bound and the rest skipped once the bound falls below the
+    # best gain found: the pick is the same as evaluating every candidate of the subset.
+    bound = np.full(n, np.inf)
+    evaluated = 0
     for step in range(k):
         avail_idx = np.flatnonzero(available)
         if len(avail_idx) <= cps:
@@ -501,8 +515,24 @@ def _metric(trajs: NDArrayFloat64, k: int, seed: int, params: dict[str, Any]) ->
             cand = avail_idx[cand].astype(np.int64)
         gmax = float(cell_max.max())
         args = (p_mx, p_my, q_trajs, q_segm, q_mx, q_my, cur, cell_start, cell_max, grid_lo)
-        gains = _gains(cand, trajs, p_segm, *args, cell_size, ncx, ncy, gmax, starts)
-        best = int(cand[int(np.argmax(gains))])
+        by_bound = np.argsort(-bound[cand], kind="stable")
+        best_gain, best_pos = -1.0, -1
+        b0 = 0
+        while b0 < len(by_bound):
+            top = bound[cand[by_bound[b0]]]
+            if best_pos >= 0 and top * (1.0 + 1e-9) < best_gain:
+                break
+            # Never-evaluated candidates (bound inf) go in one batch, the others by few.
+            b1 = b0 + (int(np.isinf(bound[cand[by_bound[b0:]]]).sum()) or _LAZY_BATCH)
+            block = by_bound[b0:b1]
+            gains = _gains(cand[block], trajs, p_segm, *args, cell_size, ncx, ncy, gmax, starts)
+            evaluated += len(block)
+            bound[cand[block]] = gains
+            for pos, g in zip(block.tolist(), gains.tolist(), strict=True):
+                if g > best_gain or (g == best_gain and pos < best_pos):
+                    best_gain, best_pos = g, pos
+            b0 = b1
+        best = int(cand[best_pos])
         _apply(best, trajs, p_segm, *args, cell_size, ncx, ncy, gmax, starts)
         chosen[step] = best
         available[best] = False
@@ -511,5 +541,6 @@ def _metric(trajs: NDArrayFloat64, k: int, seed: int, params: dict[str, Any]) ->
         "candidates_per_step": int(cps),
         "delta": delta,
         "bag_lb_min_ade": round(float(cur.mean()), 6),
+        "gain_evaluations": int(evaluated),
     }
     return SampleResult(chosen, info)
