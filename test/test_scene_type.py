@@ -378,11 +378,13 @@ def reference_classify(
         if not segs:
             continue
         d = [shapely.LineString(sg).distance(p) for sg in segs]
-        j = int(np.argmin(d))
-        if d[j] > s.search_radius_m:
+        if min(d) > s.search_radius_m:
             continue
-        a, b = segs[j]
-        direction = (b - a) / np.linalg.norm(b - a)
+        # equally near segments (a shared vertex): the best aligned one gives the direction
+        dirs = [(b - a) / np.linalg.norm(b - a) for a, b in segs]
+        tied = [k for k in range(len(segs)) if d[k] <= min(d) + 1e-9]
+        j = max(tied, key=lambda k: float(dirs[k] @ u))
+        direction = dirs[j]
         if direction @ u < math.cos(math.radians(s.heading_threshold_deg)) - 1e-9:
             continue
         line = shapely.LineString(segs[j])

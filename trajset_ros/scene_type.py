@@ -58,6 +58,8 @@ REASONS: Final[tuple[str, ...]] = (
 )
 """Reason codes of an unknown (None) tag; ``SceneResult.reason`` starts with one of them."""
 
+NEAREST_TIE_M: Final[float] = 1e-9  # equal-distance tolerance for the nearest segment
+
 
 class ClassifierSettingsError(ValueError):
     """Classifier settings out of range; the message names the field."""
@@ -310,19 +312,28 @@ def _nearest_within(
     inside = d2 <= radius * radius
     idx, t, rx, ry, d2 = idx[inside], t[inside], rx[inside], ry[inside], d2[inside]
     lanes = graph.seg_lane[idx]
-    # nearest segment per lane: sort by (lane, d2), keep the first of each lane
+    cos_all = graph.seg_unit[idx, 0] * hx + graph.seg_unit[idx, 1] * hy
+    # Nearest segment per lane. Where several segments of a lane are equally near (the
+    # position sits on a shared vertex), the "local direction" is ambiguous: take the segment
+    # best aligned with the heading among those within NEAREST_TIE_M of the lane's minimum.
     order = np.lexsort((d2, lanes))
     lanes_sorted = lanes[order]
     first = np.ones(len(order), dtype=np.bool_)
     first[1:] = lanes_sorted[1:] != lanes_sorted[:-1]
-    pick = order[first]
+    group = np.cumsum(first) - 1
+    dmin = np.sqrt(d2[order[first]])[group]
+    tied = order[np.sqrt(d2[order]) <= dmin + NEAREST_TIE_M]
+    order2 = np.lexsort((-cos_all[tied], lanes[tied]))
+    lanes_tied = lanes[tied][order2]
+    first2 = np.ones(len(order2), dtype=np.bool_)
+    first2[1:] = lanes_tied[1:] != lanes_tied[:-1]
+    pick = tied[order2[first2]]
     seg = idx[pick]
-    unit = graph.seg_unit[seg]
     return _Nearest(
         lanes=lanes[pick],
         dist=np.sqrt(d2[pick]),
         l1=np.abs(rx[pick]) + np.abs(ry[pick]),
-        cos=unit[:, 0] * hx + unit[:, 1] * hy,
+        cos=cos_all[pick],
         along=graph.seg_offset[seg] + t[pick] * np.sqrt(graph.seg_len2[seg]),
     )
 
