@@ -1,0 +1,213 @@
+"""``trajset classify`` and the agreement evaluation, on the real AV2 fixture."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import orjson
+import pytest
+
+from trajset_ros.classifier_eval import (
+    Confusion,
+    classify_files,
+    evaluate,
+    resolve_settings,
+    scenarios_from_paths,
+)
+from trajset_ros.cli import main
+from trajset_ros.scene_type import SETTING_PRESETS
+
+
+def test_classify_lines(av2_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["classify", str(av2_root)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 1
+    line = lines[0]
+    assert line.startswith("0a1e6f0a-1817-4a98-b02e-db8c9327d151  scene=intersection")
+    assert "source=205119377" in line and "truth=0" in line and "reason=-" in line
+    goals = line.split("goals=")[1].split()[0].split(",")
+    assert goals[0] == "205119377"
+    assert set(goals) == {"205119377", "205119424", "205119435", "205119385", "205119357"}
+
+
+def test_classify_json(fixture_scenario_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    parquet = next(fixture_scenario_dir.glob("scenario_*.parquet"))
+    assert main(["classify", str(parquet), "--json", "--max-goal-distance", "5"]) == 0
+    rec = orjson.loads(capsys.readouterr().out)
+    assert rec["source_lane"] == 205119377
+    assert rec["goal_lanes"] == [205119377]  # the intersection starts ~10 m ahead
+    assert rec["tag"] == 0 and rec["scene_type"] == "non_intersection"
+    assert rec["ground_truth"] == 0
+    assert [c["lane_id"] for c in rec["candidates"]] == [205119377, 205119494]
+    assert rec["goal_distance_bound_m"] == 5.0
+
+
+def test_classify_eval(av2_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["classify", "--eval", str(av2_root)]) == 0
+    out = capsys.readouterr().out
+    assert "1 of 1 scenarios evaluated" in out
+    for name in SETTING_PRESETS:
+        assert f"| {name} |" in out
+    # paper default: tag 1 against truth 0 -> agreement 0 on this one scene
+    assert "| paper | 0 | 1 | 0 | 0 | 0 | 0 | 0.0% |" in out
+    assert main(["classify", "--eval", str(av2_root), "--json", "--settings", "paper"]) == 0
+    report = orjson.loads(capsys.readouterr().out)
+    assert report["settings"]["paper"]["truth0_tag1"] == 1
+    assert report["settings"]["paper"]["agreement"] == 0.0
+
+
+def test_bad_scenarios_are_skipped(
+    tmp_path: Path, fixture_scenario_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    good = tmp_path / "good"
+    shutil.copytree(fixture_scenario_dir, good)
+    no_map = tmp_path / "no_map"
+    no_map.mkdir()
+    shutil.copy(next(fixture_scenario_dir.glob("scenario_*.parquet")), no_map)
+    corrupt = tmp_path / "corrupt"
+    corrupt.mkdir()
+    (corrupt / "scenario_broken.parquet").write_bytes(b"not parquet")
+    bad_map = tmp_path / "bad_map"
+    shutil.copytree(fixture_scenario_dir, bad_map)
+    next(bad_map.glob("log_map_archive_*.json")).write_text("{")
+    files = scenarios_from_paths([tmp_path])
+    settings = resolve_settings(["paper"])
+    recs = {f.parquet_path.parent.name: classify_files(f, settings) for f in files}
+    assert recs["good"].skip_reason is None and recs["good"].results["paper"].tag == 1
+    assert recs["no_map"].skip_reason == "missing_map"
+    assert recs["corrupt"].skip_reason == "bad_scenario_file"
+    assert recs["bad_map"].skip_reason == "bad_map_file"
+    assert "bad_map" in (recs["bad_map"].error or "")
+    report = evaluate(recs.values(), settings)
+    assert report.num_evaluated == 1
+    assert report.skipped == {"missing_map": 1, "bad_scenario_file": 1, "bad_map_file": 1}
+    assert main(["classify", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 4 and sum("scene=skipped" in ln for ln in lines) == 3
+
+
+def test_usage_errors(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    assert main(["classify"]) == 2
+    assert main(["classify", str(tmp_path / "missing")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    assert main(["classify", "--eval", str(tmp_path), "--settings", "nope"]) == 2
+    assert main(["classify", str(tmp_path), "--search-radius", "-1"]) == 2
+    assert "search_radius_m" in capsys.readouterr().err
+
+
+def test_confusion_figures() -> None:
+    c = Confusion()
+    for truth, tag in [(0, 0), (0, 0), (1, 1), (1, 0), (1, None)]:
+        c.add(truth, tag)
+    assert c.total == 5 and c.unknown == 1
+    assert c.agreement == pytest.approx(3 / 5)
+    assert c.agreement_classified == pytest.approx(3 / 4)
+    assert c.unknown_share == pytest.approx(1 / 5)
+
+
+def av2_ground_truth(map_path: Path, future: np.ndarray) -> int:
+    """Independent reference: av2's map API polygons, matplotlib point-in-polygon on a
+    densified future (0.05 m steps)."""
+    from av2.map.map_api import ArgoverseStaticMap
+    from matplotlib.path import Path as MplPath
+
+    avm = ArgoverseStaticMap.from_json(map_path)
+    steps = [
+        np.linspace(
+            future[i], future[i + 1], 2 + int(np.linalg.norm(future[i + 1] - future[i]) / 0.05)
+        )
+        for i in range(len(future) - 1)
+    ]
+    pts = np.vstack(steps)
+    for ls in avm.get_scenario_lane_segments():
+        if not ls.is_intersection or ls.lane_type.value == "BIKE":
+            continue
+        poly = MplPath(ls.polygon_boundary[:, :2])
+        if (
+            poly.contains_points(pts, radius=1e-6).any()
+            or poly.contains_points(pts, radius=-1e-6).any()
+        ):
+            return 1
+    return 0
+
+
+def test_eval_real_sensor_windows(fixture_sensor_log: Path, tmp_path: Path) -> None:
+    """40 real windows from the fixture sensor log (maps cropped to 50 m, as AV2 local maps):
+    every record is consistent, the ground truth matches an independent av2 reference, the
+    matrix adds up."""
+    from trajset_ros.scenarios import load_focal_track
+    from trajset_ros.sensor_log import convert_sensor_log
+
+    summary = convert_sensor_log(
+        fixture_sensor_log, tmp_path, stride=30, limit=40, map_radius_m=50.0
+    )
+    assert summary.num_written == 40
+    files = scenarios_from_paths([tmp_path])
+    settings = resolve_settings(SETTING_PRESETS)
+    recs = [classify_files(f, settings) for f in files]
+    assert all(r.skip_reason is None for r in recs)
+    truths = set()
+    for f, rec in zip(files, recs, strict=True):
+        future = load_focal_track(f).future_map()
+        assert rec.truth == av2_ground_truth(f.map_path, future), f.scenario_id
+        truths.add(rec.truth)
+        for name, res in rec.results.items():
+            if res.tag is None:
+                assert res.reason and not res.goal_lanes
+            elif SETTING_PRESETS[name].tag_rule == "any":
+                vm_inter = [c.is_intersection for c in res.candidates]
+                assert res.candidates[0].lane_id == res.source_lane
+                assert res.tag == 1 or not any(vm_inter[:1])
+    assert truths == {0, 1}  # both labels occur in these windows
+    report = evaluate(recs, settings)
+    for c in report.confusion.values():
+        assert c.total == len(recs)
+    # a bound can only drop goal lanes: never more intersection tags than unbounded
+    paper, bounded = report.confusion["paper"], report.confusion["speed_bound"]
+    assert bounded.get(0, 1) + bounded.get(1, 1) <= paper.get(0, 1) + paper.get(1, 1)
+    assert bounded.unknown == paper.unknown
+
+
+def test_eval_synthetic_scenes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """48 synthetic scenes (branch synth): the map-computed ground truth equals the generator's
+    own label, and Algorithm 1 agrees with it on most scenes (2,000-scene figures: bench)."""
+    from trajset_ros.synth import generate_dataset
+
+    generate_dataset(tmp_path, 48, 11, workers=1)
+    assert main(["classify", "--eval", str(tmp_path), "--json"]) == 0
+    report = orjson.loads(capsys.readouterr().out)
+    assert report["num_evaluated"] == 48
+    assert report["synth_label_checked"] == 48
+    assert report["synth_label_agree"] == 48
+    assert 0 < report["truth_positive"] < 48
+    s = report["settings"]
+    # the seeded 48 scenes: paper and speed bound 48/48 when written (2,000 scenes: ~95-97%)
+    assert s["paper"]["agreement"] >= 0.85
+    assert s["speed_bound"]["agreement"] >= s["paper"]["agreement"]
+    # unbounded DFS never misses an intersection the future enters (recall 1 on these maps)
+    assert s["paper"]["truth1_tag0"] == 0
+    # the literal reading (source lane decides) misses approaches: worse than "any"
+    assert s["literal_first_lane"]["agreement"] < s["paper"]["agreement"]
+
+
+def test_eval_moving_split(av2_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # the fixture focal track ends 1.89 m from its t=49 position (it creeps ~2.1 m of path)
+    assert main(["classify", "--eval", str(av2_root), "--json", "--min-displacement", "1.8"]) == 0
+    assert orjson.loads(capsys.readouterr().out)["moving"]["num_evaluated"] == 1
+    assert main(["classify", "--eval", str(av2_root), "--json", "--min-displacement", "2"]) == 0
+    assert orjson.loads(capsys.readouterr().out)["moving"]["num_evaluated"] == 0
+
+
+def test_classify_many_jobs(tmp_path: Path, fixture_scenario_dir: Path) -> None:
+    from trajset_ros.classifier_eval import classify_many
+
+    for name in ("a", "b", "c"):
+        shutil.copytree(fixture_scenario_dir, tmp_path / name)
+    files = scenarios_from_paths([tmp_path])
+    settings = resolve_settings(["paper", "speed_bound"])
+    serial = [r.to_dict() for r in classify_many(files, settings, jobs=1)]
+    parallel = [r.to_dict() for r in classify_many(files, settings, jobs=2)]
+    assert serial == parallel and len(serial) == 3
+    assert [r["path"] for r in serial] == [str(f.parquet_path) for f in files]
