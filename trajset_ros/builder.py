@@ -409,9 +409,9 @@ SCAN_FIELDS: Final[tuple[str, ...]] = (
 def scan_chunk(task: ScanTask) -> dict[str, Any]:
     """Scan one chunk: load, check, classify, extract (stage 1 worker; Algorithm 1 lines 2-7).
 
-    A scenario that cannot be used is kept in the index with ``status`` = the skip reason
-    (``trajset_ros.scenarios.SkipReason``, ``unreadable_scenario``, ``unreadable_map``,
-    ``missing_map``, ``non_finite_future``) and no future.
+    A scenario that cannot be used is kept in the index with ``status`` = its skip reason
+    (``trajset_ros.focal.SKIP_REASONS``) and no future; its focal track is checked before its
+    map is parsed, so a skipped scenario costs little.
 
     Args:
         task: the chunk.
@@ -421,8 +421,16 @@ def scan_chunk(task: ScanTask) -> dict[str, Any]:
         (-1 unknown or skipped), ``pose`` (n, 3) float64 (x, y, heading at t=49, NaN when
         skipped), ``kept`` (n,) bool, and ``futures`` (n_kept, 60, 2) float32 in the actor frame.
     """
-    from trajset_ros import scenarios
+    from trajset_ros.focal import (
+        SKIP_BAD_MAP,
+        SKIP_BAD_SCENARIO,
+        SKIP_MISSING_MAP,
+        SKIP_NO_FOCAL,
+        SKIP_NON_FINITE,
+        check_focal,
+    )
     from trajset_ros.lane_graph import get_lane_graph
+    from trajset_ros.scenarios import NoFocalTrackError, ScenarioError, load_focal_track
     from trajset_ros.scene_type import ClassifierSettings, classify_scene
     from trajset_ros.vector_map import MapFormatError, VectorMap
 
@@ -438,24 +446,21 @@ def scan_chunk(task: ScanTask) -> dict[str, Any]:
         row.update(scenario_id=sid, parquet_path=parquet, map_path=map_path)
         status = STATUS_KEPT
         try:
-            files = scenarios.ScenarioFiles(
-                sid, Path(parquet), Path(map_path) if map_path else None
-            )
-            track = scenarios.load_focal_track(files)
-            reason = scenarios.check_focal(track)
+            track = load_focal_track(parquet)
+            row["city"] = str(track.city_name)
+            reason = check_focal(track)
             if reason is not None:
-                status = str(getattr(reason, "value", reason))
-            elif not map_path or not Path(map_path).is_file():
-                status = "missing_map"
+                status = str(reason)
+            elif not map_path or not os.path.isfile(map_path):
+                status = SKIP_MISSING_MAP
             else:
-                row["city"] = str(track.city_name)
                 vmap = VectorMap.from_file(map_path)
                 row["map_id"] = vmap.map_id
                 position = np.asarray(track.position_at_current, dtype=np.float64)
                 heading = float(track.heading_at_current)
                 future = np.asarray(track.future_local(), dtype=np.float32)
                 if future.shape != (NUM_FUTURE_STEPS, 2) or not np.isfinite(future).all():
-                    status = "non_finite_future"
+                    status = SKIP_NON_FINITE
                 else:
                     result = classify_scene(get_lane_graph(vmap), position, heading, settings)
                     poses[i] = (position[0], position[1], heading)
@@ -464,10 +469,12 @@ def scan_chunk(task: ScanTask) -> dict[str, Any]:
                     tags[i] = TAG_UNKNOWN if result.tag is None else int(result.tag)
                     futures.append(future)
                     kept[i] = True
+        except NoFocalTrackError:
+            status = SKIP_NO_FOCAL
         except MapFormatError:
-            status = "unreadable_map"
-        except (ValueError, OSError, KeyError):
-            status = "unreadable_scenario"
+            status = SKIP_BAD_MAP
+        except (ScenarioError, OSError):
+            status = SKIP_BAD_SCENARIO
         row["status"] = status
         for f in SCAN_FIELDS:
             cols[f].append(row[f])
@@ -758,13 +765,13 @@ class Builder:
     # ----- stage 1 --------------------------------------------------------------------------
 
     def _find(self) -> list[tuple[str, str, str]]:
-        from trajset_ros.scenarios import find_scenarios
+        from trajset_ros.scenarios import ScenarioError, find_scenarios
 
-        found = find_scenarios(Path(self.cfg.data_root))
-        items = []
-        for f in found:
-            map_path = getattr(f, "map_path", None)
-            items.append((str(f.scenario_id), str(f.parquet_path), str(map_path or "")))
+        try:
+            found = find_scenarios(Path(self.cfg.data_root))
+        except ScenarioError as exc:
+            raise BuildError(str(exc)) from exc
+        items = [(str(f.scenario_id), str(f.parquet_path), str(f.map_path)) for f in found]
         items.sort()
         return items
 
