@@ -31,7 +31,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Final, TypeVar
 
@@ -156,6 +156,12 @@ class BuildConfig:
             raise BuildError(f"chunk_size: at least 1, got {self.chunk_size}")
         if not Path(self.data_root).is_dir():
             raise BuildError(f"{self.data_root}: data root is not a folder")
+        from trajset_ros.scene_type import ClassifierSettings
+
+        try:
+            ClassifierSettings(**self.classifier_params())
+        except ValueError as exc:
+            raise BuildError(f"classifier settings: {exc}") from exc
 
     def classifier_params(self) -> dict[str, Any]:
         """Keyword arguments of ``scene_type.ClassifierSettings``."""
@@ -462,7 +468,13 @@ def scan_chunk(task: ScanTask) -> dict[str, Any]:
                 if future.shape != (NUM_FUTURE_STEPS, 2) or not np.isfinite(future).all():
                     status = SKIP_NON_FINITE
                 else:
-                    result = classify_scene(get_lane_graph(vmap), position, heading, settings)
+                    result = classify_scene(
+                        get_lane_graph(vmap),
+                        position,
+                        heading,
+                        settings,
+                        speed=float(track.speed_at_current),
+                    )
                     poses[i] = (position[0], position[1], heading)
                     row["scene_type"] = result.scene_type
                     row["classifier_reason"] = result.reason or ""
@@ -673,8 +685,10 @@ class Builder:
 
     def __init__(self, config: BuildConfig) -> None:
         config.validate()
-        self.cfg = config
-        self.out = Path(config.out)
+        self.cfg = replace(
+            config, data_root=Path(config.data_root).absolute(), out=Path(config.out).absolute()
+        )
+        self.out = self.cfg.out
         self.cache = self.out / CACHE_DIR_NAME
         self.times = StageTimes()
 
