@@ -1,0 +1,242 @@
+"""Benchmark of the offline builder (issue 6).
+
+1. Stage 1 (scan, classify, extract) throughput on synthetic AV2-format scenes with the local
+   process pool, against the same-run baseline of av2's object loaders (one core:
+   ``load_argoverse_scenario_parquet`` + ``ArgoverseStaticMap.from_json``; the rate on N cores
+   is at best N times that).
+2. A full build (all samplers, the sizes, both taus) on ``--scenes`` synthetic scenes: wall time
+   per stage and the peak resident memory of the build (this process plus its workers, sampled
+   every 0.1 s).
+3. Optionally (``--memory-scenes N``) a second full build on N scenes for the peak-memory figure
+   of a 50k-scene build (the target is <= 2 GB).
+
+Usage: ``.venv/bin/python bench/build.py [--scenes 20000] [--workers 2] [--memory-scenes 50000]``.
+Quick look: ``--scenes 2000 --sizes 100 200 --dac-scenes 20``. Synthetic scenes are generated
+with ``trajset synth`` into ``--data`` (kept and reused between runs). The last line printed is
+one JSON object with the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import psutil
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from trajset_ros.builder import (  # noqa: E402
+    ALL_SAMPLERS,
+    DEFAULT_SIZES,
+    BuildConfig,
+    Builder,
+    _Runner,
+)
+
+
+class PeakRss:
+    """Peak of the summed RSS of this process and its children, sampled in a thread."""
+
+    def __init__(self, interval: float = 0.1) -> None:
+        self.interval = interval
+        self.peak = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        me = psutil.Process()
+        while not self._stop.is_set():
+            total = 0
+            procs = [me]
+            with contextlib.suppress(psutil.Error):
+                procs += me.children(recursive=True)
+            for p in procs:
+                with contextlib.suppress(psutil.Error):
+                    total += p.memory_info().rss
+            self.peak = max(self.peak, total)
+            self._stop.wait(self.interval)
+
+    def __enter__(self) -> PeakRss:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+def ensure_scenes(data: Path, n: int, seed: int) -> Path:
+    """``data/synth_<n>_<seed>`` holding n synthetic scenes (generated once)."""
+    root = data / f"synth_{n}_{seed}"
+    marker = root / ".complete"
+    if marker.exists():
+        return root
+    t0 = time.perf_counter()
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "trajset_ros.cli",
+            "synth",
+            str(root),
+            "--scenes",
+            str(n),
+            "--seed",
+            str(seed),
+        ],
+        check=True,
+    )
+    marker.write_text(f"{time.perf_counter() - t0:.1f} s\n")
+    print(f"generated {n} synthetic scenes in {time.perf_counter() - t0:.1f} s -> {root}")
+    return root
+
+
+def av2_baseline(root: Path, n: int) -> dict[str, float]:
+    """av2's object-loader path (scenario + static map objects) on n scenes, one core."""
+    from av2.datasets.motion_forecasting.scenario_serialization import (
+        load_argoverse_scenario_parquet,
+    )
+    from av2.map.map_api import ArgoverseStaticMap
+
+    from trajset_ros.scenarios import find_scenarios
+
+    files = find_scenarios(root)[:n]
+    t0 = time.perf_counter()
+    for f in files:
+        scenario = load_argoverse_scenario_parquet(f.parquet_path)
+        ArgoverseStaticMap.from_json(f.map_path)
+        assert scenario.focal_track_id
+    dt = time.perf_counter() - t0
+    return {"scenes": len(files), "seconds": dt, "scenes_per_s_per_core": len(files) / dt}
+
+
+def scan_only(root: Path, out: Path, workers: int, chunk: int) -> dict[str, float]:
+    """Stage 1 alone on a fresh cache: scenes/s with the local pool."""
+    b = Builder(
+        BuildConfig(data_root=root, out=out, workers=workers, chunk_size=chunk, progress=False)
+    )
+    b.check_output_folder()
+    b.cache.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    with _Runner(workers, None) as runner:
+        index, _ = b.stage_scan(runner)
+    dt = time.perf_counter() - t0
+    found = int(index.counts["found"])
+    return {
+        "scenes": found,
+        "kept": int(index.counts["kept"]),
+        "seconds": dt,
+        "scenes_per_s": found / dt,
+        "compute_seconds": b.times.seconds.get("scan_compute", dt),
+    }
+
+
+def full_build(root: Path, out: Path, args: argparse.Namespace) -> dict[str, Any]:
+    cfg = BuildConfig(
+        data_root=root,
+        out=out,
+        sizes=tuple(args.sizes),
+        samplers=tuple(args.samplers),
+        taus=(0.2, 0.5),
+        workers=args.workers,
+        dac_scenes=args.dac_scenes,
+        progress=not args.no_progress,
+        force=True,
+    )
+    t0 = time.perf_counter()
+    with PeakRss() as mem:
+        result = Builder(cfg).run()
+    wall = time.perf_counter() - t0
+    return {
+        "scenes": result.counts.get("found"),
+        "kept": result.counts.get("kept"),
+        "clusters": result.counts.get("clusters"),
+        "sets": len(result.sets),
+        "sets_not_built": len(result.skipped_sets),
+        "stage_seconds": {k: round(v, 3) for k, v in result.times.seconds.items()},
+        "wall_seconds": round(wall, 3),
+        "peak_rss_mb": round(mem.peak / 2**20, 1),
+        "serve": result.serve,
+    }
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scenes", type=int, default=20000, help="scenes of the full build")
+    p.add_argument("--scan-scenes", type=int, default=None, help="scenes of the stage-1 run")
+    p.add_argument("--baseline-scenes", type=int, default=200)
+    p.add_argument("--memory-scenes", type=int, default=0, help="e.g. 50000 (0 = skip)")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--chunk-size", type=int, default=256)
+    p.add_argument("--sizes", type=int, nargs="+", default=list(DEFAULT_SIZES))
+    p.add_argument("--samplers", nargs="+", default=list(ALL_SAMPLERS))
+    p.add_argument("--dac-scenes", type=int, default=200)
+    p.add_argument("--seed", type=int, default=7)
+    p.add_argument("--data", type=Path, default=Path(tempfile.gettempdir()) / "trajset_bench")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args()
+    print(f"cores: {os.cpu_count()} (shared machine: timings are noisy)")
+
+    scan_n = args.scan_scenes or args.scenes
+    scan_root = ensure_scenes(args.data, scan_n, args.seed)
+    baseline = av2_baseline(scan_root, args.baseline_scenes)
+    print(
+        f"av2 object loaders (1 core): {baseline['scenes_per_s_per_core']:.1f} scenes/s "
+        f"({1000 / baseline['scenes_per_s_per_core']:.1f} ms/scene)"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        scan = scan_only(scan_root, Path(tmp) / "scan", args.workers, args.chunk_size)
+    print(
+        f"stage 1 on {scan['scenes']} scenes, {args.workers} workers: "
+        f"{scan['scenes_per_s']:.0f} scenes/s ({scan['seconds']:.1f} s)"
+    )
+
+    root = ensure_scenes(args.data, args.scenes, args.seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        full = full_build(root, Path(tmp) / "sets", args)
+    print(
+        f"full build on {full['scenes']} scenes: {full['stage_seconds']} s, "
+        f"peak RSS {full['peak_rss_mb']} MB"
+    )
+    memory = None
+    if args.memory_scenes:
+        mroot = ensure_scenes(args.data, args.memory_scenes, args.seed)
+        with tempfile.TemporaryDirectory() as tmp:
+            memory = full_build(mroot, Path(tmp) / "sets", args)
+        print(f"full build on {memory['scenes']} scenes: peak RSS {memory['peak_rss_mb']} MB")
+
+    figures = {
+        "bench": "build",
+        "workers": args.workers,
+        "stage1_scenes_per_s": round(scan["scenes_per_s"], 1),
+        "stage1_scenes": scan["scenes"],
+        "stage1_target_scenes_per_s": 400,
+        "baseline_av2_object_loader_scenes_per_s_per_core": round(
+            baseline["scenes_per_s_per_core"], 1
+        ),
+        "baseline_av2_scenes_per_s_on_workers": round(
+            baseline["scenes_per_s_per_core"] * args.workers, 1
+        ),
+        "speedup_vs_av2": round(
+            scan["scenes_per_s"] / (baseline["scenes_per_s_per_core"] * args.workers), 2
+        ),
+        "full_build": full,
+        "memory_build": memory,
+        "peak_rss_target_mb": 2048,
+    }
+    print(json.dumps(figures))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
