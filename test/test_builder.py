@@ -1,0 +1,430 @@
+"""The offline builder end to end: synthetic scenes plus the real AV2 fixture scenario.
+
+Builds run for real (process pool, real files, av2-format scenes); the figures in the artifacts
+are checked against independent computations (av2's own scenario loader for T_full, brute-force
+numpy for LB.minADE, exact polygon containment for DAC). Resumability is tested by killing a
+real ``trajset build`` process with SIGKILL and comparing the bytes of the finished artifacts
+with those of an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from trajset_ros import cli
+from trajset_ros.artifacts import MANIFEST_NAME, load_manifest, load_set, save_set
+from trajset_ros.builder import CACHE_DIR_NAME, BuildConfig, Builder, BuildError, build
+from trajset_ros.constants import CLUSTER_ALL, SCENE_UNKNOWN
+from trajset_ros.report import claims, load_build, size_label, write_report
+
+REPO = Path(__file__).resolve().parents[1]
+N_SYNTH = 36
+SIZES = (4, 8)
+SAMPLERS = ("metric", "random", "random-threshold", "rids", "covernet")
+BUILD_ARGS = [
+    "--sizes",
+    *map(str, SIZES),
+    "--samplers",
+    *SAMPLERS,
+    "--taus",
+    "0.2",
+    "0.5",
+    "--dac-scenes",
+    "6",
+    "--seed",
+    "5",
+    "--chunk-size",
+    "6",
+]
+
+
+def _config(data: Path, out: Path, **kw: Any) -> BuildConfig:
+    base: dict[str, Any] = dict(
+        data_root=data,
+        out=out,
+        sizes=SIZES,
+        samplers=SAMPLERS,
+        taus=(0.2, 0.5),
+        dac_scenes=6,
+        seed=5,
+        chunk_size=6,
+        workers=2,
+        progress=False,
+    )
+    base.update(kw)
+    return BuildConfig(**base)
+
+
+@pytest.fixture(scope="module")
+def data_root(tmp_path_factory: pytest.TempPathFactory, fixture_scenario_dir: Path) -> Path:
+    """Synthetic scenes, the real fixture scenario (linked, not copied) and two bad scenes."""
+    root = tmp_path_factory.mktemp("av2")
+    assert cli.main(["synth", str(root / "synth"), "--scenes", str(N_SYNTH), "--seed", "3"]) == 0
+    real = root / "real" / fixture_scenario_dir.name
+    real.mkdir(parents=True)
+    for f in fixture_scenario_dir.iterdir():
+        (real / f.name).symlink_to(f)
+    bad = root / "bad" / "deadbeef"
+    bad.mkdir(parents=True)
+    (bad / "scenario_deadbeef.parquet").write_bytes(b"not a parquet file")
+    (bad / "log_map_archive_deadbeef.json").write_text("{}")
+    nomap = root / "nomap" / "cafe"
+    nomap.mkdir(parents=True)
+    parquet = next(fixture_scenario_dir.glob("scenario_*.parquet"))
+    (nomap / "scenario_cafe.parquet").symlink_to(parquet)
+    return root
+
+
+@pytest.fixture(scope="module")
+def built(data_root: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("sets")
+    build(_config(data_root, out))
+    return out
+
+
+def _artifact_bytes(folder: Path) -> dict[str, bytes]:
+    return {
+        p.name: p.read_bytes()
+        for p in sorted(folder.iterdir())
+        if p.is_file() and p.name != CACHE_DIR_NAME
+    }
+
+
+def _cache_dir(out: Path, stage: str) -> Path:
+    dirs = [p for p in (out / CACHE_DIR_NAME / stage).iterdir() if p.is_dir()]
+    assert len(dirs) == 1
+    return dirs[0]
+
+
+def test_build_counts_and_manifest(built: Path, fixture_scenario_dir: Path) -> None:
+    m = load_manifest(built)
+    counts = m.info["dataset"]["scene_counts"]
+    assert counts["found"] == N_SYNTH + 3
+    assert counts["skipped_by_reason"]["bad_scenario_file"] == 1
+    assert counts["skipped_by_reason"]["missing_map"] == 1
+    assert counts["kept"] + counts["skipped"] == counts["found"]
+    by_type = counts["by_scene_type"]
+    assert sum(by_type.values()) == counts["kept"]
+    assert counts["clusters"]["all"] == counts["kept"]
+    served = m.load_served()
+    assert set(served) == {"intersection", "non_intersection", "unknown"}
+    assert served[SCENE_UNKNOWN].metadata["cluster"] == CLUSTER_ALL
+    for scene_type, s in served.items():
+        if scene_type != SCENE_UNKNOWN and by_type[scene_type] >= max(SIZES):
+            assert s.metadata["cluster"] == scene_type
+            assert s.metadata["sampler"] == "rids"
+            assert s.size == max(SIZES)
+    # The real scenario is in the index, tagged as the fixture README says (intersection).
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(_cache_dir(built, "scan") / "scenes.parquet").to_pylist()
+    real = [r for r in table if r["scenario_id"] == fixture_scenario_dir.name]
+    assert len(real) == 1 and real[0]["scene_type"] == "intersection"
+    assert real[0]["x"] == pytest.approx(-421.92, abs=0.01)
+
+
+def test_tfull_matches_av2_loader(built: Path) -> None:
+    """The cached T_full equals the focal futures read with av2's own loader."""
+    import pyarrow.parquet as pq
+
+    from trajset_ros.geometry import to_actor_frame
+    from trajset_ros.scenarios import load_focal_track_av2
+
+    scan = _cache_dir(built, "scan")
+    rows = [r for r in pq.read_table(scan / "scenes.parquet").to_pylist() if r["kept"]]
+    tfull = np.load(scan / "tfull_all.npy")
+    assert tfull.shape == (len(rows), 60, 2) and tfull.dtype == np.float32
+    for i in range(0, len(rows), 7):
+        track = load_focal_track_av2(Path(rows[i]["parquet_path"]))
+        local = to_actor_frame(track.positions[50:], track.positions[49], track.headings[49])
+        np.testing.assert_allclose(tfull[i], local, atol=1e-3)
+    ni = np.load(scan / "tfull_intersection.npy")
+    n_int = sum(r["scene_type"] == "intersection" for r in rows)
+    assert ni.shape[0] == n_int
+
+
+def _brute_lb(traj: np.ndarray, queries: np.ndarray) -> tuple[float, float, float]:
+    d = np.linalg.norm(queries[:, None].astype(np.float64) - traj[None].astype(np.float64), axis=-1)
+    ade = d.mean(-1)
+    fde = d[..., -1]
+    return float(ade.min(1).mean()), float(fde.min(1).mean()), float((fde.min(1) > 2.0).mean())
+
+
+def test_metrics_match_brute_force(built: Path) -> None:
+    scan = _cache_dir(built, "scan")
+    m = load_manifest(built)
+    checked = 0
+    for entry in m.sets.values():
+        s = load_set(built / entry["file"])
+        for q, got in s.metadata["metrics"]["queries"].items():
+            queries = np.load(scan / f"tfull_{q}.npy")
+            lb, lbf, miss = _brute_lb(s.trajectories, queries)
+            assert got["lb_min_ade"] == pytest.approx(lb, rel=1e-4, abs=1e-5)
+            assert got["lb_min_fde"] == pytest.approx(lbf, rel=1e-4, abs=1e-5)
+            assert got["miss_rate"] == pytest.approx(miss, abs=1e-9)
+            assert got["num_queries"] == queries.shape[0]
+            checked += 1
+    assert checked >= len(m.sets)
+
+
+def test_dac_matches_exact_polygons(built: Path, data_root: Path) -> None:
+    """DAC of the served sets against exact polygon containment on the same scene sample."""
+    import pyarrow.parquet as pq
+    from shapely import contains_xy
+    from shapely.geometry import Polygon
+    from shapely.ops import unary_union
+
+    from trajset_ros.geometry import to_map_frame
+    from trajset_ros.vector_map import VectorMap
+
+    b = Builder(_config(data_root, built))
+    scan = _cache_dir(built, "scan")
+    rows = [r for r in pq.read_table(scan / "scenes.parquet").to_pylist() if r["kept"]]
+    index = b._load_index(scan)
+    m = load_manifest(built)
+    for s in {s.name: s for s in m.load_served().values()}.values():
+        cluster = s.metadata["cluster"]
+        sample = b.dac_sample(index, cluster)
+        vals = []
+        for r in sample:
+            row = rows[int(r)]
+            vmap = VectorMap.from_file(row["map_path"])
+            area = unary_union([Polygon(p) for p in vmap.drivable_areas])
+            placed = to_map_frame(s.trajectories, [row["x"], row["y"]], row["heading"])
+            inside = contains_xy(area, placed[..., 0], placed[..., 1]).all(axis=1)
+            vals.append(inside.mean())
+        got = s.metadata["metrics"]["dac"][cluster]
+        assert got["n_scenes"] == len(sample)
+        assert got["mean"] == pytest.approx(float(np.mean(vals)), abs=0.03)
+
+
+def test_rebuild_reuses_cache_and_is_byte_identical(built: Path, data_root: Path) -> None:
+    before = _artifact_bytes(built)
+    result = build(_config(data_root, built))
+    assert all(result.times.reused.values())
+    assert _artifact_bytes(built) == before
+
+
+def _run_cli(args: list[str], **kw: Any) -> subprocess.Popen[str]:
+    env = dict(os.environ)
+    return subprocess.Popen(
+        [sys.executable, "-m", "trajset_ros.cli", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        cwd=REPO,
+        **kw,
+    )
+
+
+def _kill_when(proc: subprocess.Popen[str], pred: Any, timeout: float = 60.0) -> str:
+    """SIGKILL ``proc`` as soon as ``pred(stderr_so_far)`` holds; returns the stderr read."""
+    assert proc.stderr is not None
+    os.set_blocking(proc.stderr.fileno(), False)
+    seen = ""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        chunk = proc.stderr.read()
+        if chunk:
+            seen += chunk
+        if pred(seen):
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait()
+            return seen
+        if proc.poll() is not None:
+            raise AssertionError(f"the build ended before the kill point: {seen[-2000:]}")
+        time.sleep(0.005)
+    proc.kill()
+    raise AssertionError("kill point not reached")
+
+
+@pytest.mark.parametrize("kill_at", ["stage sample: start", "stage evaluate: start", "chunk"])
+def test_killed_run_resumes_to_identical_bytes(
+    built: Path, data_root: Path, tmp_path: Path, kill_at: str
+) -> None:
+    out = tmp_path / "sets"
+    args = ["build", str(data_root), "--out", str(out), "--workers", "2", *BUILD_ARGS]
+    proc = _run_cli(args)
+    if kill_at == "chunk":
+        # Kill inside stage 1 once at least one chunk is cached.
+        chunks = out / CACHE_DIR_NAME / "scan"
+
+        def pred(_: str) -> bool:
+            return any(chunks.glob("*/chunks/chunk_*.npz"))
+    else:
+
+        def pred(seen: str) -> bool:
+            return kill_at in seen
+
+    _kill_when(proc, pred)
+    # Killed mid-build: no manifest, so the folder cannot be taken for a finished build.
+    assert not (out / MANIFEST_NAME).exists()
+    done = subprocess.run(
+        [sys.executable, "-m", "trajset_ros.cli", *args],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    if kill_at != "chunk":
+        assert "reusing the cached scan" in done.stderr
+    assert _artifact_bytes(out) == _artifact_bytes(built)
+
+
+def test_other_format_version_is_refused(data_root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "old"
+    out.mkdir()
+    (out / MANIFEST_NAME).write_text(json.dumps({"format_version": 0, "sets": {}, "serve": {}}))
+    with pytest.raises(BuildError, match="--force"):
+        build(_config(data_root, out, sizes=(4,), samplers=("random",)))
+    # The command line names the problem and exits 2.
+    proc = subprocess.run(
+        [sys.executable, "-m", "trajset_ros.cli", "build", str(data_root), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=60,
+    )
+    assert proc.returncode == 2 and "format_version 0" in proc.stderr
+    result = build(_config(data_root, out, sizes=(4,), samplers=("random",), force=True))
+    assert load_manifest(out).sets.keys() == result.sets.keys()
+
+
+def test_set_file_of_other_version_is_refused(data_root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "old"
+    s = save_set(out / "x.npz", np.zeros((2, 60, 2), np.float32), {"cluster": "all"})
+    meta = dict(s.metadata, format_version=99)
+    np.savez(out / "x.npz", trajectories=s.trajectories, metadata=np.array(json.dumps(meta)))
+    with pytest.raises(BuildError, match=r"x\.npz: format_version 99"):
+        build(_config(data_root, out, sizes=(4,), samplers=("random",)))
+
+
+def test_bad_options_are_refused(data_root: Path, tmp_path: Path) -> None:
+    with pytest.raises(BuildError, match="--sizes"):
+        build(_config(data_root, tmp_path / "a", sizes=(0,)))
+    with pytest.raises(BuildError, match="--samplers"):
+        build(_config(data_root, tmp_path / "a", samplers=("nope",)))
+    with pytest.raises(BuildError, match="data root"):
+        build(_config(tmp_path / "missing", tmp_path / "a"))
+    with pytest.raises(BuildError, match="classifier"):
+        build(_config(data_root, tmp_path / "a", search_radius_m=-1.0))
+
+
+def test_dask_local_cluster_gives_the_same_bytes(
+    built: Path, data_root: Path, tmp_path: Path
+) -> None:
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        out = tmp_path / "sets"
+        build(_config(data_root, out, scheduler=cluster.scheduler_address))
+    assert _artifact_bytes(out) == _artifact_bytes(built)
+
+
+# ---- trajset report ----
+
+
+@pytest.fixture(scope="module")
+def report_dir(built: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("report")
+    assert cli.main(["report", str(built), "--out", str(out)]) == 0
+    return out
+
+
+def test_report_files_exist(report_dir: Path) -> None:
+    for name in ("report.md", "fig_served_sets.png", "fig_dac_vs_size.png"):
+        assert (report_dir / name).stat().st_size > 0
+    for t in ("table1", "table2", "table3", "table4", "claims", "metrics"):
+        assert (report_dir / f"{t}.md").read_text().startswith("### ")
+        assert (report_dir / f"{t}.csv").read_text().count("\n") >= 2
+    for png in report_dir.glob("*.png"):
+        with Image.open(png) as im:
+            assert im.format == "PNG" and im.size[0] > 300
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with path.open() as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_table2_holds_the_artifact_numbers(built: Path, report_dir: Path) -> None:
+    m = load_manifest(built)
+    sets = {n: load_set(built / e["file"]) for n, e in m.sets.items()}
+    rows = _rows(report_dir / "table2.csv")
+    assert rows
+    for row in rows:
+        tau = f"-tau{float(row['tau']):g}" if row["tau"] else ""
+        name = f"{row['cluster']}-{row['method']}{tau}-k{row['set_size']}"
+        meta = sets[name].metadata["metrics"]
+        assert float(row["lb_min_ade"]) == pytest.approx(
+            meta["queries"][row["cluster"]]["lb_min_ade"]
+        )
+        assert float(row["dac"]) == pytest.approx(meta["dac"][row["cluster"]]["mean"])
+        full = f"all-{row['method']}{tau}-k{row['set_size']}"
+        assert float(row["lb_min_ade_w_tfull"]) == pytest.approx(
+            sets[full].metadata["metrics"]["queries"][row["cluster"]]["lb_min_ade"]
+        )
+    # The Markdown shows the same numbers, three decimals.
+    md = (report_dir / "table2.md").read_text()
+    assert f"{float(rows[0]['lb_min_ade']):.3f}" in md
+
+
+def test_table4_after_threshold_is_the_set_size(built: Path, report_dir: Path) -> None:
+    rows = _rows(report_dir / "table4.csv")
+    for row in rows:
+        k = int(row["set_size"])
+        s = load_set(built / f"all-random-threshold-tau0.2-k{k}.npz")
+        assert int(row["after_threshold"]) == s.size <= k
+        assert float(row["removed_share"]) == pytest.approx(1 - s.size / k)
+    md = (report_dir / "table1.md").read_text()
+    assert size_label(rows[0] and int(rows[0]["set_size"])) in md
+
+
+def test_claims_are_decided_from_the_numbers(built: Path, report_dir: Path) -> None:
+    b = load_build(built)
+    cs = claims(b)
+    assert len(cs) == 7
+    assert {c.verdict for c in cs} <= {"held", "not held", "not tested"}
+    # Claim 2 recomputed here: metric vs random LB.minADE over every (cluster, size).
+    pairs = []
+    for c in ("non_intersection", "intersection", "all"):
+        for k in b.sizes():
+            rm, rr = b.get(c, "metric", k), b.get(c, "random", k)
+            if rm and rr:
+                pairs.append(rm.own_lb() < rr.own_lb())  # type: ignore[operator]
+    assert cs[1].verdict == ("held" if all(pairs) else "not held")
+    assert f"{sum(pairs)}/{len(pairs)}" in cs[1].numbers
+    text = (report_dir / "claims.md").read_text()
+    for c in cs:
+        assert c.claim in text
+
+
+def test_size_label() -> None:
+    assert [size_label(k) for k in (1000, 1500, 5000, 8, 250)] == ["1k", "1.5k", "5k", "8", "250"]
+    assert not math.isnan(float("0"))
+
+
+def test_report_of_a_missing_build_is_a_clear_error(tmp_path: Path) -> None:
+    assert cli.main(["report", str(tmp_path), "--out", str(tmp_path / "r")]) == 2
+    with pytest.raises(ValueError, match="manifest"):
+        write_report(tmp_path, tmp_path / "r")
