@@ -333,7 +333,7 @@ class _Runner:
                     "without it the build runs on the local process pool (omit --scheduler)"
                 ) from exc
             try:
-                self._client = Client(self.scheduler, timeout=30)
+                self._client = Client(self.scheduler, timeout=30)  # type: ignore[no-untyped-call]
             except OSError as exc:
                 raise BuildError(f"--scheduler {self.scheduler}: cannot connect: {exc}") from exc
         elif self.workers > 1:
@@ -355,7 +355,7 @@ class _Runner:
             from distributed import as_completed
 
             futs = {self._client.submit(fn, arg, pure=False): idx for idx, arg in tasks}
-            for fut in as_completed(list(futs)):
+            for fut in as_completed(list(futs)):  # type: ignore[no-untyped-call]
                 yield futs[fut], fut.result()
             return
         if self._pool is None:
@@ -646,14 +646,12 @@ def dac_task(task: DacTask) -> list[dict[str, float]]:
     Returns:
         Per scene, set name -> DAC (share of trajectories inside the drivable area).
     """
-    from trajset_ros.drivable_area import DrivableAreaRaster, dac_mask
-    from trajset_ros.geometry import rotation_matrix
+    from trajset_ros.drivable_area import DrivableAreaRaster, dac_mask_at_pose
     from trajset_ros.vector_map import VectorMap
 
     out: list[dict[str, float]] = []
     for (map_path, x, y, heading), names in zip(task.scenes, task.sets, strict=True):
         raster = DrivableAreaRaster.from_map(VectorMap.from_file(map_path), task.resolution_m)
-        rot_t = rotation_matrix(heading).T
         origin = np.array([x, y], dtype=np.float64)
         res: dict[str, float] = {}
         for name in names:
@@ -663,10 +661,10 @@ def dac_task(task: DacTask) -> list[dict[str, float]]:
                 cached = _load_npz(Path(idx_path))
                 if cached is None:
                     raise BuildError(f"{idx_path}: cached set indices vanished")
-                traj = np.asarray(_pool(pool_path)[np.sort(cached["indices"])])
+                traj = np.ascontiguousarray(_pool(pool_path)[np.sort(cached["indices"])])
                 _SET_MEMO[name] = traj
-            placed = traj.astype(np.float64) @ rot_t + origin  # geometry.to_map_frame
-            mask = np.asarray(dac_mask(raster, placed), dtype=bool)
+            # The set placed at the scene's focal pose (geometry.to_map_frame, fused).
+            mask = np.asarray(dac_mask_at_pose(raster, traj, origin, heading), dtype=bool)
             res[name] = float(mask.mean()) if mask.size else 0.0
         out.append(res)
     return out
@@ -1197,7 +1195,7 @@ class Builder:
                 raise BuildError(f"{sample_dir / name}.npz: cached set vanished")
             indices = np.sort(np.asarray(cached["indices"], dtype=np.int64))
             traj = np.asarray(np.load(pools[spec.cluster], mmap_mode="r")[indices])
-            info = json.loads(str(cached["info"]))
+            info = _deterministic(json.loads(str(cached["info"])))
             params: dict[str, Any] = {"requested_size": spec.size, **self.sampler_params(spec)}
             if spec.tau is not None:
                 params["tau"] = spec.tau
@@ -1238,6 +1236,15 @@ class Builder:
                 p.unlink()
         self.times.items["write"] = len(written)
         return BuildResult(path, written, serve, counts, dict(skipped), self.times)
+
+
+def _deterministic(info: dict[str, Any]) -> dict[str, Any]:
+    """A sampler's info without wall times (artifacts must not depend on timing)."""
+    return {
+        k: v
+        for k, v in info.items()
+        if not (k == "seconds" or k.endswith("_seconds") or k in ("elapsed", "time"))
+    }
 
 
 def dac_summary(values: NDArrayFloat64) -> dict[str, float]:
