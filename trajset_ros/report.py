@@ -198,6 +198,8 @@ def method_title(m: MethodKey) -> str:
         "covernet": "CoverNet",
     }
     title = names.get(sampler, sampler)
+    if sampler == "random-threshold" and tau is not None:
+        return f"Ran-Samp@{tau:g}m"
     return f"{title} ({tau:g}m)" if tau is not None else title
 
 
@@ -805,8 +807,7 @@ def _figure_vs_size(
             if not pts:
                 continue
             xs, ys, es = (np.array(t) for t in zip(*pts, strict=True))
-            label = method_title(m) if m[0] != "random-threshold" else f"Ran-Samp@{m[1]:g}"
-            ax.errorbar(xs, ys, yerr=es, marker="o", capsize=3, label=label)
+            ax.errorbar(xs, ys, yerr=es, marker="o", capsize=3, label=method_title(m))
         ax.set_title(CLUSTER_TITLES[c])
         ax.set_xlabel("set size (nominal k)")
         ax.set_ylabel(ylabel)
