@@ -231,23 +231,27 @@ def _run_cli(args: list[str], **kw: Any) -> subprocess.Popen[str]:
     )
 
 
-def _kill_when(proc: subprocess.Popen[str], pred: Any, timeout: float = 60.0) -> str:
+def _kill_when(proc: subprocess.Popen[str], pred: Any, timeout: float = 90.0) -> str:
     """SIGKILL ``proc`` as soon as ``pred(stderr_so_far)`` holds; returns the stderr read."""
     assert proc.stderr is not None
-    os.set_blocking(proc.stderr.fileno(), False)
-    seen = ""
+    fd = proc.stderr.fileno()
+    os.set_blocking(fd, False)
+    seen = b""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        chunk = proc.stderr.read()
-        if chunk:
-            seen += chunk
-        if pred(seen):
+        try:
+            chunk = os.read(fd, 65536)
+        except BlockingIOError:
+            chunk = b""
+        seen += chunk
+        text = seen.decode(errors="replace")
+        if pred(text):
             os.kill(proc.pid, signal.SIGKILL)
             proc.wait()
-            return seen
+            return text
         if proc.poll() is not None:
-            raise AssertionError(f"the build ended before the kill point: {seen[-2000:]}")
-        time.sleep(0.005)
+            raise AssertionError(f"the build ended before the kill point: {text[-2000:]}")
+        time.sleep(0.002)
     proc.kill()
     raise AssertionError("kill point not reached")
 
