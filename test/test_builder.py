@@ -9,6 +9,7 @@ with those of an uninterrupted run.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import math
@@ -275,6 +276,21 @@ def test_killed_run_resumes_to_identical_bytes(
             return kill_at in seen
 
     _kill_when(proc, pred)
+    # The pool's workers die with the killed build.
+    import psutil
+
+    def strays() -> list[int]:
+        found = []
+        for p in psutil.process_iter(["cmdline"]):
+            with contextlib.suppress(psutil.Error):
+                if str(out) in " ".join(p.info["cmdline"] or []):
+                    found.append(p.pid)
+        return found
+
+    deadline = time.monotonic() + 5.0
+    while strays() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert strays() == []
     # Killed mid-build: no manifest, so the folder cannot be taken for a finished build.
     assert not (out / MANIFEST_NAME).exists()
     done = subprocess.run(
@@ -333,13 +349,17 @@ def test_dask_local_cluster_gives_the_same_bytes(
     built: Path, data_root: Path, tmp_path: Path
 ) -> None:
     distributed = pytest.importorskip("distributed")
+    # A real scheduler and workers talking TCP on loopback (workers as threads of this process,
+    # so they start fast).
     with distributed.LocalCluster(
         n_workers=2,
         threads_per_worker=1,
-        processes=True,
+        processes=False,
+        protocol="tcp",
         host="127.0.0.1",
         dashboard_address=None,
     ) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         out = tmp_path / "sets"
         build(_config(data_root, out, scheduler=cluster.scheduler_address))
     assert _artifact_bytes(out) == _artifact_bytes(built)

@@ -314,6 +314,50 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 
+_PRELOAD: Final[tuple[str, ...]] = (
+    "numpy",
+    "pyarrow.parquet",
+    "trajset_ros.builder",
+    "trajset_ros.scenarios",
+    "trajset_ros.scene_type",
+    "trajset_ros.lane_graph",
+    "trajset_ros.samplers",
+    "trajset_ros.metrics",
+    "trajset_ros.drivable_area",
+)
+
+
+def _numba_threads_started() -> bool:
+    """Whether this process has started numba's parallel threading layer."""
+    mod = sys.modules.get("numba.np.ufunc.parallel")
+    return bool(getattr(mod, "_is_initialized", False)) if mod is not None else False
+
+
+def _worker_init() -> None:
+    """Pool worker start-up: one numba thread each, and die with the parent.
+
+    The pool is the parallelism (numba's own threads would oversubscribe the cores), and a
+    killed build must leave no stray workers.
+    """
+    try:
+        import numba
+
+        numba.set_num_threads(1)
+    except (ImportError, ValueError):
+        pass
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        try:
+            libc = ctypes.CDLL("libc.so.6", use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+        except OSError:
+            pass
+    if os.getppid() == 1:  # the parent died before prctl took effect
+        os._exit(1)
+
+
 class _Runner:
     """Runs independent tasks and yields ``(index, result)`` as they finish."""
 
@@ -339,8 +383,21 @@ class _Runner:
         elif self.workers > 1:
             import multiprocessing as mp
 
-            ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx)
+            # "fork" is the cheapest start, but the set kernels use numba's OpenMP layer and a
+            # child forked from a process that has started it aborts; then the fork server
+            # (a clean process that has imported the builder's modules) forks the workers.
+            if not sys.platform.startswith("linux"):
+                ctx = mp.get_context("spawn")
+            elif not _numba_threads_started():
+                ctx = mp.get_context("fork")
+            else:
+                ctx = mp.get_context("forkserver")
+                ctx.set_forkserver_preload(list(_PRELOAD))
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=ctx,
+                initializer=_worker_init,
+            )
         return self
 
     def __exit__(self, *exc: object) -> None:
