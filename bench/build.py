@@ -93,6 +93,8 @@ def ensure_scenes(data: Path, n: int, seed: int) -> Path:
             str(n),
             "--seed",
             str(seed),
+            "--workers",
+            "0",
         ],
         check=True,
     )

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from typing import Final
 
 COMMAND_MODULES: Final[tuple[str, ...]] = (
+    "trajset_ros.commands.av2",
     "trajset_ros.commands.build",
     "trajset_ros.commands.synth",
 )
