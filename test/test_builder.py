@@ -33,6 +33,7 @@ from trajset_ros.report import claims, load_build, size_label, write_report
 
 REPO = Path(__file__).resolve().parents[1]
 N_SYNTH = 36
+N_SENSOR = 8
 SIZES = (4, 8)
 SAMPLERS = ("metric", "random", "random-threshold", "rids", "covernet")
 BUILD_ARGS = [
@@ -70,10 +71,18 @@ def _config(data: Path, out: Path, **kw: Any) -> BuildConfig:
 
 
 @pytest.fixture(scope="module")
-def data_root(tmp_path_factory: pytest.TempPathFactory, fixture_scenario_dir: Path) -> Path:
-    """Synthetic scenes, the real fixture scenario (linked, not copied) and two bad scenes."""
+def data_root(
+    tmp_path_factory: pytest.TempPathFactory, fixture_scenario_dir: Path, fixture_sensor_log: Path
+) -> Path:
+    """Synthetic scenes, real data (the forecasting scenario, linked, and windows converted from
+    the sensor log: real tracks on a real map) and two bad scenes."""
     root = tmp_path_factory.mktemp("av2")
     assert cli.main(["synth", str(root / "synth"), "--scenes", str(N_SYNTH), "--seed", "3"]) == 0
+    sensor_args = ["--limit", str(N_SENSOR), "--map-radius", "80", "--stride", "30"]
+    sensor_out = str(root / "sensor")
+    assert (
+        cli.main(["av2", "from-sensor-log", str(fixture_sensor_log), sensor_out, *sensor_args]) == 0
+    )
     real = root / "real" / fixture_scenario_dir.name
     real.mkdir(parents=True)
     for f in fixture_scenario_dir.iterdir():
@@ -113,7 +122,7 @@ def _cache_dir(out: Path, stage: str) -> Path:
 def test_build_counts_and_manifest(built: Path, fixture_scenario_dir: Path) -> None:
     m = load_manifest(built)
     counts = m.info["dataset"]["scene_counts"]
-    assert counts["found"] == N_SYNTH + 3
+    assert counts["found"] == N_SYNTH + N_SENSOR + 3
     assert counts["skipped_by_reason"]["bad_scenario_file"] == 1
     assert counts["skipped_by_reason"]["missing_map"] == 1
     assert counts["kept"] + counts["skipped"] == counts["found"]
