@@ -386,6 +386,7 @@ class _Runner:
             # "fork" is the cheapest start, but the set kernels use numba's OpenMP layer and a
             # child forked from a process that has started it aborts; then the fork server
             # (a clean process that has imported the builder's modules) forks the workers.
+            ctx: Any
             if not sys.platform.startswith("linux"):
                 ctx = mp.get_context("spawn")
             elif not _numba_threads_started():
