@@ -266,23 +266,25 @@ def _kill_when(proc: subprocess.Popen[str], pred: Any, timeout: float = 90.0) ->
     raise AssertionError("kill point not reached")
 
 
-@pytest.mark.parametrize("kill_at", ["stage sample: start", "stage evaluate: start", "chunk"])
+@pytest.mark.parametrize("kill_at", ["scan", "sample", "evaluate"])
 def test_killed_run_resumes_to_identical_bytes(
     built: Path, data_root: Path, tmp_path: Path, kill_at: str
 ) -> None:
     out = tmp_path / "sets"
-    args = ["build", str(data_root), "--out", str(out), "--workers", "2", *BUILD_ARGS]
+    # Stage 1 is killed with its process pool running; later stages run in-process (cheaper).
+    workers = "2" if kill_at == "scan" else "1"
+    args = ["build", str(data_root), "--out", str(out), "--workers", workers, *BUILD_ARGS]
     proc = _run_cli(args)
-    if kill_at == "chunk":
-        # Kill inside stage 1 once at least one chunk is cached.
-        chunks = out / CACHE_DIR_NAME / "scan"
+    cache = out / CACHE_DIR_NAME
+    # Kill inside a stage, once it has cached part of its results.
+    partial = {
+        "scan": "scan/*/chunks/chunk_*.npz",
+        "sample": "sample/*/*.npz",
+        "evaluate": "evaluate/*/lb/*.json",
+    }[kill_at]
 
-        def pred(_: str) -> bool:
-            return any(chunks.glob("*/chunks/chunk_*.npz"))
-    else:
-
-        def pred(seen: str) -> bool:
-            return kill_at in seen
+    def pred(_: str) -> bool:
+        return any(cache.glob(partial))
 
     _kill_when(proc, pred)
     # The pool's workers die with the killed build.
@@ -302,6 +304,10 @@ def test_killed_run_resumes_to_identical_bytes(
     assert strays() == []
     # Killed mid-build: no manifest, so the folder cannot be taken for a finished build.
     assert not (out / MANIFEST_NAME).exists()
+    if kill_at == "scan":
+        assert not any(cache.glob("scan/*/done.json"))
+    if kill_at == "sample":
+        assert len(list(cache.glob(partial))) < len(load_manifest(built).sets)
     done = subprocess.run(
         [sys.executable, "-m", "trajset_ros.cli", *args],
         capture_output=True,
@@ -310,7 +316,7 @@ def test_killed_run_resumes_to_identical_bytes(
         timeout=120,
     )
     assert done.returncode == 0, done.stderr[-3000:]
-    if kill_at != "chunk":
+    if kill_at != "scan":
         assert "reusing the cached scan" in done.stderr
     assert _artifact_bytes(out) == _artifact_bytes(built)
 
