@@ -122,6 +122,26 @@ def av2_baseline(root: Path, n: int) -> dict[str, float]:
     return {"scenes": len(files), "seconds": dt, "scenes_per_s_per_core": len(files) / dt}
 
 
+def scan_one_core(root: Path, n: int) -> dict[str, float]:
+    """Our stage-1 worker (``scan_chunk``) on the same n scenes as the baseline, one core."""
+    from trajset_ros.builder import ScanTask, scan_chunk
+    from trajset_ros.scenarios import find_scenarios
+
+    files = find_scenarios(root)[:n]
+    items = tuple((f.scenario_id, str(f.parquet_path), str(f.map_path)) for f in files)
+    params = BuildConfig(data_root=root, out=root).classifier_params()
+    scan_chunk(ScanTask(items[:5], params))  # imports and JIT outside the timing
+    t0 = time.perf_counter()
+    out = scan_chunk(ScanTask(items, params))
+    dt = time.perf_counter() - t0
+    return {
+        "scenes": len(items),
+        "kept": int(out["kept"].sum()),
+        "seconds": dt,
+        "scenes_per_s_per_core": len(items) / dt,
+    }
+
+
 def scan_only(root: Path, out: Path, workers: int, chunk: int) -> dict[str, float]:
     """Stage 1 alone on a fresh cache: scenes/s with the local pool."""
     b = Builder(
@@ -192,9 +212,12 @@ def main() -> int:
     scan_n = args.scan_scenes or args.scenes
     scan_root = ensure_scenes(args.data, scan_n, args.seed)
     baseline = av2_baseline(scan_root, args.baseline_scenes)
+    ours_1 = scan_one_core(scan_root, args.baseline_scenes)
     print(
         f"av2 object loaders (1 core): {baseline['scenes_per_s_per_core']:.1f} scenes/s "
-        f"({1000 / baseline['scenes_per_s_per_core']:.1f} ms/scene)"
+        f"({1000 / baseline['scenes_per_s_per_core']:.1f} ms/scene); stage 1 worker on the same "
+        f"scenes (1 core, load + check + map + classify + extract): "
+        f"{ours_1['scenes_per_s_per_core']:.1f} scenes/s"
     )
     with tempfile.TemporaryDirectory() as tmp:
         scan = scan_only(scan_root, Path(tmp) / "scan", args.workers, args.chunk_size)
@@ -228,6 +251,10 @@ def main() -> int:
         ),
         "baseline_av2_scenes_per_s_on_workers": round(
             baseline["scenes_per_s_per_core"] * args.workers, 1
+        ),
+        "stage1_scenes_per_s_per_core_same_scenes": round(ours_1["scenes_per_s_per_core"], 1),
+        "per_core_speedup_vs_av2_loaders": round(
+            ours_1["scenes_per_s_per_core"] / baseline["scenes_per_s_per_core"], 2
         ),
         "speedup_vs_av2": round(
             scan["scenes_per_s"] / (baseline["scenes_per_s_per_core"] * args.workers), 2
