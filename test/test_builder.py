@@ -14,6 +14,7 @@ import csv
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -26,7 +27,7 @@ import pytest
 from PIL import Image
 
 from trajset_ros import cli
-from trajset_ros.artifacts import MANIFEST_NAME, load_manifest, load_set, save_set
+from trajset_ros.artifacts import MANIFEST_NAME, ArtifactError, load_manifest, load_set, save_set
 from trajset_ros.builder import CACHE_DIR_NAME, BuildConfig, Builder, BuildError, build
 from trajset_ros.constants import CLUSTER_ALL, SCENE_UNKNOWN
 from trajset_ros.report import claims, load_build, size_label, write_report
@@ -226,6 +227,20 @@ def test_rebuild_reuses_cache_and_is_byte_identical(built: Path, data_root: Path
     result = build(_config(data_root, built))
     assert all(result.times.reused.values())
     assert _artifact_bytes(built) == before
+
+
+def test_damaged_set_file_is_refused_and_rebuilt(
+    built: Path, data_root: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "sets"
+    shutil.copytree(built, out)
+    good = _artifact_bytes(out)
+    victim = sorted(out.glob("*.npz"))[0]
+    victim.write_bytes(victim.read_bytes()[:100])  # as a non-atomic writer killed midway would
+    with pytest.raises(ArtifactError, match=victim.name):
+        load_build(out)
+    build(_config(data_root, out))
+    assert _artifact_bytes(out) == good
 
 
 def _run_cli(args: list[str], **kw: Any) -> subprocess.Popen[str]:

@@ -785,7 +785,11 @@ class Builder:
                 problems.append(f"{manifest.name}: format_version {version!r}")
         for p in sorted(self.out.glob(f"*{SET_SUFFIX}")):
             version = _npz_format_version(p)
-            if version != FORMAT_VERSION:
+            if version is _UNREADABLE:
+                # Damaged (e.g. written by something killed midway): never served, since the
+                # manifest's checksum fails; this build replaces or removes it.
+                _log(f"{p.name}: unreadable set file, will be replaced")
+            elif version != FORMAT_VERSION:
                 problems.append(f"{p.name}: format_version {version!r}")
         marker = self.cache / "cache.json"
         if marker.exists():
@@ -1320,15 +1324,19 @@ def dac_summary(values: NDArrayFloat64) -> dict[str, float]:
     return {"mean": mean, "se": se, "n_scenes": n}
 
 
+_UNREADABLE: Final[object] = object()
+
+
 def _npz_format_version(path: Path) -> Any:
+    """The ``format_version`` in a set file's metadata (None if absent), or ``_UNREADABLE``."""
     import zipfile
 
     try:
         with np.load(path, allow_pickle=False) as npz:
             meta = json.loads(str(npz["metadata"]))
-        return meta.get("format_version") if isinstance(meta, dict) else None
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
-        return None
+        return _UNREADABLE
+    return meta.get("format_version") if isinstance(meta, dict) else None
 
 
 def _prune_siblings(stage_dir: Path) -> None:

@@ -111,7 +111,14 @@ def run_build(args: argparse.Namespace) -> int:
         force=args.force,
         progress=not args.no_progress,
     )
-    result = build(config)
+    try:
+        result = build(config)
+    except OSError as exc:  # e.g. a full disk: nothing half-written is left as good
+        print(
+            f"trajset build: error: {exc}; finished stages are cached, run again to resume",
+            file=sys.stderr,
+        )
+        return 1
     print(format_summary(result))
     return 0
 
