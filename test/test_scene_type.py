@@ -177,6 +177,18 @@ def test_graph_cache(fixture_map: VectorMap) -> None:
     other = make_map([lane_doc(1, straight(0, 0, 10, 0), [])], map_id="other")
     assert get_lane_graph(other) is not g1
     assert get_lane_graph(fixture_map) is g1
+    # the same file parsed again: same content, the cached graph is reused
+    again = VectorMap.from_file(Path(fixture_map.source))
+    assert again is not fixture_map and get_lane_graph(again) is g1
+    # same map_id, different content (e.g. maps built in memory with one id): never shared
+    a = make_map([lane_doc(1, straight(0, 0, 10, 0), [])], map_id="same")
+    b = make_map([lane_doc(1, straight(0, 0, 10, 0), [], is_intersection=True)], map_id="same")
+    ga, gb = get_lane_graph(a), get_lane_graph(b)
+    assert ga is not gb and bool(gb.is_intersection[0]) and not bool(ga.is_intersection[0])
+    assert classify_scene(get_lane_graph(a), (5.0, 0.0), 0.0).tag == 0
+    assert classify_scene(get_lane_graph(b), (5.0, 0.0), 0.0).tag == 1
+    assert not future_enters_intersection(a, straight(0, 0, 10, 0, 60))
+    assert future_enters_intersection(b, straight(0, 0, 10, 0, 60))
 
 
 # ----------------------------------------------------------------------------- semantics
@@ -244,6 +256,18 @@ def test_cycle_terminates() -> None:
     for s in (ClassifierSettings(), ClassifierSettings(max_goal_distance_m=1e6)):
         r = classify_scene(g, (5.0, 0.0), 0.0, s)
         assert r.tag == 1 and sorted(r.goal_lanes) == [0, 1, 2, 3]
+    # a long ring (5,000 lanes): iterative searches, no recursion limit, bounded or not
+    n = 5000
+    long_ring = [
+        lane_doc(k, np.array([[2.0 * k, 0.0], [2.0 * k + 2.0, 0.0]]), [(k + 1) % n])
+        for k in range(n)
+    ]
+    long_ring[n - 1]["is_intersection"] = True
+    g = LaneGraph.from_map(make_map(long_ring, map_id="long_ring"))
+    r = classify_scene(g, (1.0, 0.0), 0.0)
+    assert r.tag == 1 and len(r.goal_lanes) == n
+    r = classify_scene(g, (1.0, 0.0), 0.0, ClassifierSettings(max_goal_distance_m=100.0))
+    assert r.tag == 0 and len(r.goal_lanes) == 51  # lanes entered within 100 m: 0..50
     # a self-loop
     g = LaneGraph.from_map(make_map([lane_doc(7, straight(0, 0, 10, 0), [7])]))
     assert classify_scene(g, (2.0, 0.0), 0.0).goal_lanes == (7,)
@@ -279,6 +303,9 @@ def test_settings_validation() -> None:
     for bad in (
         {"search_radius_m": 0.0},
         {"search_radius_m": math.nan},
+        {"search_radius_m": "5"},
+        {"search_radius_m": True},
+        {"goal_horizon_s": -6.0},
         {"heading_threshold_deg": 200.0},
         {"max_goal_distance_m": -1.0},
         {"dfs_roots": "everything"},
