@@ -11,8 +11,11 @@ from typing import Any
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from trajset_ros.cli import main as cli_main
+from trajset_ros.synth import MANEUVERS as MANEUVERS_ALL
 from trajset_ros.synth import generate_dataset
 from trajset_ros.vector_map import VectorMap
 
@@ -94,12 +97,13 @@ def test_enters_intersection_matches_independent_shapely(dataset: Path) -> None:
         focal = next(t for t in scenario.tracks if t.track_id == scenario.focal_track_id)
         future = [s.position for s in focal.object_states if s.timestep >= 50]
         static_map = ArgoverseStaticMap.from_json(d / f"log_map_archive_{sid}.json")
-        polys = [
-            shapely.Polygon(ls.polygon_boundary[:, :2])
+        polys = [  # the vehicle's lane types (SPEC 3: nodes usable by the actor)
+            shapely.Polygon(ls.polygon_boundary[:, :2]).buffer(0)
             for ls in static_map.vector_lane_segments.values()
-            if ls.is_intersection
+            if ls.is_intersection and ls.lane_type.value in ("VEHICLE", "BUS")
         ]
-        expected = any(p.intersects(shapely.Point(xy)) for xy in future for p in polys)
+        path = shapely.LineString(future)
+        expected = any(p.intersects(path) for p in polys)
         meta = _meta(d)
         assert meta["enters_intersection"] is expected, sid
         truth[expected] += 1
@@ -274,7 +278,7 @@ def test_sidecar_fields_agree_with_the_scene(scenes: list[Any]) -> None:
         types = {t.object_type for t in sc.tracks}
         assert types <= {"vehicle", "bus", "motorcyclist", "pedestrian", "cyclist"}
         assert sc.tracks[1].track_id == "AV" and len(sc.tracks[1].states.timesteps) == 110
-        assert 2 <= len(sc.tracks) - 2 <= 5
+        assert 2 <= len(sc.tracks) - 2 <= 6
         for t in sc.tracks[2:]:
             assert len(t.states.timesteps) >= 10
             assert t.category in (0, 1, 2)
@@ -307,3 +311,41 @@ def test_focal_starts_on_an_aligned_vehicle_lane(scenes: list[Any]) -> None:
             ok = ok or bool((near & aligned).any())
         found.append(ok)
     assert np.mean(found) >= 0.95
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**40), index=st.integers(0, 10**6))
+def test_any_seed_and_index_give_a_valid_deterministic_scene(seed: int, index: int) -> None:
+    import uuid
+
+    import orjson
+
+    from trajset_ros.synth import generate_scene, scenario_uuid
+
+    a, b = generate_scene(seed, index), generate_scene(seed, index)
+    assert a.meta == b.meta
+    assert a.scenario_id == scenario_uuid(seed, index)
+    assert uuid.UUID(a.scenario_id).version == 4
+    for ta, tb in zip(a.tracks, b.tracks, strict=True):
+        np.testing.assert_array_equal(ta.states.positions, tb.states.positions)
+        assert np.isfinite(ta.states.positions).all() and np.isfinite(ta.states.headings).all()
+    doc = orjson.loads(orjson.dumps(a.vector_map.to_json_dict()))
+    parsed = VectorMap.from_dict(doc, source="hypothesis")
+    assert set(parsed.lanes) == set(a.vector_map.lanes) and parsed.vehicle_lanes()
+    focal = a.focal.states
+    assert len(focal.timesteps) == 110
+    assert np.linalg.norm(focal.velocities, axis=1).max() <= 25.5
+    assert a.meta["maneuver"] in MANEUVERS_ALL
+
+
+def test_sidecar_truth_equals_the_project_ground_truth_on_written_files(dataset: Path) -> None:
+    """The data layer's fast reader + the classifier's ground truth agree with the sidecar."""
+    from trajset_ros.scenarios import find_scenarios, load_focal_track, load_map
+    from trajset_ros.scene_type import future_enters_intersection
+
+    files = find_scenarios(dataset)
+    assert len(files) == N_SCENES  # the sidecar does not match the scenario glob
+    for f in files:
+        track = load_focal_track(f)
+        truth = future_enters_intersection(load_map(f), track.positions[50:])
+        assert _meta(dataset / f.scenario_id)["enters_intersection"] is truth, f.scenario_id

@@ -29,10 +29,12 @@ import numpy as np
 import orjson
 import shapely
 
-from trajset_ros.array_types import NDArrayFloat64
+from trajset_ros.array_types import NDArrayBool, NDArrayFloat64
 from trajset_ros.constants import CURRENT_STEP, NUM_OBSERVED_STEPS, NUM_TOTAL_STEPS
 from trajset_ros.synth.agents import (
     CATEGORY_FOCAL,
+    CATEGORY_SCORED,
+    CATEGORY_UNSCORED,
     AgentTrack,
     av_track,
     other_agents,
@@ -56,9 +58,9 @@ from trajset_ros.synth.road_network import (
     build_network,
     crop_network,
 )
-from trajset_ros.vector_map import VectorMap
+from trajset_ros.vector_map import VEHICLE_LANE_TYPES, VectorMap
 
-GENERATOR_VERSION: Final[int] = 1
+GENERATOR_VERSION: Final[int] = 2
 META_FORMAT: Final[str] = "trajset-synth-meta"
 MANEUVERS: Final[tuple[str, ...]] = (
     "straight",
@@ -228,10 +230,10 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
             maneuver = _choice(
                 rng,
                 {
-                    "straight": 0.24,
-                    "left_turn": 0.3,
-                    "right_turn": 0.26,
-                    "slow_for_intersection": 0.2,
+                    "straight": 0.18,
+                    "left_turn": 0.28,
+                    "right_turn": 0.24,
+                    "slow_for_intersection": 0.3,
                 },
             )
         elif placement == "departed":
@@ -372,6 +374,37 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
     return FocalPlan(final_path, profile, xy, tangent, maneuver, placement, turn)
 
 
+def _clip_to_crop(track: AgentTrack, keep_pts: NDArrayFloat64, radius: float) -> AgentTrack | None:
+    """Keep the longest run of steps (>= 10) a track spends near the map crop.
+
+    Agents on random paths may drive far out of the cropped map; AV2 tracks are observed around
+    the AV. A track that leaves the area keeps its longest contiguous run of steps within
+    ``radius`` of the crop centres; a scored track that loses steps becomes unscored; a track
+    with fewer than 10 such steps is None (dropped unless the scene needs it to keep two).
+    """
+    pos = track.states.positions
+    d2 = ((pos[:, None, :] - keep_pts[None, :, :]) ** 2).sum(axis=2).min(axis=1)
+    inside = d2 <= radius**2
+    if inside.all():
+        return track
+    best, start, run = (0, 0), None, 0
+    for k, flag in enumerate([*inside.tolist(), False]):
+        if flag and start is None:
+            start = k
+        if not flag and start is not None:
+            if k - start > run:
+                run, best = k - start, (start, k - 1)
+            start = None
+    if run < 10:
+        return None
+    steps = track.states.timesteps
+    st = track.states.window(int(steps[best[0]]), int(steps[best[1]]))
+    category = track.category
+    if category == CATEGORY_SCORED and len(st.timesteps) < NUM_TOTAL_STEPS:
+        category = CATEGORY_UNSCORED
+    return AgentTrack(track.track_id, track.object_type, category, st)
+
+
 def _realized_placement(path: LanePath, profile: LongitudinalProfile, planned: str) -> str:
     """Where the focal vehicle is relative to the junction on its path, from its motion.
 
@@ -406,20 +439,54 @@ def _covered_turn(net: RoadNetwork, path: LanePath, profile: LongitudinalProfile
     return None
 
 
-def intersection_polygons(vector_map: VectorMap) -> Any:
-    """Union (shapely geometry) of the polygons of every ``is_intersection`` lane, or None."""
-    polys = [shapely.Polygon(ln.polygon) for ln in vector_map.lanes.values() if ln.is_intersection]
+def intersection_polygons(
+    vector_map: VectorMap, lane_types: frozenset[str] = VEHICLE_LANE_TYPES
+) -> Any:
+    """Union (shapely geometry) of the ``is_intersection`` lane polygons of ``lane_types``.
+
+    Returns:
+        The union, or None when the map has no such lane.
+    """
+    polys = [
+        shapely.Polygon(ln.polygon)
+        for ln in vector_map.lanes.values()
+        if ln.is_intersection and ln.lane_type in lane_types
+    ]
     if not polys:
         return None
-    return shapely.union_all(polys)
+    return shapely.union_all(shapely.make_valid(polys))
 
 
-def future_in_intersection(vector_map: VectorMap, future_xy: NDArrayFloat64) -> NDArrayFloat64:
-    """(T,) bool: which future points lie in (or on) an intersection lane polygon (SPEC 3)."""
-    geom = intersection_polygons(vector_map)
-    if geom is None:
-        return np.zeros(len(future_xy), dtype=bool)
-    return np.asarray(shapely.intersects_xy(geom, future_xy[:, 0], future_xy[:, 1]), dtype=bool)
+def future_in_intersection(
+    vector_map: VectorMap,
+    future_xy: NDArrayFloat64,
+    lane_types: frozenset[str] = VEHICLE_LANE_TYPES,
+) -> NDArrayBool:
+    """Per step: has the track reached an intersection lane polygon (SPEC section 3).
+
+    The future is a polyline: step t counts when its position lies in (or on) the union of
+    the intersection lane polygons of the actor's lane types (VEHICLE and BUS for a vehicle),
+    or when the segment from step t-1 to t crosses it (a fast track jumping over a narrow
+    polygon). ``any()`` of the result is the ground truth "the true future enters an
+    intersection lane polygon", the same as the project's ``future_enters_intersection``.
+
+    Args:
+        vector_map: the map.
+        future_xy: (T, 2) positions (t = 50..109 for the ground truth).
+        lane_types: lane types whose intersection polygons count.
+
+    Returns:
+        (T,) bool.
+    """
+    xy = np.asarray(future_xy, dtype=np.float64)
+    geom = intersection_polygons(vector_map, lane_types)
+    if geom is None or len(xy) == 0:
+        return np.zeros(len(xy), dtype=bool)
+    hit = np.asarray(shapely.intersects_xy(geom, xy[:, 0], xy[:, 1]), dtype=bool)
+    if len(xy) > 1:
+        segments = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
+        hit[1:] |= np.asarray(shapely.intersects(geom, segments), dtype=bool)
+    return hit
 
 
 def generate_scene(seed: int, index: int) -> SyntheticScene:
@@ -449,13 +516,17 @@ def generate_scene(seed: int, index: int) -> SyntheticScene:
     lane_at_current = plan.path.lane_ids[max(lane_k, 0)]
     av = av_track(net, plan.path, plan.profile, lane_at_current, rng)
     focal_id = int(rng.integers(10_000, 900_000))
-    n_others = int(rng.integers(2, 6))
+    n_others = int(rng.integers(2, 7))
     others = other_agents(net, focal_states.positions[CURRENT_STEP], rng, focal_id + 13, n_others)
     focal = AgentTrack(str(focal_id), "vehicle", CATEGORY_FOCAL, focal_states)
     # crop the map around the focal and AV paths
     keep_pts = np.vstack([focal_states.positions[::5], av.states.positions[::10]])
     radius = float(rng.uniform(10.0, 18.0))
     cropped = crop_network(net, keep_pts, radius)
+    clipped = [_clip_to_crop(t, keep_pts, radius + 15.0) for t in others]
+    near = [t for t in clipped if t is not None]
+    far = [o for o, c in zip(others, clipped, strict=True) if c is None]
+    others = near + far[: max(0, 2 - len(near))]  # at least two other agents
     vmap = VectorMap(
         map_id=scenario_id,
         lanes=cropped.lanes,
