@@ -229,6 +229,17 @@ def test_rebuild_reuses_cache_and_is_byte_identical(built: Path, data_root: Path
     assert _artifact_bytes(built) == before
 
 
+def test_changed_sizes_reuse_the_cache_and_match_a_fresh_build(
+    built: Path, data_root: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "sets"
+    first = build(_config(data_root, out, sizes=(4,)))
+    assert all(s.metadata["params"]["requested_size"] == 4 for s in first.sets.values())
+    second = build(_config(data_root, out))
+    assert second.times.reused["scan"]
+    assert _artifact_bytes(out) == _artifact_bytes(built)
+
+
 def test_damaged_set_file_is_refused_and_rebuilt(
     built: Path, data_root: Path, tmp_path: Path
 ) -> None:

@@ -1150,7 +1150,13 @@ class Builder:
         for ci, rows in enumerate(chunks):
             path = stage_dir / "dac" / f"chunk_{ci:06d}.json"
             doc = _read_json(path)
-            if isinstance(doc, dict) and doc.get("rows") == rows:
+            if (
+                isinstance(doc, dict)
+                and doc.get("rows") == rows
+                # the same sets per scene (a build with other sizes or samplers has others)
+                and [sorted(d) for d in doc.get("dac", [])]
+                == [sorted(per_scene_sets[r]) for r in rows]
+            ):
                 for r, res in zip(rows, doc["dac"], strict=True):
                     per_scene[r] = res
                 continue
