@@ -59,7 +59,7 @@ from trajset_ros.constants import (
 )
 
 CACHE_DIR_NAME: Final[str] = ".trajset_build"
-CACHE_VERSION: Final[int] = 1
+CACHE_VERSION: Final[int] = 2
 DEFAULT_SIZES: Final[tuple[int, ...]] = (1000, 1500, 2000, 2500, 3000, 4000, 5000)
 DEFAULT_SAMPLERS: Final[tuple[str, ...]] = ("metric", "random", "random-threshold", "rids")
 ALL_SAMPLERS: Final[tuple[str, ...]] = ("metric", "random", "random-threshold", "rids", "covernet")
@@ -467,14 +467,17 @@ SCAN_FIELDS: Final[tuple[str, ...]] = (
     "map_id",
     "map_path",
     "parquet_path",
+    "error",
 )
+SCAN_ERROR: Final[str] = "scan_error"
 
 
 def scan_chunk(task: ScanTask) -> dict[str, Any]:
     """Scan one chunk: load, check, classify, extract (stage 1 worker; Algorithm 1 lines 2-7).
 
     A scenario that cannot be used is kept in the index with ``status`` = its skip reason
-    (``trajset_ros.focal.SKIP_REASONS``) and no future; its focal track is checked before its
+    (``trajset_ros.focal.SKIP_REASONS``, or ``scan_error`` for an unexpected failure), the
+    message in ``error``, and no future; its focal track is checked before its
     map is parsed, so a skipped scenario costs little.
 
     Args:
@@ -539,12 +542,14 @@ def scan_chunk(task: ScanTask) -> dict[str, Any]:
                     tags[i] = TAG_UNKNOWN if result.tag is None else int(result.tag)
                     futures.append(future)
                     kept[i] = True
-        except NoFocalTrackError:
-            status = SKIP_NO_FOCAL
-        except MapFormatError:
-            status = SKIP_BAD_MAP
-        except (ScenarioError, OSError):
-            status = SKIP_BAD_SCENARIO
+        except NoFocalTrackError as exc:
+            status, row["error"] = SKIP_NO_FOCAL, str(exc)
+        except MapFormatError as exc:
+            status, row["error"] = SKIP_BAD_MAP, str(exc)
+        except (ScenarioError, OSError) as exc:
+            status, row["error"] = SKIP_BAD_SCENARIO, str(exc)
+        except Exception as exc:  # one odd scene must not end a 200k-scene scan: count it
+            status, row["error"] = SCAN_ERROR, f"{type(exc).__name__}: {exc}"
         row["status"] = status
         for f in SCAN_FIELDS:
             cols[f].append(row[f])
@@ -754,7 +759,7 @@ class Builder:
         """Refuse a folder of another format version unless ``force`` (then clear it).
 
         Raises:
-            BuildError: the folder holds a manifest, set artifact or cache of another version.
+            BuildError: the folder holds a manifest or set artifact of another format version.
         """
         if not self.out.exists():
             return
@@ -791,13 +796,18 @@ class Builder:
                 _log(f"{p.name}: unreadable set file, will be replaced")
             elif version != FORMAT_VERSION:
                 problems.append(f"{p.name}: format_version {version!r}")
-        marker = self.cache / "cache.json"
-        if marker.exists():
-            doc = _read_json(marker)
-            version = doc.get("cache_version") if isinstance(doc, dict) else None
-            if version != CACHE_VERSION:
-                problems.append(f"{CACHE_DIR_NAME}: cache_version {version!r}")
         return problems
+
+    def _drop_stale_cache(self) -> None:
+        """A cache written by another version of the builder is dropped (it is only a cache)."""
+        marker = self.cache / "cache.json"
+        if not marker.exists():
+            return
+        doc = _read_json(marker)
+        version = doc.get("cache_version") if isinstance(doc, dict) else None
+        if version != CACHE_VERSION:
+            _log(f"{CACHE_DIR_NAME}: cache_version {version!r} is not {CACHE_VERSION}: dropped")
+            shutil.rmtree(self.cache, ignore_errors=True)
 
     # ----- run ------------------------------------------------------------------------------
 
@@ -808,6 +818,7 @@ class Builder:
             What was written.
         """
         self.check_output_folder()
+        self._drop_stale_cache()
         self.cache.mkdir(parents=True, exist_ok=True)
         _write_json_atomic(
             self.cache / "cache.json",
