@@ -700,11 +700,11 @@ class DacTask:
     resolution_m: float
 
 
-_SET_MEMO: dict[str, NDArrayFloat32] = {}
-
-
 def dac_task(task: DacTask) -> list[dict[str, float]]:
     """DAC per scene and set: place each set at the scene's focal pose (SPEC 4; stage 3 worker).
+
+    The chunk's rasters are built once; the sets are then loaded one at a time (and dropped),
+    so a worker holds one set, not every set of the build.
 
     Returns:
         Per scene, set name -> DAC (share of trajectories inside the drivable area).
@@ -712,25 +712,25 @@ def dac_task(task: DacTask) -> list[dict[str, float]]:
     from trajset_ros.drivable_area import DrivableAreaRaster, dac_mask_at_pose
     from trajset_ros.vector_map import VectorMap
 
-    out: list[dict[str, float]] = []
-    for (map_path, x, y, heading), names in zip(task.scenes, task.sets, strict=True):
-        raster = DrivableAreaRaster.from_map(VectorMap.from_file(map_path), task.resolution_m)
-        origin = np.array([x, y], dtype=np.float64)
-        res: dict[str, float] = {}
-        for name in names:
-            traj = _SET_MEMO.get(name)
-            if traj is None:
-                pool_path, idx_path = task.set_sources[name]
-                cached = _load_npz(Path(idx_path))
-                if cached is None:
-                    raise BuildError(f"{idx_path}: cached set indices vanished")
-                traj = np.ascontiguousarray(_pool(pool_path)[np.sort(cached["indices"])])
-                _SET_MEMO[name] = traj
+    rasters = [
+        DrivableAreaRaster.from_map(VectorMap.from_file(map_path), task.resolution_m)
+        for map_path, _, _, _ in task.scenes
+    ]
+    out: list[dict[str, float]] = [{} for _ in task.scenes]
+    for name in dict.fromkeys(n for names in task.sets for n in names):
+        pool_path, idx_path = task.set_sources[name]
+        cached = _load_npz(Path(idx_path))
+        if cached is None:
+            raise BuildError(f"{idx_path}: cached set indices vanished")
+        traj = np.ascontiguousarray(_pool(pool_path)[np.sort(cached["indices"])])
+        for i, ((_, x, y, heading), names) in enumerate(zip(task.scenes, task.sets, strict=True)):
+            if name not in names:
+                continue
             # The set placed at the scene's focal pose (geometry.to_map_frame, fused).
-            mask = np.asarray(dac_mask_at_pose(raster, traj, origin, heading), dtype=bool)
-            res[name] = float(mask.mean()) if mask.size else 0.0
-        out.append(res)
-    return out
+            origin = np.array([x, y], dtype=np.float64)
+            mask = np.asarray(dac_mask_at_pose(rasters[i], traj, origin, heading), dtype=bool)
+            out[i][name] = float(mask.mean()) if mask.size else 0.0
+    return [{n: res[n] for n in names} for res, names in zip(out, task.sets, strict=True)]
 
 
 # --------------------------------------------------------------------------------------------
