@@ -67,7 +67,7 @@ TAU_SAMPLERS: Final[frozenset[str]] = frozenset({"random-threshold", "rids"})
 DEFAULT_TAUS: Final[tuple[float, ...]] = (0.2, 0.5)
 DEFAULT_DAC_SCENES: Final[int] = 200
 DEFAULT_CHUNK_SIZE: Final[int] = 256
-DAC_CHUNK_SIZE: Final[int] = 8
+DAC_CHUNK_SIZE: Final[int] = 16
 # Which set each cluster serves (first sampler present, at the first tau, largest size built).
 SERVE_PREFERENCE: Final[tuple[str, ...]] = (
     "rids",
