@@ -20,6 +20,7 @@ COMMAND_MODULES: Final[tuple[str, ...]] = (
     "trajset_ros.commands.classify",
     "trajset_ros.commands.synth",
     "trajset_ros.commands.bag",
+    "trajset_ros.commands.demo",
 )
 
 

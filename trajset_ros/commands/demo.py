@@ -1,0 +1,48 @@
+"""``trajset demo``: the main job on the embedded default (see :mod:`trajset_ros.ros.demo`)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+from typing import Any
+
+
+def _run(args: argparse.Namespace) -> int:
+    from trajset_ros.ros.demo import DEFAULT_FIXTURES, DemoConfig, run_demo
+
+    fixtures = args.fixtures or Path(os.environ.get("TRAJSET_AV2_FIXTURES", str(DEFAULT_FIXTURES)))
+    summary = run_demo(
+        DemoConfig(
+            out=args.out,
+            scenes=args.scenes,
+            sizes=tuple(args.sizes),
+            seed=args.seed,
+            workers=args.workers,
+            fixtures=fixtures,
+            dac_scenes=args.dac_scenes,
+        )
+    )
+    last = summary["node"]["last"]
+    return 0 if last.get("valid") else 1
+
+
+def register(sub: Any) -> None:
+    """Add ``trajset demo``."""
+    p = sub.add_parser(
+        "demo",
+        help="build sets on synthetic + real AV2 scenes, replay a bag through the node",
+        description=(
+            "The main job on the embedded default: synthetic AV2 scenes plus the real fixture "
+            "(when ../shared/fixtures/av2 or TRAJSET_AV2_FIXTURES exists) -> sets, report, "
+            "a bag replayed through trajset_node, PNG pictures."
+        ),
+    )
+    p.add_argument("--out", type=Path, default=Path("demo_out"))
+    p.add_argument("--scenes", type=int, default=3000, help="synthetic scenes (default 3000)")
+    p.add_argument("--sizes", type=int, nargs="+", default=[250, 500, 1000])
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--dac-scenes", type=int, default=100)
+    p.add_argument("--fixtures", type=Path, default=None, help="AV2 fixture folder")
+    p.set_defaults(func=_run)
