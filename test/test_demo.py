@@ -1,0 +1,35 @@
+"""`trajset demo` end to end on a small embedded default (the job `make demo` runs)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from trajset_ros.cli import main
+
+
+def test_demo_builds_sets_and_replays_the_real_scene_through_the_node(
+    av2_root: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "demo"
+    code = main(
+        ["demo", "--out", str(out), "--scenes", "40", "--sizes", "10", "20",
+         "--dac-scenes", "5", "--workers", "1", "--fixtures", str(av2_root)]
+    )  # fmt: skip
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    # synthetic scenes + the real forecasting scenario + the sensor-log windows were built
+    assert summary["data"]["synthetic_scenes"] == 40
+    assert summary["data"]["sensor_windows"] > 0
+    manifest = json.loads((out / "sets" / "manifest.json").read_text())
+    assert set(manifest["serve"]) == {"intersection", "non_intersection", "unknown"}
+    # the real fixture scenario replayed through the node: 50 observed states answered
+    node = summary["node"]
+    assert node["answers"] == 50
+    last = node["last"]
+    assert last["valid"] and last["scene_type"] == "intersection"
+    assert last["track_id"] == "138951"
+    assert 0 < last["k_kept"] <= last["k_total"]
+    assert last["set_name"] == manifest["serve"]["intersection"]
+    assert (out / "scene_replayed.png").stat().st_size > 10_000
+    assert (out / "report" / "report.md").is_file()
