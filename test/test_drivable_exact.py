@@ -10,11 +10,20 @@ import shapely
 from anchor_fixtures import drivable_union
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.ndimage import distance_transform_cdt
 
 from trajset_ros.drivable_area import DrivableAreaRaster, dac_mask_exact
 from trajset_ros.drivable_exact import (
+    CLEARANCE_CAP,
+    CODE_BOUNDARY,
+    CODE_OFF,
+    STATE_BOUNDARY,
+    STATE_OFF,
+    STATE_ON,
     ExactDrivableArea,
+    arc_lengths,
     dac_mask_exact_at_pose,
+    dac_mask_exact_at_pose_per_point,
     place_and_prune_exact,
 )
 from trajset_ros.geometry import to_map_frame
@@ -127,3 +136,87 @@ def test_place_and_prune_returns_the_kept_anchors_placed(fixture_map_path: Path)
     assert placed.dtype == np.float32 and placed.shape == (int(mask.sum()), 60, 2)
     want = to_map_frame(local[mask], np.array(xy), yaw)
     np.testing.assert_allclose(placed, want, rtol=0, atol=1e-3)
+
+
+def _chessboard_reference(state: np.ndarray) -> np.ndarray:
+    """Chessboard distance to the nearest non-drivable cell, the grid's outside included."""
+    padded = np.pad(state == STATE_ON, 1, constant_values=False)
+    return np.asarray(distance_transform_cdt(padded, metric="chessboard"))[1:-1, 1:-1]
+
+
+@given(polys=polygons(), res=st.sampled_from([0.1, 0.25, 0.5]))
+@settings(max_examples=25, deadline=None)
+def test_skip_code_is_state_and_chessboard_clearance(polys: list[np.ndarray], res: float) -> None:
+    area = _area(polys, res)
+    code, state = area.skip_code.astype(np.int64), area.state
+    assert np.all(code[state == STATE_OFF] == CODE_OFF)
+    assert np.all(code[state == STATE_BOUNDARY] == CODE_BOUNDARY)
+    on = state == STATE_ON
+    want = np.minimum(_chessboard_reference(state), CLEARANCE_CAP) + 1
+    np.testing.assert_array_equal(code[on], want[on])
+
+
+def test_skip_code_on_the_fixture_map(fixture_map_path: Path) -> None:
+    area = ExactDrivableArea.from_map(VectorMap.from_file(fixture_map_path), 0.1)
+    on = area.state == STATE_ON
+    want = np.minimum(_chessboard_reference(area.state), CLEARANCE_CAP) + 1
+    np.testing.assert_array_equal(area.skip_code[on], want[on])
+    assert int(area.skip_code[on].max()) > 20  # wide roads: real skips, not a degenerate code
+
+
+def test_arc_lengths() -> None:
+    traj = np.array([[[0.0, 0.0], [3.0, 4.0], [3.0, 4.0], [0.0, 0.0]]], dtype=np.float32)
+    np.testing.assert_allclose(arc_lengths(traj), [[0.0, 5.0, 5.0, 10.0]])
+
+
+def test_skipping_kernel_equals_the_per_point_kernel_on_the_fixture_map(
+    fixture_map_path: Path,
+) -> None:
+    """Many poses over the map (on lanes, near edges, off the map): identical masks."""
+    vm = VectorMap.from_file(fixture_map_path)
+    area = ExactDrivableArea.from_map(vm, 0.1)
+    local = generate_futures(2000, seed=21)
+    arc = arc_lengths(local)
+    rng = np.random.default_rng(4)
+    lanes = list(vm.lanes.values())
+    kept = 0
+    for k in range(60):
+        lane = lanes[int(rng.integers(len(lanes)))]
+        j = int(rng.integers(len(lane.centerline) - 1))
+        p, q = lane.centerline[j], lane.centerline[j + 1]
+        xy = p + rng.normal(scale=1.5 if k % 3 else 4.0, size=2)
+        yaw = math.atan2(q[1] - p[1], q[0] - p[0]) + rng.normal(scale=0.3)
+        got = dac_mask_exact_at_pose(area, local, xy[0], xy[1], yaw, arc)
+        want = dac_mask_exact_at_pose_per_point(area, local, xy[0], xy[1], yaw)
+        np.testing.assert_array_equal(got, want)
+        kept += int(got.sum())
+    assert 0 < kept < 60 * len(local)  # both outcomes exercised
+    np.testing.assert_array_equal(  # without a precomputed arc: the same
+        dac_mask_exact_at_pose(area, local[:300], -421.92, 1445.48, 1.4896),
+        dac_mask_exact_at_pose_per_point(area, local[:300], -421.92, 1445.48, 1.4896),
+    )
+
+
+@given(polys=polygons(), res=st.sampled_from([0.1, 0.2, 0.5]), seed=st.integers(0, 99))
+@settings(max_examples=30, deadline=None)
+def test_skipping_kernel_equals_the_shapely_reference(
+    polys: list[np.ndarray], res: float, seed: int
+) -> None:
+    """Random polygons and random trajectories near them: the exact mask, skips and all."""
+    area = _area(polys, res)
+    rng = np.random.default_rng(seed)
+    centre = np.vstack(polys).mean(axis=0)
+    local = generate_futures(400, seed=seed) * rng.uniform(0.05, 0.4)
+    for _ in range(3):
+        x, y = centre + rng.normal(scale=3.0, size=2)
+        yaw = float(rng.uniform(-math.pi, math.pi))
+        got = dac_mask_exact_at_pose(area, local, x, y, yaw)
+        placed = to_map_frame(local, np.array([x, y]), yaw)
+        union = shapely.union_all([shapely.Polygon(p) for p in polys])
+        pts = placed.reshape(-1, 2)
+        clear = (shapely.distance(union.boundary, shapely.points(pts)) > 1e-9).reshape(
+            placed.shape[:2]
+        )
+        rows = clear.all(axis=1)  # anchors with no point on the boundary itself
+        want = dac_mask_exact(polys, placed)
+        np.testing.assert_array_equal(got[rows], want[rows])

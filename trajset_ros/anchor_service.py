@@ -40,8 +40,8 @@ from trajset_ros.constants import NUM_FUTURE_STEPS, SCENE_TYPES, SCENE_UNKNOWN
 from trajset_ros.drivable_area import DrivableAreaRaster
 from trajset_ros.drivable_exact import (
     ExactDrivableArea,
+    arc_lengths,
     dac_mask_exact_at_pose,
-    place_and_prune_exact,
 )
 from trajset_ros.lane_graph import LaneGraph, get_lane_graph
 from trajset_ros.scene_type import ClassifierSettings, SceneResult, classify_scene
@@ -323,6 +323,10 @@ class AnchorService:
         if missing:
             raise ValueError(f"sets: no set for scene types {missing}")
         self.sets: dict[str, TrajectorySet] = {t: sets[t] for t in SCENE_TYPES}
+        # Cumulative length along each anchor, for the DAC kernel's clearance skips.
+        self.arcs: dict[str, NDArrayFloat32] = {
+            t: arc_lengths(s.trajectories) for t, s in self.sets.items()
+        }
         self.settings = settings
         self._map: MapState | None = None
 
@@ -342,7 +346,7 @@ class AnchorService:
             [square], DrivableAreaRaster.from_polygons([square], 1.0)
         )
         local = self.sets[SCENE_UNKNOWN].trajectories[:2]
-        place_and_prune_exact(area, local, 0.0, 0.0, 0.0)
+        dac_mask_exact_at_pose(area, local, 0.0, 0.0, 0.0, self.arcs[SCENE_UNKNOWN][:2])
         place_set(local, 0.0, 0.0, 0.0)
 
     @property
@@ -474,7 +478,9 @@ class AnchorService:
         if state.area is None:
             ids = np.arange(k_total, dtype=np.uint32)
         else:  # one fused kernel: place and test (exact) without materializing the set
-            mask = dac_mask_exact_at_pose(state.area, local, query.x, query.y, query.yaw)
+            mask = dac_mask_exact_at_pose(
+                state.area, local, query.x, query.y, query.yaw, self.arcs[scene.scene_type]
+            )
             ids = np.flatnonzero(mask).astype(np.uint32)
             dac = float(ids.size) / float(k_total)
         return AnchorResult(

@@ -16,8 +16,20 @@ it publishes lies in the drivable area, so here each raster cell is given one of
   an edge near the cell keep their status at ``c``. The union of the polygons is the drivable
   area (SPEC section 4).
 
-:func:`dac_mask_exact_at_pose` is the numba kernel (early exit at the first off-road point);
-``trajset_ros.drivable_area.dac_mask_exact`` (shapely) is the reference the tests compare with.
+:func:`dac_mask_exact_at_pose` is the numba kernel (early exit at the first off-road point).
+It also skips points it does not need to look up. Per cell, the clearance D is the chessboard
+distance (in cells) to the nearest cell that is not fully drivable, so every cell within D - 1
+cells of an interior cell is fully drivable; ``skip_code`` packs state and clearance into one
+byte (0 off-road, 1 boundary, v >= 2 drivable with D = v - 1), so a lookup touches one raster,
+not two (the kernel is bound by memory latency). A point p_t in a cell of clearance D therefore
+vouches for every later point p_t' of the anchor with ``arc(t') - arc(t) < (D - 1) * res``
+(arc: cumulative length along the anchor; the chord never exceeds the arc, and the chessboard
+distance never exceeds the Euclidean one), and the kernel jumps past them. With lanes a few
+metres wide and 0.7 m between points, that is several points per lookup for anchors that stay
+on the road, which are exactly the anchors that cannot exit early. The answer is unchanged:
+``place_and_prune_exact`` and :func:`dac_mask_exact_at_pose_per_point` look up every point,
+and ``trajset_ros.drivable_area.dac_mask_exact`` (shapely) is the reference the tests compare
+with.
 """
 
 from __future__ import annotations
@@ -49,6 +61,80 @@ STATE_BOUNDARY = 2
 # centre, because AV2 vertices sit on a 1 cm grid and so do the centres of a 0.1 m raster.
 REF_FX = 0.5 + 0.0123456789
 REF_FY = 0.5 - 0.0234567891
+CODE_OFF = 0
+CODE_BOUNDARY = 1
+CLEARANCE_CAP = 254  # clearance D is stored as D + 1 in a uint8
+# Slack on the skip distance (m): covers float32 rounding of the stored arc lengths (about
+# 1e-5 m at 100 m) and of the cell index at a cell edge, by two orders of magnitude.
+SKIP_SLACK_M = 1e-3
+
+
+@nb.njit(cache=True)
+def _skip_code(state: NDArrayUInt8) -> NDArrayUInt8:  # pragma: no cover - numba
+    """Per cell: 0 off-road, 1 boundary, else 1 + chessboard distance to a non-drivable cell.
+
+    The distance (cells, capped at :data:`CLEARANCE_CAP`) is to the nearest cell whose state is
+    not ``STATE_ON``; cells outside the grid count as not drivable. Two raster passes (forward
+    and backward) of the 8-neighbour chamfer with unit weights, exact for the chessboard metric.
+    """
+    h, w = state.shape
+    big = h + w + 2
+    d = np.empty((h, w), dtype=np.int64)
+    for r in range(h):
+        for c in range(w):
+            if state[r, c] != STATE_ON:
+                d[r, c] = 0
+                continue
+            # distance to the grid's outside
+            v = min(min(r, c), min(h - 1 - r, w - 1 - c)) + 1
+            v = min(v, big)
+            if r > 0:
+                v = min(v, d[r - 1, c] + 1)
+                if c > 0:
+                    v = min(v, d[r - 1, c - 1] + 1)
+                if c < w - 1:
+                    v = min(v, d[r - 1, c + 1] + 1)
+            if c > 0:
+                v = min(v, d[r, c - 1] + 1)
+            d[r, c] = v
+    for r in range(h - 1, -1, -1):
+        for c in range(w - 1, -1, -1):
+            v = d[r, c]
+            if v == 0:
+                continue
+            if r < h - 1:
+                v = min(v, d[r + 1, c] + 1)
+                if c > 0:
+                    v = min(v, d[r + 1, c - 1] + 1)
+                if c < w - 1:
+                    v = min(v, d[r + 1, c + 1] + 1)
+            if c < w - 1:
+                v = min(v, d[r, c + 1] + 1)
+            d[r, c] = v
+    out = np.empty((h, w), dtype=np.uint8)
+    for r in range(h):
+        for c in range(w):
+            if state[r, c] == STATE_ON:
+                out[r, c] = min(d[r, c], CLEARANCE_CAP) + 1
+            else:
+                out[r, c] = CODE_OFF if state[r, c] == STATE_OFF else CODE_BOUNDARY
+    return out
+
+
+def arc_lengths(trajectories: NDArrayFloat) -> NDArrayFloat32:
+    """Cumulative length along each trajectory, from its first point.
+
+    Args:
+        trajectories: (K, T, 2) trajectories (any frame: lengths are rotation invariant).
+
+    Returns:
+        (K, T) float32, ``arc[:, 0] = 0``, non-decreasing along each row.
+    """
+    arr = np.asarray(trajectories, dtype=np.float64)
+    seg = np.sqrt(np.sum(np.diff(arr, axis=1) ** 2, axis=-1))
+    arc = np.zeros(arr.shape[:2], dtype=np.float64)
+    np.cumsum(seg, axis=1, out=arc[:, 1:])
+    return arc.astype(np.float32)
 
 
 @nb.njit(cache=True)
@@ -142,6 +228,8 @@ class ExactDrivableArea:
     Attributes:
         raster: the underlying raster (cell-centre rule).
         state: (H, W) uint8: 0 off-road, 1 drivable, 2 boundary (decided per point).
+        skip_code: (H, W) uint8: 0 off-road, 1 boundary, v >= 2 drivable whose chessboard
+            distance to the nearest cell of another state is v - 1 cells (capped at 254).
         cells: (B,) sorted linear indices ``row * W + col`` of the boundary cells.
         base: (B,) 1 where the cell's reference point lies in a polygon with no edge near it.
         group_start: (B + 1,) per boundary cell, its range of (cell, polygon) groups.
@@ -152,6 +240,7 @@ class ExactDrivableArea:
 
     raster: DrivableAreaRaster
     state: NDArrayUInt8
+    skip_code: NDArrayUInt8
     cells: NDArrayInt
     base: NDArrayUInt8
     group_start: NDArrayInt
@@ -223,6 +312,7 @@ class ExactDrivableArea:
         return cls(
             raster=raster,
             state=state,
+            skip_code=_skip_code(state),
             cells=cells.astype(np.int64),
             base=base,
             group_start=group_start,
@@ -363,13 +453,80 @@ def _dac_pose_kernel(
     return out
 
 
+@nb.njit(cache=True)
+def _dac_pose_skip_kernel(
+    local: NDArrayFloat,
+    arc: NDArrayFloat32,
+    ox: float,
+    oy: float,
+    c: float,
+    s: float,
+    code: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    res: float,
+    cells: NDArrayInt,
+    base: NDArrayUInt8,
+    gs: NDArrayInt,
+    gi: NDArrayUInt8,
+    ges: NDArrayInt,
+    edges: NDArrayFloat64,
+) -> NDArrayBool:  # pragma: no cover - numba
+    h, w = code.shape
+    inv = 1.0 / res
+    n_steps = local.shape[1]
+    out = np.empty(local.shape[0], dtype=np.bool_)
+    for i in range(local.shape[0]):
+        ok = True
+        t = n_steps - 1  # the final point first: most leavers fail there
+        first = True
+        while t < n_steps:
+            lx = float(local[i, t, 0])
+            ly = float(local[i, t, 1])
+            px = c * lx - s * ly + ox
+            py = s * lx + c * ly + oy
+            fc = (px - x0) * inv
+            fr = (py - y0) * inv
+            if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
+                ok = False
+                break
+            col, row = int(fc), int(fr)
+            v = code[row, col]
+            if v == CODE_OFF:
+                ok = False
+                break
+            if v == CODE_BOUNDARY:
+                if not _boundary_on_road(
+                    px, py, row, col, w, x0, y0, res, cells, base, gs, gi, ges, edges
+                ):
+                    ok = False
+                    break
+                v = 2  # on the road, clearance 1: vouches for no other point
+            if first:  # then from the first point on
+                first = False
+                t = 0
+                continue
+            reach = arc[i, t] + (float(v) - 2.0) * res - SKIP_SLACK_M
+            t += 1
+            while t < n_steps and arc[i, t] < reach:  # vouched for by this point's clearance
+                t += 1
+        out[i] = ok
+    return out
+
+
 def dac_mask_exact_at_pose(
-    area: ExactDrivableArea, trajectories_local: NDArrayFloat, x: float, y: float, yaw: float
+    area: ExactDrivableArea,
+    trajectories_local: NDArrayFloat,
+    x: float,
+    y: float,
+    yaw: float,
+    arc: NDArrayFloat32 | None = None,
 ) -> NDArrayBool:
     """Exact per-anchor compliance of an actor-frame set placed at a pose (the paper's DAC).
 
     The placement ``xy = local @ R(yaw).T + p`` (SPEC section 2) is fused into the kernel, which
-    tests an anchor's final point first and stops at its first off-road point.
+    tests an anchor's final point first, stops at its first off-road point, and skips the points
+    that a looked-up point's clearance vouches for (module docstring).
 
     Args:
         area: the map's exact drivable area.
@@ -377,9 +534,44 @@ def dac_mask_exact_at_pose(
         x: pose x.
         y: pose y.
         yaw: pose heading in radians.
+        arc: (K, T) :func:`arc_lengths` of the set (computed here when None; a caller that
+            tests one set many times computes it once).
 
     Returns:
         (K,) bool, True where all T placed points lie in the drivable area.
+    """
+    arr = _kernel_input(trajectories_local)
+    lengths = arc_lengths(arr) if arc is None else np.ascontiguousarray(arc, dtype=np.float32)
+    if lengths.shape != arr.shape[:2]:
+        raise ValueError(f"arc: expected shape {arr.shape[:2]}, got {lengths.shape}")
+    r = area.raster
+    mask: NDArrayBool = _dac_pose_skip_kernel(
+        arr,
+        lengths,
+        float(x),
+        float(y),
+        math.cos(yaw),
+        math.sin(yaw),
+        area.skip_code,
+        r.x0,
+        r.y0,
+        r.resolution_m,
+        area.cells,
+        area.base,
+        area.group_start,
+        area.group_inside,
+        area.group_edge_start,
+        area.edges,
+    )
+    return mask
+
+
+def dac_mask_exact_at_pose_per_point(
+    area: ExactDrivableArea, trajectories_local: NDArrayFloat, x: float, y: float, yaw: float
+) -> NDArrayBool:
+    """:func:`dac_mask_exact_at_pose` looking up every point (no clearance skips).
+
+    The straightforward kernel, kept as the reference the skipping kernel is tested against.
     """
     mask, _ = _run_pose_kernel(area, trajectories_local, x, y, yaw, place=False)
     return mask
@@ -412,10 +604,7 @@ def _run_pose_kernel(
     yaw: float,
     place: bool,
 ) -> tuple[NDArrayBool, NDArrayFloat32]:
-    arr = np.asarray(trajectories_local)
-    if arr.dtype not in (np.float32, np.float64):
-        arr = arr.astype(np.float64)
-    arr = np.ascontiguousarray(arr)
+    arr = _kernel_input(trajectories_local)
     shape = (arr.shape[0] if place else 0, arr.shape[1], 2)
     placed = np.empty(shape, dtype=np.float32)
     r = area.raster
@@ -439,3 +628,10 @@ def _run_pose_kernel(
     )
     kept = int(np.count_nonzero(mask)) if place else 0
     return mask, placed[:kept]
+
+
+def _kernel_input(trajectories_local: NDArrayFloat) -> NDArrayFloat:
+    arr = np.asarray(trajectories_local)
+    if arr.dtype not in (np.float32, np.float64):
+        arr = arr.astype(np.float64)
+    return np.ascontiguousarray(arr)
