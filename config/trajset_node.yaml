@@ -24,8 +24,8 @@
     # "actor": anchors as stored, in the track's frame (frame id = the track id).
     output_frame: "map"
     markers:
-      enabled: true
-      max_anchors: 200              # the set's first (kept) anchors drawn, >= 1
+      enabled: true                 # built and published only while someone subscribes
+      max_anchors: 50               # the set's first (kept) anchors drawn, >= 1
     diagnostics_period_s: 1.0       # > 0
     latency_window: 2000            # answers covered by the latency percentiles, >= 10
     input_depth: 100                # queue depth of ~/input/focal_track, >= 1

@@ -63,8 +63,11 @@ def fixture_map(fixture_map_path: Path) -> VectorMap:
 class Client:
     """Publishes the map and track states, records every output of one trajset_node."""
 
-    def __init__(self, ros: RosHarness, target: str = "/trajset_node") -> None:
+    def __init__(
+        self, ros: RosHarness, target: str = "/trajset_node", markers: bool = True
+    ) -> None:
         self.node: Node = ros.node("trajset_test_client")
+        self.target = target
         self.lock = threading.Lock()
         self.got: dict[str, list[Any]] = {
             k: [] for k in ("anchors", "anchor_cloud", "anchor_ids", "scene", "markers", "diag")
@@ -80,11 +83,17 @@ class Client:
             UInt32MultiArray, f"{target}/output/anchor_ids", self._rec("anchor_ids"), 50
         )
         n.create_subscription(String, f"{target}/output/scene", self._rec("scene"), 50)
-        n.create_subscription(MarkerArray, f"{target}/output/markers", self._rec("markers"), 50)
+        if markers:
+            self.subscribe_markers()
         n.create_subscription(DiagnosticArray, "/diagnostics", self._rec("diag"), 50)
         self.pub_map = n.create_publisher(String, f"{target}/input/vector_map", MAP_QOS)
         self.pub_track = n.create_publisher(Odometry, f"{target}/input/focal_track", 100)
         self.ros = ros
+
+    def subscribe_markers(self) -> None:
+        self.node.create_subscription(
+            MarkerArray, f"{self.target}/output/markers", self._rec("markers"), 50
+        )
 
     def _rec(self, key: str) -> Any:
         def cb(msg: Any) -> None:
@@ -158,9 +167,11 @@ def _node(ros: RosHarness, manifest: Path, **params: Any) -> TrajsetNode:
     return node
 
 
-def _start(ros: RosHarness, manifest: Path, **params: Any) -> tuple[TrajsetNode, Client]:
+def _start(
+    ros: RosHarness, manifest: Path, markers_subscribed: bool = True, **params: Any
+) -> tuple[TrajsetNode, Client]:
     node = _node(ros, manifest, **{"diagnostics_period_s": 0.2, **params})
-    client = Client(ros)
+    client = Client(ros, markers=markers_subscribed)
     client.connect()
     return node, client
 
@@ -199,7 +210,7 @@ def test_fixture_scene_gives_intersection_and_only_drivable_anchors(
     assert exact_inside(union, anchors).all()
     (marker,) = client.got["markers"][0].markers
     assert marker.type == Marker.LINE_LIST and marker.ns == "trajset/138951"
-    assert len(marker.points) == 2 * 59 * min(scene["k_kept"], 200)
+    assert len(marker.points) == 2 * 59 * min(scene["k_kept"], 50)  # markers.max_anchors
     assert marker.header.frame_id == "map" and marker.header.stamp == cloud.header.stamp
 
 
@@ -470,3 +481,21 @@ def test_markers_payload_deserializes(
     assert pts.shape == (3 * 59 * 2, 2)
     np.testing.assert_array_equal(pts[0::2].reshape(3, 59, 2), anchors[:3, :-1])
     np.testing.assert_array_equal(pts[1::2].reshape(3, 59, 2), anchors[:3, 1:])
+
+
+def test_markers_are_built_only_while_subscribed(
+    ros: RosHarness, manifest: Path, fixture_map_path: Path
+) -> None:
+    node, client = _start(ros, manifest, markers_subscribed=False)
+    client.send_map(fixture_map_path.read_text())
+    assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
+    for i in range(3):
+        client.send_track("138951", FOCAL_XY, FOCAL_YAW, 1_000 + i)
+    client.wait_scenes(3)
+    assert node.answered == 3 and node.markers_published == 0
+    client.subscribe_markers()
+    assert ros.wait_for(lambda: node.pub_markers.get_subscription_count() > 0, 10.0)
+    client.send_track("138951", FOCAL_XY, FOCAL_YAW, 2_000)
+    assert ros.wait_for(lambda: client.count("markers") == 1, 10.0)
+    assert node.markers_published == 1
+    assert client.diag_values()["markers_published"] == "1"

@@ -6,7 +6,7 @@ the topic, ``child_frame_id`` names the track). Each track state is answered on 
 scene is classified on the cached lane graph (Algorithm 1), the set served for the scene type
 is placed at the track's pose and pruned for driving-area compliance, and the outputs are
 published in this order: ``~/output/anchor_ids``, ``~/output/anchors``, ``~/output/anchor_cloud``,
-``~/output/markers`` (optional), ``~/output/scene``. A rejected input (no map yet, NaN pose,
+``~/output/markers`` (when enabled and subscribed), ``~/output/scene``. A rejected input (no map yet, NaN pose,
 track off the map, wrong frame, no track id) publishes only ``~/output/scene`` with
 ``"valid": false``, ``"scene_type": "unknown"`` and the reason. ``/diagnostics`` is published
 about once per second. The work itself is :class:`trajset_ros.anchor_service.AnchorService`.
@@ -18,6 +18,7 @@ Run: ``trajset_node --ros-args --params-file config/trajset_node.yaml -p manifes
 from __future__ import annotations
 
 import math
+import os
 import sys
 import threading
 import time
@@ -28,6 +29,9 @@ from typing import Any, Final
 from trajset_ros.ros_env import ensure_local_dds
 
 ensure_local_dds()
+# The node's numpy work is small arrays: BLAS worker threads would only spin on the cores the
+# DDS threads and the node's subscribers need (set before numpy loads OpenBLAS).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 import orjson  # noqa: E402
@@ -224,10 +228,14 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "map: anchors placed at the track's pose; actor: anchors in the track's frame",
         _one_of(OUTPUT_FRAMES),
     ),
-    ParamSpec("markers.enabled", True, "publish ~/output/markers (one LINE_LIST per answer)"),
+    ParamSpec(
+        "markers.enabled",
+        True,
+        "publish ~/output/markers (one LINE_LIST per answer; built only while subscribed)",
+    ),
     ParamSpec(
         "markers.max_anchors",
-        200,
+        50,
         "cap on the anchors drawn in the markers (the set's first ones)",
         lambda v: None if v >= 1 else "must be >= 1",
         int_range=(1, 100_000),
@@ -352,6 +360,7 @@ class TrajsetNode(Node):
 
         # Counters (read by the diagnostics timer).
         self.answered = 0
+        self.markers_published = 0
         self.rejected: dict[str, int] = dict.fromkeys((*REJECT_CAUSES, REJECT_INTERNAL), 0)
         self.maps_received = 0
         self.maps_rejected: dict[str, int] = dict.fromkeys(MAP_REJECT_CAUSES, 0)
@@ -555,7 +564,7 @@ class TrajsetNode(Node):
         self.pub_ids.publish(anchor_ids_msg(result.anchor_ids))
         self.pub_anchors.publish(anchors)
         self.pub_cloud.publish(cloud)
-        if self.markers_enabled:
+        if self.markers_enabled and self.pub_markers.get_subscription_count() > 0:
             kept = np.frombuffer(anchors.data, dtype=np.float32).reshape(-1, NUM_FUTURE_STEPS, 2)
             r, g, b, a = SCENE_COLORS.get(result.scene_type, UNKNOWN_COLOR)
             self.pub_markers.publish(
@@ -566,6 +575,7 @@ class TrajsetNode(Node):
                     line_list_points(kept, self.max_marker_anchors),
                 )
             )
+            self.markers_published += 1
         self.answered += 1
         self.pub_scene.publish(self._scene_json(result, time.perf_counter() - t0))
         self.latency.add(time.perf_counter() - t0)
@@ -587,6 +597,7 @@ class TrajsetNode(Node):
             for t in SCENE_TYPES
         ]
         values.append(("answered", str(self.answered)))
+        values.append(("markers_published", str(self.markers_published)))
         values.append(("rejected", str(sum(self.rejected.values()))))
         values += [(f"rejected.{c}", str(n)) for c, n in self.rejected.items()]
         pct = self.latency.percentiles_ms()
