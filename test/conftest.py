@@ -1,7 +1,8 @@
 """Launch-free ROS 2 test harness and shared fixtures.
 
 DDS stays on this host: the discovery range and a per-run domain id are set here, before any
-test module imports rclpy.
+test module imports rclpy, and Fast DDS gets the package's profile (as ``trajset_ros.ros_env``
+gives every entry point).
 """
 
 from __future__ import annotations
@@ -11,6 +12,13 @@ import os
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_STATIC_PEERS", None)
 os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 80))
+os.environ.setdefault(
+    "FASTRTPS_DEFAULT_PROFILES_FILE",
+    os.path.join(
+        os.path.dirname(os.path.abspath(__file__)), "..", "config", "fastdds_profiles.xml"
+    ),
+)
+os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"])
 
 import threading
 import time

@@ -6,8 +6,8 @@ the topic, ``child_frame_id`` names the track). Each track state is answered on 
 scene is classified on the cached lane graph (Algorithm 1), the set served for the scene type
 is placed at the track's pose and pruned for driving-area compliance, and the outputs are
 published in this order: ``~/output/anchor_ids``, ``~/output/anchors``, ``~/output/anchor_cloud``,
-``~/output/markers`` (when enabled and subscribed), ``~/output/scene``. A rejected input (no map yet, NaN pose,
-track off the map, wrong frame, no track id) publishes only ``~/output/scene`` with
+``~/output/markers`` (when enabled and subscribed), ``~/output/scene``. A rejected input (no map
+yet, NaN pose, track off the map, wrong frame, no track id) publishes only ``~/output/scene`` with
 ``"valid": false``, ``"scene_type": "unknown"`` and the reason. ``/diagnostics`` is published
 about once per second. The work itself is :class:`trajset_ros.anchor_service.AnchorService`.
 
