@@ -1,19 +1,24 @@
 """trajset_node latency: processing (callback entered -> last output published) and end to end.
 
 Set-up: three 5,000-anchor sets (motion_profiles futures), the real fixture map, DAC on, the
-default configuration (markers on, 200 anchors drawn). Track states cycle over three poses on
+default configuration (markers on, 50 anchors drawn). Track states cycle over three poses on
 the map (intersection, non-intersection, unknown -> fallback set) and ten track ids.
 
 1. Processing latency of the node, callback entry -> last publish, one message in flight at a
-   time, every output subscribed by a sink in another process (so every publish is delivered,
-   as in a real stack): (a) the node as its own process (``python -m trajset_ros.node``, as
-   deployed; figures from its /diagnostics over the last ``--messages`` answers), and (b) a
-   ``TrajsetNode`` in this process, sharing the GIL with the driver.
+   time: (a) the node as its own process (``python -m trajset_ros.node``, as deployed; figures
+   from its /diagnostics over the last ``--messages`` answers), every output subscribed by a
+   sink in another process (so every publish is delivered, as in a real stack; the sink takes
+   the serialized messages, as a C++ consumer or RViz would, instead of building Python
+   objects of 23,600 marker points); (b) a ``TrajsetNode`` in this process, sharing the GIL
+   with the driver, with the sink subscribed and (c) without it (only the driver's
+   subscription to ``~/output/scene``: the node's own work plus publishing).
 2. Same-run baseline: the straightforward implementation of the same callback (numpy placement,
    shapely containment of every point, ``.tolist()`` message filling, Marker points as objects).
 3. End to end: odometry published -> anchors / anchor_cloud received by another node in this
    process, beside the floor: a relay node that answers each odometry with prebuilt messages of
-   the same sizes (DDS transport and rclpy (de)serialization only).
+   the same sizes (DDS transport and rclpy (de)serialization only). The relay's own callback
+   time (entry -> last publish, the same sink subscribed) is the processing floor: what
+   publishing these outputs costs before any work is done.
 
 Run: ``.venv/bin/python bench/node_latency.py`` (``--messages``, ``--anchors`` for smaller runs).
 The last line printed is one JSON object with every figure.
@@ -241,10 +246,12 @@ class RelayNode(Node):
     def __init__(self, context: Context, prebuilt: list[dict[str, Any]]) -> None:
         super().__init__("trajset_floor", context=context)
         self.prebuilt = prebuilt
+        self.latency: list[float] = []
         self.pubs = {k: self.create_publisher(TYPES[k], f"~/output/{k}", 10) for k in OUTPUTS}
         self.create_subscription(Odometry, "~/input/focal_track", self._on_track, 100)
 
     def _on_track(self, msg: Odometry) -> None:
+        t0 = time.perf_counter()
         i = msg.header.stamp.nanosec - 1
         pre = self.prebuilt[i % len(self.prebuilt)]
         pre["anchor_cloud"].header.stamp = msg.header.stamp
@@ -253,6 +260,7 @@ class RelayNode(Node):
         for k in ("anchor_ids", "anchors", "anchor_cloud", "markers"):
             self.pubs[k].publish(pre[k])
         self.pubs["scene"].publish(String(data=orjson.dumps(scene).decode()))
+        self.latency.append(time.perf_counter() - t0)
 
 
 def prebuild(manifest: Path, vector_map: VectorMap, cap: int) -> list[dict[str, Any]]:
@@ -301,7 +309,7 @@ def sink_main(prefixes: list[str]) -> None:
 
     for prefix in prefixes:
         for k in OUTPUTS:
-            node.create_subscription(TYPES[k], f"{prefix}/output/{k}", cb(k), 100)
+            node.create_subscription(TYPES[k], f"{prefix}/output/{k}", cb(k), 100, raw=True)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     with contextlib.suppress(BaseException):  # killed by the parent
@@ -394,7 +402,7 @@ def main() -> None:
     ap.add_argument("--baseline-messages", type=int, default=150)
     ap.add_argument("--e2e-messages", type=int, default=600)
     ap.add_argument("--warmup", type=int, default=50)
-    ap.add_argument("--max-marker-anchors", type=int, default=200)
+    ap.add_argument("--max-marker-anchors", type=int, default=50)
     ap.add_argument("--sink", nargs="*", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.sink is not None:
@@ -407,10 +415,7 @@ def main() -> None:
     manifest = build_manifest(tmp, args.anchors)
     print(f"sets: 3 x {args.anchors} anchors in {tmp}; map {map_path.name}")
 
-    sink = subprocess.Popen(
-        [sys.executable, __file__, "--sink", "/trajset_node", "/trajset_baseline"],
-        env=dict(os.environ),
-    )
+    sink: subprocess.Popen[bytes] | None = None
     ctx = Context()
     rclpy.init(context=ctx)
     figures: dict[str, Any] = {"anchors_per_set": args.anchors, "cores": os.cpu_count()}
@@ -419,7 +424,7 @@ def main() -> None:
             context=ctx,
             parameter_overrides=[
                 Parameter("manifest_path", value=str(manifest)),
-                Parameter("latency_window", value=args.messages + args.warmup),
+                Parameter("latency_window", value=4 * (args.messages + args.warmup)),
                 Parameter("markers.max_anchors", value=args.max_marker_anchors),
             ],
         )
@@ -428,11 +433,34 @@ def main() -> None:
         driver = Driver(drv_node, "/trajset_node", big_outputs=False)
         spin_in_thread(ctx, drv_node)
         wait_matched(driver.pub, 1)
-        wait_matched(node.pub_cloud, 1)  # the sink process
         driver.pub_map.publish(String(data=map_text))
         while node.service.map_state is None:
             time.sleep(0.01)
         figures["map_build_ms"] = round(node.service.map_state.build_seconds * 1e3, 1)
+
+        # 1c. processing latency in this process, no subscriber but the driver's (scene).
+        driver.run(args.warmup)
+        n0 = node.latency.count
+        _, missed = driver.run(args.messages, offset=args.warmup)
+        samples = node.latency._buf[n0 : node.latency.count].copy()
+        figures["processing_in_process_unsubscribed_ms"] = percentiles_ms(list(samples))
+        print(
+            "in process, outputs not subscribed: processing latency (ms): "
+            f"{figures['processing_in_process_unsubscribed_ms']}"
+        )
+        sink = subprocess.Popen(
+            [
+                sys.executable,
+                __file__,
+                "--sink",
+                "/trajset_node",
+                "/trajset_baseline",
+                "/trajset_floor",
+            ],
+            env=dict(os.environ),
+        )
+        wait_matched(node.pub_cloud, 1)  # the sink process
+        wait_matched(node.pub_markers, 1)
 
         # 1a. processing latency of a node process (as deployed), outputs to the sink process.
         figures["processing_node_process_ms"] = node_process_latency(
@@ -441,9 +469,10 @@ def main() -> None:
         print(f"node process: processing latency (ms): {figures['processing_node_process_ms']}")
 
         # 1b. processing latency in this process (sharing its GIL with the driver).
-        driver.run(args.warmup)
+        off = args.warmup + args.messages
+        driver.run(args.warmup, offset=off)
         n0 = node.latency.count
-        _, missed = driver.run(args.messages, offset=args.warmup)
+        _, missed = driver.run(args.messages, offset=off + args.warmup)
         samples = node.latency._buf[n0 : node.latency.count].copy()
         proc = percentiles_ms(list(samples))
         figures["processing_in_process_ms"] = proc
@@ -474,7 +503,7 @@ def main() -> None:
         spin_in_thread(ctx, e2e_node)
         wait_matched(e2e.pub, 1)
         wait_matched(node.pub_cloud, 2)
-        off = args.warmup + args.messages
+        off = 2 * (args.warmup + args.messages)
         e2e.run(20, offset=off)
         t_pub, missed_e2e = e2e.run(args.e2e_messages, offset=off + 20)
         first = off + 20 + 1
@@ -491,9 +520,12 @@ def main() -> None:
         floor = Driver(fl_node, "/trajset_floor", big_outputs=True)
         spin_in_thread(ctx, fl_node)
         wait_matched(floor.pub, 1)
-        wait_matched(relay.pubs["anchor_cloud"], 1)
+        wait_matched(relay.pubs["anchor_cloud"], 2)  # the floor driver and the sink
+        wait_matched(relay.pubs["markers"], 1)
         floor.run(20)
+        relay.latency.clear()
         f_pub, missed_floor = floor.run(args.e2e_messages, offset=20)
+        figures["floor_processing_ms"] = percentiles_ms(relay.latency)
         fl_cloud = [
             floor.t_cloud[21 + j] - t for j, t in enumerate(f_pub) if 21 + j in floor.t_cloud
         ]
@@ -522,15 +554,20 @@ def main() -> None:
         print(f"end to end odometry -> anchor_cloud (ms): {figures['e2e_cloud_ms']}")
         print(f"floor (relay of prebuilt messages) -> anchors (ms): {figures['floor_anchors_ms']}")
         print(f"floor -> anchor_cloud (ms): {figures['floor_cloud_ms']}")
+        print(
+            "processing floor (relay callback publishing prebuilt outputs, sink subscribed) "
+            f"(ms): {figures['floor_processing_ms']}"
+        )
         npp = figures["processing_node_process_ms"]
         figures["targets"] = {
             "processing_p50_le_2ms": npp["p50"] <= 2.0,
             "processing_p99_le_5ms": npp["p99"] <= 5.0,
         }
-        figures["note"] = "2 shared cores, other jobs running: noisy"
+        figures["note"] = "2 cores of a shared VM host: noisy; re-run for figures"
     finally:
-        sink.terminate()
-        sink.wait(timeout=10)
+        if sink is not None:
+            sink.terminate()
+            sink.wait(timeout=10)
         rclpy.shutdown(context=ctx)
     print(json.dumps(figures))
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import struct
 import subprocess
 import sys
 import tempfile
@@ -53,6 +54,7 @@ from trajset_ros.geometry import quaternion_from_yaw  # noqa: E402
 from trajset_ros.vector_map import VectorMap  # noqa: E402
 
 TARGET = "/trajset_node"
+CDR_STAMP = struct.Struct("<iI")  # header.stamp of a little-endian CDR PointCloud2
 MAP_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
@@ -86,8 +88,10 @@ class Driver:
         self.t_scene: dict[int, float] = {}
         self.cloud_stamps: set[int] = set()
         self.node.create_subscription(String, f"{TARGET}/output/scene", self._scene, 500)
+        # The cloud is taken serialized (as a C++ consumer would take it, without building a
+        # Python object per message): every byte is delivered, the stamp is read from the CDR.
         self.node.create_subscription(
-            PointCloud2, f"{TARGET}/output/anchor_cloud", self._cloud, 500
+            PointCloud2, f"{TARGET}/output/anchor_cloud", self._cloud, 500, raw=True
         )
 
     def _scene(self, msg: String) -> None:
@@ -97,8 +101,9 @@ class Driver:
             self.scenes[(doc["track_id"], stamp)] = doc
             self.t_scene[stamp] = time.perf_counter()
 
-    def _cloud(self, msg: PointCloud2) -> None:
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    def _cloud(self, raw: bytes) -> None:
+        sec, nanosec = CDR_STAMP.unpack_from(raw, 4)  # after the 4-byte encapsulation header
+        stamp = sec * 1_000_000_000 + nanosec
         with self.lock:
             self.cloud_stamps.add(stamp)
 
@@ -200,6 +205,11 @@ def main() -> None:
             missed_scene = sum(1 for a in answered if a is None)
             valid = [(key, a) for key, a in zip(sent, answered, strict=True) if a and a["valid"]]
             missed_cloud = sum(1 for key, _ in valid if key[1] not in drv.cloud_stamps)
+            t_ok = [(s - 10_000_000_000) // 100_000_000 for _, s in sent]
+            missed_ticks = sorted(
+                {t for (key, t) in zip(sent, t_ok, strict=True) if key not in drv.scenes}
+                | {t for (key, t) in zip(sent, t_ok, strict=True) if key[1] not in drv.cloud_stamps}
+            )
             lat = [a["latency_ms"] / 1e3 for a in answered if a is not None]
             e2e = [drv.t_scene[s] - drv.t_sent[s] for _, s in sent if s in drv.t_scene]
             types: dict[str, int] = {}
@@ -216,6 +226,7 @@ def main() -> None:
                 "achieved_rate_msgs_per_s": round(len(sent) / wall, 1),
                 "missed_scene": missed_scene,
                 "missed_cloud": missed_cloud,
+                "missed_at_ticks": missed_ticks[:20],
                 "answers_by_type": types,
                 "node_latency_ms": percentiles_ms(lat),
                 "publish_to_scene_ms": percentiles_ms(e2e),
@@ -224,7 +235,8 @@ def main() -> None:
                 "rss_end_mb": round(rss_end / 2**20, 1),
                 "rss_max_mb": round(max(r for _, r in rss) / 2**20, 1),
                 "rss_growth_pct": round(100.0 * (rss_end - rss_start) / rss_start, 2),
-                "note": "2 shared cores, other jobs running: noisy",
+                "rss_series_mb": [round(r / 2**20) for _, r in rss[:: max(1, len(rss) // 12)]],
+                "note": "2 cores of a shared VM host: noisy",
             }
         )
         figures["target_no_missed"] = missed_scene == 0 and missed_cloud == 0
