@@ -108,6 +108,36 @@ def main() -> None:
         lambda: shapely.contains_xy(union, xs, ys).reshape(traj_map.shape[:2]).all(axis=1), 10
     )
 
+    # The node's kernel: exact boundary cells, placement fused, clearance skips; beside the
+    # same kernel looking up every point (the masks must be identical).
+    from trajset_ros.drivable_exact import (
+        ExactDrivableArea,
+        arc_lengths,
+        dac_mask_exact_at_pose,
+        dac_mask_exact_at_pose_per_point,
+    )
+
+    area = ExactDrivableArea.from_map(vmap, args.resolution)
+    arc = arc_lengths(local)
+    fx, fy, fh = float(FOCAL_XY[0]), float(FOCAL_XY[1]), float(FOCAL_HEADING)
+    skip_mask = dac_mask_exact_at_pose(area, local, fx, fy, fh, arc)
+    per_point_mask = dac_mask_exact_at_pose_per_point(area, local, fx, fy, fh)
+    skip_med, _ = timeit(lambda: dac_mask_exact_at_pose(area, local, fx, fy, fh, arc), args.repeats)
+    pp_med, _ = timeit(
+        lambda: dac_mask_exact_at_pose_per_point(area, local, fx, fy, fh), args.repeats
+    )
+    exact_info = {
+        "skip_median_ms": round(skip_med, 4),
+        "per_point_median_ms": round(pp_med, 4),
+        "masks_equal": bool(np.array_equal(skip_mask, per_point_mask)),
+        "equal_to_shapely": bool(np.array_equal(skip_mask, exact)),
+    }
+    print(
+        f"exact pose kernel (node): clearance skips {skip_med:.3f} ms, every point "
+        f"{pp_med:.3f} ms; masks equal: {exact_info['masks_equal']}, "
+        f"equal to shapely: {exact_info['equal_to_shapely']}"
+    )
+
     av2_info: dict[str, object] = {}
     try:
         from av2.map.map_api import (
@@ -171,6 +201,7 @@ def main() -> None:
                 "baseline_numpy_raster_ms": round(np_med, 3),
                 "baseline_shapely_contains_xy_ms": round(shp_med, 3),
                 "baseline_av2": av2_info,
+                "exact_pose_kernel": exact_info,
                 "cores": os.cpu_count(),
             }
         )
