@@ -146,3 +146,21 @@ def test_fused_messages_equal_the_messages_of_the_placed_anchors(
     ref_a, ref_c = anchors_msg(want), anchor_cloud_msg(want, ids, _header())
     assert a.data == ref_a.data and a.layout == ref_a.layout
     assert c == ref_c
+
+
+def test_split_filling_equals_one_pass() -> None:
+    from trajset_ros.parallel import kernel_pool
+    from trajset_ros.ros.anchor_msgs import anchor_messages
+
+    local = (np.random.default_rng(3).normal(size=(3000, 60, 2)) * 20).astype(np.float32)
+    ids = np.flatnonzero(np.random.default_rng(4).random(3000) < 0.7).astype(np.uint32)
+    pose = (12.5, -40.25, 0.7)
+    a1, c1 = anchor_messages(local, ids, pose, True, _header())
+    pool = kernel_pool(3)
+    try:
+        a3, c3 = anchor_messages(local, ids, pose, True, _header(), pool=pool, parts=3)
+    finally:
+        assert pool is not None
+        pool.shutdown()
+    assert a3.data == a1.data and a3.layout == a1.layout
+    assert c3 == c1

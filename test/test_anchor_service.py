@@ -216,8 +216,30 @@ def test_service_needs_a_set_per_scene_type(manifest: Path) -> None:
         ({"output_frame": "odom"}, "output_frame"),
         ({"raster_resolution_m": 0.0}, "raster_resolution_m"),
         ({"map_frame": ""}, "map_frame"),
+        ({"kernel_threads": 0}, "kernel_threads"),
     ],
 )
 def test_service_settings_are_validated(kw: dict[str, object], name: str) -> None:
     with pytest.raises(ValueError, match=name):
         ServiceSettings(**kw)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("xy", "yaw"), [(FOCAL_XY, FOCAL_YAW), (STRAIGHT_XY, STRAIGHT_YAW), (AGAINST_XY, AGAINST_YAW)]
+)
+def test_split_dac_pass_gives_the_same_answer(
+    tmp_path: Path, fixture_map: VectorMap, xy: tuple[float, float], yaw: float
+) -> None:
+    big = build_artifacts(tmp_path, {"intersection": 3000, "non_intersection": 3000, "all": 3000})
+    one = AnchorService.from_manifest(big, ServiceSettings(kernel_threads=1))
+    three = AnchorService.from_manifest(big, ServiceSettings(kernel_threads=3))
+    assert one.pool is None and three.pool is not None
+    state = one.build_map_state(fixture_map)
+    one.install_map(state)
+    three.install_map(state)
+    a, b = one.answer(_q(xy, yaw)), three.answer(_q(xy, yaw))
+    assert 0 < a.k_kept < a.k_total
+    np.testing.assert_array_equal(a.anchor_ids, b.anchor_ids)
+    three.close()
+    assert three.pool is None
+    np.testing.assert_array_equal(three.answer(_q(xy, yaw)).anchor_ids, a.anchor_ids)

@@ -431,6 +431,7 @@ def test_config_file_declares_exactly_the_node_parameters(ros: RosHarness, manif
         ("classifier.tag_rule", "most"),
         ("dac.raster_resolution_m", 0.0),
         ("markers.max_anchors", 0),
+        ("kernel_threads", 0),
         ("diagnostics_period_s", 0.0),
         ("map_frame", ""),
         ("classifier.search_radius_m", "five"),  # wrong type

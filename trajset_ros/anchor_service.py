@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -44,6 +45,7 @@ from trajset_ros.drivable_exact import (
     dac_mask_exact_at_pose,
 )
 from trajset_ros.lane_graph import LaneGraph, get_lane_graph
+from trajset_ros.parallel import kernel_pool
 from trajset_ros.scene_type import ClassifierSettings, SceneResult, classify_scene
 from trajset_ros.vector_map import MapFormatError, VectorMap
 
@@ -72,6 +74,7 @@ MAP_REJECT_INVALID: Final[str] = "invalid_map"
 MAP_REJECT_CAUSES: Final[tuple[str, str]] = (MAP_REJECT_MALFORMED_JSON, MAP_REJECT_INVALID)
 
 MIN_QUATERNION_NORM: Final[float] = 1e-6
+MAX_KERNEL_THREADS: Final[int] = 16
 
 
 class MapRejectedError(MapFormatError):
@@ -93,6 +96,8 @@ class ServiceSettings:
         output_frame: ``map`` (anchors placed at the pose) or ``actor`` (anchors as stored;
             the DAC check still uses the placed set).
         map_frame: the frame id the focal-track messages must carry.
+        kernel_threads: threads the DAC pass of an answer is split over (1: the calling
+            thread alone; the node also splits its message filling over :attr:`pool`).
     """
 
     classifier: ClassifierSettings = field(default_factory=ClassifierSettings)
@@ -100,6 +105,7 @@ class ServiceSettings:
     raster_resolution_m: float = 0.1
     output_frame: str = OUTPUT_FRAME_MAP
     map_frame: str = "map"
+    kernel_threads: int = 1
 
     def __post_init__(self) -> None:
         if self.output_frame not in OUTPUT_FRAMES:
@@ -112,6 +118,10 @@ class ServiceSettings:
             )
         if not self.map_frame:
             raise ValueError("map_frame: must not be empty")
+        if not 1 <= self.kernel_threads <= MAX_KERNEL_THREADS:
+            raise ValueError(
+                f"kernel_threads: expected 1..{MAX_KERNEL_THREADS}, got {self.kernel_threads}"
+            )
 
 
 @dataclass(frozen=True)
@@ -328,7 +338,15 @@ class AnchorService:
             t: arc_lengths(s.trajectories) for t, s in self.sets.items()
         }
         self.settings = settings
+        # Helper threads of the split kernel passes (None with kernel_threads 1).
+        self.pool: ThreadPoolExecutor | None = kernel_pool(settings.kernel_threads)
         self._map: MapState | None = None
+
+    def close(self) -> None:
+        """Stop the helper threads (the service still answers, on the calling thread)."""
+        pool, self.pool = self.pool, None
+        if pool is not None:
+            pool.shutdown(wait=True)
 
     @classmethod
     def from_manifest(cls, path: Path | str, settings: ServiceSettings) -> AnchorService:
@@ -479,7 +497,14 @@ class AnchorService:
             ids = np.arange(k_total, dtype=np.uint32)
         else:  # one fused kernel: place and test (exact) without materializing the set
             mask = dac_mask_exact_at_pose(
-                state.area, local, query.x, query.y, query.yaw, self.arcs[scene.scene_type]
+                state.area,
+                local,
+                query.x,
+                query.y,
+                query.yaw,
+                self.arcs[scene.scene_type],
+                pool=self.pool,
+                parts=self.settings.kernel_threads,
             )
             ids = np.flatnonzero(mask).astype(np.uint32)
             dac = float(ids.size) / float(k_total)

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,6 +53,7 @@ from trajset_ros.array_types import (
     NDArrayUInt8,
 )
 from trajset_ros.drivable_area import DrivableAreaRaster
+from trajset_ros.parallel import run_split
 from trajset_ros.vector_map import VectorMap
 
 STATE_OFF = 0
@@ -453,7 +455,7 @@ def _dac_pose_kernel(
     return out
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _dac_pose_skip_kernel(
     local: NDArrayFloat,
     arc: NDArrayFloat32,
@@ -521,6 +523,8 @@ def dac_mask_exact_at_pose(
     y: float,
     yaw: float,
     arc: NDArrayFloat32 | None = None,
+    pool: Executor | None = None,
+    parts: int = 1,
 ) -> NDArrayBool:
     """Exact per-anchor compliance of an actor-frame set placed at a pose (the paper's DAC).
 
@@ -536,6 +540,8 @@ def dac_mask_exact_at_pose(
         yaw: pose heading in radians.
         arc: (K, T) :func:`arc_lengths` of the set (computed here when None; a caller that
             tests one set many times computes it once).
+        pool: helper threads to split the anchors over (``trajset_ros.parallel``), or None.
+        parts: number of chunks with a pool (the calling thread runs the first).
 
     Returns:
         (K,) bool, True where all T placed points lie in the drivable area.
@@ -545,25 +551,31 @@ def dac_mask_exact_at_pose(
     if lengths.shape != arr.shape[:2]:
         raise ValueError(f"arc: expected shape {arr.shape[:2]}, got {lengths.shape}")
     r = area.raster
-    mask: NDArrayBool = _dac_pose_skip_kernel(
-        arr,
-        lengths,
-        float(x),
-        float(y),
-        math.cos(yaw),
-        math.sin(yaw),
-        area.skip_code,
-        r.x0,
-        r.y0,
-        r.resolution_m,
-        area.cells,
-        area.base,
-        area.group_start,
-        area.group_inside,
-        area.group_edge_start,
-        area.edges,
-    )
-    return mask
+    c, s = math.cos(yaw), math.sin(yaw)
+
+    def chunk(lo: int, hi: int) -> NDArrayBool:
+        out: NDArrayBool = _dac_pose_skip_kernel(
+            arr[lo:hi],
+            lengths[lo:hi],
+            float(x),
+            float(y),
+            c,
+            s,
+            area.skip_code,
+            r.x0,
+            r.y0,
+            r.resolution_m,
+            area.cells,
+            area.base,
+            area.group_start,
+            area.group_inside,
+            area.group_edge_start,
+            area.edges,
+        )
+        return out
+
+    masks = run_split(pool, parts, int(arr.shape[0]), chunk)
+    return masks[0] if len(masks) == 1 else np.concatenate(masks)
 
 
 def dac_mask_exact_at_pose_per_point(

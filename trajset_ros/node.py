@@ -270,6 +270,14 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         int_range=(1, 16),
     ),
     ParamSpec(
+        "kernel_threads",
+        2,
+        "threads the DAC and message-filling passes of an answer are split over "
+        "(1: the callback thread alone)",
+        lambda v: None if 1 <= v <= 16 else "must be in [1, 16]",
+        int_range=(1, 16),
+    ),
+    ParamSpec(
         "output_depth",
         10,
         "queue depth of the output topics",
@@ -415,6 +423,11 @@ class TrajsetNode(Node):
             self._log().warning(f"kernel warm-up failed: {exc!r}")
         self.warm_seconds = time.perf_counter() - t_start
 
+    def destroy_node(self) -> None:
+        """Destroy the node and stop the kernel helper threads."""
+        self.service.close()
+        super().destroy_node()  # type: ignore[no-untyped-call]
+
     def wait_warm(self, timeout: float | None = None) -> bool:
         """Wait until the kernels are loaded; True when they are."""
         self._warm_thread.join(timeout)
@@ -469,6 +482,7 @@ class TrajsetNode(Node):
                 raster_resolution_m=float(p["dac.raster_resolution_m"]),
                 output_frame=str(p["output_frame"]),
                 map_frame=str(p["map_frame"]),
+                kernel_threads=int(p["kernel_threads"]),
             )
         except ValueError as exc:
             raise ParameterError(f"parameter {exc}") from exc
@@ -559,7 +573,13 @@ class TrajsetNode(Node):
             return
         header = Header(stamp=stamp, frame_id=result.frame_id)
         anchors, cloud = anchor_messages(
-            result.local_set, result.anchor_ids, result.pose, result.placed, header
+            result.local_set,
+            result.anchor_ids,
+            result.pose,
+            result.placed,
+            header,
+            pool=self.service.pool,
+            parts=self.service.settings.kernel_threads,
         )
         self.pub_ids.publish(anchor_ids_msg(result.anchor_ids))
         self.pub_anchors.publish(anchors)
@@ -652,7 +672,7 @@ def main(args: Sequence[str] | None = None) -> int:
             pass
         finally:
             executor.shutdown()
-            node.destroy_node()  # type: ignore[no-untyped-call]
+            node.destroy_node()
     finally:
         if rclpy.utilities.ok():
             rclpy.shutdown()

@@ -24,6 +24,7 @@ from __future__ import annotations
 import array
 import math
 import struct
+from concurrent.futures import Executor
 from typing import Any, Final
 
 import numpy as np
@@ -37,6 +38,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from trajset_ros.array_types import NDArrayFloat32
 from trajset_ros.constants import NUM_FUTURE_STEPS
+from trajset_ros.parallel import run_split
 
 CLOUD_POINT_STEP: Final[int] = 12  # x float32, y float32, anchor_id uint32
 CLOUD_FIELDS: Final[tuple[tuple[str, int, int], ...]] = (
@@ -165,7 +167,7 @@ def anchor_cloud_msg(anchors: NDArrayFloat32, anchor_ids: Any, header: Header) -
     return _cloud_shell(header, k, t, data)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _place_pack(
     local: Any,
     ids: Any,
@@ -204,6 +206,8 @@ def anchor_messages(
     pose: tuple[float, float, float],
     placed: bool,
     header: Header,
+    pool: Executor | None = None,
+    parts: int = 1,
 ) -> tuple[Float32MultiArray, PointCloud2]:
     """``anchors`` and ``anchor_cloud`` of the kept anchors, placed straight into the buffers.
 
@@ -217,6 +221,8 @@ def anchor_messages(
         pose: (x, y, yaw) to place at.
         placed: place at the pose (output frame ``map``) or keep the actor frame.
         header: the cloud's header (input stamp, output frame).
+        pool: helper threads to split the anchors over (``trajset_ros.parallel``), or None.
+        parts: number of chunks with a pool (each writes its own rows of both buffers).
 
     Returns:
         (Float32MultiArray, PointCloud2).
@@ -230,19 +236,29 @@ def anchor_messages(
     cloud = array.array("B", b"\x00") * (m * t * CLOUD_POINT_STEP)
     if m:
         x, y, yaw = pose
+        c, s = math.cos(yaw), math.sin(yaw)
         buf = np.frombuffer(cloud, dtype=np.uint8)
-        _place_pack(
-            local,
-            ids,
-            placed,
-            math.cos(yaw),
-            math.sin(yaw),
-            float(x),
-            float(y),
-            np.frombuffer(xy, dtype=np.float32),
+        out_xy, cloud_f32, cloud_u32 = (
+            np.frombuffer(xy, np.float32),
             buf.view(np.float32),
             buf.view(np.uint32),
         )
+
+        def chunk(lo: int, hi: int) -> None:  # rows lo..hi of the kept anchors
+            _place_pack(
+                local,
+                ids[lo:hi],
+                placed,
+                c,
+                s,
+                float(x),
+                float(y),
+                out_xy[lo * t * 2 : hi * t * 2],
+                cloud_f32[lo * t * 3 : hi * t * 3],
+                cloud_u32[lo * t * 3 : hi * t * 3],
+            )
+
+        run_split(pool, parts, m, chunk)
     msg = Float32MultiArray(check_fields=True)  # setter keeps our buffer
     msg.layout.dim = [
         MultiArrayDimension(label="anchor", size=m, stride=m * t * 2),
