@@ -1,17 +1,18 @@
 """Soak: 10 tracks at 10 Hz into one trajset_node process for 60 s; no missed response, RSS.
 
-The node runs as its own process (``python -m trajset_ros.node`` with config/trajset_node.yaml,
-three 5,000-anchor sets, DAC on the real fixture map, markers on). This process publishes the
+The node runs as its own process (``python -m trajset_ros.node`` with config/trajset_node.yaml
+as shipped, three 5,000-anchor sets, DAC on the real fixture map). This process publishes the
 map, then every 100 ms one odometry per track (10 tracks on vehicle lanes of the map, moving
 along them), and subscribes to ``~/output/scene`` and ``~/output/anchor_cloud``. A response is
 missed when its scene or (for a valid answer) its cloud never arrives. The node's resident
 memory is sampled each second; growth is measured from the end of the first 10% of the run
 (after warm-up) to the end. Baseline in the same run: the node's RSS before the first track.
-Output depth 30 (three ticks of 10 answers of slack for this subscriber): a reliable KEEP_LAST
-writer holds up to ``depth`` samples of a few MB each per topic, which is resident memory (the
-plateau is reached within the warm-up); at depth 200 that alone is about 700 MB.
+A reliable KEEP_LAST writer holds up to ``output_depth`` samples of a few MB each per topic,
+which is resident memory: the deeper the queue, the higher (and the later reached) the
+plateau. Default ``--param output_depth:=30`` (see ``DEFAULT_PARAMS``).
 
-Run: ``.venv/bin/python bench/soak.py`` (``--seconds 20`` for a shorter run). Last line: JSON.
+Run: ``.venv/bin/python bench/soak.py`` (``--seconds 20`` for a shorter run; ``--param
+NAME:=VALUE`` overrides a node parameter). Last line: JSON.
 """
 
 from __future__ import annotations
@@ -54,6 +55,10 @@ from trajset_ros.geometry import quaternion_from_yaw  # noqa: E402
 from trajset_ros.vector_map import VectorMap  # noqa: E402
 
 TARGET = "/trajset_node"
+# Three ticks of answers of slack for this consumer (a Python process on the same 2 cores): at
+# the shipped depth 10 it falls behind in bursts and the reliable KEEP_LAST writer drops samples
+# (docs/benchmarks.md has both runs).
+DEFAULT_PARAMS = ("output_depth:=30",)
 CDR_STAMP = struct.Struct("<iI")  # header.stamp of a little-endian CDR PointCloud2
 MAP_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -126,7 +131,17 @@ def main() -> None:
     ap.add_argument("--tracks", type=int, default=10)
     ap.add_argument("--rate-hz", type=float, default=10.0)
     ap.add_argument("--anchors", type=int, default=5000)
+    ap.add_argument(
+        "--param",
+        action="append",
+        default=None,
+        metavar="NAME:=VALUE",
+        help="a node parameter over config/trajset_node.yaml (repeatable; default "
+        f"{' '.join(DEFAULT_PARAMS)})",
+    )
     args = ap.parse_args()
+    if args.param is None:
+        args.param = list(DEFAULT_PARAMS)
     map_path = require_fixture_map()
     vector_map = VectorMap.from_file(map_path)
     tmp = Path(tempfile.mkdtemp(prefix="trajset_soak_"))
@@ -140,10 +155,7 @@ def main() -> None:
         str(REPO_ROOT / "config" / "trajset_node.yaml"),
         "-p",
         f"manifest_path:={manifest}",
-        "-p",
-        "input_depth:=200",
-        "-p",
-        "output_depth:=30",
+        *(a for kv in args.param for a in ("-p", kv)),
     ]
     node_proc = subprocess.Popen(cmd, env=dict(os.environ))
     ps = psutil.Process(node_proc.pid)
