@@ -9,7 +9,7 @@ memory is sampled each second; growth is measured from the end of the first 10% 
 (after warm-up) to the end. Baseline in the same run: the node's RSS before the first track.
 A reliable KEEP_LAST writer holds up to ``output_depth`` samples of a few MB each per topic,
 which is resident memory: the deeper the queue, the higher (and the later reached) the
-plateau. Default ``--param output_depth:=30`` (see ``DEFAULT_PARAMS``).
+plateau (``--param output_depth:=30`` shows it).
 
 Run: ``.venv/bin/python bench/soak.py`` (``--seconds 20`` for a shorter run; ``--param
 NAME:=VALUE`` overrides a node parameter). Last line: JSON.
@@ -55,10 +55,9 @@ from trajset_ros.geometry import quaternion_from_yaw  # noqa: E402
 from trajset_ros.vector_map import VectorMap  # noqa: E402
 
 TARGET = "/trajset_node"
-# Three ticks of answers of slack for this consumer (a Python process on the same 2 cores): at
-# the shipped depth 10 it falls behind in bursts and the reliable KEEP_LAST writer drops samples
-# (docs/benchmarks.md has both runs).
-DEFAULT_PARAMS = ("output_depth:=30",)
+# Node parameters over config/trajset_node.yaml: none, the shipped configuration is what is
+# soaked (``--param output_depth:=30`` and the like for comparisons).
+DEFAULT_PARAMS: tuple[str, ...] = ()
 CDR_STAMP = struct.Struct("<iI")  # header.stamp of a little-endian CDR PointCloud2
 MAP_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL

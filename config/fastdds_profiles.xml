@@ -7,16 +7,18 @@
   1.9 MB), sent as ~64 KB fragments through a 512 KB shared-memory segment. When a subscriber
   falls behind, a fragment can be lost and a RELIABLE writer repairs it only after its next
   heartbeat: 3 s by default, during which every later sample of that topic waits and KEEP_LAST
-  queues overflow (bench/soak.py: one stall of 2.96 s, a missed answer). A 50 ms heartbeat
-  bounds the repair to about one heartbeat. rmw_fastrtps still applies each topic's ROS QoS
-  (history, depth, reliability, durability) over this default profile.
+  queues overflow (bench/soak.py: one stall of 2.96 s, a missed answer). A 10 ms heartbeat
+  bounds the repair to about one heartbeat, and readers acknowledge every 10 ms, so a reliable
+  writer holds few unacknowledged multi-MB samples (at 50 ms, output depth 10 still dropped
+  samples for a slow subscriber, and depth 30 let resident memory step up). rmw_fastrtps still
+  applies each topic's ROS QoS (history, depth, reliability, durability) over this profile.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <data_writer profile_name="trajset_default_data_writer" is_default_profile="true">
     <times>
       <heartbeatPeriod>
         <sec>0</sec>
-        <nanosec>50000000</nanosec>
+        <nanosec>10000000</nanosec>
       </heartbeatPeriod>
     </times>
   </data_writer>

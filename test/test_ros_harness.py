@@ -62,7 +62,7 @@ def test_fast_dds_profile_is_in_force_and_sets_the_writer_heartbeat() -> None:
     seconds = (
         int(period.findtext("f:sec", "0", ns)) + int(period.findtext("f:nanosec", "0", ns)) / 1e9
     )
-    assert seconds == 0.05
+    assert seconds == 0.01
 
 
 _PROBE = (

@@ -3,8 +3,8 @@
 Every entry point that starts rclpy (the node, the bag player and recorder, benchmarks, demos)
 calls :func:`ensure_local_dds` first. An explicit ``ROS_DOMAIN_ID`` in the environment is kept;
 otherwise one is derived from the process id so that concurrent runs do not see each other.
-It also points Fast DDS at the package's profile (``config/fastdds_profiles.xml``: a 50 ms
-writer heartbeat, so a fragment lost under load is repaired in about 50 ms, not 3 s) unless the
+It also points Fast DDS at the package's profile (``config/fastdds_profiles.xml``: a 10 ms
+writer heartbeat, so a fragment lost under load is repaired in about 10 ms, not 3 s) unless the
 environment already names a profile file.
 """
 
