@@ -142,7 +142,7 @@ def bench_replay(
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.context import Context
-    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import PointCloud2
     from std_msgs.msg import String
@@ -152,7 +152,7 @@ def bench_replay(
 
     ctx = Context()
     rclpy.init(args=[], context=ctx)
-    executor = MultiThreadedExecutor(num_threads=2, context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
     counts = {"focal": 0, "agents": 0, "scene": 0, "valid": 0, "intersection": 0}
     last_answer = [0.0]
     lock = threading.Lock()
@@ -160,6 +160,7 @@ def bench_replay(
     sink = rclpy.create_node("bench_bag_sink", context=ctx)
     executor.add_node(sink)
     extra: list[Any] = []
+    extra_executors: list[Any] = []
     remap: dict[str, str] = {}
 
     def bump(key: str) -> Any:
@@ -194,7 +195,13 @@ def bench_replay(
                 Parameter("input_depth", value=input_depth),
             ],
         )
-        executor.add_node(node)
+        # Its own executor, as main() runs it: in one MultiThreadedExecutor with the sink the
+        # rclpy executor answers only ~7 track states/s (measured 2026-12-15; the node alone in
+        # a MultiThreadedExecutor answers 1,000 in 2.8 s).
+        node_executor = SingleThreadedExecutor(context=ctx)
+        node_executor.add_node(node)
+        threading.Thread(target=node_executor.spin, daemon=True).start()
+        extra_executors.append(node_executor)
         extra.append(node)
     if through_node:
         remap = {
@@ -278,6 +285,8 @@ def bench_replay(
             proc.kill()
             proc.wait()
     executor.shutdown(timeout_sec=2.0)
+    for ex in extra_executors:
+        ex.shutdown(timeout_sec=2.0)
     for n in (player_node, sink, *extra):
         n.destroy_node()
     rclpy.shutdown(context=ctx)
