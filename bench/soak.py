@@ -55,9 +55,6 @@ from trajset_ros.geometry import quaternion_from_yaw  # noqa: E402
 from trajset_ros.vector_map import VectorMap  # noqa: E402
 
 TARGET = "/trajset_node"
-# Node parameters over config/trajset_node.yaml: none, the shipped configuration is what is
-# soaked (``--param output_depth:=30`` and the like for comparisons).
-DEFAULT_PARAMS: tuple[str, ...] = ()
 CDR_STAMP = struct.Struct("<iI")  # header.stamp of a little-endian CDR PointCloud2
 MAP_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -133,14 +130,12 @@ def main() -> None:
     ap.add_argument(
         "--param",
         action="append",
-        default=None,
+        default=[],
         metavar="NAME:=VALUE",
-        help="a node parameter over config/trajset_node.yaml (repeatable; default "
-        f"{' '.join(DEFAULT_PARAMS)})",
+        help="a node parameter over config/trajset_node.yaml (repeatable; none by default: "
+        "the shipped configuration is what is soaked)",
     )
     args = ap.parse_args()
-    if args.param is None:
-        args.param = list(DEFAULT_PARAMS)
     map_path = require_fixture_map()
     vector_map = VectorMap.from_file(map_path)
     tmp = Path(tempfile.mkdtemp(prefix="trajset_soak_"))

@@ -69,6 +69,7 @@ from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from trajset_ros.anchor_service import (  # noqa: E402
     MAP_REJECT_CAUSES,
+    MAX_KERNEL_THREADS,
     OUTPUT_FRAMES,
     REJECT_CAUSES,
     AnchorResult,
@@ -161,6 +162,13 @@ def _heading(v: Any) -> str | None:
 
 def _resolution(v: Any) -> str | None:
     return None if math.isfinite(v) and 0.0 < v <= 5.0 else "must be in (0, 5] m"
+
+
+def _between(lo: int, hi: int) -> Callable[[Any], str | None]:
+    def check(v: Any) -> str | None:
+        return None if lo <= v <= hi else f"must be in [{lo}, {hi}]"
+
+    return check
 
 
 def _goal_distance(v: Any) -> str | None:
@@ -266,7 +274,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         1,
         "threads of the executor main() spins (1: single-threaded, lowest latency, a new map "
         "blocks answers while it builds; >= 2: answers continue on the old map meanwhile)",
-        lambda v: None if 1 <= v <= 16 else "must be in [1, 16]",
+        _between(1, 16),
         int_range=(1, 16),
     ),
     ParamSpec(
@@ -274,8 +282,8 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         2,
         "threads the DAC and message-filling passes of an answer are split over "
         "(1: the callback thread alone)",
-        lambda v: None if 1 <= v <= 16 else "must be in [1, 16]",
-        int_range=(1, 16),
+        _between(1, MAX_KERNEL_THREADS),
+        int_range=(1, MAX_KERNEL_THREADS),
     ),
     ParamSpec(
         "output_depth",
