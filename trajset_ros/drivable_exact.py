@@ -398,6 +398,37 @@ def _contains_kernel(
     return out
 
 
+@nb.njit(cache=True, inline="always")
+def _placed_cell(
+    local: NDArrayFloat,
+    i: int,
+    t: int,
+    c: float,
+    s: float,
+    ox: float,
+    oy: float,
+    x0: float,
+    y0: float,
+    inv: float,
+    h: int,
+    w: int,
+) -> tuple[float, float, int, int]:  # pragma: no cover - numba
+    """Point t of anchor i placed at the pose (``xy = R(yaw) local + p``), and its raster cell.
+
+    Returns:
+        (px, py, row, col); row = col = -1 when the point lies outside the raster.
+    """
+    lx = float(local[i, t, 0])
+    ly = float(local[i, t, 1])
+    px = c * lx - s * ly + ox
+    py = s * lx + c * ly + oy
+    fc = (px - x0) * inv
+    fr = (py - y0) * inv
+    if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
+        return px, py, -1, -1
+    return px, py, int(fr), int(fc)
+
+
 @nb.njit(cache=True)
 def _dac_pose_kernel(
     local: NDArrayFloat,
@@ -427,16 +458,10 @@ def _dac_pose_kernel(
         ok = True
         for k in range(local.shape[1] + 1):
             t = last if k == 0 else k - 1  # the final point first: most leavers fail there
-            lx = float(local[i, t, 0])
-            ly = float(local[i, t, 1])
-            px = c * lx - s * ly + ox
-            py = s * lx + c * ly + oy
-            fc = (px - x0) * inv
-            fr = (py - y0) * inv
-            if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
+            px, py, row, col = _placed_cell(local, i, t, c, s, ox, oy, x0, y0, inv, h, w)
+            if row < 0:
                 ok = False
                 break
-            col, row = int(fc), int(fr)
             st = state[row, col]
             if st == STATE_OFF:
                 ok = False
@@ -483,16 +508,10 @@ def _dac_pose_skip_kernel(
         t = n_steps - 1  # the final point first: most leavers fail there
         first = True
         while t < n_steps:
-            lx = float(local[i, t, 0])
-            ly = float(local[i, t, 1])
-            px = c * lx - s * ly + ox
-            py = s * lx + c * ly + oy
-            fc = (px - x0) * inv
-            fr = (py - y0) * inv
-            if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
+            px, py, row, col = _placed_cell(local, i, t, c, s, ox, oy, x0, y0, inv, h, w)
+            if row < 0:
                 ok = False
                 break
-            col, row = int(fc), int(fr)
             v = code[row, col]
             if v == CODE_OFF:
                 ok = False
