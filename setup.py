@@ -26,7 +26,7 @@ setup(
     python_requires=">=3.10",
     entry_points={
         "console_scripts": [
-            "trajset = trajset_ros.cli:main",
+            "trajset = trajset_ros.cli.main:main",
             "trajset_node = trajset_ros.node:main",
         ],
     },

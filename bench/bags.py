@@ -8,7 +8,7 @@ loader a converter built on av2 would start from), scenes/s on one process.
 Replay: M converted bags (default 20, 98 s of scene time) replayed back to back at ``--rate``
 (default 50x) and as fast as possible, reliable QoS, into a subscriber node in the same process
 that counts every focal-track and agents message (lost = published - received). With
-``--node`` (default when ``trajset_ros.node`` imports), the same bags go through trajset_node
+``--node`` (default when ``trajset_ros.ros.node`` imports), the same bags go through trajset_node
 (sets of 1000 motion-profile futures per cluster, the paper's smallest; input queue depth
 2000): ``/av2/map`` -> ``/trajset_node/input/vector_map``, ``/av2/focal_track`` ->
 ``/trajset_node/input/focal_track``; every input must be answered on ``~/output/scene``
@@ -23,7 +23,7 @@ The last line is one JSON object with the figures. Timings on a shared 2-core ma
 
 from __future__ import annotations
 
-from trajset_ros.ros_env import ensure_local_dds
+from trajset_ros.ros.env import ensure_local_dds
 
 ensure_local_dds()
 
@@ -67,7 +67,7 @@ def _cpu_seconds() -> float:
 
 
 def bench_convert(tmp: Path, n: int, baseline_n: int) -> dict[str, Any]:
-    from trajset_ros.ros.bag_convert import collect_scenarios, convert_many
+    from trajset_ros.ros.bag.convert import collect_scenarios, convert_many
 
     root = make_root(tmp / "root", n)
     scenarios = collect_scenarios([root])
@@ -112,8 +112,8 @@ def bench_convert(tmp: Path, n: int, baseline_n: int) -> dict[str, Any]:
 
 def make_manifest(root: Path, k: int = 1000) -> Path:
     """Sets of ``k`` vehicle-like futures per cluster (motion profiles) and their manifest."""
-    from trajset_ros.artifacts import save_set, write_manifest
-    from trajset_ros.motion_profiles import generate_futures
+    from trajset_ros.sets.artifacts import save_set, write_manifest
+    from trajset_ros.testing.motion_profiles import generate_futures
 
     sets = {}
     for i, cluster in enumerate(("intersection", "non_intersection", "all")):
@@ -147,8 +147,8 @@ def bench_replay(
     from sensor_msgs.msg import PointCloud2
     from std_msgs.msg import String
 
-    from trajset_ros.ros.bag_convert import TOPIC_AGENTS, TOPIC_FOCAL, TOPIC_MAP
-    from trajset_ros.ros.bag_play import BagPlayer
+    from trajset_ros.ros.bag.convert import TOPIC_AGENTS, TOPIC_FOCAL, TOPIC_MAP
+    from trajset_ros.ros.bag.play import BagPlayer
 
     ctx = Context()
     rclpy.init(args=[], context=ctx)
@@ -184,7 +184,7 @@ def bench_replay(
     elif through_node:
         from rclpy.parameter import Parameter
 
-        from trajset_ros.node import TrajsetNode
+        from trajset_ros.ros.node import TrajsetNode
 
         node = TrajsetNode(
             context=ctx,
@@ -333,7 +333,7 @@ def main() -> int:
         use_node = args.node == "yes"
         if args.node == "auto":
             try:
-                import trajset_ros.node  # noqa: F401
+                import trajset_ros.ros.node  # noqa: F401
 
                 use_node = True
             except Exception as exc:  # not merged yet, or it cannot start here

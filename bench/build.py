@@ -35,7 +35,7 @@ import psutil
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from trajset_ros.builder import (  # noqa: E402
+from trajset_ros.build.builder import (  # noqa: E402
     ALL_SAMPLERS,
     DEFAULT_SIZES,
     BuildConfig,
@@ -86,7 +86,7 @@ def ensure_scenes(data: Path, n: int, seed: int) -> Path:
         [
             sys.executable,
             "-m",
-            "trajset_ros.cli",
+            "trajset_ros.cli.main",
             "synth",
             str(root),
             "--scenes",
@@ -110,7 +110,7 @@ def av2_baseline(root: Path, n: int) -> dict[str, float]:
     )
     from av2.map.map_api import ArgoverseStaticMap
 
-    from trajset_ros.scenarios import find_scenarios
+    from trajset_ros.av2.scenarios import find_scenarios
 
     files = find_scenarios(root)[:n]
     t0 = time.perf_counter()
@@ -124,8 +124,8 @@ def av2_baseline(root: Path, n: int) -> dict[str, float]:
 
 def scan_one_core(root: Path, n: int) -> dict[str, float]:
     """Our stage-1 worker (``scan_chunk``) on the same n scenes as the baseline, one core."""
-    from trajset_ros.builder import ScanTask, scan_chunk
-    from trajset_ros.scenarios import find_scenarios
+    from trajset_ros.av2.scenarios import find_scenarios
+    from trajset_ros.build.builder import ScanTask, scan_chunk
 
     files = find_scenarios(root)[:n]
     items = tuple((f.scenario_id, str(f.parquet_path), str(f.map_path)) for f in files)

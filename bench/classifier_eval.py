@@ -24,7 +24,7 @@ from typing import Any
 
 import orjson
 
-from trajset_ros.classifier_eval import (
+from trajset_ros.classify.evaluation import (
     DEFAULT_EVAL_SETTINGS,
     EvalReport,
     classify_many,

@@ -1,6 +1,6 @@
 """Benchmark: DAC mask of a 5,000 x 60 set on the real AV2 fixture map.
 
-The set (trajset_ros.motion_profiles, actor frame) is placed at the fixture's focal pose
+The set (trajset_ros.testing.motion_profiles, actor frame) is placed at the fixture's focal pose
 (-421.92, 1445.48, heading 1.4896 rad). Same-run baselines: shapely ``contains_xy`` (exact, the
 reference), numpy indexing of the same raster, and av2's ``get_raster_layer_points_boolean``
 (forecasting maps carry no raster: the layer is built with av2's own
@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from trajset_ros import drivable_area as da
-from trajset_ros.geometry import to_map_frame
-from trajset_ros.motion_profiles import GENERATOR_NAME, generate_futures
-from trajset_ros.vector_map import VectorMap
+from trajset_ros.dac import raster as da
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.core.geometry import to_map_frame
+from trajset_ros.testing.motion_profiles import GENERATOR_NAME, generate_futures
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = Path(os.environ.get("TRAJSET_AV2_FIXTURES", ROOT.parent / "shared" / "fixtures" / "av2"))
@@ -110,7 +110,7 @@ def main() -> None:
 
     # The node's kernel: exact boundary cells, placement fused, clearance skips; beside the
     # same kernel looking up every point (the masks must be identical).
-    from trajset_ros.drivable_exact import (
+    from trajset_ros.dac.exact import (
         ExactDrivableArea,
         arc_lengths,
         dac_mask_exact_at_pose,

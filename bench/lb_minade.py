@@ -2,8 +2,8 @@
 
 Same-run baselines: numba brute force (every pair, parallel) on a query subsample, and the
 plain-numpy reference on a smaller subsample, both extrapolated to the full query count.
-Data: trajset_ros.motion_profiles (vehicle-like futures); the set is a seeded random sample of
-the query pool (T' subset of T_full, as in the paper's LB.minADE).
+Data: trajset_ros.testing.motion_profiles (vehicle-like futures); the set is a seeded random
+sample of the query pool (T' subset of T_full, as in the paper's LB.minADE).
 
 Usage: .venv/bin/python bench/lb_minade.py [--queries 200000] [--set-size 5000]
 """
@@ -19,8 +19,8 @@ import time
 import numba
 import numpy as np
 
-from trajset_ros import metrics, nearest
-from trajset_ros.motion_profiles import GENERATOR_NAME, generate_futures
+from trajset_ros.sets import metrics, nearest
+from trajset_ros.testing.motion_profiles import GENERATOR_NAME, generate_futures
 
 
 def main() -> None:

@@ -51,14 +51,14 @@ def main() -> int:
     )
     from av2.map.map_api import ArgoverseStaticMap
 
-    from trajset_ros.scenarios import ScenarioFiles, find_scenarios, load_focal_track
-    from trajset_ros.sensor_log import (
+    from trajset_ros.av2.scenarios import ScenarioFiles, find_scenarios, load_focal_track
+    from trajset_ros.av2.sensor_log import (
         enumerate_windows,
         forecasting_map_bytes,
         load_sensor_log,
         write_window,
     )
-    from trajset_ros.vector_map import VectorMap
+    from trajset_ros.av2.vector_map import VectorMap
 
     fixture = find_scenarios(FIXTURES / "forecasting")[0]
     log_dir = next((FIXTURES / "sensor").iterdir())

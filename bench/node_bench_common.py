@@ -33,8 +33,8 @@ def require_fixture_map() -> Path:
 
 def build_manifest(root: Path, k: int, seed: int = 0) -> Path:
     """Three sets of ``k`` vehicle-like futures (motion_profiles) and their manifest."""
-    from trajset_ros.artifacts import save_set, write_manifest
-    from trajset_ros.motion_profiles import generate_futures
+    from trajset_ros.sets.artifacts import save_set, write_manifest
+    from trajset_ros.testing.motion_profiles import generate_futures
 
     sets = {}
     for i, cluster in enumerate(("intersection", "non_intersection", "all")):

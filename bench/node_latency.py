@@ -40,7 +40,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from trajset_ros.ros_env import ensure_local_dds
+from trajset_ros.ros.env import ensure_local_dds
 
 ensure_local_dds()
 
@@ -73,11 +73,10 @@ from std_msgs.msg import (  # noqa: E402
 )
 from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 
-from trajset_ros.anchor_service import AnchorService, ServiceSettings, TrackQuery  # noqa: E402
-from trajset_ros.artifacts import load_manifest  # noqa: E402
-from trajset_ros.geometry import quaternion_from_yaw, to_map_frame, yaw_from_quaternion  # noqa: E402
-from trajset_ros.lane_graph import get_lane_graph  # noqa: E402
-from trajset_ros.node import TrajsetNode  # noqa: E402
+from trajset_ros.av2.vector_map import VectorMap  # noqa: E402
+from trajset_ros.classify.lane_graph import get_lane_graph  # noqa: E402
+from trajset_ros.classify.scene_type import classify_scene  # noqa: E402
+from trajset_ros.core.geometry import quaternion_from_yaw, to_map_frame, yaw_from_quaternion  # noqa: E402
 from trajset_ros.ros.anchor_msgs import (  # noqa: E402
     MarkerArrayEncoder,
     anchor_cloud_msg,
@@ -85,8 +84,9 @@ from trajset_ros.ros.anchor_msgs import (  # noqa: E402
     anchors_msg,
     line_list_points,
 )
-from trajset_ros.scene_type import classify_scene  # noqa: E402
-from trajset_ros.vector_map import VectorMap  # noqa: E402
+from trajset_ros.ros.node import TrajsetNode  # noqa: E402
+from trajset_ros.serve.anchor_service import AnchorService, ServiceSettings, TrackQuery  # noqa: E402
+from trajset_ros.sets.artifacts import load_manifest  # noqa: E402
 
 MAP_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL

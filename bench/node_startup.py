@@ -22,7 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from trajset_ros.ros_env import ensure_local_dds
+from trajset_ros.ros.env import ensure_local_dds
 
 ensure_local_dds()
 
@@ -31,12 +31,12 @@ from node_bench_common import build_manifest, percentiles_ms  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
-from trajset_ros.node import TrajsetNode  # noqa: E402
+from trajset_ros.ros.node import TrajsetNode  # noqa: E402
 
 FLOOR_CODE = """
 import time, sys
 t0 = time.perf_counter()
-from trajset_ros.ros_env import ensure_local_dds
+from trajset_ros.ros.env import ensure_local_dds
 ensure_local_dds()
 import rclpy
 rclpy.init()

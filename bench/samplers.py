@@ -2,7 +2,8 @@
 
 Reports time and peak memory per sampler and size, the kept count of random-threshold, RIDS
 rounds, covernet coverage, and LB.minADE of every set over the whole pool (exact), so that
-``metric`` can be checked against ``random`` at every size. Data: trajset_ros.motion_profiles.
+``metric`` can be checked against ``random`` at every size.
+Data: trajset_ros.testing.motion_profiles.
 
 Usage: .venv/bin/python bench/samplers.py [--pool 200000] [--sizes 1000,...,5000]
        [--samplers metric,random,...] [--no-metrics]
@@ -18,8 +19,8 @@ import time
 
 import psutil
 
-from trajset_ros import metrics, samplers
-from trajset_ros.motion_profiles import GENERATOR_NAME, generate_futures
+from trajset_ros.sets import metrics, samplers
+from trajset_ros.testing.motion_profiles import GENERATOR_NAME, generate_futures
 
 
 class PeakRss:

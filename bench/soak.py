@@ -31,7 +31,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from trajset_ros.ros_env import ensure_local_dds
+from trajset_ros.ros.env import ensure_local_dds
 
 ensure_local_dds()
 
@@ -51,8 +51,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from trajset_ros.geometry import quaternion_from_yaw  # noqa: E402
-from trajset_ros.vector_map import VectorMap  # noqa: E402
+from trajset_ros.av2.vector_map import VectorMap  # noqa: E402
+from trajset_ros.core.geometry import quaternion_from_yaw  # noqa: E402
 
 TARGET = "/trajset_node"
 CDR_STAMP = struct.Struct("<iI")  # header.stamp of a little-endian CDR PointCloud2

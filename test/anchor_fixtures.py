@@ -9,10 +9,10 @@ from typing import Final
 import numpy as np
 import shapely
 
-from trajset_ros.array_types import NDArrayBool, NDArrayFloat
-from trajset_ros.artifacts import save_set, write_manifest
-from trajset_ros.motion_profiles import generate_futures
-from trajset_ros.vector_map import VectorMap
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat
+from trajset_ros.sets.artifacts import save_set, write_manifest
+from trajset_ros.testing.motion_profiles import generate_futures
 
 # The real scenario's focal state at t=49 (fixture README).
 FOCAL_XY: Final[tuple[float, float]] = (-421.92, 1445.48)

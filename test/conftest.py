@@ -1,7 +1,7 @@
 """Launch-free ROS 2 test harness and shared fixtures.
 
 DDS stays on this host: the discovery range and a per-run domain id are set here, before any
-test module imports rclpy, and Fast DDS gets the package's profile (as ``trajset_ros.ros_env``
+test module imports rclpy, and Fast DDS gets the package's profile (as ``trajset_ros.ros.env``
 gives every entry point).
 """
 

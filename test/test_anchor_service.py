@@ -21,7 +21,9 @@ from anchor_fixtures import (
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from trajset_ros.anchor_service import (
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.core.geometry import quaternion_from_yaw, to_map_frame, yaw_from_quaternion
+from trajset_ros.serve.anchor_service import (
     MAP_REJECT_INVALID,
     MAP_REJECT_MALFORMED_JSON,
     REJECT_NAN_POSE,
@@ -36,9 +38,7 @@ from trajset_ros.anchor_service import (
     place_set,
     yaw_from_orientation,
 )
-from trajset_ros.artifacts import load_manifest
-from trajset_ros.geometry import quaternion_from_yaw, to_map_frame, yaw_from_quaternion
-from trajset_ros.vector_map import VectorMap
+from trajset_ros.sets.artifacts import load_manifest
 
 
 @pytest.fixture(scope="module")

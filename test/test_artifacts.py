@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trajset_ros.artifacts import (
+from trajset_ros.sets.artifacts import (
     ArtifactError,
     load_manifest,
     load_set,

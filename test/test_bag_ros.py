@@ -14,16 +14,16 @@ from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability
 from std_msgs.msg import String
 
-from trajset_ros.ros.bag_convert import (
+from trajset_ros.ros.bag.convert import (
     TOPIC_AGENTS,
     TOPIC_FOCAL,
     TOPIC_MAP,
     collect_scenarios,
     convert_scene,
 )
-from trajset_ros.ros.bag_play import BagPlayer
-from trajset_ros.ros.bag_record import BagRecorder
-from trajset_ros.ros.mcap_io import BagError, open_bag
+from trajset_ros.ros.bag.mcap_io import BagError, open_bag
+from trajset_ros.ros.bag.play import BagPlayer
+from trajset_ros.ros.bag.record import BagRecorder
 
 LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL

@@ -17,9 +17,9 @@ from mcap.writer import Writer
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability, QosReliability
 
-from trajset_ros.cli import main as cli_main
-from trajset_ros.geometry import wrap_angle, yaw_from_quaternion
-from trajset_ros.ros.bag_convert import (
+from trajset_ros.cli.main import main as cli_main
+from trajset_ros.core.geometry import wrap_angle, yaw_from_quaternion
+from trajset_ros.ros.bag.convert import (
     TOPIC_AGENTS,
     TOPIC_FOCAL,
     TOPIC_FUTURE,
@@ -29,8 +29,8 @@ from trajset_ros.ros.bag_convert import (
     convert_many,
     convert_scene,
 )
-from trajset_ros.ros.bag_info import bag_info, check_playable
-from trajset_ros.ros.mcap_io import (
+from trajset_ros.ros.bag.info import bag_info, check_playable
+from trajset_ros.ros.bag.mcap_io import (
     LATCHED_QOS,
     BagError,
     BagWriter,

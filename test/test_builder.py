@@ -26,11 +26,17 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from trajset_ros import cli
-from trajset_ros.artifacts import MANIFEST_NAME, ArtifactError, load_manifest, load_set, save_set
-from trajset_ros.builder import CACHE_DIR_NAME, BuildConfig, Builder, BuildError, build
-from trajset_ros.constants import CLUSTER_ALL, SCENE_UNKNOWN
-from trajset_ros.report import claims, load_build, size_label, write_report
+from trajset_ros.cli import main as cli
+from trajset_ros.build.builder import CACHE_DIR_NAME, BuildConfig, Builder, BuildError, build
+from trajset_ros.core.constants import CLUSTER_ALL, SCENE_UNKNOWN
+from trajset_ros.report.tables import claims, load_build, size_label, write_report
+from trajset_ros.sets.artifacts import (
+    MANIFEST_NAME,
+    ArtifactError,
+    load_manifest,
+    load_set,
+    save_set,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 N_SYNTH = 36
@@ -151,8 +157,8 @@ def test_tfull_matches_av2_loader(built: Path) -> None:
     """The cached T_full equals the focal futures read with av2's own loader."""
     import pyarrow.parquet as pq
 
-    from trajset_ros.geometry import to_actor_frame
-    from trajset_ros.scenarios import load_focal_track_av2
+    from trajset_ros.av2.scenarios import load_focal_track_av2
+    from trajset_ros.core.geometry import to_actor_frame
 
     scan = _cache_dir(built, "scan")
     rows = [r for r in pq.read_table(scan / "scenes.parquet").to_pylist() if r["kept"]]
@@ -198,8 +204,8 @@ def test_dac_matches_exact_polygons(built: Path, data_root: Path) -> None:
     from shapely.geometry import Polygon
     from shapely.ops import unary_union
 
-    from trajset_ros.geometry import to_map_frame
-    from trajset_ros.vector_map import VectorMap
+    from trajset_ros.av2.vector_map import VectorMap
+    from trajset_ros.core.geometry import to_map_frame
 
     b = Builder(_config(data_root, built))
     scan = _cache_dir(built, "scan")

@@ -9,15 +9,15 @@ import numpy as np
 import orjson
 import pytest
 
-from trajset_ros.classifier_eval import (
+from trajset_ros.classify.evaluation import (
     Confusion,
     classify_files,
     evaluate,
     resolve_settings,
     scenarios_from_paths,
 )
-from trajset_ros.cli import main
-from trajset_ros.scene_type import SETTING_PRESETS
+from trajset_ros.classify.scene_type import SETTING_PRESETS
+from trajset_ros.cli.main import main
 
 
 def test_classify_lines(av2_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -137,8 +137,8 @@ def test_eval_real_sensor_windows(fixture_sensor_log: Path, tmp_path: Path) -> N
     """40 real windows from the fixture sensor log (maps cropped to 50 m, as AV2 local maps):
     every record is consistent, the ground truth matches an independent av2 reference, the
     matrix adds up."""
-    from trajset_ros.scenarios import load_focal_track
-    from trajset_ros.sensor_log import convert_sensor_log
+    from trajset_ros.av2.scenarios import load_focal_track
+    from trajset_ros.av2.sensor_log import convert_sensor_log
 
     summary = convert_sensor_log(
         fixture_sensor_log, tmp_path, stride=30, limit=40, map_radius_m=50.0
@@ -201,7 +201,7 @@ def test_eval_moving_split(av2_root: Path, capsys: pytest.CaptureFixture[str]) -
 
 
 def test_classify_many_jobs(tmp_path: Path, fixture_scenario_dir: Path) -> None:
-    from trajset_ros.classifier_eval import classify_many
+    from trajset_ros.classify.evaluation import classify_many
 
     for name in ("a", "b", "c"):
         shutil.copytree(fixture_scenario_dir, tmp_path / name)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from trajset_ros.cli import main
+from trajset_ros.cli.main import main
 
 
 def test_info_on_fixture(av2_root: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from trajset_ros import dedup, metrics, samplers
-from trajset_ros.motion_profiles import generate_futures
-from trajset_ros.set_validation import TrajectoryArrayError
+from trajset_ros.sets import dedup, metrics, samplers
+from trajset_ros.core.validation import TrajectoryArrayError
+from trajset_ros.testing.motion_profiles import generate_futures
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from trajset_ros.cli import main
+from trajset_ros.cli.main import main
 
 
 def test_demo_builds_sets_and_replays_the_real_scene_through_the_node(

@@ -49,15 +49,15 @@ def test_runtime_module_imports(module: str) -> None:
 
 
 def test_core_imports_no_ros() -> None:
-    """Every module but the ROS shell (``trajset_ros.node``, ``trajset_ros.ros.*``) is ROS-free."""
+    """Every module but the ROS shell (``trajset_ros.ros.*``) is ROS-free."""
     import subprocess
     import sys
 
     code = """
 import pkgutil, importlib, sys, trajset_ros
-shell = ("trajset_ros.node", "trajset_ros.ros")
+shell = ("trajset_ros.ros",)
 mods = [m.name for m in pkgutil.walk_packages(trajset_ros.__path__, "trajset_ros.")]
-core = [m for m in mods if not m.startswith(shell)]
+core = [m for m in mods if not m.startswith(shell) and not m.endswith(".__main__")]
 for m in core:
     importlib.import_module(m)
 bad = sorted(m for m in sys.modules if m.split(".")[0] in ("rclpy", "std_msgs", "nav_msgs"))

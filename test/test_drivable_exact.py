@@ -12,8 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.ndimage import distance_transform_cdt
 
-from trajset_ros.drivable_area import DrivableAreaRaster, dac_mask_exact
-from trajset_ros.drivable_exact import (
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.core.geometry import to_map_frame
+from trajset_ros.dac.exact import (
     CLEARANCE_CAP,
     CODE_BOUNDARY,
     CODE_OFF,
@@ -26,9 +27,8 @@ from trajset_ros.drivable_exact import (
     dac_mask_exact_at_pose_per_point,
     place_and_prune_exact,
 )
-from trajset_ros.geometry import to_map_frame
-from trajset_ros.motion_profiles import generate_futures
-from trajset_ros.vector_map import VectorMap
+from trajset_ros.dac.raster import DrivableAreaRaster, dac_mask_exact
+from trajset_ros.testing.motion_profiles import generate_futures
 
 
 def _area(polygons: list[np.ndarray], res: float) -> ExactDrivableArea:

@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from trajset_ros.geometry import (
+from trajset_ros.core.geometry import (
     quaternion_from_yaw,
     rotation_matrix,
     to_actor_frame,

@@ -8,9 +8,9 @@ from av2.datasets.motion_forecasting.eval import metrics as av2_metrics
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from trajset_ros import metrics, nearest
-from trajset_ros.motion_profiles import generate_futures
-from trajset_ros.set_validation import TrajectoryArrayError
+from trajset_ros.sets import metrics, nearest
+from trajset_ros.core.validation import TrajectoryArrayError
+from trajset_ros.testing.motion_profiles import generate_futures
 
 
 def test_ade_fde_match_av2() -> None:

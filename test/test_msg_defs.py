@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from trajset_ros.resources import msg_defs_dir
-from trajset_ros.ros.msg_defs import (
+from trajset_ros.core.resources import msg_defs_dir
+from trajset_ros.ros.bag.msg_defs import (
     PROJECT_TYPES,
     SEPARATOR,
     file_name,

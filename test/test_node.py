@@ -37,11 +37,11 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float32MultiArray, String, UInt32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
-from trajset_ros.artifacts import ArtifactError, load_manifest
-from trajset_ros.geometry import quaternion_from_yaw, to_map_frame
-from trajset_ros.node import ParameterError, TrajsetNode
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.core.geometry import quaternion_from_yaw, to_map_frame
 from trajset_ros.ros.anchor_msgs import anchors_from_msg, cloud_to_arrays
-from trajset_ros.vector_map import VectorMap
+from trajset_ros.ros.node import ParameterError, TrajsetNode
+from trajset_ros.sets.artifacts import ArtifactError, load_manifest
 
 MAP_QOS = QoSProfile(
     depth=1,

@@ -1,6 +1,6 @@
 from __future__ import annotations
 
-from trajset_ros.resources import config_path, msg_defs_dir, share_dir
+from trajset_ros.core.resources import config_path, msg_defs_dir, share_dir
 
 
 def test_resources_resolve() -> None:

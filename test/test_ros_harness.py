@@ -13,8 +13,8 @@ import pytest
 from conftest import RosHarness
 from std_msgs.msg import String
 
-from trajset_ros.resources import config_path
-from trajset_ros.ros_env import DDS_PROFILE_NAME, ensure_dds_profile
+from trajset_ros.core.resources import config_path
+from trajset_ros.ros.env import DDS_PROFILE_NAME, ensure_dds_profile
 
 TOPIC = "/trajset_test/harness_chatter"
 

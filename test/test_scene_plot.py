@@ -4,8 +4,8 @@ from pathlib import Path
 
 import numpy as np
 
-from trajset_ros.scene_plot import plot_scene
-from trajset_ros.vector_map import VectorMap
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.report.scene_plot import plot_scene
 
 
 def test_scene_plot_writes_a_png(fixture_map_path: Path, tmp_path: Path) -> None:

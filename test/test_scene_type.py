@@ -13,8 +13,9 @@ import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from trajset_ros.lane_graph import LaneGraph, clear_lane_graph_cache, get_lane_graph
-from trajset_ros.scene_type import (
+from trajset_ros.av2.vector_map import VectorMap, points_to_json
+from trajset_ros.classify.lane_graph import LaneGraph, clear_lane_graph_cache, get_lane_graph
+from trajset_ros.classify.scene_type import (
     REASON_NO_LANE_NEAR,
     REASON_NO_LANES,
     REASON_NO_PARALLEL_LANE,
@@ -26,7 +27,6 @@ from trajset_ros.scene_type import (
     future_enters_intersection,
     goal_entry_distances,
 )
-from trajset_ros.vector_map import VectorMap, points_to_json
 
 STATS = {"classified": 0}
 FIXTURE_SOURCE = 205119377
@@ -472,7 +472,7 @@ def test_property_bounded_goals_match_dijkstra(
 
 
 def _bounded(g: LaneGraph, root: int, along: float, bound: float) -> tuple[int, ...]:
-    from trajset_ros.scene_type import _bounded_goals
+    from trajset_ros.classify.scene_type import _bounded_goals
 
     return _bounded_goals(g, [root], [along], bound)
 

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trajset_ros.focal import check_focal
-from trajset_ros.scenarios import find_scenarios, load_focal_track, load_focal_track_av2
-from trajset_ros.sensor_log import (
+from trajset_ros.av2.focal import check_focal
+from trajset_ros.av2.scenarios import find_scenarios, load_focal_track, load_focal_track_av2
+from trajset_ros.av2.sensor_log import (
     SensorLog,
     SensorLogError,
     Window,
@@ -185,8 +185,8 @@ def test_map_crop_keeps_what_is_near_the_window(log: SensorLog, tmp_path: Path) 
     import shapely
     from av2.map.map_api import ArgoverseStaticMap
 
-    from trajset_ros.sensor_log import ForecastingMap, window_region
-    from trajset_ros.vector_map import VectorMap
+    from trajset_ros.av2.sensor_log import ForecastingMap, window_region
+    from trajset_ros.av2.vector_map import VectorMap
 
     fmap = ForecastingMap.from_log(log)
     full = VectorMap.from_file(log.map_path)
@@ -205,6 +205,6 @@ def test_map_crop_keeps_what_is_near_the_window(log: SensorLog, tmp_path: Path) 
     assert 0 < len(crop.drivable_areas) <= len(full.drivable_areas)
     assert crop.dangling_successors()  # a crop leaves successors outside it, as AV2 maps do
     with pytest.raises(ValueError, match="map radius must be > 0"):
-        from trajset_ros.sensor_log import convert_sensor_log
+        from trajset_ros.av2.sensor_log import convert_sensor_log
 
         convert_sensor_log(log.log_dir, tmp_path / "x", map_radius_m=0.0)

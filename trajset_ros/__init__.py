@@ -1,7 +1,7 @@
 """trajset_ros: scene-specific anchor trajectory sets for motion forecasting.
 
 The core modules (AV2 I/O, lane graph and scene classifier, geometry, samplers, metrics,
-artifacts, drivable area) import no ROS. Only :mod:`trajset_ros.node` and the bag tools
+artifacts, drivable area) import no ROS. Only :mod:`trajset_ros.ros.node` and the bag tools
 import rclpy.
 """
 

@@ -36,9 +36,9 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Float32MultiArray, Header, MultiArrayDimension, UInt32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
-from trajset_ros.array_types import NDArrayFloat32
-from trajset_ros.constants import NUM_FUTURE_STEPS
-from trajset_ros.parallel import run_split
+from trajset_ros.core.array_types import NDArrayFloat32
+from trajset_ros.core.constants import NUM_FUTURE_STEPS
+from trajset_ros.core.parallel import run_split
 
 CLOUD_POINT_STEP: Final[int] = 12  # x float32, y float32, anchor_id uint32
 CLOUD_FIELDS: Final[tuple[tuple[str, int, int], ...]] = (
@@ -221,7 +221,7 @@ def anchor_messages(
         pose: (x, y, yaw) to place at.
         placed: place at the pose (output frame ``map``) or keep the actor frame.
         header: the cloud's header (input stamp, output frame).
-        pool: helper threads to split the anchors over (``trajset_ros.parallel``), or None.
+        pool: helper threads to split the anchors over (``trajset_ros.core.parallel``), or None.
         parts: number of chunks with a pool (each writes its own rows of both buffers).
 
     Returns:

@@ -22,10 +22,10 @@ from typing import Any, Final
 
 import numpy as np
 
-from trajset_ros.ros_env import ensure_local_dds
+from trajset_ros.ros.env import ensure_local_dds
 
 NODE_NAME: Final[str] = "trajset_demo_node"
-DEFAULT_FIXTURES: Final[Path] = Path(__file__).resolve().parents[2].parent / "shared/fixtures/av2"
+DEFAULT_FIXTURES: Final[Path] = Path(__file__).resolve().parents[3].parent / "shared/fixtures/av2"
 
 
 @dataclass(frozen=True)
@@ -70,8 +70,8 @@ def _link_tree(src: Path, dst: Path) -> int:
 
 def prepare_data(cfg: DemoConfig) -> dict[str, Any]:
     """Synthetic scenes plus the real fixture data (when present) under ``out/data``."""
-    from trajset_ros.scenarios import find_scenarios
-    from trajset_ros.sensor_log import convert_sensor_log
+    from trajset_ros.av2.scenarios import find_scenarios
+    from trajset_ros.av2.sensor_log import convert_sensor_log
     from trajset_ros.synth.scenes import generate_dataset
 
     root = cfg.out / "data"
@@ -122,10 +122,10 @@ def replay_through_node(
     from rclpy.parameter import Parameter
     from std_msgs.msg import Float32MultiArray, String, UInt32MultiArray
 
-    from trajset_ros.node import TrajsetNode
     from trajset_ros.ros.anchor_msgs import anchors_from_msg
-    from trajset_ros.ros.bag_convert import TOPIC_FOCAL, TOPIC_MAP
-    from trajset_ros.ros.bag_play import BagPlayer
+    from trajset_ros.ros.bag.convert import TOPIC_FOCAL, TOPIC_MAP
+    from trajset_ros.ros.bag.play import BagPlayer
+    from trajset_ros.ros.node import TrajsetNode
 
     ctx = Context()
     rclpy.init(args=[], context=ctx)
@@ -200,14 +200,14 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     Returns:
         The summary written to ``out/summary.json``.
     """
-    from trajset_ros.artifacts import load_manifest
-    from trajset_ros.builder import BuildConfig, build, format_summary
-    from trajset_ros.geometry import to_map_frame
-    from trajset_ros.report import write_report
-    from trajset_ros.ros.bag_convert import collect_scenarios, convert_scene
-    from trajset_ros.scenarios import find_scenarios, load_focal_track
-    from trajset_ros.scene_plot import plot_scene
-    from trajset_ros.vector_map import VectorMap
+    from trajset_ros.av2.scenarios import find_scenarios, load_focal_track
+    from trajset_ros.av2.vector_map import VectorMap
+    from trajset_ros.build.builder import BuildConfig, build, format_summary
+    from trajset_ros.core.geometry import to_map_frame
+    from trajset_ros.report.scene_plot import plot_scene
+    from trajset_ros.report.tables import write_report
+    from trajset_ros.ros.bag.convert import collect_scenarios, convert_scene
+    from trajset_ros.sets.artifacts import load_manifest
 
     t_start = time.perf_counter()
     cfg.out.mkdir(parents=True, exist_ok=True)

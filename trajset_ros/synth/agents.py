@@ -15,8 +15,8 @@ from typing import Final
 
 import numpy as np
 
-from trajset_ros.array_types import NDArrayFloat64
-from trajset_ros.constants import NUM_TOTAL_STEPS
+from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.constants import NUM_TOTAL_STEPS
 from trajset_ros.synth.motion import (
     LanePath,
     LongitudinalProfile,

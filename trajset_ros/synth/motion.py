@@ -19,8 +19,8 @@ from typing import Final
 import numpy as np
 from numba import njit
 
-from trajset_ros.array_types import NDArrayFloat64
-from trajset_ros.constants import NUM_TOTAL_STEPS, SAMPLE_RATE_HZ
+from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.constants import NUM_TOTAL_STEPS, SAMPLE_RATE_HZ
 
 DT: Final[float] = 1.0 / SAMPLE_RATE_HZ
 MAX_SPEED_MPS: Final[float] = 25.0

@@ -26,8 +26,8 @@ from typing import Final
 import numpy as np
 import shapely
 
-from trajset_ros.array_types import NDArrayBool, NDArrayFloat64, NDArrayInt
-from trajset_ros.vector_map import LaneSegment
+from trajset_ros.av2.vector_map import LaneSegment
+from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat64, NDArrayInt
 
 AXIS_STEP_M: Final[float] = 4.0
 """Spacing of road axis samples; road-lane centerlines keep every sample."""

@@ -29,8 +29,9 @@ import numpy as np
 import orjson
 import shapely
 
-from trajset_ros.array_types import NDArrayBool, NDArrayFloat64
-from trajset_ros.constants import CURRENT_STEP, NUM_OBSERVED_STEPS, NUM_TOTAL_STEPS
+from trajset_ros.av2.vector_map import VEHICLE_LANE_TYPES, VectorMap
+from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat64
+from trajset_ros.core.constants import CURRENT_STEP, NUM_OBSERVED_STEPS, NUM_TOTAL_STEPS
 from trajset_ros.synth.agents import (
     CATEGORY_FOCAL,
     CATEGORY_SCORED,
@@ -58,7 +59,6 @@ from trajset_ros.synth.road_network import (
     build_network,
     crop_network,
 )
-from trajset_ros.vector_map import VEHICLE_LANE_TYPES, VectorMap
 
 GENERATOR_VERSION: Final[int] = 2
 META_FORMAT: Final[str] = "trajset-synth-meta"

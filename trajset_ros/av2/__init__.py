@@ -1,0 +1,1 @@
+"""AV2 I/O: vector maps, scenario files, focal tracks, dataset scans, sensor-log conversion."""

@@ -1,0 +1,1 @@
+"""Scene classification (Algorithm 1): lane graph, settings, ground truth, evaluation."""

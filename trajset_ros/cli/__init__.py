@@ -1,0 +1,1 @@
+"""The ``trajset`` command line: one module per sub-command group."""

@@ -1,0 +1,134 @@
+"""``trajset build`` and ``trajset report``: the offline builder's command line."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from trajset_ros.build.builder import (
+    ALL_SAMPLERS,
+    DEFAULT_CHUNK_SIZE,
+    DEFAULT_DAC_SCENES,
+    DEFAULT_SAMPLERS,
+    DEFAULT_SIZES,
+    DEFAULT_TAUS,
+    BuildConfig,
+    build,
+    format_summary,
+)
+
+
+def register(subparsers: Any) -> None:
+    """Add ``build`` and ``report`` to the ``trajset`` command line.
+
+    Args:
+        subparsers: the ``add_subparsers`` object of the top-level parser.
+    """
+    p = subparsers.add_parser(
+        "build",
+        help="AV2 scenes -> scene-specific anchor set artifacts (resumable)",
+        description=(
+            "Scan and classify every scenario under DATA_ROOT, sample sets per cluster, "
+            "sampler and size, evaluate them and write set artifacts and manifest.json to "
+            "SETS_DIR. A killed run started again reuses its finished stages."
+        ),
+    )
+    p.add_argument("data_root", type=Path, metavar="DATA_ROOT", help="AV2 forecasting root")
+    p.add_argument("--out", type=Path, required=True, metavar="SETS_DIR", help="output folder")
+    p.add_argument("--sizes", type=int, nargs="+", default=list(DEFAULT_SIZES), metavar="K")
+    p.add_argument(
+        "--samplers",
+        nargs="+",
+        default=list(DEFAULT_SAMPLERS),
+        choices=list(ALL_SAMPLERS),
+        metavar="NAME",
+        help=f"of {', '.join(ALL_SAMPLERS)} (default: {' '.join(DEFAULT_SAMPLERS)})",
+    )
+    p.add_argument("--taus", type=float, nargs="+", default=list(DEFAULT_TAUS), metavar="M")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="local processes (default: all cores; 1 = no pool)",
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--dac-scenes",
+        type=int,
+        default=DEFAULT_DAC_SCENES,
+        metavar="N",
+        help=f"scenes sampled per cluster for DAC (default {DEFAULT_DAC_SCENES})",
+    )
+    p.add_argument("--dac-resolution", type=float, default=0.1, metavar="M")
+    p.add_argument("--covernet-eps", type=float, default=2.0, metavar="M")
+    p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, metavar="N")
+    p.add_argument("--search-radius", type=float, default=5.0, metavar="M")
+    p.add_argument("--heading-threshold", type=float, default=10.0, metavar="DEG")
+    p.add_argument("--max-goal-distance", type=float, default=None, metavar="M")
+    p.add_argument("--dfs-roots", choices=["source", "all_candidates"], default="source")
+    p.add_argument("--force", action="store_true", help="replace artifacts of another version")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDR",
+        help="Dask distributed scheduler address (needs dask/distributed installed)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=run_build)
+
+    r = subparsers.add_parser(
+        "report",
+        help="paper-style tables, figures and claims of a build",
+        description="Tables 1-4 (Markdown, CSV), figures (PNG) and a claims table.",
+    )
+    r.add_argument("sets_dir", type=Path, metavar="SETS_DIR")
+    r.add_argument("--out", type=Path, required=True, metavar="REPORT_DIR")
+    r.set_defaults(func=run_report)
+
+
+def run_build(args: argparse.Namespace) -> int:
+    """Run ``trajset build``."""
+    config = BuildConfig(
+        data_root=args.data_root,
+        out=args.out,
+        sizes=tuple(args.sizes),
+        samplers=tuple(dict.fromkeys(args.samplers)),
+        taus=tuple(dict.fromkeys(args.taus)),
+        seed=args.seed,
+        workers=args.workers,
+        dac_scenes=args.dac_scenes,
+        dac_resolution_m=args.dac_resolution,
+        covernet_eps_m=args.covernet_eps,
+        chunk_size=args.chunk_size,
+        search_radius_m=args.search_radius,
+        heading_threshold_deg=args.heading_threshold,
+        max_goal_distance_m=args.max_goal_distance,
+        dfs_roots=args.dfs_roots,
+        scheduler=args.scheduler,
+        force=args.force,
+        progress=not args.no_progress,
+    )
+    try:
+        result = build(config)
+    except OSError as exc:  # e.g. a full disk: nothing half-written is left as good
+        print(
+            f"trajset build: error: {exc}; finished stages are cached, run again to resume",
+            file=sys.stderr,
+        )
+        return 1
+    print(format_summary(result))
+    return 0
+
+
+def run_report(args: argparse.Namespace) -> int:
+    """Run ``trajset report``."""
+    from trajset_ros.report.tables import write_report
+
+    written = write_report(args.sets_dir, args.out)
+    for path in written:
+        print(path)
+    print(f"report: {len(written)} files in {args.out}", file=sys.stderr)
+    return 0

@@ -1,0 +1,141 @@
+"""``trajset classify``: Algorithm 1 on AV2 scenarios, and its agreement with the ground truth.
+
+``trajset classify PATH... [--json]`` prints one line per scenario (scenario id, scene type,
+source lane, goal lanes, ground-truth label, reason). ``trajset classify --eval ROOT`` prints a
+confusion matrix and the agreement of every setting, and the share of unknown tags.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+import orjson
+
+from trajset_ros.classify.evaluation import (
+    DEFAULT_EVAL_SETTINGS,
+    ScenarioClassification,
+    classify_many,
+    evaluate,
+    resolve_settings,
+    scenarios_from_paths,
+)
+from trajset_ros.classify.scene_type import DFS_ROOTS, SETTING_PRESETS, ClassifierSettings
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``classify`` sub-command."""
+    p = subparsers.add_parser(
+        "classify",
+        help="tag AV2 scenarios as intersection / non-intersection (Algorithm 1)",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("paths", nargs="*", metavar="PATH", help="scenario root, folder or parquet")
+    p.add_argument("--eval", metavar="ROOT", nargs="+", help="evaluate every setting on ROOT")
+    p.add_argument("--json", action="store_true", help="JSON output (one object per line)")
+    p.add_argument(
+        "--setting",
+        default="paper",
+        choices=sorted(SETTING_PRESETS),
+        help="preset to classify with (default: paper); overridden field by field below",
+    )
+    p.add_argument("--settings", help="--eval: comma-separated presets (default: all)")
+    p.add_argument("--search-radius", type=float, help="search_radius_m (paper: 5)")
+    p.add_argument("--heading-threshold", type=float, help="heading_threshold_deg (paper: 10)")
+    p.add_argument("--max-goal-distance", type=float, help="max_goal_distance_m (paper: none)")
+    p.add_argument("--dfs-roots", choices=DFS_ROOTS, help="source (default) or all_candidates")
+    p.add_argument(
+        "--min-displacement",
+        type=float,
+        metavar="M",
+        help="--eval: also report scenes whose focal track moves >= M metres over the future",
+    )
+    p.add_argument("--limit", type=int, help="use only the first N scenarios (sorted by path)")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.set_defaults(func=run)
+
+
+def _custom_settings(args: argparse.Namespace) -> ClassifierSettings:
+    doc = SETTING_PRESETS[args.setting].to_dict()
+    for key, attr in (
+        ("search_radius_m", "search_radius"),
+        ("heading_threshold_deg", "heading_threshold"),
+        ("max_goal_distance_m", "max_goal_distance"),
+        ("dfs_roots", "dfs_roots"),
+    ):
+        value = getattr(args, attr)
+        if value is not None:
+            doc[key] = value
+    return ClassifierSettings.from_dict(doc)
+
+
+def _line(rec: ScenarioClassification, setting: str) -> str:
+    truth = "-" if rec.truth is None else str(rec.truth)
+    if rec.skip_reason is not None:
+        return (
+            f"{rec.scenario_id}  scene=skipped  source=-  goals=-  truth={truth}  "
+            f"reason={rec.skip_reason}: {rec.error}"
+        )
+    r = rec.results[setting]
+    goals = ",".join(str(g) for g in r.goal_lanes) or "-"
+    source = "-" if r.source_lane is None else str(r.source_lane)
+    return (
+        f"{rec.scenario_id}  scene={r.scene_type}  source={source}  goals={goals}  "
+        f"truth={truth}  reason={r.reason or '-'}"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``trajset classify``."""
+    if args.eval:
+        return _run_eval(args)
+    if not args.paths:
+        print("trajset classify: give PATH... or --eval ROOT", file=sys.stderr)
+        return 2
+    settings = {args.setting: _custom_settings(args)}
+    scenarios = scenarios_from_paths(args.paths)[: args.limit]
+    for rec in classify_many(scenarios, settings, jobs=args.jobs):
+        if args.json:
+            sys.stdout.write(orjson.dumps(rec.to_dict(args.setting)).decode() + "\n")
+        else:
+            sys.stdout.write(_line(rec, args.setting) + "\n")
+    return 0
+
+
+def _run_eval(args: argparse.Namespace) -> int:
+    names = args.settings.split(",") if args.settings else list(DEFAULT_EVAL_SETTINGS)
+    settings = resolve_settings(n.strip() for n in names)
+    scenarios = scenarios_from_paths(args.eval)[: args.limit]
+    records = list(classify_many(scenarios, settings, jobs=args.jobs))
+    report = evaluate(records, settings)
+    moving = None
+    if args.min_displacement is not None:
+        moving = evaluate(records, settings, min_displacement_m=args.min_displacement)
+    if args.json:
+        doc = report.to_dict()
+        if moving is not None:
+            doc["moving"] = {"min_displacement_m": args.min_displacement, **moving.to_dict()}
+        sys.stdout.write(orjson.dumps(doc).decode() + "\n")
+        return 0
+    print(
+        f"{report.num_evaluated} of {report.num_scenarios} scenarios evaluated "
+        f"({report.truth_positive} enter an intersection); skipped: {report.skipped or 'none'}"
+    )
+    if report.synth_checked:
+        print(
+            f"synthetic sidecar label equals the map-computed ground truth on "
+            f"{report.synth_agree} of {report.synth_checked} scenes"
+        )
+    print("T = ground truth (true future enters an intersection lane polygon); ? = unknown tag")
+    print(report.table())
+    print(f"best setting: {report.best_setting()}")
+    if moving is not None:
+        print(
+            f"\nscenes whose focal track moves >= {args.min_displacement} m over the future: "
+            f"{moving.num_evaluated}"
+        )
+        print(moving.table())
+        print(f"best setting: {moving.best_setting()}")
+    return 0

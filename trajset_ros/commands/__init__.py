@@ -1,1 +1,0 @@
-"""Sub-command groups of the ``trajset`` CLI (see :mod:`trajset_ros.cli`)."""

@@ -1,0 +1,1 @@
+"""Driving-area compliance (DAC): drivable-area raster, exact area, at-pose kernels."""

@@ -1,0 +1,668 @@
+# ruff: noqa: RUF046  (numba needs the explicit int() around math.floor / math.ceil)
+"""Exact driving-area compliance on a raster: boundary cells are decided by the polygons.
+
+The drivable-area raster (``trajset_ros.dac.raster``) decides a point by its cell's centre,
+so a point within half a cell diagonal of a polygon edge can be judged wrongly (at 0.1 m, about
+one anchor in two thousand flips on the real fixture map). The node promises that every anchor
+it publishes lies in the drivable area, so here each raster cell is given one of three states:
+
+- 0 / 1: no polygon edge comes within half a cell diagonal of the cell centre, so every point
+  of the cell has the centre's status (the raster's value is exact);
+- 2 (boundary): the point is decided exactly. For every polygon with an edge near the cell,
+  ``inside_k(p) = inside_k(c) XOR (number of its edges crossing the segment c-p mod 2)``, with
+  ``c`` a fixed reference point of the cell (slightly off the centre: AV2 vertices lie on a 1 cm
+  grid, and so do the centres of a 0.1 m raster): the segment stays in the cell, so only the
+  cell's edges can cross it. ``inside_k(c)`` comes from shapely at build time; polygons without
+  an edge near the cell keep their status at ``c``. The union of the polygons is the drivable
+  area (SPEC section 4).
+
+:func:`dac_mask_exact_at_pose` is the numba kernel (early exit at the first off-road point).
+It also skips points it does not need to look up. Per cell, the clearance D is the chessboard
+distance (in cells) to the nearest cell that is not fully drivable, so every cell within D - 1
+cells of an interior cell is fully drivable; ``skip_code`` packs state and clearance into one
+byte (0 off-road, 1 boundary, v >= 2 drivable with D = v - 1), so a lookup touches one raster,
+not two (the kernel is bound by memory latency). A point p_t in a cell of clearance D therefore
+vouches for every later point p_t' of the anchor with ``arc(t') - arc(t) < (D - 1) * res``
+(arc: cumulative length along the anchor; the chord never exceeds the arc, and the chessboard
+distance never exceeds the Euclidean one), and the kernel jumps past them. With lanes a few
+metres wide and 0.7 m between points, that is several points per lookup for anchors that stay
+on the road, which are exactly the anchors that cannot exit early. The answer is unchanged:
+``place_and_prune_exact`` and :func:`dac_mask_exact_at_pose_per_point` look up every point,
+and ``trajset_ros.dac.raster.dac_mask_exact`` (shapely) is the reference the tests compare
+with.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from typing import Any
+
+import numba as nb
+import numpy as np
+import shapely
+
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.core.array_types import (
+    NDArrayBool,
+    NDArrayFloat,
+    NDArrayFloat32,
+    NDArrayFloat64,
+    NDArrayInt,
+    NDArrayUInt8,
+)
+from trajset_ros.core.parallel import run_split
+from trajset_ros.dac.raster import DrivableAreaRaster
+
+STATE_OFF = 0
+STATE_ON = 1
+STATE_BOUNDARY = 2
+# The reference point of a boundary cell, in cell units from its lower-left corner: off the
+# centre, because AV2 vertices sit on a 1 cm grid and so do the centres of a 0.1 m raster.
+REF_FX = 0.5 + 0.0123456789
+REF_FY = 0.5 - 0.0234567891
+CODE_OFF = 0
+CODE_BOUNDARY = 1
+CLEARANCE_CAP = 254  # clearance D is stored as D + 1 in a uint8
+# Slack on the skip distance (m): covers float32 rounding of the stored arc lengths (about
+# 1e-5 m at 100 m) and of the cell index at a cell edge, by two orders of magnitude.
+SKIP_SLACK_M = 1e-3
+
+
+@nb.njit(cache=True)
+def _skip_code(state: NDArrayUInt8) -> NDArrayUInt8:  # pragma: no cover - numba
+    """Per cell: 0 off-road, 1 boundary, else 1 + chessboard distance to a non-drivable cell.
+
+    The distance (cells, capped at :data:`CLEARANCE_CAP`) is to the nearest cell whose state is
+    not ``STATE_ON``; cells outside the grid count as not drivable. Two raster passes (forward
+    and backward) of the 8-neighbour chamfer with unit weights, exact for the chessboard metric.
+    """
+    h, w = state.shape
+    big = h + w + 2
+    d = np.empty((h, w), dtype=np.int64)
+    for r in range(h):
+        for c in range(w):
+            if state[r, c] != STATE_ON:
+                d[r, c] = 0
+                continue
+            # distance to the grid's outside
+            v = min(min(r, c), min(h - 1 - r, w - 1 - c)) + 1
+            v = min(v, big)
+            if r > 0:
+                v = min(v, d[r - 1, c] + 1)
+                if c > 0:
+                    v = min(v, d[r - 1, c - 1] + 1)
+                if c < w - 1:
+                    v = min(v, d[r - 1, c + 1] + 1)
+            if c > 0:
+                v = min(v, d[r, c - 1] + 1)
+            d[r, c] = v
+    for r in range(h - 1, -1, -1):
+        for c in range(w - 1, -1, -1):
+            v = d[r, c]
+            if v == 0:
+                continue
+            if r < h - 1:
+                v = min(v, d[r + 1, c] + 1)
+                if c > 0:
+                    v = min(v, d[r + 1, c - 1] + 1)
+                if c < w - 1:
+                    v = min(v, d[r + 1, c + 1] + 1)
+            if c < w - 1:
+                v = min(v, d[r, c + 1] + 1)
+            d[r, c] = v
+    out = np.empty((h, w), dtype=np.uint8)
+    for r in range(h):
+        for c in range(w):
+            if state[r, c] == STATE_ON:
+                out[r, c] = min(d[r, c], CLEARANCE_CAP) + 1
+            else:
+                out[r, c] = CODE_OFF if state[r, c] == STATE_OFF else CODE_BOUNDARY
+    return out
+
+
+def arc_lengths(trajectories: NDArrayFloat) -> NDArrayFloat32:
+    """Cumulative length along each trajectory, from its first point.
+
+    Args:
+        trajectories: (K, T, 2) trajectories (any frame: lengths are rotation invariant).
+
+    Returns:
+        (K, T) float32, ``arc[:, 0] = 0``, non-decreasing along each row.
+    """
+    arr = np.asarray(trajectories, dtype=np.float64)
+    seg = np.sqrt(np.sum(np.diff(arr, axis=1) ** 2, axis=-1))
+    arc = np.zeros(arr.shape[:2], dtype=np.float64)
+    np.cumsum(seg, axis=1, out=arc[:, 1:])
+    return arc.astype(np.float32)
+
+
+@nb.njit(cache=True)
+def _edge_cells(
+    edges: NDArrayFloat64,
+    x0: float,
+    y0: float,
+    res: float,
+    height: int,
+    width: int,
+    fill: bool,
+    out_cell: NDArrayInt,
+    out_edge: NDArrayInt,
+) -> int:  # pragma: no cover - numba
+    """Cells whose centre is within half a diagonal (+ slack) of each edge: count or fill."""
+    rad = res * 0.7072
+    rad2 = rad * rad
+    n = 0
+    for e in range(edges.shape[0]):
+        ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+        c0 = max(0, int(math.ceil((min(ax, bx) - rad - x0) / res - 0.5)))
+        c1 = min(width - 1, int(math.floor((max(ax, bx) + rad - x0) / res - 0.5)))
+        r0 = max(0, int(math.ceil((min(ay, by) - rad - y0) / res - 0.5)))
+        r1 = min(height - 1, int(math.floor((max(ay, by) + rad - y0) / res - 0.5)))
+        dx, dy = bx - ax, by - ay
+        len2 = dx * dx + dy * dy
+        for r in range(r0, r1 + 1):
+            cy = y0 + (r + 0.5) * res
+            for c in range(c0, c1 + 1):
+                cx = x0 + (c + 0.5) * res
+                t = 0.0
+                if len2 > 0.0:
+                    t = ((cx - ax) * dx + (cy - ay) * dy) / len2
+                    t = min(1.0, max(0.0, t))
+                ex = ax + t * dx - cx
+                ey = ay + t * dy - cy
+                if ex * ex + ey * ey <= rad2:
+                    if fill:
+                        out_cell[n] = r * width + c
+                        out_edge[n] = e
+                    n += 1
+    return n
+
+
+@nb.njit(cache=True)
+def _boundary_on_road(
+    px: float,
+    py: float,
+    row: int,
+    col: int,
+    width: int,
+    x0: float,
+    y0: float,
+    res: float,
+    cells: NDArrayInt,
+    base: NDArrayUInt8,
+    group_start: NDArrayInt,
+    group_inside: NDArrayUInt8,
+    group_edge_start: NDArrayInt,
+    edges: NDArrayFloat64,
+) -> bool:  # pragma: no cover - numba
+    """Exact status of a point in boundary cell (row, col) (see the module docstring)."""
+    b = np.searchsorted(cells, row * width + col)
+    if base[b]:
+        return True
+    cx = x0 + (col + REF_FX) * res
+    cy = y0 + (row + REF_FY) * res
+    for g in range(group_start[b], group_start[b + 1]):
+        parity = 0
+        for e in range(group_edge_start[g], group_edge_start[g + 1]):
+            ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+            # Edge a-b straddles the line c-p (half-open rule at vertices) ...
+            oa = (px - cx) * (ay - cy) - (py - cy) * (ax - cx)
+            ob = (px - cx) * (by - cy) - (py - cy) * (bx - cx)
+            if (oa > 0.0) == (ob > 0.0):
+                continue
+            # ... and c, p lie on opposite sides of the edge's line.
+            oc = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+            op = (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+            if (oc > 0.0 and op < 0.0) or (oc < 0.0 and op > 0.0):
+                parity ^= 1
+        if group_inside[g] ^ parity:
+            return True
+    return False
+
+
+@dataclass(frozen=True)
+class ExactDrivableArea:
+    """A drivable-area raster whose boundary cells are decided exactly by the polygons.
+
+    Attributes:
+        raster: the underlying raster (cell-centre rule).
+        state: (H, W) uint8: 0 off-road, 1 drivable, 2 boundary (decided per point).
+        skip_code: (H, W) uint8: 0 off-road, 1 boundary, v >= 2 drivable whose chessboard
+            distance to the nearest cell of another state is v - 1 cells (capped at 254).
+        cells: (B,) sorted linear indices ``row * W + col`` of the boundary cells.
+        base: (B,) 1 where the cell's reference point lies in a polygon with no edge near it.
+        group_start: (B + 1,) per boundary cell, its range of (cell, polygon) groups.
+        group_inside: (G,) 1 where the cell's reference point lies in the group's polygon.
+        group_edge_start: (G + 1,) per group, its range of rows in ``edges``.
+        edges: (E, 4) float64 edges ``ax, ay, bx, by`` of each group.
+    """
+
+    raster: DrivableAreaRaster
+    state: NDArrayUInt8
+    skip_code: NDArrayUInt8
+    cells: NDArrayInt
+    base: NDArrayUInt8
+    group_start: NDArrayInt
+    group_inside: NDArrayUInt8
+    group_edge_start: NDArrayInt
+    edges: NDArrayFloat64
+
+    @classmethod
+    def from_polygons(
+        cls, polygons: Sequence[NDArrayFloat], raster: DrivableAreaRaster
+    ) -> ExactDrivableArea:
+        """Mark the boundary cells of ``raster`` and index the edges near each.
+
+        Args:
+            polygons: (P_i, 2) drivable-area rings (as rasterized into ``raster``).
+            raster: their raster.
+
+        Returns:
+            The exact drivable area.
+        """
+        res, x0, y0 = raster.resolution_m, raster.x0, raster.y0
+        h, w = raster.grid.shape
+        rings = [np.asarray(p, dtype=np.float64)[:, :2] for p in polygons]
+        edge_list, poly_list = [], []
+        for k, ring in enumerate(rings):
+            closed = ring if np.array_equal(ring[0], ring[-1]) else np.vstack([ring, ring[:1]])
+            edge_list.append(np.hstack([closed[:-1], closed[1:]]))
+            poly_list.append(np.full(len(closed) - 1, k, dtype=np.int64))
+        all_edges = np.ascontiguousarray(np.vstack(edge_list)) if edge_list else np.zeros((0, 4))
+        edge_poly = np.concatenate(poly_list) if poly_list else np.zeros(0, dtype=np.int64)
+        dummy = np.zeros(0, dtype=np.int64)
+        n = _edge_cells(all_edges, x0, y0, res, h, w, False, dummy, dummy)
+        cell_of = np.empty(n, dtype=np.int64)
+        edge_of = np.empty(n, dtype=np.int64)
+        _edge_cells(all_edges, x0, y0, res, h, w, True, cell_of, edge_of)
+        poly_of = edge_poly[edge_of]
+        order = np.lexsort((edge_of, poly_of, cell_of))
+        cell_of, edge_of, poly_of = cell_of[order], edge_of[order], poly_of[order]
+        cells, cell_first = np.unique(cell_of, return_index=True)
+        key = cell_of * max(1, len(rings)) + poly_of
+        new_group = np.ones(n, dtype=bool)
+        new_group[1:] = key[1:] != key[:-1]
+        group_first = np.flatnonzero(new_group)
+        group_cell = np.searchsorted(cells, cell_of[group_first])
+        group_poly = poly_of[group_first]
+        group_start = np.searchsorted(group_first, cell_first).astype(np.int64)
+        group_start = np.append(group_start, len(group_first)).astype(np.int64)
+        group_edge_start = np.append(group_first, n).astype(np.int64)
+        centres_x = x0 + (cells % w + REF_FX) * res
+        centres_y = y0 + (cells // w + REF_FY) * res
+        # Which polygons contain each boundary cell's reference point (exact, shapely).
+        shapes = [shapely.Polygon(r) for r in rings]
+        in_poly = np.zeros((len(cells), 0), dtype=bool)
+        if shapes and len(cells):
+            in_poly = np.stack(
+                [shapely.contains_xy(s, centres_x, centres_y) for s in shapes], axis=1
+            )
+        group_inside = (
+            in_poly[group_cell, group_poly].astype(np.uint8)
+            if len(group_first)
+            else np.zeros(0, np.uint8)
+        )
+        touching = np.zeros_like(in_poly)
+        if len(group_first):
+            touching[group_cell, group_poly] = True
+        base: NDArrayUInt8 = np.asarray((in_poly & ~touching).any(axis=1), dtype=np.uint8)
+        state = raster.grid.copy()
+        state.reshape(-1)[cells] = STATE_BOUNDARY
+        return cls(
+            raster=raster,
+            state=state,
+            skip_code=_skip_code(state),
+            cells=cells.astype(np.int64),
+            base=base,
+            group_start=group_start,
+            group_inside=group_inside,
+            group_edge_start=group_edge_start,
+            edges=np.ascontiguousarray(all_edges[edge_of]),
+        )
+
+    @classmethod
+    def from_map(cls, vector_map: VectorMap, resolution_m: float) -> ExactDrivableArea:
+        """Rasterize a map's drivable areas and mark the boundary cells."""
+        raster = DrivableAreaRaster.from_map(vector_map, resolution_m)
+        return cls.from_polygons(vector_map.drivable_areas, raster)
+
+    @property
+    def num_boundary_cells(self) -> int:
+        """Number of cells decided per point."""
+        return int(self.cells.shape[0])
+
+    def contains(self, points: NDArrayFloat) -> NDArrayBool:
+        """Exact: whether points lie in the union of the drivable areas.
+
+        Args:
+            points: (..., 2) map-frame points.
+
+        Returns:
+            (...) bool.
+        """
+        pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+        out = np.asarray(_contains_kernel(pts, *self._arrays()), dtype=bool)
+        return out.reshape(np.shape(points)[:-1])
+
+    def _arrays(self) -> tuple[Any, ...]:
+        r = self.raster
+        return (
+            self.state,
+            r.x0,
+            r.y0,
+            r.resolution_m,
+            self.cells,
+            self.base,
+            self.group_start,
+            self.group_inside,
+            self.group_edge_start,
+            self.edges,
+        )
+
+
+@nb.njit(cache=True)
+def _contains_kernel(
+    pts: NDArrayFloat64,
+    state: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    res: float,
+    cells: NDArrayInt,
+    base: NDArrayUInt8,
+    gs: NDArrayInt,
+    gi: NDArrayUInt8,
+    ges: NDArrayInt,
+    edges: NDArrayFloat64,
+) -> NDArrayBool:  # pragma: no cover - numba
+    h, w = state.shape
+    inv = 1.0 / res
+    out = np.empty(pts.shape[0], dtype=np.bool_)
+    for i in range(pts.shape[0]):
+        px, py = pts[i, 0], pts[i, 1]
+        fc = (px - x0) * inv
+        fr = (py - y0) * inv
+        if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
+            out[i] = False
+            continue
+        col, row = int(fc), int(fr)
+        st = state[row, col]
+        if st == STATE_BOUNDARY:
+            out[i] = _boundary_on_road(
+                px, py, row, col, w, x0, y0, res, cells, base, gs, gi, ges, edges
+            )
+        else:
+            out[i] = st == STATE_ON
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _placed_cell(
+    local: NDArrayFloat,
+    i: int,
+    t: int,
+    c: float,
+    s: float,
+    ox: float,
+    oy: float,
+    x0: float,
+    y0: float,
+    inv: float,
+    h: int,
+    w: int,
+) -> tuple[float, float, int, int]:  # pragma: no cover - numba
+    """Point t of anchor i placed at the pose (``xy = R(yaw) local + p``), and its raster cell.
+
+    Returns:
+        (px, py, row, col); row = col = -1 when the point lies outside the raster.
+    """
+    lx = float(local[i, t, 0])
+    ly = float(local[i, t, 1])
+    px = c * lx - s * ly + ox
+    py = s * lx + c * ly + oy
+    fc = (px - x0) * inv
+    fr = (py - y0) * inv
+    if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
+        return px, py, -1, -1
+    return px, py, int(fr), int(fc)
+
+
+@nb.njit(cache=True)
+def _dac_pose_kernel(
+    local: NDArrayFloat,
+    ox: float,
+    oy: float,
+    c: float,
+    s: float,
+    state: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    res: float,
+    cells: NDArrayInt,
+    base: NDArrayUInt8,
+    gs: NDArrayInt,
+    gi: NDArrayUInt8,
+    ges: NDArrayInt,
+    edges: NDArrayFloat64,
+    placed: NDArrayFloat32,
+) -> NDArrayBool:  # pragma: no cover - numba
+    h, w = state.shape
+    inv = 1.0 / res
+    write = placed.shape[0] > 0
+    kept = 0
+    out = np.empty(local.shape[0], dtype=np.bool_)
+    last = local.shape[1] - 1
+    for i in range(local.shape[0]):
+        ok = True
+        for k in range(local.shape[1] + 1):
+            t = last if k == 0 else k - 1  # the final point first: most leavers fail there
+            px, py, row, col = _placed_cell(local, i, t, c, s, ox, oy, x0, y0, inv, h, w)
+            if row < 0:
+                ok = False
+                break
+            st = state[row, col]
+            if st == STATE_OFF:
+                ok = False
+                break
+            if st == STATE_BOUNDARY and not _boundary_on_road(
+                px, py, row, col, w, x0, y0, res, cells, base, gs, gi, ges, edges
+            ):
+                ok = False
+                break
+            if write:  # row `kept` is overwritten by the next anchor if this one fails
+                placed[kept, t, 0] = px
+                placed[kept, t, 1] = py
+        out[i] = ok
+        if ok:
+            kept += 1
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _dac_pose_skip_kernel(
+    local: NDArrayFloat,
+    arc: NDArrayFloat32,
+    ox: float,
+    oy: float,
+    c: float,
+    s: float,
+    code: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    res: float,
+    cells: NDArrayInt,
+    base: NDArrayUInt8,
+    gs: NDArrayInt,
+    gi: NDArrayUInt8,
+    ges: NDArrayInt,
+    edges: NDArrayFloat64,
+) -> NDArrayBool:  # pragma: no cover - numba
+    h, w = code.shape
+    inv = 1.0 / res
+    n_steps = local.shape[1]
+    out = np.empty(local.shape[0], dtype=np.bool_)
+    for i in range(local.shape[0]):
+        ok = True
+        t = n_steps - 1  # the final point first: most leavers fail there
+        first = True
+        while t < n_steps:
+            px, py, row, col = _placed_cell(local, i, t, c, s, ox, oy, x0, y0, inv, h, w)
+            if row < 0:
+                ok = False
+                break
+            v = code[row, col]
+            if v == CODE_OFF:
+                ok = False
+                break
+            if v == CODE_BOUNDARY:
+                if not _boundary_on_road(
+                    px, py, row, col, w, x0, y0, res, cells, base, gs, gi, ges, edges
+                ):
+                    ok = False
+                    break
+                v = 2  # on the road, clearance 1: vouches for no other point
+            if first:  # then from the first point on
+                first = False
+                t = 0
+                continue
+            reach = arc[i, t] + (float(v) - 2.0) * res - SKIP_SLACK_M
+            t += 1
+            while t < n_steps and arc[i, t] < reach:  # vouched for by this point's clearance
+                t += 1
+        out[i] = ok
+    return out
+
+
+def dac_mask_exact_at_pose(
+    area: ExactDrivableArea,
+    trajectories_local: NDArrayFloat,
+    x: float,
+    y: float,
+    yaw: float,
+    arc: NDArrayFloat32 | None = None,
+    pool: Executor | None = None,
+    parts: int = 1,
+) -> NDArrayBool:
+    """Exact per-anchor compliance of an actor-frame set placed at a pose (the paper's DAC).
+
+    The placement ``xy = local @ R(yaw).T + p`` (SPEC section 2) is fused into the kernel, which
+    tests an anchor's final point first, stops at its first off-road point, and skips the points
+    that a looked-up point's clearance vouches for (module docstring).
+
+    Args:
+        area: the map's exact drivable area.
+        trajectories_local: (K, T, 2) float32 or float64 set in the actor frame (finite).
+        x: pose x.
+        y: pose y.
+        yaw: pose heading in radians.
+        arc: (K, T) :func:`arc_lengths` of the set (computed here when None; a caller that
+            tests one set many times computes it once).
+        pool: helper threads to split the anchors over (``trajset_ros.core.parallel``), or None.
+        parts: number of chunks with a pool (the calling thread runs the first).
+
+    Returns:
+        (K,) bool, True where all T placed points lie in the drivable area.
+    """
+    arr = _kernel_input(trajectories_local)
+    lengths = arc_lengths(arr) if arc is None else np.ascontiguousarray(arc, dtype=np.float32)
+    if lengths.shape != arr.shape[:2]:
+        raise ValueError(f"arc: expected shape {arr.shape[:2]}, got {lengths.shape}")
+    r = area.raster
+    c, s = math.cos(yaw), math.sin(yaw)
+
+    def chunk(lo: int, hi: int) -> NDArrayBool:
+        out: NDArrayBool = _dac_pose_skip_kernel(
+            arr[lo:hi],
+            lengths[lo:hi],
+            float(x),
+            float(y),
+            c,
+            s,
+            area.skip_code,
+            r.x0,
+            r.y0,
+            r.resolution_m,
+            area.cells,
+            area.base,
+            area.group_start,
+            area.group_inside,
+            area.group_edge_start,
+            area.edges,
+        )
+        return out
+
+    masks = run_split(pool, parts, int(arr.shape[0]), chunk)
+    return masks[0] if len(masks) == 1 else np.concatenate(masks)
+
+
+def dac_mask_exact_at_pose_per_point(
+    area: ExactDrivableArea, trajectories_local: NDArrayFloat, x: float, y: float, yaw: float
+) -> NDArrayBool:
+    """:func:`dac_mask_exact_at_pose` looking up every point (no clearance skips).
+
+    The straightforward kernel, kept as the reference the skipping kernel is tested against.
+    """
+    mask, _ = _run_pose_kernel(area, trajectories_local, x, y, yaw, place=False)
+    return mask
+
+
+def place_and_prune_exact(
+    area: ExactDrivableArea, trajectories_local: NDArrayFloat, x: float, y: float, yaw: float
+) -> tuple[NDArrayBool, NDArrayFloat32]:
+    """:func:`dac_mask_exact_at_pose` that also returns the kept anchors placed at the pose.
+
+    Args:
+        area: the map's exact drivable area.
+        trajectories_local: (K, T, 2) set in the actor frame (finite).
+        x: pose x.
+        y: pose y.
+        yaw: pose heading in radians.
+
+    Returns:
+        (K,) compliance mask, and (M, T, 2) float32 placed kept anchors (M = mask.sum(), in
+        set order; each point computed in float64 as ``to_map_frame`` does).
+    """
+    return _run_pose_kernel(area, trajectories_local, x, y, yaw, place=True)
+
+
+def _run_pose_kernel(
+    area: ExactDrivableArea,
+    trajectories_local: NDArrayFloat,
+    x: float,
+    y: float,
+    yaw: float,
+    place: bool,
+) -> tuple[NDArrayBool, NDArrayFloat32]:
+    arr = _kernel_input(trajectories_local)
+    shape = (arr.shape[0] if place else 0, arr.shape[1], 2)
+    placed = np.empty(shape, dtype=np.float32)
+    r = area.raster
+    mask: NDArrayBool = _dac_pose_kernel(
+        arr,
+        float(x),
+        float(y),
+        math.cos(yaw),
+        math.sin(yaw),
+        area.state,
+        r.x0,
+        r.y0,
+        r.resolution_m,
+        area.cells,
+        area.base,
+        area.group_start,
+        area.group_inside,
+        area.group_edge_start,
+        area.edges,
+        placed,
+    )
+    kept = int(np.count_nonzero(mask)) if place else 0
+    return mask, placed[:kept]
+
+
+def _kernel_input(trajectories_local: NDArrayFloat) -> NDArrayFloat:
+    arr = np.asarray(trajectories_local)
+    if arr.dtype not in (np.float32, np.float64):
+        arr = arr.astype(np.float64)
+    return np.ascontiguousarray(arr)

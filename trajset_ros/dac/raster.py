@@ -1,0 +1,378 @@
+# ruff: noqa: RUF046  (numba needs the explicit int() around math.floor / math.ceil)
+"""Driving-area compliance (DAC) of a trajectory set placed at a pose (SPEC section 4).
+
+``DAC = (|T'| - n) / |T'|`` (the paper's DAC equation): the share of a set's trajectories whose
+60 points all lie in the drivable area; ``n`` counts the trajectories with a point off-road.
+The drivable area is the union of the map's ``drivable_areas`` polygons, rasterized once per
+map at ``resolution_m`` (0.1 m default): a cell is drivable when its centre lies inside a polygon
+(even-odd rule per polygon, union over polygons). Points outside the raster are off-road (off
+the map counts as off-road). :func:`dac_mask` is the numba kernel (parallel over trajectories,
+early exit at the first off-road point); :func:`dac_mask_exact` is the exact shapely reference.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Final
+
+import numba as nb
+import numpy as np
+
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat, NDArrayFloat64, NDArrayUInt8
+from trajset_ros.core.validation import TrajectoryArrayError, check_positive, check_trajectories
+
+DEFAULT_RESOLUTION_M: Final[float] = 0.1
+MAX_RASTER_CELLS: Final[int] = 400_000_000  # 400 MB of uint8: refuse absurd extents
+
+
+@nb.njit(cache=True)
+def _rasterize(
+    verts: NDArrayFloat64,
+    poly_start: NDArrayFloat64,
+    x0: float,
+    y0: float,
+    res: float,
+    height: int,
+    width: int,
+) -> NDArrayUInt8:
+    """Scanline fill of every polygon (cell centres, even-odd rule), OR-ed into one grid."""
+    grid = np.zeros((height, width), dtype=np.uint8)
+    npoly = poly_start.shape[0] - 1
+    for p in range(npoly):
+        a = int(poly_start[p])
+        b = int(poly_start[p + 1])
+        nv = b - a
+        ymin = math.inf
+        ymax = -math.inf
+        for v in range(a, b):
+            ymin = min(ymin, verts[v, 1])
+            ymax = max(ymax, verts[v, 1])
+        r0 = max(0, int(math.ceil((ymin - y0) / res - 0.5)))
+        r1 = min(height - 1, int(math.floor((ymax - y0) / res - 0.5)))
+        if r1 < r0:
+            continue
+        nrows = r1 - r0 + 1
+        counts = np.zeros(nrows + 1, dtype=np.int64)
+        for e in range(nv):  # pass 1: crossings per row
+            ya = verts[a + e, 1]
+            yb = verts[a + (e + 1) % nv, 1]
+            lo = min(ya, yb)
+            hi = max(ya, yb)
+            ra = max(r0, int(math.ceil((lo - y0) / res - 0.5)))
+            rb = min(r1, int(math.ceil((hi - y0) / res - 0.5)) - 1)  # half-open [lo, hi)
+            for r in range(ra, rb + 1):
+                counts[r - r0 + 1] += 1
+        for r in range(nrows):
+            counts[r + 1] += counts[r]
+        xs = np.empty(counts[nrows], dtype=np.float64)
+        fillpos = counts[:nrows].copy()
+        for e in range(nv):  # pass 2: crossing abscissae
+            xa = verts[a + e, 0]
+            ya = verts[a + e, 1]
+            xb = verts[a + (e + 1) % nv, 0]
+            yb = verts[a + (e + 1) % nv, 1]
+            lo = min(ya, yb)
+            hi = max(ya, yb)
+            ra = max(r0, int(math.ceil((lo - y0) / res - 0.5)))
+            rb = min(r1, int(math.ceil((hi - y0) / res - 0.5)) - 1)
+            for r in range(ra, rb + 1):
+                yc = y0 + (r + 0.5) * res
+                xs[fillpos[r - r0]] = xa + (yc - ya) * (xb - xa) / (yb - ya)
+                fillpos[r - r0] += 1
+        for r in range(nrows):
+            row = xs[counts[r] : counts[r + 1]]
+            row.sort()
+            for c in range(0, row.shape[0] - 1, 2):
+                ca = max(0, int(math.ceil((row[c] - x0) / res - 0.5)))
+                cb = min(width - 1, int(math.ceil((row[c + 1] - x0) / res - 0.5)) - 1)
+                for col in range(ca, cb + 1):
+                    grid[r0 + r, col] = 1
+    return grid
+
+
+@dataclass(frozen=True)
+class DrivableAreaRaster:
+    """The drivable area of a map as a boolean grid.
+
+    Cell (row, col) covers ``[x0 + col * res, x0 + (col + 1) * res) x [y0 + row * res, ...)``
+    and is drivable (1) when its centre lies in a drivable-area polygon.
+
+    Attributes:
+        grid: (H, W) uint8, 1 = drivable.
+        x0: x of the grid's lower-left corner (map frame, metres).
+        y0: y of the grid's lower-left corner.
+        resolution_m: cell size in metres.
+    """
+
+    grid: NDArrayUInt8
+    x0: float
+    y0: float
+    resolution_m: float
+
+    @classmethod
+    def from_polygons(
+        cls, polygons: Sequence[NDArrayFloat], resolution_m: float = DEFAULT_RESOLUTION_M
+    ) -> DrivableAreaRaster:
+        """Rasterize drivable-area polygons.
+
+        Args:
+            polygons: (P_i, 2) (or (P_i, 3)) polygon rings in the map frame; closing the ring
+                (last point = first) is optional.
+            resolution_m: cell size in metres (> 0).
+
+        Returns:
+            The raster, covering the polygons' bounding box plus one cell; with no polygon, a
+            1 x 1 all-off-road raster.
+
+        Raises:
+            TrajectoryArrayError: bad resolution, a polygon with fewer than 3 points or NaN
+                coordinates, or an extent above :data:`MAX_RASTER_CELLS` cells.
+        """
+        res = check_positive("resolution_m", resolution_m)
+        rings = []
+        for i, poly in enumerate(polygons):
+            arr = np.asarray(poly, dtype=np.float64)
+            if arr.ndim != 2 or arr.shape[1] < 2 or len(arr) < 3:
+                raise TrajectoryArrayError(f"polygons[{i}]: expected (P >= 3, 2) points")
+            arr = arr[:, :2]
+            if not np.isfinite(arr).all():
+                raise TrajectoryArrayError(f"polygons[{i}]: NaN or infinite coordinate")
+            rings.append(arr)
+        if not rings:
+            return cls(np.zeros((1, 1), np.uint8), 0.0, 0.0, res)
+        allv = np.concatenate(rings)
+        lo = allv.min(axis=0) - res
+        hi = allv.max(axis=0) + res
+        width, height = (np.ceil((hi - lo) / res).astype(np.int64) + 1).tolist()
+        if width * height > MAX_RASTER_CELLS:
+            raise TrajectoryArrayError(
+                f"resolution_m: a {width} x {height} raster at {res} m exceeds "
+                f"{MAX_RASTER_CELLS} cells; use a coarser resolution"
+            )
+        starts = np.concatenate([[0], np.cumsum([len(r) for r in rings])]).astype(np.float64)
+        grid = _rasterize(allv, starts, float(lo[0]), float(lo[1]), res, height, width)
+        return cls(grid, float(lo[0]), float(lo[1]), res)
+
+    @classmethod
+    def from_map(
+        cls, vector_map: VectorMap, resolution_m: float = DEFAULT_RESOLUTION_M
+    ) -> DrivableAreaRaster:
+        """Rasterize a map's ``drivable_areas``.
+
+        Args:
+            vector_map: the parsed map.
+            resolution_m: cell size in metres.
+
+        Returns:
+            The raster.
+        """
+        return cls.from_polygons(vector_map.drivable_areas, resolution_m)
+
+    def contains(self, points: NDArrayFloat) -> NDArrayBool:
+        """Whether points lie in the drivable area (numpy indexing; off-raster is False).
+
+        Args:
+            points: (..., 2) map-frame points.
+
+        Returns:
+            (...) bool.
+        """
+        pts = np.asarray(points, dtype=np.float64)
+        if pts.shape[-1:] != (2,):
+            raise TrajectoryArrayError(f"points: expected shape (..., 2), got {pts.shape}")
+        inv_res = 1.0 / self.resolution_m  # the same arithmetic as the numba kernel
+        col = np.floor(pts[..., 0] * inv_res + (0.0 - self.x0) * inv_res)
+        row = np.floor(pts[..., 1] * inv_res + (0.0 - self.y0) * inv_res)
+        h, w = self.grid.shape
+        inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)  # False for NaN too
+        out = np.zeros(pts.shape[:-1], dtype=bool)
+        out[inside] = self.grid[row[inside].astype(np.int64), col[inside].astype(np.int64)] == 1
+        return out
+
+
+@nb.njit(cache=True)
+def _traj_ok(
+    grid: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    inv_res: float,
+    traj: NDArrayFloat,
+    ox: float,
+    oy: float,
+    c: float,
+    s: float,
+) -> bool:
+    """All points of one trajectory drivable (placed by rotation (c, s) and offset)."""
+    h, w = grid.shape
+    bx = (ox - x0) * inv_res
+    by = (oy - y0) * inv_res
+    c *= inv_res
+    s *= inv_res
+    last = traj.shape[0] - 1
+    for k in range(traj.shape[0]):
+        # The final point first: off-road futures mostly leave the road late, so this exits
+        # early for most non-compliant ones; then the others in order.
+        t = last if k == 0 else k - 1
+        lx = float(traj[t, 0])
+        ly = float(traj[t, 1])
+        fc = c * lx - s * ly + bx
+        fr = s * lx + c * ly + by
+        if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):  # off the raster, or NaN
+            return False
+        if grid[int(fr), int(fc)] == 0:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def _dac_kernel(
+    grid: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    inv_res: float,
+    trajs: NDArrayFloat,
+    ox: float,
+    oy: float,
+    c: float,
+    s: float,
+) -> NDArrayBool:
+    out = np.empty(trajs.shape[0], dtype=np.bool_)
+    for i in range(trajs.shape[0]):
+        out[i] = _traj_ok(grid, x0, y0, inv_res, trajs[i], ox, oy, c, s)
+    return out
+
+
+@nb.njit(cache=True, parallel=True)
+def _dac_kernel_parallel(
+    grid: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    inv_res: float,
+    trajs: NDArrayFloat,
+    ox: float,
+    oy: float,
+    c: float,
+    s: float,
+) -> NDArrayBool:
+    out = np.empty(trajs.shape[0], dtype=np.bool_)
+    for i in nb.prange(trajs.shape[0]):
+        out[i] = _traj_ok(grid, x0, y0, inv_res, trajs[i], ox, oy, c, s)
+    return out
+
+
+def _run(
+    raster: DrivableAreaRaster,
+    trajs: NDArrayFloat,
+    pose: tuple[float, float, float, float],
+    parallel: bool,
+) -> NDArrayBool:
+    kernel = _dac_kernel_parallel if parallel else _dac_kernel
+    inv_res = 1.0 / raster.resolution_m
+    out: NDArrayBool = kernel(raster.grid, raster.x0, raster.y0, inv_res, trajs, *pose)
+    return out
+
+
+def dac_mask(
+    raster: DrivableAreaRaster, trajectories_map: NDArrayFloat, *, parallel: bool = False
+) -> NDArrayBool:
+    """Per-trajectory compliance: all points in the drivable area (numba, early exit).
+
+    Serial by default: a 5,000 x 60 set takes well under a millisecond on one core, and a
+    thread launch on a busy 2-core machine costs more than it saves (docs/benchmarks.md).
+
+    Args:
+        raster: the map's drivable-area raster.
+        trajectories_map: (K, T, 2) trajectories in the map frame.
+        parallel: run the parallel kernel (for very large sets).
+
+    Returns:
+        (K,) bool, True where every point is drivable.
+
+    Raises:
+        TrajectoryArrayError: wrong shape or NaN coordinates.
+    """
+    trajs = check_trajectories("trajectories_map", trajectories_map, allow_empty=True)
+    return _run(raster, trajs, (0.0, 0.0, 1.0, 0.0), parallel)
+
+
+def dac_mask_at_pose(
+    raster: DrivableAreaRaster,
+    trajectories_local: NDArrayFloat,
+    origin: NDArrayFloat,
+    heading_rad: float,
+    *,
+    parallel: bool = False,
+) -> NDArrayBool:
+    """:func:`dac_mask` of an actor-frame set placed at a pose, without materializing it.
+
+    The transform is ``to_map_frame`` (SPEC section 2), fused into the kernel.
+
+    Args:
+        raster: the map's drivable-area raster.
+        trajectories_local: (K, T, 2) set in the actor frame (float32 or float64).
+        origin: (2,) pose position in the map frame.
+        heading_rad: pose yaw.
+        parallel: run the parallel kernel.
+
+    Returns:
+        (K,) bool compliance mask.
+
+    Raises:
+        TrajectoryArrayError: wrong shapes, NaN set coordinates or a non-finite pose.
+    """
+    arr = np.asarray(trajectories_local)
+    if arr.dtype not in (np.float32, np.float64):
+        arr = arr.astype(np.float64)
+    if arr.ndim != 3 or arr.shape[2] != 2:
+        raise TrajectoryArrayError(f"trajectories_local: expected shape (K, T, 2), got {arr.shape}")
+    arr = np.ascontiguousarray(arr)
+    if not np.isfinite(arr).all():
+        raise TrajectoryArrayError("trajectories_local: NaN or infinite coordinate")
+    o = np.asarray(origin, dtype=np.float64).reshape(-1)
+    if o.shape != (2,) or not np.isfinite(o).all() or not math.isfinite(heading_rad):
+        raise TrajectoryArrayError("origin/heading_rad: the pose must be finite, origin (2,)")
+    pose = (float(o[0]), float(o[1]), math.cos(heading_rad), math.sin(heading_rad))
+    return _run(raster, arr, pose, parallel)
+
+
+def dac_mask_exact(polygons: Sequence[NDArrayFloat], trajectories_map: NDArrayFloat) -> NDArrayBool:
+    """Exact compliance by polygon containment (shapely; the reference of :func:`dac_mask`).
+
+    Args:
+        polygons: (P_i, 2) drivable-area rings in the map frame.
+        trajectories_map: (K, T, 2) trajectories in the map frame.
+
+    Returns:
+        (K,) bool, True where every point lies inside the union of the polygons.
+    """
+    import shapely
+
+    trajs = check_trajectories("trajectories_map", trajectories_map, allow_empty=True)
+    if len(polygons) == 0:
+        return np.zeros(len(trajs), dtype=bool)
+    union = shapely.union_all([shapely.Polygon(np.asarray(p)[:, :2]).buffer(0) for p in polygons])
+    shapely.prepare(union)
+    inside = shapely.contains_xy(union, trajs[..., 0].ravel(), trajs[..., 1].ravel())
+    out: NDArrayBool = inside.reshape(trajs.shape[:2]).all(axis=1)
+    return out
+
+
+def dac(mask: NDArrayBool) -> float:
+    """DAC = (|T'| - n) / |T'| of a compliance mask (the paper's DAC equation).
+
+    Args:
+        mask: (K,) bool compliance mask, K >= 1.
+
+    Returns:
+        The compliant share in [0, 1].
+
+    Raises:
+        TrajectoryArrayError: empty or non-1-D mask.
+    """
+    m = np.asarray(mask)
+    if m.ndim != 1 or m.size == 0:
+        raise TrajectoryArrayError(f"mask: expected a non-empty (K,) mask, got shape {m.shape}")
+    return float(np.count_nonzero(m)) / m.size

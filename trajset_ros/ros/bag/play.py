@@ -1,0 +1,257 @@
+"""``trajset bag play``: publish bags into live topics with their recorded QoS (SPEC section 7).
+
+Each topic gets a publisher with the recorded offered QoS (reliability, durability, history
+depth; a profile recorded with unknown history gets keep-last of depth 100), so the latched map
+(transient local) reaches subscribers that join late. Messages go out as recorded CDR bytes
+(``Publisher.publish(bytes)``), in log-time order, paced by ``rate`` (1.0 = real time, 0 = as
+fast as possible). Several bags play one after the other; ``loop`` repeats the list.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from trajset_ros.ros.bag.info import check_playable, message_class
+from trajset_ros.ros.bag.mcap_io import BagContents, BagError, QosProfile, open_bag
+
+UNKNOWN_HISTORY_DEPTH = 100
+MIN_STREAM_DEPTH = 1000
+"""History depth offered at least for volatile topics: a reliable writer only redelivers what is
+still in its history, so a fast replay with the recorded depth (10) can overwrite messages a
+subscriber has not acknowledged yet. History plays no part in QoS compatibility."""
+PRELOAD_BYTES = 64 * 1024 * 1024
+"""Bags whose files add up to at most this are read into memory before playing (no file or
+decompression work between messages, nor between bags); larger ones are streamed."""
+
+
+def to_rclpy_qos(profiles: Sequence[QosProfile]) -> QoSProfile:
+    """The QoS to offer when replaying a topic recorded with ``profiles`` (as rosbag2 adapts).
+
+    All profiles agreeing on reliability and durability -> those; otherwise reliable volatile.
+    The recorded keep-last depth is kept for latched topics (depth 1: only the last map reaches a
+    late subscriber) and raised to :data:`MIN_STREAM_DEPTH` for volatile ones.
+    """
+    if profiles and all(
+        (p.reliability, p.durability) == (profiles[0].reliability, profiles[0].durability)
+        for p in profiles
+    ):
+        p = profiles[0]
+        reliability = (
+            ReliabilityPolicy.BEST_EFFORT
+            if p.reliability == "best_effort"
+            else ReliabilityPolicy.RELIABLE
+        )
+        durability = DurabilityPolicy.TRANSIENT_LOCAL if p.latched else DurabilityPolicy.VOLATILE
+        if p.history == "keep_all":
+            return QoSProfile(  # type: ignore[no-untyped-call]
+                history=HistoryPolicy.KEEP_ALL, reliability=reliability, durability=durability
+            )
+        depth = p.depth if p.history == "keep_last" and p.depth > 0 else UNKNOWN_HISTORY_DEPTH
+        if not p.latched:
+            depth = max(depth, MIN_STREAM_DEPTH)
+        return QoSProfile(  # type: ignore[no-untyped-call]
+            depth=depth, reliability=reliability, durability=durability
+        )
+    return QoSProfile(depth=MIN_STREAM_DEPTH)  # type: ignore[no-untyped-call]
+
+
+@dataclass
+class PlayStats:
+    """What a play run did.
+
+    Attributes:
+        published: messages published per (remapped) topic.
+        wall_s: wall time of the run.
+        bag_s: bag time covered (sum over bags and loops).
+        paused_s: wall time spent in ``latch_delay`` pauses (not counted in :attr:`speedup`).
+        start_monotonic: ``time.monotonic()`` when the first message was due.
+    """
+
+    published: dict[str, int] = field(default_factory=dict)
+    wall_s: float = 0.0
+    bag_s: float = 0.0
+    paused_s: float = 0.0
+    start_monotonic: float = 0.0
+
+    @property
+    def total(self) -> int:
+        """All messages published."""
+        return sum(self.published.values())
+
+    @property
+    def speedup(self) -> float:
+        """Bag time over wall time (pauses excluded)."""
+        busy = self.wall_s - self.paused_s
+        return self.bag_s / busy if busy > 0 else float("inf")
+
+
+class BagPlayer:
+    """Replays bags through publishers of a node.
+
+    Args:
+        node: the node that owns the publishers (it need not spin).
+        bags: ``.mcap`` files or bag folders.
+        rate: playback rate factor (1.0 real time; 0 or less: no pacing).
+        loop: repeat the bag list until :meth:`stop`.
+        topics: only these topics (default all).
+        remap: bag topic -> published topic.
+        wait_for_subscribers: seconds to wait, before the first message, for every publisher of
+            a volatile topic to have a matched subscription (latched topics need no wait: a late
+            subscriber still gets them). 0: do not wait.
+        latch_delay: seconds to pause after each bag's leading latched messages (the map), so
+            that subscribers can digest them before the stream starts (0: no pause, as rosbag2).
+
+    Raises:
+        BagError: a bag is corrupt, has an unknown schema, or is a scene bag with no map (checked
+            for every bag before anything is published).
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        bags: Sequence[Path | str],
+        rate: float = 1.0,
+        loop: bool = False,
+        topics: Sequence[str] | None = None,
+        remap: Mapping[str, str] | None = None,
+        wait_for_subscribers: float = 0.0,
+        latch_delay: float = 0.0,
+    ) -> None:
+        if not bags:
+            raise BagError("bag play: no bag given")
+        self.node = node
+        self.rate = rate
+        self.loop = loop
+        self.remap = dict(remap or {})
+        self.wait_for_subscribers = wait_for_subscribers
+        self.latch_delay = latch_delay
+        self.bags: list[BagContents] = []
+        for b in bags:
+            bag = open_bag(b, verify=True)
+            check_playable(bag)
+            self.bags.append(bag)
+        wanted = set(topics) if topics else None
+        if wanted:
+            known = {t for bag in self.bags for t in bag.topics}
+            missing = sorted(wanted - known)
+            if missing:
+                raise BagError(f"{self.bags[0].path}: no topic {missing[0]!r} in the bag(s)")
+        self.topics = wanted
+        selected = list(wanted) if wanted is not None else None
+        self._preloaded: list[list[tuple[str, int, bytes]]] | None = None
+        if sum(b.path.stat().st_size for b in self.bags) <= PRELOAD_BYTES:
+            self._preloaded = [list(b.messages(selected)) for b in self.bags]
+        self._publishers: dict[str, Publisher] = {}
+        self._stop = threading.Event()
+        self._due = time.monotonic()
+        for bag in self.bags:
+            for info in bag.topics.values():
+                if wanted is not None and info.name not in wanted:
+                    continue
+                out = self.remap.get(info.name, info.name)
+                if out not in self._publishers:
+                    cls = message_class(info.type, f"{bag.path}: topic {info.name!r}")
+                    self._publishers[out] = node.create_publisher(cls, out, to_rclpy_qos(info.qos))
+
+    @property
+    def publishers(self) -> dict[str, Publisher]:
+        """Published topic -> publisher."""
+        return dict(self._publishers)
+
+    def stop(self) -> None:
+        """Ask a running :meth:`play` to return."""
+        self._stop.set()
+
+    def _wait_matched(self) -> None:
+        deadline = time.monotonic() + self.wait_for_subscribers
+        while time.monotonic() < deadline and not self._stop.is_set():
+            if all(
+                p.get_subscription_count() > 0
+                for p in self._publishers.values()
+                if p.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL
+            ):
+                return
+            time.sleep(0.01)
+
+    def play(self) -> PlayStats:
+        """Publish every bag once (or until :meth:`stop` with ``loop``); returns the counts.
+
+        The schedule is continuous over the bag list: each bag starts when the previous one's
+        last message was due, so per-bag work does not accumulate as lag. The wall time counts
+        from the first message (after any wait for subscribers) to the last acknowledgement of
+        the reliable publishers (at most 2 s).
+        """
+        stats = PlayStats(published=dict.fromkeys(self._publishers, 0))
+        if self.wait_for_subscribers > 0:
+            self._wait_matched()
+        start_wall = time.monotonic()
+        stats.start_monotonic = start_wall
+        self._due = start_wall
+        while True:
+            for k, bag in enumerate(self.bags):
+                if self._stop.is_set():
+                    break
+                source = (
+                    self._preloaded[k]
+                    if self._preloaded is not None
+                    else bag.messages(list(self.topics) if self.topics is not None else None)
+                )
+                self._play_bag(source, stats)
+            if not self.loop or self._stop.is_set():
+                break
+        for pub in self._publishers.values():
+            if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
+                pub.wait_for_all_acked(Duration(seconds=2.0))
+        stats.wall_s = time.monotonic() - start_wall
+        return stats
+
+    def _play_bag(self, messages: Iterable[tuple[str, int, bytes]], stats: PlayStats) -> None:
+        t_first: int | None = None
+        t_last = 0
+        wall0 = self._due
+        leading = self.latch_delay > 0
+        for topic, t_ns, data in messages:
+            if self._stop.is_set():
+                break
+            out = self.remap.get(topic, topic)
+            pub = self._publishers[out]
+            if leading and pub.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+                leading = False
+                paused = time.monotonic()
+                if self._stop.wait(self.latch_delay):
+                    break
+                wall0 = max(wall0, paused) + self.latch_delay
+                stats.paused_s += self.latch_delay
+            if t_first is None:
+                t_first = t_ns
+            t_last = t_ns
+            if self.rate > 0:
+                self._due = wall0 + (t_ns - t_first) / 1e9 / self.rate
+                delay = self._due - time.monotonic()
+                if delay > 0 and self._stop.wait(delay):
+                    break
+            else:
+                self._due = time.monotonic()
+            pub.publish(data)
+            stats.published[out] += 1
+        if t_first is not None:
+            stats.bag_s += (t_last - t_first) / 1e9
+
+
+def play(
+    node: Node,
+    bags: Sequence[Path | str],
+    **kwargs: Any,
+) -> PlayStats:
+    """Build a :class:`BagPlayer` and play once."""
+    return BagPlayer(node, bags, **kwargs).play()

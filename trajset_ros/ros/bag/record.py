@@ -1,0 +1,192 @@
+"""``trajset bag record``: live topics into one rosbag2-layout MCAP file (SPEC section 7).
+
+Like ``ros2 bag record``: each topic's type is discovered from the graph, its publishers' offered
+QoS are recorded in the channel metadata, and the subscription asks for reliable / transient
+local only when every publisher offers it (rosbag2's ``adapt_request_to_offers``), so it matches
+every publisher and still gets latched messages. Messages are stored as received CDR bytes
+(raw subscriptions), log time = receive time, publish time = the sender's source timestamp.
+Topics not yet in the graph are looked for again every 100 ms. The file is written under a
+temporary name and renamed into place by :meth:`BagRecorder.stop`.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
+
+from trajset_ros.ros.bag.info import message_class
+from trajset_ros.ros.bag.mcap_io import (
+    INFINITE_NSEC,
+    INFINITE_SEC,
+    BagWriter,
+    QosProfile,
+    TopicSpec,
+)
+from trajset_ros.ros.bag.msg_defs import normalize_type_name
+
+RECORD_DEPTH = 1000
+
+
+def _time(d: Any) -> tuple[int, int]:
+    ns = int(d.nanoseconds)
+    if ns <= 0 or ns >= 2**63 - 1:
+        return (INFINITE_SEC, INFINITE_NSEC) if ns != 0 else (0, 0)
+    return (ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def offered_profile(qos: QoSProfile) -> QosProfile:
+    """An endpoint's QoS as rosbag2 records it (policy names as in metadata version 9)."""
+
+    def name(policy: Any) -> str:
+        return str(policy.name).lower()
+
+    return QosProfile(
+        history=name(qos.history),
+        depth=int(qos.depth),
+        reliability=name(qos.reliability),
+        durability=name(qos.durability),
+        deadline=_time(qos.deadline),
+        lifespan=_time(qos.lifespan),
+        liveliness=name(qos.liveliness),
+        liveliness_lease_duration=_time(qos.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions),
+    )
+
+
+class BagRecorder:
+    """Record topics of the graph into ``out`` while the node spins.
+
+    Args:
+        node: the node that owns the subscriptions (it must spin in an executor).
+        topics: topic names to record.
+        out: destination ``.mcap`` file (or bag folder with ``bag_dir``).
+        compression: chunk compression.
+        bag_dir: write a rosbag2 bag folder.
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        topics: Sequence[str],
+        out: Path | str,
+        compression: str = "zstd",
+        bag_dir: bool = False,
+    ) -> None:
+        if not topics:
+            raise ValueError("bag record: no topic given")
+        self.node = node
+        self.wanted = [node.resolve_topic_name(t) for t in topics]
+        self.writer = BagWriter(out, compression=compression, bag_dir=bag_dir)
+        self._lock = threading.Lock()
+        self._subs: dict[str, Subscription] = {}
+        self._counts: dict[str, int] = {}
+        self.errors: dict[str, str] = {}
+        """Topics that cannot be recorded (type not installed), with the reason."""
+        self._closed = False
+        self._discover()
+        self._timer = node.create_timer(0.1, self._discover)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages recorded per topic so far."""
+        with self._lock:
+            return dict(self._counts)
+
+    @property
+    def subscribed(self) -> list[str]:
+        """Topics found in the graph and subscribed."""
+        return list(self._subs)
+
+    @property
+    def missing(self) -> list[str]:
+        """Requested topics not (yet) in the graph."""
+        return [t for t in self.wanted if t not in self._subs and t not in self.errors]
+
+    def _discover(self) -> None:
+        if self._closed or not self.missing:
+            return
+        graph = dict(self.node.get_topic_names_and_types())
+        for topic in self.missing:
+            types = graph.get(topic)
+            if not types:
+                continue
+            try:
+                type_name = normalize_type_name(types[0])
+                cls = message_class(type_name, f"topic {topic!r}")
+            except ValueError as exc:  # never raise in a timer callback: report and skip
+                self.errors[topic] = str(exc)
+                self.node.get_logger().error(  # type: ignore[no-untyped-call]
+                    f"bag record: not recording: {exc}"
+                )
+                continue
+            infos = self.node.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            offered = tuple(offered_profile(i.qos_profile) for i in infos)
+            reliable = all(q.reliability == "reliable" for q in offered)
+            latched = all(q.durability == "transient_local" for q in offered)
+            request = QoSProfile(  # type: ignore[no-untyped-call]
+                depth=RECORD_DEPTH,
+                reliability=ReliabilityPolicy.RELIABLE
+                if reliable
+                else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL
+                if latched
+                else DurabilityPolicy.VOLATILE,
+            )
+            with self._lock:
+                self.writer.add_topic(TopicSpec(topic, type_name, offered))
+                self._counts[topic] = 0
+            self._subs[topic] = self.node.create_subscription(
+                cls, topic, self._make_callback(topic), request, raw=True
+            )
+
+    def _make_callback(self, topic: str) -> Any:
+        def callback(data: bytes, info: Any) -> None:
+            recv = _info_time(info, "received_timestamp")
+            src = _info_time(info, "source_timestamp")
+            with self._lock:
+                if self._closed:
+                    return
+                self.writer.write(topic, recv, data, src or recv)
+                self._counts[topic] += 1
+
+        return callback
+
+    def wait_for_topics(self, timeout: float) -> bool:
+        """Block until every requested topic is subscribed (the node must spin elsewhere)."""
+        deadline = time.monotonic() + timeout
+        while self.missing and time.monotonic() < deadline:
+            time.sleep(0.02)
+        return not self.missing
+
+    def stop(self) -> Path:
+        """Stop recording, finish the file and move it into place; returns its path."""
+        with self._lock:
+            if self._closed:
+                return self.writer.path
+            self._closed = True
+        self.node.destroy_timer(self._timer)
+        for sub in self._subs.values():
+            self.node.destroy_subscription(sub)
+        return self.writer.close()
+
+    def abort(self) -> None:
+        """Stop and leave no file behind."""
+        with self._lock:
+            self._closed = True
+        self.writer.abort()
+
+
+def _info_time(info: Any, key: str) -> int:
+    value = info.get(key) if isinstance(info, dict) else getattr(info, key, None)
+    if value:
+        return int(value)
+    return time.time_ns()

@@ -1,0 +1,1 @@
+"""Trajectory sets: metrics, exact nearest search, de-duplication, samplers, set artifacts."""

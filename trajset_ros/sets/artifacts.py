@@ -1,0 +1,288 @@
+"""Versioned set artifacts and the manifest (SPEC section 5).
+
+One ``.npz`` file per set (no pickle) holds ``trajectories`` (K, 60, 2) float32 in the actor frame
+and ``metadata`` (a JSON document stored as a 0-d unicode array). ``manifest.json`` in the same
+folder lists the sets and names the one to serve per scene type, with the set sampled from
+T_full as the fallback for ``unknown``. Writes are atomic (temporary file, fsync, rename);
+loading verifies the format version and the sha256 of the array and refuses a bad file with an
+error that names it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import tempfile
+import zipfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+
+from trajset_ros.core.array_types import NDArrayFloat32
+from trajset_ros.core.constants import NUM_FUTURE_STEPS, SCENE_TYPES
+
+FORMAT_VERSION: Final[int] = 1
+MANIFEST_NAME: Final[str] = "manifest.json"
+SET_SUFFIX: Final[str] = ".npz"
+
+
+class ArtifactError(ValueError):
+    """A set artifact or manifest that cannot be used; the message names the file."""
+
+
+@dataclass(frozen=True)
+class TrajectorySet:
+    """An anchor trajectory set.
+
+    Attributes:
+        name: the set's name (its file stem).
+        trajectories: (K, 60, 2) float32 anchors in the actor frame.
+        metadata: cluster, sampler and parameters, seed, size, source, metrics, sha256, ...
+    """
+
+    name: str
+    trajectories: NDArrayFloat32
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def size(self) -> int:
+        """Number of anchors K."""
+        return int(self.trajectories.shape[0])
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """The sets of an output folder and which one to serve per scene type.
+
+    Attributes:
+        root: the folder holding the manifest and the set files.
+        sets: entry per set name (``file``, ``cluster``, ``sampler``, ``size``, ``sha256``, ...).
+        serve: set name per scene type (``intersection``, ``non_intersection``, ``unknown``).
+        info: other manifest fields (dataset description, scene counts, build parameters).
+    """
+
+    root: Path
+    sets: dict[str, dict[str, Any]]
+    serve: dict[str, str]
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def load_served(self) -> dict[str, TrajectorySet]:
+        """Load the set served for each scene type (each file read once).
+
+        Returns:
+            Scene type -> set.
+
+        Raises:
+            ArtifactError: a missing, corrupt or mismatching set file.
+        """
+        cache: dict[str, TrajectorySet] = {}
+        out: dict[str, TrajectorySet] = {}
+        for scene_type, name in self.serve.items():
+            if name not in cache:
+                entry = self.sets[name]
+                loaded = load_set(self.root / entry["file"])
+                if loaded.metadata.get("sha256") != entry.get("sha256"):
+                    raise ArtifactError(
+                        f"{self.root / entry['file']}: sha256 differs from {MANIFEST_NAME}"
+                    )
+                cache[name] = loaded
+            out[scene_type] = cache[name]
+        return out
+
+
+def trajectories_sha256(trajectories: NDArrayFloat32) -> str:
+    """sha256 of the C-contiguous float32 bytes of a (K, 60, 2) array."""
+    return hashlib.sha256(
+        np.ascontiguousarray(trajectories, dtype=np.float32).tobytes()
+    ).hexdigest()
+
+
+def validate_trajectories(trajectories: Any, name: str = "trajectories") -> NDArrayFloat32:
+    """Check and convert a set to (K, 60, 2) finite float32.
+
+    Args:
+        trajectories: array-like (K, 60, 2).
+        name: argument name for the error message.
+
+    Returns:
+        The set as C-contiguous float32.
+
+    Raises:
+        ValueError: wrong shape, empty, or non-finite values.
+    """
+    arr = np.asarray(trajectories)
+    if arr.ndim != 3 or arr.shape[1:] != (NUM_FUTURE_STEPS, 2):
+        raise ValueError(f"{name}: expected shape (K, {NUM_FUTURE_STEPS}, 2), got {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name}: the set is empty")
+    out = np.ascontiguousarray(arr, dtype=np.float32)
+    if not np.isfinite(out).all():
+        raise ValueError(f"{name}: contains NaN or infinite values")
+    return out
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically: temp file in the same folder, fsync, rename.
+
+    Args:
+        path: destination.
+        data: the bytes.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_set(path: Path | str, trajectories: Any, metadata: Mapping[str, Any]) -> TrajectorySet:
+    """Write one set artifact atomically.
+
+    Args:
+        path: destination ``.npz`` file.
+        trajectories: (K, 60, 2) anchors in the actor frame.
+        metadata: JSON-serializable metadata; ``format_version``, ``size`` and ``sha256`` are
+            filled in here.
+
+    Returns:
+        The set as written.
+    """
+    p = Path(path)
+    traj = validate_trajectories(trajectories)
+    meta = dict(metadata)
+    meta.update(
+        format_version=FORMAT_VERSION,
+        size=int(traj.shape[0]),
+        sha256=trajectories_sha256(traj),
+    )
+    buf = io.BytesIO()
+    np.savez(buf, trajectories=traj, metadata=np.array(json.dumps(meta, sort_keys=True)))
+    atomic_write_bytes(p, buf.getvalue())
+    return TrajectorySet(name=p.stem, trajectories=traj, metadata=meta)
+
+
+def load_set(path: Path | str) -> TrajectorySet:
+    """Read and verify one set artifact.
+
+    Args:
+        path: the ``.npz`` file.
+
+    Returns:
+        The set.
+
+    Raises:
+        ArtifactError: unreadable file, wrong format version, bad shape or checksum mismatch.
+    """
+    p = Path(path)
+    try:
+        with np.load(p, allow_pickle=False) as npz:
+            traj = np.ascontiguousarray(npz["trajectories"])
+            meta = json.loads(str(npz["metadata"]))
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise ArtifactError(f"{p}: not a readable set artifact: {exc}") from exc
+    if not isinstance(meta, dict):
+        raise ArtifactError(f"{p}: metadata must be a JSON object")
+    if meta.get("format_version") != FORMAT_VERSION:
+        found = meta.get("format_version")
+        raise ArtifactError(f"{p}: format_version {found!r}, this reader needs {FORMAT_VERSION}")
+    try:
+        traj = validate_trajectories(traj, f"{p}: trajectories")
+    except ValueError as exc:
+        raise ArtifactError(str(exc)) from exc
+    if trajectories_sha256(traj) != meta.get("sha256"):
+        raise ArtifactError(f"{p}: sha256 of 'trajectories' does not match its metadata")
+    return TrajectorySet(name=p.stem, trajectories=traj, metadata=meta)
+
+
+def write_manifest(
+    root: Path | str,
+    sets: Mapping[str, TrajectorySet],
+    serve: Mapping[str, str],
+    info: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write ``manifest.json`` atomically for sets already saved under ``root``.
+
+    Args:
+        root: the output folder.
+        sets: set name -> set (as returned by :func:`save_set`).
+        serve: scene type -> set name, for each of ``intersection``, ``non_intersection``,
+            ``unknown``.
+        info: extra fields (dataset description, scene counts, parameters).
+
+    Returns:
+        The manifest path.
+
+    Raises:
+        ValueError: a scene type without a set, or a served name that is not in ``sets``.
+    """
+    missing = [t for t in SCENE_TYPES if t not in serve]
+    if missing:
+        raise ValueError(f"serve: no set named for scene types {missing}")
+    unknown = sorted(set(serve.values()) - set(sets))
+    if unknown:
+        raise ValueError(f"serve: sets {unknown} are not in 'sets'")
+    doc = {
+        "format_version": FORMAT_VERSION,
+        "sets": {
+            name: {
+                "file": f"{name}{SET_SUFFIX}",
+                "cluster": s.metadata.get("cluster"),
+                "sampler": s.metadata.get("sampler"),
+                "size": s.size,
+                "sha256": s.metadata["sha256"],
+            }
+            for name, s in sorted(sets.items())
+        },
+        "serve": dict(sorted(serve.items())),
+        "info": dict(info or {}),
+    }
+    path = Path(root) / MANIFEST_NAME
+    atomic_write_bytes(path, (json.dumps(doc, indent=2, sort_keys=True) + "\n").encode())
+    return path
+
+
+def load_manifest(path: Path | str) -> Manifest:
+    """Read and check a manifest (a folder or the ``manifest.json`` path).
+
+    Args:
+        path: the output folder or its manifest file.
+
+    Returns:
+        The manifest (set files are loaded by :meth:`Manifest.load_served`).
+
+    Raises:
+        ArtifactError: missing or malformed manifest, wrong version, dangling names.
+    """
+    p = Path(path)
+    if p.is_dir():
+        p = p / MANIFEST_NAME
+    try:
+        doc = json.loads(p.read_text())
+    except (OSError, ValueError) as exc:
+        raise ArtifactError(f"{p}: not a readable manifest: {exc}") from exc
+    if not isinstance(doc, dict):
+        raise ArtifactError(f"{p}: a manifest must be a JSON object")
+    if doc.get("format_version") != FORMAT_VERSION:
+        found = doc.get("format_version")
+        raise ArtifactError(f"{p}: format_version {found!r}, this reader needs {FORMAT_VERSION}")
+    sets, serve = doc.get("sets"), doc.get("serve")
+    if not isinstance(sets, dict) or not isinstance(serve, dict):
+        raise ArtifactError(f"{p}: 'sets' and 'serve' must be objects")
+    for scene_type in SCENE_TYPES:
+        name = serve.get(scene_type)
+        if name is None:
+            raise ArtifactError(f"{p}: serve.{scene_type}: no set named")
+        if name not in sets:
+            raise ArtifactError(f"{p}: serve.{scene_type}: set {name!r} is not listed in 'sets'")
+    return Manifest(root=p.parent, sets=sets, serve=serve, info=dict(doc.get("info", {})))
