@@ -36,12 +36,12 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from trajset_ros.build.builder import (  # noqa: E402
-    ALL_SAMPLERS,
-    DEFAULT_SIZES,
+    POOL_PRELOAD,
     BuildConfig,
     Builder,
-    _Runner,
 )
+from trajset_ros.core.pool import TaskRunner  # noqa: E402
+from trajset_ros.sets.registry import SAMPLERS, SET_SIZES  # noqa: E402
 
 
 class PeakRss:
@@ -150,7 +150,7 @@ def scan_only(root: Path, out: Path, workers: int, chunk: int) -> dict[str, floa
     b.check_output_folder()
     b.cache.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    with _Runner(workers, None) as runner:
+    with TaskRunner(workers, None, POOL_PRELOAD) as runner:
         index, _ = b.stage_scan(runner)
     dt = time.perf_counter() - t0
     found = int(index.counts["found"])
@@ -200,8 +200,8 @@ def main() -> int:
     p.add_argument("--memory-scenes", type=int, default=0, help="e.g. 50000 (0 = skip)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--chunk-size", type=int, default=256)
-    p.add_argument("--sizes", type=int, nargs="+", default=list(DEFAULT_SIZES))
-    p.add_argument("--samplers", nargs="+", default=list(ALL_SAMPLERS))
+    p.add_argument("--sizes", type=int, nargs="+", default=list(SET_SIZES))
+    p.add_argument("--samplers", nargs="+", default=list(SAMPLERS))
     p.add_argument("--dac-scenes", type=int, default=200)
     p.add_argument("--seed", type=int, default=7)
     p.add_argument("--data", type=Path, default=Path(tempfile.gettempdir()) / "trajset_bench")

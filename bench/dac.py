@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from trajset_ros.dac import raster as da
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
+from trajset_ros.dac import raster as da
 from trajset_ros.testing.motion_profiles import GENERATOR_NAME, generate_futures
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -19,7 +19,7 @@ import time
 
 import psutil
 
-from trajset_ros.sets import metrics, samplers
+from trajset_ros.sets import metrics, registry
 from trajset_ros.testing.motion_profiles import GENERATOR_NAME, generate_futures
 
 
@@ -50,7 +50,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--pool", type=int, default=200_000)
     ap.add_argument("--sizes", default="5000")
-    ap.add_argument("--samplers", default=",".join(samplers.SAMPLERS))
+    ap.add_argument("--samplers", default=",".join(registry.SAMPLERS))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--tau", type=float, default=0.2)
     ap.add_argument("--no-metrics", action="store_true")
@@ -64,7 +64,7 @@ def main() -> None:
     print(f"cores: {os.cpu_count()}; note: timings on a shared machine are noisy")
     warm = generate_futures(3000, seed=99)
     for name in names:  # JIT warm-up (cached on disk after the first run)
-        samplers.sample(name, warm, 50, seed=0)
+        registry.sample(name, warm, 50, seed=0)
     metrics.lb_min_ade(warm[:50], warm)
     mem = PeakRss()
     rows = []
@@ -74,7 +74,7 @@ def main() -> None:
             base_mb = mem.peak_mb
             t = time.perf_counter()
             c = time.process_time()
-            res = samplers.sample(name, pool, k, seed=args.seed, tau=args.tau)
+            res = registry.sample(name, pool, k, seed=args.seed, tau=args.tau)
             secs = time.perf_counter() - t
             cpu = time.process_time() - c
             row = {

@@ -26,8 +26,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from trajset_ros.cli import main as cli
 from trajset_ros.build.builder import CACHE_DIR_NAME, BuildConfig, Builder, BuildError, build
+from trajset_ros.cli import main as cli
 from trajset_ros.core.constants import CLUSTER_ALL, SCENE_UNKNOWN
 from trajset_ros.report.tables import claims, load_build, size_label, write_report
 from trajset_ros.sets.artifacts import (

@@ -7,8 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from trajset_ros.sets import dedup, metrics, samplers
 from trajset_ros.core.validation import TrajectoryArrayError
+from trajset_ros.sets import dedup, metrics, registry
+from trajset_ros.sets.samplers import SamplerError
 from trajset_ros.testing.motion_profiles import generate_futures
 
 
@@ -79,15 +80,15 @@ def test_dedup_bad_input() -> None:
     assert dedup.dedup_within(x, 0.2).tolist() == [0]
 
 
-@pytest.mark.parametrize("name", samplers.SAMPLERS)
+@pytest.mark.parametrize("name", registry.SAMPLERS)
 def test_samplers_are_seeded_and_deterministic(name: str, pool: np.ndarray) -> None:
     params = {"num_queries": 600} if name == "metric" else {}
     if name == "covernet":
         params = {"universe_size": 2000}
     k = 100 if name == "metric" else 300
-    a = samplers.sample(name, pool, k, seed=1, **params)
-    b = samplers.sample(name, pool, k, seed=1, **params)
-    c = samplers.sample(name, pool, k, seed=2, **params)
+    a = registry.sample(name, pool, k, seed=1, **params)
+    b = registry.sample(name, pool, k, seed=1, **params)
+    c = registry.sample(name, pool, k, seed=2, **params)
     np.testing.assert_array_equal(a.indices, b.indices)
     assert not np.array_equal(np.sort(a.indices), np.sort(c.indices))
     assert len(np.unique(a.indices)) == len(a.indices)
@@ -104,7 +105,7 @@ def test_samplers_are_seeded_and_deterministic(name: str, pool: np.ndarray) -> N
 def test_rids_equals_recursive_definition(pool: np.ndarray) -> None:
     """RIDS computed as one greedy pass equals the literal recursive algorithm."""
     k, tau, seed = 500, 0.2, 4
-    res = samplers.sample("rids", pool, k, seed, tau=tau)
+    res = registry.sample("rids", pool, k, seed, tau=tau)
     perm = np.random.default_rng(seed).permutation(len(pool))
     kept = dedup.greedy_dedup_reference(pool, tau, order=perm[:k]).tolist()  # Ran-Samp@tau
     first = len(kept)
@@ -116,16 +117,16 @@ def test_rids_equals_recursive_definition(pool: np.ndarray) -> None:
         rounds += 1
     np.testing.assert_array_equal(res.indices, kept)
     assert res.info["rounds"] == rounds and res.info["after_threshold"] == first
-    thr = samplers.sample("random-threshold", pool, k, seed, tau=tau)
+    thr = registry.sample("random-threshold", pool, k, seed, tau=tau)
     assert thr.info["kept"] == first  # same seed, same first draw
 
 
 def test_rids_impossible_pool() -> None:
     one = generate_futures(1, seed=3)
     pool = np.repeat(one, 50, axis=0) + np.random.default_rng(0).normal(0, 1e-3, (50, 60, 2))
-    with pytest.raises(samplers.SamplerError, match="rids cannot reach 10"):
-        samplers.sample("rids", pool, 10, seed=0)
-    short = samplers.sample("rids", pool, 10, seed=0, allow_short=True)
+    with pytest.raises(SamplerError, match="rids cannot reach 10"):
+        registry.sample("rids", pool, 10, seed=0)
+    short = registry.sample("rids", pool, 10, seed=0, allow_short=True)
     assert len(short.indices) == 1 and short.info["short"]
 
 
@@ -145,7 +146,7 @@ def _cover_reference(trajs: np.ndarray, eps: float, k: int) -> list[int]:
 
 def test_covernet_matches_reference_greedy_cover(pool: np.ndarray) -> None:
     sub = pool[:600].astype(np.float64)
-    res = samplers.sample("covernet", sub, 600, seed=0, eps=2.0, universe_size=600)
+    res = registry.sample("covernet", sub, 600, seed=0, eps=2.0, universe_size=600)
     ref = _cover_reference(sub, 2.0, 600)
     np.testing.assert_array_equal(res.indices, ref)
     assert res.info["cover_complete"]
@@ -176,15 +177,15 @@ def _metric_reference(trajs: np.ndarray, k: int, seed: int, nq: int, cps: int) -
 
 def test_metric_matches_numpy_reference(pool: np.ndarray) -> None:
     sub = pool[:700].astype(np.float64)
-    res = samplers.sample("metric", sub, 40, seed=5, num_queries=400, candidates_per_step=30)
+    res = registry.sample("metric", sub, 40, seed=5, num_queries=400, candidates_per_step=30)
     np.testing.assert_array_equal(res.indices, _metric_reference(sub, 40, 5, 400, 30))
 
 
 def test_metric_beats_random(pool: np.ndarray) -> None:
     sub = pool[:2500]
     for k in (60, 200):
-        m = samplers.sample("metric", sub, k, seed=0, num_queries=1200)
-        r = samplers.sample("random", sub, k, seed=0)
+        m = registry.sample("metric", sub, k, seed=0, num_queries=1200)
+        r = registry.sample("random", sub, k, seed=0)
         assert metrics.lb_min_ade(sub[m.indices], sub) < metrics.lb_min_ade(sub[r.indices], sub)
 
 
@@ -207,11 +208,11 @@ def test_sampler_bad_input(kwargs: dict[str, object], name: str, pool: np.ndarra
     args: dict[str, object] = {"name": "rids", "pool": pool[:100], "k": 10, "seed": 0}
     args.update(kwargs)
     with pytest.raises(TrajectoryArrayError, match=name):
-        samplers.sample(**args)  # type: ignore[arg-type]
+        registry.sample(**args)  # type: ignore[arg-type]
 
 
 def test_metric_sets_are_nested_with_fixed_candidates(pool: np.ndarray) -> None:
     opts = {"num_queries": 400, "candidates_per_step": 30}
-    small = samplers.sample("metric", pool[:1000], 25, seed=2, **opts)
-    large = samplers.sample("metric", pool[:1000], 50, seed=2, **opts)
+    small = registry.sample("metric", pool[:1000], 25, seed=2, **opts)
+    large = registry.sample("metric", pool[:1000], 50, seed=2, **opts)
     np.testing.assert_array_equal(large.indices[:25], small.indices)

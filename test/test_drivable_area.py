@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trajset_ros.dac import raster as da
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.core.validation import TrajectoryArrayError
+from trajset_ros.dac import raster as da
 from trajset_ros.testing.motion_profiles import generate_futures
 
 FOCAL_XY = np.array([-421.92, 1445.48])

@@ -8,8 +8,8 @@ from av2.datasets.motion_forecasting.eval import metrics as av2_metrics
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from trajset_ros.sets import metrics, nearest
 from trajset_ros.core.validation import TrajectoryArrayError
+from trajset_ros.sets import metrics, nearest
 from trajset_ros.testing.motion_profiles import generate_futures
 
 

@@ -34,6 +34,7 @@ from trajset_ros.av2.focal import (
 )
 from trajset_ros.av2.vector_map import MapFormatError, VectorMap
 from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.errors import TrajsetError
 
 SCENARIO_GLOB: Final[str] = "**/scenario_*.parquet"
 SCAN_CHUNK: Final[int] = 256  # scenarios per task of a parallel scan
@@ -77,7 +78,7 @@ FOCAL_COLUMNS: Final[tuple[str, ...]] = (
 )
 
 
-class ScenarioError(ValueError):
+class ScenarioError(TrajsetError):
     """A scenario that cannot be read; the message names the file and the field."""
 
 

@@ -34,8 +34,9 @@ import orjson
 from trajset_ros.av2.scenarios import MAP_PREFIX, SCENARIO_PREFIX, ScenarioFiles
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
+from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.core.constants import NUM_OBSERVED_STEPS, NUM_TOTAL_STEPS
-from trajset_ros.sets.artifacts import atomic_write_bytes
+from trajset_ros.core.errors import TrajsetError
 
 if TYPE_CHECKING:
     from av2.datasets.motion_forecasting.data_schema import ArgoverseScenario
@@ -104,7 +105,7 @@ CITY_NAMES: Final[dict[str, str]] = {
 _MAP_NAME: Final[re.Pattern[str]] = re.compile(r"____([A-Z]{3})_city_(\d+)$")
 
 
-class SensorLogError(ValueError):
+class SensorLogError(TrajsetError):
     """A sensor log that cannot be converted; the message names the file and the field."""
 
 

@@ -20,6 +20,7 @@ import numpy as np
 import orjson
 
 from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.errors import TrajsetError
 
 LANE_TYPES: Final[frozenset[str]] = frozenset({"VEHICLE", "BIKE", "BUS"})
 VEHICLE_LANE_TYPES: Final[frozenset[str]] = frozenset({"VEHICLE", "BUS"})
@@ -34,7 +35,7 @@ _REQUIRED_LANE_KEYS: Final[tuple[str, ...]] = (
 )
 
 
-class MapFormatError(ValueError):
+class MapFormatError(TrajsetError):
     """A vector map that cannot be used; the message names the source and the field."""
 
 

@@ -37,13 +37,27 @@ from typing import Any, Final, TypeVar
 
 import numpy as np
 
+from trajset_ros.core.errors import TrajsetError
+from trajset_ros.core.atomic_io import (
+    atomic_write_bytes,
+    save_npy_atomic,
+    save_npz_atomic,
+    write_json_atomic,
+)
+from trajset_ros.core.pool import TaskRunner
+from trajset_ros.sets.registry import (
+    DEFAULT_SAMPLERS,
+    SAMPLERS,
+    SERVE_PREFERENCE,
+    SET_SIZES,
+    TAU_SAMPLERS,
+)
 from trajset_ros.core.array_types import NDArrayFloat32, NDArrayFloat64, NDArrayInt
 from trajset_ros.sets.artifacts import (
     FORMAT_VERSION,
     MANIFEST_NAME,
     SET_SUFFIX,
     TrajectorySet,
-    atomic_write_bytes,
     save_set,
     write_manifest,
 )
@@ -60,22 +74,10 @@ from trajset_ros.core.constants import (
 
 CACHE_DIR_NAME: Final[str] = ".trajset_build"
 CACHE_VERSION: Final[int] = 2
-DEFAULT_SIZES: Final[tuple[int, ...]] = (1000, 1500, 2000, 2500, 3000, 4000, 5000)
-DEFAULT_SAMPLERS: Final[tuple[str, ...]] = ("metric", "random", "random-threshold", "rids")
-ALL_SAMPLERS: Final[tuple[str, ...]] = ("metric", "random", "random-threshold", "rids", "covernet")
-TAU_SAMPLERS: Final[frozenset[str]] = frozenset({"random-threshold", "rids"})
 DEFAULT_TAUS: Final[tuple[float, ...]] = (0.2, 0.5)
 DEFAULT_DAC_SCENES: Final[int] = 200
 DEFAULT_CHUNK_SIZE: Final[int] = 256
 DAC_CHUNK_SIZE: Final[int] = 16
-# Which set each cluster serves (first sampler present, at the first tau, largest size built).
-SERVE_PREFERENCE: Final[tuple[str, ...]] = (
-    "rids",
-    "random-threshold",
-    "random",
-    "metric",
-    "covernet",
-)
 SERVE_POLICY: Final[str] = (
     "per cluster: the first of rids, random-threshold, random, metric, covernet that was built, "
     "at the first tau given and the largest size built; a cluster without sets and the unknown "
@@ -85,7 +87,7 @@ TAG_UNKNOWN: Final[int] = -1
 STATUS_KEPT: Final[str] = "kept"
 
 
-class BuildError(ValueError):
+class BuildError(TrajsetError):
     """A build that cannot start or go on (bad output folder, no scenes, bad option)."""
 
 
@@ -116,7 +118,7 @@ class BuildConfig:
 
     data_root: Path
     out: Path
-    sizes: tuple[int, ...] = DEFAULT_SIZES
+    sizes: tuple[int, ...] = SET_SIZES
     samplers: tuple[str, ...] = DEFAULT_SAMPLERS
     taus: tuple[float, ...] = DEFAULT_TAUS
     seed: int = 0
@@ -141,9 +143,9 @@ class BuildConfig:
         """
         if not self.sizes or any(int(k) < 1 for k in self.sizes):
             raise BuildError(f"--sizes: positive integers needed, got {list(self.sizes)}")
-        bad = [s for s in self.samplers if s not in ALL_SAMPLERS]
+        bad = [s for s in self.samplers if s not in SAMPLERS]
         if bad or not self.samplers:
-            raise BuildError(f"--samplers: unknown {bad}; choose from {list(ALL_SAMPLERS)}")
+            raise BuildError(f"--samplers: unknown {bad}; choose from {list(SAMPLERS)}")
         if any(not (t > 0.0 and np.isfinite(t)) for t in self.taus):
             raise BuildError(f"--taus: positive thresholds needed, got {list(self.taus)}")
         if TAU_SAMPLERS & set(self.samplers) and not self.taus:
@@ -250,26 +252,6 @@ def set_seed(base_seed: int, cluster: str, size: int) -> int:
     return derive_seed(base_seed, "set", cluster, int(size))
 
 
-def _save_npz_atomic(path: Path, **arrays: Any) -> None:
-    import io
-
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    atomic_write_bytes(path, buf.getvalue())
-
-
-def _save_npy_atomic(path: Path, array: Any) -> None:
-    import io
-
-    buf = io.BytesIO()
-    np.save(buf, np.ascontiguousarray(array), allow_pickle=False)
-    atomic_write_bytes(path, buf.getvalue())
-
-
-def _write_json_atomic(path: Path, doc: Any) -> None:
-    atomic_write_bytes(path, (json.dumps(doc, indent=2, sort_keys=True) + "\n").encode())
-
-
 def _read_json(path: Path) -> Any:
     try:
         return json.loads(path.read_text())
@@ -308,14 +290,12 @@ def _log(msg: str) -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# Executors: a local process pool by default, Dask distributed with a scheduler address.
+# Executors: the core pool (local processes, or Dask with a scheduler address).
 
-T = TypeVar("T")
 R = TypeVar("R")
 
-
-_PRELOAD: Final[tuple[str, ...]] = (
-    "numpy",
+# Modules the pool's fork server imports before it forks workers (see core.pool).
+POOL_PRELOAD: Final[tuple[str, ...]] = (
     "pyarrow.parquet",
     "trajset_ros.build.builder",
     "trajset_ros.av2.scenarios",
@@ -325,120 +305,6 @@ _PRELOAD: Final[tuple[str, ...]] = (
     "trajset_ros.sets.metrics",
     "trajset_ros.dac.raster",
 )
-
-
-def _numba_threads_started() -> bool:
-    """Whether this process has started numba's parallel threading layer."""
-    mod = sys.modules.get("numba.np.ufunc.parallel")
-    return bool(getattr(mod, "_is_initialized", False)) if mod is not None else False
-
-
-def _worker_init() -> None:
-    """Pool worker start-up: one numba thread each, and die with the parent.
-
-    The pool is the parallelism (numba's own threads would oversubscribe the cores), and a
-    killed build must leave no stray workers.
-    """
-    try:
-        import numba
-
-        numba.set_num_threads(1)
-    except (ImportError, ValueError):
-        pass
-    if sys.platform.startswith("linux"):
-        import ctypes
-        import signal
-
-        try:
-            libc = ctypes.CDLL("libc.so.6", use_errno=True)
-            libc.prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
-        except OSError:
-            pass
-    if os.getppid() == 1:  # the parent died before prctl took effect
-        os._exit(1)
-
-
-class _Runner:
-    """Runs independent tasks and yields ``(index, result)`` as they finish."""
-
-    def __init__(self, workers: int, scheduler: str | None) -> None:
-        self.workers = workers
-        self.scheduler = scheduler
-        self._pool: ProcessPoolExecutor | None = None
-        self._client: Any = None
-
-    def __enter__(self) -> _Runner:
-        if self.scheduler:
-            try:
-                from distributed import Client
-            except ImportError as exc:
-                raise BuildError(
-                    "--scheduler needs the 'distributed' package (pip install dask distributed); "
-                    "without it the build runs on the local process pool (omit --scheduler)"
-                ) from exc
-            try:
-                self._client = Client(self.scheduler, timeout=30)  # type: ignore[no-untyped-call]
-            except OSError as exc:
-                raise BuildError(f"--scheduler {self.scheduler}: cannot connect: {exc}") from exc
-        elif self.workers > 1:
-            import multiprocessing as mp
-
-            # "fork" is the cheapest start, but the set kernels use numba's OpenMP layer and a
-            # child forked from a process that has started it aborts; then the fork server
-            # (a clean process that has imported the builder's modules) forks the workers.
-            ctx: Any
-            if not sys.platform.startswith("linux"):
-                ctx = mp.get_context("spawn")
-            elif not _numba_threads_started():
-                ctx = mp.get_context("fork")
-            else:
-                ctx = mp.get_context("forkserver")
-                ctx.set_forkserver_preload(list(_PRELOAD))
-            self._pool = ProcessPoolExecutor(
-                max_workers=self.workers,
-                mp_context=ctx,
-                initializer=_worker_init,
-            )
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-        if self._client is not None:
-            self._client.close()
-
-    def run(self, fn: Callable[[T], R], tasks: Sequence[tuple[int, T]]) -> Iterator[tuple[int, R]]:
-        """Yield ``(index, fn(arg))`` for each ``(index, arg)``, in completion order."""
-        if self._client is not None:
-            from distributed import as_completed
-
-            futs = {self._client.submit(fn, arg, pure=False): idx for idx, arg in tasks}
-            for fut in as_completed(list(futs)):  # type: ignore[no-untyped-call]
-                yield futs[fut], fut.result()
-            return
-        if self._pool is None:
-            for idx, arg in tasks:
-                yield idx, fn(arg)
-            return
-        # Keep a bounded number of tasks in flight so results stream and memory stays flat.
-        pending: dict[Future[R], int] = {}
-        it = iter(tasks)
-        limit = 4 * self.workers
-        exhausted = False
-        while True:
-            while not exhausted and len(pending) < limit:
-                try:
-                    idx, arg = next(it)
-                except StopIteration:
-                    exhausted = True
-                    break
-                pending[self._pool.submit(fn, arg)] = idx
-            if not pending:
-                return
-            done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
-            for fut in done:
-                idx = pending.pop(fut)
-                yield idx, fut.result()
 
 
 # --------------------------------------------------------------------------------------------
@@ -627,7 +493,7 @@ def sample_task(task: SampleTask) -> dict[str, Any]:
         ``indices`` (K,) int64 into the cluster's T_full and ``info`` (the sampler's report),
         or ``error`` when the sampler refused (e.g. fewer candidates than k).
     """
-    from trajset_ros.sets.samplers import sample
+    from trajset_ros.sets.registry import sample
 
     pool = np.asarray(_pool(task.pool_path))
     spec = task.spec
@@ -820,11 +686,11 @@ class Builder:
         self.check_output_folder()
         self._drop_stale_cache()
         self.cache.mkdir(parents=True, exist_ok=True)
-        _write_json_atomic(
+        write_json_atomic(
             self.cache / "cache.json",
             {"cache_version": CACHE_VERSION, "format_version": FORMAT_VERSION},
         )
-        with _Runner(self.cfg.workers, self.cfg.scheduler) as runner:
+        with TaskRunner(self.cfg.workers, self.cfg.scheduler, POOL_PRELOAD) as runner:
             index, scan_key = self._timed("scan", lambda: self.stage_scan(runner))
             pools = {c: self.cache / "scan" / scan_key / f"tfull_{c}.npy" for c in CLUSTERS}
             sampled, skipped, sample_dir = self._timed(
@@ -836,7 +702,7 @@ class Builder:
         result = self._timed(
             "write", lambda: self.stage_write(index, pools, sampled, skipped, metrics, sample_dir)
         )
-        _write_json_atomic(self.cache / "timings.json", asdict(self.times))
+        write_json_atomic(self.cache / "timings.json", asdict(self.times))
         return result
 
     def _timed(self, stage: str, fn: Callable[[], R]) -> R:
@@ -860,7 +726,7 @@ class Builder:
         items.sort()
         return items
 
-    def stage_scan(self, runner: _Runner) -> tuple[SceneIndex, str]:
+    def stage_scan(self, runner: TaskRunner) -> tuple[SceneIndex, str]:
         """Stage 1: scan, classify and extract every scenario (cached per chunk).
 
         Returns:
@@ -905,7 +771,7 @@ class Builder:
         bar.update(sum(len(chunks[i]) for i in results))
         t0 = time.perf_counter()
         for i, res in runner.run(scan_chunk, todo):
-            _save_npz_atomic(chunk_dir / f"chunk_{i:06d}.npz", **res)
+            save_npz_atomic(chunk_dir / f"chunk_{i:06d}.npz", **res)
             results[i] = res
             bar.update(len(chunks[i]))
         bar.close()
@@ -914,7 +780,7 @@ class Builder:
         ordered = [results[i] for i in range(len(chunks))]
         self._write_index(stage_dir, ordered, len(items))
         shutil.rmtree(chunk_dir, ignore_errors=True)
-        _write_json_atomic(done, {"key": key, "scenarios": len(items)})
+        write_json_atomic(done, {"key": key, "scenarios": len(items)})
         return self._load_index(stage_dir), key
 
     def _write_index(self, stage_dir: Path, chunks: list[dict[str, Any]], found: int) -> None:
@@ -951,7 +817,7 @@ class Builder:
                     else SCENE_NON_INTERSECTION
                 )
                 sel = types == want
-            _save_npy_atomic(stage_dir / f"tfull_{cluster}.npy", futures[sel])
+            save_npy_atomic(stage_dir / f"tfull_{cluster}.npy", futures[sel])
         statuses = cat["status"]
         skipped: dict[str, int] = {}
         for s in statuses[~kept].tolist():
@@ -966,7 +832,7 @@ class Builder:
                 for t in (SCENE_NON_INTERSECTION, SCENE_INTERSECTION, SCENE_UNKNOWN)
             },
         }
-        _write_json_atomic(stage_dir / "counts.json", counts)
+        write_json_atomic(stage_dir / "counts.json", counts)
 
     def _load_index(self, stage_dir: Path) -> SceneIndex:
         import pyarrow.parquet as pq
@@ -1013,7 +879,7 @@ class Builder:
 
     def stage_sample(
         self,
-        runner: _Runner,
+        runner: TaskRunner,
         index: SceneIndex,
         pools: Mapping[str, Path],
         scan_key: str,
@@ -1058,10 +924,10 @@ class Builder:
             spec = specs[i]
             path = stage_dir / f"{spec.name}.npz"
             if "error" in res:
-                _save_npz_atomic(path, error=np.array(res["error"]))
+                save_npz_atomic(path, error=np.array(res["error"]))
                 skipped[spec.name] = res["error"]
             else:
-                _save_npz_atomic(
+                save_npz_atomic(
                     path,
                     indices=res["indices"],
                     info=np.array(json.dumps(res["info"], sort_keys=True)),
@@ -1085,7 +951,7 @@ class Builder:
 
     def stage_evaluate(
         self,
-        runner: _Runner,
+        runner: TaskRunner,
         index: SceneIndex,
         pools: Mapping[str, Path],
         sampled: Mapping[str, SetSpec],
@@ -1134,7 +1000,7 @@ class Builder:
         bar.update(len(jobs) - len(todo))
         for i, res in runner.run(metric_task, todo):
             name, q = jobs[i]
-            _write_json_atomic(stage_dir / "lb" / f"{name}@{q}.json", res)
+            write_json_atomic(stage_dir / "lb" / f"{name}@{q}.json", res)
             lb[(name, q)] = res
             bar.update(1)
         bar.close()
@@ -1194,7 +1060,7 @@ class Builder:
         bar.update(len(scene_rows) - sum(len(chunks[ci]) for ci, _ in dac_todo))
         for ci, dac_res in runner.run(dac_task, dac_todo):
             rows = chunks[ci]
-            _write_json_atomic(
+            write_json_atomic(
                 stage_dir / "dac" / f"chunk_{ci:06d}.json", {"rows": rows, "dac": dac_res}
             )
             for r, d in zip(rows, dac_res, strict=True):

@@ -40,6 +40,7 @@ from trajset_ros.av2.vector_map import VEHICLE_LANE_TYPES, VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph, MapKeyedCache
 from trajset_ros.core.array_types import NDArrayFloat, NDArrayInt
 from trajset_ros.core.constants import scene_type_name
+from trajset_ros.core.errors import TrajsetError
 
 DfsRoots = Literal["source", "all_candidates"]
 TagRule = Literal["any", "first"]
@@ -61,7 +62,7 @@ REASONS: Final[tuple[str, ...]] = (
 NEAREST_TIE_M: Final[float] = 1e-9  # equal-distance tolerance for the nearest segment
 
 
-class ClassifierSettingsError(ValueError):
+class ClassifierSettingsError(TrajsetError):
     """Classifier settings out of range; the message names the field."""
 
 

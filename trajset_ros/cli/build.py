@@ -9,16 +9,14 @@ from pathlib import Path
 from typing import Any
 
 from trajset_ros.build.builder import (
-    ALL_SAMPLERS,
     DEFAULT_CHUNK_SIZE,
     DEFAULT_DAC_SCENES,
-    DEFAULT_SAMPLERS,
-    DEFAULT_SIZES,
     DEFAULT_TAUS,
     BuildConfig,
     build,
     format_summary,
 )
+from trajset_ros.sets.registry import DEFAULT_SAMPLERS, SAMPLERS, SET_SIZES
 
 
 def register(subparsers: Any) -> None:
@@ -38,14 +36,14 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("data_root", type=Path, metavar="DATA_ROOT", help="AV2 forecasting root")
     p.add_argument("--out", type=Path, required=True, metavar="SETS_DIR", help="output folder")
-    p.add_argument("--sizes", type=int, nargs="+", default=list(DEFAULT_SIZES), metavar="K")
+    p.add_argument("--sizes", type=int, nargs="+", default=list(SET_SIZES), metavar="K")
     p.add_argument(
         "--samplers",
         nargs="+",
         default=list(DEFAULT_SAMPLERS),
-        choices=list(ALL_SAMPLERS),
+        choices=list(SAMPLERS),
         metavar="NAME",
-        help=f"of {', '.join(ALL_SAMPLERS)} (default: {' '.join(DEFAULT_SAMPLERS)})",
+        help=f"of {', '.join(SAMPLERS)} (default: {' '.join(DEFAULT_SAMPLERS)})",
     )
     p.add_argument("--taus", type=float, nargs="+", default=list(DEFAULT_TAUS), metavar="M")
     p.add_argument(

@@ -12,9 +12,10 @@ import math
 import numpy as np
 
 from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.errors import TrajsetError
 
 
-class TrajectoryArrayError(ValueError):
+class TrajectoryArrayError(TrajsetError):
     """A trajectory array or a set parameter that the set kernels cannot use."""
 
 

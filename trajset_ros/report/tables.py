@@ -32,6 +32,7 @@ from typing import Any, Final
 
 import numpy as np
 
+from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.core.constants import (
     CLUSTER_ALL,
     CLUSTER_INTERSECTION,
@@ -39,7 +40,8 @@ from trajset_ros.core.constants import (
     CLUSTERS,
     SCENE_TYPES,
 )
-from trajset_ros.sets.artifacts import TrajectorySet, atomic_write_bytes, load_manifest, load_set
+from trajset_ros.sets import registry
+from trajset_ros.sets.artifacts import TrajectorySet, load_manifest, load_set
 
 MISSING: Final[str] = "—"
 CLUSTER_TITLES: Final[dict[str, str]] = {
@@ -188,19 +190,8 @@ def fmt_dac(d: tuple[float, float] | None) -> str:
 
 
 def method_title(m: MethodKey) -> str:
-    """Display name of a method, in the paper's words."""
-    sampler, tau = m
-    names = {
-        "metric": "Metric Driven",
-        "random": "Ran-Samp",
-        "random-threshold": "Ran-Samp",
-        "rids": "RIDS",
-        "covernet": "CoverNet",
-    }
-    title = names.get(sampler, sampler)
-    if sampler == "random-threshold" and tau is not None:
-        return f"Ran-Samp@{tau:g}m"
-    return f"{title} ({tau:g}m)" if tau is not None else title
+    """Display name of a method, in the paper's words (from the sampler registry)."""
+    return registry.method_title(*m)
 
 
 @dataclass(frozen=True)

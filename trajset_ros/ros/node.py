@@ -71,6 +71,7 @@ from trajset_ros.core.constants import (
     SCENE_NON_INTERSECTION,
     SCENE_TYPES,
 )
+from trajset_ros.core.errors import TrajsetError
 from trajset_ros.ros.anchor_msgs import (
     MARKER_NS_PREFIX,
     MarkerArrayEncoder,
@@ -117,7 +118,7 @@ MAP_QOS: Final[QoSProfile] = QoSProfile(  # type: ignore[no-untyped-call]
 )
 
 
-class ParameterError(ValueError):
+class ParameterError(TrajsetError):
     """A parameter value the node refuses; the message names the parameter."""
 
 

@@ -13,8 +13,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
-import tempfile
 import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -24,14 +22,16 @@ from typing import Any, Final
 import numpy as np
 
 from trajset_ros.core.array_types import NDArrayFloat32
+from trajset_ros.core.atomic_io import atomic_write_bytes, write_json_atomic
 from trajset_ros.core.constants import NUM_FUTURE_STEPS, SCENE_TYPES
+from trajset_ros.core.errors import TrajsetError
 
 FORMAT_VERSION: Final[int] = 1
 MANIFEST_NAME: Final[str] = "manifest.json"
 SET_SUFFIX: Final[str] = ".npz"
 
 
-class ArtifactError(ValueError):
+class ArtifactError(TrajsetError):
     """A set artifact or manifest that cannot be used; the message names the file."""
 
 
@@ -124,26 +124,6 @@ def validate_trajectories(trajectories: Any, name: str = "trajectories") -> NDAr
     if not np.isfinite(out).all():
         raise ValueError(f"{name}: contains NaN or infinite values")
     return out
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically: temp file in the same folder, fsync, rename.
-
-    Args:
-        path: destination.
-        data: the bytes.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def save_set(path: Path | str, trajectories: Any, metadata: Mapping[str, Any]) -> TrajectorySet:
@@ -248,7 +228,7 @@ def write_manifest(
         "info": dict(info or {}),
     }
     path = Path(root) / MANIFEST_NAME
-    atomic_write_bytes(path, (json.dumps(doc, indent=2, sort_keys=True) + "\n").encode())
+    write_json_atomic(path, doc)
     return path
 
 

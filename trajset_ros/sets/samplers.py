@@ -1,9 +1,10 @@
 # ruff: noqa: RUF046  (numba needs the explicit int() around math.floor / math.ceil)
 """The five set samplers of SPEC section 4, seeded and deterministic.
 
-``sample(name, pool, k, seed, tau=0.2, **params) -> SampleResult(indices, info)``. The same
-inputs and seed always give the same indices (numpy ``default_rng(seed)``; numba kernels are
-deterministic: the parallel parts reduce in a fixed order). See docs/sets.md for definitions,
+Each ``sample_<name>(trajs, k, seed, tau, params) -> SampleResult`` takes a checked pool; the
+registry (:mod:`trajset_ros.sets.registry`) names them, validates the arguments and is what
+callers use (``registry.sample``). The same inputs and seed always give the same indices
+(numpy ``default_rng(seed)``; numba kernels are deterministic: the parallel parts reduce in a fixed order). See docs/sets.md for definitions,
 determinism and tie-breaking rules.
 
 - ``random``: uniform sample of k without replacement, in draw order.
@@ -21,25 +22,21 @@ determinism and tie-breaking rules.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 from typing import Any, Final
 
 import numba as nb
 import numpy as np
 
-from trajset_ros.core.array_types import NDArrayFloat, NDArrayFloat64, NDArrayInt
+from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
 from trajset_ros.core.validation import (
     TrajectoryArrayError,
     check_count,
     check_positive,
-    check_trajectories,
 )
 from trajset_ros.sets.dedup import _greedy
 from trajset_ros.sets.nearest import _SLACK, _SLACK2, _ade_bounded, segment_means, segment_starts
 
-SAMPLERS: Final[tuple[str, ...]] = ("metric", "random", "random-threshold", "rids", "covernet")
-SET_SIZES: Final[tuple[int, ...]] = (1000, 1500, 2000, 2500, 3000, 4000, 5000)
 DEFAULT_TAU_M: Final[float] = 0.2
 DEFAULT_COVER_EPS_M: Final[float] = 2.0
 DEFAULT_METRIC_QUERIES: Final[int] = 10_000
@@ -65,85 +62,6 @@ class SampleResult:
 
     indices: NDArrayInt
     info: dict[str, Any] = field(default_factory=dict)
-
-
-def sample(
-    name: str,
-    pool: NDArrayFloat,
-    k: int,
-    seed: int,
-    tau: float = DEFAULT_TAU_M,
-    **params: Any,
-) -> SampleResult:
-    """Sample a set of size k from a pool with one of :data:`SAMPLERS`.
-
-    Args:
-        name: sampler name, one of :data:`SAMPLERS`.
-        pool: (N, T, 2) trajectories (a cluster's T_full).
-        k: requested set size (1 <= k <= N).
-        seed: seed (the same seed gives the same set).
-        tau: duplicate threshold of ``random-threshold`` and ``rids`` (metres, > 0).
-        **params: sampler options: ``rids``: ``allow_short`` (bool, default False);
-            ``covernet``: ``eps`` (2.0), ``universe_size`` (20000); ``metric``:
-            ``num_queries`` (20000), ``candidates_per_step`` (default from delta), ``delta``
-            (0.01).
-
-    Returns:
-        The indices and an info dict.
-
-    Raises:
-        TrajectoryArrayError: unknown sampler, bad pool, k out of range, tau <= 0, bad option.
-        SamplerError: ``rids`` cannot reach k distinct-enough trajectories.
-    """
-    if name not in SAMPLERS:
-        raise TrajectoryArrayError(f"name: unknown sampler {name!r}; expected one of {SAMPLERS}")
-    trajs = check_trajectories("pool", pool)
-    k = check_count("k", k)
-    if k > len(trajs):
-        raise TrajectoryArrayError(f"k: set size {k} is larger than the pool ({len(trajs)})")
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
-        raise TrajectoryArrayError(f"seed: expected an integer, got {seed!r}")
-    tau = check_positive("tau", tau)
-    t0 = time.perf_counter()
-    if name == "random":
-        _no_params(name, params)
-        res = _random(trajs, k, int(seed))
-    elif name == "random-threshold":
-        _no_params(name, params)
-        res = _random_threshold(trajs, k, int(seed), tau)
-    elif name == "rids":
-        _check_params(name, params, {"allow_short"})
-        res = _rids(trajs, k, int(seed), tau, bool(params.get("allow_short", False)))
-    elif name == "covernet":
-        _check_params(name, params, {"eps", "universe_size"})
-        eps = check_positive("eps", params.get("eps", DEFAULT_COVER_EPS_M))
-        universe = check_count("universe_size", params.get("universe_size", DEFAULT_COVER_UNIVERSE))
-        res = _covernet(trajs, k, int(seed), eps, universe)
-    else:
-        _check_params(name, params, {"num_queries", "candidates_per_step", "delta"})
-        res = _metric(trajs, k, int(seed), params)
-    info = {
-        "sampler": name,
-        "seed": int(seed),
-        "requested_size": k,
-        "size": len(res.indices),
-        "pool_size": len(trajs),
-        "seconds": round(time.perf_counter() - t0, 4),
-        **res.info,
-    }
-    return SampleResult(res.indices, info)
-
-
-def _no_params(name: str, params: dict[str, Any]) -> None:
-    _check_params(name, params, set())
-
-
-def _check_params(name: str, params: dict[str, Any], allowed: set[str]) -> None:
-    unknown = sorted(set(params) - allowed)
-    if unknown:
-        raise TrajectoryArrayError(
-            f"params: sampler {name!r} does not take {unknown}; it takes {sorted(allowed)}"
-        )
 
 
 def _random(trajs: NDArrayFloat64, k: int, seed: int) -> SampleResult:
@@ -544,3 +462,44 @@ def _metric(trajs: NDArrayFloat64, k: int, seed: int, params: dict[str, Any]) ->
         "gain_evaluations": int(evaluated),
     }
     return SampleResult(chosen, info)
+
+
+# --------------------------------------------------------------------------------------------
+# The registry's entry points: one signature (pool, k, seed, tau, checked params) for all five.
+
+
+def sample_random(
+    trajs: NDArrayFloat64, k: int, seed: int, tau: float, params: dict[str, Any]
+) -> SampleResult:
+    """``random``: the first k entries of a seeded permutation (``tau`` unused)."""
+    return _random(trajs, k, seed)
+
+
+def sample_random_threshold(
+    trajs: NDArrayFloat64, k: int, seed: int, tau: float, params: dict[str, Any]
+) -> SampleResult:
+    """``random-threshold`` (Ran-Samp@tau): ``random``, then drop near-duplicates (< tau)."""
+    return _random_threshold(trajs, k, seed, tau)
+
+
+def sample_rids(
+    trajs: NDArrayFloat64, k: int, seed: int, tau: float, params: dict[str, Any]
+) -> SampleResult:
+    """``rids``: Ran-Samp@tau refilled recursively to exactly k (``allow_short``: may stop)."""
+    return _rids(trajs, k, seed, tau, bool(params.get("allow_short", False)))
+
+
+def sample_covernet(
+    trajs: NDArrayFloat64, k: int, seed: int, tau: float, params: dict[str, Any]
+) -> SampleResult:
+    """``covernet``: greedy ``eps``-cover of a seeded ``universe_size`` sample (``tau`` unused)."""
+    eps = check_positive("eps", params.get("eps", DEFAULT_COVER_EPS_M))
+    universe = check_count("universe_size", params.get("universe_size", DEFAULT_COVER_UNIVERSE))
+    return _covernet(trajs, k, seed, eps, universe)
+
+
+def sample_metric(
+    trajs: NDArrayFloat64, k: int, seed: int, tau: float, params: dict[str, Any]
+) -> SampleResult:
+    """``metric``: minADE-driven greedy facility location (``tau`` unused)."""
+    return _metric(trajs, k, seed, params)

@@ -56,6 +56,7 @@ from trajset_ros.av2.scenarios import (
 )
 from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
 from trajset_ros.core.constants import NUM_OBSERVED_STEPS
+from trajset_ros.core.errors import TrajsetError
 from trajset_ros.ros.bag.mcap_io import LATCHED_QOS, STREAM_QOS, BagWriter, QosProfile, TopicSpec
 
 TOPIC_MAP: Final[str] = "/av2/map"
@@ -106,7 +107,7 @@ AGENT_DTYPE: Final[np.dtype[Any]] = np.dtype(
 _POINTFIELD_TYPES: Final[dict[str, int]] = {"<f8": 8, "<u4": 6, "|u1": 2}
 
 
-class ConversionError(ValueError):
+class ConversionError(TrajsetError):
     """A scenario that cannot be converted; the message names the file and the fault."""
 
 

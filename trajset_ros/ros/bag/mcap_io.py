@@ -37,6 +37,7 @@ from mcap.reader import SeekingReader
 from mcap.records import Channel, Schema
 from mcap.writer import CompressionType, Writer
 
+from trajset_ros.core.errors import TrajsetError
 from trajset_ros.ros.bag.msg_defs import (
     MESSAGE_ENCODING,
     SCHEMA_ENCODING,
@@ -148,7 +149,7 @@ def _load_yaml(text: str) -> Any:
     return yaml.load(text, Loader=_Loader)  # a safe loader
 
 
-class BagError(ValueError):
+class BagError(TrajsetError):
     """A bag that cannot be read or written; the message names the file and the fault."""
 
 

@@ -26,6 +26,7 @@ from functools import cache
 from pathlib import Path
 from typing import Final
 
+from trajset_ros.core.errors import TrajsetError
 from trajset_ros.core.resources import msg_defs_dir
 
 SEPARATOR: Final[str] = "=" * 80
@@ -74,7 +75,7 @@ _NAME_RE: Final[re.Pattern[str]] = re.compile(
 )
 
 
-class MessageDefinitionError(ValueError):
+class MessageDefinitionError(TrajsetError):
     """A type name that is not ``pkg/msg/Type`` or whose ``.msg`` file cannot be found."""
 
 
