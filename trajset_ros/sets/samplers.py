@@ -4,8 +4,8 @@
 Each ``sample_<name>(trajs, k, seed, tau, params) -> SampleResult`` takes a checked pool; the
 registry (:mod:`trajset_ros.sets.registry`) names them, validates the arguments and is what
 callers use (``registry.sample``). The same inputs and seed always give the same indices
-(numpy ``default_rng(seed)``; numba kernels are deterministic: the parallel parts reduce in a fixed order). See docs/sets.md for definitions,
-determinism and tie-breaking rules.
+(numpy ``default_rng(seed)``; numba kernels are deterministic: the parallel parts reduce in a
+fixed order). See docs/sets.md for definitions, determinism and tie-breaking rules.
 
 - ``random``: uniform sample of k without replacement, in draw order.
 - ``random-threshold`` (Ran-Samp@tau): ``random``, then the ordered greedy de-duplication of
