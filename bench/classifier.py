@@ -24,7 +24,8 @@ import shapely
 
 from trajset_ros.av2.vector_map import VEHICLE_LANE_TYPES, VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph, clear_lane_graph_cache, get_lane_graph
-from trajset_ros.classify.scene_type import SETTING_PRESETS, ClassifierSettings, classify_scene
+from trajset_ros.classify.scene_type import classify_scene
+from trajset_ros.classify.settings import SETTING_PRESETS, ClassifierSettings
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT.parent / "shared" / "fixtures" / "av2"

@@ -16,7 +16,7 @@ from trajset_ros.classify.evaluation import (
     resolve_settings,
     scenarios_from_paths,
 )
-from trajset_ros.classify.scene_type import SETTING_PRESETS
+from trajset_ros.classify.settings import SETTING_PRESETS
 from trajset_ros.cli.main import main
 
 

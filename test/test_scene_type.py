@@ -14,18 +14,20 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from trajset_ros.av2.vector_map import VectorMap, points_to_json
+from trajset_ros.classify.ground_truth import future_enters_intersection
 from trajset_ros.classify.lane_graph import LaneGraph, clear_lane_graph_cache, get_lane_graph
 from trajset_ros.classify.scene_type import (
     REASON_NO_LANE_NEAR,
     REASON_NO_LANES,
     REASON_NO_PARALLEL_LANE,
     REASON_NON_FINITE,
+    classify_scene,
+    goal_entry_distances,
+)
+from trajset_ros.classify.settings import (
     SETTING_PRESETS,
     ClassifierSettings,
     ClassifierSettingsError,
-    classify_scene,
-    future_enters_intersection,
-    goal_entry_distances,
 )
 
 STATS = {"classified": 0}

@@ -341,7 +341,7 @@ def test_any_seed_and_index_give_a_valid_deterministic_scene(seed: int, index: i
 def test_sidecar_truth_equals_the_project_ground_truth_on_written_files(dataset: Path) -> None:
     """The data layer's fast reader + the classifier's ground truth agree with the sidecar."""
     from trajset_ros.av2.scenarios import find_scenarios, load_focal_track, load_map
-    from trajset_ros.classify.scene_type import future_enters_intersection
+    from trajset_ros.classify.ground_truth import future_enters_intersection
 
     files = find_scenarios(dataset)
     assert len(files) == N_SCENES  # the sidecar does not match the scenario glob

@@ -158,7 +158,7 @@ class BuildConfig:
             raise BuildError(f"chunk_size: at least 1, got {self.chunk_size}")
         if not Path(self.data_root).is_dir():
             raise BuildError(f"{self.data_root}: data root is not a folder")
-        from trajset_ros.classify.scene_type import ClassifierSettings
+        from trajset_ros.classify.settings import ClassifierSettings
 
         try:
             ClassifierSettings(**self.classifier_params())
@@ -166,7 +166,7 @@ class BuildConfig:
             raise BuildError(f"classifier settings: {exc}") from exc
 
     def classifier_params(self) -> dict[str, Any]:
-        """Keyword arguments of ``scene_type.ClassifierSettings``."""
+        """Keyword arguments of ``ClassifierSettings``."""
         return {
             "search_radius_m": float(self.search_radius_m),
             "heading_threshold_deg": float(self.heading_threshold_deg),
@@ -364,7 +364,8 @@ def scan_chunk(task: ScanTask) -> dict[str, Any]:
     )
     from trajset_ros.classify.lane_graph import get_lane_graph
     from trajset_ros.av2.scenarios import NoFocalTrackError, ScenarioError, load_focal_track
-    from trajset_ros.classify.scene_type import ClassifierSettings, classify_scene
+    from trajset_ros.classify.scene_type import classify_scene
+    from trajset_ros.classify.settings import ClassifierSettings
     from trajset_ros.av2.vector_map import MapFormatError, VectorMap
 
     settings = ClassifierSettings(**task.classifier)

@@ -23,14 +23,10 @@ import orjson
 from trajset_ros.av2.focal import check_focal
 from trajset_ros.av2.scenarios import ScenarioError, ScenarioFiles, load_focal_track, load_map
 from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.classify.ground_truth import future_enters_intersection
 from trajset_ros.classify.lane_graph import get_lane_graph
-from trajset_ros.classify.scene_type import (
-    SETTING_PRESETS,
-    ClassifierSettings,
-    SceneResult,
-    classify_scene,
-    future_enters_intersection,
-)
+from trajset_ros.classify.scene_type import SceneResult, classify_scene
+from trajset_ros.classify.settings import SETTING_PRESETS, ClassifierSettings
 
 SYNTH_META_PREFIX: Final[str] = "synth_meta_"
 """Synthetic scenes carry ``synth_meta_<id>.json`` beside the parquet (key

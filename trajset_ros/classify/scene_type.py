@@ -21,8 +21,8 @@ l in L_goal is present in an intersection ... 1; otherwise 0". SPEC pins the "an
 default); ``tag_rule="first"`` gives the literal reading for comparison (with the source first
 in DFS order, it is the source lane's own ``is_intersection``).
 
-``future_enters_intersection`` is the ground truth the classifier is measured against: does the
-true future (t=50..109) enter an intersection lane polygon.
+The settings and presets are in :mod:`trajset_ros.classify.settings`; the ground truth the
+classifier is measured against in :mod:`trajset_ros.classify.ground_truth`.
 """
 
 from __future__ import annotations
@@ -31,21 +31,14 @@ import heapq
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any, Final, Literal
+from typing import Any, Final
 
 import numpy as np
-import shapely
 
-from trajset_ros.av2.vector_map import VEHICLE_LANE_TYPES, VectorMap
-from trajset_ros.classify.lane_graph import LaneGraph, MapKeyedCache
+from trajset_ros.classify.lane_graph import LaneGraph
+from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.array_types import NDArrayFloat, NDArrayInt
 from trajset_ros.core.constants import scene_type_name
-from trajset_ros.core.errors import TrajsetError
-
-DfsRoots = Literal["source", "all_candidates"]
-TagRule = Literal["any", "first"]
-DFS_ROOTS: Final[tuple[str, ...]] = ("source", "all_candidates")
-TAG_RULES: Final[tuple[str, ...]] = ("any", "first")
 
 REASON_NON_FINITE: Final[str] = "non_finite_pose"
 REASON_NO_LANES: Final[str] = "no_actor_lanes"
@@ -60,134 +53,6 @@ REASONS: Final[tuple[str, ...]] = (
 """Reason codes of an unknown (None) tag; ``SceneResult.reason`` starts with one of them."""
 
 NEAREST_TIE_M: Final[float] = 1e-9  # equal-distance tolerance for the nearest segment
-
-
-class ClassifierSettingsError(TrajsetError):
-    """Classifier settings out of range; the message names the field."""
-
-
-@dataclass(frozen=True)
-class ClassifierSettings:
-    """Parameters of Algorithm 1 (SPEC section 3); the defaults are the paper's.
-
-    Attributes:
-        search_radius_m: candidate lanes pass within this distance of the position.
-        heading_threshold_deg: candidate lanes run within this angle of the heading (10 deg in
-            the paper).
-        max_goal_distance_m: bound on the travelled centerline length from the position to the
-            start of a goal lane; None = unbounded (the paper).
-        dfs_roots: ``source`` (SPEC default) or ``all_candidates`` (the paper's text).
-        goal_horizon_s: if set, the bound is ``speed * goal_horizon_s + goal_margin_m`` for a
-            call that passes a finite speed (else ``max_goal_distance_m`` applies).
-        goal_margin_m: margin added to the speed-dependent bound.
-        tag_rule: ``any`` (SPEC: 1 if any goal lane is an intersection lane) or ``first``
-            (Algorithm 1 read literally: the first goal lane in DFS order decides).
-    """
-
-    search_radius_m: float = 5.0
-    heading_threshold_deg: float = 10.0
-    max_goal_distance_m: float | None = None
-    dfs_roots: DfsRoots = "source"
-    goal_horizon_s: float | None = None
-    goal_margin_m: float = 10.0
-    tag_rule: TagRule = "any"
-
-    def __post_init__(self) -> None:
-        """Validate the fields.
-
-        Raises:
-            ClassifierSettingsError: a field out of range, naming it.
-        """
-        _positive("search_radius_m", self.search_radius_m)
-        _positive("heading_threshold_deg", self.heading_threshold_deg)
-        if self.heading_threshold_deg > 180.0:
-            raise ClassifierSettingsError(
-                f"heading_threshold_deg: must be at most 180, got {self.heading_threshold_deg}"
-            )
-        if self.max_goal_distance_m is not None:
-            _non_negative("max_goal_distance_m", self.max_goal_distance_m)
-        if self.goal_horizon_s is not None:
-            _non_negative("goal_horizon_s", self.goal_horizon_s)
-        _non_negative("goal_margin_m", self.goal_margin_m)
-        if self.dfs_roots not in DFS_ROOTS:
-            raise ClassifierSettingsError(
-                f"dfs_roots: expected one of {DFS_ROOTS}, got {self.dfs_roots!r}"
-            )
-        if self.tag_rule not in TAG_RULES:
-            raise ClassifierSettingsError(
-                f"tag_rule: expected one of {TAG_RULES}, got {self.tag_rule!r}"
-            )
-
-    @property
-    def cos_threshold(self) -> float:
-        """cos(heading_threshold_deg): the dot-product threshold of the heading test."""
-        return math.cos(math.radians(self.heading_threshold_deg))
-
-    def goal_distance_bound(self, speed: float | None) -> float | None:
-        """The travelled-distance bound for a track moving at ``speed`` (None = unbounded).
-
-        Args:
-            speed: the track's speed at t=49 in m/s, or None.
-
-        Returns:
-            ``speed * goal_horizon_s + goal_margin_m`` when ``goal_horizon_s`` is set and the
-            speed is finite, else ``max_goal_distance_m``.
-        """
-        if self.goal_horizon_s is not None and speed is not None and math.isfinite(speed):
-            return abs(speed) * self.goal_horizon_s + self.goal_margin_m
-        return self.max_goal_distance_m
-
-    def to_dict(self) -> dict[str, Any]:
-        """The settings as a JSON-serializable dict."""
-        return {
-            "search_radius_m": self.search_radius_m,
-            "heading_threshold_deg": self.heading_threshold_deg,
-            "max_goal_distance_m": self.max_goal_distance_m,
-            "dfs_roots": self.dfs_roots,
-            "goal_horizon_s": self.goal_horizon_s,
-            "goal_margin_m": self.goal_margin_m,
-            "tag_rule": self.tag_rule,
-        }
-
-    @classmethod
-    def from_dict(cls, doc: dict[str, Any]) -> ClassifierSettings:
-        """Settings from a dict (e.g. node parameters); unknown keys are an error.
-
-        Raises:
-            ClassifierSettingsError: an unknown key or a value out of range.
-        """
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(doc) - known)
-        if unknown:
-            raise ClassifierSettingsError(f"unknown classifier setting(s): {', '.join(unknown)}")
-        return cls(**doc)
-
-
-def _is_number(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
-def _positive(name: str, value: float) -> None:
-    if not _is_number(value) or not math.isfinite(value) or value <= 0:
-        raise ClassifierSettingsError(f"{name}: must be a finite number > 0, got {value!r}")
-
-
-def _non_negative(name: str, value: float) -> None:
-    if not _is_number(value) or not math.isfinite(value) or value < 0:
-        raise ClassifierSettingsError(f"{name}: must be a finite number >= 0, got {value!r}")
-
-
-SETTING_PRESETS: Final[dict[str, ClassifierSettings]] = {
-    "paper": ClassifierSettings(),
-    "speed_bound": ClassifierSettings(goal_horizon_s=6.0, goal_margin_m=10.0),
-    "all_candidates": ClassifierSettings(dfs_roots="all_candidates"),
-    "all_candidates_speed_bound": ClassifierSettings(
-        dfs_roots="all_candidates", goal_horizon_s=6.0, goal_margin_m=10.0
-    ),
-    "bound_50m": ClassifierSettings(max_goal_distance_m=50.0),
-    "literal_first_lane": ClassifierSettings(tag_rule="first"),
-}
-"""Named settings compared by ``trajset classify --eval`` (``paper`` is the default)."""
 
 
 @dataclass(frozen=True)
@@ -512,73 +377,3 @@ def _bounded_goals(
             succ = indices[indptr[u] : indptr[u + 1]].tolist()
             stack.extend(v for v in reversed(succ) if v in within and v not in seen)
     return tuple(out)
-
-
-# ----------------------------------------------------------------------------- ground truth
-def _build_intersection_area(vector_map: VectorMap, lane_types: frozenset[str]) -> Any:
-    polygons = [
-        shapely.make_valid(shapely.Polygon(ln.polygon))
-        for ln in vector_map.lanes.values()
-        if ln.is_intersection and ln.lane_type in lane_types
-    ]
-    area = shapely.union_all(polygons) if polygons else shapely.Polygon()
-    shapely.prepare(area)
-    return area
-
-
-_VEHICLE_AREAS: MapKeyedCache[Any] = MapKeyedCache(
-    lambda vm: _build_intersection_area(vm, frozenset(VEHICLE_LANE_TYPES))
-)
-
-
-def intersection_area(vector_map: VectorMap, lane_types: Iterable[str] = VEHICLE_LANE_TYPES) -> Any:
-    """Union of the intersection lane polygons of a map (prepared shapely geometry).
-
-    Args:
-        vector_map: the map; for the default lane types the result is cached by ``map_id``
-            (content-checked, as the lane graph).
-        lane_types: lane types that count (default VEHICLE and BUS: the actor's lanes).
-
-    Returns:
-        A prepared shapely geometry (empty when the map has no intersection lane).
-    """
-    types = frozenset(lane_types)
-    if types == VEHICLE_LANE_TYPES:
-        return _VEHICLE_AREAS.get(vector_map)
-    return _build_intersection_area(vector_map, types)
-
-
-def future_enters_intersection(
-    vector_map: VectorMap,
-    future_xy: NDArrayFloat,
-    lane_types: Iterable[str] = VEHICLE_LANE_TYPES,
-) -> bool:
-    """Ground truth of SPEC section 3: does the true future enter an intersection lane polygon.
-
-    The future is taken as a polyline (t=50..109), so a fast track that jumps over a narrow
-    intersection lane between two samples still counts; non-finite samples (missing steps) are
-    dropped. Only the actor's lane types count (a vehicle on a bike lane's intersection polygon
-    alone does not).
-
-    Args:
-        vector_map: the scenario's map.
-        future_xy: (T, 2) future positions in the map frame (T = 60 for AV2).
-        lane_types: lane types whose intersection polygons count.
-
-    Returns:
-        True when the future touches the union of intersection lane polygons.
-
-    Raises:
-        ValueError: ``future_xy`` is not a (T, 2) array.
-    """
-    xy = np.asarray(future_xy, dtype=np.float64)
-    if xy.ndim != 2 or xy.shape[1] != 2:
-        raise ValueError(f"future_xy: expected a (T, 2) array, got shape {xy.shape}")
-    xy = xy[np.isfinite(xy).all(axis=1)]
-    if len(xy) == 0:
-        return False
-    area = intersection_area(vector_map, lane_types)
-    if area.is_empty:
-        return False
-    geom = shapely.Point(xy[0]) if len(xy) == 1 else shapely.LineString(xy)
-    return bool(area.intersects(geom))

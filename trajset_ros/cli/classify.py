@@ -21,7 +21,7 @@ from trajset_ros.classify.evaluation import (
     resolve_settings,
     scenarios_from_paths,
 )
-from trajset_ros.classify.scene_type import DFS_ROOTS, SETTING_PRESETS, ClassifierSettings
+from trajset_ros.classify.settings import DFS_ROOTS, SETTING_PRESETS, ClassifierSettings
 
 
 def register(subparsers: Any) -> None:

@@ -59,7 +59,7 @@ from std_msgs.msg import (
 )
 from visualization_msgs.msg import MarkerArray
 
-from trajset_ros.classify.scene_type import (
+from trajset_ros.classify.settings import (
     DFS_ROOTS,
     TAG_RULES,
     ClassifierSettings,

@@ -37,7 +37,8 @@ from numba import njit
 
 from trajset_ros.av2.vector_map import MapFormatError, VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph, get_lane_graph
-from trajset_ros.classify.scene_type import ClassifierSettings, SceneResult, classify_scene
+from trajset_ros.classify.scene_type import SceneResult, classify_scene
+from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.array_types import NDArrayFloat32, NDArrayFloat64
 from trajset_ros.core.constants import NUM_FUTURE_STEPS, SCENE_TYPES, SCENE_UNKNOWN
 from trajset_ros.core.parallel import kernel_pool
