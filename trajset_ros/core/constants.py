@@ -40,3 +40,18 @@ def scene_type_name(tag: int | None) -> str:
     if tag is None:
         return SCENE_UNKNOWN
     return SCENE_INTERSECTION if tag == 1 else SCENE_NON_INTERSECTION
+
+
+# The one mapping between scene types (Algorithm 1's tag) and the clusters that serve them:
+# M_0 serves non-intersection scenes, M_1 intersection scenes; "unknown" (no candidate lane) is
+# served the set sampled from all scenes (T_full).
+CLUSTER_OF_SCENE_TYPE: Final[dict[str, str]] = {
+    SCENE_NON_INTERSECTION: CLUSTER_NON_INTERSECTION,
+    SCENE_INTERSECTION: CLUSTER_INTERSECTION,
+    SCENE_UNKNOWN: CLUSTER_ALL,
+}
+SCENE_TYPE_OF_CLUSTER: Final[dict[str, str]] = {
+    CLUSTER_NON_INTERSECTION: SCENE_NON_INTERSECTION,
+    CLUSTER_INTERSECTION: SCENE_INTERSECTION,
+}
+"""Scene type whose scenes make up each scene-specific cluster (``all`` takes every scene)."""
