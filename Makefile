@@ -4,6 +4,9 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.trajset-stamp
+MSGS_SRC := msg_defs/trajset_msgs
+MSGS_BUILD := build/trajset_msgs
+MSGS_FILES := $(wildcard $(MSGS_SRC)/CMakeLists.txt $(MSGS_SRC)/package.xml $(MSGS_SRC)/msg/*.msg $(MSGS_SRC)/srv/*.srv)
 # DDS stays on this host for everything started from here.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
@@ -12,10 +15,22 @@ export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
 venv: $(STAMP)
 
-$(STAMP): requirements.txt requirements-av2.txt requirements-dev.txt setup.py package.xml
+$(STAMP): requirements.txt requirements-av2.txt requirements-dev.txt requirements-msgs.txt \
+		setup.py package.xml $(MSGS_FILES)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q -r requirements.txt -r requirements-dev.txt
 	$(BIN)/pip install -q --no-deps -r requirements-av2.txt
+	$(BIN)/pip install -q -r requirements-msgs.txt
+	@# The interface package trajset_msgs: cmake + gcc, installed into the venv prefix.
+	rm -rf $(MSGS_BUILD) && mkdir -p $(MSGS_BUILD)
+	PATH="$(abspath $(BIN)):$$PATH" cmake -S $(MSGS_SRC) -B $(MSGS_BUILD) -DBUILD_TESTING=OFF \
+		-DCMAKE_INSTALL_PREFIX="$(abspath $(VENV))" -DCMAKE_PREFIX_PATH="$(abspath $(VENV))" \
+		-DPython3_EXECUTABLE="$(abspath $(BIN))/python" > $(MSGS_BUILD)/cmake.log \
+		|| (tail -40 $(MSGS_BUILD)/cmake.log; exit 1)
+	PATH="$(abspath $(BIN)):$$PATH" cmake --build $(MSGS_BUILD) -j 2 > $(MSGS_BUILD)/build.log \
+		|| (tail -40 $(MSGS_BUILD)/build.log; exit 1)
+	cmake --install $(MSGS_BUILD) > $(MSGS_BUILD)/install.log
+	$(BIN)/python -c "import trajset_msgs.msg, trajset_msgs.srv"
 	$(BIN)/pip install -q --no-deps --no-build-isolation -e .
 	@! $(BIN)/pip show -q torch 2>/dev/null || (echo "torch must not be in the venv" && exit 1)
 	touch $(STAMP)
