@@ -123,7 +123,7 @@ def run_build(args: argparse.Namespace) -> int:
 
 def run_report(args: argparse.Namespace) -> int:
     """Run ``trajset report``."""
-    from trajset_ros.report.tables import write_report
+    from trajset_ros.report.writer import write_report
 
     written = write_report(args.sets_dir, args.out)
     for path in written:

@@ -205,7 +205,7 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     from trajset_ros.build.builder import BuildConfig, build, format_summary
     from trajset_ros.core.geometry import to_map_frame
     from trajset_ros.report.scene_plot import plot_scene
-    from trajset_ros.report.tables import write_report
+    from trajset_ros.report.writer import write_report
     from trajset_ros.ros.bag.convert import collect_scenarios, convert_scene
     from trajset_ros.sets.artifacts import load_manifest
 

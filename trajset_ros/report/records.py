@@ -1,0 +1,175 @@
+"""The figures of a build, read back from its set artifacts.
+
+Every set file is verified against its checksum by :func:`trajset_ros.sets.artifacts.load_set`;
+the report shows what the artifacts hold, nothing recomputed. :func:`lb_of` and :func:`dac_of`
+are the one way the report reads a displacement metric or a DAC off a (possibly missing) set.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from trajset_ros.core.constants import CLUSTERS
+from trajset_ros.sets import registry
+from trajset_ros.sets.artifacts import TrajectorySet, load_manifest, load_set
+
+# (sampler, tau) method keys; tau None for samplers without a threshold.
+MethodKey = tuple[str, float | None]
+
+
+@dataclass(frozen=True)
+class SetRecord:
+    """The figures of one set artifact.
+
+    Attributes:
+        name: set name.
+        cluster: ``non_intersection``, ``intersection`` or ``all``.
+        sampler: sampler name.
+        tau: threshold (``random-threshold`` / ``rids``) or None.
+        requested_size: the nominal k.
+        size: the number of anchors in the file.
+        lb: query cluster -> ``lb_min_ade``, ``lb_min_fde``, ``miss_rate``, ``num_queries``.
+        dac: scene cluster -> ``mean``, ``se``, ``n_scenes``.
+    """
+
+    name: str
+    cluster: str
+    sampler: str
+    tau: float | None
+    requested_size: int
+    size: int
+    lb: dict[str, dict[str, float]] = field(default_factory=dict)
+    dac: dict[str, dict[str, float]] = field(default_factory=dict)
+
+    @property
+    def method(self) -> MethodKey:
+        """The (sampler, tau) key."""
+        return (self.sampler, self.tau)
+
+    def own_lb(self, key: str = "lb_min_ade") -> float | None:
+        """A displacement metric on the set's own cluster's queries."""
+        return lb_of(self, key=key)
+
+
+def lb_of(r: SetRecord | None, queries: str | None = None, key: str = "lb_min_ade") -> float | None:
+    """A displacement metric of a set on a cluster's queries.
+
+    Args:
+        r: the set, or None (not built).
+        queries: the query cluster; None: the set's own cluster.
+        key: ``lb_min_ade``, ``lb_min_fde`` or ``miss_rate``.
+
+    Returns:
+        The value, or None when the set or its evaluation on those queries is missing.
+    """
+    if r is None:
+        return None
+    m = r.lb.get(queries or r.cluster)
+    return None if m is None else float(m[key])
+
+
+def dac_of(r: SetRecord | None, scenes: str | None = None) -> tuple[float, float] | None:
+    """The DAC of a set on a cluster's scenes.
+
+    Args:
+        r: the set, or None (not built).
+        scenes: the scene cluster; None: the set's own cluster.
+
+    Returns:
+        (mean, standard error), or None when the set or its DAC on those scenes is missing.
+    """
+    if r is None:
+        return None
+    d = r.dac.get(scenes or r.cluster)
+    return None if d is None else (float(d["mean"]), float(d["se"]))
+
+
+def record_from_set(s: TrajectorySet) -> SetRecord:
+    """The :class:`SetRecord` of a loaded set artifact."""
+    meta = s.metadata
+    params = meta.get("params", {})
+    metrics = meta.get("metrics", {})
+    tau = params.get("tau")
+    return SetRecord(
+        name=s.name,
+        cluster=str(meta.get("cluster")),
+        sampler=str(meta.get("sampler")),
+        tau=None if tau is None else float(tau),
+        requested_size=int(params.get("requested_size", s.size)),
+        size=s.size,
+        lb={k: dict(v) for k, v in metrics.get("queries", {}).items()},
+        dac={k: dict(v) for k, v in metrics.get("dac", {}).items()},
+    )
+
+
+@dataclass
+class BuildRecords:
+    """All set records of a build, with look-ups by cluster, method and size.
+
+    Attributes:
+        records: one per set artifact.
+        served: scene type -> the set it serves.
+        serve: scene type -> the served set's name.
+        info: the manifest's info (dataset counts, serve policy, ...).
+    """
+
+    records: list[SetRecord]
+    served: dict[str, TrajectorySet] = field(default_factory=dict)
+    serve: dict[str, str] = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def get(
+        self, cluster: str, sampler: str, size: int, tau: float | None = None
+    ) -> SetRecord | None:
+        """The set of a cluster, sampler, nominal size and threshold, if built."""
+        for r in self.records:
+            if (r.cluster, r.sampler, r.requested_size) == (cluster, sampler, size) and (
+                r.tau == tau or (tau is not None and r.tau is not None and math.isclose(r.tau, tau))
+            ):
+                return r
+        return None
+
+    def sizes(self) -> list[int]:
+        """Nominal sizes present, ascending."""
+        return sorted({r.requested_size for r in self.records})
+
+    def taus(self) -> list[float]:
+        """Thresholds present, ascending."""
+        return sorted({r.tau for r in self.records if r.tau is not None})
+
+    def tau_near(self, tau: float) -> float | None:
+        """The threshold present that equals ``tau`` up to rounding, if any."""
+        return next((t for t in self.taus() if math.isclose(t, tau)), None)
+
+    def clusters(self) -> list[str]:
+        """Clusters with at least one set, in :data:`CLUSTERS` order."""
+        return [c for c in CLUSTERS if any(r.cluster == c for r in self.records)]
+
+    def methods(self) -> list[MethodKey]:
+        """Methods present, in the sampler registry's order, then by tau."""
+        order = {name: i for i, name in enumerate(registry.SAMPLERS)}
+        keys = {r.method for r in self.records}
+        return sorted(keys, key=lambda m: (order.get(m[0], len(order)), m[1] or 0.0))
+
+
+def load_build(sets_dir: Path | str) -> BuildRecords:
+    """Read every set of a build folder (verifying each file).
+
+    Args:
+        sets_dir: the folder with ``manifest.json``.
+
+    Returns:
+        The records, the served sets and the manifest's info.
+
+    Raises:
+        ArtifactError: a missing or corrupt manifest or set file.
+    """
+    manifest = load_manifest(sets_dir)
+    records: list[SetRecord] = []
+    for _name, entry in sorted(manifest.sets.items()):
+        s = load_set(manifest.root / entry["file"])
+        records.append(record_from_set(s))
+    return BuildRecords(records, manifest.load_served(), dict(manifest.serve), manifest.info)

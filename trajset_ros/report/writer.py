@@ -1,0 +1,81 @@
+"""``trajset report``: a build folder's tables, claims and figures written as files.
+
+:func:`write_report` writes ``report.md`` (everything but the per-set metrics table), one
+Markdown and one CSV file per table, and the PNG figures.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from trajset_ros.core.atomic_io import atomic_write_bytes
+from trajset_ros.report.claims import claims, claims_table
+from trajset_ros.report.figures import figure_dac_vs_size, figure_lb_vs_size, figure_served_sets
+from trajset_ros.report.records import BuildRecords, load_build
+from trajset_ros.report.tables import Table, metrics_table, table1, table2, table_threshold
+
+
+def build_tables(b: BuildRecords) -> list[Table]:
+    """Tables 1-4 (3: tau 0.5, 4: tau 0.2, other taus their own), claims, metrics; in order."""
+    tables = [table1(b), table2(b)]
+    for tau in b.taus():
+        if math.isclose(tau, 0.5):
+            name = "table3"
+        elif math.isclose(tau, 0.2):
+            name = "table4"
+        else:
+            name = f"table_ransamp_tau{tau:g}"
+        tables.append(table_threshold(b, tau, name))
+    tables.sort(key=lambda t: t.name)
+    tables.append(claims_table(claims(b)))
+    tables.append(metrics_table(b))
+    return tables
+
+
+def write_report(sets_dir: Path | str, out: Path | str) -> list[Path]:
+    """Write the report of a build folder.
+
+    Args:
+        sets_dir: the build folder (``manifest.json`` and set files).
+        out: the report folder (created).
+
+    Returns:
+        The files written: ``report.md``, one ``.md`` and ``.csv`` per table, the PNG figures.
+
+    Raises:
+        ArtifactError: a missing or corrupt manifest or set file.
+    """
+    b = load_build(sets_dir)
+    out_dir = Path(out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    tables = build_tables(b)
+    for t in tables:
+        for ext, text in ((".md", t.markdown()), (".csv", t.csv())):
+            p = out_dir / f"{t.name}{ext}"
+            atomic_write_bytes(p, text.encode())
+            written.append(p)
+    figs = [
+        figure_served_sets(b, out_dir / "fig_served_sets.png"),
+        figure_dac_vs_size(b, out_dir / "fig_dac_vs_size.png"),
+        figure_lb_vs_size(b, out_dir / "fig_lb_min_ade_vs_size.png"),
+    ]
+    written.extend(figs)
+    counts = b.info.get("dataset", {}).get("scene_counts", {})
+    lines = [
+        "# trajset build report",
+        "",
+        f"Build folder: `{Path(sets_dir)}`; sets: {len(b.records)}.",
+        f"Scenes: {counts}" if counts else "",
+        f"Served: {b.serve} ({b.info.get('serve_policy', '')})",
+        "",
+    ]
+    for t in tables:
+        if t.name != "metrics":
+            lines.append(t.markdown())
+    lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figs]
+    report = out_dir / "report.md"
+    atomic_write_bytes(report, ("\n".join(lines) + "\n").encode())
+    written.insert(0, report)
+    return written
