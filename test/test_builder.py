@@ -29,7 +29,10 @@ from PIL import Image
 from trajset_ros.build.builder import CACHE_DIR_NAME, BuildConfig, Builder, BuildError, build
 from trajset_ros.cli import main as cli
 from trajset_ros.core.constants import CLUSTER_ALL, SCENE_UNKNOWN
-from trajset_ros.report.tables import claims, load_build, size_label, write_report
+from trajset_ros.report.claims import claims
+from trajset_ros.report.records import load_build
+from trajset_ros.report.tables import size_label
+from trajset_ros.report.writer import write_report
 from trajset_ros.sets.artifacts import (
     MANIFEST_NAME,
     ArtifactError,
