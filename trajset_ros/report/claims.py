@@ -21,7 +21,14 @@ from trajset_ros.core.constants import (
     CLUSTER_INTERSECTION,
     CLUSTER_NON_INTERSECTION,
 )
-from trajset_ros.report.records import BuildRecords, MethodKey, SetRecord, dac_of, lb_of
+from trajset_ros.report.records import (
+    BuildRecords,
+    MethodKey,
+    SetRecord,
+    dac_mean_of,
+    dac_of,
+    lb_of,
+)
 from trajset_ros.report.tables import MISSING, Table, fmt
 
 HELD: Final[str] = "held"
@@ -117,15 +124,25 @@ def lb_falls_with_size(b: BuildRecords) -> Claim:
     )
 
 
+def _differences(
+    b: BuildRecords,
+    first: MethodKey,
+    second: MethodKey,
+    value: Callable[[SetRecord], float | None],
+) -> list[float]:
+    """``value(first's set) - value(second's set)`` per (cluster, size) where both have one."""
+    out: list[float] = []
+    for r1, r2 in _pairs(b, first, second):
+        x, y = value(r1), value(r2)
+        if x is not None and y is not None:
+            out.append(x - y)
+    return out
+
+
 def metric_beats_random_on_lb(b: BuildRecords) -> Claim:
     """Metric-driven sets have a lower LB.minADE than random sets."""
-    flags: list[bool] = []
-    diffs: list[float] = []
-    for rm, rr in _pairs(b, ("metric", None), ("random", None)):
-        a, r = lb_of(rm), lb_of(rr)
-        if a is not None and r is not None:
-            flags.append(a < r)
-            diffs.append(a - r)
+    diffs = _differences(b, ("metric", None), ("random", None), lb_of)
+    flags = [d < 0.0 for d in diffs]
     return Claim(
         claim="metric-driven beats random on LB.minADE",
         reference="Table 1; Experiments, Evaluation of sets on T_full",
@@ -138,13 +155,8 @@ def metric_beats_random_on_lb(b: BuildRecords) -> Claim:
 
 def random_beats_metric_on_dac(b: BuildRecords) -> Claim:
     """Random sets have a higher DAC than metric-driven sets."""
-    flags: list[bool] = []
-    diffs: list[float] = []
-    for rm, rr in _pairs(b, ("metric", None), ("random", None)):
-        dm, dr = dac_of(rm), dac_of(rr)
-        if dm is not None and dr is not None:
-            flags.append(dr[0] > dm[0])
-            diffs.append(dr[0] - dm[0])
+    diffs = _differences(b, ("random", None), ("metric", None), dac_mean_of)
+    flags = [d > 0.0 for d in diffs]
     return Claim(
         claim="random beats metric-driven on DAC",
         reference="Table 2 and Fig. comparison-md-rs; Experiments (both subsections)",

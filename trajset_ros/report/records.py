@@ -1,7 +1,7 @@
 """The figures of a build, read back from its set artifacts.
 
 Every set file is verified against its checksum by :func:`trajset_ros.sets.artifacts.load_set`;
-the report shows what the artifacts hold, nothing recomputed. :func:`lb_of` and :func:`dac_of`
+the report shows what the artifacts hold, nothing recomputed. The ``*_of`` functions
 are the one way the report reads a displacement metric or a DAC off a (possibly missing) set.
 """
 
@@ -85,6 +85,12 @@ def dac_of(r: SetRecord | None, scenes: str | None = None) -> tuple[float, float
         return None
     d = r.dac.get(scenes or r.cluster)
     return None if d is None else (float(d["mean"]), float(d["se"]))
+
+
+def dac_mean_of(r: SetRecord | None, scenes: str | None = None) -> float | None:
+    """The mean DAC of a set on a cluster's scenes (see :func:`dac_of`), or None."""
+    d = dac_of(r, scenes)
+    return None if d is None else d[0]
 
 
 def record_from_set(s: TrajectorySet) -> SetRecord:

@@ -27,7 +27,14 @@ from trajset_ros.core.constants import (
     CLUSTER_NON_INTERSECTION,
     CLUSTERS,
 )
-from trajset_ros.report.records import BuildRecords, MethodKey, SetRecord, dac_of, lb_of
+from trajset_ros.report.records import (
+    BuildRecords,
+    MethodKey,
+    SetRecord,
+    dac_mean_of,
+    dac_of,
+    lb_of,
+)
 from trajset_ros.sets.registry import method_title
 
 MISSING: Final[str] = "—"
@@ -54,11 +61,6 @@ def fmt(v: float | None, digits: int = 3) -> str:
 def fmt_dac(d: tuple[float, float] | None) -> str:
     """DAC as ``mean ± se``."""
     return MISSING if d is None else f"{d[0]:.3f} ± {d[1]:.3f}"
-
-
-def _dac_mean(r: SetRecord | None) -> float | None:
-    d = dac_of(r)
-    return None if d is None else d[0]
 
 
 @dataclass(frozen=True)
@@ -117,11 +119,11 @@ def table1(b: BuildRecords) -> Table:
     def block(title: str, recs: Sequence[Row]) -> None:
         for i, (k, r, paren) in enumerate(recs):
             label = size_label(k)
-            lb, dac = fmt(lb_of(r)), fmt(_dac_mean(r))
+            lb, dac = fmt(lb_of(r)), fmt(dac_mean_of(r))
             if paren is not None:
                 label += f" *({paren.size})*"
                 lb += f" *({fmt(lb_of(paren))})*"
-                dac += f" *({fmt(_dac_mean(paren))})*"
+                dac += f" *({fmt(dac_mean_of(paren))})*"
             rows.append([f"**{title}**" if i == len(recs) // 2 else "", label, lb, dac])
 
     for sampler in TABLE1_PLAIN_SAMPLERS:
@@ -281,9 +283,9 @@ def table_threshold(b: BuildRecords, tau: float, name: str, cluster: str = CLUST
                 str(rt.size) if rt else MISSING,
                 fmt(lb_of(rt)),
                 fmt(lb_of(rnd)),
-                fmt(_dac_mean(rt)),
+                fmt(dac_mean_of(rt)),
                 fmt(lb_of(rids)),
-                fmt(_dac_mean(rids)),
+                fmt(dac_mean_of(rids)),
             ]
         )
         d_rt, d_rids, d_rnd = dac_of(rt), dac_of(rids), dac_of(rnd)
