@@ -17,9 +17,10 @@ from std_msgs.msg import Float32MultiArray, String
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.ros.anchor_msgs import anchors_from_msg
-from trajset_ros.ros.bag.convert import TOPIC_FOCAL, TOPIC_MAP, collect_scenarios, convert_scene
+from trajset_ros.ros.bag.convert import collect_scenarios, convert_scene
 from trajset_ros.ros.bag.play import BagPlayer
 from trajset_ros.ros.bag.record import BagRecorder
+from trajset_ros.ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
 from trajset_ros.ros.node import TrajsetNode
 from trajset_ros.sets.artifacts import load_manifest
 

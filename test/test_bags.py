@@ -19,28 +19,26 @@ from rosbags.interfaces import QosDurability, QosReliability
 
 from trajset_ros.cli.main import main as cli_main
 from trajset_ros.core.geometry import wrap_angle, yaw_from_quaternion
-from trajset_ros.ros.bag.convert import (
+from trajset_ros.ros.bag.convert import collect_scenarios, convert_many, convert_scene
+from trajset_ros.ros.bag.errors import BagError
+from trajset_ros.ros.bag.info import bag_info, check_playable
+from trajset_ros.ros.bag.metadata import (
+    LATCHED_QOS,
+    QosProfile,
+    TopicSpec,
+    dump_qos_profiles,
+    parse_qos_profiles,
+)
+from trajset_ros.ros.bag.reader import open_bag
+from trajset_ros.ros.bag.scene_topics import (
     TOPIC_AGENTS,
     TOPIC_FOCAL,
     TOPIC_FUTURE,
     TOPIC_MAP,
     TOPIC_SCENARIO,
-    collect_scenarios,
-    convert_many,
-    convert_scene,
 )
-from trajset_ros.ros.bag.info import bag_info, check_playable
-from trajset_ros.ros.bag.mcap_io import (
-    LATCHED_QOS,
-    BagError,
-    BagWriter,
-    QosProfile,
-    TopicSpec,
-    _dump_yaml,
-    dump_qos_profiles,
-    open_bag,
-    parse_qos_profiles,
-)
+from trajset_ros.ros.bag.writer import BagWriter
+from trajset_ros.ros.bag.yaml_text import dump_yaml
 
 NS = 1_000_000_000
 _PF_DTYPES = {1: "i1", 2: "u1", 3: "<i2", 4: "<u2", 5: "<i4", 6: "<u4", 7: "<f4", 8: "<f8"}
@@ -402,7 +400,7 @@ _yaml_docs = st.recursive(
     )
 )
 def test_metadata_yaml_emitter_round_trips_through_pyyaml(doc: dict[str, Any]) -> None:
-    assert yaml.safe_load(_dump_yaml(doc)) == (doc or None)
+    assert yaml.safe_load(dump_yaml(doc)) == (doc or None)
 
 
 def test_play_refuses_bad_bags_before_publishing(

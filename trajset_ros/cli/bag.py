@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from trajset_ros.ros.bag.writer import COMPRESSIONS
 from trajset_ros.ros.env import ensure_local_dds
 
 
@@ -26,7 +27,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("inputs", nargs="+", type=Path, help="scenario folders or dataset roots")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: CPUs)")
-    p.add_argument("--compression", choices=("none", "lz4", "zstd"), default="zstd")
+    p.add_argument("--compression", choices=tuple(COMPRESSIONS), default="zstd")
     p.add_argument(
         "--bag-dirs",
         action="store_true",
@@ -66,7 +67,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", type=Path, required=True, help="output .mcap file")
     p.add_argument("--duration", type=float, default=None, help="stop after S seconds")
     p.add_argument("--max-messages", type=int, default=None, help="stop after N messages")
-    p.add_argument("--compression", choices=("none", "lz4", "zstd"), default="zstd")
+    p.add_argument("--compression", choices=tuple(COMPRESSIONS), default="zstd")
     p.set_defaults(func=cmd_record)
 
     p = sub.add_parser("info", help="validate a bag and list its topics, types and counts")

@@ -123,8 +123,8 @@ def replay_through_node(
     from std_msgs.msg import Float32MultiArray, String, UInt32MultiArray
 
     from trajset_ros.ros.anchor_msgs import anchors_from_msg
-    from trajset_ros.ros.bag.convert import TOPIC_FOCAL, TOPIC_MAP
     from trajset_ros.ros.bag.play import BagPlayer
+    from trajset_ros.ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
     from trajset_ros.ros.node import TrajsetNode
 
     ctx = Context()

@@ -1,44 +1,19 @@
 """AV2 forecasting scenarios -> rosbag2 MCAP files, one per scenario (SPEC section 7).
 
-Topics written (see docs/bags.md):
-
-==================== ============================ ===============================================
-topic                type                         content
-==================== ============================ ===============================================
-``/av2/map``         ``std_msgs/msg/String``      the ``log_map_archive_*.json`` text, once, at the
-                                                  first timestamp; QoS reliable, transient-local,
-                                                  depth 1 (latched)
-``/av2/scenario``    ``std_msgs/msg/String``      JSON: scenario id, city, focal track id, the 110
-                                                  timestamps, the track table (index -> id, object
-                                                  type, category); once, latched
-``/av2/focal_track`` ``nav_msgs/msg/Odometry``    the focal track at each observed step (t=0..49,
-                                                  10 Hz): frame ``map``, child frame the track id,
-                                                  position, yaw quaternion, twist = velocity in the
-                                                  child (body) frame as nav_msgs/Odometry defines
-``/av2/agents``      ``sensor_msgs/msg/PointCloud2`` every other track observed at that step, one
-                                                  point each: x, y, z, heading, velocity_x,
-                                                  velocity_y (float64, map frame), track_index
-                                                  (uint32, into the track table), object_type,
-                                                  category (uint8)
-``/av2/focal_future`` ``nav_msgs/msg/Path``       the true future t=50..109 (for evaluation), once,
-                                                  stamped at t=49
-==================== ============================ ===============================================
-
-Log time = header stamp = the scenario's timestamps (av2's ``linspace`` of start/end, rounded to
-integer nanoseconds). The scenario table is read with the data layer's pyarrow column reader
-(:func:`trajset_ros.av2.scenarios.read_scenario_columns`), never through av2's per-state objects,
-and
-:func:`convert_many` runs scenarios on a process pool.
+The topics and their content are those of :mod:`trajset_ros.ros.bag.scene_topics`. Log time =
+header stamp = the scenario's timestamps (av2's ``linspace`` of start/end, rounded to integer
+nanoseconds). The scenario table is read with the data layer's pyarrow column reader
+(:func:`trajset_ros.av2.scenarios.read_scenario_columns`), never through av2's per-state
+objects, and :func:`convert_many` runs scenarios on the package's process pool
+(:class:`trajset_ros.core.pool.TaskRunner`).
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Final
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -57,54 +32,20 @@ from trajset_ros.av2.scenarios import (
 from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
 from trajset_ros.core.constants import NUM_OBSERVED_STEPS
 from trajset_ros.core.errors import TrajsetError
-from trajset_ros.ros.bag.mcap_io import LATCHED_QOS, STREAM_QOS, BagWriter, QosProfile, TopicSpec
-
-TOPIC_MAP: Final[str] = "/av2/map"
-TOPIC_SCENARIO: Final[str] = "/av2/scenario"
-TOPIC_FOCAL: Final[str] = "/av2/focal_track"
-TOPIC_AGENTS: Final[str] = "/av2/agents"
-TOPIC_FUTURE: Final[str] = "/av2/focal_future"
-MAP_FRAME: Final[str] = "map"
-FUTURE_QOS: Final[QosProfile] = QosProfile(depth=1)
-
-TOPICS: Final[tuple[TopicSpec, ...]] = (
-    TopicSpec(TOPIC_MAP, "std_msgs/msg/String", (LATCHED_QOS,)),
-    TopicSpec(TOPIC_SCENARIO, "std_msgs/msg/String", (LATCHED_QOS,)),
-    TopicSpec(TOPIC_FOCAL, "nav_msgs/msg/Odometry", (STREAM_QOS,)),
-    TopicSpec(TOPIC_AGENTS, "sensor_msgs/msg/PointCloud2", (STREAM_QOS,)),
-    TopicSpec(TOPIC_FUTURE, "nav_msgs/msg/Path", (FUTURE_QOS,)),
+from trajset_ros.core.pool import TaskRunner, default_workers
+from trajset_ros.ros.bag.scene_topics import (
+    AGENT_DTYPE,
+    MAP_FRAME,
+    OBJECT_TYPES,
+    POINTFIELD_TYPES,
+    TOPIC_AGENTS,
+    TOPIC_FOCAL,
+    TOPIC_FUTURE,
+    TOPIC_MAP,
+    TOPIC_SCENARIO,
+    TOPICS,
 )
-
-OBJECT_TYPES: Final[tuple[str, ...]] = (
-    "vehicle",
-    "pedestrian",
-    "motorcyclist",
-    "cyclist",
-    "bus",
-    "static",
-    "background",
-    "construction",
-    "riderless_bicycle",
-    "unknown",
-)
-"""AV2 ``ObjectType`` values; the ``object_type`` field of ``/av2/agents`` indexes this table."""
-
-AGENT_DTYPE: Final[np.dtype[Any]] = np.dtype(
-    [
-        ("x", "<f8"),
-        ("y", "<f8"),
-        ("z", "<f8"),
-        ("heading", "<f8"),
-        ("velocity_x", "<f8"),
-        ("velocity_y", "<f8"),
-        ("track_index", "<u4"),
-        ("object_type", "u1"),
-        ("category", "u1"),
-    ]
-)
-"""One ``/av2/agents`` point (packed, little endian, 54 bytes)."""
-
-_POINTFIELD_TYPES: Final[dict[str, int]] = {"<f8": 8, "<u4": 6, "|u1": 2}
+from trajset_ros.ros.bag.writer import BagWriter
 
 
 class ConversionError(TrajsetError):
@@ -267,7 +208,7 @@ def scene_messages(scene: SceneData) -> list[tuple[str, int, bytes]]:
         PointField(
             name=name,
             offset=int(AGENT_DTYPE.fields[name][1]),  # type: ignore[index]
-            datatype=_POINTFIELD_TYPES[AGENT_DTYPE.fields[name][0].str],  # type: ignore[index]
+            datatype=POINTFIELD_TYPES[AGENT_DTYPE.fields[name][0].str],  # type: ignore[index]
             count=1,
         )
         for name in AGENT_DTYPE.names or ()
@@ -435,7 +376,7 @@ def convert_many(
     Args:
         scenarios: from :func:`collect_scenarios`.
         out_dir: output folder.
-        jobs: worker processes (default: CPU count; 1 runs in this process).
+        jobs: worker processes (default: every core; 1 or less runs in this process).
         compression: chunk compression.
         bag_dir: write rosbag2 bag folders.
         fsync: fsync each file before its rename.
@@ -445,20 +386,12 @@ def convert_many(
         One result per scenario, in input order.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
-    n = jobs if jobs is not None else (os.cpu_count() or 1)
     tasks = [(f, out_dir, compression, bag_dir, fsync) for f in scenarios]
-    results: list[ConversionResult] = []
-    if n <= 1 or len(tasks) <= 1:
-        stream: Iterable[ConversionResult] = map(_convert_one, tasks)
-        for r in stream:
-            results.append(r)
+    workers = default_workers() if jobs is None else max(1, jobs)
+    results: list[ConversionResult | None] = [None] * len(tasks)
+    with TaskRunner(workers if len(tasks) > 1 else 1) as runner:
+        for done, (idx, result) in enumerate(runner.run(_convert_one, enumerate(tasks)), 1):
+            results[idx] = result
             if progress is not None:
-                progress(len(results), len(tasks))
-        return results
-    chunk = max(1, min(64, len(tasks) // (4 * n)))
-    with ProcessPoolExecutor(max_workers=n) as pool:
-        for r in pool.map(_convert_one, tasks, chunksize=chunk):
-            results.append(r)
-            if progress is not None:
-                progress(len(results), len(tasks))
-    return results
+                progress(done, len(tasks))
+    return [r for r in results if r is not None]

@@ -11,9 +11,10 @@ import importlib
 from pathlib import Path
 from typing import Any
 
-from trajset_ros.ros.bag.convert import TOPIC_FOCAL, TOPIC_MAP
-from trajset_ros.ros.bag.mcap_io import BagContents, BagError, open_bag
+from trajset_ros.ros.bag.errors import BagError
 from trajset_ros.ros.bag.msg_defs import split_type_name, type_hash
+from trajset_ros.ros.bag.reader import BagContents, open_bag
+from trajset_ros.ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
 
 
 def message_class(type_name: str, where: str) -> Any:

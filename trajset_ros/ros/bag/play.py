@@ -14,22 +14,24 @@ import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Final
 
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from trajset_ros.ros.bag.errors import BagError
 from trajset_ros.ros.bag.info import check_playable, message_class
-from trajset_ros.ros.bag.mcap_io import BagContents, BagError, QosProfile, open_bag
+from trajset_ros.ros.bag.metadata import QosProfile
+from trajset_ros.ros.bag.reader import BagContents, open_bag
 
-UNKNOWN_HISTORY_DEPTH = 100
-MIN_STREAM_DEPTH = 1000
+UNKNOWN_HISTORY_DEPTH: Final[int] = 100
+MIN_STREAM_DEPTH: Final[int] = 1000
 """History depth offered at least for volatile topics: a reliable writer only redelivers what is
 still in its history, so a fast replay with the recorded depth (10) can overwrite messages a
 subscriber has not acknowledged yet. History plays no part in QoS compatibility."""
-PRELOAD_BYTES = 64 * 1024 * 1024
+PRELOAD_BYTES: Final[int] = 64 * 1024 * 1024
 """Bags whose files add up to at most this are read into memory before playing (no file or
 decompression work between messages, nor between bags); larger ones are streamed."""
 
@@ -147,10 +149,10 @@ class BagPlayer:
             if missing:
                 raise BagError(f"{self.bags[0].path}: no topic {missing[0]!r} in the bag(s)")
         self.topics = wanted
-        selected = list(wanted) if wanted is not None else None
+        self._selected = list(wanted) if wanted is not None else None
         self._preloaded: list[list[tuple[str, int, bytes]]] | None = None
         if sum(b.path.stat().st_size for b in self.bags) <= PRELOAD_BYTES:
-            self._preloaded = [list(b.messages(selected)) for b in self.bags]
+            self._preloaded = [list(b.messages(self._selected)) for b in self.bags]
         self._publishers: dict[str, Publisher] = {}
         self._stop = threading.Event()
         self._due = time.monotonic()
@@ -176,9 +178,7 @@ class BagPlayer:
         deadline = time.monotonic() + self.wait_for_subscribers
         while time.monotonic() < deadline and not self._stop.is_set():
             if all(
-                p.get_subscription_count() > 0
-                for p in self._publishers.values()
-                if p.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL
+                p.get_subscription_count() > 0 for p in self._publishers.values() if not _latched(p)
             ):
                 return
             time.sleep(0.01)
@@ -204,7 +204,7 @@ class BagPlayer:
                 source = (
                     self._preloaded[k]
                     if self._preloaded is not None
-                    else bag.messages(list(self.topics) if self.topics is not None else None)
+                    else bag.messages(self._selected)
                 )
                 self._play_bag(source, stats)
             if not self.loop or self._stop.is_set():
@@ -225,7 +225,7 @@ class BagPlayer:
                 break
             out = self.remap.get(topic, topic)
             pub = self._publishers[out]
-            if leading and pub.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+            if leading and not _latched(pub):
                 leading = False
                 paused = time.monotonic()
                 if self._stop.wait(self.latch_delay):
@@ -248,10 +248,6 @@ class BagPlayer:
             stats.bag_s += (t_last - t_first) / 1e9
 
 
-def play(
-    node: Node,
-    bags: Sequence[Path | str],
-    **kwargs: Any,
-) -> PlayStats:
-    """Build a :class:`BagPlayer` and play once."""
-    return BagPlayer(node, bags, **kwargs).play()
+def _latched(pub: Publisher) -> bool:
+    """A publisher offering transient-local durability (a late subscriber still gets it)."""
+    return bool(pub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL)

@@ -15,23 +15,19 @@ import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 
 from trajset_ros.ros.bag.info import message_class
-from trajset_ros.ros.bag.mcap_io import (
-    INFINITE_NSEC,
-    INFINITE_SEC,
-    BagWriter,
-    QosProfile,
-    TopicSpec,
-)
+from trajset_ros.ros.bag.metadata import INFINITE_NSEC, INFINITE_SEC, QosProfile, TopicSpec
 from trajset_ros.ros.bag.msg_defs import normalize_type_name
+from trajset_ros.ros.bag.writer import BagWriter
 
-RECORD_DEPTH = 1000
+RECORD_DEPTH: Final[int] = 1000
+"""History depth the recorder's subscriptions ask for."""
 
 
 def _time(d: Any) -> tuple[int, int]:
@@ -100,11 +96,6 @@ class BagRecorder:
             return dict(self._counts)
 
     @property
-    def subscribed(self) -> list[str]:
-        """Topics found in the graph and subscribed."""
-        return list(self._subs)
-
-    @property
     def missing(self) -> list[str]:
         """Requested topics not (yet) in the graph."""
         return [t for t in self.wanted if t not in self._subs and t not in self.errors]
@@ -131,7 +122,7 @@ class BagRecorder:
                 continue
             offered = tuple(offered_profile(i.qos_profile) for i in infos)
             reliable = all(q.reliability == "reliable" for q in offered)
-            latched = all(q.durability == "transient_local" for q in offered)
+            latched = all(q.latched for q in offered)
             request = QoSProfile(  # type: ignore[no-untyped-call]
                 depth=RECORD_DEPTH,
                 reliability=ReliabilityPolicy.RELIABLE

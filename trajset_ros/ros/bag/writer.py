@@ -1,0 +1,283 @@
+"""Write one rosbag2-layout MCAP file (or a rosbag2 bag folder), atomically (SPEC section 7).
+
+Layout written, as rosbag2 Jazzy's ``rosbag2_storage_mcap`` writes it:
+
+- header profile ``ros2``; one schema per type, encoding ``ros2msg``, data the complete
+  message definition (:mod:`trajset_ros.ros.bag.msg_defs`);
+- one channel per topic, message encoding ``cdr``, metadata ``offered_qos_profiles`` and
+  ``topic_type_hash`` (RIHS01) (:mod:`trajset_ros.ros.bag.metadata`);
+- messages with log time = publish time in nanoseconds and a per-channel sequence number;
+- a ``rosbag2`` metadata record (key ``serialized_metadata``: the bag's metadata YAML), chunked
+  data with CRCs, message/chunk indexes, a statistics record and summary offsets.
+
+Every file is written to a temporary name in the destination folder and renamed into place
+only when complete, so a failed run never leaves a half-written bag. No rclpy here: messages go
+in as CDR bytes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Final
+
+from mcap.writer import CompressionType, Writer
+
+from trajset_ros.ros.bag.errors import BagError
+from trajset_ros.ros.bag.metadata import (
+    LIBRARY,
+    METADATA_KEY,
+    METADATA_NAME,
+    PROFILE,
+    TopicSpec,
+    bagfile_information,
+    dump_qos_profiles,
+    metadata_yaml,
+    serialized_metadata,
+)
+from trajset_ros.ros.bag.msg_defs import (
+    MESSAGE_ENCODING,
+    SCHEMA_ENCODING,
+    normalize_type_name,
+    project_definition,
+    type_hash,
+)
+
+COMPRESSIONS: Final[dict[str, CompressionType]] = {
+    "none": CompressionType.NONE,
+    "lz4": CompressionType.LZ4,
+    "zstd": CompressionType.ZSTD,
+}
+
+
+@dataclass
+class _TopicState:
+    spec: TopicSpec
+    channel_id: int
+    count: int = 0
+    sequence: int = 0
+
+
+class BagWriter:
+    """Write one rosbag2-layout MCAP file (optionally in a rosbag2 bag folder).
+
+    Use as a context manager: on a clean exit the file is finished and renamed into place; on an
+    exception the temporary file is removed and nothing appears at the destination.
+
+    Args:
+        path: destination ``.mcap`` file. With ``bag_dir=True`` the destination is a folder
+            (``path`` with no ``.mcap`` suffix) holding ``<name>_0.mcap`` and ``metadata.yaml``.
+        compression: ``none``, ``lz4`` or ``zstd`` (chunk compression).
+        chunk_size: chunk size in bytes.
+        custom_data: string pairs for the metadata's ``custom_data``.
+        bag_dir: write a rosbag2 bag folder instead of a lone file.
+        in_memory: build the file in memory and write it once at close (small bags, fast).
+        fsync: flush the file to disk before the rename (durable against power loss; the
+            rename alone already guarantees that no half-written file appears after a crash).
+
+    Raises:
+        BagError: an unknown compression.
+    """
+
+    def __init__(
+        self,
+        path: Path | str,
+        compression: str = "zstd",
+        chunk_size: int = 1024 * 1024,
+        custom_data: Mapping[str, str] | None = None,
+        bag_dir: bool = False,
+        in_memory: bool = False,
+        fsync: bool = True,
+    ) -> None:
+        if compression not in COMPRESSIONS:
+            raise BagError(f"{path}: unknown compression {compression!r} (none, lz4, zstd)")
+        self.path = Path(path)
+        self.bag_dir = bag_dir
+        self.fsync = fsync
+        self.custom_data = dict(custom_data or {})
+        self._topics: dict[str, _TopicState] = {}
+        self._schemas: dict[str, int] = {}
+        self._start: int | None = None
+        self._end: int | None = None
+        self._closed = False
+        self._tmp_dir: Path | None = None
+        if bag_dir:
+            self.path = self.path.with_suffix("") if self.path.suffix == ".mcap" else self.path
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._tmp_dir = Path(
+                tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+            )
+            self.file_name = f"{self.path.name}_0.mcap"
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.file_name = self.path.name
+        self._buffer: io.BytesIO | None = None
+        self._fh: IO[bytes]
+        self._tmp_file: Path | None = None
+        if in_memory:
+            self._buffer = io.BytesIO()
+            self._fh = self._buffer
+        else:
+            self._fh = self._open_temp_file()
+        self._writer = Writer(
+            self._fh,
+            chunk_size=chunk_size,
+            compression=COMPRESSIONS[compression],
+            enable_crcs=True,
+        )
+        self._writer.start(profile=PROFILE, library=LIBRARY)
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+    def add_topic(self, spec: TopicSpec, definition: str | None = None) -> int:
+        """Register a topic (and its type's schema once); returns its channel id.
+
+        Args:
+            spec: the topic.
+            definition: the ``ros2msg`` text (default: ``msg_defs/`` or the installed one).
+        """
+        if spec.name in self._topics:
+            return self._topics[spec.name].channel_id
+        type_name = normalize_type_name(spec.type)
+        if type_name not in self._schemas:
+            text = definition if definition is not None else project_definition(type_name)
+            self._schemas[type_name] = self._writer.register_schema(
+                type_name, SCHEMA_ENCODING, text.encode("utf-8")
+            )
+        channel_id = self._writer.register_channel(
+            spec.name,
+            MESSAGE_ENCODING,
+            self._schemas[type_name],
+            {
+                "offered_qos_profiles": dump_qos_profiles(spec.qos),
+                "topic_type_hash": type_hash(type_name),
+            },
+        )
+        self._topics[spec.name] = _TopicState(TopicSpec(spec.name, type_name, spec.qos), channel_id)
+        return channel_id
+
+    def write(
+        self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None
+    ) -> None:
+        """Append one CDR message to a registered topic."""
+        state = self._topics[topic]
+        state.sequence += 1
+        state.count += 1
+        self._writer.add_message(
+            state.channel_id,
+            log_time=log_time_ns,
+            data=data,
+            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
+            sequence=state.sequence,
+        )
+        if self._start is None or log_time_ns < self._start:
+            self._start = log_time_ns
+        if self._end is None or log_time_ns > self._end:
+            self._end = log_time_ns
+
+    def close(self) -> Path:
+        """Finish the file and move it into place; returns the destination."""
+        if self._closed:
+            return self.path
+        start = self._start or 0
+        info = bagfile_information(
+            [(s.spec, s.count) for s in self._topics.values()],
+            start_ns=start,
+            duration_ns=(self._end - start) if self._end is not None else 0,
+            file_name=self.file_name,
+            custom_data=self.custom_data,
+        )
+        self._writer.add_metadata(METADATA_NAME, {METADATA_KEY: serialized_metadata(info)})
+        self._writer.finish()  # type: ignore[no-untyped-call]
+        self._closed = True
+        try:
+            if self._buffer is not None:
+                with self._open_temp_file() as fh:
+                    fh.write(self._buffer.getvalue())
+                    self._sync(fh)
+            else:
+                self._sync(self._fh)
+                self._fh.close()
+            assert self._tmp_file is not None
+            _publish_mode(self._tmp_file)
+            if self._tmp_dir is None:
+                os.replace(self._tmp_file, self.path)
+            else:
+                os.replace(self._tmp_file, self._tmp_dir / self.file_name)
+                (self._tmp_dir / "metadata.yaml").write_text(metadata_yaml(info), encoding="utf-8")
+                _publish_mode(self._tmp_dir, is_dir=True)
+                _replace_dir(self._tmp_dir, self.path)
+        except BaseException:
+            self._cleanup()
+            raise
+        return self.path
+
+    def abort(self) -> None:
+        """Drop everything written; nothing appears at the destination."""
+        self._closed = True
+        if self._buffer is None:
+            with contextlib.suppress(OSError):
+                self._fh.close()
+        self._cleanup()
+
+    def _open_temp_file(self) -> IO[bytes]:
+        """Create the hidden temporary file beside the destination (or in the temp folder)."""
+        folder = self._tmp_dir if self._tmp_dir is not None else self.path.parent
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.file_name}.", suffix=".tmp", dir=folder)
+        self._tmp_file = Path(tmp)
+        return os.fdopen(fd, "wb")
+
+    def _sync(self, fh: IO[bytes]) -> None:
+        fh.flush()
+        if self.fsync:
+            os.fsync(fh.fileno())
+
+    def _cleanup(self) -> None:
+        if self._tmp_file is not None:
+            self._tmp_file.unlink(missing_ok=True)
+        if self._tmp_dir is not None and self._tmp_dir.exists():
+            for p in self._tmp_dir.iterdir():
+                p.unlink(missing_ok=True)
+            self._tmp_dir.rmdir()
+
+
+def _umask() -> int:
+    """The process umask, read without changing it (Linux ``/proc``; else the usual 022)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0o022
+
+
+def _publish_mode(path: Path, is_dir: bool = False) -> None:
+    """Give a temporary file (0600) or folder (0700) the mode a plain create would give."""
+    os.chmod(path, (0o777 if is_dir else 0o666) & ~_umask())
+
+
+def _replace_dir(src: Path, dst: Path) -> None:
+    """Move folder ``src`` to ``dst``, replacing an existing bag folder there."""
+    if dst.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".old", dir=dst.parent))
+        old.rmdir()
+        os.replace(dst, old)
+        os.replace(src, dst)
+        for p in old.iterdir():
+            p.unlink()
+        old.rmdir()
+    else:
+        os.replace(src, dst)
