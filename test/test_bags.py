@@ -236,6 +236,27 @@ def test_qos_yaml_round_trip_and_rosbag2_v8_integers() -> None:
         parse_qos_profiles("{a: 1}")
 
 
+def test_offered_qos_profiles_text_is_yaml_cpps() -> None:
+    """The channel metadata text rosbag2 (yaml-cpp) writes: no final newline, ``[]`` if empty."""
+    assert dump_qos_profiles([]) == "[]"
+    assert dump_qos_profiles([LATCHED_QOS, QosProfile(reliability="best_effort")]) == (
+        "- history: keep_last\n  depth: 1\n  reliability: reliable\n"
+        "  durability: transient_local\n"
+        "  deadline:\n    sec: 9223372036\n    nsec: 854775807\n"
+        "  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n"
+        "  liveliness: automatic\n"
+        "  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n"
+        "  avoid_ros_namespace_conventions: false\n"
+        "- history: keep_last\n  depth: 10\n  reliability: best_effort\n"
+        "  durability: volatile\n"
+        "  deadline:\n    sec: 9223372036\n    nsec: 854775807\n"
+        "  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n"
+        "  liveliness: automatic\n"
+        "  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n"
+        "  avoid_ros_namespace_conventions: false"
+    )
+
+
 def test_cli_converts_root_with_pool(av2_root: Path, tmp_path: Path, capsys: Any) -> None:
     # Three scenario folders (the real one copied twice under other ids) through the pool.
     root = tmp_path / "root"
