@@ -29,6 +29,7 @@ ensure_local_dds()
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import os  # noqa: E402
 import resource  # noqa: E402
 import shutil  # noqa: E402
 import signal  # noqa: E402
@@ -41,7 +42,10 @@ from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-FIXTURE = REPO.parent / "shared" / "fixtures" / "av2" / "forecasting"
+FIXTURE = (
+    Path(os.environ.get("TRAJSET_AV2_FIXTURES", REPO.parent / "shared" / "fixtures" / "av2"))
+    / "forecasting"
+)
 
 
 def make_root(root: Path, n: int) -> Path:
@@ -147,8 +151,8 @@ def bench_replay(
     from sensor_msgs.msg import PointCloud2
     from std_msgs.msg import String
 
-    from trajset_ros.ros.bag.convert import TOPIC_AGENTS, TOPIC_FOCAL, TOPIC_MAP
     from trajset_ros.ros.bag.play import BagPlayer
+    from trajset_ros.ros.bag.scene_topics import TOPIC_AGENTS, TOPIC_FOCAL, TOPIC_MAP
 
     ctx = Context()
     rclpy.init(args=[], context=ctx)
