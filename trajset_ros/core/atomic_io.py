@@ -1,7 +1,9 @@
 """Atomic file writes: a temp file in the destination folder, fsync, then one rename.
 
 A reader never sees a half-written file, and a killed writer leaves only a hidden
-``.<name>.*.tmp`` beside the destination. Every file the package writes goes through here.
+``.<name>.*.tmp`` beside the destination. The file gets the mode a plain create would give
+(0666 less the umask), not the temp file's 0600, so a node running as another user can read
+the artifacts. Every file the package writes goes through here.
 """
 
 from __future__ import annotations
@@ -30,10 +32,27 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        publish_mode(Path(tmp))
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def current_umask() -> int:
+    """The process umask, read without changing it (Linux ``/proc``; else the usual 022)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0o022
+
+
+def publish_mode(path: Path, is_dir: bool = False) -> None:
+    """Give a temporary file (0600) or folder (0700) the mode a plain create would give."""
+    os.chmod(path, (0o777 if is_dir else 0o666) & ~current_umask())
 
 
 def write_json_atomic(path: Path, doc: Any) -> None:

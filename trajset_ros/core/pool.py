@@ -9,6 +9,7 @@ and memory stays flat.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -47,12 +48,11 @@ def worker_init() -> None:
     The pool is the parallelism (numba's own threads would oversubscribe the cores), and a
     killed parent must leave no stray workers.
     """
-    try:
-        import numba
-
-        numba.set_num_threads(1)
-    except (ImportError, ValueError):
-        pass
+    if "numba" in sys.modules:  # forked from a parent that imported it
+        with contextlib.suppress(ValueError):
+            sys.modules["numba"].set_num_threads(1)
+    else:  # read by numba when the task imports it; starting its threads here costs ~1 s
+        os.environ["NUMBA_NUM_THREADS"] = "1"
     if sys.platform.startswith("linux"):
         import ctypes
         import signal

@@ -28,6 +28,7 @@ from typing import IO, Final
 
 from mcap.writer import CompressionType, Writer
 
+from trajset_ros.core.atomic_io import publish_mode
 from trajset_ros.ros.bag.errors import BagError
 from trajset_ros.ros.bag.metadata import (
     LIBRARY,
@@ -211,13 +212,13 @@ class BagWriter:
                 self._sync(self._fh)
                 self._fh.close()
             assert self._tmp_file is not None
-            _publish_mode(self._tmp_file)
+            publish_mode(self._tmp_file)
             if self._tmp_dir is None:
                 os.replace(self._tmp_file, self.path)
             else:
                 os.replace(self._tmp_file, self._tmp_dir / self.file_name)
                 (self._tmp_dir / "metadata.yaml").write_text(metadata_yaml(info), encoding="utf-8")
-                _publish_mode(self._tmp_dir, is_dir=True)
+                publish_mode(self._tmp_dir, is_dir=True)
                 _replace_dir(self._tmp_dir, self.path)
         except BaseException:
             self._cleanup()
@@ -251,22 +252,6 @@ class BagWriter:
             for p in self._tmp_dir.iterdir():
                 p.unlink(missing_ok=True)
             self._tmp_dir.rmdir()
-
-
-def _umask() -> int:
-    """The process umask, read without changing it (Linux ``/proc``; else the usual 022)."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("Umask:"):
-                return int(line.split()[1], 8)
-    except (OSError, ValueError, IndexError):
-        pass
-    return 0o022
-
-
-def _publish_mode(path: Path, is_dir: bool = False) -> None:
-    """Give a temporary file (0600) or folder (0700) the mode a plain create would give."""
-    os.chmod(path, (0o777 if is_dir else 0o666) & ~_umask())
 
 
 def _replace_dir(src: Path, dst: Path) -> None:
