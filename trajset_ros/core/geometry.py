@@ -6,9 +6,14 @@ counter-clockwise rotation by the heading. This is the normalization "to FT's la
 state using the rotation matrix R" of Algorithm 1 (lines 3-4).
 """
 
+import math
+from typing import Final
+
 import numpy as np
 
 from trajset_ros.core.array_types import NDArrayFloat, NDArrayFloat64
+
+MIN_QUATERNION_NORM: Final[float] = 1e-6  # below this an orientation has no usable yaw
 
 
 def rotation_matrix(heading_rad: float) -> NDArrayFloat64:
@@ -67,7 +72,12 @@ def wrap_angle(angle_rad: float | NDArrayFloat) -> float | NDArrayFloat:
 
 
 def yaw_from_quaternion(qx: float, qy: float, qz: float, qw: float) -> float:
-    """Yaw (rotation about z) of a unit quaternion.
+    """Yaw (rotation about z) of an orientation quaternion, normalized first.
+
+    The components are scaled by a power of two (exact) so that the largest is in [0.5, 1)
+    before they are squared: a huge finite quaternion neither overflows nor loses its yaw, and
+    for every quaternion whose squares stay finite the result is bit-identical to normalizing
+    by ``sqrt(qx^2 + qy^2 + qz^2 + qw^2)`` directly.
 
     Args:
         qx: quaternion x.
@@ -76,9 +86,34 @@ def yaw_from_quaternion(qx: float, qy: float, qz: float, qw: float) -> float:
         qw: quaternion w.
 
     Returns:
-        Yaw in radians, in [-pi, pi].
+        Yaw in radians, in [-pi, pi]; NaN when a component is non-finite or the norm is below
+        :data:`MIN_QUATERNION_NORM`.
     """
-    return float(np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)))
+    q = (qx, qy, qz, qw)
+    if not all(math.isfinite(v) for v in q):
+        return math.nan
+    peak = max(abs(v) for v in q)
+    if peak == 0.0:
+        return math.nan
+    exponent = math.frexp(peak)[1]
+    qx, qy, qz, qw = (math.ldexp(v, -exponent) for v in q)
+    scaled_norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    if math.ldexp(scaled_norm, exponent) < MIN_QUATERNION_NORM:
+        return math.nan
+    qx, qy, qz, qw = (v / scaled_norm for v in (qx, qy, qz, qw))
+    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+
+
+def yaw_from_rotations(rotations: NDArrayFloat64) -> NDArrayFloat64:
+    """Yaw of rotation matrices: the angle of the rotated body x axis in the xy plane.
+
+    Args:
+        rotations: (n, 3, 3) rotation matrices.
+
+    Returns:
+        (n,) yaw in radians, in [-pi, pi].
+    """
+    return np.arctan2(rotations[:, 1, 0], rotations[:, 0, 0])
 
 
 def quaternion_from_yaw(yaw_rad: float) -> tuple[float, float, float, float]:
