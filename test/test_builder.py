@@ -157,7 +157,7 @@ def test_tfull_matches_av2_loader(built: Path) -> None:
     """The cached T_full equals the focal futures read with av2's own loader."""
     import pyarrow.parquet as pq
 
-    from trajset_ros.av2.scenarios import load_focal_track_av2
+    from trajset_ros.av2.reference import load_focal_track_av2
     from trajset_ros.core.geometry import to_actor_frame
 
     scan = _cache_dir(built, "scan")

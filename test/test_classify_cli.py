@@ -138,7 +138,7 @@ def test_eval_real_sensor_windows(fixture_sensor_log: Path, tmp_path: Path) -> N
     every record is consistent, the ground truth matches an independent av2 reference, the
     matrix adds up."""
     from trajset_ros.av2.scenarios import load_focal_track
-    from trajset_ros.av2.sensor_log import convert_sensor_log
+    from trajset_ros.av2.sensor_convert import convert_sensor_log
 
     summary = convert_sensor_log(
         fixture_sensor_log, tmp_path, stride=30, limit=40, map_radius_m=50.0

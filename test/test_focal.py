@@ -40,9 +40,6 @@ def test_fixture_future_in_actor_frame(fixture_scenario_dir: Path) -> None:
     assert fut.shape == (60, 2) and fut.dtype == np.float32
     # moving forward along its heading: x grows, lateral drift small
     assert 1.5 < fut[-1, 0] < 2.2 and abs(fut[-1, 1]) < 0.5
-    hist = ft.history_local()
-    assert hist.shape == (50, 2)
-    np.testing.assert_allclose(hist[-1], [0.0, 0.0], atol=1e-9)
     back = ft.to_map(fut.astype(np.float64))
     assert np.abs(back - ft.positions[50:]).max() < 1e-4  # float32 rounding of ~2 m offsets
     exact = ft.to_map(ft.to_local(ft.positions[50:]))

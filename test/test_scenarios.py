@@ -16,16 +16,16 @@ from trajset_ros.av2.focal import (
     SKIP_MISSING_STEPS,
     SKIP_NOT_VEHICLE,
 )
+from trajset_ros.av2.reference import load_focal_track_av2, same_focal_track
+from trajset_ros.av2.scan import summarize
 from trajset_ros.av2.scenarios import (
     TRACK_COLUMNS,
     ScenarioError,
     find_scenarios,
     load_focal_track,
-    load_focal_track_av2,
     load_map,
     read_scenario_columns,
     scenario_timestamps_ns,
-    summarize,
 )
 from trajset_ros.av2.vector_map import MapFormatError, VectorMap
 
@@ -47,7 +47,7 @@ def test_find_scenarios_empty_path_is_a_clear_error(tmp_path: Path) -> None:
 def test_fast_and_av2_paths_agree_on_fixture(fixture_scenario_dir: Path) -> None:
     files = find_scenarios(fixture_scenario_dir)[0]
     fast, ref = load_focal_track(files), load_focal_track_av2(files)
-    assert fast.same_as(ref)
+    assert same_focal_track(fast, ref)
     assert len(fast.timesteps) == 110
 
 
@@ -76,7 +76,7 @@ def test_fast_and_av2_paths_agree_on_written_scenes(tmp_path: Path) -> None:
     ):
         path = write_scenario(tmp_path / f"s{seed}", f"scene-{seed}", seed, obj, steps)
         fast, ref = load_focal_track(path), load_focal_track_av2(path)
-        assert fast.same_as(ref), seed
+        assert same_focal_track(fast, ref), seed
         assert fast.object_type == obj and len(fast.timesteps) == len(steps)
 
 
@@ -204,7 +204,9 @@ def test_fast_and_av2_paths_agree_on_synthetic_scenes(tmp_path: Path) -> None:
     found = find_scenarios(tmp_path)
     assert len(found) == 6
     for files in found:
-        assert load_focal_track(files).same_as(load_focal_track_av2(files)), files.scenario_id
+        assert same_focal_track(load_focal_track(files), load_focal_track_av2(files)), (
+            files.scenario_id
+        )
         _assert_same_lanes(files.map_path)
     assert summarize(tmp_path).num_scenarios == 6
 
@@ -226,7 +228,7 @@ def test_fast_and_av2_paths_agree_property(
         tmp_path / f"p{seed}", f"p{seed}", seed, obj, sorted(steps), num_others=2, with_map=False
     )
     fast, ref = load_focal_track(path), load_focal_track_av2(path)
-    assert fast.same_as(ref)
+    assert same_focal_track(fast, ref)
     np.testing.assert_array_equal(fast.timesteps, sorted(steps))
     reason = check_focal(fast)
     assert (reason is None) == (obj == "vehicle" and len(steps) == 110)

@@ -8,17 +8,12 @@ import numpy as np
 import pytest
 
 from trajset_ros.av2.focal import check_focal
-from trajset_ros.av2.scenarios import find_scenarios, load_focal_track, load_focal_track_av2
-from trajset_ros.av2.sensor_log import (
-    SensorLog,
-    SensorLogError,
-    Window,
-    enumerate_windows,
-    forecasting_map_bytes,
-    load_sensor_log,
-    window_scenario,
-    write_window,
-)
+from trajset_ros.av2.forecasting_map import forecasting_map_bytes
+from trajset_ros.av2.reference import load_focal_track_av2, same_focal_track
+from trajset_ros.av2.scenarios import find_scenarios, load_focal_track
+from trajset_ros.av2.sensor_convert import write_window
+from trajset_ros.av2.sensor_log import SensorLog, SensorLogError, load_sensor_log
+from trajset_ros.av2.sensor_windows import Window, enumerate_windows, window_scenario
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +116,7 @@ def test_written_windows_load_with_av2(log: SensorLog, tmp_path: Path) -> None:
         assert sum(t.category == TrackCategory.FOCAL_TRACK for t in a.tracks) == 1
         ArgoverseStaticMap.from_json(fast.map_path)
         ft = load_focal_track(fast)
-        assert ft.same_as(load_focal_track_av2(fast)) and check_focal(ft) is None
+        assert same_focal_track(ft, load_focal_track_av2(fast)) and check_focal(ft) is None
         src = log.tracks[w.track_id]
         i = int(np.searchsorted(src.frames, w.start_frame))
         np.testing.assert_array_equal(ft.positions, src.positions[i : i + 110])
@@ -185,7 +180,8 @@ def test_map_crop_keeps_what_is_near_the_window(log: SensorLog, tmp_path: Path) 
     import shapely
     from av2.map.map_api import ArgoverseStaticMap
 
-    from trajset_ros.av2.sensor_log import ForecastingMap, window_region
+    from trajset_ros.av2.forecasting_map import ForecastingMap
+    from trajset_ros.av2.sensor_windows import window_region
     from trajset_ros.av2.vector_map import VectorMap
 
     fmap = ForecastingMap.from_log(log)
@@ -205,6 +201,6 @@ def test_map_crop_keeps_what_is_near_the_window(log: SensorLog, tmp_path: Path) 
     assert 0 < len(crop.drivable_areas) <= len(full.drivable_areas)
     assert crop.dangling_successors()  # a crop leaves successors outside it, as AV2 maps do
     with pytest.raises(ValueError, match="map radius must be > 0"):
-        from trajset_ros.av2.sensor_log import convert_sensor_log
+        from trajset_ros.av2.sensor_convert import convert_sensor_log
 
         convert_sensor_log(log.log_dir, tmp_path / "x", map_radius_m=0.0)

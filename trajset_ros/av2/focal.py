@@ -120,15 +120,6 @@ class FocalTrack:
         """
         return self.to_local(self.future_map()).astype(np.float32)
 
-    def history_local(self) -> NDArrayFloat32:
-        """(50, 2) float32 observed positions t=0..49 in the actor frame.
-
-        Raises:
-            ValueError: the track does not have all 110 steps.
-        """
-        self._require_full()
-        return self.to_local(self.positions[:NUM_OBSERVED_STEPS]).astype(np.float32)
-
     def to_local(self, xy: NDArrayFloat64) -> NDArrayFloat64:
         """(..., 2) city-frame points in this track's actor frame (float64)."""
         return to_actor_frame(xy, self.position_at_current, self.heading_at_current)
@@ -136,17 +127,6 @@ class FocalTrack:
     def to_map(self, local: NDArrayFloat64 | NDArrayFloat32) -> NDArrayFloat64:
         """(..., 2) actor-frame points back in the city frame (inverse of :meth:`to_local`)."""
         return to_map_frame(local, self.position_at_current, self.heading_at_current)
-
-    def same_as(self, other: FocalTrack) -> bool:
-        """Whether two tracks hold identical ids, types and arrays (bit for bit)."""
-        return (
-            (self.scenario_id, self.track_id, self.object_type, self.city_name)
-            == (other.scenario_id, other.track_id, other.object_type, other.city_name)
-            and np.array_equal(self.timesteps, other.timesteps)
-            and np.array_equal(self.positions, other.positions)
-            and np.array_equal(self.headings, other.headings)
-            and np.array_equal(self.velocities, other.velocities)
-        )
 
 
 def has_all_steps(timesteps: NDArrayInt) -> bool:

@@ -1,43 +1,28 @@
 """Finding and reading AV2 motion-forecasting scenarios (SPEC section 2), no ROS.
 
-Two paths read a scenario's focal track:
-
-- :func:`load_focal_track`, the bulk fast path of the builder: pyarrow reads only the columns
-  it needs from ``scenario_<id>.parquet`` into numpy (about 1-2 ms a scenario);
-- :func:`load_focal_track_av2`, the reference path through av2's own
-  ``load_argoverse_scenario_parquet`` (about 20-40 ms: it builds an object per state).
-
-Tests check that both give identical tracks. :func:`read_scenario_columns` is the shared
-column reader (the bag converter reads every track with it). :func:`scan_scenarios` walks a
-dataset, skipping and counting what cannot be used, and never stops at a bad file.
+:func:`find_scenarios` finds a dataset's scenario files; :func:`load_focal_track` reads a
+focal track fast (pyarrow reads only the columns it needs into numpy; tests check it against
+av2's own loader, :func:`trajset_ros.av2.reference.load_focal_track_av2`), and
+:func:`read_scenario_columns` is the shared column reader (the bag converter reads every track
+with it). Dataset scans and their skip policy are in :mod:`trajset_ros.av2.scan`.
 """
 
 from __future__ import annotations
 
-from collections import Counter
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
 import numpy.typing as npt
 
-from trajset_ros.av2.focal import (
-    SKIP_BAD_MAP,
-    SKIP_BAD_SCENARIO,
-    SKIP_MISSING_MAP,
-    SKIP_NO_FOCAL,
-    FocalTrack,
-    SkipReason,
-    check_focal,
-)
-from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.av2.focal import FocalTrack
+from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.errors import TrajsetError
 
 SCENARIO_GLOB: Final[str] = "**/scenario_*.parquet"
-SCAN_CHUNK: Final[int] = 256  # scenarios per task of a parallel scan
 SCENARIO_PREFIX: Final[str] = "scenario_"
 MAP_PREFIX: Final[str] = "log_map_archive_"
 
@@ -313,47 +298,6 @@ def load_focal_track(files: ScenarioFiles | Path | str) -> FocalTrack:
     return focal_track_from_columns(cols, source=str(path))
 
 
-def load_focal_track_av2(files: ScenarioFiles | Path | str) -> FocalTrack:
-    """Read a scenario's focal track through av2's ``load_argoverse_scenario_parquet``.
-
-    The reference path for :func:`load_focal_track`.
-
-    Args:
-        files: the scenario, or its ``scenario_<id>.parquet`` path.
-
-    Returns:
-        The focal track.
-
-    Raises:
-        ScenarioError: the file cannot be loaded or has no focal track.
-    """
-    from av2.datasets.motion_forecasting.scenario_serialization import (
-        load_argoverse_scenario_parquet,
-    )
-
-    path = files.parquet_path if isinstance(files, ScenarioFiles) else Path(files)
-    try:
-        scenario = load_argoverse_scenario_parquet(path)
-    except FileNotFoundError as exc:
-        raise ScenarioError(f"{path}: scenario file not found") from exc
-    except Exception as exc:  # av2/pandas/pyarrow raise many kinds on a bad file
-        raise ScenarioError(f"{path}: av2 cannot load the scenario: {exc!r}") from exc
-    track = next((t for t in scenario.tracks if t.track_id == scenario.focal_track_id), None)
-    if track is None:
-        raise NoFocalTrackError(f"{path}: focal_track_id {scenario.focal_track_id!r} has no track")
-    states = sorted(track.object_states, key=lambda s: s.timestep)
-    return FocalTrack(
-        scenario_id=str(scenario.scenario_id),
-        track_id=str(track.track_id),
-        object_type=str(track.object_type.value),
-        city_name=str(scenario.city_name),
-        timesteps=np.array([s.timestep for s in states], dtype=np.int64),
-        positions=np.array([s.position for s in states], dtype=np.float64).reshape(-1, 2),
-        headings=np.array([s.heading for s in states], dtype=np.float64),
-        velocities=np.array([s.velocity for s in states], dtype=np.float64).reshape(-1, 2),
-    )
-
-
 def load_map(files: ScenarioFiles) -> VectorMap:
     """The scenario's vector map (:meth:`VectorMap.from_file`).
 
@@ -372,169 +316,3 @@ def load_map(files: ScenarioFiles) -> VectorMap:
             f"{files.parquet_path}: no map file beside it (expected {files.map_path.name})"
         )
     return VectorMap.from_file(files.map_path)
-
-
-@dataclass(frozen=True)
-class ScenarioRecord:
-    """One scenario of a dataset scan.
-
-    Attributes:
-        files: the scenario's files.
-        focal: its focal track, when it could be read.
-        vector_map: its map, when asked for and readable.
-        skip_reason: None if the scenario is kept, else why not.
-        error: the message of the error behind a file-level skip reason.
-    """
-
-    files: ScenarioFiles
-    focal: FocalTrack | None
-    vector_map: VectorMap | None
-    skip_reason: SkipReason | None
-    error: str | None = None
-
-    @property
-    def kept(self) -> bool:
-        """Whether the scenario passes every check."""
-        return self.skip_reason is None
-
-
-def read_scenario(files: ScenarioFiles, load_vector_map: bool = True) -> ScenarioRecord:
-    """Read and check one scenario without raising on bad input.
-
-    Args:
-        files: the scenario.
-        load_vector_map: also parse (and so validate) its map.
-
-    Returns:
-        The record; on a bad file ``skip_reason`` says why and ``error`` holds the message.
-    """
-    try:
-        focal = load_focal_track(files)
-    except NoFocalTrackError as exc:
-        return ScenarioRecord(files, None, None, SKIP_NO_FOCAL, str(exc))
-    except ScenarioError as exc:
-        return ScenarioRecord(files, None, None, SKIP_BAD_SCENARIO, str(exc))
-    vmap: VectorMap | None = None
-    if not files.has_map:
-        msg = f"{files.parquet_path}: no map file beside it (expected {files.map_path.name})"
-        return ScenarioRecord(files, focal, None, SKIP_MISSING_MAP, msg)
-    if load_vector_map:
-        try:
-            vmap = VectorMap.from_file(files.map_path)
-        except MapFormatError as exc:
-            return ScenarioRecord(files, focal, None, SKIP_BAD_MAP, str(exc))
-    return ScenarioRecord(files, focal, vmap, check_focal(focal))
-
-
-def scan_scenarios(
-    scenarios: Sequence[ScenarioFiles], load_vector_map: bool = True
-) -> Iterator[ScenarioRecord]:
-    """Read and check scenarios one by one; bad ones are yielded with a reason, never raised.
-
-    Args:
-        scenarios: from :func:`find_scenarios`.
-        load_vector_map: also parse each map.
-
-    Yields:
-        One :class:`ScenarioRecord` per scenario, in order.
-    """
-    for files in scenarios:
-        yield read_scenario(files, load_vector_map)
-
-
-@dataclass
-class ScanSummary:
-    """Counts of a dataset scan (``trajset av2 info``).
-
-    Attributes:
-        num_scenarios: scenarios found.
-        num_kept: scenarios that pass every check.
-        focal_types: focal object type -> count (readable scenarios).
-        skip_reasons: skip reason -> count.
-        cities: city -> count (readable scenarios).
-        examples: skip reason -> first error message seen.
-    """
-
-    num_scenarios: int = 0
-    num_kept: int = 0
-    focal_types: Counter[str] = field(default_factory=Counter)
-    skip_reasons: Counter[str] = field(default_factory=Counter)
-    cities: Counter[str] = field(default_factory=Counter)
-    examples: dict[str, str] = field(default_factory=dict)
-
-    def add(self, record: ScenarioRecord) -> None:
-        """Count one scanned scenario."""
-        self.num_scenarios += 1
-        if record.focal is not None:
-            self.focal_types[record.focal.object_type] += 1
-            self.cities[record.focal.city_name] += 1
-        if record.skip_reason is None:
-            self.num_kept += 1
-        else:
-            self.skip_reasons[record.skip_reason] += 1
-            if record.error is not None:
-                self.examples.setdefault(record.skip_reason, record.error)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready counts."""
-        return {
-            "num_scenarios": self.num_scenarios,
-            "num_kept": self.num_kept,
-            "focal_types": dict(sorted(self.focal_types.items())),
-            "skip_reasons": dict(sorted(self.skip_reasons.items())),
-            "cities": dict(sorted(self.cities.items())),
-            "examples": dict(sorted(self.examples.items())),
-        }
-
-    def merge(self, other: ScanSummary) -> None:
-        """Add the counts of another summary (of other scenarios)."""
-        self.num_scenarios += other.num_scenarios
-        self.num_kept += other.num_kept
-        self.focal_types.update(other.focal_types)
-        self.skip_reasons.update(other.skip_reasons)
-        self.cities.update(other.cities)
-        for reason, msg in other.examples.items():
-            self.examples.setdefault(reason, msg)
-
-
-def _summarize_chunk(scenarios: Sequence[ScenarioFiles], load_vector_map: bool) -> ScanSummary:
-    summary = ScanSummary()
-    for record in scan_scenarios(scenarios, load_vector_map):
-        summary.add(record)
-    return summary
-
-
-def summarize(
-    root: Path | str,
-    load_vector_map: bool = True,
-    workers: int = 1,
-    chunk_size: int = SCAN_CHUNK,
-) -> ScanSummary:
-    """Scan every scenario under ``root`` and count types and skip reasons.
-
-    Args:
-        root: dataset root (see :func:`find_scenarios`).
-        load_vector_map: also parse each map (catches bad maps; slower).
-        workers: processes to scan with (1 scans in this process).
-        chunk_size: scenarios per task of a parallel scan.
-
-    Returns:
-        The counts (the same for any number of workers, examples aside).
-
-    Raises:
-        ScenarioError: the path holds no scenario.
-        ValueError: workers < 1.
-    """
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
-    found = find_scenarios(root)
-    if workers == 1 or len(found) <= chunk_size:
-        return _summarize_chunk(found, load_vector_map)
-    from concurrent.futures import ProcessPoolExecutor
-
-    chunks = [found[i : i + chunk_size] for i in range(0, len(found), max(chunk_size, 1))]
-    summary = ScanSummary()
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for part in pool.map(_summarize_chunk, chunks, [load_vector_map] * len(chunks)):
-            summary.merge(part)
-    return summary

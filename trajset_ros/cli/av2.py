@@ -57,7 +57,7 @@ def register(subparsers: Any) -> None:
 
 def cmd_info(args: argparse.Namespace) -> int:
     """``trajset av2 info PATH``."""
-    from trajset_ros.av2.scenarios import summarize
+    from trajset_ros.av2.scan import summarize
 
     summary = summarize(args.path, load_vector_map=not args.no_map, workers=args.workers)
     doc = summary.to_dict()
@@ -86,11 +86,9 @@ def _log_dirs(path: Path) -> list[Path]:
 
 def cmd_from_sensor_log(args: argparse.Namespace) -> int:
     """``trajset av2 from-sensor-log LOG_DIR OUT --stride N``."""
-    from trajset_ros.av2.sensor_log import (
-        convert_sensor_log,
-        enumerate_windows,
-        load_sensor_log,
-    )
+    from trajset_ros.av2.sensor_convert import convert_sensor_log
+    from trajset_ros.av2.sensor_log import load_sensor_log
+    from trajset_ros.av2.sensor_windows import enumerate_windows
 
     if args.stride < 1:
         raise ValueError(f"--stride must be >= 1, got {args.stride}")
