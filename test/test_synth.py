@@ -261,11 +261,11 @@ def test_maneuver_mix_and_labels(scenes: list[Any]) -> None:
 
 
 def test_sidecar_fields_agree_with_the_scene(scenes: list[Any]) -> None:
-    from trajset_ros.synth import future_in_intersection
+    from trajset_ros.classify.ground_truth import intersection_steps
 
     for sc in scenes:
         m = sc.meta
-        inside = future_in_intersection(sc.vector_map, sc.focal.states.positions[50:])
+        inside = intersection_steps(sc.vector_map, sc.focal.states.positions[50:])
         assert m["enters_intersection"] == bool(inside.any())
         if m["enters_intersection"]:
             assert m["junction_in_map"]

@@ -54,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
     Returns:
         Exit code 0.
     """
-    from trajset_ros.synth.scenes import default_workers, generate_dataset
+    from trajset_ros.core.pool import default_workers
+    from trajset_ros.synth.dataset import generate_dataset
 
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")

@@ -72,7 +72,7 @@ def prepare_data(cfg: DemoConfig) -> dict[str, Any]:
     """Synthetic scenes plus the real fixture data (when present) under ``out/data``."""
     from trajset_ros.av2.scenarios import find_scenarios
     from trajset_ros.av2.sensor_convert import convert_sensor_log
-    from trajset_ros.synth.scenes import generate_dataset
+    from trajset_ros.synth.dataset import generate_dataset
 
     root = cfg.out / "data"
     synth_dir = root / "synth"

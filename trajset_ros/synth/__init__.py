@@ -4,22 +4,14 @@
 layout; ``generate_dataset(out, n, seed, workers)`` writes many. See docs/synthetic.md.
 """
 
-from trajset_ros.synth.scenes import (
-    MANEUVERS,
-    SyntheticScene,
-    WrittenScene,
-    future_in_intersection,
-    generate_dataset,
-    generate_scene,
-    scenario_uuid,
-    write_scene,
-)
+from trajset_ros.synth.dataset import WrittenScene, generate_dataset, write_scene
+from trajset_ros.synth.focal_plan import MANEUVERS
+from trajset_ros.synth.scene import SyntheticScene, generate_scene, scenario_uuid
 
 __all__ = [
     "MANEUVERS",
     "SyntheticScene",
     "WrittenScene",
-    "future_in_intersection",
     "generate_dataset",
     "generate_scene",
     "scenario_uuid",

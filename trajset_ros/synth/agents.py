@@ -9,7 +9,6 @@ Tracks that are not scored are often fragments (a window of the 110 steps), as i
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Final
 
@@ -26,7 +25,7 @@ from trajset_ros.synth.motion import (
     simulate_longitudinal,
     states_from_motion,
 )
-from trajset_ros.synth.road_network import RoadNetwork
+from trajset_ros.synth.network import RoadNetwork
 
 CATEGORY_TRACK_FRAGMENT: Final[int] = 0
 CATEGORY_UNSCORED: Final[int] = 1
@@ -256,6 +255,32 @@ def heading_change(headings: NDArrayFloat64) -> float:
     return float(u[-1] - u[0]) if len(u) else 0.0
 
 
-def total_turn_deg(headings: NDArrayFloat64) -> float:
-    """Net heading change in degrees."""
-    return math.degrees(heading_change(headings))
+def clip_to_crop(track: AgentTrack, keep_pts: NDArrayFloat64, radius: float) -> AgentTrack | None:
+    """Keep the longest run of steps (>= 10) a track spends near the map crop.
+
+    Agents on random paths may drive far out of the cropped map; AV2 tracks are observed around
+    the AV. A track that leaves the area keeps its longest contiguous run of steps within
+    ``radius`` of the crop centres; a scored track that loses steps becomes unscored; a track
+    with fewer than 10 such steps is None (dropped unless the scene needs it to keep two).
+    """
+    pos = track.states.positions
+    d2 = ((pos[:, None, :] - keep_pts[None, :, :]) ** 2).sum(axis=2).min(axis=1)
+    inside = d2 <= radius**2
+    if inside.all():
+        return track
+    best, start, run = (0, 0), None, 0
+    for k, flag in enumerate([*inside.tolist(), False]):
+        if flag and start is None:
+            start = k
+        if not flag and start is not None:
+            if k - start > run:
+                run, best = k - start, (start, k - 1)
+            start = None
+    if run < 10:
+        return None
+    steps = track.states.timesteps
+    st = track.states.window(int(steps[best[0]]), int(steps[best[1]]))
+    category = track.category
+    if category == CATEGORY_SCORED and len(st.timesteps) < NUM_TOTAL_STEPS:
+        category = CATEGORY_UNSCORED
+    return AgentTrack(track.track_id, track.object_type, category, st)

@@ -12,7 +12,7 @@ AV2's tracker.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Final
 
@@ -433,13 +433,6 @@ def states_from_motion(
     return TrackStates(np.arange(n, dtype=np.float64), pos, heading, vel_out)
 
 
-def follow_path(
-    path: LanePath, profile: LongitudinalProfile
-) -> tuple[NDArrayFloat64, NDArrayFloat64]:
-    """Clean positions (T, 2) and tangent headings (T,) of a profile along its path."""
-    return path.sample(profile.s)
-
-
 def lane_change_motion(
     path_a: LanePath,
     path_b: LanePath,
@@ -469,8 +462,3 @@ def lane_change_motion(
     xy = (1.0 - alpha)[:, None] * xa + alpha[:, None] * xb
     dh = (hb - ha + np.pi) % (2 * np.pi) - np.pi
     return xy, ha + alpha * dh
-
-
-def path_lengths(lanes: Mapping[int, NDArrayFloat64]) -> dict[int, float]:
-    """Centerline length of each lane."""
-    return {i: float(np.linalg.norm(np.diff(c, axis=0), axis=1).sum()) for i, c in lanes.items()}
