@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -388,15 +387,3 @@ def derive_centerline(left: NDArrayFloat64, right: NDArrayFloat64) -> NDArrayFlo
 
     mid, _ = compute_midpoint_line(left, right, num_interp_pts=NUM_DERIVED_CENTERLINE_PTS)
     return np.asarray(mid[:, :2], dtype=np.float64)
-
-
-def polyline_length(points: NDArrayFloat64) -> float:
-    """Length of an (N, 2) polyline in metres."""
-    if len(points) < 2:
-        return 0.0
-    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
-
-
-def is_finite_pose(x: float, y: float, yaw: float) -> bool:
-    """Whether a planar pose has finite components."""
-    return all(math.isfinite(v) for v in (x, y, yaw))

@@ -13,20 +13,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
 
 import orjson
 
-from trajset_ros.av2.focal import check_focal
-from trajset_ros.av2.scenarios import ScenarioError, ScenarioFiles, load_focal_track, load_map
-from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.av2.scan import read_scenario
+from trajset_ros.av2.scenarios import ScenarioFiles
 from trajset_ros.classify.ground_truth import future_enters_intersection
 from trajset_ros.classify.lane_graph import get_lane_graph
 from trajset_ros.classify.scene_type import SceneResult, classify_scene
 from trajset_ros.classify.settings import SETTING_PRESETS, ClassifierSettings
+from trajset_ros.core.pool import TaskRunner
 
 SYNTH_META_PREFIX: Final[str] = "synth_meta_"
 """Synthetic scenes carry ``synth_meta_<id>.json`` beside the parquet (key
@@ -99,38 +98,29 @@ def read_synth_label(files: ScenarioFiles) -> int | None:
 
 
 def classify_files(
-    files: ScenarioFiles,
-    settings: Mapping[str, ClassifierSettings],
-    vector_map: VectorMap | None = None,
+    files: ScenarioFiles, settings: Mapping[str, ClassifierSettings]
 ) -> ScenarioClassification:
     """Classify one scenario under each setting and compute its ground-truth label.
 
-    Never raises on a bad scenario: unreadable files and focal tracks the paper does not keep
-    come back with ``skip_reason`` set.
+    Never raises on a bad scenario: what the scan policy
+    (:func:`~trajset_ros.av2.scan.read_scenario`) does not keep comes back with ``skip_reason``
+    set.
 
     Args:
         files: the scenario's files.
         settings: setting name -> classifier settings.
-        vector_map: the map, if already parsed (else read from ``files.map_path``).
 
     Returns:
         The record.
     """
     sid, path = files.scenario_id, str(files.parquet_path)
     synth = read_synth_label(files)
-    try:
-        focal = load_focal_track(files)
-    except ScenarioError as exc:
-        return ScenarioClassification(sid, path, "bad_scenario_file", str(exc), synth_label=synth)
-    skip = check_focal(focal)
-    if skip is not None:
-        return ScenarioClassification(sid, path, skip, f"focal track: {skip}", synth_label=synth)
-    try:
-        vm = vector_map if vector_map is not None else load_map(files)
-    except ScenarioError as exc:
-        return ScenarioClassification(sid, path, "missing_map", str(exc), synth_label=synth)
-    except MapFormatError as exc:
-        return ScenarioClassification(sid, path, "bad_map_file", str(exc), synth_label=synth)
+    record = read_scenario(files)
+    if record.skip_reason is not None:
+        message = record.error if record.error is not None else f"focal track: {record.skip_reason}"
+        return ScenarioClassification(sid, path, record.skip_reason, message, synth_label=synth)
+    focal, vm = record.focal, record.vector_map
+    assert focal is not None and vm is not None  # a kept record holds both
     graph = get_lane_graph(vm)
     pos, heading, speed = (
         focal.position_at_current,
@@ -154,7 +144,7 @@ def classify_files(
     )
 
 
-def _classify_star(args: tuple[ScenarioFiles, dict[str, ClassifierSettings]]) -> Any:
+def _classify_task(args: tuple[ScenarioFiles, dict[str, ClassifierSettings]]) -> Any:
     return classify_files(*args)
 
 
@@ -178,8 +168,14 @@ def classify_many(
             yield classify_files(files, settings)
         return
     work = [(f, dict(settings)) for f in scenarios]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        yield from pool.map(_classify_star, work, chunksize=16)
+    with TaskRunner(jobs) as runner:
+        done: dict[int, ScenarioClassification] = {}
+        next_index = 0
+        for idx, rec in runner.run(_classify_task, enumerate(work)):
+            done[idx] = rec
+            while next_index in done:
+                yield done.pop(next_index)
+                next_index += 1
 
 
 @dataclass
