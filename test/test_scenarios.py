@@ -250,3 +250,34 @@ def test_focal_id_without_rows_is_counted(tmp_path: Path) -> None:
         load_focal_track(path)
     s = summarize(tmp_path)
     assert s.skip_reasons == {SKIP_NO_FOCAL: 1} and s.num_kept == 0
+
+
+def test_scan_policy_checks_the_track_before_the_map(tmp_path: Path) -> None:
+    from trajset_ros.av2.scan import read_scenario
+
+    write_scenario(tmp_path / "ped", "ped", 1, focal_type="pedestrian", with_map=False)
+    write_scenario(tmp_path / "ok", "ok", 2)
+    write_scenario(tmp_path / "nomap", "nomap", 3, with_map=False)
+    ped = read_scenario(find_scenarios(tmp_path / "ped")[0])
+    assert ped.skip_reason == SKIP_NOT_VEHICLE and ped.focal is not None and ped.error is None
+    nomap = read_scenario(find_scenarios(tmp_path / "nomap")[0], load_vector_map=False)
+    assert nomap.skip_reason == SKIP_MISSING_MAP and "log_map_archive_nomap" in str(nomap.error)
+
+    ok = find_scenarios(tmp_path / "ok")[0]
+    lazy = read_scenario(ok, load_vector_map=False)  # the caller loads the map itself
+    assert lazy.kept and lazy.vector_map is None and lazy.focal is not None
+    assert lazy.focal.track_id == "focal-1"
+    seen: list[Path] = []
+
+    def loader(path: Path) -> VectorMap:
+        seen.append(path)
+        return VectorMap.from_file(path)
+
+    full = read_scenario(ok, map_loader=loader)
+    assert full.kept and full.vector_map is not None and seen == [ok.map_path]
+
+    def bad_loader(path: Path) -> VectorMap:
+        raise MapFormatError(f"{path}: broken")
+
+    bad = read_scenario(ok, map_loader=bad_loader)
+    assert bad.skip_reason == SKIP_BAD_MAP and bad.focal is not None and "broken" in str(bad.error)
