@@ -128,6 +128,16 @@ def _swap_incoming_lane(
     return [*_lane_seq(road.bwd[k], False), c, *out_road.fwd[net.lanes[dst].lane_index]]
 
 
+def _traffic_stop(rng: np.random.Generator, s49: float, v_cruise: float) -> StopPoint:
+    """The stop of a stop-and-go maneuver: somewhere in the 110 steps, a short wait."""
+    t_stop = float(rng.uniform(1.5, 8.0))
+    return StopPoint(
+        s=s49 + v_cruise * (t_stop - 4.9) * 0.8,
+        wait_s=float(rng.uniform(0.5, 4.0)),
+        decel=float(rng.uniform(1.5, 3.0)),
+    )
+
+
 def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
     """Draw the focal maneuver and simulate its 110 steps.
 
@@ -242,27 +252,13 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
                 k = nbrs[int(rng.integers(len(nbrs)))]
                 path_b = _path_of(net, _lane_seq(tables[k], forward))
     if maneuver == "stop_and_go":
-        t_stop = float(rng.uniform(1.5, 8.0))
-        stops.append(
-            StopPoint(
-                s=s49 + v_cruise * (t_stop - 4.9) * 0.8,
-                wait_s=float(rng.uniform(0.5, 4.0)),
-                decel=float(rng.uniform(1.5, 3.0)),
-            )
-        )
+        stops.append(_traffic_stop(rng, s49, v_cruise))
     if maneuver == "lane_change" and path_b is None:  # no neighbour lane: drive on
         maneuver = "straight" if rng.random() < 0.6 else "stop_and_go"
     if maneuver == "lane_change":
         v_cruise = max(v_cruise, float(rng.uniform(7.0, 16.0)))
     if maneuver == "stop_and_go" and not stops:
-        t_stop = float(rng.uniform(1.5, 8.0))
-        stops.append(
-            StopPoint(
-                s=s49 + v_cruise * (t_stop - 4.9) * 0.8,
-                wait_s=float(rng.uniform(0.5, 4.0)),
-                decel=float(rng.uniform(1.5, 3.0)),
-            )
-        )
+        stops.append(_traffic_stop(rng, s49, v_cruise))
     final_path = path_b if path_b is not None else path
     s0 = max(1.0, s49 - v_cruise * CURRENT_STEP * DT)
     v0 = min(v_cruise, float(np.interp(s0, final_path.s, curve_speed_limit(final_path, 2.5, 1.5))))
