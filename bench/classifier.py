@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -28,7 +29,7 @@ from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.classify.settings import SETTING_PRESETS, ClassifierSettings
 
 ROOT = Path(__file__).resolve().parents[1]
-FIXTURES = ROOT.parent / "shared" / "fixtures" / "av2"
+FIXTURES = Path(os.environ.get("TRAJSET_AV2_FIXTURES", ROOT.parent / "shared" / "fixtures" / "av2"))
 
 
 def baseline_classify(

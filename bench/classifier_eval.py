@@ -15,6 +15,7 @@ The last line printed is a JSON object with every figure.
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
@@ -35,7 +36,10 @@ from trajset_ros.classify.evaluation import (
 
 ROOT = Path(__file__).resolve().parents[1]
 MOVING_M = 2.0
-SENSOR_LOG = ROOT.parent / "shared" / "fixtures" / "av2" / "sensor"
+SENSOR_LOG = (
+    Path(os.environ.get("TRAJSET_AV2_FIXTURES", ROOT.parent / "shared" / "fixtures" / "av2"))
+    / "sensor"
+)
 
 
 def trajset(*args: str) -> None:
