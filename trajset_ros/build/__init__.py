@@ -1,0 +1,1 @@
+"""The offline builder: scenes -> clusters -> sampled sets -> metrics -> artifacts."""
