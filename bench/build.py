@@ -35,11 +35,11 @@ import psutil
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from trajset_ros.build.builder import (  # noqa: E402
-    POOL_PRELOAD,
-    BuildConfig,
-    Builder,
-)
+from trajset_ros.build.builder import POOL_PRELOAD, Builder  # noqa: E402
+from trajset_ros.build.cache import open_cache  # noqa: E402
+from trajset_ros.build.config import BuildConfig  # noqa: E402
+from trajset_ros.build.scan import ScanTask, scan_chunk  # noqa: E402
+from trajset_ros.classify.settings import ClassifierSettings  # noqa: E402
 from trajset_ros.core.pool import TaskRunner  # noqa: E402
 from trajset_ros.sets.registry import SAMPLERS, SET_SIZES  # noqa: E402
 
@@ -125,11 +125,9 @@ def av2_baseline(root: Path, n: int) -> dict[str, float]:
 def scan_one_core(root: Path, n: int) -> dict[str, float]:
     """Our stage-1 worker (``scan_chunk``) on the same n scenes as the baseline, one core."""
     from trajset_ros.av2.scenarios import find_scenarios
-    from trajset_ros.build.builder import ScanTask, scan_chunk
 
-    files = find_scenarios(root)[:n]
-    items = tuple((f.scenario_id, str(f.parquet_path), str(f.map_path)) for f in files)
-    params = BuildConfig(data_root=root, out=root).classifier_params()
+    items = tuple(find_scenarios(root)[:n])
+    params = ClassifierSettings()
     scan_chunk(ScanTask(items[:5], params))  # imports and JIT outside the timing
     t0 = time.perf_counter()
     out = scan_chunk(ScanTask(items, params))
@@ -148,7 +146,7 @@ def scan_only(root: Path, out: Path, workers: int, chunk: int) -> dict[str, floa
         BuildConfig(data_root=root, out=out, workers=workers, chunk_size=chunk, progress=False)
     )
     b.check_output_folder()
-    b.cache.mkdir(parents=True, exist_ok=True)
+    open_cache(b.cache)
     t0 = time.perf_counter()
     with TaskRunner(workers, None, POOL_PRELOAD) as runner:
         index, _ = b.stage_scan(runner)

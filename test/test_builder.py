@@ -26,7 +26,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from trajset_ros.build.builder import CACHE_DIR_NAME, BuildConfig, Builder, BuildError, build
+from trajset_ros.build.builder import build
+from trajset_ros.build.cache import CACHE_DIR_NAME
+from trajset_ros.build.config import BuildConfig, BuildError
+from trajset_ros.build.evaluate import dac_sample
+from trajset_ros.build.scan import load_index
+from trajset_ros.classify.settings import ClassifierSettings, ClassifierSettingsError
 from trajset_ros.cli import main as cli
 from trajset_ros.core.constants import CLUSTER_ALL, SCENE_UNKNOWN
 from trajset_ros.report.tables import claims, load_build, size_label, write_report
@@ -197,35 +202,53 @@ def test_metrics_match_brute_force(built: Path) -> None:
     assert checked >= len(m.sets)
 
 
-def test_dac_matches_exact_polygons(built: Path, data_root: Path) -> None:
-    """DAC of the served sets against exact polygon containment on the same scene sample."""
+def test_dac_matches_exact_polygons_and_the_node(built: Path, data_root: Path) -> None:
+    """DAC of the served sets on the same scene sample: exactly the share the node keeps
+    (``AnchorService.answer`` on the scene's map and pose), and exactly the share inside the
+    polygons (shapely, an independent computation)."""
     import pyarrow.parquet as pq
     from shapely import contains_xy
     from shapely.geometry import Polygon
     from shapely.ops import unary_union
 
     from trajset_ros.av2.vector_map import VectorMap
+    from trajset_ros.core.constants import SCENE_TYPES
     from trajset_ros.core.geometry import to_map_frame
+    from trajset_ros.serve.anchor_service import AnchorService, ServiceSettings, TrackQuery
 
-    b = Builder(_config(data_root, built))
+    cfg = _config(data_root, built)
     scan = _cache_dir(built, "scan")
     rows = [r for r in pq.read_table(scan / "scenes.parquet").to_pylist() if r["kept"]]
-    index = b._load_index(scan)
+    index = load_index(scan)
     m = load_manifest(built)
+    checked = 0
     for s in {s.name: s for s in m.load_served().values()}.values():
         cluster = s.metadata["cluster"]
-        sample = b.dac_sample(index, cluster)
-        vals = []
+        sample = dac_sample(cfg, index, cluster)
+        # The node serving this set whatever the scene type, pruning at the build's resolution.
+        service = AnchorService(
+            dict.fromkeys(SCENE_TYPES, s),
+            ServiceSettings(raster_resolution_m=cfg.dac_resolution_m),
+        )
+        node_vals, polygon_vals = [], []
         for r in sample:
             row = rows[int(r)]
             vmap = VectorMap.from_file(row["map_path"])
+            service.install_map(service.build_map_state(vmap))
+            ans = service.answer(TrackQuery("focal", "map", 0, row["x"], row["y"], row["heading"]))
+            assert ans.valid and ans.dac is not None
+            node_vals.append(ans.dac)
             area = unary_union([Polygon(p) for p in vmap.drivable_areas])
             placed = to_map_frame(s.trajectories, [row["x"], row["y"]], row["heading"])
             inside = contains_xy(area, placed[..., 0], placed[..., 1]).all(axis=1)
-            vals.append(inside.mean())
+            polygon_vals.append(float(inside.mean()))
+        service.close()
         got = s.metadata["metrics"]["dac"][cluster]
         assert got["n_scenes"] == len(sample)
-        assert got["mean"] == pytest.approx(float(np.mean(vals)), abs=0.03)
+        assert got["mean"] == float(np.mean(np.array(node_vals, dtype=np.float64)))
+        assert got["mean"] == float(np.mean(np.array(polygon_vals, dtype=np.float64)))
+        checked += len(sample)
+    assert checked > 0
 
 
 def test_rebuild_reuses_cache_and_is_byte_identical(built: Path, data_root: Path) -> None:
@@ -388,8 +411,17 @@ def test_bad_options_are_refused(data_root: Path, tmp_path: Path) -> None:
         build(_config(data_root, tmp_path / "a", samplers=("nope",)))
     with pytest.raises(BuildError, match="data root"):
         build(_config(tmp_path / "missing", tmp_path / "a"))
+    with pytest.raises(BuildError, match="--dac-resolution"):
+        build(_config(data_root, tmp_path / "a", dac_resolution_m=0.0))
     with pytest.raises(BuildError, match="classifier"):
-        build(_config(data_root, tmp_path / "a", search_radius_m=-1.0))
+        build(_config(data_root, tmp_path / "a", classifier={"search_radius_m": 5.0}))
+    with pytest.raises(ClassifierSettingsError, match="search_radius_m"):
+        build(_config(data_root, tmp_path / "a", classifier=ClassifierSettings(-1.0)))
+    # The command line refuses them at once (exit 2), naming the option or field.
+    out = str(tmp_path / "a")
+    assert cli.main(["build", str(data_root), "--out", out, "--dac-resolution", "0"]) == 2
+    assert cli.main(["build", str(data_root), "--out", out, "--search-radius", "-1"]) == 2
+    assert not (tmp_path / "a").exists()
 
 
 def test_dask_local_cluster_gives_the_same_bytes(

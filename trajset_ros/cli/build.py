@@ -8,15 +8,17 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from trajset_ros.build.builder import (
+from trajset_ros.build.builder import build, format_summary
+from trajset_ros.build.config import (
     DEFAULT_CHUNK_SIZE,
     DEFAULT_DAC_SCENES,
     DEFAULT_TAUS,
     BuildConfig,
-    build,
-    format_summary,
 )
+from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
+from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
 from trajset_ros.sets.registry import DEFAULT_SAMPLERS, SAMPLERS, SET_SIZES
+from trajset_ros.sets.samplers import DEFAULT_COVER_EPS_M
 
 
 def register(subparsers: Any) -> None:
@@ -60,13 +62,9 @@ def register(subparsers: Any) -> None:
         metavar="N",
         help=f"scenes sampled per cluster for DAC (default {DEFAULT_DAC_SCENES})",
     )
-    p.add_argument("--dac-resolution", type=float, default=0.1, metavar="M")
-    p.add_argument("--covernet-eps", type=float, default=2.0, metavar="M")
+    p.add_argument("--dac-resolution", type=float, default=DEFAULT_RESOLUTION_M, metavar="M")
+    p.add_argument("--covernet-eps", type=float, default=DEFAULT_COVER_EPS_M, metavar="M")
     p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, metavar="N")
-    p.add_argument("--search-radius", type=float, default=5.0, metavar="M")
-    p.add_argument("--heading-threshold", type=float, default=10.0, metavar="DEG")
-    p.add_argument("--max-goal-distance", type=float, default=None, metavar="M")
-    p.add_argument("--dfs-roots", choices=["source", "all_candidates"], default="source")
     p.add_argument("--force", action="store_true", help="replace artifacts of another version")
     p.add_argument(
         "--scheduler",
@@ -75,6 +73,7 @@ def register(subparsers: Any) -> None:
         help="Dask distributed scheduler address (needs dask/distributed installed)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_classifier_args(p)
     p.set_defaults(func=run_build)
 
     r = subparsers.add_parser(
@@ -101,10 +100,7 @@ def run_build(args: argparse.Namespace) -> int:
         dac_resolution_m=args.dac_resolution,
         covernet_eps_m=args.covernet_eps,
         chunk_size=args.chunk_size,
-        search_radius_m=args.search_radius,
-        heading_threshold_deg=args.heading_threshold,
-        max_goal_distance_m=args.max_goal_distance,
-        dfs_roots=args.dfs_roots,
+        classifier=classifier_settings(args),
         scheduler=args.scheduler,
         force=args.force,
         progress=not args.no_progress,

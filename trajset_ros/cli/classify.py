@@ -21,7 +21,7 @@ from trajset_ros.classify.evaluation import (
     resolve_settings,
     scenarios_from_paths,
 )
-from trajset_ros.classify.settings import DFS_ROOTS, SETTING_PRESETS, ClassifierSettings
+from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
 
 
 def register(subparsers: Any) -> None:
@@ -35,17 +35,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("paths", nargs="*", metavar="PATH", help="scenario root, folder or parquet")
     p.add_argument("--eval", metavar="ROOT", nargs="+", help="evaluate every setting on ROOT")
     p.add_argument("--json", action="store_true", help="JSON output (one object per line)")
-    p.add_argument(
-        "--setting",
-        default="paper",
-        choices=sorted(SETTING_PRESETS),
-        help="preset to classify with (default: paper); overridden field by field below",
-    )
     p.add_argument("--settings", help="--eval: comma-separated presets (default: all)")
-    p.add_argument("--search-radius", type=float, help="search_radius_m (paper: 5)")
-    p.add_argument("--heading-threshold", type=float, help="heading_threshold_deg (paper: 10)")
-    p.add_argument("--max-goal-distance", type=float, help="max_goal_distance_m (paper: none)")
-    p.add_argument("--dfs-roots", choices=DFS_ROOTS, help="source (default) or all_candidates")
     p.add_argument(
         "--min-displacement",
         type=float,
@@ -54,21 +44,8 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--limit", type=int, help="use only the first N scenarios (sorted by path)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    add_classifier_args(p)
     p.set_defaults(func=run)
-
-
-def _custom_settings(args: argparse.Namespace) -> ClassifierSettings:
-    doc = SETTING_PRESETS[args.setting].to_dict()
-    for key, attr in (
-        ("search_radius_m", "search_radius"),
-        ("heading_threshold_deg", "heading_threshold"),
-        ("max_goal_distance_m", "max_goal_distance"),
-        ("dfs_roots", "dfs_roots"),
-    ):
-        value = getattr(args, attr)
-        if value is not None:
-            doc[key] = value
-    return ClassifierSettings.from_dict(doc)
 
 
 def _line(rec: ScenarioClassification, setting: str) -> str:
@@ -94,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.paths:
         print("trajset classify: give PATH... or --eval ROOT", file=sys.stderr)
         return 2
-    settings = {args.setting: _custom_settings(args)}
+    settings = {args.setting: classifier_settings(args)}
     scenarios = scenarios_from_paths(args.paths)[: args.limit]
     for rec in classify_many(scenarios, settings, jobs=args.jobs):
         if args.json:

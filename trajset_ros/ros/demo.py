@@ -202,7 +202,8 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     """
     from trajset_ros.av2.scenarios import find_scenarios, load_focal_track
     from trajset_ros.av2.vector_map import VectorMap
-    from trajset_ros.build.builder import BuildConfig, build, format_summary
+    from trajset_ros.build.builder import build, format_summary
+    from trajset_ros.build.config import BuildConfig
     from trajset_ros.core.geometry import to_map_frame
     from trajset_ros.report.scene_plot import plot_scene
     from trajset_ros.report.tables import write_report

@@ -1,0 +1,272 @@
+"""Stage 3, ``evaluate``: LB metrics and DAC of every set (SPEC 4), cached per set and chunk.
+
+LB.minADE / LB.minFDE / miss rate of each set on its cluster's queries, and of each T_full
+set on every cluster's queries (the paper's "LB.minADE w/ T_full"). DAC on a seeded sample of
+each cluster's scenes: each set placed at the scene's focal pose and tested with the node's
+exact definition (``trajset_ros.dac.exact``: every point inside the union of the drivable
+areas, boundary cells decided by the polygons), so a set's DAC is the share the node keeps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.build.cache import (
+    cached_pool,
+    read_json,
+    set_trajectories,
+    stage_dir,
+    stage_key,
+)
+from trajset_ros.build.config import BuildConfig
+from trajset_ros.build.progress import StageTimes, progress_bar
+from trajset_ros.build.scan import SceneIndex
+from trajset_ros.build.specs import SetSpec, derive_seed
+from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
+from trajset_ros.core.atomic_io import write_json_atomic
+from trajset_ros.core.constants import CLUSTER_ALL, CLUSTERS
+from trajset_ros.core.pool import TaskRunner
+from trajset_ros.dac.exact import ExactDrivableArea, arc_lengths, dac_mask_exact_at_pose
+from trajset_ros.sets.metrics import set_metrics
+
+DAC_CHUNK_SIZE: Final[int] = 16
+# Part of the stage's cache key: DAC values of another definition are never reused.
+DAC_DEFINITION: Final[str] = "exact-polygons (dac.exact.dac_mask_exact_at_pose)"
+
+
+@dataclass(frozen=True)
+class MetricTask:
+    """Evaluate one set on one cluster's queries (picklable).
+
+    Attributes:
+        set_pool_path: the T_full file of the set's cluster.
+        indices_path: the set's cached indices (stage 2).
+        query_pool_path: the T_full file of the query cluster.
+    """
+
+    set_pool_path: str
+    indices_path: str
+    query_pool_path: str
+
+
+def metric_task(task: MetricTask) -> dict[str, float]:
+    """LB.minADE, LB.minFDE and miss rate of a set on queries (SPEC 4; stage 3 worker)."""
+    traj = set_trajectories(task.set_pool_path, Path(task.indices_path))
+    queries = np.asarray(cached_pool(task.query_pool_path))
+    m = set_metrics(traj, queries)
+    return {
+        "lb_min_ade": float(m.lb_min_ade),
+        "lb_min_fde": float(m.lb_min_fde),
+        "miss_rate": float(m.miss_rate),
+        "num_queries": int(queries.shape[0]),
+    }
+
+
+@dataclass(frozen=True)
+class DacTask:
+    """DAC of several sets on a chunk of scenes (picklable).
+
+    Attributes:
+        scenes: (map path, x, y, heading) per scene.
+        sets: per scene, the names of the sets to evaluate there.
+        set_sources: set name -> (pool path, indices path).
+        resolution_m: raster cell size.
+    """
+
+    scenes: tuple[tuple[str, float, float, float], ...]
+    sets: tuple[tuple[str, ...], ...]
+    set_sources: dict[str, tuple[str, str]]
+    resolution_m: float
+
+
+def dac_task(task: DacTask) -> list[dict[str, float]]:
+    """DAC per scene and set: each set placed at the scene's focal pose (SPEC 4; stage 3 worker).
+
+    The node's computation (``AnchorService.answer``): ``ExactDrivableArea.from_map`` once per
+    map, then ``dac_mask_exact_at_pose`` of the actor-frame set at the pose, DAC = kept / K.
+    The chunk's areas are built once; the sets are then loaded one at a time (and dropped),
+    so a worker holds one set, not every set of the build.
+
+    Returns:
+        Per scene, set name -> DAC (share of trajectories inside the drivable area).
+    """
+    areas = [
+        ExactDrivableArea.from_map(VectorMap.from_file(map_path), task.resolution_m)
+        for map_path, _, _, _ in task.scenes
+    ]
+    out: list[dict[str, float]] = [{} for _ in task.scenes]
+    for name in dict.fromkeys(n for names in task.sets for n in names):
+        pool_path, idx_path = task.set_sources[name]
+        traj = set_trajectories(pool_path, Path(idx_path))
+        arc = arc_lengths(traj)
+        for i, ((_, x, y, heading), names) in enumerate(zip(task.scenes, task.sets, strict=True)):
+            if name not in names:
+                continue
+            mask = dac_mask_exact_at_pose(areas[i], traj, x, y, heading, arc)
+            k = int(mask.shape[0])
+            out[i][name] = float(np.count_nonzero(mask)) / float(k) if k else 0.0
+    return [{n: res[n] for n in names} for res, names in zip(out, task.sets, strict=True)]
+
+
+def dac_sample(cfg: BuildConfig, index: SceneIndex, cluster: str) -> NDArrayInt:
+    """The seeded sample of a cluster's scenes used for DAC (row indices, sorted)."""
+    rows = index.rows_of(cluster)
+    n = min(cfg.dac_scenes, len(rows))
+    rng = np.random.default_rng(derive_seed(cfg.seed, "dac", cluster))
+    return np.sort(rng.choice(rows, size=n, replace=False)) if n else rows[:0]
+
+
+def dac_summary(values: NDArrayFloat64) -> dict[str, float]:
+    """Mean, standard error and count of per-scene DAC values.
+
+    Args:
+        values: (S,) DAC per scene.
+
+    Returns:
+        ``mean``, ``se`` (sample std / sqrt(S); 0 for one scene), ``n_scenes``.
+    """
+    n = int(values.size)
+    mean = float(values.mean()) if n else float("nan")
+    se = float(values.std(ddof=1) / np.sqrt(n)) if n > 1 else 0.0
+    return {"mean": mean, "se": se, "n_scenes": n}
+
+
+def _lb_metrics(
+    cfg: BuildConfig,
+    times: StageTimes,
+    runner: TaskRunner,
+    stage: Path,
+    pools: Mapping[str, Path],
+    sampled: Mapping[str, SetSpec],
+    sample_dir: Path,
+) -> dict[tuple[str, str], dict[str, float]]:
+    """(set, query cluster) -> LB metrics: each set on its cluster's queries, T_full sets on all."""
+    sizes = {c: int(np.load(pools[c], mmap_mode="r").shape[0]) for c in CLUSTERS}
+    jobs: list[tuple[str, str]] = []
+    for name, spec in sampled.items():
+        query_clusters = CLUSTERS if spec.cluster == CLUSTER_ALL else (spec.cluster,)
+        jobs.extend((name, q) for q in query_clusters if sizes[q] > 0)
+    lb: dict[tuple[str, str], dict[str, float]] = {}
+    todo: list[tuple[int, MetricTask]] = []
+    for i, (name, q) in enumerate(jobs):
+        doc = read_json(stage / "lb" / f"{name}@{q}.json")
+        if isinstance(doc, dict):
+            lb[(name, q)] = doc
+            continue
+        set_pool = str(pools[sampled[name].cluster])
+        todo.append((i, MetricTask(set_pool, str(sample_dir / f"{name}.npz"), str(pools[q]))))
+    # Long tasks first so the pool drains evenly.
+    todo.sort(key=lambda t: -sampled[jobs[t[0]][0]].size * sizes[jobs[t[0]][1]])
+    bar = progress_bar(len(jobs), "stage 3 LB metrics", "eval", cfg.progress, len(jobs) - len(todo))
+    for i, res in runner.run(metric_task, todo):
+        name, q = jobs[i]
+        write_json_atomic(stage / "lb" / f"{name}@{q}.json", res)
+        lb[(name, q)] = res
+        bar.update(1)
+    bar.close()
+    times.items["evaluate_lb"] = len(todo)
+    return lb
+
+
+def _dac_per_scene(
+    cfg: BuildConfig,
+    times: StageTimes,
+    runner: TaskRunner,
+    stage: Path,
+    index: SceneIndex,
+    samples: Mapping[str, NDArrayInt],
+    sampled: Mapping[str, SetSpec],
+    sources: Mapping[str, tuple[str, str]],
+) -> dict[int, dict[str, float]]:
+    """Scene row -> set name -> DAC: every set of cluster c on c's sample, T_full sets on all."""
+    scene_rows = sorted({int(r) for c in CLUSTERS for r in samples[c]})
+    per_scene_sets: dict[int, list[str]] = {r: [] for r in scene_rows}
+    for c in CLUSTERS:
+        for r in samples[c].tolist():
+            for name, spec in sampled.items():
+                if spec.cluster in (c, CLUSTER_ALL) and name not in per_scene_sets[r]:
+                    per_scene_sets[r].append(name)
+    chunks = [scene_rows[i : i + DAC_CHUNK_SIZE] for i in range(0, len(scene_rows), DAC_CHUNK_SIZE)]
+    per_scene: dict[int, dict[str, float]] = {}
+    todo: list[tuple[int, DacTask]] = []
+    for ci, rows in enumerate(chunks):
+        doc = read_json(stage / "dac" / f"chunk_{ci:06d}.json")
+        if (
+            isinstance(doc, dict)
+            and doc.get("rows") == rows
+            # the same sets per scene (a build with other sizes or samplers has others)
+            and [sorted(d) for d in doc.get("dac", [])] == [sorted(per_scene_sets[r]) for r in rows]
+        ):
+            per_scene.update(zip(rows, doc["dac"], strict=True))
+            continue
+        pose = index.pose
+        task = DacTask(
+            scenes=tuple(
+                (index.map_path[r], float(pose[r, 0]), float(pose[r, 1]), float(pose[r, 2]))
+                for r in rows
+            ),
+            sets=tuple(tuple(per_scene_sets[r]) for r in rows),
+            set_sources={n: sources[n] for r in rows for n in per_scene_sets[r]},
+            resolution_m=cfg.dac_resolution_m,
+        )
+        todo.append((ci, task))
+    done = len(scene_rows) - sum(len(chunks[ci]) for ci, _ in todo)
+    bar = progress_bar(len(scene_rows), "stage 3 DAC", "scene", cfg.progress, done)
+    for ci, res in runner.run(dac_task, todo):
+        rows = chunks[ci]
+        write_json_atomic(stage / "dac" / f"chunk_{ci:06d}.json", {"rows": rows, "dac": res})
+        per_scene.update(zip(rows, res, strict=True))
+        bar.update(len(rows))
+    bar.close()
+    times.items["evaluate_dac_scenes"] = sum(len(chunks[ci]) for ci, _ in todo)
+    return per_scene
+
+
+def run_evaluate(
+    cfg: BuildConfig,
+    cache: Path,
+    times: StageTimes,
+    runner: TaskRunner,
+    index: SceneIndex,
+    pools: Mapping[str, Path],
+    sampled: Mapping[str, SetSpec],
+    sample_dir: Path,
+) -> dict[str, dict[str, Any]]:
+    """Stage 3: displacement metrics and DAC of every set (cached per set / scene chunk).
+
+    Returns:
+        Set name -> ``{"queries": {cluster: metrics}, "dac": {cluster: {mean, se, ...}}}``.
+    """
+    key = stage_key(
+        "evaluate", sample_dir.name, cfg.dac_scenes, cfg.dac_resolution_m, DAC_DEFINITION
+    )
+    stage = stage_dir(cache, "evaluate", key)
+    (stage / "lb").mkdir(parents=True, exist_ok=True)
+    (stage / "dac").mkdir(parents=True, exist_ok=True)
+    lb = _lb_metrics(cfg, times, runner, stage, pools, sampled, sample_dir)
+    samples = {c: dac_sample(cfg, index, c) for c in CLUSTERS}
+    sources = {
+        name: (str(pools[spec.cluster]), str(sample_dir / f"{name}.npz"))
+        for name, spec in sampled.items()
+    }
+    per_scene = _dac_per_scene(cfg, times, runner, stage, index, samples, sampled, sources)
+    times.reused["evaluate"] = (
+        not times.items["evaluate_lb"] and not times.items["evaluate_dac_scenes"]
+    )
+    out: dict[str, dict[str, Any]] = {}
+    for name, spec in sampled.items():
+        queries = {q: lb[(name, q)] for q in CLUSTERS if (name, q) in lb}
+        dac: dict[str, Any] = {}
+        for c in CLUSTERS:
+            if spec.cluster not in (c, CLUSTER_ALL) or len(samples[c]) == 0:
+                continue
+            vals = np.array([per_scene[int(r)][name] for r in samples[c]], dtype=np.float64)
+            dac[c] = dac_summary(vals)
+        out[name] = {"queries": queries, "dac": dac}
+    return out

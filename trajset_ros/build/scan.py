@@ -1,0 +1,381 @@
+"""Stage 1, ``scan``: find, check, classify and extract every scenario (Algorithm 1 lines 2-7).
+
+:func:`scan_scene` is the builder's per-scene policy: which scenarios are kept, and why the
+others are skipped. :func:`scan_chunk` runs it over one chunk of scenarios (a pool task);
+:func:`run_scan` caches every finished chunk, so a killed scan resumes at the first missing
+one, and then writes the scene index ``scenes.parquet`` and T_full per cluster
+``tfull_<cluster>.npy`` (the focal futures in the actor frame, SPEC 2).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from trajset_ros.av2.focal import (
+    SKIP_BAD_MAP,
+    SKIP_BAD_SCENARIO,
+    SKIP_MISSING_MAP,
+    SKIP_NO_FOCAL,
+    check_focal,
+)
+from trajset_ros.av2.scenarios import (
+    NoFocalTrackError,
+    ScenarioError,
+    ScenarioFiles,
+    find_scenarios,
+    load_focal_track,
+    load_map,
+)
+from trajset_ros.av2.vector_map import MapFormatError
+from trajset_ros.build.cache import CACHE_VERSION, load_npz, read_json, stage_dir, stage_key
+from trajset_ros.build.config import BuildConfig, BuildError
+from trajset_ros.build.progress import StageTimes, log, progress_bar
+from trajset_ros.classify.lane_graph import get_lane_graph
+from trajset_ros.classify.scene_type import classify_scene
+from trajset_ros.classify.settings import ClassifierSettings
+from trajset_ros.core.array_types import NDArrayFloat32, NDArrayFloat64, NDArrayInt
+from trajset_ros.core.atomic_io import (
+    atomic_write_bytes,
+    save_npy_atomic,
+    save_npz_atomic,
+    write_json_atomic,
+)
+from trajset_ros.core.constants import (
+    CLUSTER_ALL,
+    CLUSTERS,
+    NUM_FUTURE_STEPS,
+    SCENE_TYPE_OF_CLUSTER,
+    SCENE_TYPES,
+)
+from trajset_ros.core.pool import TaskRunner
+
+STATUS_KEPT: Final[str] = "kept"
+SCAN_ERROR: Final[str] = "scan_error"
+TAG_UNKNOWN: Final[int] = -1
+SCAN_FIELDS: Final[tuple[str, ...]] = (
+    "scenario_id",
+    "status",
+    "scene_type",
+    "classifier_reason",
+    "city",
+    "map_id",
+    "map_path",
+    "parquet_path",
+    "error",
+)
+
+
+@dataclass(frozen=True)
+class ScannedScene:
+    """What stage 1 keeps of one scenario.
+
+    Attributes:
+        status: :data:`STATUS_KEPT`, a skip reason (``trajset_ros.av2.focal.SKIP_REASONS``)
+            or :data:`SCAN_ERROR` (an unexpected failure).
+        error: the message behind a file-level skip or a scan error ("" otherwise).
+        city: the scenario's city, once its focal track was read.
+        map_id: the map's id, once the map was parsed.
+        scene_type: Algorithm 1's scene type (kept scenes).
+        classifier_reason: why the tag is unknown ("" otherwise).
+        tag: 1, 0 or :data:`TAG_UNKNOWN`.
+        pose: x, y, heading at t=49 in the map frame (kept scenes).
+        future: (60, 2) float32 focal future in the actor frame (kept scenes).
+    """
+
+    status: str
+    error: str = ""
+    city: str = ""
+    map_id: str = ""
+    scene_type: str = ""
+    classifier_reason: str = ""
+    tag: int = TAG_UNKNOWN
+    pose: tuple[float, float, float] | None = None
+    future: NDArrayFloat32 | None = None
+
+
+def scan_scene(files: ScenarioFiles, settings: ClassifierSettings) -> ScannedScene:
+    """The builder's per-scene policy: read, check, classify, extract (never raises).
+
+    In order: the focal track is read (``load_focal_track``) and checked (``check_focal``),
+    then the map's presence is checked and the map parsed (``load_map``), so a skipped track
+    costs no map parse; a kept scene is classified (Algorithm 1) and its future taken in the
+    actor frame (lines 3-4).
+
+    Args:
+        files: the scenario.
+        settings: classifier settings.
+
+    Returns:
+        The scene; ``status`` says whether it is kept, or why not.
+    """
+    city = map_id = ""
+    try:
+        track = load_focal_track(files)
+        city = str(track.city_name)
+        reason = check_focal(track)
+        if reason is not None:
+            return ScannedScene(str(reason), city=city)
+        if not files.has_map:
+            return ScannedScene(SKIP_MISSING_MAP, city=city)
+        vmap = load_map(files)
+        map_id = vmap.map_id
+        position = track.position_at_current
+        heading = track.heading_at_current
+        result = classify_scene(
+            get_lane_graph(vmap), position, heading, settings, speed=track.speed_at_current
+        )
+        return ScannedScene(
+            STATUS_KEPT,
+            city=city,
+            map_id=map_id,
+            scene_type=result.scene_type,
+            classifier_reason=result.reason or "",
+            tag=TAG_UNKNOWN if result.tag is None else int(result.tag),
+            pose=(float(position[0]), float(position[1]), heading),
+            future=track.future_local(),
+        )
+    except NoFocalTrackError as exc:
+        status, error = SKIP_NO_FOCAL, str(exc)
+    except MapFormatError as exc:
+        status, error = SKIP_BAD_MAP, str(exc)
+    except (ScenarioError, OSError) as exc:
+        status, error = SKIP_BAD_SCENARIO, str(exc)
+    except Exception as exc:  # one odd scene must not end a 200k-scene scan: count it
+        status, error = SCAN_ERROR, f"{type(exc).__name__}: {exc}"
+    return ScannedScene(status, error=error, city=city, map_id=map_id)
+
+
+@dataclass(frozen=True)
+class ScanTask:
+    """One chunk of scenarios for a scan worker (picklable).
+
+    Attributes:
+        items: the chunk's scenarios.
+        classifier: classifier settings.
+    """
+
+    items: tuple[ScenarioFiles, ...]
+    classifier: ClassifierSettings
+
+
+def scan_chunk(task: ScanTask) -> dict[str, Any]:
+    """Scan one chunk with :func:`scan_scene` (stage 1 worker).
+
+    Args:
+        task: the chunk.
+
+    Returns:
+        Columns of the chunk: the string fields of :data:`SCAN_FIELDS` (n,), ``tag`` (n,) int8
+        (-1 unknown or skipped), ``pose`` (n, 3) float64 (x, y, heading at t=49, NaN when
+        skipped), ``kept`` (n,) bool, and ``futures`` (n_kept, 60, 2) float32 in the actor frame.
+    """
+    n = len(task.items)
+    cols: dict[str, list[str]] = {f: [] for f in SCAN_FIELDS}
+    tags = np.full(n, TAG_UNKNOWN, dtype=np.int8)
+    poses = np.full((n, 3), np.nan, dtype=np.float64)
+    kept = np.zeros(n, dtype=bool)
+    futures: list[NDArrayFloat32] = []
+    for i, files in enumerate(task.items):
+        scene = scan_scene(files, task.classifier)
+        row = {
+            "scenario_id": files.scenario_id,
+            "status": scene.status,
+            "scene_type": scene.scene_type,
+            "classifier_reason": scene.classifier_reason,
+            "city": scene.city,
+            "map_id": scene.map_id,
+            "map_path": str(files.map_path),
+            "parquet_path": str(files.parquet_path),
+            "error": scene.error,
+        }
+        for f in SCAN_FIELDS:
+            cols[f].append(row[f])
+        if scene.future is not None and scene.pose is not None:
+            tags[i] = scene.tag
+            poses[i] = scene.pose
+            kept[i] = True
+            futures.append(scene.future)
+    out: dict[str, Any] = {f: np.array(cols[f], dtype=np.str_) for f in SCAN_FIELDS}
+    out.update(
+        tag=tags,
+        pose=poses,
+        kept=kept,
+        futures=(
+            np.stack(futures).astype(np.float32)
+            if futures
+            else np.zeros((0, NUM_FUTURE_STEPS, 2), dtype=np.float32)
+        ),
+    )
+    return out
+
+
+def cluster_rows(scene_types: Any, cluster: str) -> NDArrayInt:
+    """Row indices of a cluster's scenes among kept scenes of the given types (N,)."""
+    types = np.asarray(scene_types)
+    if cluster == CLUSTER_ALL:
+        return np.arange(len(types), dtype=np.int64)
+    return np.flatnonzero(types == SCENE_TYPE_OF_CLUSTER[cluster]).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class SceneIndex:
+    """The scene index of stage 1 (kept scenes, in scenario-id order).
+
+    Attributes:
+        scenario_id: (N,) ids of the kept scenes.
+        scene_type: (N,) ``intersection`` / ``non_intersection`` / ``unknown``.
+        pose: (N, 3) x, y, heading at t=49 in the map frame.
+        map_path: (N,) map file per scene.
+        map_id: (N,) map id per scene.
+        counts: found, kept, per scene type, skipped by reason.
+    """
+
+    scenario_id: list[str]
+    scene_type: list[str]
+    pose: NDArrayFloat64
+    map_path: list[str]
+    map_id: list[str]
+    counts: dict[str, Any]
+
+    def rows_of(self, cluster: str) -> NDArrayInt:
+        """Row indices (into T_full) of a cluster's scenes."""
+        return cluster_rows(self.scene_type, cluster)
+
+
+def write_index(stage: Path, chunks: list[dict[str, Any]], found: int) -> None:
+    """Write ``scenes.parquet``, ``tfull_<cluster>.npy`` and ``counts.json`` from the chunks."""
+    cat = {f: np.concatenate([c[f] for c in chunks]) for f in (*SCAN_FIELDS, "tag", "kept")}
+    pose = np.concatenate([c["pose"] for c in chunks])
+    futures = np.concatenate([c["futures"] for c in chunks]).astype(np.float32)
+    kept = cat["kept"].astype(bool)
+    table = pa.table(
+        {
+            **{f: pa.array(cat[f].tolist(), pa.string()) for f in SCAN_FIELDS},
+            "tag": pa.array(cat["tag"].astype(np.int8)),
+            "kept": pa.array(kept),
+            "x": pa.array(pose[:, 0]),
+            "y": pa.array(pose[:, 1]),
+            "heading": pa.array(pose[:, 2]),
+        }
+    )
+    buf = io.BytesIO()
+    pq.write_table(table, buf)
+    atomic_write_bytes(stage / "scenes.parquet", buf.getvalue())
+    types = cat["scene_type"][kept]
+    for cluster in CLUSTERS:
+        save_npy_atomic(stage / f"tfull_{cluster}.npy", futures[cluster_rows(types, cluster)])
+    skipped: dict[str, int] = {}
+    for s in cat["status"][~kept].tolist():
+        skipped[s] = skipped.get(s, 0) + 1
+    counts = {
+        "found": int(found),
+        "kept": int(kept.sum()),
+        "skipped": int((~kept).sum()),
+        "skipped_by_reason": dict(sorted(skipped.items())),
+        "by_scene_type": {t: int((types == t).sum()) for t in SCENE_TYPES},
+    }
+    write_json_atomic(stage / "counts.json", counts)
+
+
+def load_index(stage: Path) -> SceneIndex:
+    """The scene index (kept scenes) of a finished scan folder."""
+    table = pq.read_table(stage / "scenes.parquet")
+    kept = np.asarray(table.column("kept").to_numpy(zero_copy_only=False), dtype=bool)
+    col = {f: np.asarray(table.column(f).to_pylist(), dtype=object) for f in SCAN_FIELDS}
+    pose = np.stack(
+        [np.asarray(table.column(c).to_numpy(), dtype=np.float64) for c in ("x", "y", "heading")],
+        axis=1,
+    )
+    return SceneIndex(
+        scenario_id=[str(s) for s in col["scenario_id"][kept]],
+        scene_type=[str(s) for s in col["scene_type"][kept]],
+        pose=pose[kept],
+        map_path=[str(s) for s in col["map_path"][kept]],
+        map_id=[str(s) for s in col["map_id"][kept]],
+        counts=read_json(stage / "counts.json") or {},
+    )
+
+
+def find_items(data_root: Path) -> list[ScenarioFiles]:
+    """Every scenario under the data root, in scenario-id order.
+
+    Raises:
+        BuildError: the root cannot be searched, or holds no scenario.
+    """
+    try:
+        found = find_scenarios(Path(data_root))
+    except ScenarioError as exc:
+        raise BuildError(str(exc)) from exc
+    if not found:
+        raise BuildError(f"{data_root}: no scenario_*.parquet files found")
+    return sorted(found, key=lambda f: (f.scenario_id, str(f.parquet_path), str(f.map_path)))
+
+
+def _file_stamps(items: list[ScenarioFiles]) -> list[tuple[int, int] | None]:
+    stamps: list[tuple[int, int] | None] = []
+    for f in items:
+        for p in (f.parquet_path, f.map_path):
+            try:
+                st = os.stat(p)
+            except OSError:
+                stamps.append(None)
+            else:
+                stamps.append((st.st_size, st.st_mtime_ns))
+    return stamps
+
+
+def run_scan(
+    cfg: BuildConfig, cache: Path, times: StageTimes, runner: TaskRunner
+) -> tuple[SceneIndex, Path]:
+    """Stage 1: scan, classify and extract every scenario (cached per chunk).
+
+    Returns:
+        The scene index and the stage's folder (whose name is its cache key).
+    """
+    items = find_items(cfg.data_root)
+    names = [(f.scenario_id, str(f.parquet_path), str(f.map_path)) for f in items]
+    classifier = cfg.classifier.to_dict()  # every field: a scan clusters as the node classifies
+    key = stage_key("scan", CACHE_VERSION, names, _file_stamps(items), classifier, cfg.chunk_size)
+    stage = stage_dir(cache, "scan", key)
+    done = stage / "done.json"
+    if read_json(done) is not None:
+        times.reused["scan"] = True
+        log(f"stage scan: reusing the cached scan of {len(items)} scenarios")
+        return load_index(stage), stage
+    times.reused["scan"] = False
+    size = cfg.chunk_size
+    chunks = [items[i : i + size] for i in range(0, len(items), size)]
+    chunk_dir = stage / "chunks"
+    chunk_dir.mkdir(parents=True, exist_ok=True)
+    results: dict[int, dict[str, Any]] = {}
+    todo: list[tuple[int, ScanTask]] = []
+    for i, chunk in enumerate(chunks):
+        cached = load_npz(chunk_dir / f"chunk_{i:06d}.npz")
+        if cached is not None and len(cached["scenario_id"]) == len(chunk):
+            results[i] = cached
+        else:
+            todo.append((i, ScanTask(tuple(chunk), cfg.classifier)))
+    done_scenes = sum(len(chunks[i]) for i in results)
+    bar = progress_bar(len(items), "stage 1 scan", "scene", cfg.progress, done_scenes)
+    t0 = time.perf_counter()
+    for i, res in runner.run(scan_chunk, todo):
+        save_npz_atomic(chunk_dir / f"chunk_{i:06d}.npz", **res)
+        results[i] = res
+        bar.update(len(chunks[i]))
+    bar.close()
+    times.items["scan"] = sum(len(chunks[i]) for i, _ in todo)
+    times.seconds["scan_compute"] = time.perf_counter() - t0
+    write_index(stage, [results[i] for i in range(len(chunks))], len(items))
+    shutil.rmtree(chunk_dir, ignore_errors=True)
+    write_json_atomic(done, {"key": key, "scenarios": len(items)})
+    return load_index(stage), stage
