@@ -41,10 +41,20 @@ def flatten(doc: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix: doc}
 
 
-def differing_keys(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
-    """Dotted keys whose values differ, or that only one side has."""
-    fa, fb = flatten(a), flatten(b)
-    return sorted(k for k in fa.keys() | fb.keys() if fa.get(k, KeyError) != fb.get(k, KeyError))
+def differing_keys(a: Any, b: Any, prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ; ``+key`` / ``-key`` for a key only the new / old has."""
+    if not (isinstance(a, dict) and isinstance(b, dict)):
+        return [] if a == b else [prefix]
+    out: list[str] = []
+    for k in sorted(a.keys() | b.keys()):
+        path = f"{prefix}.{k}" if prefix else str(k)
+        if k not in a:
+            out.append(f"+{path}")
+        elif k not in b:
+            out.append(f"-{path}")
+        else:
+            out.extend(differing_keys(a[k], b[k], path))
+    return out
 
 
 def is_dac_key(key: str) -> bool:

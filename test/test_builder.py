@@ -424,6 +424,37 @@ def test_bad_options_are_refused(data_root: Path, tmp_path: Path) -> None:
     assert not (tmp_path / "a").exists()
 
 
+def test_build_records_and_keys_every_classifier_field(data_root: Path, tmp_path: Path) -> None:
+    """The command line takes every classifier field; each one changes the scan's cache key,
+    and the sets and manifest record the settings the build clustered with."""
+    out = tmp_path / "sets"
+    base = ["build", str(data_root), "--out", str(out), "--workers", "1", "--no-progress"]
+    base += ["--sizes", "4", "--samplers", "random", "--dac-scenes", "0"]
+    variants = [
+        ([], ClassifierSettings()),
+        (["--search-radius", "6"], ClassifierSettings(search_radius_m=6.0)),
+        (["--heading-threshold", "12"], ClassifierSettings(heading_threshold_deg=12.0)),
+        (["--max-goal-distance", "50"], ClassifierSettings(max_goal_distance_m=50.0)),
+        (["--dfs-roots", "all_candidates"], ClassifierSettings(dfs_roots="all_candidates")),
+        (["--goal-horizon", "6"], ClassifierSettings(goal_horizon_s=6.0)),
+        (["--goal-margin", "12"], ClassifierSettings(goal_margin_m=12.0)),
+        (["--tag-rule", "first"], ClassifierSettings(tag_rule="first")),
+        (
+            ["--setting", "speed_bound", "--goal-margin", "3"],
+            ClassifierSettings(goal_horizon_s=6.0, goal_margin_m=3.0),
+        ),
+    ]
+    keys = []
+    for flags, want in variants:
+        assert cli.main([*base, *flags]) == 0
+        keys.append(_cache_dir(out, "scan").name)
+        m = load_manifest(out)
+        assert m.info["build"]["classifier"] == want.to_dict()
+        for entry in m.sets.values():
+            assert load_set(out / entry["file"]).metadata["classifier"] == want.to_dict()
+    assert len(set(keys)) == len(variants)
+
+
 def test_dask_local_cluster_gives_the_same_bytes(
     built: Path, data_root: Path, tmp_path: Path
 ) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from trajset_ros.classify.evaluation import (
     resolve_settings,
     scenarios_from_paths,
 )
-from trajset_ros.classify.settings import SETTING_PRESETS
+from trajset_ros.classify.settings import SETTING_PRESETS, ClassifierSettings
 from trajset_ros.cli.main import main
 
 
@@ -211,3 +212,61 @@ def test_classify_many_jobs(tmp_path: Path, fixture_scenario_dir: Path) -> None:
     parallel = [r.to_dict() for r in classify_many(files, settings, jobs=2)]
     assert serial == parallel and len(serial) == 3
     assert [r["path"] for r in serial] == [str(f.parquet_path) for f in files]
+
+
+# ---- the classifier flags (cli/classifier_args.py), shared by classify and build ----
+
+
+def _flag_settings(argv: list[str]) -> ClassifierSettings:
+    from trajset_ros.cli.classifier_args import classifier_settings
+    from trajset_ros.cli.main import build_parser
+
+    return classifier_settings(build_parser().parse_args(argv))
+
+
+def test_every_classifier_field_has_one_flag() -> None:
+    from trajset_ros.cli.classifier_args import CLASSIFIER_FLAGS
+
+    fields = [f.name for f in dataclasses.fields(ClassifierSettings)]
+    assert sorted(f.field for f in CLASSIFIER_FLAGS) == sorted(fields)
+    assert len({f.flag for f in CLASSIFIER_FLAGS}) == len(fields)
+
+
+@pytest.mark.parametrize("command", [["classify", "x"], ["build", "x", "--out", "y"]])
+def test_classifier_flags_override_the_preset(command: list[str]) -> None:
+    # No flag: the paper preset, which is ClassifierSettings' own defaults.
+    assert _flag_settings(command) == SETTING_PRESETS["paper"] == ClassifierSettings()
+    assert _flag_settings([*command, "--setting", "bound_50m"]) == SETTING_PRESETS["bound_50m"]
+    every = [
+        "--search-radius", "4", "--heading-threshold", "20", "--max-goal-distance", "30",
+        "--dfs-roots", "all_candidates", "--goal-horizon", "5", "--goal-margin", "7",
+        "--tag-rule", "first",
+    ]  # fmt: skip
+    assert _flag_settings([*command, *every]) == ClassifierSettings(
+        4.0, 20.0, 30.0, "all_candidates", 5.0, 7.0, "first"
+    )
+    # Explicit flags override only their field of the preset; "none" unsets a bound.
+    got = _flag_settings(
+        [*command, "--setting", "speed_bound", "--goal-margin", "3", "--goal-horizon", "none"]
+    )
+    assert got == dataclasses.replace(
+        SETTING_PRESETS["speed_bound"], goal_margin_m=3.0, goal_horizon_s=None
+    )
+    got = _flag_settings([*command, "--setting", "bound_50m", "--max-goal-distance", "none"])
+    assert got == ClassifierSettings()
+
+
+def test_classify_takes_every_classifier_flag(
+    fixture_scenario_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    parquet = str(next(fixture_scenario_dir.glob("scenario_*.parquet")))
+    args = ["classify", parquet, "--json", "--setting", "speed_bound"]
+    assert main(args) == 0
+    preset_bound = orjson.loads(capsys.readouterr().out)["goal_distance_bound_m"]
+    assert main([*args, "--goal-margin", "4"]) == 0  # speed * 6 s + 4 m instead of + 10 m
+    bound = orjson.loads(capsys.readouterr().out)["goal_distance_bound_m"]
+    assert preset_bound - bound == pytest.approx(6.0)
+    assert main([*args, "--goal-horizon", "none", "--max-goal-distance", "5"]) == 0
+    assert orjson.loads(capsys.readouterr().out)["goal_distance_bound_m"] == 5.0
+    assert main(["classify", parquet, "--goal-margin", "-1"]) == 2
+    assert "goal_margin_m" in capsys.readouterr().err
