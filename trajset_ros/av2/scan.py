@@ -92,7 +92,7 @@ def read_scenario(
         focal = load_focal_track(files)
     except NoFocalTrackError as exc:
         return ScenarioRecord(files, None, None, SKIP_NO_FOCAL, str(exc))
-    except ScenarioError as exc:
+    except (ScenarioError, OSError) as exc:
         return ScenarioRecord(files, None, None, SKIP_BAD_SCENARIO, str(exc))
     reason = check_focal(focal)
     if reason is not None:
@@ -104,7 +104,7 @@ def read_scenario(
     if load_vector_map:
         try:
             vmap = map_loader(files.map_path)
-        except MapFormatError as exc:
+        except (MapFormatError, OSError) as exc:
             return ScenarioRecord(files, focal, None, SKIP_BAD_MAP, str(exc))
     return ScenarioRecord(files, focal, vmap, None)
 

@@ -21,22 +21,12 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from trajset_ros.av2.focal import (
-    SKIP_BAD_MAP,
-    SKIP_BAD_SCENARIO,
-    SKIP_MISSING_MAP,
-    SKIP_NO_FOCAL,
-    check_focal,
-)
+from trajset_ros.av2.scan import read_scenario
 from trajset_ros.av2.scenarios import (
-    NoFocalTrackError,
     ScenarioError,
     ScenarioFiles,
     find_scenarios,
-    load_focal_track,
-    load_map,
 )
-from trajset_ros.av2.vector_map import MapFormatError
 from trajset_ros.build.cache import CACHE_VERSION, load_npz, read_json, stage_dir, stage_key
 from trajset_ros.build.config import BuildConfig, BuildError
 from trajset_ros.build.progress import StageTimes, log, progress_bar
@@ -106,10 +96,10 @@ class ScannedScene:
 def scan_scene(files: ScenarioFiles, settings: ClassifierSettings) -> ScannedScene:
     """The builder's per-scene policy: read, check, classify, extract (never raises).
 
-    In order: the focal track is read (``load_focal_track``) and checked (``check_focal``),
-    then the map's presence is checked and the map parsed (``load_map``), so a skipped track
-    costs no map parse; a kept scene is classified (Algorithm 1) and its future taken in the
-    actor frame (lines 3-4).
+    The skip policy is the AV2 layer's one (:func:`trajset_ros.av2.scan.read_scenario`: focal
+    track read and checked before the map is parsed, so a skipped track costs no map parse); a
+    kept scene is classified (Algorithm 1) and its future taken in the actor frame (lines 3-4).
+    Anything unexpected is counted as ``scan_error`` with its message.
 
     Args:
         files: the scenario.
@@ -120,14 +110,13 @@ def scan_scene(files: ScenarioFiles, settings: ClassifierSettings) -> ScannedSce
     """
     city = map_id = ""
     try:
-        track = load_focal_track(files)
-        city = str(track.city_name)
-        reason = check_focal(track)
-        if reason is not None:
-            return ScannedScene(str(reason), city=city)
-        if not files.has_map:
-            return ScannedScene(SKIP_MISSING_MAP, city=city)
-        vmap = load_map(files)
+        record = read_scenario(files)
+        if record.focal is not None:
+            city = str(record.focal.city_name)
+        if record.skip_reason is not None:
+            return ScannedScene(str(record.skip_reason), error=record.error or "", city=city)
+        track, vmap = record.focal, record.vector_map
+        assert track is not None and vmap is not None  # a kept record has both
         map_id = vmap.map_id
         position = track.position_at_current
         heading = track.heading_at_current
@@ -144,15 +133,10 @@ def scan_scene(files: ScenarioFiles, settings: ClassifierSettings) -> ScannedSce
             pose=(float(position[0]), float(position[1]), heading),
             future=track.future_local(),
         )
-    except NoFocalTrackError as exc:
-        status, error = SKIP_NO_FOCAL, str(exc)
-    except MapFormatError as exc:
-        status, error = SKIP_BAD_MAP, str(exc)
-    except (ScenarioError, OSError) as exc:
-        status, error = SKIP_BAD_SCENARIO, str(exc)
     except Exception as exc:  # one odd scene must not end a 200k-scene scan: count it
-        status, error = SCAN_ERROR, f"{type(exc).__name__}: {exc}"
-    return ScannedScene(status, error=error, city=city, map_id=map_id)
+        return ScannedScene(
+            SCAN_ERROR, error=f"{type(exc).__name__}: {exc}", city=city, map_id=map_id
+        )
 
 
 @dataclass(frozen=True)
