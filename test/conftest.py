@@ -7,36 +7,28 @@ gives every entry point).
 
 from __future__ import annotations
 
-import os
+from trajset_ros.ros.env import ensure_local_dds
 
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.pop("ROS_STATIC_PEERS", None)
-os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 80))
-os.environ.setdefault(
-    "FASTRTPS_DEFAULT_PROFILES_FILE",
-    os.path.join(
-        os.path.dirname(os.path.abspath(__file__)), "..", "config", "fastdds_profiles.xml"
-    ),
+ensure_local_dds()  # before rclpy is imported
+
+import threading  # noqa: E402
+from collections.abc import Iterator  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+from trajset_ros.ros.client import wait_until  # noqa: E402
+from trajset_ros.testing.fixture_map import (  # noqa: E402
+    FORECASTING_SCENARIO_ID,
+    SENSOR_LOG_ID,
+    fixtures_root,
 )
-os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"])
-
-import threading
-import time
-from collections.abc import Callable, Iterator
-from pathlib import Path
-
-import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-AV2_FIXTURES = Path(
-    os.environ.get("TRAJSET_AV2_FIXTURES", REPO_ROOT.parent / "shared" / "fixtures" / "av2")
-)
-FORECASTING_SCENARIO_ID = "0a1e6f0a-1817-4a98-b02e-db8c9327d151"
-SENSOR_LOG_ID = "7fab2350-7eaf-3b7e-a39d-6937a4c1bede"
 
 
 class RosHarness:
@@ -73,14 +65,7 @@ class RosHarness:
         self.executor.add_node(node)
         return node
 
-    def wait_for(self, predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
-        """Poll ``predicate`` until it holds or ``timeout`` seconds pass."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            time.sleep(0.01)
-        return predicate()
+    wait_for = staticmethod(wait_until)
 
     def close(self) -> None:
         """Stop spinning, destroy the nodes, shut the context down."""
@@ -119,9 +104,10 @@ def ros(ros_context: Context) -> Iterator[RosHarness]:
 @pytest.fixture(scope="session")
 def av2_root() -> Path:
     """The real AV2 fixture folder (``../shared/fixtures/av2``); skips when it is absent."""
-    if not (AV2_FIXTURES / "forecasting").is_dir():
-        pytest.skip(f"AV2 fixtures not found at {AV2_FIXTURES} (set TRAJSET_AV2_FIXTURES)")
-    return AV2_FIXTURES
+    root = fixtures_root()
+    if not (root / "forecasting").is_dir():
+        pytest.skip(f"AV2 fixtures not found at {root} (set TRAJSET_AV2_FIXTURES)")
+    return root
 
 
 @pytest.fixture(scope="session")

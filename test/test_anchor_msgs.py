@@ -16,10 +16,9 @@ from trajset_ros.ros.anchor_msgs import (
     anchor_ids_msg,
     anchors_from_msg,
     anchors_msg,
-    cloud_to_arrays,
     line_list_points,
-    pack_cloud_reference,
 )
+from trajset_ros.ros.reference import cloud_to_arrays, marker_array_reference, pack_cloud_reference
 
 ENCODER = MarkerArrayEncoder()
 
@@ -115,7 +114,7 @@ def test_marker_bytes_deserialize_to_the_marker_built_point_by_point(
     raw = ENCODER.encode(header, ns, color, vertices)
     got = deserialize_message(raw, MarkerArray)
     cut = Header(stamp=header.stamp, frame_id=frame.split("\x00", 1)[0])
-    want = ENCODER.reference(cut, ns.split("\x00", 1)[0], color, vertices)
+    want = marker_array_reference(cut, ns.split("\x00", 1)[0], color, vertices)
     assert got == want
     (marker,) = got.markers
     assert marker.type == Marker.LINE_LIST and marker.action == Marker.ADD

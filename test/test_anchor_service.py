@@ -7,17 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from anchor_fixtures import (
-    AGAINST_XY,
-    AGAINST_YAW,
-    FOCAL_XY,
-    FOCAL_YAW,
-    STRAIGHT_XY,
-    STRAIGHT_YAW,
-    build_artifacts,
-    drivable_union,
-    exact_inside,
-)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -39,11 +28,22 @@ from trajset_ros.serve.anchor_service import (
     yaw_from_orientation,
 )
 from trajset_ros.sets.artifacts import load_manifest
+from trajset_ros.testing.fixture_map import (
+    AGAINST_XY,
+    AGAINST_YAW,
+    FOCAL_XY,
+    FOCAL_YAW,
+    STRAIGHT_XY,
+    STRAIGHT_YAW,
+    drivable_union,
+    exact_inside,
+)
+from trajset_ros.testing.sets import write_fixture_sets
 
 
 @pytest.fixture(scope="module")
 def manifest(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return build_artifacts(tmp_path_factory.mktemp("sets"))
+    return write_fixture_sets(tmp_path_factory.mktemp("sets"))
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +123,9 @@ def test_fixture_pose_is_intersection_and_keeps_exactly_the_compliant_anchors(
 def test_5k_set_pruning_equals_exact_containment(
     tmp_path: Path, fixture_map: VectorMap, xy: tuple[float, float], yaw: float
 ) -> None:
-    big = build_artifacts(tmp_path, {"intersection": 5000, "non_intersection": 5000, "all": 5000})
+    big = write_fixture_sets(
+        tmp_path, {"intersection": 5000, "non_intersection": 5000, "all": 5000}
+    )
     svc = _service(big, fixture_map)
     r = svc.answer(_q(xy, yaw))
     placed_all = to_map_frame(svc.sets[r.scene_type].trajectories, np.array(xy), yaw)
@@ -230,7 +232,9 @@ def test_service_settings_are_validated(kw: dict[str, object], name: str) -> Non
 def test_split_dac_pass_gives_the_same_answer(
     tmp_path: Path, fixture_map: VectorMap, xy: tuple[float, float], yaw: float
 ) -> None:
-    big = build_artifacts(tmp_path, {"intersection": 3000, "non_intersection": 3000, "all": 3000})
+    big = write_fixture_sets(
+        tmp_path, {"intersection": 3000, "non_intersection": 3000, "all": 3000}
+    )
     one = AnchorService.from_manifest(big, ServiceSettings(kernel_threads=1))
     three = AnchorService.from_manifest(big, ServiceSettings(kernel_threads=3))
     assert one.pool is None and three.pool is not None

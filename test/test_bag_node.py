@@ -2,26 +2,26 @@
 
 from __future__ import annotations
 
-import json
-import threading
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from anchor_fixtures import build_artifacts, drivable_union, exact_inside
 from conftest import RosHarness
 from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
-from std_msgs.msg import Float32MultiArray, String
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.ros.anchor_msgs import anchors_from_msg
 from trajset_ros.ros.bag.convert import TOPIC_FOCAL, TOPIC_MAP, collect_scenarios, convert_scene
 from trajset_ros.ros.bag.play import BagPlayer
 from trajset_ros.ros.bag.record import BagRecorder
+from trajset_ros.ros.client import NodeClient
 from trajset_ros.ros.node import TrajsetNode
+from trajset_ros.ros.topics import OUTPUT_ANCHORS, OUTPUT_SCENE
 from trajset_ros.sets.artifacts import load_manifest
+from trajset_ros.testing.fixture_map import drivable_union, exact_inside
+from trajset_ros.testing.sets import write_fixture_sets
 
 OUT = "/trajset_node/output"
 NODE_OUTPUTS = [
@@ -39,27 +39,15 @@ def test_replay_fixture_bag_into_node_gives_intersection_and_drivable_anchors(
     fixture_map_path: Path,
     tmp_path: Path,
 ) -> None:
-    manifest = build_artifacts(tmp_path / "sets")
+    manifest = write_fixture_sets(tmp_path / "sets")
     bag = convert_scene(collect_scenarios([fixture_scenario_dir])[0], tmp_path / "bags")
     node = TrajsetNode(
         context=ros.context, parameter_overrides=[Parameter("manifest_path", value=str(manifest))]
     )
     ros.add(node)
-    client = ros.node("bag_node_client")
-    lock = threading.Lock()
-    scenes: list[dict[str, Any]] = []
-    anchors: list[Float32MultiArray] = []
-
-    def on_scene(msg: String) -> None:
-        with lock:
-            scenes.append(json.loads(msg.data))
-
-    def on_anchors(msg: Float32MultiArray) -> None:
-        with lock:
-            anchors.append(msg)
-
-    client.create_subscription(String, f"{OUT}/scene", on_scene, 100)
-    client.create_subscription(Float32MultiArray, f"{OUT}/anchors", on_anchors, 100)
+    client = NodeClient(
+        ros.node("bag_node_client"), outputs=(OUTPUT_SCENE, OUTPUT_ANCHORS), depth=100, inputs=False
+    )
     recorder = BagRecorder(ros.node("bag_node_recorder"), NODE_OUTPUTS, tmp_path / "out.mcap")
     assert recorder.wait_for_topics(10.0), recorder.missing
 
@@ -78,7 +66,11 @@ def test_replay_fixture_bag_into_node_gives_intersection_and_drivable_anchors(
     assert ros.wait_for(lambda: recorder.counts.get(f"{OUT}/scene", -1) == 0)
     stats = player.play()
     assert stats.published["/trajset_node/input/focal_track"] == 50
-    assert ros.wait_for(lambda: len(scenes) == 50 and len(anchors) == 50, timeout=20.0), len(scenes)
+    assert ros.wait_for(
+        lambda: client.count(OUTPUT_SCENE) == 50 and client.count(OUTPUT_ANCHORS) == 50,
+        timeout=20.0,
+    ), client.count(OUTPUT_SCENE)
+    scenes = client.scenes()
     assert ros.wait_for(lambda: recorder.counts[f"{OUT}/scene"] == 50, timeout=10.0)
 
     assert all(s["valid"] and s["track_id"] == "138951" for s in scenes)
@@ -87,7 +79,7 @@ def test_replay_fixture_bag_into_node_gives_intersection_and_drivable_anchors(
     served = load_manifest(manifest).load_served()["intersection"]
     assert last["set_name"] == served.name
     # The anchors answering t=49 are all in the drivable area (exact polygon containment).
-    final = anchors_from_msg(anchors[-1])
+    final = anchors_from_msg(client.got[OUTPUT_ANCHORS][-1])
     assert final.shape == (last["k_kept"], 60, 2) and last["k_kept"] > 0
     assert last["dac"] == pytest.approx(last["k_kept"] / served.size)
     union = drivable_union(VectorMap.from_file(fixture_map_path))

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import shapely
-from anchor_fixtures import drivable_union
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.ndimage import distance_transform_cdt
@@ -28,6 +27,7 @@ from trajset_ros.dac.exact import (
     place_and_prune_exact,
 )
 from trajset_ros.dac.raster import DrivableAreaRaster, dac_mask_exact
+from trajset_ros.testing.fixture_map import drivable_union
 from trajset_ros.testing.motion_profiles import generate_futures
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import subprocess
 import sys
@@ -14,45 +13,41 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
-from anchor_fixtures import (
+from conftest import REPO_ROOT, RosHarness
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+from visualization_msgs.msg import Marker
+
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.classify.settings import ClassifierSettings
+from trajset_ros.core.geometry import to_map_frame
+from trajset_ros.ros.anchor_msgs import anchors_from_msg
+from trajset_ros.ros.client import NodeClient
+from trajset_ros.ros.node import TrajsetNode
+from trajset_ros.ros.params import GROUP_CLASSIFIER, PARAMS, ParameterError
+from trajset_ros.ros.reference import cloud_to_arrays
+from trajset_ros.ros.topics import OUTPUT_MARKERS, OUTPUTS
+from trajset_ros.sets.artifacts import ArtifactError, load_manifest
+from trajset_ros.testing.fixture_map import (
     AGAINST_XY,
     AGAINST_YAW,
     FOCAL_XY,
     FOCAL_YAW,
     STRAIGHT_XY,
     STRAIGHT_YAW,
-    build_artifacts,
     drivable_union,
     exact_inside,
     shifted_map_json,
 )
-from conftest import REPO_ROOT, RosHarness
-from diagnostic_msgs.msg import DiagnosticArray
-from nav_msgs.msg import Odometry
-from rclpy.executors import MultiThreadedExecutor
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import PointCloud2
-from std_msgs.msg import Float32MultiArray, String, UInt32MultiArray
-from visualization_msgs.msg import Marker, MarkerArray
+from trajset_ros.testing.sets import write_fixture_sets
 
-from trajset_ros.av2.vector_map import VectorMap
-from trajset_ros.core.geometry import quaternion_from_yaw, to_map_frame
-from trajset_ros.ros.anchor_msgs import anchors_from_msg, cloud_to_arrays
-from trajset_ros.ros.node import ParameterError, TrajsetNode
-from trajset_ros.sets.artifacts import ArtifactError, load_manifest
-
-MAP_QOS = QoSProfile(
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+SPEED = 1.85  # twist of every track state sent
 
 
 @pytest.fixture(scope="module")
 def manifest(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return build_artifacts(tmp_path_factory.mktemp("node_sets"))
+    return write_fixture_sets(tmp_path_factory.mktemp("node_sets"))
 
 
 @pytest.fixture(scope="module")
@@ -60,103 +55,21 @@ def fixture_map(fixture_map_path: Path) -> VectorMap:
     return VectorMap.from_file(fixture_map_path)
 
 
-class Client:
-    """Publishes the map and track states, records every output of one trajset_node."""
+def _client(ros: RosHarness, markers: bool = True) -> NodeClient:
+    outputs = [k for k in OUTPUTS if markers or k != OUTPUT_MARKERS]
+    return NodeClient(ros.node("trajset_test_client"), outputs=outputs, diagnostics=True)
 
-    def __init__(
-        self, ros: RosHarness, target: str = "/trajset_node", markers: bool = True
-    ) -> None:
-        self.node: Node = ros.node("trajset_test_client")
-        self.target = target
-        self.lock = threading.Lock()
-        self.got: dict[str, list[Any]] = {
-            k: [] for k in ("anchors", "anchor_cloud", "anchor_ids", "scene", "markers", "diag")
-        }
-        n = self.node
-        n.create_subscription(
-            Float32MultiArray, f"{target}/output/anchors", self._rec("anchors"), 50
-        )
-        n.create_subscription(
-            PointCloud2, f"{target}/output/anchor_cloud", self._rec("anchor_cloud"), 50
-        )
-        n.create_subscription(
-            UInt32MultiArray, f"{target}/output/anchor_ids", self._rec("anchor_ids"), 50
-        )
-        n.create_subscription(String, f"{target}/output/scene", self._rec("scene"), 50)
-        if markers:
-            self.subscribe_markers()
-        n.create_subscription(DiagnosticArray, "/diagnostics", self._rec("diag"), 50)
-        self.pub_map = n.create_publisher(String, f"{target}/input/vector_map", MAP_QOS)
-        self.pub_track = n.create_publisher(Odometry, f"{target}/input/focal_track", 100)
-        self.ros = ros
 
-    def subscribe_markers(self) -> None:
-        self.node.create_subscription(
-            MarkerArray, f"{self.target}/output/markers", self._rec("markers"), 50
-        )
-
-    def _rec(self, key: str) -> Any:
-        def cb(msg: Any) -> None:
-            with self.lock:
-                self.got[key].append(json.loads(msg.data) if key == "scene" else msg)
-
-        return cb
-
-    def count(self, key: str) -> int:
-        with self.lock:
-            return len(self.got[key])
-
-    def scenes(self) -> list[dict[str, Any]]:
-        with self.lock:
-            return list(self.got["scene"])
-
-    def connect(self) -> None:
-        assert self.ros.wait_for(
-            lambda: (
-                self.pub_track.get_subscription_count() > 0
-                and self.pub_map.get_subscription_count() > 0
-                and self.node.count_publishers("/trajset_node/output/scene") > 0
-            ),
-            timeout=10.0,
-        )
-        time.sleep(0.2)  # let the outputs' subscriptions match too
-
-    def send_map(self, text: str) -> None:
-        self.pub_map.publish(String(data=text))
-
-    def send_track(
-        self,
-        track: str,
-        xy: tuple[float, float],
-        yaw: float,
-        stamp_ns: int,
-        frame: str = "map",
-        quat: tuple[float, float, float, float] | None = None,
-    ) -> None:
-        m = Odometry()
-        m.header.frame_id = frame
-        m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        m.child_frame_id = track
-        m.pose.pose.position.x, m.pose.pose.position.y = xy
-        qx, qy, qz, qw = quat if quat is not None else quaternion_from_yaw(yaw)
-        o = m.pose.pose.orientation
-        o.x, o.y, o.z, o.w = qx, qy, qz, qw
-        m.twist.twist.linear.x = 1.85
-        self.pub_track.publish(m)
-
-    def wait_scenes(self, n: int, timeout: float = 10.0) -> list[dict[str, Any]]:
-        assert self.ros.wait_for(lambda: self.count("scene") >= n, timeout), (
-            f"{self.count('scene')} of {n} scene messages"
-        )
-        return self.scenes()
-
-    def diag_values(self, timeout: float = 5.0) -> dict[str, str]:
-        start = self.count("diag")
-        assert self.ros.wait_for(lambda: self.count("diag") > start, timeout)
-        with self.lock:
-            arr = self.got["diag"][-1]
-        (status,) = [s for s in arr.status if s.name.startswith("trajset_node")]
-        return {kv.key: kv.value for kv in status.values}
+def _send(
+    client: NodeClient,
+    track: str,
+    xy: tuple[float, float],
+    yaw: float,
+    stamp_ns: int,
+    frame: str = "map",
+    quat: tuple[float, float, float, float] | None = None,
+) -> None:
+    client.send_track(track, stamp_ns, *xy, yaw, vx=SPEED, frame_id=frame, orientation=quat)
 
 
 def _node(ros: RosHarness, manifest: Path, **params: Any) -> TrajsetNode:
@@ -169,10 +82,10 @@ def _node(ros: RosHarness, manifest: Path, **params: Any) -> TrajsetNode:
 
 def _start(
     ros: RosHarness, manifest: Path, markers_subscribed: bool = True, **params: Any
-) -> tuple[TrajsetNode, Client]:
+) -> tuple[TrajsetNode, NodeClient]:
     node = _node(ros, manifest, **{"diagnostics_period_s": 0.2, **params})
-    client = Client(ros, markers=markers_subscribed)
-    client.connect()
+    client = _client(ros, markers=markers_subscribed)
+    assert client.wait_connected()
     return node, client
 
 
@@ -183,7 +96,7 @@ def test_fixture_scene_gives_intersection_and_only_drivable_anchors(
     client.send_map(fixture_map_path.read_text())
     assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
     stamp = 1_700_000_049_123_456_789
-    client.send_track("138951", FOCAL_XY, FOCAL_YAW, stamp)
+    _send(client, "138951", FOCAL_XY, FOCAL_YAW, stamp)
     (scene,) = client.wait_scenes(1)
     assert ros.wait_for(lambda: client.count("anchor_cloud") == 1 and client.count("markers") == 1)
     assert scene["valid"] is True and scene["reason"] is None
@@ -230,7 +143,7 @@ def test_several_tracks_interleaved_are_answered_each_for_its_own(
         for i, (tid, (xy, yaw, _)) in enumerate(tracks.items()):
             stamp = 10**9 * (100 + rnd) + i
             sent[stamp] = tid
-            client.send_track(tid, xy, yaw, stamp)
+            _send(client, tid, xy, yaw, stamp)
     scenes = client.wait_scenes(len(sent))
     assert ros.wait_for(lambda: client.count("anchor_cloud") == len(sent))
     sets = load_manifest(manifest).load_served()
@@ -259,7 +172,7 @@ def test_map_replaced_mid_stream(
     client.send_map(fixture_map_path.read_text())
     assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
     first_id = node.service.map_state.map_id  # type: ignore[union-attr]
-    client.send_track("a", FOCAL_XY, FOCAL_YAW, 1)
+    _send(client, "a", FOCAL_XY, FOCAL_YAW, 1)
     client.wait_scenes(1)
     moved = shifted_map_json(fixture_map, 1000.0, -500.0)
     client.send_map(moved)
@@ -268,8 +181,8 @@ def test_map_replaced_mid_stream(
         10.0,
     )
     moved_xy = (FOCAL_XY[0] + 1000.0, FOCAL_XY[1] - 500.0)
-    client.send_track("a", FOCAL_XY, FOCAL_YAW, 2)  # now off the map
-    client.send_track("a", moved_xy, FOCAL_YAW, 3)
+    _send(client, "a", FOCAL_XY, FOCAL_YAW, 2)  # now off the map
+    _send(client, "a", moved_xy, FOCAL_YAW, 3)
     s1, s2, s3 = client.wait_scenes(3)
     assert s1["valid"] and s1["map_id"] == first_id
     assert not s2["valid"] and s2["reason"] == "off_map" and s2["scene_type"] == "unknown"
@@ -296,8 +209,8 @@ def test_no_answer_ever_mixes_two_maps(
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
     try:
-        client = Client(ros)
-        client.connect()
+        client = _client(ros)
+        assert client.wait_connected()
         original = fixture_map_path.read_text()
         moved = shifted_map_json(fixture_map, 1000.0, -500.0)
         client.send_map(original)
@@ -306,7 +219,7 @@ def test_no_answer_ever_mixes_two_maps(
         for i in range(6):
             client.send_map(moved if i % 2 == 0 else original)
             for _ in range(15):
-                client.send_track("a", FOCAL_XY, FOCAL_YAW, n)
+                _send(client, "a", FOCAL_XY, FOCAL_YAW, n)
                 n += 1
                 time.sleep(0.004)
         scenes = client.wait_scenes(n, timeout=30.0)
@@ -327,21 +240,21 @@ def test_bad_inputs_leave_the_node_alive_counted_and_silent(
 ) -> None:
     node, client = _start(ros, manifest)
     stamp = iter(range(1, 1000))
-    client.send_track("early", FOCAL_XY, FOCAL_YAW, next(stamp))  # no map yet
+    _send(client, "early", FOCAL_XY, FOCAL_YAW, next(stamp))  # no map yet
     client.wait_scenes(1)
     client.send_map('{"lane_segments": {"1": ')  # malformed JSON
-    assert ros.wait_for(lambda: node.maps_rejected["malformed_json"] == 1)
+    assert ros.wait_for(lambda: node.counters.maps_rejected["malformed_json"] == 1)
     client.send_map('{"lane_segments": {}}')  # JSON, not a map
-    assert ros.wait_for(lambda: node.maps_rejected["invalid_map"] == 1)
-    client.send_track("early", FOCAL_XY, FOCAL_YAW, next(stamp))  # still no map
+    assert ros.wait_for(lambda: node.counters.maps_rejected["invalid_map"] == 1)
+    _send(client, "early", FOCAL_XY, FOCAL_YAW, next(stamp))  # still no map
     client.wait_scenes(2)
     client.send_map(fixture_map_path.read_text())
     assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
-    client.send_track("nan", (math.nan, FOCAL_XY[1]), FOCAL_YAW, next(stamp))
-    client.send_track("nanyaw", FOCAL_XY, FOCAL_YAW, next(stamp), quat=(0.0, 0.0, 0.0, 0.0))
-    client.send_track("far", (FOCAL_XY[0] + 5000.0, FOCAL_XY[1]), FOCAL_YAW, next(stamp))
-    client.send_track("odom", FOCAL_XY, FOCAL_YAW, next(stamp), frame="odom")
-    client.send_track("", FOCAL_XY, FOCAL_YAW, next(stamp))
+    _send(client, "nan", (math.nan, FOCAL_XY[1]), FOCAL_YAW, next(stamp))
+    _send(client, "nanyaw", FOCAL_XY, FOCAL_YAW, next(stamp), quat=(0.0, 0.0, 0.0, 0.0))
+    _send(client, "far", (FOCAL_XY[0] + 5000.0, FOCAL_XY[1]), FOCAL_YAW, next(stamp))
+    _send(client, "odom", FOCAL_XY, FOCAL_YAW, next(stamp), frame="odom")
+    _send(client, "", FOCAL_XY, FOCAL_YAW, next(stamp))
     scenes = client.wait_scenes(7)
     want = ["no_map", "no_map", "nan_pose", "nan_pose", "off_map", "wrong_frame", "no_track_id"]
     assert [s["reason"] for s in scenes] == want
@@ -350,7 +263,7 @@ def test_bad_inputs_leave_the_node_alive_counted_and_silent(
     time.sleep(0.3)
     assert client.count("anchors") == client.count("anchor_cloud") == 0
     assert client.count("anchor_ids") == client.count("markers") == 0
-    diag = client.diag_values()
+    diag = client.diagnostic_values()
     assert diag["map_loaded"] == "true" and diag["answered"] == "0"
     assert diag["rejected"] == "7"
     assert (diag["rejected.no_map"], diag["rejected.nan_pose"]) == ("2", "2")
@@ -359,18 +272,18 @@ def test_bad_inputs_leave_the_node_alive_counted_and_silent(
     assert diag["maps_rejected.malformed_json"] == "1" and diag["maps_rejected.invalid_map"] == "1"
     assert diag["maps_received"] == "3"
     # Still alive and answering.
-    client.send_track("138951", FOCAL_XY, FOCAL_YAW, next(stamp))
+    _send(client, "138951", FOCAL_XY, FOCAL_YAW, next(stamp))
     scenes = client.wait_scenes(8)
     assert scenes[-1]["valid"] and scenes[-1]["scene_type"] == "intersection"
     assert ros.wait_for(lambda: client.count("anchor_cloud") == 1)
-    diag = client.diag_values()
+    diag = client.diagnostic_values()
     assert diag["answered"] == "1" and float(diag["latency_p50_ms"]) > 0.0
     assert diag["sets_loaded"] == "3"
 
 
 def test_diagnostics_before_the_map(ros: RosHarness, manifest: Path) -> None:
     _, client = _start(ros, manifest)
-    diag = client.diag_values()
+    diag = client.diagnostic_values()
     assert diag["map_loaded"] == "false" and diag["answered"] == "0"
     with client.lock:
         status = client.got["diag"][-1].status[0]
@@ -383,7 +296,7 @@ def test_actor_frame_and_no_markers(
     node, client = _start(ros, manifest, output_frame="actor", **{"markers.enabled": False})
     client.send_map(fixture_map_path.read_text())
     assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
-    client.send_track("t1", FOCAL_XY, FOCAL_YAW, 5)
+    _send(client, "t1", FOCAL_XY, FOCAL_YAW, 5)
     client.wait_scenes(1)
     assert ros.wait_for(lambda: client.count("anchor_cloud") == 1)
     cloud = client.got["anchor_cloud"][0]
@@ -419,6 +332,49 @@ def test_config_file_declares_exactly_the_node_parameters(ros: RosHarness, manif
         assert node.get_parameter(name).value == value
         assert node.describe_parameter(name).description
         assert node.describe_parameter(name).read_only
+
+
+def test_config_file_defaults_equal_the_code_defaults() -> None:
+    params = _flat_yaml_params(REPO_ROOT / "config" / "trajset_node.yaml")
+    classifier = ClassifierSettings()
+    specs = {spec.name: spec for spec in PARAMS}
+    assert set(params) == set(specs)
+    for name, value in params.items():
+        spec = specs[name]
+        if spec.group == GROUP_CLASSIFIER:  # the one home of the classifier defaults
+            assert spec.setting(value) == getattr(classifier, spec.field), name
+        assert type(value) is type(spec.default) and value == spec.default, name
+
+
+def test_topics_types_and_qos(ros: RosHarness, manifest: Path) -> None:
+    node = _node(ros, manifest, input_depth=7, output_depth=3)
+    qos = node.sub_map.qos_profile
+    assert node.sub_map.topic_name == "/trajset_node/input/vector_map"
+    assert (qos.history, qos.depth) == (HistoryPolicy.KEEP_LAST, 1)
+    assert qos.reliability == ReliabilityPolicy.RELIABLE
+    assert qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    track = node.sub_track.qos_profile
+    assert node.sub_track.topic_name == "/trajset_node/input/focal_track"
+    assert (track.history, track.depth) == (HistoryPolicy.KEEP_LAST, 7)
+    assert track.reliability == ReliabilityPolicy.RELIABLE
+    assert track.durability == DurabilityPolicy.VOLATILE
+    types = dict(node.get_topic_names_and_types())
+    want = {
+        "/trajset_node/input/vector_map": "std_msgs/msg/String",
+        "/trajset_node/input/focal_track": "nav_msgs/msg/Odometry",
+        "/trajset_node/output/anchors": "std_msgs/msg/Float32MultiArray",
+        "/trajset_node/output/anchor_cloud": "sensor_msgs/msg/PointCloud2",
+        "/trajset_node/output/anchor_ids": "std_msgs/msg/UInt32MultiArray",
+        "/trajset_node/output/markers": "visualization_msgs/msg/MarkerArray",
+        "/trajset_node/output/scene": "std_msgs/msg/String",
+        "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+    }
+    assert all(types.get(topic) == [t] for topic, t in want.items()), types
+    for pub in (node.pub_anchors, node.pub_cloud, node.pub_ids, node.pub_markers, node.pub_scene):
+        out = pub.qos_profile
+        assert (out.history, out.depth) == (HistoryPolicy.KEEP_LAST, 3)
+        assert out.reliability == ReliabilityPolicy.RELIABLE
+        assert out.durability == DurabilityPolicy.VOLATILE
 
 
 @pytest.mark.parametrize(
@@ -474,7 +430,7 @@ def test_markers_payload_deserializes(
     node, client = _start(ros, manifest, **{"markers.max_anchors": 3})
     client.send_map(fixture_map_path.read_text())
     assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
-    client.send_track("m", FOCAL_XY, FOCAL_YAW, 9)
+    _send(client, "m", FOCAL_XY, FOCAL_YAW, 9)
     assert ros.wait_for(lambda: client.count("markers") == 1 and client.count("anchors") == 1)
     (marker,) = client.got["markers"][0].markers
     anchors = anchors_from_msg(client.got["anchors"][0])
@@ -491,12 +447,12 @@ def test_markers_are_built_only_while_subscribed(
     client.send_map(fixture_map_path.read_text())
     assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
     for i in range(3):
-        client.send_track("138951", FOCAL_XY, FOCAL_YAW, 1_000 + i)
+        _send(client, "138951", FOCAL_XY, FOCAL_YAW, 1_000 + i)
     client.wait_scenes(3)
-    assert node.answered == 3 and node.markers_published == 0
-    client.subscribe_markers()
+    assert node.counters.answered == 3 and node.counters.markers_published == 0
+    client.subscribe(OUTPUT_MARKERS)
     assert ros.wait_for(lambda: node.pub_markers.get_subscription_count() > 0, 10.0)
-    client.send_track("138951", FOCAL_XY, FOCAL_YAW, 2_000)
+    _send(client, "138951", FOCAL_XY, FOCAL_YAW, 2_000)
     assert ros.wait_for(lambda: client.count("markers") == 1, 10.0)
-    assert node.markers_published == 1
-    assert client.diag_values()["markers_published"] == "1"
+    assert node.counters.markers_published == 1
+    assert client.diagnostic_values()["markers_published"] == "1"

@@ -11,12 +11,14 @@ Messages are made with ``check_fields=True``: with rclpy's default (no field che
 - :func:`anchor_messages`: both of the above for the kept anchors of a set, placed at a pose by
   one numba pass straight into the two buffers (what the node publishes).
 - :func:`anchor_ids_msg`: ``std_msgs/UInt32MultiArray`` of each kept anchor's index in its set.
+- :func:`scene_msg`: ``std_msgs/String``, the answer's JSON document.
 - :class:`MarkerArrayEncoder`: ``visualization_msgs/MarkerArray`` with one ``LINE_LIST`` marker,
   produced as serialized CDR bytes (``Publisher.publish`` accepts them). A ``Marker``'s points
   are ``geometry_msgs/Point`` objects, so a message object would cost one Python object per
   point; instead the marker without points is serialized by rclpy and the points block
   (``uint32`` count, alignment, then ``x, y, z`` float64 triples) is spliced in from numpy.
-  Tests deserialize the bytes with rclpy and compare them with a marker built point by point.
+  Tests deserialize the bytes with rclpy and compare them with the marker built point by point
+  (``trajset_ros.ros.reference``).
 """
 
 from __future__ import annotations
@@ -28,17 +30,26 @@ from concurrent.futures import Executor
 from typing import Any, Final
 
 import numpy as np
-from builtin_interfaces.msg import Duration, Time
+import orjson
+from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
 from numba import njit
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import PointCloud2, PointField
-from std_msgs.msg import ColorRGBA, Float32MultiArray, Header, MultiArrayDimension, UInt32MultiArray
+from std_msgs.msg import (
+    ColorRGBA,
+    Float32MultiArray,
+    Header,
+    MultiArrayDimension,
+    String,
+    UInt32MultiArray,
+)
 from visualization_msgs.msg import Marker, MarkerArray
 
 from trajset_ros.core.array_types import NDArrayFloat32
-from trajset_ros.core.constants import NUM_FUTURE_STEPS
+from trajset_ros.core.constants import NUM_FUTURE_STEPS, SCENE_INTERSECTION, SCENE_NON_INTERSECTION
 from trajset_ros.core.parallel import run_split
+from trajset_ros.serve.anchor_service import AnchorResult
 
 CLOUD_POINT_STEP: Final[int] = 12  # x float32, y float32, anchor_id uint32
 CLOUD_FIELDS: Final[tuple[tuple[str, int, int], ...]] = (
@@ -49,14 +60,13 @@ CLOUD_FIELDS: Final[tuple[tuple[str, int, int], ...]] = (
 MARKER_NS_PREFIX: Final[str] = "trajset/"
 MARKER_LINE_WIDTH_M: Final[float] = 0.05
 MARKER_LIFETIME_NS: Final[int] = 500_000_000
+SCENE_COLORS: Final[dict[str, tuple[float, float, float, float]]] = {
+    SCENE_INTERSECTION: (1.0, 0.55, 0.0, 0.6),
+    SCENE_NON_INTERSECTION: (0.1, 0.75, 0.3, 0.6),
+}
+UNKNOWN_COLOR: Final[tuple[float, float, float, float]] = (0.6, 0.6, 0.6, 0.6)
 _CDR_LE_HEADER: Final[bytes] = b"\x00\x01"
 _CDR_ORIGIN: Final[int] = 4  # CDR alignment counts from the end of the encapsulation header
-
-
-def stamp_from_ns(stamp_ns: int) -> Time:
-    """``builtin_interfaces/Time`` of a nanosecond stamp."""
-    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
-    return Time(sec=sec, nanosec=nanosec)
 
 
 def _check_anchors(anchors: NDArrayFloat32) -> NDArrayFloat32:
@@ -131,16 +141,6 @@ def _pack_cloud(
             out_f32[base] = anchors[i, j, 0]
             out_f32[base + 1] = anchors[i, j, 1]
             out_u32[base + 2] = aid
-
-
-def pack_cloud_reference(anchors: NDArrayFloat32, anchor_ids: Any) -> bytes:
-    """Plain-numpy reference of the cloud's point bytes (what :func:`_pack_cloud` writes)."""
-    k = anchors.shape[0]
-    rec = np.empty((k, anchors.shape[1]), dtype=[("x", "<f4"), ("y", "<f4"), ("anchor_id", "<u4")])
-    rec["x"] = anchors[..., 0]
-    rec["y"] = anchors[..., 1]
-    rec["anchor_id"] = np.asarray(anchor_ids, dtype=np.uint32)[:, None]
-    return rec.tobytes()
 
 
 def anchor_cloud_msg(anchors: NDArrayFloat32, anchor_ids: Any, header: Header) -> PointCloud2:
@@ -286,16 +286,6 @@ def _cloud_shell(header: Header, k: int, t: int, data: array.array[int]) -> Poin
     return msg
 
 
-def cloud_to_arrays(msg: PointCloud2) -> tuple[NDArrayFloat32, Any]:
-    """Inverse of :func:`anchor_cloud_msg`: ((K, 60, 2) float32 xy, (K,) uint32 ids)."""
-    rec = np.frombuffer(msg.data, dtype=[("x", "<f4"), ("y", "<f4"), ("anchor_id", "<u4")]).reshape(
-        msg.height, msg.width
-    )
-    xy = np.stack([rec["x"], rec["y"]], axis=-1)
-    ids = rec["anchor_id"][:, 0].copy() if msg.height else np.zeros(0, np.uint32)
-    return xy, ids
-
-
 @njit(cache=True)
 def _line_list(anchors: Any, a: int, out: Any) -> None:  # pragma: no cover
     t_steps = anchors.shape[1]
@@ -330,6 +320,60 @@ def line_list_points(anchors: NDArrayFloat32, max_anchors: int) -> Any:
     if a:
         _line_list(arr, a, out)
     return out
+
+
+def line_list_marker(header: Header, ns: str, color: ColorRGBA, points: list[Point]) -> Marker:
+    """The node's LINE_LIST marker (id 0, lifetime 0.5 s) with the given points."""
+    m = Marker()
+    m.header = header
+    m.ns = ns
+    m.id = 0
+    m.type = Marker.LINE_LIST
+    m.action = Marker.ADD
+    m.pose.orientation.w = 1.0
+    m.scale.x = MARKER_LINE_WIDTH_M
+    m.color = color
+    m.lifetime = Duration(sec=0, nanosec=MARKER_LIFETIME_NS)
+    m.frame_locked = False
+    m.points = points
+    return m
+
+
+def marker_color(scene_type: str) -> ColorRGBA:
+    """The marker color of a scene type (grey for ``unknown``)."""
+    r, g, b, a = SCENE_COLORS.get(scene_type, UNKNOWN_COLOR)
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+def scene_msg(result: AnchorResult, latency_s: float) -> String:
+    """``~/output/scene``: the answer's JSON document (docs/node.md lists the keys).
+
+    Args:
+        result: the service's answer.
+        latency_s: callback entry to now (every anchor output already published).
+
+    Returns:
+        The message.
+    """
+    scene = result.scene
+    sec, nanosec = divmod(result.stamp_ns, 1_000_000_000)
+    doc = {
+        "track_id": result.track_id,
+        "stamp": {"sec": sec, "nanosec": nanosec},
+        "valid": result.valid,
+        "reason": result.reason,
+        "scene_type": result.scene_type,
+        "set_name": result.set_name,
+        "k_total": result.k_total,
+        "k_kept": result.k_kept,
+        "dac": result.dac,
+        "latency_ms": latency_s * 1e3,
+        "frame_id": result.frame_id if result.valid else None,
+        "map_id": result.map_id,
+        "source_lane": scene.source_lane if scene is not None else None,
+        "num_goal_lanes": len(scene.goal_lanes) if scene is not None else 0,
+    }
+    return String(data=orjson.dumps(doc).decode())
 
 
 class MarkerArrayEncoder:
@@ -368,34 +412,13 @@ class MarkerArrayEncoder:
         pos += 16 + 8 + 1  # color, lifetime, frame_locked
         return align(pos, 4) + _CDR_ORIGIN
 
-    @staticmethod
-    def _marker(header: Header, ns: str, color: ColorRGBA, points: list[Point]) -> Marker:
-        m = Marker()
-        m.header = header
-        m.ns = ns
-        m.id = 0
-        m.type = Marker.LINE_LIST
-        m.action = Marker.ADD
-        m.pose.orientation.w = 1.0
-        m.scale.x = MARKER_LINE_WIDTH_M
-        m.color = color
-        m.lifetime = Duration(sec=0, nanosec=MARKER_LIFETIME_NS)
-        m.frame_locked = False
-        m.points = points
-        return m
-
     def _serialize_template(
         self, header: Header, ns: str, color: ColorRGBA, points: list[Point]
     ) -> bytes:
         out: bytes = serialize_message(
-            MarkerArray(markers=[self._marker(header, ns, color, points)])
+            MarkerArray(markers=[line_list_marker(header, ns, color, points)])
         )
         return out
-
-    def reference(self, header: Header, ns: str, color: ColorRGBA, vertices: Any) -> MarkerArray:
-        """The same message built point by point (slow; for tests)."""
-        pts = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in np.asarray(vertices)]
-        return MarkerArray(markers=[self._marker(header, ns, color, pts)])
 
     def encode(self, header: Header, ns: str, color: ColorRGBA, vertices: Any) -> bytes:
         """Serialized ``MarkerArray`` with one LINE_LIST marker.

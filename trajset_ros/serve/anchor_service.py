@@ -41,6 +41,7 @@ from trajset_ros.classify.scene_type import SceneResult, classify_scene
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.array_types import NDArrayFloat32, NDArrayFloat64
 from trajset_ros.core.constants import NUM_FUTURE_STEPS, SCENE_TYPES, SCENE_UNKNOWN
+from trajset_ros.core.errors import TrajsetError
 from trajset_ros.core.parallel import kernel_pool
 from trajset_ros.dac.exact import (
     ExactDrivableArea,
@@ -55,6 +56,8 @@ NDArrayUInt32 = npt.NDArray[np.uint32]
 OUTPUT_FRAME_MAP: Final[str] = "map"
 OUTPUT_FRAME_ACTOR: Final[str] = "actor"
 OUTPUT_FRAMES: Final[tuple[str, str]] = (OUTPUT_FRAME_MAP, OUTPUT_FRAME_ACTOR)
+DEFAULT_MAP_FRAME: Final[str] = "map"
+MAX_RASTER_RESOLUTION_M: Final[float] = 5.0
 
 # Why a track state is not answered with anchors (counted per cause in diagnostics).
 REJECT_NO_MAP: Final[str] = "no_map"
@@ -76,6 +79,10 @@ MAP_REJECT_CAUSES: Final[tuple[str, str]] = (MAP_REJECT_MALFORMED_JSON, MAP_REJE
 
 MIN_QUATERNION_NORM: Final[float] = 1e-6
 MAX_KERNEL_THREADS: Final[int] = 16
+
+
+class ServiceSettingsError(TrajsetError):
+    """Service settings out of range; the message starts with the field's name."""
 
 
 class MapRejectedError(MapFormatError):
@@ -105,22 +112,29 @@ class ServiceSettings:
     dac_enabled: bool = True
     raster_resolution_m: float = 0.1
     output_frame: str = OUTPUT_FRAME_MAP
-    map_frame: str = "map"
+    map_frame: str = DEFAULT_MAP_FRAME
     kernel_threads: int = 1
 
     def __post_init__(self) -> None:
+        """Validate the fields (the one place these rules are checked; the node's too).
+
+        Raises:
+            ServiceSettingsError: a field out of range, naming it.
+        """
         if self.output_frame not in OUTPUT_FRAMES:
-            raise ValueError(
+            raise ServiceSettingsError(
                 f"output_frame: expected one of {OUTPUT_FRAMES}, got {self.output_frame!r}"
             )
-        if not (math.isfinite(self.raster_resolution_m) and 0.0 < self.raster_resolution_m <= 5.0):
-            raise ValueError(
-                f"raster_resolution_m: expected a value in (0, 5] m, got {self.raster_resolution_m}"
+        res = self.raster_resolution_m
+        if not (math.isfinite(res) and 0.0 < res <= MAX_RASTER_RESOLUTION_M):
+            raise ServiceSettingsError(
+                f"raster_resolution_m: expected a value in (0, {MAX_RASTER_RESOLUTION_M:g}] m, "
+                f"got {res}"
             )
-        if not self.map_frame:
-            raise ValueError("map_frame: must not be empty")
+        if not self.map_frame.strip():
+            raise ServiceSettingsError("map_frame: must not be empty")
         if not 1 <= self.kernel_threads <= MAX_KERNEL_THREADS:
-            raise ValueError(
+            raise ServiceSettingsError(
                 f"kernel_threads: expected 1..{MAX_KERNEL_THREADS}, got {self.kernel_threads}"
             )
 

@@ -1,18 +1,30 @@
-"""Shared helpers of the node tests: small real set artifacts, poses on the fixture map."""
+"""The real AV2 fixture shared by tests, benchmarks and the demo: where it is, poses on its map.
+
+The fixture folder is ``$TRAJSET_AV2_FIXTURES``, else ``../shared/fixtures/av2`` beside the
+repository (never copied into it). The poses are on the forecasting scenario's map (fixture
+README); :func:`drivable_union` and :func:`exact_inside` are the exact (shapely) containment
+tests compare the node's driving-area pruning with.
+"""
 
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import Final
 
 import numpy as np
+import orjson
 import shapely
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat
-from trajset_ros.sets.artifacts import save_set, write_manifest
-from trajset_ros.testing.motion_profiles import generate_futures
+from trajset_ros.core.constants import SCENE_INTERSECTION, SCENE_NON_INTERSECTION, SCENE_UNKNOWN
+
+FIXTURES_ENV: Final[str] = "TRAJSET_AV2_FIXTURES"
+REPO_ROOT: Final[Path] = Path(__file__).resolve().parents[2]
+FORECASTING_SCENARIO_ID: Final[str] = "0a1e6f0a-1817-4a98-b02e-db8c9327d151"
+SENSOR_LOG_ID: Final[str] = "7fab2350-7eaf-3b7e-a39d-6937a4c1bede"
 
 # The real scenario's focal state at t=49 (fixture README).
 FOCAL_XY: Final[tuple[float, float]] = (-421.92, 1445.48)
@@ -23,33 +35,23 @@ STRAIGHT_YAW: Final[float] = 1.5334
 # On the map, heading against the traffic: no candidate lane -> unknown (fallback set).
 AGAINST_XY: Final[tuple[float, float]] = FOCAL_XY
 AGAINST_YAW: Final[float] = FOCAL_YAW - math.pi
+POSES: Final[tuple[tuple[float, float, float, str], ...]] = (
+    (*FOCAL_XY, FOCAL_YAW, SCENE_INTERSECTION),
+    (*STRAIGHT_XY, STRAIGHT_YAW, SCENE_NON_INTERSECTION),
+    (*AGAINST_XY, AGAINST_YAW, SCENE_UNKNOWN),
+)
+"""(x, y, yaw, expected scene type) of the three poses."""
 
-SET_SIZES: Final[dict[str, int]] = {"intersection": 900, "non_intersection": 700, "all": 800}
+
+def fixtures_root() -> Path:
+    """The AV2 fixture folder (it may be absent)."""
+    return Path(os.environ.get(FIXTURES_ENV, str(REPO_ROOT.parent / "shared" / "fixtures" / "av2")))
 
 
-def build_artifacts(root: Path, sizes: dict[str, int] | None = None, seed: int = 7) -> Path:
-    """Write three sets of vehicle-like futures and a manifest under ``root``.
-
-    Returns:
-        The manifest path.
-    """
-    sizes = dict(SET_SIZES if sizes is None else sizes)
-    sets = {}
-    for i, (cluster, k) in enumerate(sorted(sizes.items())):
-        name = f"{cluster}_random_k{k}"
-        traj = generate_futures(k, seed=seed + i)
-        sets[name] = save_set(
-            root / f"{name}.npz",
-            traj,
-            {"cluster": cluster, "sampler": "random", "seed": seed + i, "params": {}},
-        )
-    by_cluster = {s.metadata["cluster"]: n for n, s in sets.items()}
-    serve = {
-        "intersection": by_cluster["intersection"],
-        "non_intersection": by_cluster["non_intersection"],
-        "unknown": by_cluster["all"],
-    }
-    return write_manifest(root, sets, serve, {"source": "motion_profiles (test)"})
+def fixture_map_path(root: Path | None = None) -> Path:
+    """The forecasting scenario's ``log_map_archive_*.json`` under ``root``."""
+    base = (root if root is not None else fixtures_root()) / "forecasting" / FORECASTING_SCENARIO_ID
+    return base / f"log_map_archive_{FORECASTING_SCENARIO_ID}.json"
 
 
 def drivable_union(vector_map: VectorMap) -> shapely.Geometry:
@@ -68,8 +70,6 @@ def exact_inside(union: shapely.Geometry, trajectories: NDArrayFloat) -> NDArray
 
 def shifted_map_json(vector_map: VectorMap, dx: float, dy: float) -> str:
     """The map translated by (dx, dy): a different map with the same topology."""
-    import json
-
     doc = vector_map.to_json_dict()
 
     def move(points: list[dict[str, float]]) -> list[dict[str, float]]:
@@ -81,4 +81,4 @@ def shifted_map_json(vector_map: VectorMap, dx: float, dy: float) -> str:
     for area in doc["drivable_areas"].values():
         area["area_boundary"] = move(area["area_boundary"])
     doc["pedestrian_crossings"] = {}
-    return json.dumps(doc)
+    return orjson.dumps(doc).decode()

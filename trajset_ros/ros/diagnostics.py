@@ -1,0 +1,144 @@
+"""What the node reports on ``/diagnostics``: its counters, latency window and status content.
+
+:class:`NodeCounters` is updated by the node's callbacks; :meth:`NodeCounters.status` is the
+one ``DiagnosticStatus`` the node publishes (key/values listed in docs/node.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Final
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.constants import SCENE_TYPES
+from trajset_ros.serve.anchor_service import MAP_REJECT_CAUSES, REJECT_CAUSES, AnchorService
+
+REJECT_INTERNAL: Final[str] = "internal_error"
+"""An unexpected error while answering (a bug): counted, nothing published."""
+
+
+class LatencyWindow:
+    """Ring buffer of the most recent processing latencies (seconds)."""
+
+    def __init__(self, size: int) -> None:
+        self._buf = np.zeros(size, dtype=np.float64)
+        self._n = 0
+
+    def add(self, seconds: float) -> None:
+        """Record one latency."""
+        self._buf[self._n % self._buf.size] = seconds
+        self._n += 1
+
+    @property
+    def count(self) -> int:
+        """Latencies recorded so far (all time)."""
+        return self._n
+
+    @property
+    def filled(self) -> int:
+        """Latencies the window holds now (at most its size)."""
+        return min(self._n, self._buf.size)
+
+    def since(self, count: int) -> NDArrayFloat64:
+        """(N,) the latencies recorded since :attr:`count` was ``count``, oldest first.
+
+        Raises:
+            ValueError: some of them have already left the window.
+        """
+        n = self._n - count
+        if n < 0 or n > self._buf.size:
+            raise ValueError(f"latency window: {n} samples asked, {self._buf.size} held")
+        idx = np.arange(count, self._n) % self._buf.size
+        return self._buf[idx].copy()
+
+    def percentiles_ms(self) -> dict[str, float]:
+        """p50, p90, p99 and max of the window in milliseconds (empty when no sample)."""
+        filled = self._buf[: self.filled]
+        if filled.size == 0:
+            return {}
+        p50, p90, p99 = np.percentile(filled, [50.0, 90.0, 99.0]) * 1e3
+        return {
+            "p50": float(p50),
+            "p90": float(p90),
+            "p99": float(p99),
+            "max": float(filled.max() * 1e3),
+        }
+
+
+def _zeros(causes: tuple[str, ...]) -> dict[str, int]:
+    return dict.fromkeys(causes, 0)
+
+
+@dataclass
+class NodeCounters:
+    """The node's counts since start (written by its callbacks, read by the diagnostics timer).
+
+    Attributes:
+        latency: processing latencies of the recent answers.
+        answered: track states answered with anchors.
+        markers_published: marker messages published.
+        rejected: rejected track states per cause (the service's causes and ``internal_error``).
+        maps_received: map messages received.
+        maps_rejected: refused map messages per cause.
+    """
+
+    latency: LatencyWindow
+    answered: int = 0
+    markers_published: int = 0
+    rejected: dict[str, int] = field(
+        default_factory=lambda: _zeros((*REJECT_CAUSES, REJECT_INTERNAL))
+    )
+    maps_received: int = 0
+    maps_rejected: dict[str, int] = field(default_factory=lambda: _zeros(MAP_REJECT_CAUSES))
+
+    def reject(self, cause: str) -> None:
+        """Count one rejected track state."""
+        self.rejected[cause] = self.rejected.get(cause, 0) + 1
+
+    def status(self, service: AnchorService, name: str, hardware_id: str) -> DiagnosticStatus:
+        """The node's status: map, sets, answered and rejected counts, latency percentiles.
+
+        Args:
+            service: the node's service (map in force, sets).
+            name: the status name (``<node name>: anchor sets``).
+            hardware_id: the node's fully qualified name.
+
+        Returns:
+            WARN until a map is loaded, then OK.
+        """
+        state = service.map_state
+        values: list[tuple[str, str]] = [
+            ("map_loaded", str(state is not None).lower()),
+            ("map_id", state.map_id if state is not None else ""),
+            ("map_lanes", str(len(state.vector_map.lanes)) if state is not None else "0"),
+            ("maps_received", str(self.maps_received)),
+        ]
+        values += [(f"maps_rejected.{c}", str(n)) for c, n in self.maps_rejected.items()]
+        values.append(("sets_loaded", str(len({s.name for s in service.sets.values()}))))
+        values += [
+            (f"set.{t}", f"{service.sets[t].name} (K={service.sets[t].size})") for t in SCENE_TYPES
+        ]
+        values.append(("answered", str(self.answered)))
+        values.append(("markers_published", str(self.markers_published)))
+        values.append(("rejected", str(sum(self.rejected.values()))))
+        values += [(f"rejected.{c}", str(n)) for c, n in self.rejected.items()]
+        values.append(("latency_samples", str(self.latency.filled)))
+        values += [
+            (f"latency_{k}_ms", f"{v:.3f}") for k, v in self.latency.percentiles_ms().items()
+        ]
+        if state is None:
+            level, message = DiagnosticStatus.WARN, "no map yet: track states are not answered"
+        elif sum(self.rejected.values()):
+            level, message = DiagnosticStatus.OK, "answering (some inputs rejected)"
+        else:
+            level, message = DiagnosticStatus.OK, "answering"
+        return DiagnosticStatus(
+            level=level,
+            name=name,
+            message=message,
+            hardware_id=hardware_id,
+            values=[KeyValue(key=k, value=v) for k, v in values],
+        )

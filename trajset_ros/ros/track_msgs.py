@@ -1,0 +1,82 @@
+"""Focal-track states as ``nav_msgs/Odometry``: built from a state, read into a query.
+
+:func:`odometry_msg` is the one way tests, benchmarks and the demo make a track state;
+:func:`track_query` is the one way the node reads one (SPEC section 6: ``header.frame_id`` the
+map frame, ``child_frame_id`` the track id, the pose, the twist for the speed).
+"""
+
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+from nav_msgs.msg import Odometry
+
+from trajset_ros.core.geometry import quaternion_from_yaw
+from trajset_ros.serve.anchor_service import DEFAULT_MAP_FRAME, TrackQuery, yaw_from_orientation
+
+NS_PER_S = 1_000_000_000
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """Nanoseconds of a ``builtin_interfaces/Time``."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def set_stamp(stamp: Time, stamp_ns: int) -> None:
+    """Write a nanosecond stamp into a ``builtin_interfaces/Time`` in place."""
+    stamp.sec, stamp.nanosec = divmod(int(stamp_ns), NS_PER_S)
+
+
+def odometry_msg(
+    track_id: str,
+    stamp_ns: int,
+    x: float,
+    y: float,
+    yaw: float,
+    vx: float = 0.0,
+    vy: float = 0.0,
+    frame_id: str = DEFAULT_MAP_FRAME,
+    orientation: tuple[float, float, float, float] | None = None,
+) -> Odometry:
+    """One focal-track state.
+
+    Args:
+        track_id: the track id (``child_frame_id``).
+        stamp_ns: the stamp in nanoseconds.
+        x: position x in ``frame_id``.
+        y: position y in ``frame_id``.
+        yaw: heading in radians (ignored when ``orientation`` is given).
+        vx: twist linear x (child frame, m/s).
+        vy: twist linear y (child frame, m/s).
+        frame_id: the pose's frame.
+        orientation: an explicit (qx, qy, qz, qw), e.g. an unusable one in tests.
+
+    Returns:
+        The message.
+    """
+    m = Odometry()
+    m.header.frame_id = frame_id
+    set_stamp(m.header.stamp, stamp_ns)
+    m.child_frame_id = track_id
+    m.pose.pose.position.x, m.pose.pose.position.y = float(x), float(y)
+    o = m.pose.pose.orientation
+    o.x, o.y, o.z, o.w = orientation if orientation is not None else quaternion_from_yaw(yaw)
+    m.twist.twist.linear.x, m.twist.twist.linear.y = float(vx), float(vy)
+    return m
+
+
+def track_query(msg: Odometry) -> TrackQuery:
+    """The service's query of one track state (yaw NaN for an unusable orientation)."""
+    pose = msg.pose.pose
+    q = pose.orientation
+    twist = msg.twist.twist.linear
+    return TrackQuery(
+        track_id=msg.child_frame_id,
+        frame_id=msg.header.frame_id,
+        stamp_ns=stamp_to_ns(msg.header.stamp),
+        x=float(pose.position.x),
+        y=float(pose.position.y),
+        yaw=yaw_from_orientation(q.x, q.y, q.z, q.w),
+        speed=math.hypot(twist.x, twist.y),
+    )

@@ -1,0 +1,58 @@
+"""Small real set artifacts for the node's tests and benchmarks: one set per cluster, a manifest.
+
+The sets are vehicle-like futures of :mod:`trajset_ros.testing.motion_profiles`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Final
+
+from trajset_ros.sets.artifacts import save_set, write_manifest
+from trajset_ros.testing.motion_profiles import generate_futures
+
+CLUSTERS: Final[tuple[str, ...]] = ("intersection", "non_intersection", "all")
+SERVED_CLUSTER: Final[dict[str, str]] = {
+    "intersection": "intersection",
+    "non_intersection": "non_intersection",
+    "unknown": "all",
+}
+"""Scene type -> the cluster whose set serves it (``unknown``: the set of all scenes)."""
+TEST_SET_SIZES: Final[dict[str, int]] = {"intersection": 900, "non_intersection": 700, "all": 800}
+
+
+def write_fixture_sets(
+    root: Path,
+    sizes: Mapping[str, int] | int = TEST_SET_SIZES,
+    seed: int = 7,
+    label: str = "random",
+    source: str = "motion_profiles (test)",
+) -> Path:
+    """Write one set of motion-profile futures per cluster and their manifest under ``root``.
+
+    Sets are made in the clusters' sorted order, the i-th with seed ``seed + i``, named
+    ``<cluster>_<label>_k<K>``.
+
+    Args:
+        root: the set folder.
+        sizes: cluster -> K, or one K for all three clusters.
+        seed: seed of the first set.
+        label: the name infix.
+        source: the manifest's ``source`` note.
+
+    Returns:
+        The manifest path.
+    """
+    by_cluster = dict.fromkeys(CLUSTERS, sizes) if isinstance(sizes, int) else dict(sizes)
+    sets = {}
+    for i, (cluster, k) in enumerate(sorted(by_cluster.items())):
+        name = f"{cluster}_{label}_k{k}"
+        sets[name] = save_set(
+            root / f"{name}.npz",
+            generate_futures(k, seed=seed + i),
+            {"cluster": cluster, "sampler": "random", "seed": seed + i, "params": {}},
+        )
+    names = {s.metadata["cluster"]: n for n, s in sets.items()}
+    serve = {scene: names[cluster] for scene, cluster in SERVED_CLUSTER.items()}
+    return write_manifest(root, sets, serve, {"source": source})
