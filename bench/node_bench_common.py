@@ -2,54 +2,29 @@
 
 from __future__ import annotations
 
-import math
-import os
 import sys
 from pathlib import Path
 from typing import Final
 
-REPO_ROOT: Final[Path] = Path(__file__).resolve().parents[1]
-FIXTURES: Final[Path] = Path(
-    os.environ.get("TRAJSET_AV2_FIXTURES", REPO_ROOT.parent / "shared" / "fixtures" / "av2")
-)
-SCENARIO_ID: Final[str] = "0a1e6f0a-1817-4a98-b02e-db8c9327d151"
-MAP_PATH: Final[Path] = (
-    FIXTURES / "forecasting" / SCENARIO_ID / f"log_map_archive_{SCENARIO_ID}.json"
-)
-# (x, y, yaw, expected scene type) on the real fixture map.
-POSES: Final[tuple[tuple[float, float, float, str], ...]] = (
-    (-421.92, 1445.48, 1.4896, "intersection"),  # the real focal track at t=49
-    (-420.35, 1482.49, 1.5334, "non_intersection"),  # lane 205119357
-    (-421.92, 1445.48, 1.4896 - math.pi, "unknown"),  # against the traffic: fallback set
-)
+from trajset_ros.testing.fixture_map import POSES, REPO_ROOT, fixture_map_path
+from trajset_ros.testing.sets import write_fixture_sets
+
+__all__ = ["POSES", "REPO_ROOT", "build_manifest", "percentiles_ms", "require_fixture_map"]
+
+BENCH_SOURCE: Final[str] = "motion_profiles (benchmark)"
 
 
 def require_fixture_map() -> Path:
     """The real fixture map, or exit with a clear message."""
-    if not MAP_PATH.is_file():
-        sys.exit(f"fixture map not found: {MAP_PATH} (set TRAJSET_AV2_FIXTURES)")
-    return MAP_PATH
+    path = fixture_map_path()
+    if not path.is_file():
+        sys.exit(f"fixture map not found: {path} (set TRAJSET_AV2_FIXTURES)")
+    return path
 
 
 def build_manifest(root: Path, k: int, seed: int = 0) -> Path:
     """Three sets of ``k`` vehicle-like futures (motion_profiles) and their manifest."""
-    from trajset_ros.sets.artifacts import save_set, write_manifest
-    from trajset_ros.testing.motion_profiles import generate_futures
-
-    sets = {}
-    for i, cluster in enumerate(("intersection", "non_intersection", "all")):
-        name = f"{cluster}_bench_k{k}"
-        sets[name] = save_set(
-            root / f"{name}.npz",
-            generate_futures(k, seed=seed + i),
-            {"cluster": cluster, "sampler": "random", "seed": seed + i, "params": {}},
-        )
-    serve = {
-        "intersection": f"intersection_bench_k{k}",
-        "non_intersection": f"non_intersection_bench_k{k}",
-        "unknown": f"all_bench_k{k}",
-    }
-    return write_manifest(root, sets, serve, {"source": "motion_profiles (benchmark)"})
+    return write_fixture_sets(root, k, seed=seed, label="bench", source=BENCH_SOURCE)
 
 
 def percentiles_ms(seconds: list[float]) -> dict[str, float]:

@@ -61,7 +61,6 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import PointCloud2, PointField  # noqa: E402
 from std_msgs.msg import (  # noqa: E402
     ColorRGBA,
@@ -76,7 +75,7 @@ from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 from trajset_ros.av2.vector_map import VectorMap  # noqa: E402
 from trajset_ros.classify.lane_graph import get_lane_graph  # noqa: E402
 from trajset_ros.classify.scene_type import classify_scene  # noqa: E402
-from trajset_ros.core.geometry import quaternion_from_yaw, to_map_frame, yaw_from_quaternion  # noqa: E402
+from trajset_ros.core.geometry import to_map_frame, yaw_from_quaternion  # noqa: E402
 from trajset_ros.ros.anchor_msgs import (  # noqa: E402
     MarkerArrayEncoder,
     anchor_cloud_msg,
@@ -84,81 +83,47 @@ from trajset_ros.ros.anchor_msgs import (  # noqa: E402
     anchors_msg,
     line_list_points,
 )
+from trajset_ros.ros.client import NodeClient, wait_matched  # noqa: E402
 from trajset_ros.ros.node import TrajsetNode  # noqa: E402
+from trajset_ros.ros.topics import (  # noqa: E402
+    OUTPUT_ANCHORS,
+    OUTPUT_CLOUD,
+    OUTPUT_SCENE,
+    OUTPUTS,
+)
+from trajset_ros.ros.topics import OUTPUT_TYPES as TYPES  # noqa: E402
+from trajset_ros.ros.track_msgs import odometry_msg  # noqa: E402
 from trajset_ros.serve.anchor_service import AnchorService, ServiceSettings, TrackQuery  # noqa: E402
 from trajset_ros.sets.artifacts import load_manifest  # noqa: E402
-
-MAP_QOS = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
-OUTPUTS = ("anchors", "anchor_cloud", "anchor_ids", "markers", "scene")
-TYPES = {
-    "anchors": Float32MultiArray,
-    "anchor_cloud": PointCloud2,
-    "anchor_ids": UInt32MultiArray,
-    "markers": MarkerArray,
-    "scene": String,
-}
 
 
 def odometry(i: int, frame: str = "map") -> Odometry:
     x, y, yaw, _ = POSES[i % len(POSES)]
-    m = Odometry()
-    m.header.frame_id = frame
-    m.header.stamp.sec, m.header.stamp.nanosec = divmod(i + 1, 1_000_000_000)
-    m.child_frame_id = f"track{i % 10}"
-    m.pose.pose.position.x, m.pose.pose.position.y = x, y
-    o = m.pose.pose.orientation
-    o.x, o.y, o.z, o.w = quaternion_from_yaw(yaw)
-    m.twist.twist.linear.x = 5.0
-    return m
+    return odometry_msg(f"track{i % 10}", i + 1, x, y, yaw, vx=5.0, frame_id=frame)
 
 
-class Driver:
-    """Publishes odometry (and the map) to a target, records when its outputs arrive."""
+def driver(node: Node, target: str, big_outputs: bool) -> NodeClient:
+    """A client of ``target`` timing its outputs (scene only, or anchors and cloud too)."""
+    outputs = (OUTPUT_SCENE, OUTPUT_ANCHORS, OUTPUT_CLOUD) if big_outputs else (OUTPUT_SCENE,)
+    return NodeClient(node, target, outputs, keep=(), depth=100)
 
-    def __init__(self, node: Node, target: str, big_outputs: bool) -> None:
-        self.node = node
-        self.pub = node.create_publisher(Odometry, f"{target}/input/focal_track", 100)
-        self.pub_map = node.create_publisher(String, f"{target}/input/vector_map", MAP_QOS)
-        self.done = threading.Event()
-        self.t_anchors: dict[int, float] = {}
-        self.t_cloud: dict[int, float] = {}
-        self.waiting = 0
-        self.last_scene: dict[str, Any] = {}
-        node.create_subscription(String, f"{target}/output/scene", self._scene, 100)
-        if big_outputs:
-            node.create_subscription(
-                Float32MultiArray, f"{target}/output/anchors", self._anchors, 100
-            )
-            node.create_subscription(PointCloud2, f"{target}/output/anchor_cloud", self._cloud, 100)
 
-    def _anchors(self, msg: Float32MultiArray) -> None:
-        self.t_anchors.setdefault(self.waiting, time.perf_counter())
+def run(client: NodeClient, n: int, offset: int = 0, timeout: float = 5.0) -> tuple[list[int], int]:
+    """Closed loop: publish one, wait for its scene reply. Returns the stamps sent, misses."""
+    stamps: list[int] = []
+    missed = 0
+    for i in range(offset, offset + n):
+        msg = odometry(i)
+        stamps.append(i + 1)
+        if not client.request(msg, timeout):
+            missed += 1
+    return stamps, missed
 
-    def _cloud(self, msg: PointCloud2) -> None:
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self.t_cloud[stamp] = time.perf_counter()
 
-    def _scene(self, msg: String) -> None:
-        doc = json.loads(msg.data)
-        self.last_scene = doc
-        if doc["stamp"]["sec"] * 1_000_000_000 + doc["stamp"]["nanosec"] == self.waiting:
-            self.done.set()
-
-    def run(self, n: int, offset: int = 0, timeout: float = 5.0) -> tuple[list[float], int]:
-        """Closed loop: publish one, wait for its scene reply. Returns publish times, misses."""
-        t_pub: list[float] = []
-        missed = 0
-        for i in range(offset, offset + n):
-            msg = odometry(i)
-            self.waiting = i + 1
-            self.done.clear()
-            t_pub.append(time.perf_counter())
-            self.pub.publish(msg)
-            if not self.done.wait(timeout):
-                missed += 1
-        return t_pub, missed
+def arrival_latencies(client: NodeClient, key: str, stamps: list[int]) -> list[float]:
+    """Seconds from sending each stamp to its first ``key`` output (those that arrived)."""
+    arrived = client.arrived[key]
+    return [arrived[s] - client.sent[s] for s in stamps if s in arrived]
 
 
 class BaselineNode(Node):
@@ -341,7 +306,7 @@ def node_process_latency(
         [sys.executable, __file__, "--sink", "/trajset_node_proc"], env=dict(os.environ)
     )
     node = rclpy.create_node("trajset_bench_proc_driver", context=ctx)
-    drv = Driver(node, "/trajset_node_proc", big_outputs=False)
+    drv = driver(node, "/trajset_node_proc", big_outputs=False)
     diag: list[dict[str, str]] = []
 
     def on_diag(msg: DiagnosticArray) -> None:
@@ -352,19 +317,19 @@ def node_process_latency(
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
     ex = spin_in_thread(ctx, node)
     try:
-        wait_matched(drv.pub, 1, timeout=60.0)
+        wait_matched(drv.pub_track, 1, timeout=60.0)
         deadline = time.monotonic() + 60.0
         while node.count_subscribers("/trajset_node_proc/output/anchor_cloud") < 1:
             if time.monotonic() > deadline:
                 raise RuntimeError("sink did not subscribe")
             time.sleep(0.05)
-        drv.pub_map.publish(String(data=map_text))
+        drv.send_map(map_text)
         while not (diag and diag[-1].get("map_loaded") == "true"):
             if time.monotonic() > deadline:
                 raise RuntimeError("node process did not load the map")
             time.sleep(0.05)
-        drv.run(warmup, offset=0)
-        _, missed = drv.run(n, offset=warmup)
+        run(drv, warmup, offset=0)
+        _, missed = run(drv, n, offset=warmup)
         total = warmup + n
         while not (diag and diag[-1].get("answered") == str(total)):
             if time.monotonic() > deadline + 120:
@@ -387,12 +352,6 @@ def node_process_latency(
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 p.kill()
-
-
-def wait_matched(pub: Any, n: int, timeout: float = 15.0) -> None:
-    deadline = time.monotonic() + timeout
-    while pub.get_subscription_count() < n and time.monotonic() < deadline:
-        time.sleep(0.02)
 
 
 def main() -> None:
@@ -430,19 +389,19 @@ def main() -> None:
         )
         spin_in_thread(ctx, node)
         drv_node = rclpy.create_node("trajset_bench_driver", context=ctx)
-        driver = Driver(drv_node, "/trajset_node", big_outputs=False)
+        drv = driver(drv_node, "/trajset_node", big_outputs=False)
         spin_in_thread(ctx, drv_node)
-        wait_matched(driver.pub, 1)
-        driver.pub_map.publish(String(data=map_text))
+        wait_matched(drv.pub_track, 1)
+        drv.send_map(map_text)
         while node.service.map_state is None:
             time.sleep(0.01)
         figures["map_build_ms"] = round(node.service.map_state.build_seconds * 1e3, 1)
 
         # 1c. processing latency in this process, no subscriber but the driver's (scene).
-        driver.run(args.warmup)
-        n0 = node.latency.count
-        _, missed = driver.run(args.messages, offset=args.warmup)
-        samples = node.latency._buf[n0 : node.latency.count].copy()
+        run(drv, args.warmup)
+        n0 = node.counters.latency.count
+        _, missed = run(drv, args.messages, offset=args.warmup)
+        samples = node.counters.latency.since(n0)
         figures["processing_in_process_unsubscribed_ms"] = percentiles_ms(list(samples))
         print(
             "in process, outputs not subscribed: processing latency (ms): "
@@ -470,10 +429,10 @@ def main() -> None:
 
         # 1b. processing latency in this process (sharing its GIL with the driver).
         off = args.warmup + args.messages
-        driver.run(args.warmup, offset=off)
-        n0 = node.latency.count
-        _, missed = driver.run(args.messages, offset=off + args.warmup)
-        samples = node.latency._buf[n0 : node.latency.count].copy()
+        run(drv, args.warmup, offset=off)
+        n0 = node.counters.latency.count
+        _, missed = run(drv, args.messages, offset=off + args.warmup)
+        samples = node.counters.latency.since(n0)
         proc = percentiles_ms(list(samples))
         figures["processing_in_process_ms"] = proc
         figures["processing_missed"] = missed
@@ -483,13 +442,13 @@ def main() -> None:
         base = BaselineNode(ctx, manifest, vector_map, args.max_marker_anchors)
         spin_in_thread(ctx, base)
         base_drv_node = rclpy.create_node("trajset_bench_driver_b", context=ctx)
-        base_driver = Driver(base_drv_node, "/trajset_baseline", big_outputs=False)
+        base_driver = driver(base_drv_node, "/trajset_baseline", big_outputs=False)
         spin_in_thread(ctx, base_drv_node)
-        wait_matched(base_driver.pub, 1)
+        wait_matched(base_driver.pub_track, 1)
         wait_matched(base.pubs["anchor_cloud"], 1)
-        base_driver.run(5)
+        run(base_driver, 5)
         base.latency.clear()
-        base_driver.run(args.baseline_messages, offset=5)
+        run(base_driver, args.baseline_messages, offset=5)
         bproc = percentiles_ms(base.latency)
         figures["baseline_processing_ms"] = bproc
         figures["baseline_ratio_p50"] = round(bproc["p50"] / proc["p50"], 1)
@@ -499,39 +458,30 @@ def main() -> None:
 
         # 3. end to end in this process, beside the DDS floor.
         e2e_node = rclpy.create_node("trajset_bench_e2e", context=ctx)
-        e2e = Driver(e2e_node, "/trajset_node", big_outputs=True)
+        e2e = driver(e2e_node, "/trajset_node", big_outputs=True)
         spin_in_thread(ctx, e2e_node)
-        wait_matched(e2e.pub, 1)
+        wait_matched(e2e.pub_track, 1)
         wait_matched(node.pub_cloud, 2)
         off = 2 * (args.warmup + args.messages)
-        e2e.run(20, offset=off)
-        t_pub, missed_e2e = e2e.run(args.e2e_messages, offset=off + 20)
-        first = off + 20 + 1
-        lat_cloud = [
-            e2e.t_cloud[first + j] - t for j, t in enumerate(t_pub) if first + j in e2e.t_cloud
-        ]
-        lat_anchors = [
-            e2e.t_anchors[first + j] - t for j, t in enumerate(t_pub) if first + j in e2e.t_anchors
-        ]
+        run(e2e, 20, offset=off)
+        sent, missed_e2e = run(e2e, args.e2e_messages, offset=off + 20)
+        lat_cloud = arrival_latencies(e2e, OUTPUT_CLOUD, sent)
+        lat_anchors = arrival_latencies(e2e, OUTPUT_ANCHORS, sent)
         prebuilt = prebuild(manifest, vector_map, args.max_marker_anchors)
         relay = RelayNode(ctx, prebuilt)
         spin_in_thread(ctx, relay)
         fl_node = rclpy.create_node("trajset_bench_floor", context=ctx)
-        floor = Driver(fl_node, "/trajset_floor", big_outputs=True)
+        floor = driver(fl_node, "/trajset_floor", big_outputs=True)
         spin_in_thread(ctx, fl_node)
-        wait_matched(floor.pub, 1)
+        wait_matched(floor.pub_track, 1)
         wait_matched(relay.pubs["anchor_cloud"], 2)  # the floor driver and the sink
         wait_matched(relay.pubs["markers"], 1)
-        floor.run(20)
+        run(floor, 20)
         relay.latency.clear()
-        f_pub, missed_floor = floor.run(args.e2e_messages, offset=20)
+        f_sent, missed_floor = run(floor, args.e2e_messages, offset=20)
         figures["floor_processing_ms"] = percentiles_ms(relay.latency)
-        fl_cloud = [
-            floor.t_cloud[21 + j] - t for j, t in enumerate(f_pub) if 21 + j in floor.t_cloud
-        ]
-        fl_anchors = [
-            floor.t_anchors[21 + j] - t for j, t in enumerate(f_pub) if 21 + j in floor.t_anchors
-        ]
+        fl_cloud = arrival_latencies(floor, OUTPUT_CLOUD, f_sent)
+        fl_anchors = arrival_latencies(floor, OUTPUT_ANCHORS, f_sent)
         figures["e2e_anchors_ms"] = percentiles_ms(lat_anchors)
         figures["e2e_cloud_ms"] = percentiles_ms(lat_cloud)
         figures["floor_anchors_ms"] = percentiles_ms(fl_anchors)

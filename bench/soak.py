@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import struct
 import subprocess
 import sys
 import tempfile
@@ -38,7 +37,6 @@ ensure_local_dds()
 import numpy as np  # noqa: E402
 import psutil  # noqa: E402
 import rclpy  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
 from node_bench_common import (  # noqa: E402
     REPO_ROOT,
     build_manifest,
@@ -47,18 +45,12 @@ from node_bench_common import (  # noqa: E402
 )
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from sensor_msgs.msg import PointCloud2  # noqa: E402
-from std_msgs.msg import String  # noqa: E402
 
 from trajset_ros.av2.vector_map import VectorMap  # noqa: E402
-from trajset_ros.core.geometry import quaternion_from_yaw  # noqa: E402
+from trajset_ros.ros.client import NodeClient  # noqa: E402
+from trajset_ros.ros.topics import OUTPUT_CLOUD, OUTPUT_SCENE  # noqa: E402
 
 TARGET = "/trajset_node"
-CDR_STAMP = struct.Struct("<iI")  # header.stamp of a little-endian CDR PointCloud2
-MAP_QOS = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
 
 
 def lane_tracks(vector_map: VectorMap, n: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -75,50 +67,26 @@ def lane_tracks(vector_map: VectorMap, n: int) -> list[tuple[np.ndarray, np.ndar
     return out
 
 
-class Driver:
-    """Publishes the map and the tracks; counts the answers by (track, stamp)."""
+def driver(ctx: Context) -> NodeClient:
+    """Publishes the map and the tracks; times the scene and the cloud of every answer.
 
-    def __init__(self, ctx: Context) -> None:
-        self.node = rclpy.create_node("trajset_soak_driver", context=ctx)
-        self.pub = self.node.create_publisher(Odometry, f"{TARGET}/input/focal_track", 200)
-        self.pub_map = self.node.create_publisher(String, f"{TARGET}/input/vector_map", MAP_QOS)
-        self.lock = threading.Lock()
-        self.scenes: dict[tuple[str, int], dict[str, Any]] = {}
-        self.clouds: set[tuple[str, int]] = set()
-        self.t_sent: dict[int, float] = {}
-        self.t_scene: dict[int, float] = {}
-        self.cloud_stamps: set[int] = set()
-        self.node.create_subscription(String, f"{TARGET}/output/scene", self._scene, 500)
-        # The cloud is taken serialized (as a C++ consumer would take it, without building a
-        # Python object per message): every byte is delivered, the stamp is read from the CDR.
-        self.node.create_subscription(
-            PointCloud2, f"{TARGET}/output/anchor_cloud", self._cloud, 500, raw=True
-        )
+    The cloud is taken serialized (as a C++ consumer would take it, without building a Python
+    object per message): every byte is delivered, the stamp is read from the CDR.
+    """
+    node = rclpy.create_node("trajset_soak_driver", context=ctx)
+    return NodeClient(
+        node,
+        TARGET,
+        (OUTPUT_SCENE, OUTPUT_CLOUD),
+        raw=(OUTPUT_CLOUD,),
+        keep=(OUTPUT_SCENE,),
+        depth=500,
+        track_depth=200,
+    )
 
-    def _scene(self, msg: String) -> None:
-        doc = json.loads(msg.data)
-        stamp = doc["stamp"]["sec"] * 1_000_000_000 + doc["stamp"]["nanosec"]
-        with self.lock:
-            self.scenes[(doc["track_id"], stamp)] = doc
-            self.t_scene[stamp] = time.perf_counter()
 
-    def _cloud(self, raw: bytes) -> None:
-        sec, nanosec = CDR_STAMP.unpack_from(raw, 4)  # after the 4-byte encapsulation header
-        stamp = sec * 1_000_000_000 + nanosec
-        with self.lock:
-            self.cloud_stamps.add(stamp)
-
-    def send(self, track: str, xy: np.ndarray, yaw: float, stamp_ns: int) -> None:
-        m = Odometry()
-        m.header.frame_id = "map"
-        m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        m.child_frame_id = track
-        m.pose.pose.position.x, m.pose.pose.position.y = float(xy[0]), float(xy[1])
-        o = m.pose.pose.orientation
-        o.x, o.y, o.z, o.w = quaternion_from_yaw(float(yaw))
-        m.twist.twist.linear.x = 5.0
-        self.t_sent[stamp_ns] = time.perf_counter()
-        self.pub.publish(m)
+def send(drv: NodeClient, track: str, xy: np.ndarray, yaw: float, stamp_ns: int) -> None:
+    drv.send_track(track, stamp_ns, float(xy[0]), float(xy[1]), float(yaw), vx=5.0)
 
 
 def main() -> None:
@@ -155,26 +123,26 @@ def main() -> None:
     ps = psutil.Process(node_proc.pid)
     ctx = Context()
     rclpy.init(context=ctx)
-    drv = Driver(ctx)
+    drv = driver(ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(drv.node)
     threading.Thread(target=ex.spin, daemon=True).start()
     figures: dict[str, Any] = {"tracks": args.tracks, "rate_hz": args.rate_hz}
     try:
         deadline = time.monotonic() + 60.0
-        while drv.pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+        assert drv.pub_track is not None
+        while drv.pub_track.get_subscription_count() < 1 and time.monotonic() < deadline:
             time.sleep(0.05)
         time.sleep(0.5)
         rss_idle = ps.memory_info().rss
-        drv.pub_map.publish(String(data=map_path.read_text()))
+        drv.send_map(map_path.read_text())
         tracks = lane_tracks(vector_map, args.tracks)
         # Wait until the map is in force: a probe is answered as valid.
         probe = 1
         while time.monotonic() < deadline:
-            drv.send("probe", tracks[0][0][len(tracks[0][0]) // 2], tracks[0][1][0], probe)
+            send(drv, "probe", tracks[0][0][len(tracks[0][0]) // 2], tracks[0][1][0], probe)
             time.sleep(0.2)
-            with drv.lock:
-                doc = drv.scenes.get(("probe", probe))
+            doc = drv.scene("probe", probe)
             if doc is not None and doc["valid"]:
                 break
             probe += 1
@@ -192,7 +160,7 @@ def main() -> None:
             for k, (pts, yaws) in enumerate(tracks):
                 j = tick % len(pts)
                 stamp = 10_000_000_000 + tick * 100_000_000 + k
-                drv.send(f"track{k}", pts[j], yaws[j], stamp)
+                send(drv, f"track{k}", pts[j], yaws[j], stamp)
                 sent.append((f"track{k}", stamp))
             if time.monotonic() >= next_rss:
                 rss.append((time.monotonic() - t0, ps.memory_info().rss))
@@ -200,24 +168,26 @@ def main() -> None:
         wall = time.monotonic() - t0
         drain = time.monotonic() + 5.0
         while time.monotonic() < drain:
-            with drv.lock:
-                if len(drv.scenes) >= len(sent) + probe:
-                    break
+            if drv.count(OUTPUT_SCENE) >= len(sent) + probe:
+                break
             time.sleep(0.1)
         time.sleep(0.5)
         rss.append((time.monotonic() - t0, ps.memory_info().rss))
+        scenes = drv.scene_index()
         with drv.lock:
-            answered = [drv.scenes.get(key) for key in sent]
+            cloud_stamps = drv.arrived[OUTPUT_CLOUD]
+            t_scene = drv.arrived[OUTPUT_SCENE]
+            answered = [scenes.get(key) for key in sent]
             missed_scene = sum(1 for a in answered if a is None)
             valid = [(key, a) for key, a in zip(sent, answered, strict=True) if a and a["valid"]]
-            missed_cloud = sum(1 for key, _ in valid if key[1] not in drv.cloud_stamps)
+            missed_cloud = sum(1 for key, _ in valid if key[1] not in cloud_stamps)
             t_ok = [(s - 10_000_000_000) // 100_000_000 for _, s in sent]
             missed_ticks = sorted(
-                {t for (key, t) in zip(sent, t_ok, strict=True) if key not in drv.scenes}
-                | {t for (key, t) in zip(sent, t_ok, strict=True) if key[1] not in drv.cloud_stamps}
+                {t for (key, t) in zip(sent, t_ok, strict=True) if key not in scenes}
+                | {t for (key, t) in zip(sent, t_ok, strict=True) if key[1] not in cloud_stamps}
             )
             lat = [a["latency_ms"] / 1e3 for a in answered if a is not None]
-            e2e = [drv.t_scene[s] - drv.t_sent[s] for _, s in sent if s in drv.t_scene]
+            e2e = [t_scene[s] - drv.sent[s] for _, s in sent if s in t_scene]
             types: dict[str, int] = {}
             for a in answered:
                 if a is not None:

@@ -3,15 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 from typing import Any
 
 
 def _run(args: argparse.Namespace) -> int:
-    from trajset_ros.ros.demo import DEFAULT_FIXTURES, DemoConfig, run_demo
+    from trajset_ros.ros.demo import DemoConfig, run_demo
+    from trajset_ros.testing.fixture_map import fixtures_root
 
-    fixtures = args.fixtures or Path(os.environ.get("TRAJSET_AV2_FIXTURES", str(DEFAULT_FIXTURES)))
+    fixtures = args.fixtures or fixtures_root()
     summary = run_demo(
         DemoConfig(
             out=args.out,

@@ -183,6 +183,11 @@ class NodeClient:
         with self.lock:
             return self._scenes.get((track_id, stamp_ns))
 
+    def scene_index(self) -> dict[tuple[str, int], dict[str, Any]]:
+        """(track id, stamp) -> scene document, of the documents received so far."""
+        with self.lock:
+            return dict(self._scenes)
+
     def wait_count(self, key: str, n: int, timeout: float = 10.0) -> bool:
         """Wait until ``n`` messages of an output arrived."""
         return wait_until(lambda: self.count(key) >= n, timeout)

@@ -16,16 +16,17 @@ from __future__ import annotations
 import json
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
 
 from trajset_ros.ros.env import ensure_local_dds
+from trajset_ros.testing.fixture_map import fixtures_root
 
 NODE_NAME: Final[str] = "trajset_demo_node"
-DEFAULT_FIXTURES: Final[Path] = Path(__file__).resolve().parents[3].parent / "shared/fixtures/av2"
+REPLAY_TIMEOUT_S: Final[float] = 20.0
 
 
 @dataclass(frozen=True)
@@ -38,7 +39,8 @@ class DemoConfig:
         sizes: set sizes to build.
         seed: seed of the synthetic data and the samplers.
         workers: worker processes.
-        fixtures: the real AV2 fixture folder (skipped when absent).
+        fixtures: the real AV2 fixture folder (skipped when absent; default
+            ``$TRAJSET_AV2_FIXTURES``, else ``../shared/fixtures/av2``).
         dac_scenes: scenes per cluster for the DAC estimate.
     """
 
@@ -47,7 +49,7 @@ class DemoConfig:
     sizes: tuple[int, ...] = (250, 500, 1000)
     seed: int = 0
     workers: int = 2
-    fixtures: Path = DEFAULT_FIXTURES
+    fixtures: Path = field(default_factory=fixtures_root)
     dac_scenes: int = 100
 
 
@@ -120,75 +122,66 @@ def replay_through_node(
     from rclpy.context import Context
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.parameter import Parameter
-    from std_msgs.msg import Float32MultiArray, String, UInt32MultiArray
 
     from trajset_ros.ros.anchor_msgs import anchors_from_msg
     from trajset_ros.ros.bag.convert import TOPIC_FOCAL, TOPIC_MAP
     from trajset_ros.ros.bag.play import BagPlayer
+    from trajset_ros.ros.client import NodeClient
     from trajset_ros.ros.node import TrajsetNode
+    from trajset_ros.ros.topics import (
+        INPUT_MAP,
+        INPUT_TRACK,
+        OUTPUT_ANCHORS,
+        OUTPUT_IDS,
+        OUTPUT_SCENE,
+        absolute,
+    )
 
     ctx = Context()
     rclpy.init(args=[], context=ctx)
     executor = MultiThreadedExecutor(num_threads=2, context=ctx)
-    lock = threading.Lock()
-    scenes: list[dict[str, Any]] = []
-    last: dict[str, Any] = {}
-    out = f"/{NODE_NAME}/output"
+    target = f"/{NODE_NAME}"
     try:
         node = TrajsetNode(
             NODE_NAME,
             context=ctx,
             parameter_overrides=[Parameter("manifest_path", value=str(manifest))],  # type: ignore[no-untyped-call]
         )
-        client = rclpy.create_node("trajset_demo_client", context=ctx)
-
-        def on_scene(msg: String) -> None:
-            with lock:
-                scenes.append(json.loads(msg.data))
-
-        def on_anchors(msg: Float32MultiArray) -> None:
-            with lock:
-                last["anchors"] = anchors_from_msg(msg)
-
-        def on_ids(msg: UInt32MultiArray) -> None:
-            with lock:
-                last["ids"] = np.asarray(msg.data, dtype=np.int64)
-
-        client.create_subscription(String, f"{out}/scene", on_scene, 100)
-        client.create_subscription(Float32MultiArray, f"{out}/anchors", on_anchors, 100)
-        client.create_subscription(UInt32MultiArray, f"{out}/anchor_ids", on_ids, 100)
+        client = NodeClient(
+            rclpy.create_node("trajset_demo_client", context=ctx),
+            target,
+            (OUTPUT_SCENE, OUTPUT_ANCHORS, OUTPUT_IDS),
+            depth=100,
+            inputs=False,
+        )
         player_node = rclpy.create_node("trajset_demo_player", context=ctx)
-        for n in (node, client, player_node):
+        for n in (node, client.node, player_node):
             executor.add_node(n)
         spin = threading.Thread(target=executor.spin, daemon=True)
         spin.start()
+        track_topic = absolute(target, INPUT_TRACK)
         player = BagPlayer(
             player_node,
             [bag],
             rate=rate,
             topics=[TOPIC_MAP, TOPIC_FOCAL],
-            remap={
-                TOPIC_MAP: f"/{NODE_NAME}/input/vector_map",
-                TOPIC_FOCAL: f"/{NODE_NAME}/input/focal_track",
-            },
+            remap={TOPIC_MAP: absolute(target, INPUT_MAP), TOPIC_FOCAL: track_topic},
             wait_for_subscribers=10.0,
             latch_delay=1.0,
         )
         stats = player.play()
-        expected = stats.published.get(f"/{NODE_NAME}/input/focal_track", 0)
-        deadline = time.monotonic() + 20.0
-        while time.monotonic() < deadline:
-            with lock:
-                if len(scenes) >= expected:
-                    break
-            time.sleep(0.05)
+        client.wait_count(OUTPUT_SCENE, stats.published.get(track_topic, 0), REPLAY_TIMEOUT_S)
         time.sleep(0.3)  # the last anchors / ids follow the scene message
     finally:
         executor.shutdown(timeout_sec=2.0)
         if ctx.ok():
             rclpy.shutdown(context=ctx)
-    with lock:
-        return list(scenes), last.get("anchors"), last.get("ids")
+    with client.lock:
+        anchors = client.got[OUTPUT_ANCHORS]
+        ids = client.got[OUTPUT_IDS]
+        last_anchors = anchors_from_msg(anchors[-1]) if anchors else None
+        last_ids = np.asarray(ids[-1].data, dtype=np.int64) if ids else None
+    return client.scenes(), last_anchors, last_ids
 
 
 def run_demo(cfg: DemoConfig) -> dict[str, Any]:
