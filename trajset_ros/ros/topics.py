@@ -9,7 +9,6 @@ from __future__ import annotations
 from typing import Any, Final
 
 from diagnostic_msgs.msg import DiagnosticArray
-from nav_msgs.msg import Odometry
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float32MultiArray, String, UInt32MultiArray
 from visualization_msgs.msg import MarkerArray
@@ -37,7 +36,6 @@ OUTPUT_TYPES: Final[dict[str, Any]] = {
     OUTPUT_MARKERS: MarkerArray,
     OUTPUT_SCENE: String,
 }
-INPUT_TYPES: Final[dict[str, Any]] = {INPUT_MAP: String, INPUT_TRACK: Odometry}
 TOPIC_DIAGNOSTICS: Final[str] = "/diagnostics"
 DIAGNOSTICS_TYPE: Final[Any] = DiagnosticArray
 
