@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from trajset_ros.av2.vector_map import VectorMap
-from trajset_ros.core.geometry import quaternion_from_yaw, to_map_frame, yaw_from_quaternion
+from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.serve.anchor_service import (
     MAP_REJECT_INVALID,
     MAP_REJECT_MALFORMED_JSON,
@@ -25,7 +25,6 @@ from trajset_ros.serve.anchor_service import (
     ServiceSettings,
     TrackQuery,
     place_set,
-    yaw_from_orientation,
 )
 from trajset_ros.sets.artifacts import load_manifest
 from trajset_ros.testing.fixture_map import (
@@ -79,20 +78,6 @@ def test_place_set_matches_the_numpy_reference(x: float, y: float, yaw: float, s
     want = to_map_frame(local, np.array([x, y]), yaw)
     assert got.dtype == np.float32
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-3)
-
-
-@given(yaw=st.floats(-math.pi, math.pi), scale=st.floats(0.1, 10.0))
-def test_yaw_from_orientation_normalizes_and_matches_geometry(yaw: float, scale: float) -> None:
-    q = quaternion_from_yaw(yaw)
-    want = yaw_from_quaternion(*q)
-    assert math.isclose(yaw_from_orientation(*(scale * v for v in q)), want, abs_tol=1e-9)
-
-
-@pytest.mark.parametrize(
-    "q", [(0.0, 0.0, 0.0, 0.0), (math.nan, 0.0, 0.0, 1.0), (0.0, 0.0, math.inf, 1.0)]
-)
-def test_yaw_from_unusable_orientation_is_nan(q: tuple[float, float, float, float]) -> None:
-    assert math.isnan(yaw_from_orientation(*q))
 
 
 def test_fixture_pose_is_intersection_and_keeps_exactly_the_compliant_anchors(

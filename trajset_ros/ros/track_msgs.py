@@ -12,8 +12,8 @@ import math
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 
-from trajset_ros.core.geometry import quaternion_from_yaw
-from trajset_ros.serve.anchor_service import DEFAULT_MAP_FRAME, TrackQuery, yaw_from_orientation
+from trajset_ros.core.geometry import quaternion_from_yaw, yaw_from_quaternion
+from trajset_ros.serve.anchor_service import DEFAULT_MAP_FRAME, TrackQuery
 
 NS_PER_S = 1_000_000_000
 
@@ -77,6 +77,6 @@ def track_query(msg: Odometry) -> TrackQuery:
         stamp_ns=stamp_to_ns(msg.header.stamp),
         x=float(pose.position.x),
         y=float(pose.position.y),
-        yaw=yaw_from_orientation(q.x, q.y, q.z, q.w),
+        yaw=yaw_from_quaternion(q.x, q.y, q.z, q.w),
         speed=math.hypot(twist.x, twist.y),
     )

@@ -77,7 +77,6 @@ MAP_REJECT_MALFORMED_JSON: Final[str] = "malformed_json"
 MAP_REJECT_INVALID: Final[str] = "invalid_map"
 MAP_REJECT_CAUSES: Final[tuple[str, str]] = (MAP_REJECT_MALFORMED_JSON, MAP_REJECT_INVALID)
 
-MIN_QUATERNION_NORM: Final[float] = 1e-6
 MAX_KERNEL_THREADS: Final[int] = 16
 
 
@@ -160,28 +159,6 @@ class TrackQuery:
     y: float
     yaw: float
     speed: float = math.nan
-
-
-def yaw_from_orientation(qx: float, qy: float, qz: float, qw: float) -> float:
-    """Yaw of an orientation quaternion, NaN when it is non-finite or (near) zero.
-
-    Args:
-        qx: quaternion x.
-        qy: quaternion y.
-        qz: quaternion z.
-        qw: quaternion w.
-
-    Returns:
-        Yaw in radians, or NaN.
-    """
-    q = (qx, qy, qz, qw)
-    if not all(math.isfinite(v) for v in q):
-        return math.nan
-    norm = math.sqrt(sum(v * v for v in q))
-    if norm < MIN_QUATERNION_NORM:
-        return math.nan
-    qx, qy, qz, qw = (v / norm for v in q)
-    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 @dataclass(frozen=True)
