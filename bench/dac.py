@@ -1,8 +1,10 @@
 """Benchmark: DAC mask of a 5,000 x 60 set on the real AV2 fixture map.
 
 The set (trajset_ros.testing.motion_profiles, actor frame) is placed at the fixture's focal pose
-(-421.92, 1445.48, heading 1.4896 rad). Same-run baselines: shapely ``contains_xy`` (exact, the
-reference), numpy indexing of the same raster, and av2's ``get_raster_layer_points_boolean``
+(-421.92, 1445.48, heading 1.4896 rad) by the exact kernel (``dac.exact``, the node's and the
+builder's). Same-run baselines: the same kernel looking up every point (``dac.reference``),
+shapely ``contains_xy`` (exact, the reference), numpy indexing of the raster's cell centres, and
+av2's ``get_raster_layer_points_boolean``
 (forecasting maps carry no raster: the layer is built with av2's own
 ``DrivableAreaMapLayer.from_vector_data`` at av2's resolution and attached to the map object).
 Also reports the raster build time for the fixture map (and the sensor log's city map).
@@ -23,7 +25,9 @@ import numpy as np
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
-from trajset_ros.dac import raster as da
+from trajset_ros.dac.exact import ExactDrivableArea, arc_lengths, dac, dac_mask_exact_at_pose
+from trajset_ros.dac.raster import DrivableAreaRaster
+from trajset_ros.dac.reference import dac_mask_exact_at_pose_per_point, dac_mask_shapely
 from trajset_ros.testing.motion_profiles import GENERATOR_NAME, generate_futures
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,11 +59,11 @@ def main() -> None:
     args = ap.parse_args()
 
     vmap = VectorMap.from_file(MAP_PATH)
-    da.DrivableAreaRaster.from_polygons(vmap.drivable_areas[:1], 1.0)  # JIT warm-up
+    DrivableAreaRaster.from_polygons(vmap.drivable_areas[:1], 1.0)  # JIT warm-up
     t = time.perf_counter()
-    raster = da.DrivableAreaRaster.from_map(vmap, args.resolution)
+    raster = DrivableAreaRaster.from_map(vmap, args.resolution)
     build_ms = (time.perf_counter() - t) * 1e3
-    build_med, _ = timeit(lambda: da.DrivableAreaRaster.from_map(vmap, args.resolution), 10)
+    build_med, _ = timeit(lambda: DrivableAreaRaster.from_map(vmap, args.resolution), 10)
     print(
         f"fixture map raster {raster.grid.shape} at {args.resolution} m: "
         f"first build {build_ms:.1f} ms, median {build_med:.1f} ms"
@@ -68,8 +72,8 @@ def main() -> None:
     sensor_maps = sorted(SENSOR_MAP_DIR.glob("log_map_archive_*.json"))
     if sensor_maps:
         smap = VectorMap.from_file(sensor_maps[0])
-        s_med, _ = timeit(lambda: da.DrivableAreaRaster.from_map(smap, args.resolution), 3)
-        sr = da.DrivableAreaRaster.from_map(smap, args.resolution)
+        s_med, _ = timeit(lambda: DrivableAreaRaster.from_map(smap, args.resolution), 3)
+        sr = DrivableAreaRaster.from_map(smap, args.resolution)
         sensor_info = {
             "shape": list(sr.grid.shape),
             "polygons": len(smap.drivable_areas),
@@ -84,19 +88,14 @@ def main() -> None:
     traj_map = to_map_frame(local, FOCAL_XY, FOCAL_HEADING)
     print(f"data: {GENERATOR_NAME}: {local.shape} placed at the focal pose")
 
-    exact = da.dac_mask_exact(vmap.drivable_areas, traj_map)
-    fast = da.dac_mask(raster, traj_map)
-    at_pose = da.dac_mask_at_pose(raster, local, FOCAL_XY, FOCAL_HEADING)
+    exact = dac_mask_shapely(vmap.drivable_areas, traj_map)
+    fast = raster.contains(traj_map).all(axis=1)  # the raster's cell-centre rule alone
     disagree = float((fast != exact).mean())
     print(
-        f"DAC exact {da.dac(exact):.4f}, raster {da.dac(fast):.4f}; "
+        f"DAC exact {dac(exact):.4f}, raster cell centres {dac(fast):.4f}; "
         f"disagreement {disagree * 100:.3f}% of trajectories (target <= 0.5%)"
     )
 
-    kern_med, kern_min = timeit(lambda: da.dac_mask(raster, traj_map), args.repeats)
-    pose_med, _ = timeit(
-        lambda: da.dac_mask_at_pose(raster, local, FOCAL_XY, FOCAL_HEADING), args.repeats
-    )
     np_med, _ = timeit(lambda: raster.contains(traj_map).all(axis=1), max(10, args.repeats // 10))
 
     import shapely
@@ -110,13 +109,6 @@ def main() -> None:
 
     # The node's kernel: exact boundary cells, placement fused, clearance skips; beside the
     # same kernel looking up every point (the masks must be identical).
-    from trajset_ros.dac.exact import (
-        ExactDrivableArea,
-        arc_lengths,
-        dac_mask_exact_at_pose,
-        dac_mask_exact_at_pose_per_point,
-    )
-
     area = ExactDrivableArea.from_map(vmap, args.resolution)
     arc = arc_lengths(local)
     fx, fy, fh = float(FOCAL_XY[0]), float(FOCAL_XY[1]), float(FOCAL_HEADING)
@@ -176,9 +168,8 @@ def main() -> None:
         print(f"av2 baseline not usable: {exc!r}")
 
     print(
-        f"dac_mask kernel: median {kern_med:.3f} ms (min {kern_min:.3f}) over {args.repeats}; "
-        f"dac_mask_at_pose {pose_med:.3f} ms; numpy raster {np_med:.2f} ms; "
-        f"shapely contains_xy {shp_med:.2f} ms"
+        f"exact pose kernel: median {skip_med:.3f} ms over {args.repeats}; "
+        f"numpy raster {np_med:.2f} ms; shapely contains_xy {shp_med:.2f} ms"
     )
     print(
         json.dumps(
@@ -191,13 +182,9 @@ def main() -> None:
                 "raster_build_ms": round(build_med, 2),
                 "raster_first_build_ms": round(build_ms, 2),
                 "sensor_city_map": sensor_info,
-                "dac_exact": round(da.dac(exact), 5),
-                "dac_raster": round(da.dac(fast), 5),
+                "dac_exact": round(dac(exact), 5),
+                "dac_raster": round(dac(fast), 5),
                 "disagreement_fraction": disagree,
-                "pose_kernel_vs_kernel_mismatches": int((at_pose != fast).sum()),
-                "kernel_median_ms": round(kern_med, 4),
-                "kernel_min_ms": round(kern_min, 4),
-                "pose_kernel_median_ms": round(pose_med, 4),
                 "baseline_numpy_raster_ms": round(np_med, 3),
                 "baseline_shapely_contains_xy_ms": round(shp_med, 3),
                 "baseline_av2": av2_info,

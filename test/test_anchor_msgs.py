@@ -136,8 +136,8 @@ def test_marker_bytes_deserialize_to_the_marker_built_point_by_point(
 def test_fused_messages_equal_the_messages_of_the_placed_anchors(
     k: int, seed: int, x: float, y: float, yaw: float, placed: bool
 ) -> None:
+    from trajset_ros.dac.placement import place_set
     from trajset_ros.ros.anchor_msgs import anchor_messages
-    from trajset_ros.serve.anchor_service import place_set
 
     local = (np.random.default_rng(seed).normal(size=(k, 60, 2)) * 20).astype(np.float32)
     ids = np.flatnonzero(np.random.default_rng(seed + 1).random(k) < 0.6).astype(np.uint32)

@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import quaternion_from_yaw, to_map_frame, yaw_from_quaternion
+from trajset_ros.dac.placement import place_set
 from trajset_ros.serve.anchor_service import (
     MAP_REJECT_INVALID,
     MAP_REJECT_MALFORMED_JSON,
@@ -35,7 +36,6 @@ from trajset_ros.serve.anchor_service import (
     MapRejectedError,
     ServiceSettings,
     TrackQuery,
-    place_set,
     yaw_from_orientation,
 )
 from trajset_ros.sets.artifacts import load_manifest

@@ -1,4 +1,4 @@
-"""DAC: raster versus exact shapely containment, on a synthetic square and the real map."""
+"""DAC: the raster, the exact kernel at a pose and shapely containment (square, real map)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ import pytest
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
-from trajset_ros.core.validation import TrajectoryArrayError
 from trajset_ros.dac import raster as da
+from trajset_ros.dac.exact import ExactDrivableArea, dac, dac_mask_exact_at_pose
+from trajset_ros.dac.reference import dac_mask_shapely
 from trajset_ros.testing.motion_profiles import generate_futures
 
 FOCAL_XY = np.array([-421.92, 1445.48])
@@ -33,9 +34,10 @@ def test_square_raster_is_exact_at_cell_centres() -> None:
 
 def test_empty_polygons_everything_off_road() -> None:
     r = da.DrivableAreaRaster.from_polygons([])
+    area = ExactDrivableArea.from_polygons([], r)
     trajs = np.zeros((3, 60, 2))
-    assert not da.dac_mask(r, trajs).any()
-    assert not da.dac_mask_exact([], trajs).any()
+    assert not dac_mask_exact_at_pose(area, trajs, 0.0, 0.0, 0.0).any()
+    assert not dac_mask_shapely([], trajs).any()
 
 
 @pytest.fixture(scope="module")
@@ -49,41 +51,38 @@ def test_raster_agrees_with_shapely_on_real_map(fixture_map: VectorMap) -> None:
     assert raster.grid.sum() * 0.01 == pytest.approx(3815.8, rel=0.005)
     local = generate_futures(3000, seed=9)
     traj_map = to_map_frame(local, FOCAL_XY, FOCAL_HEADING)
-    fast = da.dac_mask(raster, traj_map)
-    exact = da.dac_mask_exact(fixture_map.drivable_areas, traj_map)
-    assert 0.1 < da.dac(exact) < 0.95  # a real mix of compliant and off-road trajectories
-    assert (fast != exact).mean() <= 0.005
-    # The numba kernel equals numpy indexing of the same raster exactly.
-    np.testing.assert_array_equal(fast, raster.contains(traj_map).all(axis=1))
-    # The fused pose kernel equals placing the set first.
-    at_pose = da.dac_mask_at_pose(raster, local, FOCAL_XY, FOCAL_HEADING)
-    assert (at_pose != fast).sum() <= 1  # float rounding of the transform order only
+    cell_centre = raster.contains(traj_map).all(axis=1)
+    exact = dac_mask_shapely(fixture_map.drivable_areas, traj_map)
+    assert 0.1 < dac(exact) < 0.95  # a real mix of compliant and off-road trajectories
+    assert (cell_centre != exact).mean() <= 0.005
+    # The exact kernel at the pose equals shapely on the placed set.
+    area = ExactDrivableArea.from_polygons(fixture_map.drivable_areas, raster)
+    at_pose = dac_mask_exact_at_pose(area, local, *FOCAL_XY.tolist(), FOCAL_HEADING)
+    np.testing.assert_array_equal(at_pose, exact)
 
 
 def test_points_off_the_raster_are_off_road(fixture_map: VectorMap) -> None:
-    raster = da.DrivableAreaRaster.from_map(fixture_map)
+    area = ExactDrivableArea.from_map(fixture_map, da.DEFAULT_RESOLUTION_M)
     far = np.zeros((2, 60, 2))
     far[0] += 1e5
     far[1] -= 1e5
-    assert not da.dac_mask(raster, far).any()
-    assert not da.dac_mask_exact(fixture_map.drivable_areas, far).any()
+    assert not dac_mask_exact_at_pose(area, far, 0.0, 0.0, 0.0).any()
+    assert not area.raster.contains(far).any()
+    assert not dac_mask_shapely(fixture_map.drivable_areas, far).any()
 
 
 def test_dac_bad_input() -> None:
-    r = da.DrivableAreaRaster.from_polygons([np.array([[0, 0], [1, 0], [1, 1]], float)])
     with pytest.raises(ValueError, match="mask"):
-        da.dac(np.array([], bool))
+        dac(np.array([], bool))
     with pytest.raises(ValueError, match="trajectories_map"):
-        da.dac_mask(r, np.full((2, 60, 2), np.nan))
+        dac_mask_shapely([], np.full((2, 60, 2), np.nan))
     with pytest.raises(ValueError, match="trajectories_map"):
-        da.dac_mask(r, np.zeros((2, 60)))
+        dac_mask_shapely([], np.zeros((2, 60)))
     with pytest.raises(ValueError, match="resolution_m"):
         da.DrivableAreaRaster.from_polygons([], resolution_m=0.0)
     with pytest.raises(ValueError, match=r"polygons\[0\]"):
         da.DrivableAreaRaster.from_polygons([np.zeros((2, 2))])
-    with pytest.raises(TrajectoryArrayError, match="origin"):
-        da.dac_mask_at_pose(r, np.zeros((1, 60, 2)), np.array([np.nan, 0.0]), 0.0)
-    assert da.dac(np.array([True, False, True, True])) == 0.75
+    assert dac(np.array([True, False, True, True])) == 0.75
 
 
 def test_motion_profiles_are_vehicle_like() -> None:

@@ -14,20 +14,17 @@ from scipy.ndimage import distance_transform_cdt
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
-from trajset_ros.dac.exact import (
+from trajset_ros.dac.boundary import (
     CLEARANCE_CAP,
     CODE_BOUNDARY,
     CODE_OFF,
     STATE_BOUNDARY,
     STATE_OFF,
     STATE_ON,
-    ExactDrivableArea,
-    arc_lengths,
-    dac_mask_exact_at_pose,
-    dac_mask_exact_at_pose_per_point,
-    place_and_prune_exact,
 )
-from trajset_ros.dac.raster import DrivableAreaRaster, dac_mask_exact
+from trajset_ros.dac.exact import ExactDrivableArea, arc_lengths, dac_mask_exact_at_pose
+from trajset_ros.dac.raster import DrivableAreaRaster
+from trajset_ros.dac.reference import dac_mask_exact_at_pose_per_point, dac_mask_shapely
 from trajset_ros.testing.motion_profiles import generate_futures
 
 
@@ -53,7 +50,7 @@ def test_fixture_map_points_near_the_boundary(fixture_map_path: Path) -> None:
     union = drivable_union(vm)
     for res in (0.1, 0.3):
         area = ExactDrivableArea.from_map(vm, res)
-        assert area.num_boundary_cells > 0
+        assert len(area.cells) > 0
         pts = _near_edges(area, 100_000, 0.05, seed=int(res * 10))
         np.testing.assert_array_equal(area.contains(pts), shapely.contains_xy(union, *pts.T))
 
@@ -122,20 +119,8 @@ def test_dac_at_pose_matches_the_shapely_reference(fixture_map_path: Path) -> No
     local = generate_futures(3000, seed=11)
     for xy, yaw in [((-421.92, 1445.48), 1.4896), ((-420.35, 1482.49), 1.5334)]:
         got = dac_mask_exact_at_pose(area, local, xy[0], xy[1], yaw)
-        want = dac_mask_exact(vm.drivable_areas, to_map_frame(local, np.array(xy), yaw))
+        want = dac_mask_shapely(vm.drivable_areas, to_map_frame(local, np.array(xy), yaw))
         np.testing.assert_array_equal(got, want)
-
-
-def test_place_and_prune_returns_the_kept_anchors_placed(fixture_map_path: Path) -> None:
-    vm = VectorMap.from_file(fixture_map_path)
-    area = ExactDrivableArea.from_map(vm, 0.1)
-    local = generate_futures(2000, seed=5)
-    xy, yaw = (-421.92, 1445.48), 1.4896
-    mask, placed = place_and_prune_exact(area, local, xy[0], xy[1], yaw)
-    np.testing.assert_array_equal(mask, dac_mask_exact_at_pose(area, local, xy[0], xy[1], yaw))
-    assert placed.dtype == np.float32 and placed.shape == (int(mask.sum()), 60, 2)
-    want = to_map_frame(local[mask], np.array(xy), yaw)
-    np.testing.assert_allclose(placed, want, rtol=0, atol=1e-3)
 
 
 def _chessboard_reference(state: np.ndarray) -> np.ndarray:
@@ -218,5 +203,5 @@ def test_skipping_kernel_equals_the_shapely_reference(
             placed.shape[:2]
         )
         rows = clear.all(axis=1)  # anchors with no point on the boundary itself
-        want = dac_mask_exact(polys, placed)
+        want = dac_mask_shapely(polys, placed)
         np.testing.assert_array_equal(got[rows], want[rows])

@@ -1,14 +1,12 @@
-# ruff: noqa: RUF046  (numba needs the explicit int() around math.floor / math.ceil)
-"""Exact driving-area compliance on a raster: boundary cells are decided by the polygons.
+"""The exact drivable area: a raster whose boundary cells are decided by the polygons.
 
-The drivable-area raster (``trajset_ros.dac.raster``) decides a point by its cell's centre,
-so a point within half a cell diagonal of a polygon edge can be judged wrongly (at 0.1 m, about
-one anchor in two thousand flips on the real fixture map). The node promises that every anchor
-it publishes lies in the drivable area, so here each raster cell is given one of three states:
+The raster (``trajset_ros.dac.raster``) decides a point by its cell's centre, so a point within
+half a cell diagonal of a polygon edge can be judged wrongly. Here each cell has one of three
+states (``trajset_ros.dac.boundary``):
 
-- 0 / 1: no polygon edge comes within half a cell diagonal of the cell centre, so every point
-  of the cell has the centre's status (the raster's value is exact);
-- 2 (boundary): the point is decided exactly. For every polygon with an edge near the cell,
+- off-road / drivable: no polygon edge comes within half a cell diagonal of the cell centre, so
+  every point of the cell has the centre's status (the raster's value is exact);
+- boundary: the point is decided exactly. For every polygon with an edge near the cell,
   ``inside_k(p) = inside_k(c) XOR (number of its edges crossing the segment c-p mod 2)``, with
   ``c`` a fixed reference point of the cell (slightly off the centre: AV2 vertices lie on a 1 cm
   grid, and so do the centres of a 0.1 m raster): the segment stays in the cell, so only the
@@ -16,20 +14,18 @@ it publishes lies in the drivable area, so here each raster cell is given one of
   an edge near the cell keep their status at ``c``. The union of the polygons is the drivable
   area (SPEC section 4).
 
-:func:`dac_mask_exact_at_pose` is the numba kernel (early exit at the first off-road point).
-It also skips points it does not need to look up. Per cell, the clearance D is the chessboard
-distance (in cells) to the nearest cell that is not fully drivable, so every cell within D - 1
-cells of an interior cell is fully drivable; ``skip_code`` packs state and clearance into one
-byte (0 off-road, 1 boundary, v >= 2 drivable with D = v - 1), so a lookup touches one raster,
-not two (the kernel is bound by memory latency). A point p_t in a cell of clearance D therefore
-vouches for every later point p_t' of the anchor with ``arc(t') - arc(t) < (D - 1) * res``
-(arc: cumulative length along the anchor; the chord never exceeds the arc, and the chessboard
-distance never exceeds the Euclidean one), and the kernel jumps past them. With lanes a few
-metres wide and 0.7 m between points, that is several points per lookup for anchors that stay
-on the road, which are exactly the anchors that cannot exit early. The answer is unchanged:
-``place_and_prune_exact`` and :func:`dac_mask_exact_at_pose_per_point` look up every point,
-and ``trajset_ros.dac.raster.dac_mask_exact`` (shapely) is the reference the tests compare
-with.
+:func:`dac_mask_exact_at_pose` is the DAC kernel (the node's and the builder's): it places each
+anchor at the pose (``trajset_ros.dac.placement``), tests its final point first, stops at its
+first off-road point, and skips the points it does not need to look up. Per cell, the clearance
+D is the chessboard distance (in cells) to the nearest cell that is not fully drivable, so every
+cell within D - 1 cells of an interior cell is fully drivable; the skip code packs state and
+clearance into one byte (0 off-road, 1 boundary, v >= 2 drivable with D = v - 1), so a lookup
+touches one raster, not two (the kernel is bound by memory latency). A point p_t in a cell of
+clearance D therefore vouches for every later point p_t' of the anchor with
+``arc(t') - arc(t) < (D - 1) * res`` (arc: cumulative length along the anchor; the chord never
+exceeds the arc, and the chessboard distance never exceeds the Euclidean one), and the kernel
+jumps past them. The answer is unchanged: ``trajset_ros.dac.reference`` holds the kernel that
+looks up every point and the shapely containment the tests compare with.
 """
 
 from __future__ import annotations
@@ -38,7 +34,7 @@ import math
 from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
-from typing import Any
+from typing import Final, TypeAlias
 
 import numba as nb
 import numpy as np
@@ -54,73 +50,31 @@ from trajset_ros.core.array_types import (
     NDArrayUInt8,
 )
 from trajset_ros.core.parallel import run_split
+from trajset_ros.core.validation import TrajectoryArrayError
+from trajset_ros.dac.boundary import (
+    CODE_BOUNDARY,
+    CODE_OFF,
+    STATE_BOUNDARY,
+    STATE_ON,
+    edge_cells,
+    make_skip_code,
+)
+from trajset_ros.dac.placement import place_point
 from trajset_ros.dac.raster import DrivableAreaRaster
 
-STATE_OFF = 0
-STATE_ON = 1
-STATE_BOUNDARY = 2
 # The reference point of a boundary cell, in cell units from its lower-left corner: off the
 # centre, because AV2 vertices sit on a 1 cm grid and so do the centres of a 0.1 m raster.
-REF_FX = 0.5 + 0.0123456789
-REF_FY = 0.5 - 0.0234567891
-CODE_OFF = 0
-CODE_BOUNDARY = 1
-CLEARANCE_CAP = 254  # clearance D is stored as D + 1 in a uint8
+REF_FX: Final[float] = 0.5 + 0.0123456789
+REF_FY: Final[float] = 0.5 - 0.0234567891
 # Slack on the skip distance (m): covers float32 rounding of the stored arc lengths (about
 # 1e-5 m at 100 m) and of the cell index at a cell edge, by two orders of magnitude.
-SKIP_SLACK_M = 1e-3
+SKIP_SLACK_M: Final[float] = 1e-3
 
-
-@nb.njit(cache=True)
-def _skip_code(state: NDArrayUInt8) -> NDArrayUInt8:  # pragma: no cover - numba
-    """Per cell: 0 off-road, 1 boundary, else 1 + chessboard distance to a non-drivable cell.
-
-    The distance (cells, capped at :data:`CLEARANCE_CAP`) is to the nearest cell whose state is
-    not ``STATE_ON``; cells outside the grid count as not drivable. Two raster passes (forward
-    and backward) of the 8-neighbour chamfer with unit weights, exact for the chessboard metric.
-    """
-    h, w = state.shape
-    big = h + w + 2
-    d = np.empty((h, w), dtype=np.int64)
-    for r in range(h):
-        for c in range(w):
-            if state[r, c] != STATE_ON:
-                d[r, c] = 0
-                continue
-            # distance to the grid's outside
-            v = min(min(r, c), min(h - 1 - r, w - 1 - c)) + 1
-            v = min(v, big)
-            if r > 0:
-                v = min(v, d[r - 1, c] + 1)
-                if c > 0:
-                    v = min(v, d[r - 1, c - 1] + 1)
-                if c < w - 1:
-                    v = min(v, d[r - 1, c + 1] + 1)
-            if c > 0:
-                v = min(v, d[r, c - 1] + 1)
-            d[r, c] = v
-    for r in range(h - 1, -1, -1):
-        for c in range(w - 1, -1, -1):
-            v = d[r, c]
-            if v == 0:
-                continue
-            if r < h - 1:
-                v = min(v, d[r + 1, c] + 1)
-                if c > 0:
-                    v = min(v, d[r + 1, c - 1] + 1)
-                if c < w - 1:
-                    v = min(v, d[r + 1, c + 1] + 1)
-            if c < w - 1:
-                v = min(v, d[r, c + 1] + 1)
-            d[r, c] = v
-    out = np.empty((h, w), dtype=np.uint8)
-    for r in range(h):
-        for c in range(w):
-            if state[r, c] == STATE_ON:
-                out[r, c] = min(d[r, c], CLEARANCE_CAP) + 1
-            else:
-                out[r, c] = CODE_OFF if state[r, c] == STATE_OFF else CODE_BOUNDARY
-    return out
+# What the kernels read of the boundary cells: (cells, base, group_start, group_inside,
+# group_edge_start, edges), the fields of ExactDrivableArea of the same names.
+BoundaryIndex: TypeAlias = tuple[
+    NDArrayInt, NDArrayUInt8, NDArrayInt, NDArrayUInt8, NDArrayInt, NDArrayFloat64
+]
 
 
 def arc_lengths(trajectories: NDArrayFloat) -> NDArrayFloat32:
@@ -139,50 +93,20 @@ def arc_lengths(trajectories: NDArrayFloat) -> NDArrayFloat32:
     return arc.astype(np.float32)
 
 
-@nb.njit(cache=True)
-def _edge_cells(
-    edges: NDArrayFloat64,
-    x0: float,
-    y0: float,
-    res: float,
-    height: int,
-    width: int,
-    fill: bool,
-    out_cell: NDArrayInt,
-    out_edge: NDArrayInt,
-) -> int:  # pragma: no cover - numba
-    """Cells whose centre is within half a diagonal (+ slack) of each edge: count or fill."""
-    rad = res * 0.7072
-    rad2 = rad * rad
-    n = 0
-    for e in range(edges.shape[0]):
-        ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
-        c0 = max(0, int(math.ceil((min(ax, bx) - rad - x0) / res - 0.5)))
-        c1 = min(width - 1, int(math.floor((max(ax, bx) + rad - x0) / res - 0.5)))
-        r0 = max(0, int(math.ceil((min(ay, by) - rad - y0) / res - 0.5)))
-        r1 = min(height - 1, int(math.floor((max(ay, by) + rad - y0) / res - 0.5)))
-        dx, dy = bx - ax, by - ay
-        len2 = dx * dx + dy * dy
-        for r in range(r0, r1 + 1):
-            cy = y0 + (r + 0.5) * res
-            for c in range(c0, c1 + 1):
-                cx = x0 + (c + 0.5) * res
-                t = 0.0
-                if len2 > 0.0:
-                    t = ((cx - ax) * dx + (cy - ay) * dy) / len2
-                    t = min(1.0, max(0.0, t))
-                ex = ax + t * dx - cx
-                ey = ay + t * dy - cy
-                if ex * ex + ey * ey <= rad2:
-                    if fill:
-                        out_cell[n] = r * width + c
-                        out_edge[n] = e
-                    n += 1
-    return n
+@nb.njit(cache=True, inline="always")
+def point_cell(
+    px: float, py: float, x0: float, y0: float, inv: float, h: int, w: int
+) -> tuple[int, int]:  # pragma: no cover - numba
+    """The raster cell (row, col) of a map-frame point; (-1, -1) off the raster (or NaN)."""
+    fc = (px - x0) * inv
+    fr = (py - y0) * inv
+    if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
+        return -1, -1
+    return int(fr), int(fc)
 
 
 @nb.njit(cache=True)
-def _boundary_on_road(
+def boundary_on_road(
     px: float,
     py: float,
     row: int,
@@ -191,14 +115,10 @@ def _boundary_on_road(
     x0: float,
     y0: float,
     res: float,
-    cells: NDArrayInt,
-    base: NDArrayUInt8,
-    group_start: NDArrayInt,
-    group_inside: NDArrayUInt8,
-    group_edge_start: NDArrayInt,
-    edges: NDArrayFloat64,
+    index: BoundaryIndex,
 ) -> bool:  # pragma: no cover - numba
     """Exact status of a point in boundary cell (row, col) (see the module docstring)."""
+    cells, base, group_start, group_inside, group_edge_start, edges = index
     b = np.searchsorted(cells, row * width + col)
     if base[b]:
         return True
@@ -274,10 +194,10 @@ class ExactDrivableArea:
         all_edges = np.ascontiguousarray(np.vstack(edge_list)) if edge_list else np.zeros((0, 4))
         edge_poly = np.concatenate(poly_list) if poly_list else np.zeros(0, dtype=np.int64)
         dummy = np.zeros(0, dtype=np.int64)
-        n = _edge_cells(all_edges, x0, y0, res, h, w, False, dummy, dummy)
+        n = edge_cells(all_edges, x0, y0, res, h, w, False, dummy, dummy)
         cell_of = np.empty(n, dtype=np.int64)
         edge_of = np.empty(n, dtype=np.int64)
-        _edge_cells(all_edges, x0, y0, res, h, w, True, cell_of, edge_of)
+        edge_cells(all_edges, x0, y0, res, h, w, True, cell_of, edge_of)
         poly_of = edge_poly[edge_of]
         order = np.lexsort((edge_of, poly_of, cell_of))
         cell_of, edge_of, poly_of = cell_of[order], edge_of[order], poly_of[order]
@@ -314,7 +234,7 @@ class ExactDrivableArea:
         return cls(
             raster=raster,
             state=state,
-            skip_code=_skip_code(state),
+            skip_code=make_skip_code(state),
             cells=cells.astype(np.int64),
             base=base,
             group_start=group_start,
@@ -330,9 +250,16 @@ class ExactDrivableArea:
         return cls.from_polygons(vector_map.drivable_areas, raster)
 
     @property
-    def num_boundary_cells(self) -> int:
-        """Number of cells decided per point."""
-        return int(self.cells.shape[0])
+    def index(self) -> BoundaryIndex:
+        """The boundary-cell arrays the kernels read (:data:`BoundaryIndex`)."""
+        return (
+            self.cells,
+            self.base,
+            self.group_start,
+            self.group_inside,
+            self.group_edge_start,
+            self.edges,
+        )
 
     def contains(self, points: NDArrayFloat) -> NDArrayBool:
         """Exact: whether points lie in the union of the drivable areas.
@@ -344,23 +271,9 @@ class ExactDrivableArea:
             (...) bool.
         """
         pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
-        out = np.asarray(_contains_kernel(pts, *self._arrays()), dtype=bool)
-        return out.reshape(np.shape(points)[:-1])
-
-    def _arrays(self) -> tuple[Any, ...]:
         r = self.raster
-        return (
-            self.state,
-            r.x0,
-            r.y0,
-            r.resolution_m,
-            self.cells,
-            self.base,
-            self.group_start,
-            self.group_inside,
-            self.group_edge_start,
-            self.edges,
-        )
+        mask = _contains_kernel(pts, self.state, r.x0, r.y0, r.resolution_m, self.index)
+        return np.asarray(mask, dtype=bool).reshape(np.shape(points)[:-1])
 
 
 @nb.njit(cache=True)
@@ -370,113 +283,22 @@ def _contains_kernel(
     x0: float,
     y0: float,
     res: float,
-    cells: NDArrayInt,
-    base: NDArrayUInt8,
-    gs: NDArrayInt,
-    gi: NDArrayUInt8,
-    ges: NDArrayInt,
-    edges: NDArrayFloat64,
+    index: BoundaryIndex,
 ) -> NDArrayBool:  # pragma: no cover - numba
     h, w = state.shape
     inv = 1.0 / res
     out = np.empty(pts.shape[0], dtype=np.bool_)
     for i in range(pts.shape[0]):
         px, py = pts[i, 0], pts[i, 1]
-        fc = (px - x0) * inv
-        fr = (py - y0) * inv
-        if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
+        row, col = point_cell(px, py, x0, y0, inv, h, w)
+        if row < 0:
             out[i] = False
             continue
-        col, row = int(fc), int(fr)
         st = state[row, col]
         if st == STATE_BOUNDARY:
-            out[i] = _boundary_on_road(
-                px, py, row, col, w, x0, y0, res, cells, base, gs, gi, ges, edges
-            )
+            out[i] = boundary_on_road(px, py, row, col, w, x0, y0, res, index)
         else:
             out[i] = st == STATE_ON
-    return out
-
-
-@nb.njit(cache=True, inline="always")
-def _placed_cell(
-    local: NDArrayFloat,
-    i: int,
-    t: int,
-    c: float,
-    s: float,
-    ox: float,
-    oy: float,
-    x0: float,
-    y0: float,
-    inv: float,
-    h: int,
-    w: int,
-) -> tuple[float, float, int, int]:  # pragma: no cover - numba
-    """Point t of anchor i placed at the pose (``xy = R(yaw) local + p``), and its raster cell.
-
-    Returns:
-        (px, py, row, col); row = col = -1 when the point lies outside the raster.
-    """
-    lx = float(local[i, t, 0])
-    ly = float(local[i, t, 1])
-    px = c * lx - s * ly + ox
-    py = s * lx + c * ly + oy
-    fc = (px - x0) * inv
-    fr = (py - y0) * inv
-    if not (fc >= 0.0 and fr >= 0.0 and fc < w and fr < h):
-        return px, py, -1, -1
-    return px, py, int(fr), int(fc)
-
-
-@nb.njit(cache=True)
-def _dac_pose_kernel(
-    local: NDArrayFloat,
-    ox: float,
-    oy: float,
-    c: float,
-    s: float,
-    state: NDArrayUInt8,
-    x0: float,
-    y0: float,
-    res: float,
-    cells: NDArrayInt,
-    base: NDArrayUInt8,
-    gs: NDArrayInt,
-    gi: NDArrayUInt8,
-    ges: NDArrayInt,
-    edges: NDArrayFloat64,
-    placed: NDArrayFloat32,
-) -> NDArrayBool:  # pragma: no cover - numba
-    h, w = state.shape
-    inv = 1.0 / res
-    write = placed.shape[0] > 0
-    kept = 0
-    out = np.empty(local.shape[0], dtype=np.bool_)
-    last = local.shape[1] - 1
-    for i in range(local.shape[0]):
-        ok = True
-        for k in range(local.shape[1] + 1):
-            t = last if k == 0 else k - 1  # the final point first: most leavers fail there
-            px, py, row, col = _placed_cell(local, i, t, c, s, ox, oy, x0, y0, inv, h, w)
-            if row < 0:
-                ok = False
-                break
-            st = state[row, col]
-            if st == STATE_OFF:
-                ok = False
-                break
-            if st == STATE_BOUNDARY and not _boundary_on_road(
-                px, py, row, col, w, x0, y0, res, cells, base, gs, gi, ges, edges
-            ):
-                ok = False
-                break
-            if write:  # row `kept` is overwritten by the next anchor if this one fails
-                placed[kept, t, 0] = px
-                placed[kept, t, 1] = py
-        out[i] = ok
-        if ok:
-            kept += 1
     return out
 
 
@@ -492,12 +314,7 @@ def _dac_pose_skip_kernel(
     x0: float,
     y0: float,
     res: float,
-    cells: NDArrayInt,
-    base: NDArrayUInt8,
-    gs: NDArrayInt,
-    gi: NDArrayUInt8,
-    ges: NDArrayInt,
-    edges: NDArrayFloat64,
+    index: BoundaryIndex,
 ) -> NDArrayBool:  # pragma: no cover - numba
     h, w = code.shape
     inv = 1.0 / res
@@ -508,7 +325,8 @@ def _dac_pose_skip_kernel(
         t = n_steps - 1  # the final point first: most leavers fail there
         first = True
         while t < n_steps:
-            px, py, row, col = _placed_cell(local, i, t, c, s, ox, oy, x0, y0, inv, h, w)
+            px, py = place_point(float(local[i, t, 0]), float(local[i, t, 1]), c, s, ox, oy)
+            row, col = point_cell(px, py, x0, y0, inv, h, w)
             if row < 0:
                 ok = False
                 break
@@ -517,9 +335,7 @@ def _dac_pose_skip_kernel(
                 ok = False
                 break
             if v == CODE_BOUNDARY:
-                if not _boundary_on_road(
-                    px, py, row, col, w, x0, y0, res, cells, base, gs, gi, ges, edges
-                ):
+                if not boundary_on_road(px, py, row, col, w, x0, y0, res, index):
                     ok = False
                     break
                 v = 2  # on the road, clearance 1: vouches for no other point
@@ -565,104 +381,45 @@ def dac_mask_exact_at_pose(
     Returns:
         (K,) bool, True where all T placed points lie in the drivable area.
     """
-    arr = _kernel_input(trajectories_local)
+    arr = kernel_input(trajectories_local)
     lengths = arc_lengths(arr) if arc is None else np.ascontiguousarray(arc, dtype=np.float32)
     if lengths.shape != arr.shape[:2]:
         raise ValueError(f"arc: expected shape {arr.shape[:2]}, got {lengths.shape}")
-    r = area.raster
+    r, index = area.raster, area.index
     c, s = math.cos(yaw), math.sin(yaw)
 
     def chunk(lo: int, hi: int) -> NDArrayBool:
         out: NDArrayBool = _dac_pose_skip_kernel(
-            arr[lo:hi],
-            lengths[lo:hi],
-            float(x),
-            float(y),
-            c,
-            s,
-            area.skip_code,
-            r.x0,
-            r.y0,
-            r.resolution_m,
-            area.cells,
-            area.base,
-            area.group_start,
-            area.group_inside,
-            area.group_edge_start,
-            area.edges,
-        )
+            arr[lo:hi], lengths[lo:hi], float(x), float(y), c, s,
+            area.skip_code, r.x0, r.y0, r.resolution_m, index,
+        )  # fmt: skip
         return out
 
     masks = run_split(pool, parts, int(arr.shape[0]), chunk)
     return masks[0] if len(masks) == 1 else np.concatenate(masks)
 
 
-def dac_mask_exact_at_pose_per_point(
-    area: ExactDrivableArea, trajectories_local: NDArrayFloat, x: float, y: float, yaw: float
-) -> NDArrayBool:
-    """:func:`dac_mask_exact_at_pose` looking up every point (no clearance skips).
-
-    The straightforward kernel, kept as the reference the skipping kernel is tested against.
-    """
-    mask, _ = _run_pose_kernel(area, trajectories_local, x, y, yaw, place=False)
-    return mask
-
-
-def place_and_prune_exact(
-    area: ExactDrivableArea, trajectories_local: NDArrayFloat, x: float, y: float, yaw: float
-) -> tuple[NDArrayBool, NDArrayFloat32]:
-    """:func:`dac_mask_exact_at_pose` that also returns the kept anchors placed at the pose.
-
-    Args:
-        area: the map's exact drivable area.
-        trajectories_local: (K, T, 2) set in the actor frame (finite).
-        x: pose x.
-        y: pose y.
-        yaw: pose heading in radians.
-
-    Returns:
-        (K,) compliance mask, and (M, T, 2) float32 placed kept anchors (M = mask.sum(), in
-        set order; each point computed in float64 as ``to_map_frame`` does).
-    """
-    return _run_pose_kernel(area, trajectories_local, x, y, yaw, place=True)
-
-
-def _run_pose_kernel(
-    area: ExactDrivableArea,
-    trajectories_local: NDArrayFloat,
-    x: float,
-    y: float,
-    yaw: float,
-    place: bool,
-) -> tuple[NDArrayBool, NDArrayFloat32]:
-    arr = _kernel_input(trajectories_local)
-    shape = (arr.shape[0] if place else 0, arr.shape[1], 2)
-    placed = np.empty(shape, dtype=np.float32)
-    r = area.raster
-    mask: NDArrayBool = _dac_pose_kernel(
-        arr,
-        float(x),
-        float(y),
-        math.cos(yaw),
-        math.sin(yaw),
-        area.state,
-        r.x0,
-        r.y0,
-        r.resolution_m,
-        area.cells,
-        area.base,
-        area.group_start,
-        area.group_inside,
-        area.group_edge_start,
-        area.edges,
-        placed,
-    )
-    kept = int(np.count_nonzero(mask)) if place else 0
-    return mask, placed[:kept]
-
-
-def _kernel_input(trajectories_local: NDArrayFloat) -> NDArrayFloat:
+def kernel_input(trajectories_local: NDArrayFloat) -> NDArrayFloat:
+    """A set as the pose kernels take it: C-contiguous float32 or float64 (no other check)."""
     arr = np.asarray(trajectories_local)
     if arr.dtype not in (np.float32, np.float64):
         arr = arr.astype(np.float64)
     return np.ascontiguousarray(arr)
+
+
+def dac(mask: NDArrayBool) -> float:
+    """DAC = (|T'| - n) / |T'| of a compliance mask (the paper's DAC equation).
+
+    Args:
+        mask: (K,) bool compliance mask, K >= 1.
+
+    Returns:
+        The compliant share in [0, 1].
+
+    Raises:
+        TrajectoryArrayError: empty or non-1-D mask.
+    """
+    m = np.asarray(mask)
+    if m.ndim != 1 or m.size == 0:
+        raise TrajectoryArrayError(f"mask: expected a non-empty (K,) mask, got shape {m.shape}")
+    return float(np.count_nonzero(m)) / m.size

@@ -1,13 +1,10 @@
 # ruff: noqa: RUF046  (numba needs the explicit int() around math.floor / math.ceil)
-"""Driving-area compliance (DAC) of a trajectory set placed at a pose (SPEC section 4).
+"""The drivable-area raster of a map (the cell-centre rule; SPEC section 4).
 
-``DAC = (|T'| - n) / |T'|`` (the paper's DAC equation): the share of a set's trajectories whose
-60 points all lie in the drivable area; ``n`` counts the trajectories with a point off-road.
 The drivable area is the union of the map's ``drivable_areas`` polygons, rasterized once per
 map at ``resolution_m`` (0.1 m default): a cell is drivable when its centre lies inside a polygon
-(even-odd rule per polygon, union over polygons). Points outside the raster are off-road (off
-the map counts as off-road). :func:`dac_mask` is the numba kernel (parallel over trajectories,
-early exit at the first off-road point); :func:`dac_mask_exact` is the exact shapely reference.
+(even-odd rule per polygon, union over polygons). It is the base of the exact area
+(``trajset_ros.dac.exact``), which decides the cells near an edge per point.
 """
 
 from __future__ import annotations
@@ -183,9 +180,9 @@ class DrivableAreaRaster:
         pts = np.asarray(points, dtype=np.float64)
         if pts.shape[-1:] != (2,):
             raise TrajectoryArrayError(f"points: expected shape (..., 2), got {pts.shape}")
-        inv_res = 1.0 / self.resolution_m  # the same arithmetic as the numba kernel
-        col = np.floor(pts[..., 0] * inv_res + (0.0 - self.x0) * inv_res)
-        row = np.floor(pts[..., 1] * inv_res + (0.0 - self.y0) * inv_res)
+        inv_res = 1.0 / self.resolution_m  # the arithmetic of trajset_ros.dac.exact.point_cell
+        col = np.floor((pts[..., 0] - self.x0) * inv_res)
+        row = np.floor((pts[..., 1] - self.y0) * inv_res)
         h, w = self.grid.shape
         inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)  # False for NaN too
         out = np.zeros(pts.shape[:-1], dtype=bool)
@@ -336,43 +333,3 @@ def dac_mask_at_pose(
         raise TrajectoryArrayError("origin/heading_rad: the pose must be finite, origin (2,)")
     pose = (float(o[0]), float(o[1]), math.cos(heading_rad), math.sin(heading_rad))
     return _run(raster, arr, pose, parallel)
-
-
-def dac_mask_exact(polygons: Sequence[NDArrayFloat], trajectories_map: NDArrayFloat) -> NDArrayBool:
-    """Exact compliance by polygon containment (shapely; the reference of :func:`dac_mask`).
-
-    Args:
-        polygons: (P_i, 2) drivable-area rings in the map frame.
-        trajectories_map: (K, T, 2) trajectories in the map frame.
-
-    Returns:
-        (K,) bool, True where every point lies inside the union of the polygons.
-    """
-    import shapely
-
-    trajs = check_trajectories("trajectories_map", trajectories_map, allow_empty=True)
-    if len(polygons) == 0:
-        return np.zeros(len(trajs), dtype=bool)
-    union = shapely.union_all([shapely.Polygon(np.asarray(p)[:, :2]).buffer(0) for p in polygons])
-    shapely.prepare(union)
-    inside = shapely.contains_xy(union, trajs[..., 0].ravel(), trajs[..., 1].ravel())
-    out: NDArrayBool = inside.reshape(trajs.shape[:2]).all(axis=1)
-    return out
-
-
-def dac(mask: NDArrayBool) -> float:
-    """DAC = (|T'| - n) / |T'| of a compliance mask (the paper's DAC equation).
-
-    Args:
-        mask: (K,) bool compliance mask, K >= 1.
-
-    Returns:
-        The compliant share in [0, 1].
-
-    Raises:
-        TrajectoryArrayError: empty or non-1-D mask.
-    """
-    m = np.asarray(mask)
-    if m.ndim != 1 or m.size == 0:
-        raise TrajectoryArrayError(f"mask: expected a non-empty (K,) mask, got shape {m.shape}")
-    return float(np.count_nonzero(m)) / m.size

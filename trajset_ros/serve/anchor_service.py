@@ -28,12 +28,11 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Final
+from typing import Final
 
 import numpy as np
 import numpy.typing as npt
 import orjson
-from numba import njit
 
 from trajset_ros.av2.vector_map import MapFormatError, VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph, get_lane_graph
@@ -47,6 +46,7 @@ from trajset_ros.dac.exact import (
     arc_lengths,
     dac_mask_exact_at_pose,
 )
+from trajset_ros.dac.placement import place_set
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.sets.artifacts import TrajectorySet, load_manifest
 
@@ -265,40 +265,6 @@ class AnchorResult:
         if not self.placed:
             return np.ascontiguousarray(kept)
         return place_set(kept, *self.pose)
-
-
-@njit(cache=True)
-def _place_kernel(
-    local: Any, c: float, s: float, px: float, py: float, out: Any
-) -> None:  # pragma: no cover
-    k, t = local.shape[0], local.shape[1]
-    for i in range(k):
-        for j in range(t):
-            lx = np.float64(local[i, j, 0])
-            ly = np.float64(local[i, j, 1])
-            out[i, j, 0] = c * lx - s * ly + px
-            out[i, j, 1] = s * lx + c * ly + py
-
-
-def place_set(local: NDArrayFloat32, x: float, y: float, yaw: float) -> NDArrayFloat32:
-    """Place an actor-frame set at a pose: ``xy = local @ R(yaw).T + p`` (SPEC section 2).
-
-    The inverse of Algorithm 1's normalization (lines 3-4), computed in float64 per point and
-    stored as float32; ``trajset_ros.core.geometry.to_map_frame`` is the plain-numpy reference.
-
-    Args:
-        local: (K, 60, 2) float32 anchors in the actor frame.
-        x: pose x in the map frame.
-        y: pose y in the map frame.
-        yaw: pose heading in radians.
-
-    Returns:
-        (K, 60, 2) float32 anchors in the map frame.
-    """
-    arr = np.ascontiguousarray(local, dtype=np.float32)
-    out = np.empty_like(arr)
-    _place_kernel(arr, math.cos(yaw), math.sin(yaw), float(x), float(y), out)
-    return out
 
 
 def _empty_anchors() -> tuple[NDArrayFloat32, NDArrayUInt32]:

@@ -1,0 +1,109 @@
+"""References the DAC kernels are tested against (tests and bench/dac.py only).
+
+- :func:`dac_mask_shapely`: exact containment by shapely on the union of the polygons, for
+  map-frame trajectories (the definition of SPEC section 4, computed the slow, obvious way);
+- :func:`dac_mask_exact_at_pose_per_point`: ``trajset_ros.dac.exact.dac_mask_exact_at_pose``
+  without the clearance skips (every point of an anchor looked up), the reference of the skips.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numba as nb
+import numpy as np
+
+from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat, NDArrayUInt8
+from trajset_ros.core.validation import check_trajectories
+from trajset_ros.dac.boundary import STATE_BOUNDARY, STATE_OFF
+from trajset_ros.dac.exact import (
+    BoundaryIndex,
+    ExactDrivableArea,
+    boundary_on_road,
+    kernel_input,
+    point_cell,
+)
+from trajset_ros.dac.placement import place_point
+
+
+def dac_mask_shapely(
+    polygons: Sequence[NDArrayFloat], trajectories_map: NDArrayFloat
+) -> NDArrayBool:
+    """Exact compliance by polygon containment (shapely ``contains_xy`` on the union).
+
+    Args:
+        polygons: (P_i, 2) drivable-area rings in the map frame.
+        trajectories_map: (K, T, 2) trajectories in the map frame.
+
+    Returns:
+        (K,) bool, True where every point lies inside the union of the polygons.
+    """
+    import shapely
+
+    trajs = check_trajectories("trajectories_map", trajectories_map, allow_empty=True)
+    if len(polygons) == 0:
+        return np.zeros(len(trajs), dtype=bool)
+    union = shapely.union_all([shapely.Polygon(np.asarray(p)[:, :2]).buffer(0) for p in polygons])
+    shapely.prepare(union)
+    inside = shapely.contains_xy(union, trajs[..., 0].ravel(), trajs[..., 1].ravel())
+    out: NDArrayBool = inside.reshape(trajs.shape[:2]).all(axis=1)
+    return out
+
+
+@nb.njit(cache=True)
+def _per_point_kernel(
+    local: NDArrayFloat,
+    ox: float,
+    oy: float,
+    c: float,
+    s: float,
+    state: NDArrayUInt8,
+    x0: float,
+    y0: float,
+    res: float,
+    index: BoundaryIndex,
+) -> NDArrayBool:  # pragma: no cover - numba
+    h, w = state.shape
+    inv = 1.0 / res
+    out = np.empty(local.shape[0], dtype=np.bool_)
+    last = local.shape[1] - 1
+    for i in range(local.shape[0]):
+        ok = True
+        for k in range(local.shape[1]):
+            t = last if k == 0 else k - 1  # the final point first, as the skipping kernel
+            px, py = place_point(float(local[i, t, 0]), float(local[i, t, 1]), c, s, ox, oy)
+            row, col = point_cell(px, py, x0, y0, inv, h, w)
+            if row < 0 or state[row, col] == STATE_OFF:
+                ok = False
+                break
+            if state[row, col] == STATE_BOUNDARY and not boundary_on_road(
+                px, py, row, col, w, x0, y0, res, index
+            ):
+                ok = False
+                break
+        out[i] = ok
+    return out
+
+
+def dac_mask_exact_at_pose_per_point(
+    area: ExactDrivableArea, trajectories_local: NDArrayFloat, x: float, y: float, yaw: float
+) -> NDArrayBool:
+    """``dac_mask_exact_at_pose`` looking up every point (no clearance skips).
+
+    Args:
+        area: the map's exact drivable area.
+        trajectories_local: (K, T, 2) set in the actor frame (finite).
+        x: pose x.
+        y: pose y.
+        yaw: pose heading in radians.
+
+    Returns:
+        (K,) bool compliance mask.
+    """
+    r = area.raster
+    mask: NDArrayBool = _per_point_kernel(
+        kernel_input(trajectories_local), float(x), float(y), math.cos(yaw), math.sin(yaw),
+        area.state, r.x0, r.y0, r.resolution_m, area.index,
+    )  # fmt: skip
+    return mask
