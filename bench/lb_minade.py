@@ -19,7 +19,7 @@ import time
 import numba
 import numpy as np
 
-from trajset_ros.sets import metrics, nearest
+from trajset_ros.sets import metrics, nearest, reference
 from trajset_ros.testing.motion_profiles import GENERATOR_NAME, generate_futures
 
 
@@ -42,7 +42,7 @@ def main() -> None:
     print(f"cores: {os.cpu_count()}, numba threads: {numba.get_num_threads()}")
 
     nearest.nearest_ade(tset[:50], pool[:50])  # JIT warm-up (cached after the first run)
-    nearest.nearest_ade_bruteforce(tset[:50], pool[:50])
+    reference.nearest_ade_bruteforce(tset[:50], pool[:50])
 
     times = []
     cpu = []
@@ -62,7 +62,7 @@ def main() -> None:
     sub = pool[rng.permutation(len(pool))[: args.baseline_queries]]
     t = time.perf_counter()
     c = time.process_time()
-    brute = nearest.nearest_ade_bruteforce(tset, sub)
+    brute = reference.nearest_ade_bruteforce(tset, sub)
     brute_s = time.perf_counter() - t
     brute_cpu = time.process_time() - c
     brute_full = brute_s * len(pool) / len(sub)
@@ -79,7 +79,7 @@ def main() -> None:
 
     nsub = pool[: args.numpy_queries]
     t = time.perf_counter()
-    ref = nearest.nearest_ade_reference(tset, nsub)
+    ref = reference.nearest_ade_reference(tset, nsub)
     numpy_s = time.perf_counter() - t
     numpy_full = numpy_s * len(pool) / len(nsub)
     ref_diff = float(np.abs(ref.distance - nearest.nearest_ade(tset, nsub).distance).max())

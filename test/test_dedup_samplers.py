@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from trajset_ros.core.validation import TrajectoryArrayError
-from trajset_ros.sets import dedup, metrics, registry
+from trajset_ros.sets import dedup, metrics, reference, registry
 from trajset_ros.sets.samplers import SamplerError
 from trajset_ros.testing.motion_profiles import generate_futures
 
@@ -19,25 +19,25 @@ def pool() -> np.ndarray:
 
 
 def _pairs_reference(trajs: np.ndarray, tau: float, d: np.ndarray | None = None) -> np.ndarray:
-    d = dedup.pairwise_ade_reference(trajs) if d is None else d
+    d = reference.pairwise_ade_reference(trajs) if d is None else d
     i, j = np.nonzero(np.triu(d < tau, k=1))
     return np.stack([i, j], axis=1)
 
 
 def test_duplicate_pairs_exact(pool: np.ndarray) -> None:
     sub = pool[:500]
-    d = dedup.pairwise_ade_reference(sub)
+    d = reference.pairwise_ade_reference(sub)
     for tau in (0.05, 0.2, 0.5, 2.0):
         got = dedup.duplicate_pairs(sub, tau)
         np.testing.assert_array_equal(got, _pairs_reference(sub, tau, d))
 
 
-def test_dedup_within_matches_reference_and_rule(pool: np.ndarray) -> None:
+def test_greedy_dedup_matches_reference_and_rule(pool: np.ndarray) -> None:
     sub = pool[:600].astype(np.float64)
-    d = dedup.pairwise_ade_reference(sub)
+    d = reference.pairwise_ade_reference(sub)
     for tau in (0.2, 0.5):
-        kept = dedup.dedup_within(sub, tau)
-        np.testing.assert_array_equal(kept, dedup.greedy_dedup_reference(sub, tau))
+        kept = dedup.greedy_dedup(sub, tau).kept
+        np.testing.assert_array_equal(kept, reference.greedy_dedup_reference(sub, tau))
         # No kept pair is closer than tau ...
         dk = d[np.ix_(kept, kept)]
         assert (dk[np.triu_indices(len(kept), 1)] >= tau).all()
@@ -62,22 +62,24 @@ def test_dedup_property(n: int, t: int, tau: float, seed: int) -> None:
     trajs = base[rng.integers(0, len(base), n)] + rng.normal(0, 0.05, (n, t, 2))
     order = rng.permutation(n)
     got = dedup.greedy_dedup(trajs, tau, order=order)
-    np.testing.assert_array_equal(got.kept, dedup.greedy_dedup_reference(trajs, tau, order=order))
+    np.testing.assert_array_equal(
+        got.kept, reference.greedy_dedup_reference(trajs, tau, order=order)
+    )
     np.testing.assert_array_equal(dedup.duplicate_pairs(trajs, tau), _pairs_reference(trajs, tau))
 
 
 def test_dedup_bad_input() -> None:
     x = np.zeros((3, 60, 2))
     with pytest.raises(ValueError, match="tau"):
-        dedup.dedup_within(x, 0.0)
+        dedup.greedy_dedup(x, 0.0)
     with pytest.raises(ValueError, match="tau"):
         dedup.duplicate_pairs(x, -1.0)
     with pytest.raises(ValueError, match="trajectories"):
-        dedup.dedup_within(np.zeros((3, 60)), 0.2)
+        dedup.greedy_dedup(np.zeros((3, 60)), 0.2)
     with pytest.raises(ValueError, match="order"):
         dedup.greedy_dedup(x, 0.2, order=np.array([0, 0]))
-    assert dedup.dedup_within(np.empty((0, 60, 2)), 0.2).shape == (0,)
-    assert dedup.dedup_within(x, 0.2).tolist() == [0]
+    assert dedup.greedy_dedup(np.empty((0, 60, 2)), 0.2).kept.shape == (0,)
+    assert dedup.greedy_dedup(x, 0.2).kept.tolist() == [0]
 
 
 @pytest.mark.parametrize("name", registry.SAMPLERS)
@@ -107,13 +109,13 @@ def test_rids_equals_recursive_definition(pool: np.ndarray) -> None:
     k, tau, seed = 500, 0.2, 4
     res = registry.sample("rids", pool, k, seed, tau=tau)
     perm = np.random.default_rng(seed).permutation(len(pool))
-    kept = dedup.greedy_dedup_reference(pool, tau, order=perm[:k]).tolist()  # Ran-Samp@tau
+    kept = reference.greedy_dedup_reference(pool, tau, order=perm[:k]).tolist()  # Ran-Samp@tau
     first = len(kept)
     pos, rounds = k, 1
     while len(kept) < k:
         new = perm[pos : pos + k - len(kept)].tolist()  # refill from the cluster
         pos += len(new)
-        kept = dedup.greedy_dedup_reference(pool, tau, order=np.array(kept + new)).tolist()
+        kept = reference.greedy_dedup_reference(pool, tau, order=np.array(kept + new)).tolist()
         rounds += 1
     np.testing.assert_array_equal(res.indices, kept)
     assert res.info["rounds"] == rounds and res.info["after_threshold"] == first

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from trajset_ros.core.validation import TrajectoryArrayError
-from trajset_ros.sets import metrics, nearest
+from trajset_ros.sets import metrics, nearest, reference
 from trajset_ros.testing.motion_profiles import generate_futures
 
 
@@ -24,9 +24,9 @@ def test_ade_fde_match_av2() -> None:
 
 
 def _check_nearest(tset: np.ndarray, queries: np.ndarray) -> None:
-    ref = nearest.nearest_ade_reference(tset, queries)
+    ref = reference.nearest_ade_reference(tset, queries)
     fast = nearest.nearest_ade(tset, queries)
-    brute = nearest.nearest_ade_bruteforce(tset, queries)
+    brute = reference.nearest_ade_bruteforce(tset, queries)
     np.testing.assert_allclose(fast.distance, ref.distance, atol=1e-5, rtol=0)
     np.testing.assert_allclose(brute.distance, ref.distance, atol=1e-9, rtol=0)
     # The index must be a true minimizer: its ADE equals the minimum.
@@ -49,7 +49,7 @@ def test_nearest_with_duplicates_and_ties() -> None:
     tset = np.concatenate([base, base[:20], base[5:10]])  # exact ties: lowest index wins
     queries = np.concatenate([base, base + 0.05])
     res = nearest.nearest_ade(tset, queries)
-    ref = nearest.nearest_ade_reference(tset, queries)
+    ref = reference.nearest_ade_reference(tset, queries)
     np.testing.assert_array_equal(res.index, ref.index)
     np.testing.assert_allclose(res.distance, ref.distance, atol=1e-12)
 
@@ -87,7 +87,7 @@ def test_set_metrics_match_reference() -> None:
     pool = generate_futures(1200, seed=21)
     tset, queries = pool[:200], pool[200:]
     got = metrics.set_metrics(tset, queries)
-    ref = metrics.set_metrics_reference(tset, queries)
+    ref = reference.set_metrics_reference(tset, queries)
     assert got.lb_min_ade == pytest.approx(ref.lb_min_ade, abs=1e-9)
     assert got.lb_min_fde == pytest.approx(ref.lb_min_fde, abs=1e-9)
     assert got.miss_rate == pytest.approx(ref.miss_rate)

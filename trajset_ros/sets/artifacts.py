@@ -171,11 +171,7 @@ def load_set(path: Path | str) -> TrajectorySet:
             meta = json.loads(str(npz["metadata"]))
     except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise ArtifactError(f"{p}: not a readable set artifact: {exc}") from exc
-    if not isinstance(meta, dict):
-        raise ArtifactError(f"{p}: metadata must be a JSON object")
-    if meta.get("format_version") != FORMAT_VERSION:
-        found = meta.get("format_version")
-        raise ArtifactError(f"{p}: format_version {found!r}, this reader needs {FORMAT_VERSION}")
+    _check_document(p, meta, "metadata must be")
     try:
         traj = validate_trajectories(traj, f"{p}: trajectories")
     except ValueError as exc:
@@ -251,11 +247,7 @@ def load_manifest(path: Path | str) -> Manifest:
         doc = json.loads(p.read_text())
     except (OSError, ValueError) as exc:
         raise ArtifactError(f"{p}: not a readable manifest: {exc}") from exc
-    if not isinstance(doc, dict):
-        raise ArtifactError(f"{p}: a manifest must be a JSON object")
-    if doc.get("format_version") != FORMAT_VERSION:
-        found = doc.get("format_version")
-        raise ArtifactError(f"{p}: format_version {found!r}, this reader needs {FORMAT_VERSION}")
+    _check_document(p, doc, "a manifest must be")
     sets, serve = doc.get("sets"), doc.get("serve")
     if not isinstance(sets, dict) or not isinstance(serve, dict):
         raise ArtifactError(f"{p}: 'sets' and 'serve' must be objects")
@@ -266,3 +258,12 @@ def load_manifest(path: Path | str) -> Manifest:
         if name not in sets:
             raise ArtifactError(f"{p}: serve.{scene_type}: set {name!r} is not listed in 'sets'")
     return Manifest(root=p.parent, sets=sets, serve=serve, info=dict(doc.get("info", {})))
+
+
+def _check_document(path: Path, doc: object, what: str) -> None:
+    """A JSON object of this reader's :data:`FORMAT_VERSION`, or an error naming ``path``."""
+    if not isinstance(doc, dict):
+        raise ArtifactError(f"{path}: {what} a JSON object")
+    if doc.get("format_version") != FORMAT_VERSION:
+        found = doc.get("format_version")
+        raise ArtifactError(f"{path}: format_version {found!r}, this reader needs {FORMAT_VERSION}")

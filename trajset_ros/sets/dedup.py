@@ -24,7 +24,7 @@ import numpy as np
 
 from trajset_ros.core.array_types import NDArrayFloat, NDArrayFloat64, NDArrayInt
 from trajset_ros.core.validation import TrajectoryArrayError, check_positive, check_trajectories
-from trajset_ros.sets.nearest import _SLACK, _SLACK2, _ade_bounded, segment_means, segment_starts
+from trajset_ros.sets.nearest import _SLACK, _SLACK2, _ade_bounded, segment_summary
 
 
 @dataclass(frozen=True)
@@ -143,10 +143,7 @@ def _greedy(trajs: NDArrayFloat64, tau: float, order: NDArrayInt, limit: int) ->
     if len(trajs) == 0 or len(order) == 0 or limit == 0:
         return GreedyResult(np.empty(0, np.int64), 0)
     sub = np.ascontiguousarray(trajs[order], dtype=np.float64)
-    starts = segment_starts(sub.shape[1])
-    segm = segment_means(sub, starts)
-    w = np.diff(starts) / sub.shape[1]
-    mean = np.einsum("nsk,s->nk", segm, w)
+    starts, segm, mean = segment_summary(sub)
     cells = np.floor(mean / tau).astype(np.int64)
     cells -= cells.min(axis=0) - 1  # >= 1 so that neighbours (-1) stay >= 0
     mult = int(cells[:, 1].max()) + 2
@@ -166,22 +163,6 @@ def _greedy(trajs: NDArrayFloat64, tau: float, order: NDArrayInt, limit: int) ->
         starts,
     )
     return GreedyResult(order[kept], int(processed))
-
-
-def dedup_within(trajectories: NDArrayFloat, tau: float) -> NDArrayInt:
-    """Drop one of every pair with ``ADE < tau`` (greedy in index order: the earlier is kept).
-
-    Args:
-        trajectories: (N, T, 2) set (N may be 0).
-        tau: threshold in metres (> 0).
-
-    Returns:
-        Kept indices, ascending; no two kept trajectories are closer than tau in ADE.
-
-    Raises:
-        TrajectoryArrayError: bad trajectories or tau <= 0.
-    """
-    return greedy_dedup(trajectories, tau).kept
 
 
 @nb.njit(cache=True, parallel=True)
@@ -238,10 +219,7 @@ def duplicate_pairs(trajectories: NDArrayFloat, tau: float) -> NDArrayInt:
     tau = check_positive("tau", tau)
     if len(trajs) < 2:
         return np.empty((0, 2), np.int64)
-    starts = segment_starts(trajs.shape[1])
-    segm = segment_means(trajs, starts)
-    w = np.diff(starts) / trajs.shape[1]
-    mean = np.einsum("nsk,s->nk", segm, w)
+    starts, segm, mean = segment_summary(trajs)
     order = np.argsort(mean[:, 0], kind="stable")
     st, sm = np.ascontiguousarray(trajs[order]), np.ascontiguousarray(segm[order])
     mx, my = np.ascontiguousarray(mean[order, 0]), np.ascontiguousarray(mean[order, 1])
@@ -255,46 +233,3 @@ def duplicate_pairs(trajectories: NDArrayFloat, tau: float) -> NDArrayInt:
     a, b = order[out_a], order[out_b]
     pairs = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
     return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
-
-
-def pairwise_ade_reference(trajectories: NDArrayFloat) -> NDArrayFloat64:
-    """Plain-numpy (N, N) ADE matrix (reference for tests; O(N^2 T) memory-chunked)."""
-    trajs = check_trajectories("trajectories", trajectories, allow_empty=True)
-    n = len(trajs)
-    out = np.empty((n, n))
-    for i in range(n):
-        out[i] = np.linalg.norm(trajs - trajs[i], axis=-1).mean(axis=-1)
-    return out
-
-
-def greedy_dedup_reference(
-    trajectories: NDArrayFloat,
-    tau: float,
-    order: NDArrayInt | None = None,
-    limit: int | None = None,
-) -> NDArrayInt:
-    """Plain-numpy version of :func:`greedy_dedup` (reference for tests).
-
-    Args:
-        trajectories: (N, T, 2) pool.
-        tau: threshold in metres.
-        order: processing order (default index order).
-        limit: stop once this many are kept.
-
-    Returns:
-        Kept indices in processing order.
-    """
-    trajs = check_trajectories("trajectories", trajectories, allow_empty=True)
-    tau = check_positive("tau", tau)
-    order_arr = np.arange(len(trajs)) if order is None else np.asarray(order, np.int64)
-    lim = len(order_arr) if limit is None else limit
-    kept: list[int] = []
-    for i in order_arr:
-        if len(kept) >= lim:
-            break
-        if kept:
-            d = np.linalg.norm(trajs[kept] - trajs[i], axis=-1).mean(axis=-1)
-            if (d < tau).any():
-                continue
-        kept.append(int(i))
-    return np.asarray(kept, dtype=np.int64)

@@ -44,6 +44,34 @@ class SetMetrics:
     set_size: int
     miss_threshold_m: float = MISS_THRESHOLD_M
 
+    @classmethod
+    def from_minima(
+        cls,
+        min_ade: NDArrayFloat64,
+        min_fde: NDArrayFloat64,
+        set_size: int,
+        miss_threshold_m: float = MISS_THRESHOLD_M,
+    ) -> SetMetrics:
+        """The metrics from every query's min ADE and min FDE to the set.
+
+        Args:
+            min_ade: (Q,) ``min_t ADE(q, t)`` per query.
+            min_fde: (Q,) ``min_t FDE(q, t)`` per query.
+            set_size: K.
+            miss_threshold_m: FDE above which a query counts as missed.
+
+        Returns:
+            The metrics (means over the Q queries).
+        """
+        return cls(
+            lb_min_ade=float(min_ade.mean()),
+            lb_min_fde=float(min_fde.mean()),
+            miss_rate=float((min_fde > miss_threshold_m).mean()),
+            num_queries=len(min_ade),
+            set_size=set_size,
+            miss_threshold_m=float(miss_threshold_m),
+        )
+
     def to_dict(self) -> dict[str, float | int]:
         """The metrics as a JSON-serializable dict."""
         return asdict(self)
@@ -81,19 +109,6 @@ def fde(forecasted_trajectories: NDArrayFloat, gt_trajectory: NDArrayFloat) -> N
     return out
 
 
-def min_ade_per_query(trajectory_set: NDArrayFloat, queries: NDArrayFloat) -> NDArrayFloat64:
-    """``min_{t in T'} ADE(q, t)`` for every query (exact).
-
-    Args:
-        trajectory_set: (K, T, 2) set T'.
-        queries: (Q, T, 2) queries.
-
-    Returns:
-        (Q,) float64.
-    """
-    return nearest_ade(trajectory_set, queries).distance
-
-
 def lb_min_ade(trajectory_set: NDArrayFloat, queries: NDArrayFloat) -> float:
     """LB.minADE of a set over a query set (the paper's equation; exact).
 
@@ -107,7 +122,7 @@ def lb_min_ade(trajectory_set: NDArrayFloat, queries: NDArrayFloat) -> float:
     Raises:
         TrajectoryArrayError: empty inputs, wrong shapes or NaN values.
     """
-    _require_queries(queries)
+    require_queries(queries)
     return float(nearest_ade(trajectory_set, queries).distance.mean())
 
 
@@ -130,52 +145,14 @@ def set_metrics(
         TrajectoryArrayError: empty inputs, wrong shapes or NaN values.
     """
     tset = check_trajectories("trajectory_set", trajectory_set)
-    q = _require_queries(queries, tset.shape[1])
+    q = require_queries(queries, tset.shape[1])
     min_ade = nearest_ade(tset, q).distance
     min_fde = nearest_fde(tset, q).distance
-    return SetMetrics(
-        lb_min_ade=float(min_ade.mean()),
-        lb_min_fde=float(min_fde.mean()),
-        miss_rate=float((min_fde > miss_threshold_m).mean()),
-        num_queries=len(q),
-        set_size=len(tset),
-        miss_threshold_m=float(miss_threshold_m),
-    )
+    return SetMetrics.from_minima(min_ade, min_fde, len(tset), miss_threshold_m)
 
 
-def set_metrics_reference(
-    trajectory_set: NDArrayFloat,
-    queries: NDArrayFloat,
-    miss_threshold_m: float = MISS_THRESHOLD_M,
-) -> SetMetrics:
-    """Plain-numpy brute-force :func:`set_metrics` (the reference tests compare against).
-
-    Args:
-        trajectory_set: (K, T, 2) set.
-        queries: (Q, T, 2) queries.
-        miss_threshold_m: miss threshold.
-
-    Returns:
-        The metrics.
-    """
-    tset = check_trajectories("trajectory_set", trajectory_set)
-    q = _require_queries(queries, tset.shape[1])
-    min_ade = np.empty(len(q))
-    min_fde = np.empty(len(q))
-    for i in range(len(q)):
-        min_ade[i] = ade(tset, q[i]).min()
-        min_fde[i] = fde(tset, q[i]).min()
-    return SetMetrics(
-        lb_min_ade=float(min_ade.mean()),
-        lb_min_fde=float(min_fde.mean()),
-        miss_rate=float((min_fde > miss_threshold_m).mean()),
-        num_queries=len(q),
-        set_size=len(tset),
-        miss_threshold_m=float(miss_threshold_m),
-    )
-
-
-def _require_queries(queries: NDArrayFloat, num_steps: int | None = None) -> NDArrayFloat64:
+def require_queries(queries: NDArrayFloat, num_steps: int | None = None) -> NDArrayFloat64:
+    """Checked non-empty (Q, T, 2) queries as float64 (with T = ``num_steps`` if given)."""
     q = check_trajectories("queries", queries, num_steps=num_steps)
     if len(q) == 0:  # pragma: no cover - check_trajectories already refuses empty
         raise TrajectoryArrayError("queries: the query set is empty")

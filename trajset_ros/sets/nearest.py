@@ -42,7 +42,6 @@ from trajset_ros.core.validation import check_trajectories
 NUM_SEGMENTS: Final[int] = 6
 _SLACK: Final[float] = 1.0 + 1e-12
 _SLACK2: Final[float] = _SLACK * _SLACK
-_REFERENCE_CHUNK_PAIRS: Final[int] = 100_000
 
 
 @dataclass(frozen=True)
@@ -56,6 +55,11 @@ class NearestResult:
 
     index: NDArrayInt
     distance: NDArrayFloat64
+
+    @classmethod
+    def empty(cls) -> NearestResult:
+        """The result for no query."""
+        return cls(np.empty(0, np.int64), np.empty(0, np.float64))
 
 
 def segment_starts(num_steps: int, num_segments: int = NUM_SEGMENTS) -> NDArrayInt:
@@ -83,6 +87,26 @@ def segment_means(trajectories: NDArrayFloat64, starts: NDArrayInt) -> NDArrayFl
         (N, S, 2) float64 segment means.
     """
     return _segment_means_kernel(np.ascontiguousarray(trajectories, dtype=np.float64), starts)
+
+
+def segment_summary(
+    trajectories: NDArrayFloat64, num_segments: int = NUM_SEGMENTS
+) -> tuple[NDArrayInt, NDArrayFloat64, NDArrayFloat64]:
+    """Segment boundaries, segment means and mean point of every trajectory (the bounds' input).
+
+    Args:
+        trajectories: (N, T, 2).
+        num_segments: S.
+
+    Returns:
+        (S + 1,) :func:`segment_starts`, (N, S, 2) :func:`segment_means` and (N, 2) mean
+        points (the segment means weighted by L_s / T).
+    """
+    num_steps = trajectories.shape[1]
+    starts = segment_starts(num_steps, num_segments)
+    segm = segment_means(trajectories, starts)
+    mean: NDArrayFloat64 = np.einsum("nsk,s->nk", segm, np.diff(starts) / num_steps)
+    return starts, segm, mean
 
 
 @nb.njit(cache=True, parallel=True)
@@ -205,34 +229,10 @@ def _nearest_kernel(
     return out_idx, out_d
 
 
-@nb.njit(cache=True, parallel=True)
-def _bruteforce_kernel(
-    trajectory_set: NDArrayFloat64, queries: NDArrayFloat64
-) -> tuple[NDArrayInt, NDArrayFloat64]:
-    num_q = queries.shape[0]
-    out_idx = np.empty(num_q, dtype=np.int64)
-    out_d = np.empty(num_q, dtype=np.float64)
-    for qi in nb.prange(num_q):
-        best = math.inf
-        bi = 0
-        q = queries[qi]
-        for j in range(trajectory_set.shape[0]):
-            b = trajectory_set[j]
-            acc = 0.0  # the ADE written out (no call) so the baseline is as fast as numba gets
-            for t in range(q.shape[0]):
-                dx = q[t, 0] - b[t, 0]
-                dy = q[t, 1] - b[t, 1]
-                acc += math.sqrt(dx * dx + dy * dy)
-            d = acc / q.shape[0]
-            if d < best:
-                best = d
-                bi = j
-        out_idx[qi] = bi
-        out_d[qi] = best
-    return out_idx, out_d
-
-
-def _prepare(trajectory_set: object, queries: object) -> tuple[NDArrayFloat64, NDArrayFloat64]:
+def prepare_queries(
+    trajectory_set: object, queries: object
+) -> tuple[NDArrayFloat64, NDArrayFloat64]:
+    """Checked (K >= 1, T, 2) set and (Q >= 0, T, 2) queries with the same T, as float64."""
     tset = check_trajectories("trajectory_set", trajectory_set)
     q = check_trajectories("queries", queries, allow_empty=True, num_steps=tset.shape[1])
     return tset, q
@@ -261,15 +261,12 @@ def nearest_ade(
     Raises:
         TrajectoryArrayError: empty set, wrong shapes, step counts that differ, NaN values.
     """
-    tset, q = _prepare(trajectory_set, queries)
+    tset, q = prepare_queries(trajectory_set, queries)
     if len(q) == 0:
-        return NearestResult(np.empty(0, np.int64), np.empty(0, np.float64))
+        return NearestResult.empty()
     num_steps = tset.shape[1]
-    starts = segment_starts(num_steps)
-    s_segm = segment_means(tset, starts)
+    starts, s_segm, s_mean = segment_summary(tset)
     q_segm = segment_means(q, starts)
-    w = np.diff(starts) / num_steps
-    s_mean = np.einsum("nsk,s->nk", s_segm, w)
     order = np.argsort(s_mean[:, 0], kind="stable").astype(np.int64)
     inverse = np.empty_like(order)
     inverse[order] = np.arange(len(order))
@@ -289,44 +286,6 @@ def nearest_ade(
     return NearestResult(idx, dist)
 
 
-def nearest_ade_bruteforce(trajectory_set: NDArrayFloat, queries: NDArrayFloat) -> NearestResult:
-    """ADE-nearest member by numba brute force (every pair; the speed baseline).
-
-    Args:
-        trajectory_set: (K, T, 2) set (K >= 1).
-        queries: (Q, T, 2) queries.
-
-    Returns:
-        Nearest member index and ADE per query.
-    """
-    tset, q = _prepare(trajectory_set, queries)
-    if len(q) == 0:
-        return NearestResult(np.empty(0, np.int64), np.empty(0, np.float64))
-    idx, dist = _bruteforce_kernel(tset, q)
-    return NearestResult(idx, dist)
-
-
-def nearest_ade_reference(trajectory_set: NDArrayFloat, queries: NDArrayFloat) -> NearestResult:
-    """ADE-nearest member in plain numpy (the reference the fast kernels are tested against).
-
-    Args:
-        trajectory_set: (K, T, 2) set (K >= 1).
-        queries: (Q, T, 2) queries.
-
-    Returns:
-        Nearest member index (``np.argmin``: lowest index on ties) and ADE per query.
-    """
-    tset, q = _prepare(trajectory_set, queries)
-    chunk = max(1, _REFERENCE_CHUNK_PAIRS // len(tset))
-    idx = np.empty(len(q), np.int64)
-    dist = np.empty(len(q), np.float64)
-    for lo in range(0, len(q), chunk):
-        d = np.linalg.norm(q[lo : lo + chunk, None] - tset[None], axis=-1).mean(axis=-1)
-        idx[lo : lo + chunk] = d.argmin(axis=1)
-        dist[lo : lo + chunk] = d.min(axis=1)
-    return NearestResult(idx, dist)
-
-
 def nearest_fde(
     trajectory_set: NDArrayFloat, queries: NDArrayFloat, *, workers: int = -1
 ) -> NearestResult:
@@ -343,9 +302,9 @@ def nearest_fde(
     Returns:
         Member index with the smallest FDE and that FDE per query.
     """
-    tset, q = _prepare(trajectory_set, queries)
+    tset, q = prepare_queries(trajectory_set, queries)
     if len(q) == 0:
-        return NearestResult(np.empty(0, np.int64), np.empty(0, np.float64))
+        return NearestResult.empty()
     tree = cKDTree(tset[:, -1, :])
     dist, idx = tree.query(q[:, -1, :], k=1, workers=workers)
     return NearestResult(np.asarray(idx, np.int64), np.asarray(dist, np.float64))

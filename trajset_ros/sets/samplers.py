@@ -35,7 +35,7 @@ from trajset_ros.core.validation import (
     check_positive,
 )
 from trajset_ros.sets.dedup import _greedy
-from trajset_ros.sets.nearest import _SLACK, _SLACK2, _ade_bounded, segment_means, segment_starts
+from trajset_ros.sets.nearest import _SLACK, _SLACK2, _ade_bounded, segment_summary
 
 DEFAULT_TAU_M: Final[float] = 0.2
 DEFAULT_COVER_EPS_M: Final[float] = 2.0
@@ -347,34 +347,6 @@ def _gains(
     return out
 
 
-@nb.njit(cache=True)
-def _apply(
-    c: int,
-    p_trajs: NDArrayFloat64,
-    p_segm: NDArrayFloat64,
-    p_mx: NDArrayFloat64,
-    p_my: NDArrayFloat64,
-    q_trajs: NDArrayFloat64,
-    q_segm: NDArrayFloat64,
-    q_mx: NDArrayFloat64,
-    q_my: NDArrayFloat64,
-    cur: NDArrayFloat64,
-    cell_start: NDArrayInt,
-    cell_max: NDArrayFloat64,
-    grid_lo: NDArrayFloat64,
-    cell_size: float,
-    ncx: int,
-    ncy: int,
-    global_max: float,
-    starts: NDArrayInt,
-) -> float:
-    buf = np.empty(starts.shape[0] - 1)
-    return _gain_one(
-        p_trajs[c], p_segm[c], p_mx[c], p_my[c], q_trajs, q_segm, q_mx, q_my, cur,
-        cell_start, cell_max, grid_lo, cell_size, ncx, ncy, global_max, starts, buf, True,
-    )  # fmt: skip
-
-
 def _metric(trajs: NDArrayFloat64, k: int, seed: int, params: dict[str, Any]) -> SampleResult:
     """Greedy facility location on a bagged query sample with stochastic-greedy subsets.
 
@@ -392,10 +364,7 @@ def _metric(trajs: NDArrayFloat64, k: int, seed: int, params: dict[str, Any]) ->
         raise TrajectoryArrayError(f"delta: must lie in (0, 1), got {delta}")
     default_cps = math.ceil(n / k * math.log(1.0 / delta))
     cps = check_count("candidates_per_step", params.get("candidates_per_step", default_cps))
-    starts = segment_starts(trajs.shape[1])
-    p_segm = segment_means(trajs, starts)
-    w = np.diff(starts) / trajs.shape[1]
-    p_mean = np.einsum("nsk,s->nk", p_segm, w)
+    starts, p_segm, p_mean = segment_summary(trajs)
     q_idx = np.sort(rng.choice(n, size=min(n, nq), replace=False))
     q_mean = p_mean[q_idx]
     cell_size = 1.0
@@ -423,6 +392,7 @@ def _metric(trajs: NDArrayFloat64, k: int, seed: int, params: dict[str, Any]) ->
     # in decreasing order of that bound and the rest skipped once the bound falls below the
     # best gain found: the pick is the same as evaluating every candidate of the subset.
     bound = np.full(n, np.inf)
+    buf = np.empty(len(starts) - 1)
     evaluated = 0
     for step in range(k):
         avail_idx = np.flatnonzero(available)
@@ -451,7 +421,10 @@ def _metric(trajs: NDArrayFloat64, k: int, seed: int, params: dict[str, Any]) ->
                     best_gain, best_pos = g, pos
             b0 = b1
         best = int(cand[best_pos])
-        _apply(best, trajs, p_segm, *args, cell_size, ncx, ncy, gmax, starts)
+        _gain_one(  # apply the pick: lower cur and cell_max
+            trajs[best], p_segm[best], p_mx[best], p_my[best], *args[2:],
+            cell_size, ncx, ncy, gmax, starts, buf, True,
+        )  # fmt: skip
         chosen[step] = best
         available[best] = False
     info = {
