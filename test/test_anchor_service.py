@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
+from trajset_ros.dac.placement import place_set
 from trajset_ros.serve.anchor_service import (
     MAP_REJECT_INVALID,
     MAP_REJECT_MALFORMED_JSON,
@@ -24,7 +25,6 @@ from trajset_ros.serve.anchor_service import (
     MapRejectedError,
     ServiceSettings,
     TrackQuery,
-    place_set,
 )
 from trajset_ros.sets.artifacts import load_manifest
 from trajset_ros.testing.fixture_map import (
