@@ -49,6 +49,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from trajset_ros.core.array_types import NDArrayFloat32
 from trajset_ros.core.constants import NUM_FUTURE_STEPS, SCENE_INTERSECTION, SCENE_NON_INTERSECTION
 from trajset_ros.core.parallel import run_split
+from trajset_ros.dac.placement import place_point
 from trajset_ros.serve.anchor_service import AnchorResult
 
 CLOUD_POINT_STEP: Final[int] = 12  # x float32, y float32, anchor_id uint32
@@ -186,9 +187,10 @@ def _place_pack(
         for t in range(t_steps):
             lx = np.float64(local[i, t, 0])
             ly = np.float64(local[i, t, 1])
-            if place:  # the arithmetic of anchor_service.place_set
-                x = np.float32(c * lx - s * ly + px)
-                y = np.float32(s * lx + c * ly + py)
+            if place:  # the placement of trajset_ros.dac.placement (one home)
+                mx, my = place_point(lx, ly, c, s, px, py)
+                x = np.float32(mx)
+                y = np.float32(my)
             else:
                 x = np.float32(lx)
                 y = np.float32(ly)
