@@ -23,13 +23,13 @@ The last line is one JSON object with the figures. Timings on a shared 2-core ma
 
 from __future__ import annotations
 
+from trajset_ros.core.resources import fixtures_root
 from trajset_ros.ros.env import ensure_local_dds
 
 ensure_local_dds()
 
 import argparse  # noqa: E402
 import json  # noqa: E402
-import os  # noqa: E402
 import resource  # noqa: E402
 import shutil  # noqa: E402
 import signal  # noqa: E402
@@ -42,10 +42,7 @@ from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-FIXTURE = (
-    Path(os.environ.get("TRAJSET_AV2_FIXTURES", REPO.parent / "shared" / "fixtures" / "av2"))
-    / "forecasting"
-)
+FIXTURE = fixtures_root() / "forecasting"
 
 
 def make_root(root: Path, n: int) -> Path:

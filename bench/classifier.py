@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -27,9 +26,10 @@ from trajset_ros.av2.vector_map import VEHICLE_LANE_TYPES, VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph, clear_lane_graph_cache, get_lane_graph
 from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.classify.settings import SETTING_PRESETS, ClassifierSettings
+from trajset_ros.core.resources import fixtures_root
 
 ROOT = Path(__file__).resolve().parents[1]
-FIXTURES = Path(os.environ.get("TRAJSET_AV2_FIXTURES", ROOT.parent / "shared" / "fixtures" / "av2"))
+FIXTURES = fixtures_root()
 
 
 def baseline_classify(

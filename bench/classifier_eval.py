@@ -15,7 +15,6 @@ The last line printed is a JSON object with every figure.
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -33,13 +32,11 @@ from trajset_ros.classify.evaluation import (
     resolve_settings,
     scenarios_from_paths,
 )
+from trajset_ros.core.resources import fixtures_root
 
 ROOT = Path(__file__).resolve().parents[1]
 MOVING_M = 2.0
-SENSOR_LOG = (
-    Path(os.environ.get("TRAJSET_AV2_FIXTURES", ROOT.parent / "shared" / "fixtures" / "av2"))
-    / "sensor"
-)
+SENSOR_LOG = fixtures_root() / "sensor"
 
 
 def trajset(*args: str) -> None:

@@ -25,13 +25,14 @@ import numpy as np
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
+from trajset_ros.core.resources import fixtures_root
 from trajset_ros.dac.exact import ExactDrivableArea, arc_lengths, dac, dac_mask_exact_at_pose
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.dac.reference import dac_mask_exact_at_pose_per_point, dac_mask_shapely
 from trajset_ros.testing.motion_profiles import GENERATOR_NAME, generate_futures
 
 ROOT = Path(__file__).resolve().parents[1]
-FIXTURES = Path(os.environ.get("TRAJSET_AV2_FIXTURES", ROOT.parent / "shared" / "fixtures" / "av2"))
+FIXTURES = fixtures_root()
 SCENARIO = "0a1e6f0a-1817-4a98-b02e-db8c9327d151"
 MAP_PATH = FIXTURES / "forecasting" / SCENARIO / f"log_map_archive_{SCENARIO}.json"
 SENSOR_MAP_DIR = FIXTURES / "sensor" / "7fab2350-7eaf-3b7e-a39d-6937a4c1bede" / "map"

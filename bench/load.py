@@ -21,8 +21,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from trajset_ros.core.resources import fixtures_root
+
 REPO = Path(__file__).resolve().parents[1]
-FIXTURES = Path(os.environ.get("TRAJSET_AV2_FIXTURES", REPO.parent / "shared" / "fixtures" / "av2"))
+FIXTURES = fixtures_root()
 
 
 def rate(fn: Callable[[Any], object], items: Sequence[Any], min_s: float = 0.5) -> float:

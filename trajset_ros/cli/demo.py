@@ -8,8 +8,8 @@ from typing import Any
 
 
 def _run(args: argparse.Namespace) -> int:
+    from trajset_ros.core.resources import fixtures_root
     from trajset_ros.ros.demo import DemoConfig, run_demo
-    from trajset_ros.testing.fixture_map import fixtures_root
 
     fixtures = args.fixtures or fixtures_root()
     summary = run_demo(

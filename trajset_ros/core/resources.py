@@ -15,6 +15,8 @@ from pathlib import Path
 from typing import Final
 
 PACKAGE_NAME: Final[str] = "trajset_ros"
+FIXTURES_ENV: Final[str] = "TRAJSET_AV2_FIXTURES"
+SOURCE_ROOT: Final[Path] = Path(__file__).resolve().parents[2]
 
 
 def _candidates() -> list[Path]:
@@ -31,7 +33,7 @@ def _candidates() -> list[Path]:
         except ImportError:
             pass
     out.append(Path(sys.prefix) / "share" / PACKAGE_NAME)
-    out.append(Path(__file__).resolve().parents[2])
+    out.append(SOURCE_ROOT)
     return out
 
 
@@ -64,3 +66,13 @@ def config_path(name: str = "trajset_node.yaml") -> Path:
 def msg_defs_dir() -> Path:
     """The ``msg_defs/`` folder."""
     return share_dir("msg_defs") / "msg_defs"
+
+
+def fixtures_root() -> Path:
+    """The real AV2 fixture folder: ``$TRAJSET_AV2_FIXTURES``, else ``../shared/fixtures/av2``.
+
+    The folder beside the source checkout is where the project's fixture data lives (it is
+    never copied into the repository); it may be absent, and callers say so.
+    """
+    default = SOURCE_ROOT.parent / "shared" / "fixtures" / "av2"
+    return Path(os.environ.get(FIXTURES_ENV, str(default)))

@@ -22,8 +22,8 @@ from typing import Any, Final
 
 import numpy as np
 
+from trajset_ros.core.resources import fixtures_root
 from trajset_ros.ros.env import ensure_local_dds
-from trajset_ros.testing.fixture_map import fixtures_root
 
 NODE_NAME: Final[str] = "trajset_demo_node"
 REPLAY_TIMEOUT_S: Final[float] = 20.0

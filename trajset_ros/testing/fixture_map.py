@@ -9,7 +9,6 @@ tests compare the node's driving-area pruning with.
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 from typing import Final
 
@@ -20,9 +19,8 @@ import shapely
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat
 from trajset_ros.core.constants import SCENE_INTERSECTION, SCENE_NON_INTERSECTION, SCENE_UNKNOWN
+from trajset_ros.core.resources import fixtures_root
 
-FIXTURES_ENV: Final[str] = "TRAJSET_AV2_FIXTURES"
-REPO_ROOT: Final[Path] = Path(__file__).resolve().parents[2]
 FORECASTING_SCENARIO_ID: Final[str] = "0a1e6f0a-1817-4a98-b02e-db8c9327d151"
 SENSOR_LOG_ID: Final[str] = "7fab2350-7eaf-3b7e-a39d-6937a4c1bede"
 
@@ -41,11 +39,6 @@ POSES: Final[tuple[tuple[float, float, float, str], ...]] = (
     (*AGAINST_XY, AGAINST_YAW, SCENE_UNKNOWN),
 )
 """(x, y, yaw, expected scene type) of the three poses."""
-
-
-def fixtures_root() -> Path:
-    """The AV2 fixture folder (it may be absent)."""
-    return Path(os.environ.get(FIXTURES_ENV, str(REPO_ROOT.parent / "shared" / "fixtures" / "av2")))
 
 
 def fixture_map_path(root: Path | None = None) -> Path:
