@@ -9,6 +9,7 @@ with it). Dataset scans and their skip policy are in :mod:`trajset_ros.av2.scan`
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +26,9 @@ from trajset_ros.core.errors import TrajsetError
 SCENARIO_GLOB: Final[str] = "**/scenario_*.parquet"
 SCENARIO_PREFIX: Final[str] = "scenario_"
 MAP_PREFIX: Final[str] = "log_map_archive_"
+# Sidecar of a scenario converted from a sensor log (``trajset av2 from-sensor-log``): the log
+# it came from. Windows of one log overlap in time, so train/test splits go by log.
+WINDOW_META_PREFIX: Final[str] = "window_meta_"
 
 # Columns of av2's scenario table (``serialize_argoverse_scenario_parquet``).
 TRACK_COLUMNS: Final[tuple[str, ...]] = (
@@ -316,3 +320,29 @@ def load_map(files: ScenarioFiles) -> VectorMap:
             f"{files.parquet_path}: no map file beside it (expected {files.map_path.name})"
         )
     return VectorMap.from_file(files.map_path)
+
+
+def window_meta_path(files: ScenarioFiles) -> Path:
+    """Where the sensor-log provenance sidecar of a scenario is (it may be absent)."""
+    return files.parquet_path.parent / f"{WINDOW_META_PREFIX}{files.scenario_id}.json"
+
+
+def source_log_id(files: ScenarioFiles) -> str | None:
+    """The sensor log a scenario was converted from, or None (an AV2 forecasting scenario).
+
+    Read from the ``window_meta_<id>.json`` sidecar that the sensor-log converter writes.
+
+    Raises:
+        ScenarioError: a sidecar that exists but cannot be read, naming the file and field.
+    """
+    path = window_meta_path(files)
+    if not path.is_file():
+        return None
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ScenarioError(f"{path}: unreadable window sidecar: {exc}") from None
+    log_id = doc.get("log_id") if isinstance(doc, dict) else None
+    if not isinstance(log_id, str) or not log_id.strip():
+        raise ScenarioError(f"{path}: field 'log_id': expected a non-empty string")
+    return log_id

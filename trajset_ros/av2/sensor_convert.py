@@ -3,7 +3,8 @@
 One folder per window (:mod:`trajset_ros.av2.sensor_windows`) with ``scenario_<id>.parquet``
 (av2's schema: from numpy with :data:`~trajset_ros.av2.parquet.WRITER_ARROW`, or through av2's
 own serializer; tests check both load identically with av2's loader) and
-``log_map_archive_<id>.json`` (:mod:`trajset_ros.av2.forecasting_map`, whole or cropped).
+``log_map_archive_<id>.json`` (:mod:`trajset_ros.av2.forecasting_map`, whole or cropped), and
+the ``window_meta_<id>.json`` sidecar naming the source log (train/test splits go by log).
 """
 
 from __future__ import annotations
@@ -14,10 +15,10 @@ from pathlib import Path
 
 from trajset_ros.av2.forecasting_map import ForecastingMap, forecasting_map_bytes
 from trajset_ros.av2.parquet import WRITER_ARROW, WRITER_AV2, write_scenario_parquet
-from trajset_ros.av2.scenarios import MAP_PREFIX, SCENARIO_PREFIX, ScenarioFiles
+from trajset_ros.av2.scenarios import MAP_PREFIX, SCENARIO_PREFIX, ScenarioFiles, window_meta_path
 from trajset_ros.av2.sensor_log import SensorLog, load_sensor_log
 from trajset_ros.av2.sensor_windows import Window, enumerate_windows, window_region, window_rows
-from trajset_ros.core.atomic_io import atomic_write_bytes
+from trajset_ros.core.atomic_io import atomic_write_bytes, write_json_atomic
 
 
 def write_window(
@@ -65,8 +66,17 @@ def write_window(
     else:
         data = forecasting_map_bytes(log)
     atomic_write_bytes(map_path, data)
-    map_path.chmod(0o644)  # like the parquet file (the temp file of the atomic write is 0600)
-    return ScenarioFiles(scenario_id=sid, parquet_path=parquet, map_path=map_path)
+    files = ScenarioFiles(scenario_id=sid, parquet_path=parquet, map_path=map_path)
+    write_json_atomic(
+        window_meta_path(files),
+        {
+            "log_id": log.log_id,
+            "track_id": window.track_id,
+            "start_frame": int(window.start_frame),
+            "source": "trajset av2 from-sensor-log",
+        },
+    )
+    return files
 
 
 @dataclass(frozen=True)
