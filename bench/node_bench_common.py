@@ -6,7 +6,8 @@ import sys
 from pathlib import Path
 from typing import Final
 
-from trajset_ros.testing.fixture_map import POSES, REPO_ROOT, fixture_map_path
+from trajset_ros.core.resources import SOURCE_ROOT as REPO_ROOT
+from trajset_ros.testing.fixture_map import POSES, fixture_map_path
 from trajset_ros.testing.sets import write_fixture_sets
 
 __all__ = ["POSES", "REPO_ROOT", "build_manifest", "percentiles_ms", "require_fixture_map"]
