@@ -24,7 +24,7 @@ CODE_BOUNDARY: Final[int] = 1
 CLEARANCE_CAP: Final[int] = 254  # clearance D is stored as D + 1 in a uint8
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def edge_cells(
     edges: NDArrayFloat64,
     x0: float,
@@ -66,17 +66,20 @@ def edge_cells(
     return n
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def make_skip_code(state: NDArrayUInt8) -> NDArrayUInt8:  # pragma: no cover - numba
     """Per cell: 0 off-road, 1 boundary, else 1 + chessboard distance to a non-drivable cell.
 
     The distance (cells, capped at :data:`CLEARANCE_CAP`) is to the nearest cell whose state is
     not ``STATE_ON``; cells outside the grid count as not drivable. Two raster passes (forward
     and backward) of the 8-neighbour chamfer with unit weights, exact for the chessboard metric.
+    The passes keep the distance capped at ``CLEARANCE_CAP + 1`` in one byte per cell (capping
+    commutes with ``min(d + 1)``, so the capped result is exact): the scratch costs one byte
+    per cell, not eight.
     """
     h, w = state.shape
-    big = h + w + 2
-    d = np.empty((h, w), dtype=np.int64)
+    cap = CLEARANCE_CAP + 1
+    d = np.empty((h, w), dtype=np.uint8)
     for r in range(h):
         for c in range(w):
             if state[r, c] != STATE_ON:
@@ -84,35 +87,35 @@ def make_skip_code(state: NDArrayUInt8) -> NDArrayUInt8:  # pragma: no cover - n
                 continue
             # distance to the grid's outside
             v = min(min(r, c), min(h - 1 - r, w - 1 - c)) + 1
-            v = min(v, big)
+            v = min(v, cap)
             if r > 0:
-                v = min(v, d[r - 1, c] + 1)
+                v = min(v, int(d[r - 1, c]) + 1)
                 if c > 0:
-                    v = min(v, d[r - 1, c - 1] + 1)
+                    v = min(v, int(d[r - 1, c - 1]) + 1)
                 if c < w - 1:
-                    v = min(v, d[r - 1, c + 1] + 1)
+                    v = min(v, int(d[r - 1, c + 1]) + 1)
             if c > 0:
-                v = min(v, d[r, c - 1] + 1)
+                v = min(v, int(d[r, c - 1]) + 1)
             d[r, c] = v
     for r in range(h - 1, -1, -1):
         for c in range(w - 1, -1, -1):
-            v = d[r, c]
+            v = int(d[r, c])
             if v == 0:
                 continue
             if r < h - 1:
-                v = min(v, d[r + 1, c] + 1)
+                v = min(v, int(d[r + 1, c]) + 1)
                 if c > 0:
-                    v = min(v, d[r + 1, c - 1] + 1)
+                    v = min(v, int(d[r + 1, c - 1]) + 1)
                 if c < w - 1:
-                    v = min(v, d[r + 1, c + 1] + 1)
+                    v = min(v, int(d[r + 1, c + 1]) + 1)
             if c < w - 1:
-                v = min(v, d[r, c + 1] + 1)
+                v = min(v, int(d[r, c + 1]) + 1)
             d[r, c] = v
-    out = np.empty((h, w), dtype=np.uint8)
+    out = d  # rewritten in place: each cell reads only its own distance
     for r in range(h):
         for c in range(w):
             if state[r, c] == STATE_ON:
-                out[r, c] = min(d[r, c], CLEARANCE_CAP) + 1
+                out[r, c] = min(int(d[r, c]), CLEARANCE_CAP) + 1
             else:
                 out[r, c] = CODE_OFF if state[r, c] == STATE_OFF else CODE_BOUNDARY
     return out

@@ -60,7 +60,7 @@ from trajset_ros.dac.boundary import (
     make_skip_code,
 )
 from trajset_ros.dac.placement import place_point
-from trajset_ros.dac.raster import DrivableAreaRaster
+from trajset_ros.dac.raster import DrivableAreaRaster, raster_shape
 
 # The reference point of a boundary cell, in cell units from its lower-left corner: off the
 # centre, because AV2 vertices sit on a 1 cm grid and so do the centres of a 0.1 m raster.
@@ -69,6 +69,10 @@ REF_FY: Final[float] = 0.5 - 0.0234567891
 # Slack on the skip distance (m): covers float32 rounding of the stored arc lengths (about
 # 1e-5 m at 100 m) and of the cell index at a cell edge, by two orders of magnitude.
 SKIP_SLACK_M: Final[float] = 1e-3
+BUILD_BYTES_PER_CELL: Final[int] = 3
+"""Peak bytes per raster cell while an :class:`ExactDrivableArea` is built, and what it keeps:
+the raster (1), the cell states (1) and the skip code (1, its scratch rewritten in place).
+The boundary-cell index adds memory in proportion to the polygons' perimeter, not their area."""
 
 # What the kernels read of the boundary cells: (cells, base, group_start, group_inside,
 # group_edge_start, edges), the fields of ExactDrivableArea of the same names.
@@ -242,6 +246,23 @@ class ExactDrivableArea:
             group_edge_start=group_edge_start,
             edges=np.ascontiguousarray(all_edges[edge_of]),
         )
+
+    @staticmethod
+    def build_bytes(polygons: Sequence[NDArrayFloat], resolution_m: float) -> int:
+        """Bytes of the per-cell arrays :meth:`from_polygons` builds (allocates nothing).
+
+        Args:
+            polygons: (P_i, 2) drivable-area rings.
+            resolution_m: the raster's cell size in metres.
+
+        Returns:
+            ``H * W * BUILD_BYTES_PER_CELL`` for the raster :func:`raster_shape` gives.
+
+        Raises:
+            TrajectoryArrayError: bad resolution or polygons (as the raster raises).
+        """
+        height, width = raster_shape(polygons, resolution_m)
+        return height * width * BUILD_BYTES_PER_CELL
 
     @classmethod
     def from_map(cls, vector_map: VectorMap, resolution_m: float) -> ExactDrivableArea:

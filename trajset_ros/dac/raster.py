@@ -23,9 +23,10 @@ from trajset_ros.core.validation import TrajectoryArrayError, check_positive
 
 DEFAULT_RESOLUTION_M: Final[float] = 0.1
 MAX_RASTER_CELLS: Final[int] = 400_000_000  # 400 MB of uint8: refuse absurd extents
+MAX_EXTENT_CELLS: Final[float] = 2.0**40  # cap of one side in cells (inf-safe arithmetic)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _rasterize(
     verts: NDArrayFloat64,
     poly_start: NDArrayFloat64,
@@ -90,6 +91,55 @@ def _rasterize(
     return grid
 
 
+def _rings(polygons: Sequence[NDArrayFloat]) -> list[NDArrayFloat64]:
+    """The (P_i, 2) float64 rings of polygons, checked (>= 3 points, finite)."""
+    rings = []
+    for i, poly in enumerate(polygons):
+        arr = np.asarray(poly, dtype=np.float64)
+        if arr.ndim != 2 or arr.shape[1] < 2 or len(arr) < 3:
+            raise TrajectoryArrayError(f"polygons[{i}]: expected (P >= 3, 2) points")
+        arr = arr[:, :2]
+        if not np.isfinite(arr).all():
+            raise TrajectoryArrayError(f"polygons[{i}]: NaN or infinite coordinate")
+        rings.append(arr)
+    return rings
+
+
+def _extent(points: NDArrayFloat64, res: float) -> tuple[NDArrayFloat64, int, int]:
+    """Lower-left corner and (height, width) in cells of the raster over (N, 2) points."""
+    lo = points.min(axis=0) - res
+    hi = points.max(axis=0) + res
+    # In float, capped: an extent near 1e308 m (inf after the subtraction) stays a number.
+    width, height = np.minimum(np.ceil((hi - lo) / res) + 1, MAX_EXTENT_CELLS).tolist()
+    return lo, int(height), int(width)
+
+
+def raster_shape(
+    polygons: Sequence[NDArrayFloat], resolution_m: float = DEFAULT_RESOLUTION_M
+) -> tuple[int, int]:
+    """(height, width) in cells of the raster :meth:`DrivableAreaRaster.from_polygons` builds.
+
+    Nothing is allocated, so a caller can refuse an extent before building it.
+
+    Args:
+        polygons: (P_i, 2) (or (P_i, 3)) polygon rings in the map frame.
+        resolution_m: cell size in metres (> 0).
+
+    Returns:
+        (H, W); (1, 1) with no polygon.
+
+    Raises:
+        TrajectoryArrayError: bad resolution, a polygon with fewer than 3 points or NaN
+            coordinates.
+    """
+    res = check_positive("resolution_m", resolution_m)
+    rings = _rings(polygons)
+    if not rings:
+        return 1, 1
+    _, height, width = _extent(np.concatenate(rings), res)
+    return height, width
+
+
 @dataclass(frozen=True)
 class DrivableAreaRaster:
     """The drivable area of a map as a boolean grid.
@@ -129,21 +179,11 @@ class DrivableAreaRaster:
                 coordinates, or an extent above :data:`MAX_RASTER_CELLS` cells.
         """
         res = check_positive("resolution_m", resolution_m)
-        rings = []
-        for i, poly in enumerate(polygons):
-            arr = np.asarray(poly, dtype=np.float64)
-            if arr.ndim != 2 or arr.shape[1] < 2 or len(arr) < 3:
-                raise TrajectoryArrayError(f"polygons[{i}]: expected (P >= 3, 2) points")
-            arr = arr[:, :2]
-            if not np.isfinite(arr).all():
-                raise TrajectoryArrayError(f"polygons[{i}]: NaN or infinite coordinate")
-            rings.append(arr)
+        rings = _rings(polygons)
         if not rings:
             return cls(np.zeros((1, 1), np.uint8), 0.0, 0.0, res)
         allv = np.concatenate(rings)
-        lo = allv.min(axis=0) - res
-        hi = allv.max(axis=0) + res
-        width, height = (np.ceil((hi - lo) / res).astype(np.int64) + 1).tolist()
+        lo, height, width = _extent(allv, res)
         if width * height > MAX_RASTER_CELLS:
             raise TrajectoryArrayError(
                 f"resolution_m: a {width} x {height} raster at {res} m exceeds "
