@@ -5,7 +5,8 @@ manifest) and the current map (:class:`MapState`: the parsed vector map, its lan
 drivable-area raster and its extent, built completely before one reference is swapped, so an
 answer never sees a half-built map). :meth:`AnchorService.answer` handles one focal-track state:
 
-1. check the input (track id, frame, finite pose, a map, the pose within the map's extent);
+1. check the input (track id: ``serve.query.track_id_problem``; frame; finite pose; a map;
+   the pose within the map's extent);
 2. classify the scene on the cached lane graph (Algorithm 1, SPEC section 3);
 3. pick the set served for the scene type (the fallback set sampled from T_full for
    ``unknown``);
@@ -16,31 +17,25 @@ answer never sees a half-built map). :meth:`AnchorService.answer` handles one fo
 
 The node (``trajset_ros/ros/node.py``) and the latency benchmark use it; it never raises on a bad
 track state: a rejected input comes back as an :class:`AnchorResult` with ``valid`` False, a
-``reason`` and no anchors.
+``reason`` and no anchors. Maps are built by ``serve.map_state`` (limits, refusals), off the
+answering thread with ``serve.map_builder.MapBuilder``; the node's input queue is
+``serve.track_queue.LatestPerTrack`` (docs/serving.md).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
-from functools import cached_property
 from pathlib import Path
-from typing import Final
 
 import numpy as np
-import numpy.typing as npt
-import orjson
 
-from trajset_ros.av2.vector_map import MapFormatError, VectorMap
-from trajset_ros.classify.lane_graph import LaneGraph, get_lane_graph
-from trajset_ros.classify.scene_type import SceneResult, classify_scene
-from trajset_ros.classify.settings import ClassifierSettings
-from trajset_ros.core.array_types import NDArrayFloat32, NDArrayFloat64
-from trajset_ros.core.constants import NUM_FUTURE_STEPS, SCENE_TYPES, SCENE_UNKNOWN
-from trajset_ros.core.errors import TrajsetError
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.classify.scene_type import classify_scene
+from trajset_ros.core.array_types import NDArrayFloat32
+from trajset_ros.core.constants import SCENE_TYPES, SCENE_UNKNOWN
 from trajset_ros.core.parallel import kernel_pool
 from trajset_ros.dac.exact import (
     ExactDrivableArea,
@@ -49,229 +44,62 @@ from trajset_ros.dac.exact import (
 )
 from trajset_ros.dac.placement import place_set
 from trajset_ros.dac.raster import DrivableAreaRaster
-from trajset_ros.sets.artifacts import TrajectorySet, load_manifest
-
-NDArrayUInt32 = npt.NDArray[np.uint32]
-
-OUTPUT_FRAME_MAP: Final[str] = "map"
-OUTPUT_FRAME_ACTOR: Final[str] = "actor"
-OUTPUT_FRAMES: Final[tuple[str, str]] = (OUTPUT_FRAME_MAP, OUTPUT_FRAME_ACTOR)
-DEFAULT_MAP_FRAME: Final[str] = "map"
-MAX_RASTER_RESOLUTION_M: Final[float] = 5.0
-
-# Why a track state is not answered with anchors (counted per cause in diagnostics).
-REJECT_NO_MAP: Final[str] = "no_map"
-REJECT_NO_TRACK_ID: Final[str] = "no_track_id"
-REJECT_WRONG_FRAME: Final[str] = "wrong_frame"
-REJECT_NAN_POSE: Final[str] = "nan_pose"
-REJECT_OFF_MAP: Final[str] = "off_map"
-REJECT_CAUSES: Final[tuple[str, ...]] = (
+from trajset_ros.serve.causes import (
+    MAP_REJECT_CAUSES,
+    MAP_REJECT_INVALID,
+    MAP_REJECT_MALFORMED_JSON,
+    MAP_REJECT_TOO_LARGE,
+    REJECT_BAD_TRACK_ID,
+    REJECT_CAUSES,
+    REJECT_NAN_POSE,
     REJECT_NO_MAP,
     REJECT_NO_TRACK_ID,
-    REJECT_WRONG_FRAME,
-    REJECT_NAN_POSE,
     REJECT_OFF_MAP,
+    REJECT_WRONG_FRAME,
+    MapRejectedError,
 )
-# Why a map message is refused (the previous map, if any, stays in force).
-MAP_REJECT_MALFORMED_JSON: Final[str] = "malformed_json"
-MAP_REJECT_INVALID: Final[str] = "invalid_map"
-MAP_REJECT_CAUSES: Final[tuple[str, str]] = (MAP_REJECT_MALFORMED_JSON, MAP_REJECT_INVALID)
+from trajset_ros.serve.map_state import MapState, build_map_state, map_bounds, parse_map_json
+from trajset_ros.serve.query import TrackQuery, shown_track_id, track_id_problem
+from trajset_ros.serve.result import AnchorResult, empty_anchors
+from trajset_ros.serve.settings import (
+    DEFAULT_MAP_FRAME,
+    MAX_KERNEL_THREADS,
+    MAX_RASTER_RESOLUTION_M,
+    OUTPUT_FRAME_ACTOR,
+    OUTPUT_FRAME_MAP,
+    OUTPUT_FRAMES,
+    ServiceSettings,
+    ServiceSettingsError,
+)
+from trajset_ros.sets.artifacts import TrajectorySet, load_manifest
 
-MAX_KERNEL_THREADS: Final[int] = 16
-
-
-class ServiceSettingsError(TrajsetError):
-    """Service settings out of range; the message starts with the field's name."""
-
-
-class MapRejectedError(MapFormatError):
-    """A map message that cannot be used; ``cause`` is one of :data:`MAP_REJECT_CAUSES`."""
-
-    def __init__(self, message: str, cause: str) -> None:
-        super().__init__(message)
-        self.cause = cause
-
-
-@dataclass(frozen=True)
-class ServiceSettings:
-    """How the service answers a track.
-
-    Attributes:
-        classifier: Algorithm 1 settings (SPEC section 3).
-        dac_enabled: prune anchors that leave the drivable area.
-        raster_resolution_m: cell size of the drivable-area raster.
-        output_frame: ``map`` (anchors placed at the pose) or ``actor`` (anchors as stored;
-            the DAC check still uses the placed set).
-        map_frame: the frame id the focal-track messages must carry.
-        kernel_threads: threads the DAC pass of an answer is split over (1: the calling
-            thread alone; the node also splits its message filling over :attr:`pool`).
-    """
-
-    classifier: ClassifierSettings = field(default_factory=ClassifierSettings)
-    dac_enabled: bool = True
-    raster_resolution_m: float = 0.1
-    output_frame: str = OUTPUT_FRAME_MAP
-    map_frame: str = DEFAULT_MAP_FRAME
-    kernel_threads: int = 1
-
-    def __post_init__(self) -> None:
-        """Validate the fields (the one place these rules are checked; the node's too).
-
-        Raises:
-            ServiceSettingsError: a field out of range, naming it.
-        """
-        if self.output_frame not in OUTPUT_FRAMES:
-            raise ServiceSettingsError(
-                f"output_frame: expected one of {OUTPUT_FRAMES}, got {self.output_frame!r}"
-            )
-        res = self.raster_resolution_m
-        if not (math.isfinite(res) and 0.0 < res <= MAX_RASTER_RESOLUTION_M):
-            raise ServiceSettingsError(
-                f"raster_resolution_m: expected a value in (0, {MAX_RASTER_RESOLUTION_M:g}] m, "
-                f"got {res}"
-            )
-        if not self.map_frame.strip():
-            raise ServiceSettingsError("map_frame: must not be empty")
-        if not 1 <= self.kernel_threads <= MAX_KERNEL_THREADS:
-            raise ServiceSettingsError(
-                f"kernel_threads: expected 1..{MAX_KERNEL_THREADS}, got {self.kernel_threads}"
-            )
-
-
-@dataclass(frozen=True)
-class TrackQuery:
-    """One focal-track state (what a ``nav_msgs/Odometry`` message carries).
-
-    Attributes:
-        track_id: the track's id (``child_frame_id``).
-        frame_id: the frame of the pose (``header.frame_id``).
-        stamp_ns: the input's stamp in nanoseconds.
-        x: position x in the map frame.
-        y: position y in the map frame.
-        yaw: heading in radians (NaN for an unusable orientation).
-        speed: speed in m/s (used only by a speed-dependent goal bound of the classifier).
-    """
-
-    track_id: str
-    frame_id: str
-    stamp_ns: int
-    x: float
-    y: float
-    yaw: float
-    speed: float = math.nan
-
-
-@dataclass(frozen=True)
-class MapState:
-    """Everything built from one map; replaced as a whole.
-
-    Attributes:
-        vector_map: the parsed map.
-        lane_graph: its lane graph (Algorithm 1's G).
-        area: its drivable area: the raster, boundary cells decided exactly (None: DAC off).
-        bounds: (4,) xmin, ymin, xmax, ymax of its lanes and drivable areas.
-        build_seconds: time taken to build graph and raster.
-    """
-
-    vector_map: VectorMap
-    lane_graph: LaneGraph
-    area: ExactDrivableArea | None
-    bounds: NDArrayFloat64
-    build_seconds: float
-
-    @property
-    def raster(self) -> DrivableAreaRaster | None:
-        """The drivable-area raster (None when DAC is off)."""
-        return self.area.raster if self.area is not None else None
-
-    @property
-    def map_id(self) -> str:
-        """The map's id."""
-        return self.vector_map.map_id
-
-    def contains_pose(self, x: float, y: float, margin_m: float) -> bool:
-        """Whether (x, y) lies within the map's extent grown by ``margin_m``."""
-        b = self.bounds
-        return bool(
-            b[0] - margin_m <= x <= b[2] + margin_m and b[1] - margin_m <= y <= b[3] + margin_m
-        )
-
-
-@dataclass(frozen=True)
-class AnchorResult:
-    """The answer for one track state.
-
-    Attributes:
-        track_id: the track's id.
-        stamp_ns: the input's stamp.
-        valid: whether ``anchors`` is an answer (False: rejected input, no anchors).
-        reason: the reject cause (one of :data:`REJECT_CAUSES`) when not valid.
-        scene_type: ``intersection``, ``non_intersection`` or ``unknown``.
-        set_name: the served set's name (None when rejected).
-        k_total: the served set's size K.
-        anchor_ids: (M,) uint32 index of each kept anchor in its set (ascending).
-        local_set: (K, 60, 2) float32 the served set in the actor frame (not a copy).
-        pose: (x, y, yaw) the set is placed at.
-        placed: whether the output frame is the map (anchors placed at ``pose``).
-        frame_id: the output frame: the map frame, or the track id for ``actor``.
-        dac: share of the placed set inside the drivable area, M / K (None: DAC off or
-            rejected).
-        scene: the classifier's result (None when rejected before classification).
-        map_id: the map the answer used.
-        seconds: processing time of :meth:`AnchorService.answer`.
-    """
-
-    track_id: str
-    stamp_ns: int
-    valid: bool
-    reason: str | None
-    scene_type: str
-    set_name: str | None
-    k_total: int
-    anchor_ids: NDArrayUInt32
-    local_set: NDArrayFloat32
-    pose: tuple[float, float, float]
-    placed: bool
-    frame_id: str
-    dac: float | None
-    scene: SceneResult | None
-    map_id: str | None
-    seconds: float
-
-    @property
-    def k_kept(self) -> int:
-        """Number of kept anchors M."""
-        return int(self.anchor_ids.shape[0])
-
-    @cached_property
-    def anchors(self) -> NDArrayFloat32:
-        """(M, 60, 2) float32 kept anchors in the output frame (computed on first use).
-
-        The node does not use this: ``ros.anchor_msgs.anchor_messages`` places the kept anchors
-        straight into the message buffers, with the same arithmetic as :func:`place_set`.
-        """
-        if self.k_kept == 0:
-            return _empty_anchors()[0]
-        kept = self.local_set[self.anchor_ids]
-        if not self.placed:
-            return np.ascontiguousarray(kept)
-        return place_set(kept, *self.pose)
-
-
-def _empty_anchors() -> tuple[NDArrayFloat32, NDArrayUInt32]:
-    return (
-        np.zeros((0, NUM_FUTURE_STEPS, 2), dtype=np.float32),
-        np.zeros(0, dtype=np.uint32),
-    )
-
-
-def map_bounds(vector_map: VectorMap) -> NDArrayFloat64:
-    """(4,) xmin, ymin, xmax, ymax over a map's lane boundaries and drivable areas."""
-    parts: list[NDArrayFloat64] = list(vector_map.drivable_areas)
-    for lane in vector_map.lanes.values():
-        parts.extend((lane.left_boundary[:, :2], lane.right_boundary[:, :2], lane.centerline))
-    pts = np.vstack(parts)
-    return np.array([*pts.min(axis=0), *pts.max(axis=0)], dtype=np.float64)
+__all__ = [  # the service's names, with those it re-exports from its modules
+    "DEFAULT_MAP_FRAME",
+    "MAP_REJECT_CAUSES",
+    "MAP_REJECT_INVALID",
+    "MAP_REJECT_MALFORMED_JSON",
+    "MAP_REJECT_TOO_LARGE",
+    "MAX_KERNEL_THREADS",
+    "MAX_RASTER_RESOLUTION_M",
+    "OUTPUT_FRAMES",
+    "OUTPUT_FRAME_ACTOR",
+    "OUTPUT_FRAME_MAP",
+    "REJECT_BAD_TRACK_ID",
+    "REJECT_CAUSES",
+    "REJECT_NAN_POSE",
+    "REJECT_NO_MAP",
+    "REJECT_NO_TRACK_ID",
+    "REJECT_OFF_MAP",
+    "REJECT_WRONG_FRAME",
+    "AnchorResult",
+    "AnchorService",
+    "MapRejectedError",
+    "MapState",
+    "ServiceSettings",
+    "ServiceSettingsError",
+    "TrackQuery",
+    "map_bounds",
+]
 
 
 class AnchorService:
@@ -330,70 +158,73 @@ class AnchorService:
         """The map in force (None before the first good map)."""
         return self._map
 
-    def build_map_state(self, vector_map: VectorMap) -> MapState:
-        """Build the lane graph, raster and extent of a map (does not install it).
+    def build_map_state(
+        self, vector_map: VectorMap, superseded: Callable[[], bool] | None = None
+    ) -> MapState:
+        """Check a map and build its lane graph, raster and extent (does not install it).
+
+        Args:
+            vector_map: the parsed map.
+            superseded: asked between build stages (``serve.map_state.build_map_state``).
 
         Raises:
-            MapRejectedError: a map without drivable area.
+            MapRejectedError: the map breaks a limit of ``serve.map_state`` (no or zero-area
+                drivable area, absurd extent, raster beyond ``MAX_MAP_RASTER_BYTES``) or fails
+                to build.
         """
-        t0 = time.perf_counter()
-        if not vector_map.drivable_areas:
-            raise MapRejectedError(
-                f"{vector_map.source}: the map has no drivable area", MAP_REJECT_INVALID
-            )
-        graph = get_lane_graph(vector_map)
-        area = (
-            ExactDrivableArea.from_map(vector_map, self.settings.raster_resolution_m)
-            if self.settings.dac_enabled
-            else None
+        return build_map_state(
+            vector_map, self.settings.dac_enabled, self.settings.raster_resolution_m, superseded
         )
-        return MapState(
-            vector_map=vector_map,
-            lane_graph=graph,
-            area=area,
-            bounds=map_bounds(vector_map),
-            build_seconds=time.perf_counter() - t0,
-        )
+
+    def prepare_map(
+        self,
+        data: bytes | str,
+        source: str = "<map message>",
+        superseded: Callable[[], bool] | None = None,
+    ) -> MapState:
+        """Parse an AV2 map JSON document and build its state (does not install it).
+
+        Args:
+            data: the JSON text.
+            source: origin for error messages (the topic name).
+            superseded: asked between build stages (``serve.map_builder``).
+
+        Returns:
+            The state, ready for :meth:`install_map`.
+
+        Raises:
+            MapRejectedError: malformed JSON (cause ``malformed_json``), an unusable map
+                (``invalid_map``) or one too large to rasterize (``map_too_large``); nothing
+                else.
+        """
+        return self.build_map_state(parse_map_json(data, source), superseded)
 
     def install_map(self, state: MapState) -> None:
         """Make a fully built map the one in force (one reference assignment)."""
         self._map = state
 
     def load_map_json(self, data: bytes | str, source: str = "<map message>") -> MapState:
-        """Parse an AV2 map JSON document, build its state and install it.
+        """Parse, build and install a map on the calling thread (:meth:`prepare_map`).
 
-        The previous map stays in force when this raises.
-
-        Args:
-            data: the JSON text.
-            source: origin for error messages (the topic name).
+        The previous map stays in force when this raises. The node builds off its answering
+        thread with ``serve.map_builder.MapBuilder`` instead.
 
         Returns:
             The new map state.
 
         Raises:
-            MapRejectedError: malformed JSON (cause ``malformed_json``) or an unusable map
-                (cause ``invalid_map``).
+            MapRejectedError: as :meth:`prepare_map`; nothing else.
         """
-        try:
-            vector_map = VectorMap.from_json(data, source=source)
-        except MapFormatError as exc:
-            cause = (
-                MAP_REJECT_MALFORMED_JSON
-                if isinstance(exc.__cause__, orjson.JSONDecodeError)
-                else MAP_REJECT_INVALID
-            )
-            raise MapRejectedError(str(exc), cause) from exc
-        state = self.build_map_state(vector_map)
+        state = self.prepare_map(data, source)
         self.install_map(state)
         return state
 
     def _rejected(
         self, query: TrackQuery, reason: str, t0: float, map_id: str | None
     ) -> AnchorResult:
-        anchors, ids = _empty_anchors()
+        anchors, ids = empty_anchors()
         return AnchorResult(
-            track_id=query.track_id,
+            track_id=shown_track_id(query.track_id),
             stamp_ns=query.stamp_ns,
             valid=False,
             reason=reason,
@@ -413,8 +244,9 @@ class AnchorService:
 
     def check(self, query: TrackQuery, state: MapState | None) -> str | None:
         """The reject cause of a track state against a map, or None when it is usable."""
-        if not query.track_id:
-            return REJECT_NO_TRACK_ID
+        problem = track_id_problem(query.track_id)
+        if problem is not None:
+            return problem
         if query.frame_id != self.settings.map_frame:
             return REJECT_WRONG_FRAME
         if not all(math.isfinite(v) for v in (query.x, query.y, query.yaw)):

@@ -1,0 +1,85 @@
+"""The answer for one track state (:class:`AnchorResult`): kept anchor ids, scene, DAC."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import numpy.typing as npt
+
+from trajset_ros.classify.scene_type import SceneResult
+from trajset_ros.core.array_types import NDArrayFloat32
+from trajset_ros.core.constants import NUM_FUTURE_STEPS
+from trajset_ros.dac.placement import place_set
+
+NDArrayUInt32 = npt.NDArray[np.uint32]
+
+
+@dataclass(frozen=True)
+class AnchorResult:
+    """The answer for one track state.
+
+    Attributes:
+        track_id: the track's id (clipped to ``TRACK_ID_MAX_CHARS`` when rejected).
+        stamp_ns: the input's stamp.
+        valid: whether ``anchors`` is an answer (False: rejected input, no anchors).
+        reason: the reject cause (one of :data:`REJECT_CAUSES`) when not valid.
+        scene_type: ``intersection``, ``non_intersection`` or ``unknown``.
+        set_name: the served set's name (None when rejected).
+        k_total: the served set's size K.
+        anchor_ids: (M,) uint32 index of each kept anchor in its set (ascending).
+        local_set: (K, 60, 2) float32 the served set in the actor frame (not a copy).
+        pose: (x, y, yaw) the set is placed at.
+        placed: whether the output frame is the map (anchors placed at ``pose``).
+        frame_id: the output frame: the map frame, or the track id for ``actor``.
+        dac: share of the placed set inside the drivable area, M / K (None: DAC off or
+            rejected).
+        scene: the classifier's result (None when rejected before classification).
+        map_id: the map the answer used.
+        seconds: processing time of :meth:`AnchorService.answer`.
+    """
+
+    track_id: str
+    stamp_ns: int
+    valid: bool
+    reason: str | None
+    scene_type: str
+    set_name: str | None
+    k_total: int
+    anchor_ids: NDArrayUInt32
+    local_set: NDArrayFloat32
+    pose: tuple[float, float, float]
+    placed: bool
+    frame_id: str
+    dac: float | None
+    scene: SceneResult | None
+    map_id: str | None
+    seconds: float
+
+    @property
+    def k_kept(self) -> int:
+        """Number of kept anchors M."""
+        return int(self.anchor_ids.shape[0])
+
+    @cached_property
+    def anchors(self) -> NDArrayFloat32:
+        """(M, 60, 2) float32 kept anchors in the output frame (computed on first use).
+
+        The node does not use this: ``ros.anchor_msgs.anchor_messages`` places the kept anchors
+        straight into the message buffers, with the same arithmetic as :func:`place_set`.
+        """
+        if self.k_kept == 0:
+            return empty_anchors()[0]
+        kept = self.local_set[self.anchor_ids]
+        if not self.placed:
+            return np.ascontiguousarray(kept)
+        return place_set(kept, *self.pose)
+
+
+def empty_anchors() -> tuple[NDArrayFloat32, NDArrayUInt32]:
+    """(0, 60, 2) anchors and (0,) ids: what a rejected answer carries."""
+    return (
+        np.zeros((0, NUM_FUTURE_STEPS, 2), dtype=np.float32),
+        np.zeros(0, dtype=np.uint32),
+    )

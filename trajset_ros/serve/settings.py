@@ -1,0 +1,68 @@
+"""How the service answers: :class:`ServiceSettings`, validated in one place (the node's too)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Final
+
+from trajset_ros.classify.settings import ClassifierSettings
+from trajset_ros.core.errors import TrajsetError
+
+OUTPUT_FRAME_MAP: Final[str] = "map"
+OUTPUT_FRAME_ACTOR: Final[str] = "actor"
+OUTPUT_FRAMES: Final[tuple[str, str]] = (OUTPUT_FRAME_MAP, OUTPUT_FRAME_ACTOR)
+DEFAULT_MAP_FRAME: Final[str] = "map"
+MAX_RASTER_RESOLUTION_M: Final[float] = 5.0
+
+MAX_KERNEL_THREADS: Final[int] = 16
+
+
+class ServiceSettingsError(TrajsetError):
+    """Service settings out of range; the message starts with the field's name."""
+
+
+@dataclass(frozen=True)
+class ServiceSettings:
+    """How the service answers a track.
+
+    Attributes:
+        classifier: Algorithm 1 settings (SPEC section 3).
+        dac_enabled: prune anchors that leave the drivable area.
+        raster_resolution_m: cell size of the drivable-area raster.
+        output_frame: ``map`` (anchors placed at the pose) or ``actor`` (anchors as stored;
+            the DAC check still uses the placed set).
+        map_frame: the frame id the focal-track messages must carry.
+        kernel_threads: threads the DAC pass of an answer is split over (1: the calling
+            thread alone; the node also splits its message filling over :attr:`pool`).
+    """
+
+    classifier: ClassifierSettings = field(default_factory=ClassifierSettings)
+    dac_enabled: bool = True
+    raster_resolution_m: float = 0.1
+    output_frame: str = OUTPUT_FRAME_MAP
+    map_frame: str = DEFAULT_MAP_FRAME
+    kernel_threads: int = 1
+
+    def __post_init__(self) -> None:
+        """Validate the fields (the one place these rules are checked; the node's too).
+
+        Raises:
+            ServiceSettingsError: a field out of range, naming it.
+        """
+        if self.output_frame not in OUTPUT_FRAMES:
+            raise ServiceSettingsError(
+                f"output_frame: expected one of {OUTPUT_FRAMES}, got {self.output_frame!r}"
+            )
+        res = self.raster_resolution_m
+        if not (math.isfinite(res) and 0.0 < res <= MAX_RASTER_RESOLUTION_M):
+            raise ServiceSettingsError(
+                f"raster_resolution_m: expected a value in (0, {MAX_RASTER_RESOLUTION_M:g}] m, "
+                f"got {res}"
+            )
+        if not self.map_frame.strip():
+            raise ServiceSettingsError("map_frame: must not be empty")
+        if not 1 <= self.kernel_threads <= MAX_KERNEL_THREADS:
+            raise ServiceSettingsError(
+                f"kernel_threads: expected 1..{MAX_KERNEL_THREADS}, got {self.kernel_threads}"
+            )

@@ -1,0 +1,139 @@
+"""The node's input queue of track states: the latest state per track wins, drops counted.
+
+A node that answers more slowly than track states arrive (a burst, a map swap) must not answer
+stale states nor drop input silently. :class:`LatestPerTrack` keeps at most one waiting state
+per track id:
+
+- :meth:`~LatestPerTrack.put` of a track that already waits replaces its state in place (the
+  older state is counted ``superseded``); the track keeps its place in line, so a track that
+  publishes fast is not starved nor served ahead of the others;
+- tracks are taken in the order they started waiting (:meth:`~LatestPerTrack.get`);
+- at most ``max_tracks`` tracks wait: a new track beyond that pushes out the track that has
+  waited longest (counted ``overflowed``), so memory stays bounded whatever arrives.
+
+Every state put is accounted for: ``received == taken + superseded + overflowed + waiting``.
+Validate the track id (``serve.query.track_id_problem``) before putting a state, so a
+hostile id is rejected at once and never held. Thread-safe.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Final, Generic, TypeVar
+
+T = TypeVar("T")
+
+DEFAULT_MAX_TRACKS: Final[int] = 1024
+"""Tracks that may wait at once by default."""
+
+
+@dataclass(frozen=True)
+class TrackQueueCounts:
+    """Counts since the queue was made.
+
+    Attributes:
+        received: states put.
+        taken: states handed out by :meth:`LatestPerTrack.get`.
+        superseded: states replaced by a newer state of the same track before being taken.
+        overflowed: states pushed out because ``max_tracks`` tracks were waiting.
+        waiting: states waiting now (one per track).
+    """
+
+    received: int
+    taken: int
+    superseded: int
+    overflowed: int
+    waiting: int
+
+    @property
+    def dropped(self) -> int:
+        """States never answered: superseded plus overflowed."""
+        return self.superseded + self.overflowed
+
+
+class LatestPerTrack(Generic[T]):
+    """A queue holding the latest waiting state of each track (module docstring).
+
+    Args:
+        max_tracks: tracks that may wait at once (>= 1).
+
+    Raises:
+        ValueError: ``max_tracks`` below 1.
+    """
+
+    def __init__(self, max_tracks: int = DEFAULT_MAX_TRACKS) -> None:
+        if max_tracks < 1:
+            raise ValueError(f"max_tracks: expected >= 1, got {max_tracks}")
+        self.max_tracks = max_tracks
+        self._items: OrderedDict[str, T] = OrderedDict()
+        self._cond = threading.Condition()
+        self._closed = False
+        self._received = 0
+        self._taken = 0
+        self._superseded = 0
+        self._overflowed = 0
+
+    def put(self, track_id: str, state: T) -> bool:
+        """Add a track's state; True when it replaced a waiting state of that track.
+
+        Args:
+            track_id: the (validated) track id.
+            state: the state, e.g. the message or its ``TrackQuery``.
+
+        Returns:
+            Whether an older state of the track was superseded.
+        """
+        with self._cond:
+            self._received += 1
+            replaced = track_id in self._items
+            if replaced:
+                self._superseded += 1
+            elif len(self._items) >= self.max_tracks:
+                self._items.popitem(last=False)
+                self._overflowed += 1
+            self._items[track_id] = state  # an existing key keeps its place
+            self._cond.notify()
+        return replaced
+
+    def get(self, timeout: float | None = None) -> tuple[str, T] | None:
+        """Take the state of the track that has waited longest.
+
+        Args:
+            timeout: seconds to wait for one (None: until one comes or the queue closes;
+                0: do not wait).
+
+        Returns:
+            (track id, state), or None on timeout or when closed and empty.
+        """
+        with self._cond:
+            if not self._cond.wait_for(lambda: bool(self._items) or self._closed, timeout):
+                return None
+            if not self._items:
+                return None
+            self._taken += 1
+            return self._items.popitem(last=False)
+
+    def close(self) -> None:
+        """Wake every waiting :meth:`get` (states still waiting can be taken)."""
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+
+    def __len__(self) -> int:
+        """Tracks waiting now."""
+        with self._cond:
+            return len(self._items)
+
+    @property
+    def counts(self) -> TrackQueueCounts:
+        """A consistent snapshot of the counts."""
+        with self._cond:
+            return TrackQueueCounts(
+                received=self._received,
+                taken=self._taken,
+                superseded=self._superseded,
+                overflowed=self._overflowed,
+                waiting=len(self._items),
+            )
