@@ -1,0 +1,143 @@
+"""Hostile map messages: refused with MapRejectedError (nothing else), the old map in force."""
+
+from __future__ import annotations
+
+import gc
+import time
+import weakref
+from pathlib import Path
+
+import numpy as np
+import orjson
+import pytest
+
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.dac.boundary import CLEARANCE_CAP, STATE_ON, make_skip_code
+from trajset_ros.serve.anchor_service import (
+    MAP_REJECT_CAUSES,
+    MAP_REJECT_INVALID,
+    MAP_REJECT_MALFORMED_JSON,
+    REJECT_OFF_MAP,
+    AnchorService,
+    MapRejectedError,
+    ServiceSettings,
+    TrackQuery,
+)
+from trajset_ros.serve.causes import MAP_REJECT_TOO_LARGE
+from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
+from trajset_ros.testing.hostile_maps import (
+    fixture_doc,
+    many_lanes_map_json,
+    mutated_map_json,
+    square_map_json,
+)
+from trajset_ros.testing.sets import write_fixture_sets
+
+
+@pytest.fixture(scope="module")
+def fixture_map(fixture_map_path: Path) -> VectorMap:
+    return VectorMap.from_file(fixture_map_path)
+
+
+@pytest.fixture(scope="module")
+def service(tmp_path_factory: pytest.TempPathFactory, fixture_map: VectorMap) -> AnchorService:
+    manifest = write_fixture_sets(tmp_path_factory.mktemp("sets"), 50)
+    svc = AnchorService.from_manifest(manifest, ServiceSettings())
+    svc.install_map(svc.build_map_state(fixture_map))
+    return svc
+
+
+def _refused(svc: AnchorService, data: bytes | str) -> MapRejectedError:
+    kept = svc.map_state
+    with pytest.raises(MapRejectedError) as info:
+        svc.load_map_json(data, source="/m")
+    assert svc.map_state is kept  # the old map stays in force
+    assert info.value.cause in MAP_REJECT_CAUSES
+    return info.value
+
+
+def test_a_2km_drivable_square_is_refused_at_once_by_the_memory_bound(
+    service: AnchorService, fixture_map: VectorMap
+) -> None:
+    t0 = time.perf_counter()
+    err = _refused(service, square_map_json(fixture_map, 2000.0))
+    assert time.perf_counter() - t0 < 1.0  # refused before anything is rasterized
+    assert err.cause == MAP_REJECT_TOO_LARGE and "256 MiB" in str(err)
+    assert service.answer(TrackQuery("a", "map", 1, *FOCAL_XY, FOCAL_YAW)).valid
+
+
+def test_deep_json_is_malformed_not_a_recursion_error(service: AnchorService) -> None:
+    err = _refused(service, b'{"a":' * 100_000 + b"1" + b"}" * 100_000)
+    assert err.cause == MAP_REJECT_MALFORMED_JSON
+    assert _refused(service, b"[" * 100_000 + b"]" * 100_000).cause == MAP_REJECT_MALFORMED_JSON
+
+
+def test_an_absurd_point_is_refused_and_a_pose_at_1e300_stays_off_map(
+    service: AnchorService, fixture_map: VectorMap
+) -> None:
+    doc = fixture_doc(fixture_map)
+    lane = next(iter(doc["lane_segments"].values()))
+    lane["left_lane_boundary"][0]["x"] = 1e308
+    err = _refused(service, orjson.dumps(doc))
+    assert err.cause == MAP_REJECT_INVALID and "beyond" in str(err)
+    far = service.answer(TrackQuery("a", "map", 1, 1e300, FOCAL_XY[1], 0.0))
+    assert not far.valid and far.reason == REJECT_OFF_MAP
+
+
+def test_a_zero_area_drivable_area_is_refused(
+    service: AnchorService, fixture_map: VectorMap
+) -> None:
+    doc = fixture_doc(fixture_map)
+    for area in doc["drivable_areas"].values():
+        p = area["area_boundary"][0]
+        area["area_boundary"] = [p, {**p, "x": p["x"] + 1.0}, {**p, "x": p["x"] + 2.0}]
+    err = _refused(service, orjson.dumps(doc))
+    assert err.cause == MAP_REJECT_INVALID and "m^2" in str(err)
+
+
+def test_fuzzed_map_json_raises_only_map_rejected_error(
+    service: AnchorService, fixture_map: VectorMap
+) -> None:
+    doc = fixture_doc(fixture_map)
+    rng = np.random.default_rng(16)
+    far = TrackQuery("a", "map", 1, 1e300, FOCAL_XY[1], 0.0)
+    for _ in range(60):  # bench/serve_probes.py runs thousands
+        data = mutated_map_json(doc, rng)
+        try:
+            service.load_map_json(data, source="/fuzz")
+        except MapRejectedError as exc:
+            assert exc.cause in MAP_REJECT_CAUSES
+            continue
+        assert not service.answer(far).valid
+
+
+def test_replaced_maps_are_not_kept_alive_by_the_lane_graph_cache(
+    tmp_path: Path, fixture_map: VectorMap
+) -> None:
+    svc = AnchorService.from_manifest(
+        write_fixture_sets(tmp_path, 20), ServiceSettings(dac_enabled=False)
+    )
+    graphs = []
+    for tag in range(3):
+        state = svc.load_map_json(many_lanes_map_json(fixture_map, 2, tag + 1), source="/m")
+        graphs.append(weakref.ref(state.lane_graph))
+        del state
+    gc.collect()
+    assert [g() is not None for g in graphs] == [False, False, True]  # only the map in force
+
+
+def test_the_skip_code_scratch_in_one_byte_matches_the_chessboard_distance() -> None:
+    rng = np.random.default_rng(3)
+    state = (rng.random((40, 600)) > 0.002).astype(np.uint8)  # long runs: the cap is reached
+    code = make_skip_code(state)
+    rows, cols = np.indices(state.shape)
+    off = np.argwhere(state != STATE_ON)
+    h, w = state.shape
+    for r, c in [(20, 300), (0, 0), (39, 599), (5, 17), *map(tuple, rng.integers(0, 40, (5, 2)))]:
+        if state[r, c] != STATE_ON:
+            assert code[r, c] == 0
+            continue
+        edge = min(r, c, h - 1 - r, w - 1 - c) + 1
+        near = np.abs(off - (r, c)).max(axis=1).min() if len(off) else edge
+        assert code[r, c] == min(edge, near, CLEARANCE_CAP) + 1
+    assert rows.shape == cols.shape
