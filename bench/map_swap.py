@@ -24,7 +24,6 @@ import argparse
 import json
 import resource
 import sys
-import tempfile
 import threading
 import time
 from collections.abc import Callable
@@ -37,18 +36,15 @@ ensure_local_dds()
 
 import numpy as np  # noqa: E402
 
-from trajset_ros.av2.vector_map import VectorMap  # noqa: E402
 from trajset_ros.serve.anchor_service import (  # noqa: E402
     AnchorService,
     MapRejectedError,
-    ServiceSettings,
     TrackQuery,
 )
-from trajset_ros.testing.fixture_map import POSES, fixture_map_path  # noqa: E402
-from trajset_ros.testing.sets import write_fixture_sets  # noqa: E402
+from trajset_ros.testing.fixture_map import POSES  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from serve_probes import _hostile_maps, _rss_mb  # noqa: E402
+from serve_probes import _hostile_maps, _rss_mb, fixture_service  # noqa: E402
 
 
 class Sampler:
@@ -167,12 +163,7 @@ def main() -> None:
     except ImportError:
         sync = True
     hm = _hostile_maps()
-    vm = VectorMap.from_file(fixture_map_path())
-    with tempfile.TemporaryDirectory() as tmp:
-        manifest = write_fixture_sets(Path(tmp), args.anchors, seed=0, label="bench")
-        svc = AnchorService.from_manifest(manifest, ServiceSettings())
-    svc.warm_up()
-    svc.install_map(svc.build_map_state(vm))
+    svc, vm = fixture_service(args.anchors)
     answer_while(svc, lambda: False, 0.5)  # warm
     figures: dict[str, Any] = {"mode": "thread+load_map_json" if sync else "MapBuilder"}
     try:

@@ -68,6 +68,19 @@ def _hostile_maps() -> ModuleType:
         return mod
 
 
+def fixture_service(anchors: int) -> tuple[AnchorService, VectorMap]:
+    """A warmed-up service with three ``anchors``-sets and the fixture map installed."""
+    if not fixture_map_path().is_file():
+        sys.exit(f"fixture map not found: {fixture_map_path()} (set TRAJSET_AV2_FIXTURES)")
+    vm = VectorMap.from_file(fixture_map_path())
+    with tempfile.TemporaryDirectory() as tmp:
+        manifest = write_fixture_sets(Path(tmp), anchors, seed=0, label="bench")
+        svc = AnchorService.from_manifest(manifest, ServiceSettings())
+    svc.warm_up()
+    svc.install_map(svc.build_map_state(vm))
+    return svc, vm
+
+
 def _rss_mb() -> float:
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * 4096 / 2**20
@@ -224,14 +237,7 @@ def main() -> None:
     ap.add_argument("--hang-s", type=float, default=10.0)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    if not fixture_map_path().is_file():
-        sys.exit(f"fixture map not found: {fixture_map_path()} (set TRAJSET_AV2_FIXTURES)")
-    vm = VectorMap.from_file(fixture_map_path())
-    with tempfile.TemporaryDirectory() as tmp:
-        manifest = write_fixture_sets(Path(tmp), args.anchors, seed=0, label="bench")
-        svc = AnchorService.from_manifest(manifest, ServiceSettings())
-    svc.warm_up()
-    svc.install_map(svc.build_map_state(vm))
+    svc, vm = fixture_service(args.anchors)
     baseline = sum(svc.answer(TrackQuery("b", "map", 1, x, y, yaw)).valid for x, y, yaw, _ in POSES)
     figures: dict[str, Any] = {"baseline_valid_poses": f"{baseline}/{len(POSES)}"}
     figures["quaternion"] = probe_quaternion(svc)

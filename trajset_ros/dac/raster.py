@@ -110,7 +110,8 @@ def _extent(points: NDArrayFloat64, res: float) -> tuple[NDArrayFloat64, int, in
     lo = points.min(axis=0) - res
     hi = points.max(axis=0) + res
     # In float, capped: an extent near 1e308 m (inf after the subtraction) stays a number.
-    width, height = np.minimum(np.ceil((hi - lo) / res) + 1, MAX_EXTENT_CELLS).tolist()
+    with np.errstate(over="ignore"):
+        width, height = np.minimum(np.ceil((hi - lo) / res) + 1, MAX_EXTENT_CELLS).tolist()
     return lo, int(height), int(width)
 
 
