@@ -34,7 +34,8 @@ from trajset_ros.build.scan import load_index
 from trajset_ros.classify.settings import ClassifierSettings, ClassifierSettingsError
 from trajset_ros.cli import main as cli
 from trajset_ros.core.constants import CLUSTER_ALL, SCENE_UNKNOWN
-from trajset_ros.report.claims import claims
+from trajset_ros.report.claims import CLAIM_CHECKS, UNDECIDED, claims
+from trajset_ros.report.degenerate import is_degenerate
 from trajset_ros.report.records import load_build
 from trajset_ros.report.tables import size_label
 from trajset_ros.report.writer import write_report
@@ -540,16 +541,18 @@ def test_table4_after_threshold_is_the_set_size(built: Path, report_dir: Path) -
 def test_claims_are_decided_from_the_numbers(built: Path, report_dir: Path) -> None:
     b = load_build(built)
     cs = claims(b)
-    assert len(cs) == 7
-    assert {c.verdict for c in cs} <= {"held", "not held", "not tested"}
-    # Claim 2 recomputed here: metric vs random LB.minADE over every (cluster, size).
+    assert len(cs) == len(CLAIM_CHECKS)
+    assert {c.verdict for c in cs} <= {"held", "not held", "not tested", UNDECIDED}
+    # Claim 2 recomputed here: metric vs random LB.minADE over every non-degenerate
+    # (cluster, size).
     pairs = []
     for c in ("non_intersection", "intersection", "all"):
         for k in b.sizes():
             rm, rr = b.get(c, "metric", k), b.get(c, "random", k)
-            if rm and rr:
+            if rm and rr and not is_degenerate(rm) and not is_degenerate(rr):
                 pairs.append(rm.own_lb() < rr.own_lb())  # type: ignore[operator]
-    assert cs[1].verdict == ("held" if all(pairs) else "not held")
+    expected = UNDECIDED if not pairs else "held" if all(pairs) else "not held"
+    assert cs[1].verdict == expected
     assert f"{sum(pairs)}/{len(pairs)}" in cs[1].numbers
     text = (report_dir / "claims.md").read_text()
     for c in cs:

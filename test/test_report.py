@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import pytest
 
 from trajset_ros.core.constants import CLUSTER_ALL, CLUSTER_INTERSECTION, CLUSTER_NON_INTERSECTION
@@ -24,18 +26,42 @@ def rec(
     size: int | None = None,
     se: float = 0.001,
     lb_on: dict[str, float] | None = None,
+    dac_on: dict[str, float] | None = None,
+    queries: int | None = None,
+    pool: int | None = None,
+    holdout: float | None = None,
+    protocol: dict[str, Any] | None = None,
 ) -> SetRecord:
-    """A set record with LB.minADE ``lb`` on its own queries (and ``lb_on`` others) and DAC."""
+    """A set record with LB.minADE ``lb`` on its own queries (and ``lb_on`` others) and DAC.
+
+    ``queries`` (default 10 k: not degenerate) is the number of its own queries; ``pool`` its
+    pool size (default: not recorded, as in older builds).
+    """
+    nq = 10 * k if queries is None else queries
 
     def m(v: float) -> dict[str, float]:
-        return {"lb_min_ade": v, "lb_min_fde": 2 * v, "miss_rate": 0.1, "num_queries": 100}
+        return {"lb_min_ade": v, "lb_min_fde": 2 * v, "miss_rate": 0.1, "num_queries": nq}
 
     lbs = {q: m(v) for q, v in (lb_on or {}).items()}
     if lb is not None:
         lbs[cluster] = m(lb)
-    dacs = {} if dac is None else {cluster: {"mean": dac, "se": se, "n_scenes": 50}}
+    dacs = {q: {"mean": v, "se": se, "n_scenes": 50} for q, v in (dac_on or {}).items()}
+    if dac is not None:
+        dacs[cluster] = {"mean": dac, "se": se, "n_scenes": 50}
     name = f"{cluster}-{sampler}" + (f"-tau{tau:g}" if tau is not None else "") + f"-k{k}"
-    return SetRecord(name, cluster, sampler, tau, k, k if size is None else size, lbs, dacs)
+    return SetRecord(
+        name,
+        cluster,
+        sampler,
+        tau,
+        k,
+        k if size is None else size,
+        lbs,
+        dacs,
+        pool_size=pool,
+        protocol=protocol or {},
+        holdout={} if holdout is None else {cluster: m(holdout)},
+    )
 
 
 def build(*records: SetRecord) -> BuildRecords:
@@ -97,12 +123,19 @@ def test_table1_titles_come_from_the_registry() -> None:
 def test_claims_run_every_check_in_order() -> None:
     cs = cl.claims(build())
     assert [c.claim for c in cs] == [check(build()).claim for check in cl.CLAIM_CHECKS]
-    assert len(cs) == 7
+    assert len(cs) == len(cl.CLAIM_CHECKS) == 11
     assert {c.verdict for c in cs} == {cl.NOT_TESTED}
     assert all(c.reference and c.criterion for c in cs)
     t = cl.claims_table(cs)
-    assert t.header == ["Claim", "On this data", "Numbers", "Criterion"]
-    assert t.rows[0][1] == f"**{cl.NOT_TESTED}**"
+    assert t.header == [
+        "Claim",
+        "On this data",
+        "Numbers",
+        "Criterion",
+        "Paper",
+        "Left out (degenerate)",
+    ]
+    assert t.rows[0][1] == f"**{cl.NOT_TESTED}**" and t.rows[0][5] == "—"
 
 
 def test_lb_falls_with_size() -> None:
@@ -110,7 +143,7 @@ def test_lb_falls_with_size() -> None:
     assert held.verdict == cl.HELD
     assert held.numbers == (
         "largest < smallest size in 1/1 series (cluster x method); monotone in 1/1; "
-        "T_full metric: 1.000 -> 0.800"
+        "T_full metric: 1.000 (100) -> 0.800 (200)"
     )
     not_held = cl.lb_falls_with_size(
         build(rec(NI, "random", 100, 1.0), rec(NI, "random", 200, 1.2))
@@ -186,9 +219,17 @@ def test_threshold_thins_random_and_raises_dac() -> None:
     held = cl.threshold_thins_random_and_raises_dac(_threshold_build(850, 0.65))
     assert held.verdict == cl.HELD
     assert held.numbers == "removed 15.0% on average (per size 15.0%); DAC raised in 1/1 sizes"
-    assert held.criterion.startswith("T_full sets: mean removed share within 15% ± 5%")
-    at_the_edge = cl.threshold_thins_random_and_raises_dac(_threshold_build(810, 0.60))
-    assert at_the_edge.verdict == cl.HELD
+    # Table 1's own range: 1 - 854/1000 = 14.6% to 1 - 4023/5000 = 19.5% (not 15% ± 5%).
+    assert held.criterion.startswith(
+        "T_full sets: mean removed share within Table 1's range 14.6%-19.5%"
+    )
+    assert pytest.approx((0.146, 0.1954)) == cl.PAPER_REMOVED_RANGE
+    assert f"{cl.PAPER_REMOVED_MEAN:.3f}" == "0.177"
+    at_the_edges = [
+        cl.threshold_thins_random_and_raises_dac(_threshold_build(n, 0.60)).verdict
+        for n in (854, 805, 860, 800)
+    ]
+    assert at_the_edges == [cl.HELD, cl.HELD, cl.NOT_HELD, cl.NOT_HELD]
     too_few_removed = cl.threshold_thins_random_and_raises_dac(_threshold_build(980, 0.65))
     assert too_few_removed.verdict == cl.NOT_HELD
     assert "removed 2.0% on average" in too_few_removed.numbers
@@ -242,25 +283,35 @@ def _rids_build(
 
 
 def test_rids_keeps_dac_with_lower_lb() -> None:
-    held = cl.rids_keeps_dac_with_lower_lb(_rids_build(0.5, 0.79))
+    held = cl.rids_keeps_dac_with_lower_lb(_rids_build(0.5, 0.80))
     assert held.verdict == cl.HELD
     assert held.claim == "RIDS (0.2 m) keeps Ran-Samp's DAC with a lower LB.minADE"
     assert held.numbers == (
-        "LB.minADE(RIDS) < LB.minADE(Ran-Samp) in 1/1; DAC kept in 1/1 (cluster, size) pairs"
+        "LB.minADE(RIDS) < LB.minADE(Ran-Samp) in 1/1; DAC kept in 1/1 (cluster, size) pairs; "
+        "mean DAC difference 0.000"
     )
+    assert "Table 2" in held.reference
     assert cl.rids_keeps_dac_with_lower_lb(_rids_build(0.65, 0.81)).verdict == cl.NOT_HELD
     dac_lost = cl.rids_keeps_dac_with_lower_lb(_rids_build(0.5, 0.77))
     assert dac_lost.verdict == cl.NOT_HELD
     assert "DAC kept in 0/1" in dac_lost.numbers
-    # the tolerance grows to 2 SE: 2 * hypot(0.05, 0.05) = 0.141
+    # the tolerance is 2 SE of the difference: 2 * hypot(0.05, 0.05) = 0.141
     assert cl.rids_keeps_dac_with_lower_lb(_rids_build(0.5, 0.70, se=0.05)).verdict == cl.HELD
     untested = cl.rids_keeps_dac_with_lower_lb(build(rec(ALL, "random", 100, 0.6, 0.8)))
     assert untested.verdict == cl.NOT_TESTED
     assert untested.claim.startswith("RIDS (— m)")
 
 
+def test_rids_dac_tolerance_has_no_2_percent_floor() -> None:
+    # The paper's ±2% is Ran-Samp's seed-to-seed variance, not a DAC tolerance: a DAC 0.01
+    # lower with SE 0.001 (2 SE of the difference: 0.0028) is lost, not kept.
+    c = cl.rids_keeps_dac_with_lower_lb(_rids_build(0.5, 0.79))
+    assert c.verdict == cl.NOT_HELD
+    assert "DAC kept in 0/1" in c.numbers and "2 SE of the difference" in c.criterion
+
+
 def test_rids_claim_uses_the_smallest_tau_without_0_2() -> None:
-    c = cl.rids_keeps_dac_with_lower_lb(_rids_build(0.5, 0.79, tau=0.5))
+    c = cl.rids_keeps_dac_with_lower_lb(_rids_build(0.5, 0.80, tau=0.5))
     assert c.verdict == cl.HELD
     assert c.claim.startswith("RIDS (0.5 m)")
 

@@ -17,7 +17,7 @@ import numpy as np
 from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.core.constants import SCENE_TYPES
 from trajset_ros.report.records import BuildRecords, SetRecord, dac_of, lb_of
-from trajset_ros.report.tables import CLUSTER_TITLES
+from trajset_ros.report.table_base import CLUSTER_TITLES
 from trajset_ros.sets.registry import method_title
 
 

@@ -33,6 +33,11 @@ class SetRecord:
         size: the number of anchors in the file.
         lb: query cluster -> ``lb_min_ade``, ``lb_min_fde``, ``miss_rate``, ``num_queries``.
         dac: scene cluster -> ``mean``, ``se``, ``n_scenes``.
+        pool_size: the number of trajectories the set was sampled from (None: not recorded).
+        protocol: the Ran-Samp seed protocol (``random_seeds``, ``chosen_seed``,
+            ``lb_min_ade_by_seed``, ``spread_pct``); empty when not recorded (one seed).
+        holdout: query cluster -> the metrics of :attr:`lb` on the held-out split (empty:
+            the build kept no scenes out).
     """
 
     name: str
@@ -43,6 +48,9 @@ class SetRecord:
     size: int
     lb: dict[str, dict[str, float]] = field(default_factory=dict)
     dac: dict[str, dict[str, float]] = field(default_factory=dict)
+    pool_size: int | None = None
+    protocol: dict[str, Any] = field(default_factory=dict)
+    holdout: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @property
     def method(self) -> MethodKey:
@@ -52,6 +60,20 @@ class SetRecord:
     def own_lb(self, key: str = "lb_min_ade") -> float | None:
         """A displacement metric on the set's own cluster's queries."""
         return lb_of(self, key=key)
+
+    @property
+    def num_queries(self) -> int | None:
+        """The number of queries of the set's own cluster it was evaluated on, if recorded."""
+        n = self.lb.get(self.cluster, {}).get("num_queries")
+        return None if n is None else int(n)
+
+
+def holdout_lb_of(r: SetRecord | None, queries: str | None = None) -> float | None:
+    """LB.minADE of a set on a cluster's held-out queries (None: not built or no split)."""
+    if r is None:
+        return None
+    m = r.holdout.get(queries or r.cluster)
+    return None if m is None else float(m["lb_min_ade"])
 
 
 def lb_of(r: SetRecord | None, queries: str | None = None, key: str = "lb_min_ade") -> float | None:
@@ -93,12 +115,22 @@ def dac_mean_of(r: SetRecord | None, scenes: str | None = None) -> float | None:
     return None if d is None else d[0]
 
 
+def _pool_size(meta: dict[str, Any]) -> int | None:
+    """The set's pool size: top-level ``pool_size``, else the sampler's info (older builds)."""
+    for doc in (meta, meta.get("sampler_info") or {}, meta.get("info") or {}):
+        n = doc.get("pool_size") if isinstance(doc, dict) else None
+        if isinstance(n, int | float) and not isinstance(n, bool):
+            return int(n)
+    return None
+
+
 def record_from_set(s: TrajectorySet) -> SetRecord:
-    """The :class:`SetRecord` of a loaded set artifact."""
+    """The :class:`SetRecord` of a loaded set artifact (fields a build lacks stay empty)."""
     meta = s.metadata
     params = meta.get("params", {})
     metrics = meta.get("metrics", {})
     tau = params.get("tau")
+    protocol = meta.get("protocol")
     return SetRecord(
         name=s.name,
         cluster=str(meta.get("cluster")),
@@ -108,6 +140,9 @@ def record_from_set(s: TrajectorySet) -> SetRecord:
         size=s.size,
         lb={k: dict(v) for k, v in metrics.get("queries", {}).items()},
         dac={k: dict(v) for k, v in metrics.get("dac", {}).items()},
+        pool_size=_pool_size(meta),
+        protocol=dict(protocol) if isinstance(protocol, dict) else {},
+        holdout={k: dict(v) for k, v in (metrics.get("holdout") or {}).items()},
     )
 
 
@@ -159,6 +194,16 @@ class BuildRecords:
         order = {name: i for i, name in enumerate(registry.SAMPLERS)}
         keys = {r.method for r in self.records}
         return sorted(keys, key=lambda m: (order.get(m[0], len(order)), m[1] or 0.0))
+
+    def has_holdout(self) -> bool:
+        """Whether any set was evaluated on a held-out split."""
+        return any(r.holdout for r in self.records)
+
+    @property
+    def holdout_split(self) -> dict[str, Any]:
+        """The manifest's ``info.build.holdout`` (``share``, ``seed``, ``scenes``), or empty."""
+        h = (self.info.get("build") or {}).get("holdout")
+        return dict(h) if isinstance(h, dict) else {}
 
 
 def load_build(sets_dir: Path | str) -> BuildRecords:

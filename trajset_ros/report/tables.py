@@ -10,15 +10,16 @@
 - Tables 3 and 4: Ran-Samp at 0.5 m and 0.2 m (T_full): size after the threshold, the
   thresholded set's LB.minADE, "LB.minADE w/ T_full" (here: the plain random set of the
   nominal size, from which the threshold removed its near-duplicates), its DAC, and RIDS.
+
+Every table marks a degenerate set's LB.minADE with :data:`DEGENERATE_MARK`, shows a set's
+actual size beside the nominal one where they differ (a CoverNet cover, a short RIDS refill),
+and, when the build kept a held-out split, adds its LB.minADE beside the paper's in-sample
+column.
 """
 
 from __future__ import annotations
 
-import csv
-import io
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any, Final
 
 from trajset_ros.core.constants import (
@@ -27,89 +28,71 @@ from trajset_ros.core.constants import (
     CLUSTER_NON_INTERSECTION,
     CLUSTERS,
 )
+from trajset_ros.report.degenerate import DEGENERATE_MARK, degenerate_reason, is_degenerate
 from trajset_ros.report.records import (
     BuildRecords,
     MethodKey,
     SetRecord,
     dac_mean_of,
     dac_of,
+    holdout_lb_of,
     lb_of,
+)
+from trajset_ros.report.table_base import (
+    CLUSTER_TITLES,
+    MISSING,
+    Table,
+    fmt,
+    fmt_dac,
+    size_label,
 )
 from trajset_ros.sets.registry import method_title
 
-MISSING: Final[str] = "—"
-# The paper's cluster names (Table 2 headers); the report's one home of them.
-CLUSTER_TITLES: Final[dict[str, str]] = {
-    CLUSTER_NON_INTERSECTION: "Non-Intersection Set",
-    CLUSTER_INTERSECTION: "Intersection Set",
-    CLUSTER_ALL: "T_full",
-}
+# size_label and CLUSTER_TITLES are also read from here.
+__all__ = [
+    "CLUSTER_TITLES",
+    "metrics_table",
+    "size_label",
+    "table1",
+    "table2",
+    "table_threshold",
+]
+
 # Table 1 layout: these samplers get one block each, before the Ran-Samp and RIDS blocks.
 TABLE1_PLAIN_SAMPLERS: Final[tuple[str, ...]] = ("metric", "covernet")
 
 
-def size_label(k: int) -> str:
-    """The paper's size label: 1000 -> ``1k``, 1500 -> ``1.5k``, 50 -> ``50``."""
-    return f"{k / 1000:g}k" if k >= 1000 and k % 100 == 0 else str(k)
+# Short cluster names for size cells (the paper's M_0 and M_1).
+CLUSTER_SHORT: Final[dict[str, str]] = {
+    CLUSTER_NON_INTERSECTION: "M_0",
+    CLUSTER_INTERSECTION: "M_1",
+    CLUSTER_ALL: "T_full",
+}
+HELD_OUT_NOTE: Final[str] = (
+    "LB. minADE in-sample: the paper's figure, on the very queries the set was sampled from. "
+    "Held-out: on the seeded held-out split of the cluster's scenes, kept out of sampling."
+)
 
 
-def fmt(v: float | None, digits: int = 3) -> str:
-    """A number with ``digits`` decimals, or the missing-value dash."""
-    return MISSING if v is None or not math.isfinite(v) else f"{v:.{digits}f}"
+def size_cell(k: int, r: SetRecord | None) -> str:
+    """The nominal size label, with the actual size beside it when they differ."""
+    label = size_label(k)
+    return label if r is None or r.size == k else f"{label} (actual {r.size})"
 
 
-def fmt_dac(d: tuple[float, float] | None) -> str:
-    """DAC as ``mean ± se``."""
-    return MISSING if d is None else f"{d[0]:.3f} ± {d[1]:.3f}"
-
-
-@dataclass(frozen=True)
-class Table:
-    """A report table: a Markdown rendering and CSV rows (numbers unformatted).
-
-    Attributes:
-        name: file stem (``table1`` ...).
-        title: caption.
-        header: Markdown header cells.
-        rows: Markdown rows.
-        csv_header: CSV column names.
-        csv_rows: CSV rows.
-        notes: lines printed under the Markdown table.
-    """
-
-    name: str
-    title: str
-    header: list[str]
-    rows: list[list[str]]
-    csv_header: list[str]
-    csv_rows: list[list[Any]]
-    notes: list[str] = field(default_factory=list)
-
-    def markdown(self) -> str:
-        """The table as GitHub Markdown."""
-        out = [f"### {self.title}", ""]
-        out.append("| " + " | ".join(self.header) + " |")
-        out.append("|" + "|".join("---" for _ in self.header) + "|")
-        out.extend("| " + " | ".join(r) + " |" for r in self.rows)
-        if self.notes:
-            out.append("")
-            out.extend(self.notes)
-        return "\n".join(out) + "\n"
-
-    def csv(self) -> str:
-        """The table as CSV (empty cells for missing values)."""
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        w.writerow(self.csv_header)
-        for r in self.csv_rows:
-            w.writerow(["" if v is None else v for v in r])
-        return buf.getvalue()
+def lb_cell(r: SetRecord | None, queries: str | None = None) -> str:
+    """LB.minADE of a set (on ``queries``), marked when the set is degenerate."""
+    return fmt(lb_of(r, queries)) + (DEGENERATE_MARK if is_degenerate(r) else "")
 
 
 def table1(b: BuildRecords) -> Table:
     """Table 1: sets from T_full on T_full (metric vs Ran-Samp with the thresholded set)."""
-    header = ["Method", "Set Size", "LB. minADE (↓)", "DAC (↑)"]
-    csv_header = ["method", "tau", "set_size", "size", "lb_min_ade", "dac", "dac_se"]
+    held_out = b.has_holdout()
+    header = ["Method", "Set Size", "LB. minADE in-sample (↓)"]
+    header += ["LB. minADE held-out (↓)"] if held_out else []
+    header += ["DAC (↑)"]
+    csv_header = ["method", "tau", "set_size", "size", "pool_size", "lb_min_ade"]
+    csv_header += ["holdout_lb_min_ade", "dac", "dac_se", "degenerate"]
     rows: list[list[str]] = []
     crows: list[list[Any]] = []
     sizes = b.sizes()
@@ -118,13 +101,15 @@ def table1(b: BuildRecords) -> Table:
 
     def block(title: str, recs: Sequence[Row]) -> None:
         for i, (k, r, paren) in enumerate(recs):
-            label = size_label(k)
-            lb, dac = fmt(lb_of(r)), fmt(dac_mean_of(r))
+            label, lb, dac = size_cell(k, r), lb_cell(r), fmt(dac_mean_of(r))
+            ho = fmt(holdout_lb_of(r))
             if paren is not None:
                 label += f" *({paren.size})*"
-                lb += f" *({fmt(lb_of(paren))})*"
+                lb += f" *({lb_cell(paren)})*"
+                ho += f" *({fmt(holdout_lb_of(paren))})*"
                 dac += f" *({fmt(dac_mean_of(paren))})*"
-            rows.append([f"**{title}**" if i == len(recs) // 2 else "", label, lb, dac])
+            cells = [f"**{title}**" if i == len(recs) // 2 else "", label, lb]
+            rows.append([*cells, *([ho] if held_out else []), dac])
 
     for sampler in TABLE1_PLAIN_SAMPLERS:
         recs: list[Row] = [(k, b.get(CLUSTER_ALL, sampler, k), None) for k in sizes]
@@ -149,10 +134,26 @@ def table1(b: BuildRecords) -> Table:
         (r for r in b.records if r.cluster == CLUSTER_ALL), key=lambda r: (r.method, r.size)
     ):
         d = dac_of(r)
-        crows.append([r.sampler, r.tau, r.requested_size, r.size, lb_of(r), d and d[0], d and d[1]])
+        crows.append(
+            [
+                r.sampler,
+                r.tau,
+                r.requested_size,
+                r.size,
+                r.pool_size,
+                lb_of(r),
+                holdout_lb_of(r),
+                d and d[0],
+                d and d[1],
+                degenerate_reason(r),
+            ]
+        )
     notes = [
         "Sets sampled from T_full (all kept scenes), evaluated on T_full. In italics: the "
-        "Ran-Samp set after the threshold, with its size, as in the paper's Table 1."
+        "Ran-Samp set after the threshold, with its size, as in the paper's Table 1. "
+        "(actual N): the set holds N anchors, not the nominal size.",
+        HELD_OUT_NOTE if held_out else "No held-out split in this build: in-sample only.",
+        f"{DEGENERATE_MARK}: a degenerate set (see the degenerate sets table).",
     ]
     return Table(
         "table1",
@@ -165,31 +166,47 @@ def table1(b: BuildRecords) -> Table:
     )
 
 
+def _table2_size(k: int, recs: Sequence[SetRecord | None]) -> str:
+    """Table 2's size cell: nominal, and each cluster's actual size where one differs."""
+    actual = [(r.cluster, r.size) for r in recs if r is not None]
+    if all(n == k for _, n in actual):
+        return size_label(k)
+    return (
+        f"{size_label(k)} (actual " + ", ".join(f"{CLUSTER_SHORT[c]} {n}" for c, n in actual) + ")"
+    )
+
+
 def table2(b: BuildRecords) -> Table:
     """Table 2: scene-specific sets per cluster, with LB.minADE w/ T_full and DAC."""
     clusters = (CLUSTER_NON_INTERSECTION, CLUSTER_INTERSECTION)
+    held_out = b.has_holdout()
     header = ["Method", "Set Size"]
     for c in clusters:
         t = CLUSTER_TITLES[c]
-        header += [f"{t}: LB. minADE (↓)", f"{t}: LB. minADE w/ T_full (↓)", f"{t}: DAC (↑)"]
+        header += [f"{t}: LB. minADE in-sample (↓)"]
+        header += [f"{t}: LB. minADE held-out (↓)"] if held_out else []
+        header += [f"{t}: LB. minADE w/ T_full (↓)", f"{t}: DAC (↑)"]
     csv_header = [
         "method",
         "tau",
         "set_size",
         "cluster",
         "size",
+        "pool_size",
         "lb_min_ade",
+        "holdout_lb_min_ade",
         "lb_min_ade_w_tfull",
         "lb_min_fde",
         "miss_rate",
         "dac",
         "dac_se",
         "dac_scenes",
+        "degenerate",
     ]
     rows: list[list[str]] = []
     crows: list[list[Any]] = []
     taus = b.taus()
-    tau0 = taus[0] if taus else None
+    tau0 = b.tau_near(0.2) or (taus[0] if taus else None)
     # The paper's Table 2 blocks first, then every other method built.
     methods: list[MethodKey] = [("metric", None), ("random", None), ("rids", tau0)]
     methods += [m for m in b.methods() if m not in methods]
@@ -197,16 +214,17 @@ def table2(b: BuildRecords) -> Table:
         sampler, tau = m
         block: list[list[str]] = []
         for k in b.sizes():
-            cells = [size_label(k)]
-            any_found = False
-            for c in clusters:
-                r = b.get(c, sampler, k, tau)
-                t_full = b.get(CLUSTER_ALL, sampler, k, tau)
-                any_found = any_found or r is not None
-                cells += [fmt(lb_of(r)), fmt(lb_of(t_full, c)), fmt_dac(dac_of(r))]
+            recs = [b.get(c, sampler, k, tau) for c in clusters]
+            if not any(recs):
+                continue
+            t_full = b.get(CLUSTER_ALL, sampler, k, tau)
+            cells = [_table2_size(k, recs)]
+            for c, r in zip(clusters, recs, strict=True):
+                cells += [lb_cell(r)]
+                cells += [fmt(holdout_lb_of(r))] if held_out else []
+                cells += [lb_cell(t_full, c), fmt_dac(dac_of(r))]
                 if r is not None:
                     d = dac_of(r)
-                    dn = r.dac.get(c, {}).get("n_scenes")
                     crows.append(
                         [
                             sampler,
@@ -214,17 +232,19 @@ def table2(b: BuildRecords) -> Table:
                             k,
                             c,
                             r.size,
+                            r.pool_size,
                             lb_of(r),
+                            holdout_lb_of(r),
                             lb_of(t_full, c),
                             lb_of(r, key="lb_min_fde"),
                             lb_of(r, key="miss_rate"),
                             d and d[0],
                             d and d[1],
-                            dn,
+                            r.dac.get(c, {}).get("n_scenes"),
+                            degenerate_reason(r),
                         ]
                     )
-            if any_found:
-                block.append(cells)
+            block.append(cells)
         for i, cells in enumerate(block):
             rows.append([f"**{method_title(*m)}**" if i == len(block) // 2 else "", *cells])
     ni = b.info.get("dataset", {}).get("scene_counts", {}).get("clusters", {})
@@ -232,6 +252,8 @@ def table2(b: BuildRecords) -> Table:
         "LB. minADE: the cluster's set on the cluster's own T_full (queries). LB. minADE w/ "
         "T_full: the set of the same method and size sampled from all scenes, on the same "
         "queries. DAC: mean ± standard error over a seeded sample of the cluster's scenes.",
+        HELD_OUT_NOTE if held_out else "No held-out split in this build: in-sample only.",
+        f"{DEGENERATE_MARK}: a degenerate set (see the degenerate sets table).",
         f"Scenes per cluster: {ni}" if ni else "",
     ]
     return Table(
@@ -264,6 +286,7 @@ def table_threshold(b: BuildRecords, tau: float, name: str, cluster: str = CLUST
         "lb_min_ade_w_tfull",
         "thresholded_dac",
         "thresholded_dac_se",
+        "rids_size",
         "rids_lb_min_ade",
         "rids_dac",
         "rids_dac_se",
@@ -277,14 +300,17 @@ def table_threshold(b: BuildRecords, tau: float, name: str, cluster: str = CLUST
         rnd = b.get(cluster, "random", k)
         if rt is None and rids is None:
             continue
+        rids_lb = lb_cell(rids)
+        if rids is not None and rids.size != k:
+            rids_lb += f" (actual {rids.size})"
         rows.append(
             [
                 size_label(k),
                 str(rt.size) if rt else MISSING,
-                fmt(lb_of(rt)),
-                fmt(lb_of(rnd)),
+                lb_cell(rt),
+                lb_cell(rnd),
                 fmt(dac_mean_of(rt)),
-                fmt(lb_of(rids)),
+                rids_lb,
                 fmt(dac_mean_of(rids)),
             ]
         )
@@ -298,6 +324,7 @@ def table_threshold(b: BuildRecords, tau: float, name: str, cluster: str = CLUST
                 lb_of(rnd),
                 d_rt and d_rt[0],
                 d_rt and d_rt[1],
+                rids.size if rids else None,
                 lb_of(rids),
                 d_rids and d_rids[0],
                 d_rids and d_rids[1],
@@ -308,7 +335,7 @@ def table_threshold(b: BuildRecords, tau: float, name: str, cluster: str = CLUST
         f"Sets from {CLUSTER_TITLES[cluster]}. After Threshold: anchors left of the random set "
         f"of the nominal size once one of every pair closer than {tau:g} m (ADE) is dropped. "
         "LB. minADE w/ T_full: the plain random set of the nominal size. RIDS refills the "
-        "thresholded set to the nominal size."
+        f"thresholded set to the nominal size. {DEGENERATE_MARK}: a degenerate set."
     ]
     return Table(
         name,
@@ -331,20 +358,25 @@ def metrics_table(b: BuildRecords) -> Table:
         "tau",
         "requested_size",
         "size",
+        "pool_size",
         "eval_cluster",
         "lb_min_ade",
         "lb_min_fde",
         "miss_rate",
         "num_queries",
+        "holdout_lb_min_ade",
+        "holdout_num_queries",
         "dac",
         "dac_se",
         "dac_scenes",
+        "degenerate",
     ]
     crows: list[list[Any]] = []
     for r in b.records:
+        why = degenerate_reason(r)
         for c in CLUSTERS:
-            m, d = r.lb.get(c), r.dac.get(c)
-            if m is None and d is None:
+            m, d, h = r.lb.get(c), r.dac.get(c), r.holdout.get(c)
+            if m is None and d is None and h is None:
                 continue
             crows.append(
                 [
@@ -354,14 +386,18 @@ def metrics_table(b: BuildRecords) -> Table:
                     r.tau,
                     r.requested_size,
                     r.size,
+                    r.pool_size,
                     c,
                     m and m["lb_min_ade"],
                     m and m["lb_min_fde"],
                     m and m["miss_rate"],
                     m and m.get("num_queries"),
+                    h and h["lb_min_ade"],
+                    h and h.get("num_queries"),
                     d and d["mean"],
                     d and d["se"],
                     d and d["n_scenes"],
+                    why,
                 ]
             )
     rows = [[fmt(v, 4) if isinstance(v, float) else str(v) for v in r] for r in crows]

@@ -8,16 +8,37 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Final
 
 from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.report.claims import claims, claims_table
+from trajset_ros.report.degenerate import degenerate_table
+from trajset_ros.report.fidelity import fidelity_table
 from trajset_ros.report.figures import figure_dac_vs_size, figure_lb_vs_size, figure_served_sets
+from trajset_ros.report.protocol import holdout_summary, protocol_summary, protocol_table
 from trajset_ros.report.records import BuildRecords, load_build
-from trajset_ros.report.tables import Table, metrics_table, table1, table2, table_threshold
+from trajset_ros.report.table_base import Table
+from trajset_ros.report.tables import metrics_table, table1, table2, table_threshold
+
+# The order of report.md: claims first, then the paper's tables, then the rest.
+REPORT_ORDER: Final[tuple[str, ...]] = (
+    "degenerate",
+    "claims",
+    "table1",
+    "table2",
+    "table3",
+    "table4",
+    "fidelity",
+    "protocol",
+)
 
 
 def build_tables(b: BuildRecords) -> list[Table]:
-    """Tables 1-4 (3: tau 0.5, 4: tau 0.2, other taus their own), claims, metrics; in order."""
+    """Every table of the report, in :data:`REPORT_ORDER` (other taus' tables, metrics last).
+
+    Tables 1-4 (3: tau 0.5, 4: tau 0.2, other taus their own), the degenerate sets, the claims,
+    the fidelity rows, the seed protocol and the per-set metrics.
+    """
     tables = [table1(b), table2(b)]
     for tau in b.taus():
         if math.isclose(tau, 0.5):
@@ -27,8 +48,9 @@ def build_tables(b: BuildRecords) -> list[Table]:
         else:
             name = f"table_ransamp_tau{tau:g}"
         tables.append(table_threshold(b, tau, name))
-    tables.sort(key=lambda t: t.name)
-    tables.append(claims_table(claims(b)))
+    tables += [degenerate_table(b), claims_table(claims(b)), fidelity_table(b), protocol_table(b)]
+    rank = {name: i for i, name in enumerate(REPORT_ORDER)}
+    tables.sort(key=lambda t: (rank.get(t.name, len(rank)), t.name))
     tables.append(metrics_table(b))
     return tables
 
@@ -70,9 +92,17 @@ def write_report(sets_dir: Path | str, out: Path | str) -> list[Path]:
         f"Scenes: {counts}" if counts else "",
         f"Served: {b.serve} ({b.info.get('serve_policy', '')})",
         "",
+        f"- {protocol_summary(b)}",
+        f"- {holdout_summary(b)}",
+        "",
     ]
     for t in tables:
-        if t.name != "metrics":
+        if t.name == "metrics" or (t.name == "protocol" and not t.rows):
+            continue
+        if t.name == "fidelity":
+            lines += [f"<details><summary>{t.title} ({len(t.rows)} cells)</summary>", ""]
+            lines += [t.markdown(), "</details>", ""]
+        else:
             lines.append(t.markdown())
     lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figs]
     report = out_dir / "report.md"
