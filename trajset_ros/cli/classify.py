@@ -3,16 +3,21 @@
 ``trajset classify PATH... [--json]`` prints one line per scenario (scenario id, scene type,
 source lane, goal lanes, ground-truth label, reason). ``trajset classify --eval ROOT`` prints a
 confusion matrix and the agreement of every setting, and the share of unknown tags.
+``trajset classify PATH --plot OUT.png`` also draws each scenario as the paper's Figure 2
+(drivable area, lane graph, candidate, source and goal lanes, tag); with several scenarios,
+one file each, ``OUT_<scenario_id>.png``.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 import orjson
 
+from trajset_ros.av2.scenarios import ScenarioFiles
 from trajset_ros.classify.evaluation import (
     DEFAULT_EVAL_SETTINGS,
     ScenarioClassification,
@@ -21,6 +26,7 @@ from trajset_ros.classify.evaluation import (
     resolve_settings,
     scenarios_from_paths,
 )
+from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
 
 
@@ -44,6 +50,12 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--limit", type=int, help="use only the first N scenarios (sorted by path)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument(
+        "--plot",
+        type=Path,
+        metavar="OUT.png",
+        help="draw each scenario as the paper's Figure 2 (several: OUT_<scenario_id>.png)",
+    )
     add_classifier_args(p)
     p.set_defaults(func=run)
 
@@ -73,12 +85,40 @@ def run(args: argparse.Namespace) -> int:
         return 2
     settings = {args.setting: classifier_settings(args)}
     scenarios = scenarios_from_paths(args.paths)[: args.limit]
+    if args.plot is not None:
+        return _run_plot(scenarios, settings[args.setting], args.plot)
     for rec in classify_many(scenarios, settings, jobs=args.jobs):
         if args.json:
             sys.stdout.write(orjson.dumps(rec.to_dict(args.setting)).decode() + "\n")
         else:
             sys.stdout.write(_line(rec, args.setting) + "\n")
     return 0
+
+
+def _run_plot(scenarios: list[ScenarioFiles], settings: ClassifierSettings, out: Path) -> int:
+    """Draw each scenario (Figure 2); one line per file written or scenario not drawn."""
+    from trajset_ros.report.figure2 import PlotError, plot_scenario
+
+    if not scenarios:
+        print("trajset classify --plot: no scenario found under the PATHs given", file=sys.stderr)
+        return 2
+    if out.suffix.lower() != ".png":
+        print(f"trajset classify --plot: {out}: expected a .png file name", file=sys.stderr)
+        return 2
+    failed = 0
+    for files in scenarios:
+        path = out if len(scenarios) == 1 else out.with_name(f"{out.stem}_{files.scenario_id}.png")
+        try:
+            written, result = plot_scenario(files, settings, path)
+        except PlotError as e:
+            print(f"trajset classify --plot: {e}", file=sys.stderr)
+            failed += 1
+            continue
+        except OSError as e:
+            print(f"trajset classify --plot: {path}: cannot write: {e.strerror}", file=sys.stderr)
+            return 1
+        print(f"{files.scenario_id}  scene={result.scene_type}  plot={written}")
+    return 1 if failed else 0
 
 
 def _run_eval(args: argparse.Namespace) -> int:
