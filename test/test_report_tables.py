@@ -146,7 +146,9 @@ def test_records_read_new_fields_and_old_builds(tmp_path: Path) -> None:
     assert new.pool_size == 12 and new.protocol["random_seeds"] == 3
     assert new.holdout[NI]["lb_min_ade"] == 0.3
     bare = _save(tmp_path, {"cluster": NI, "sampler": "random"}).records[0]
-    assert bare.pool_size is None and bare.num_queries is None
+    assert bare.pool_size is None and bare.num_queries is None and bare.requested_size == 4
+    top = _save(tmp_path, {"cluster": NI, "sampler": "covernet", "requested_size": 6})
+    assert top.records[0].requested_size == 6
 
 
 def test_fidelity_rows_put_the_paper_beside_the_build() -> None:

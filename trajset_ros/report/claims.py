@@ -280,16 +280,19 @@ def threshold_thins_random_and_raises_dac(b: BuildRecords) -> Claim:
     )
 
 
-def scene_specific_beats_t_full(b: BuildRecords) -> Claim:
-    """A cluster's set beats the T_full set of the same method and size on its queries."""
-    comps: list[Comparison] = []
+def _own_and_full(b: BuildRecords) -> Iterator[tuple[str, SetRecord, SetRecord]]:
+    """(cluster, the cluster's set, the T_full set of the same method and size) where built."""
     for c in (CLUSTER_NON_INTERSECTION, CLUSTER_INTERSECTION):
         for sampler, tau in _size_methods(b):
             for k in b.sizes():
                 own, full = b.get(c, sampler, k, tau), b.get(CLUSTER_ALL, sampler, k, tau)
                 if own is not None and full is not None:
-                    comps += _some([_lb_below(own, full, c)])
-    d = decide(comps)
+                    yield c, own, full
+
+
+def scene_specific_beats_t_full(b: BuildRecords) -> Claim:
+    """A cluster's set beats the T_full set of the same method and size on its queries."""
+    d = decide(_some(_lb_below(own, full, c) for c, own, full in _own_and_full(b)))
     return _claim(
         "scene-specific sets beat sets from T_full on their own scenes",
         "Table 2 (LB. minADE w/ T_full); Experiments, Evaluation of scene-specific sets",
@@ -303,14 +306,7 @@ def scene_specific_beats_t_full(b: BuildRecords) -> Claim:
 
 def scene_specific_beats_t_full_on_dac(b: BuildRecords) -> Claim:
     """A cluster's set has a higher DAC on its scenes than the T_full set of the same kind."""
-    comps: list[Comparison] = []
-    for c in (CLUSTER_NON_INTERSECTION, CLUSTER_INTERSECTION):
-        for sampler, tau in _size_methods(b):
-            for k in b.sizes():
-                own, full = b.get(c, sampler, k, tau), b.get(CLUSTER_ALL, sampler, k, tau)
-                if own is not None and full is not None:
-                    comps += _some([_dac_above(own, full, c)])
-    d = decide(comps)
+    d = decide(_some(_dac_above(own, full, c) for c, own, full in _own_and_full(b)))
     return _claim(
         "scene-specific sets beat sets from T_full on DAC",
         'abstract ("scene-specific sets achieve higher plausibility ... compared to '

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from typing import Any, Final
 
-from trajset_ros.report.records import BuildRecords, SetRecord
+from trajset_ros.report.records import IDENTITY_COLUMNS, BuildRecords, SetRecord
 from trajset_ros.report.table_base import Table, size_label
 
 # A set may hold at most this share of its pool.
@@ -69,8 +69,7 @@ def degenerate_sets(b: BuildRecords) -> dict[str, str]:
 def degenerate_table(b: BuildRecords) -> Table:
     """The degenerate sets of a build, one row each (empty when there are none)."""
     header = ["Set", "Cluster", "Method", "K (actual)", "Pool", "Queries", "Why"]
-    csv_header = ["name", "cluster", "sampler", "tau", "requested_size", "size", "pool_size"]
-    csv_header += ["num_queries", "reason"]
+    csv_header = [*IDENTITY_COLUMNS, "num_queries", "reason"]
     rows: list[list[str]] = []
     crows: list[list[Any]] = []
     for r in b.records:
@@ -82,19 +81,7 @@ def degenerate_table(b: BuildRecords) -> Table:
         nq = "—" if r.num_queries is None else str(r.num_queries)
         method = r.sampler + ("" if r.tau is None else f" {r.tau:g} m")
         rows.append([r.name, r.cluster, method, k, pool, nq, why])
-        crows.append(
-            [
-                r.name,
-                r.cluster,
-                r.sampler,
-                r.tau,
-                r.requested_size,
-                r.size,
-                r.pool_size,
-                r.num_queries,
-                why,
-            ]
-        )
+        crows.append([*r.identity(), r.num_queries, why])
     notes = [
         f"{DEGENERATE_MARK} in the tables. A set is degenerate when its K (actual size) is "
         f"more than {MAX_POOL_SHARE:g} of its pool or it has fewer than "

@@ -22,9 +22,9 @@ from trajset_ros.classify.lane_graph import LaneGraph, get_lane_graph
 from trajset_ros.classify.scene_type import SceneResult, classify_scene
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.array_types import NDArrayFloat
-from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.core.constants import CURRENT_STEP
 from trajset_ros.core.errors import TrajsetError
+from trajset_ros.report.figures import pyplot, save_figure
 
 # Space around the drawn lanes and the focal pose, metres.
 VIEW_MARGIN_M: Final[float] = 12.0
@@ -74,12 +74,6 @@ def plot_classification(
     Returns:
         The written path.
     """
-    import io
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle, FancyArrowPatch, Polygon
@@ -88,7 +82,7 @@ def plot_classification(
     graph_ids = [int(i) for i in graph.lane_ids]
     cand = [c.lane_id for c in result.candidates]
     goals = [g for g in result.goal_lanes if g != result.source_lane]
-    fig, ax = plt.subplots(figsize=(8.0, 8.0), dpi=120)
+    fig, ax = pyplot().subplots(figsize=(8.0, 8.0), dpi=120)
     for area in vector_map.drivable_areas:
         ax.add_patch(Polygon(area, closed=True, fc="0.90", ec="0.75", lw=0.6, zorder=0))
     ax.add_collection(
@@ -186,12 +180,7 @@ def plot_classification(
     ]
     ax.legend(handles=handles, loc="lower right", fontsize=7.5, framealpha=0.9)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
-    plt.close(fig)
-    out = Path(out_path)
-    atomic_write_bytes(out, buf.getvalue())
-    return out
+    return save_figure(fig, Path(out_path), dpi=120)
 
 
 def plot_scenario(

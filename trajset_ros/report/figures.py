@@ -21,7 +21,8 @@ from trajset_ros.report.table_base import CLUSTER_TITLES
 from trajset_ros.sets.registry import method_title
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
+    """matplotlib.pyplot on the Agg backend (imported on first use)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -30,17 +31,18 @@ def _pyplot() -> Any:
     return plt
 
 
-def _save_fig(fig: Any, path: Path) -> Path:
+def save_figure(fig: Any, path: Path, dpi: float = 110) -> Path:
+    """Write a figure as PNG atomically (no software tag: same figure, same bytes), close it."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
-    _pyplot().close(fig)
+    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+    pyplot().close(fig)
     atomic_write_bytes(path, buf.getvalue())
     return path
 
 
 def figure_served_sets(b: BuildRecords, path: Path) -> Path:
     """Each scene type's served set drawn in the actor frame (the paper's Figure 1)."""
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.collections import LineCollection
 
     fig, axes = plt.subplots(1, len(SCENE_TYPES), figsize=(5 * len(SCENE_TYPES), 5))
@@ -60,7 +62,7 @@ def figure_served_sets(b: BuildRecords, path: Path) -> Path:
         ax.grid(alpha=0.3)
     fig.suptitle("Served anchor sets in the actor frame")
     fig.tight_layout()
-    return _save_fig(fig, path)
+    return save_figure(fig, path)
 
 
 def _figure_vs_size(
@@ -71,7 +73,7 @@ def _figure_vs_size(
     title: str,
 ) -> Path:
     """One panel per cluster: ``value`` (y, error bar) of each method against nominal size."""
-    plt = _pyplot()
+    plt = pyplot()
     clusters = b.clusters()
     fig, axes = plt.subplots(1, len(clusters), figsize=(5 * len(clusters), 4), squeeze=False)
     for ax, c in zip(axes[0], clusters, strict=True):
@@ -93,7 +95,7 @@ def _figure_vs_size(
         ax.legend(fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()
-    return _save_fig(fig, path)
+    return save_figure(fig, path)
 
 
 def figure_dac_vs_size(b: BuildRecords, path: Path) -> Path:

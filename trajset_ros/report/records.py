@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 from trajset_ros.core.constants import CLUSTERS
 from trajset_ros.sets import registry
@@ -18,6 +18,16 @@ from trajset_ros.sets.artifacts import TrajectorySet, load_manifest, load_set
 
 # (sampler, tau) method keys; tau None for samplers without a threshold.
 MethodKey = tuple[str, float | None]
+# The CSV columns of :meth:`SetRecord.identity`.
+IDENTITY_COLUMNS: Final[tuple[str, ...]] = (
+    "name",
+    "cluster",
+    "sampler",
+    "tau",
+    "requested_size",
+    "size",
+    "pool_size",
+)
 
 
 @dataclass(frozen=True)
@@ -60,6 +70,18 @@ class SetRecord:
     def own_lb(self, key: str = "lb_min_ade") -> float | None:
         """A displacement metric on the set's own cluster's queries."""
         return lb_of(self, key=key)
+
+    def identity(self) -> list[Any]:
+        """The set's :data:`IDENTITY_COLUMNS` values (the first CSV cells of a per-set row)."""
+        return [
+            self.name,
+            self.cluster,
+            self.sampler,
+            self.tau,
+            self.requested_size,
+            self.size,
+            self.pool_size,
+        ]
 
     @property
     def num_queries(self) -> int | None:
@@ -136,7 +158,12 @@ def record_from_set(s: TrajectorySet) -> SetRecord:
         cluster=str(meta.get("cluster")),
         sampler=str(meta.get("sampler")),
         tau=None if tau is None else float(tau),
-        requested_size=int(params.get("requested_size", s.size)),
+        requested_size=int(
+            params.get("requested_size")
+            or meta.get("requested_size")
+            or (meta.get("sampler_info") or {}).get("requested_size")
+            or s.size
+        ),
         size=s.size,
         lb={k: dict(v) for k, v in metrics.get("queries", {}).items()},
         dac={k: dict(v) for k, v in metrics.get("dac", {}).items()},

@@ -30,6 +30,7 @@ from trajset_ros.core.constants import (
 )
 from trajset_ros.report.degenerate import DEGENERATE_MARK, degenerate_reason, is_degenerate
 from trajset_ros.report.records import (
+    IDENTITY_COLUMNS,
     BuildRecords,
     MethodKey,
     SetRecord,
@@ -352,13 +353,7 @@ def table_threshold(b: BuildRecords, tau: float, name: str, cluster: str = CLUST
 def metrics_table(b: BuildRecords) -> Table:
     """Every figure of every set (one row per set, query cluster and DAC cluster)."""
     csv_header = [
-        "name",
-        "cluster",
-        "sampler",
-        "tau",
-        "requested_size",
-        "size",
-        "pool_size",
+        *IDENTITY_COLUMNS,
         "eval_cluster",
         "lb_min_ade",
         "lb_min_fde",
@@ -380,13 +375,7 @@ def metrics_table(b: BuildRecords) -> Table:
                 continue
             crows.append(
                 [
-                    r.name,
-                    r.cluster,
-                    r.sampler,
-                    r.tau,
-                    r.requested_size,
-                    r.size,
-                    r.pool_size,
+                    *r.identity(),
                     c,
                     m and m["lb_min_ade"],
                     m and m["lb_min_fde"],
