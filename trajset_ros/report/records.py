@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 from trajset_ros.core.constants import CLUSTERS
 from trajset_ros.sets import registry
@@ -18,6 +18,16 @@ from trajset_ros.sets.artifacts import TrajectorySet, load_manifest, load_set
 
 # (sampler, tau) method keys; tau None for samplers without a threshold.
 MethodKey = tuple[str, float | None]
+# The CSV columns of :meth:`SetRecord.identity`.
+IDENTITY_COLUMNS: Final[tuple[str, ...]] = (
+    "name",
+    "cluster",
+    "sampler",
+    "tau",
+    "requested_size",
+    "size",
+    "pool_size",
+)
 
 
 @dataclass(frozen=True)
@@ -33,6 +43,11 @@ class SetRecord:
         size: the number of anchors in the file.
         lb: query cluster -> ``lb_min_ade``, ``lb_min_fde``, ``miss_rate``, ``num_queries``.
         dac: scene cluster -> ``mean``, ``se``, ``n_scenes``.
+        pool_size: the number of trajectories the set was sampled from (None: not recorded).
+        protocol: the Ran-Samp seed protocol (``random_seeds``, ``chosen_seed``,
+            ``lb_min_ade_by_seed``, ``spread_pct``); empty when not recorded (one seed).
+        holdout: query cluster -> the metrics of :attr:`lb` on the held-out split (empty:
+            the build kept no scenes out).
     """
 
     name: str
@@ -43,6 +58,9 @@ class SetRecord:
     size: int
     lb: dict[str, dict[str, float]] = field(default_factory=dict)
     dac: dict[str, dict[str, float]] = field(default_factory=dict)
+    pool_size: int | None = None
+    protocol: dict[str, Any] = field(default_factory=dict)
+    holdout: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @property
     def method(self) -> MethodKey:
@@ -52,6 +70,32 @@ class SetRecord:
     def own_lb(self, key: str = "lb_min_ade") -> float | None:
         """A displacement metric on the set's own cluster's queries."""
         return lb_of(self, key=key)
+
+    def identity(self) -> list[Any]:
+        """The set's :data:`IDENTITY_COLUMNS` values (the first CSV cells of a per-set row)."""
+        return [
+            self.name,
+            self.cluster,
+            self.sampler,
+            self.tau,
+            self.requested_size,
+            self.size,
+            self.pool_size,
+        ]
+
+    @property
+    def num_queries(self) -> int | None:
+        """The number of queries of the set's own cluster it was evaluated on, if recorded."""
+        n = self.lb.get(self.cluster, {}).get("num_queries")
+        return None if n is None else int(n)
+
+
+def holdout_lb_of(r: SetRecord | None, queries: str | None = None) -> float | None:
+    """LB.minADE of a set on a cluster's held-out queries (None: not built or no split)."""
+    if r is None:
+        return None
+    m = r.holdout.get(queries or r.cluster)
+    return None if m is None else float(m["lb_min_ade"])
 
 
 def lb_of(r: SetRecord | None, queries: str | None = None, key: str = "lb_min_ade") -> float | None:
@@ -93,21 +137,39 @@ def dac_mean_of(r: SetRecord | None, scenes: str | None = None) -> float | None:
     return None if d is None else d[0]
 
 
+def _pool_size(meta: dict[str, Any]) -> int | None:
+    """The set's pool size: top-level ``pool_size``, else the sampler's info (older builds)."""
+    for doc in (meta, meta.get("sampler_info") or {}, meta.get("info") or {}):
+        n = doc.get("pool_size") if isinstance(doc, dict) else None
+        if isinstance(n, int | float) and not isinstance(n, bool):
+            return int(n)
+    return None
+
+
 def record_from_set(s: TrajectorySet) -> SetRecord:
-    """The :class:`SetRecord` of a loaded set artifact."""
+    """The :class:`SetRecord` of a loaded set artifact (fields a build lacks stay empty)."""
     meta = s.metadata
     params = meta.get("params", {})
     metrics = meta.get("metrics", {})
     tau = params.get("tau")
+    protocol = meta.get("protocol")
     return SetRecord(
         name=s.name,
         cluster=str(meta.get("cluster")),
         sampler=str(meta.get("sampler")),
         tau=None if tau is None else float(tau),
-        requested_size=int(params.get("requested_size", s.size)),
+        requested_size=int(
+            params.get("requested_size")
+            or meta.get("requested_size")
+            or (meta.get("sampler_info") or {}).get("requested_size")
+            or s.size
+        ),
         size=s.size,
         lb={k: dict(v) for k, v in metrics.get("queries", {}).items()},
         dac={k: dict(v) for k, v in metrics.get("dac", {}).items()},
+        pool_size=_pool_size(meta),
+        protocol=dict(protocol) if isinstance(protocol, dict) else {},
+        holdout={k: dict(v) for k, v in (metrics.get("holdout") or {}).items()},
     )
 
 
@@ -159,6 +221,16 @@ class BuildRecords:
         order = {name: i for i, name in enumerate(registry.SAMPLERS)}
         keys = {r.method for r in self.records}
         return sorted(keys, key=lambda m: (order.get(m[0], len(order)), m[1] or 0.0))
+
+    def has_holdout(self) -> bool:
+        """Whether any set was evaluated on a held-out split."""
+        return any(r.holdout for r in self.records)
+
+    @property
+    def holdout_split(self) -> dict[str, Any]:
+        """The manifest's ``info.build.holdout`` (``share``, ``seed``, ``scenes``), or empty."""
+        h = (self.info.get("build") or {}).get("holdout")
+        return dict(h) if isinstance(h, dict) else {}
 
 
 def load_build(sets_dir: Path | str) -> BuildRecords:
