@@ -25,11 +25,36 @@ ALLOWED: dict[str, frozenset[str]] = {
     "report": frozenset({"core", "av2", "classify", "sets", "dac"}),
     "serve": frozenset({"core", "av2", "classify", "sets", "dac"}),
     "testing": frozenset({"core", "av2", "classify", "sets", "dac", "synth", "serve"}),
+    "evaluate": frozenset({"core", "av2", "classify", "sets", "dac", "serve"}),
     "ros": frozenset(
-        {"core", "av2", "classify", "sets", "dac", "synth", "build", "report", "serve", "testing"}
+        {
+            "core",
+            "av2",
+            "classify",
+            "sets",
+            "dac",
+            "synth",
+            "build",
+            "report",
+            "serve",
+            "testing",
+            "evaluate",
+        }
     ),
     "cli": frozenset(
-        {"core", "av2", "classify", "sets", "dac", "synth", "build", "report", "serve", "ros"}
+        {
+            "core",
+            "av2",
+            "classify",
+            "sets",
+            "dac",
+            "synth",
+            "build",
+            "report",
+            "serve",
+            "ros",
+            "evaluate",
+        }
     ),
     "node": frozenset({"ros"}),  # the entry point trajset_ros/node.py
 }

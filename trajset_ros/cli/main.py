@@ -21,6 +21,7 @@ COMMAND_MODULES: Final[tuple[str, ...]] = (
     "trajset_ros.cli.synth",
     "trajset_ros.cli.bag",
     "trajset_ros.cli.demo",
+    "trajset_ros.cli.evaluate",
 )
 
 

@@ -1,0 +1,212 @@
+"""One evaluation scene, and AV2 scenario roots as a source of them.
+
+An :class:`EvalScene` is what scoring needs: the focal state at t=49 (what the node receives),
+the true future t=50..109 in the map frame, and the map. A :class:`SceneRef` names a scene
+cheaply (path, scenario id, source log) so provenance is checked before anything is loaded,
+and carries the module-level function that loads it (a bag loader lives in the ROS shell,
+``trajset_ros.ros.evaluate_bags``), so workers of a process pool can load it themselves.
+A scene that cannot be scored raises :class:`SceneSkipError` with one of :data:`SKIP_REASONS`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+
+from trajset_ros.av2.focal import (
+    SKIP_BAD_MAP,
+    SKIP_BAD_SCENARIO,
+    SKIP_MISSING_MAP,
+    SKIP_NO_FOCAL,
+    check_focal,
+)
+from trajset_ros.av2.scenarios import (
+    NoFocalTrackError,
+    ScenarioError,
+    find_scenarios,
+    load_focal_track,
+    load_map,
+    source_log_id,
+)
+from trajset_ros.av2.scenarios import scenario_files as av2_scenario_files
+from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.constants import CURRENT_STEP, NUM_FUTURE_STEPS, NUM_OBSERVED_STEPS
+from trajset_ros.core.errors import TrajsetError
+
+KIND_AV2: Final[str] = "av2"
+KIND_BAG: Final[str] = "bag"
+
+SKIP_NO_FUTURE: Final[str] = "no_future"
+SKIP_BAD_BAG: Final[str] = "bad_bag"
+SKIP_REJECTED_PREFIX: Final[str] = "rejected_"  # + the service's reject cause (e.g. off_map)
+SKIP_REASONS: Final[tuple[str, ...]] = (
+    SKIP_NO_FUTURE,
+    SKIP_MISSING_MAP,
+    SKIP_BAD_MAP,
+    SKIP_NO_FOCAL,
+    SKIP_BAD_SCENARIO,
+    SKIP_BAD_BAG,
+    "not_vehicle",
+    "missing_steps",
+    "non_finite_state",
+)
+"""Why a scene is not scored (plus ``rejected_<cause>``: the serving core refused its state)."""
+
+
+class SceneSkipError(TrajsetError):
+    """A scene that cannot be scored; ``reason`` is one of :data:`SKIP_REASONS`.
+
+    Args:
+        reason: the skip reason.
+        message: one line naming the file and the fault.
+    """
+
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(message)
+        self.reason = reason
+
+
+@dataclass(frozen=True, eq=False)
+class EvalScene:
+    """Everything one scene's score needs.
+
+    Attributes:
+        scenario_id: the scenario id.
+        log_id: the sensor log a converted window came from (None: an AV2 scenario).
+        source: the file the scene was read from.
+        track_id: the focal track id.
+        stamp_ns: timestamp of t=49.
+        position: (2,) focal position at t=49, map frame.
+        yaw: focal heading at t=49, radians.
+        velocity: (2,) focal velocity at t=49, map frame, m/s.
+        future: (60, 2) true future t=50..109, map frame.
+        vector_map: the scene's map.
+        load_seconds: time taken to read the scene and parse its map.
+    """
+
+    scenario_id: str
+    log_id: str | None
+    source: str
+    track_id: str
+    stamp_ns: int
+    position: NDArrayFloat64
+    yaw: float
+    velocity: NDArrayFloat64
+    future: NDArrayFloat64
+    vector_map: VectorMap
+    load_seconds: float = 0.0
+
+    @property
+    def speed(self) -> float:
+        """Speed at t=49, m/s."""
+        return float(np.hypot(self.velocity[0], self.velocity[1]))
+
+
+@dataclass(frozen=True)
+class SceneRef:
+    """A scene named, not loaded.
+
+    Attributes:
+        kind: :data:`KIND_AV2` or :data:`KIND_BAG`.
+        path: the scenario parquet or the bag file.
+        scenario_id: the scenario id (provenance is checked on it).
+        log_id: the source sensor log, when known (provenance is checked on it too).
+        loader: module-level function ``SceneRef -> EvalScene`` (raises :class:`SceneSkipError`).
+    """
+
+    kind: str
+    path: str
+    scenario_id: str
+    log_id: str | None
+    loader: Callable[[SceneRef], EvalScene]
+
+    def load(self) -> EvalScene:
+        """The scene (raises :class:`SceneSkipError`)."""
+        return self.loader(self)
+
+
+def check_future(future: NDArrayFloat64, source: str) -> NDArrayFloat64:
+    """A (60, 2) finite future, or :class:`SceneSkipError` ``no_future`` naming ``source``."""
+    fut = np.asarray(future, dtype=np.float64)
+    if fut.shape != (NUM_FUTURE_STEPS, 2) or not np.isfinite(fut).all():
+        raise SceneSkipError(
+            SKIP_NO_FUTURE,
+            f"{source}: no complete true future (expected {NUM_FUTURE_STEPS} finite steps "
+            f"t={NUM_OBSERVED_STEPS}..{NUM_OBSERVED_STEPS + NUM_FUTURE_STEPS - 1}, "
+            f"got shape {fut.shape})",
+        )
+    return fut
+
+
+def load_av2_scene(ref: SceneRef) -> EvalScene:
+    """Load one AV2 scenario (av2-layout parquet and map) as an :class:`EvalScene`.
+
+    Raises:
+        SceneSkipError: unreadable scenario or map, no focal track, no future, the paper's focal
+            filter (``not_vehicle``, ``non_finite_state``).
+    """
+    t0 = time.perf_counter()
+    files = av2_scenario_files(ref.path)
+    try:
+        track = load_focal_track(files)
+    except NoFocalTrackError as exc:
+        raise SceneSkipError(SKIP_NO_FOCAL, str(exc)) from None
+    except ScenarioError as exc:
+        raise SceneSkipError(SKIP_BAD_SCENARIO, str(exc)) from None
+    steps = set(track.timesteps.tolist())
+    if CURRENT_STEP not in steps:
+        raise SceneSkipError("missing_steps", f"{ref.path}: the focal track has no state at t=49")
+    if not steps.issuperset(range(NUM_OBSERVED_STEPS, NUM_OBSERVED_STEPS + NUM_FUTURE_STEPS)):
+        check_future(np.zeros((0, 2)), ref.path)
+    reason = check_focal(track)
+    if reason is not None:
+        raise SceneSkipError(reason, f"{ref.path}: focal track {track.track_id}: {reason}")
+    if not files.has_map:
+        raise SceneSkipError(
+            SKIP_MISSING_MAP, f"{ref.path}: no map file beside it ({files.map_path.name})"
+        )
+    try:
+        vector_map = load_map(files)
+    except (MapFormatError, ScenarioError, OSError) as exc:
+        raise SceneSkipError(SKIP_BAD_MAP, str(exc)) from None
+    return EvalScene(
+        scenario_id=ref.scenario_id,
+        log_id=ref.log_id,
+        source=ref.path,
+        track_id=track.track_id,
+        stamp_ns=CURRENT_STEP,
+        position=track.position_at_current,
+        yaw=track.heading_at_current,
+        velocity=track.velocity_at_current,
+        future=check_future(track.future_map(), ref.path),
+        vector_map=vector_map,
+        load_seconds=time.perf_counter() - t0,
+    )
+
+
+def av2_scene_refs(roots: Iterable[Path | str]) -> list[SceneRef]:
+    """Every scenario under AV2 roots (``**/scenario_*.parquet``), with its source log.
+
+    Raises:
+        ScenarioError: a root that does not exist or holds no scenario (names it), or a
+            window sidecar that cannot be read.
+    """
+    out: list[SceneRef] = []
+    for root in roots:
+        for files in find_scenarios(root):
+            out.append(
+                SceneRef(
+                    kind=KIND_AV2,
+                    path=str(files.parquet_path),
+                    scenario_id=files.scenario_id,
+                    log_id=source_log_id(files),
+                    loader=load_av2_scene,
+                )
+            )
+    return out

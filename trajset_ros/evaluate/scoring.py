@@ -1,0 +1,313 @@
+"""One scene scored: the served, pruned set and every baseline against the true future.
+
+For a method serving the anchors ``A`` (kept after DAC) of a set placed at the t=49 pose, and
+the true future ``f`` (t=50..109):
+
+- ``minADE_K = min_{a in A} ADE(a, f)`` and ``minFDE_K = min_{a in A} FDE(a, f)`` (ADE / FDE as
+  av2's ``compute_ade`` / ``compute_fde``, :mod:`trajset_ros.sets.metrics`);
+- a miss at threshold d when ``minFDE_K > d`` (d = 1, 2, 4 m), and always when ``A`` is empty.
+
+ADE and FDE are invariant under the rigid placement ``xy = local @ R(yaw).T + p``, so they are
+computed in the actor frame against ``f`` expressed there, once per set, over all K anchors;
+each method then takes its minimum over its own kept rows. The kept rows come from the serving
+core itself (:class:`~trajset_ros.serve.anchor_service.AnchorService`, what the node runs) and,
+for the other sets, from the same DAC kernel at the same pose.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+
+from trajset_ros.classify.ground_truth import future_enters_intersection
+from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat64
+from trajset_ros.core.constants import (
+    CLUSTER_INTERSECTION,
+    CLUSTER_NON_INTERSECTION,
+    NUM_FUTURE_STEPS,
+    SAMPLE_RATE_HZ,
+)
+from trajset_ros.core.geometry import to_actor_frame
+from trajset_ros.dac.exact import arc_lengths, dac_mask_exact_at_pose
+from trajset_ros.evaluate.methods import (
+    ALL_SCENES,
+    CONSTANT_VELOCITY,
+    COVERNET,
+    EQUAL_COUNT,
+    METHODS,
+    ORACLE_TAG,
+    SERVED,
+    UNPRUNED,
+    MethodSets,
+    method_sets,
+)
+from trajset_ros.evaluate.scenes import SKIP_REJECTED_PREFIX, EvalScene, SceneSkipError
+from trajset_ros.serve.anchor_service import (
+    AnchorResult,
+    AnchorService,
+    MapState,
+    ServiceSettings,
+    TrackQuery,
+)
+from trajset_ros.sets.artifacts import TrajectorySet, load_manifest
+from trajset_ros.sets.metrics import ade, fde
+
+NDArrayUInt32 = npt.NDArray[np.uint32]
+
+NOT_AVAILABLE: Final[int] = -1  # k of a method that has no set for the scene (e.g. covernet)
+METHOD_INDEX: Final[dict[str, int]] = {m: i for i, m in enumerate(METHODS)}
+TIMED_PARTS: Final[tuple[str, ...]] = ("map_load", "map_state", "answer", "scoring")
+
+
+@dataclass(frozen=True)
+class ScoreSpec:
+    """What a worker needs to build its :class:`Scorer` (picklable).
+
+    Attributes:
+        manifest: the manifest path.
+        settings: the serving core's settings (as the node's).
+        seed: base seed of the ``equal_count`` subsets.
+        keep_ids: keep the served anchor ids of every scene (``--through-node`` compares them).
+    """
+
+    manifest: str
+    settings: ServiceSettings = field(default_factory=ServiceSettings)
+    seed: int = 0
+    keep_ids: bool = False
+
+
+@dataclass(frozen=True, eq=False)
+class SceneRecord:
+    """The score of one scene.
+
+    Attributes:
+        scenario_id: the scenario id.
+        log_id: its source sensor log (None: an AV2 scenario).
+        source: the file it came from.
+        scene_type: the serving core's scene type.
+        set_name: the served set.
+        oracle_cluster: the true future's cluster (``intersection`` if it enters one).
+        speed: speed at t=49, m/s.
+        future_compliant: whether all 60 points of the true future lie in the drivable area.
+        k: (M,) int kept count per method of :data:`METHODS` (-1: no set for this scene).
+        min_ade: (M,) minADE_K per method (NaN: nothing served).
+        min_fde: (M,) minFDE_K per method (NaN: nothing served).
+        seconds: time per part of :data:`TIMED_PARTS`.
+        anchor_ids: the served (kept) anchor ids, when asked for.
+        in_sample: why the scene overlaps the build (None: out of sample).
+    """
+
+    scenario_id: str
+    log_id: str | None
+    source: str
+    scene_type: str
+    set_name: str
+    oracle_cluster: str
+    speed: float
+    future_compliant: bool
+    k: npt.NDArray[np.int64]
+    min_ade: NDArrayFloat64
+    min_fde: NDArrayFloat64
+    seconds: dict[str, float]
+    anchor_ids: NDArrayUInt32 | None = None
+    in_sample: str | None = None
+
+
+def equal_count_rows(
+    seed: int, scenario_id: str, k_total: int, count: int
+) -> npt.NDArray[np.int64]:
+    """The ``equal_count`` subset: ``count`` rows of ``k_total``, seeded by the scene's id.
+
+    The seed is a sha256 of the base seed and the scenario id (stable across runs and workers).
+    """
+    digest = hashlib.sha256(f"{int(seed)}/equal_count/{scenario_id}".encode()).digest()
+    rng = np.random.default_rng(int.from_bytes(digest[:8], "little"))
+    return np.sort(rng.choice(k_total, size=count, replace=False)).astype(np.int64)
+
+
+def constant_velocity(position: NDArrayFloat64, velocity: NDArrayFloat64) -> NDArrayFloat64:
+    """(60, 2) the t=49 state extrapolated at constant velocity, map frame (10 Hz)."""
+    t = np.arange(1, NUM_FUTURE_STEPS + 1, dtype=np.float64) / SAMPLE_RATE_HZ
+    out: NDArrayFloat64 = np.asarray(position, np.float64) + t[:, None] * np.asarray(
+        velocity, np.float64
+    )
+    return out
+
+
+def _minima(
+    ade_all: NDArrayFloat64, fde_all: NDArrayFloat64, rows: npt.NDArray[np.intp] | NDArrayBool
+) -> tuple[int, float, float]:
+    sel_a, sel_f = ade_all[rows], fde_all[rows]
+    if sel_a.size == 0:
+        return 0, math.nan, math.nan
+    return int(sel_a.size), float(sel_a.min()), float(sel_f.min())
+
+
+class Scorer:
+    """Scores scenes with one serving core (built once per process).
+
+    Args:
+        spec: the manifest and settings.
+
+    Raises:
+        ArtifactError: the manifest cannot be read.
+        MethodSetsError: a set the methods need is missing.
+    """
+
+    def __init__(self, spec: ScoreSpec) -> None:
+        self.spec = spec
+        self.sets: MethodSets = method_sets(load_manifest(spec.manifest))
+        self.service = AnchorService(self.sets.served, spec.settings)
+        self._arcs: dict[str, npt.NDArray[np.float32]] = {}
+
+    def _arc(self, s: TrajectorySet) -> npt.NDArray[np.float32]:
+        if s.name not in self._arcs:
+            self._arcs[s.name] = arc_lengths(s.trajectories)
+        return self._arcs[s.name]
+
+    def answer(self, scene: EvalScene, state: MapState) -> AnchorResult:
+        """The serving core's answer for the scene's t=49 state (installs ``state``)."""
+        self.service.install_map(state)
+        return self.service.answer(
+            TrackQuery(
+                track_id=scene.track_id,
+                frame_id=self.spec.settings.map_frame,
+                stamp_ns=scene.stamp_ns,
+                x=float(scene.position[0]),
+                y=float(scene.position[1]),
+                yaw=float(scene.yaw),
+                speed=scene.speed,
+            )
+        )
+
+    def _kept(self, state: MapState, s: TrajectorySet, scene: EvalScene) -> NDArrayBool:
+        if state.area is None:
+            return np.ones(s.size, dtype=bool)
+        mask: NDArrayBool = dac_mask_exact_at_pose(
+            state.area,
+            s.trajectories,
+            float(scene.position[0]),
+            float(scene.position[1]),
+            float(scene.yaw),
+            self._arc(s),
+        )
+        return mask
+
+    def score(self, scene: EvalScene) -> SceneRecord:
+        """Score one scene with every method of :data:`METHODS`.
+
+        Raises:
+            SceneSkipError: ``bad_map`` (no drivable area) or ``rejected_<cause>`` (the serving core
+                refused the t=49 state, e.g. ``off_map``).
+        """
+        from trajset_ros.serve.anchor_service import MapRejectedError
+
+        t0 = time.perf_counter()
+        try:
+            state = self.service.build_map_state(scene.vector_map)
+        except MapRejectedError as exc:
+            raise SceneSkipError("bad_map_file", str(exc)) from None
+        t1 = time.perf_counter()
+        res = self.answer(scene, state)
+        t2 = time.perf_counter()
+        if not res.valid:
+            raise SceneSkipError(
+                f"{SKIP_REJECTED_PREFIX}{res.reason}",
+                f"{scene.source}: the serving core refused the t=49 state ({res.reason})",
+            )
+        future_local = to_actor_frame(scene.future, scene.position, scene.yaw)
+        n = len(METHODS)
+        k = np.full(n, NOT_AVAILABLE, dtype=np.int64)
+        min_ade = np.full(n, math.nan)
+        min_fde = np.full(n, math.nan)
+        per_set: dict[str, tuple[NDArrayFloat64, NDArrayFloat64]] = {}
+
+        def errors(s: TrajectorySet) -> tuple[NDArrayFloat64, NDArrayFloat64]:
+            if s.name not in per_set:
+                per_set[s.name] = (
+                    np.asarray(ade(s.trajectories, future_local), np.float64),
+                    np.asarray(fde(s.trajectories, future_local), np.float64),
+                )
+            return per_set[s.name]
+
+        def put(method: str, value: tuple[int, float, float]) -> None:
+            i = METHOD_INDEX[method]
+            k[i], min_ade[i], min_fde[i] = value
+
+        served = self.sets.served[res.scene_type]
+        ea, ef = errors(served)
+        kept = res.anchor_ids.astype(np.intp)
+        put(SERVED, _minima(ea, ef, kept))
+        put(UNPRUNED, _minima(ea, ef, np.arange(served.size)))
+        put(
+            EQUAL_COUNT,
+            _minima(
+                ea, ef, equal_count_rows(self.spec.seed, scene.scenario_id, served.size, kept.size)
+            ),
+        )
+        masks: dict[str, NDArrayBool] = {served.name: np.zeros(served.size, bool)}
+        masks[served.name][kept] = True
+
+        def pruned(method: str, s: TrajectorySet) -> None:
+            if s.name not in masks:
+                masks[s.name] = self._kept(state, s, scene)
+            a, f = errors(s)
+            put(method, _minima(a, f, masks[s.name]))
+
+        pruned(ALL_SCENES, self.sets.all_scenes[res.scene_type])
+        enters = future_enters_intersection(scene.vector_map, scene.future)
+        oracle_cluster = CLUSTER_INTERSECTION if enters else CLUSTER_NON_INTERSECTION
+        pruned(ORACLE_TAG, self.sets.oracle[oracle_cluster])
+        cover = self.sets.covernet.get(res.scene_type)
+        if cover is not None:
+            pruned(COVERNET, cover)
+        cv = constant_velocity(scene.position, scene.velocity)
+        put(CONSTANT_VELOCITY, (1, float(ade(cv, scene.future)), float(fde(cv, scene.future))))
+        compliant = (
+            bool(state.area.contains(scene.future).all()) if state.area is not None else True
+        )
+        t3 = time.perf_counter()
+        return SceneRecord(
+            scenario_id=scene.scenario_id,
+            log_id=scene.log_id,
+            source=scene.source,
+            scene_type=res.scene_type,
+            set_name=served.name,
+            oracle_cluster=oracle_cluster,
+            speed=scene.speed,
+            future_compliant=compliant,
+            k=k,
+            min_ade=min_ade,
+            min_fde=min_fde,
+            seconds={
+                "map_load": scene.load_seconds,
+                "map_state": t1 - t0,
+                "answer": t2 - t1,
+                "scoring": t3 - t2,
+            },
+            anchor_ids=res.anchor_ids.copy() if self.spec.keep_ids else None,
+        )
+
+
+_SCORERS: dict[ScoreSpec, Scorer] = {}
+
+
+def scorer_for(spec: ScoreSpec) -> Scorer:
+    """The process's :class:`Scorer` of ``spec`` (built on first use, then reused)."""
+    if spec not in _SCORERS:
+        _SCORERS.clear()
+        _SCORERS[spec] = Scorer(spec)
+    return _SCORERS[spec]
+
+
+def manifest_label(path: str | Path) -> str:
+    """The manifest file of a folder or path, as a string."""
+    p = Path(path)
+    return str(p / "manifest.json" if p.is_dir() else p)
