@@ -50,6 +50,7 @@ class EvalConfig:
         allow_in_sample: run in-sample scenes anyway, marked.
         progress: draw a progress bar on stderr.
         keep_ids: keep each scene's served anchor ids (``--through-node``).
+        map_cache: reuse a map's built state across the scenes of that map.
     """
 
     manifest: Path
@@ -59,6 +60,7 @@ class EvalConfig:
     allow_in_sample: bool = False
     progress: bool = True
     keep_ids: bool = False
+    map_cache: bool = True
 
 
 @dataclass
@@ -212,6 +214,7 @@ def evaluate_scenes(
         settings=cfg.settings,
         seed=cfg.seed,
         keep_ids=cfg.keep_ids,
+        map_cache=cfg.map_cache,
     )
     slots: list[list[_Outcome] | None] = [None] * ((len(unique) + CHUNK_SCENES - 1) // CHUNK_SCENES)
     bar = _progress(len(unique), cfg.progress)

@@ -10,6 +10,7 @@ A scene that cannot be scored raises :class:`SceneSkipError` with one of :data:`
 
 from __future__ import annotations
 
+import hashlib
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -88,6 +89,7 @@ class EvalScene:
         future: (60, 2) true future t=50..109, map frame.
         vector_map: the scene's map.
         load_seconds: time taken to read the scene and parse its map.
+        map_key: sha256 of the map's text (scenes of one map share its built state).
     """
 
     scenario_id: str
@@ -101,6 +103,7 @@ class EvalScene:
     future: NDArrayFloat64
     vector_map: VectorMap
     load_seconds: float = 0.0
+    map_key: str = ""
 
     @property
     def speed(self) -> float:
@@ -173,6 +176,7 @@ def load_av2_scene(ref: SceneRef) -> EvalScene:
         )
     try:
         vector_map = load_map(files)
+        map_key = hashlib.sha256(files.map_path.read_bytes()).hexdigest()
     except (MapFormatError, ScenarioError, OSError) as exc:
         raise SceneSkipError(SKIP_BAD_MAP, str(exc)) from None
     return EvalScene(
@@ -187,6 +191,7 @@ def load_av2_scene(ref: SceneRef) -> EvalScene:
         future=check_future(track.future_map(), ref.path),
         vector_map=vector_map,
         load_seconds=time.perf_counter() - t0,
+        map_key=map_key,
     )
 
 

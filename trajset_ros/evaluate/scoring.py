@@ -63,6 +63,7 @@ NDArrayUInt32 = npt.NDArray[np.uint32]
 
 NOT_AVAILABLE: Final[int] = -1  # k of a method that has no set for the scene (e.g. covernet)
 METHOD_INDEX: Final[dict[str, int]] = {m: i for i, m in enumerate(METHODS)}
+MAP_CACHE_SIZE: Final[int] = 4
 TIMED_PARTS: Final[tuple[str, ...]] = ("map_load", "map_state", "answer", "scoring")
 
 
@@ -75,12 +76,15 @@ class ScoreSpec:
         settings: the serving core's settings (as the node's).
         seed: base seed of the ``equal_count`` subsets.
         keep_ids: keep the served anchor ids of every scene (``--through-node`` compares them).
+        map_cache: reuse the built map state of the previous scenes of the same map (windows
+            of one sensor log share their log's map); off, every scene builds its own.
     """
 
     manifest: str
     settings: ServiceSettings = field(default_factory=ServiceSettings)
     seed: int = 0
     keep_ids: bool = False
+    map_cache: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,6 +170,20 @@ class Scorer:
         self.sets: MethodSets = method_sets(load_manifest(spec.manifest))
         self.service = AnchorService(self.sets.served, spec.settings)
         self._arcs: dict[str, npt.NDArray[np.float32]] = {}
+        self._states: dict[str, MapState] = {}  # map_key -> built state (a few, LRU)
+
+    def map_state(self, scene: EvalScene) -> MapState:
+        """The built map state of a scene's map (cached by content when ``map_cache``)."""
+        key = scene.map_key
+        if self.spec.map_cache and key and key in self._states:
+            self._states[key] = self._states.pop(key)  # most recent last
+            return self._states[key]
+        state = self.service.build_map_state(scene.vector_map)
+        if self.spec.map_cache and key:
+            self._states[key] = state
+            while len(self._states) > MAP_CACHE_SIZE:
+                self._states.pop(next(iter(self._states)))
+        return state
 
     def _arc(self, s: TrajectorySet) -> npt.NDArray[np.float32]:
         if s.name not in self._arcs:
@@ -211,7 +229,7 @@ class Scorer:
 
         t0 = time.perf_counter()
         try:
-            state = self.service.build_map_state(scene.vector_map)
+            state = self.map_state(scene)
         except MapRejectedError as exc:
             raise SceneSkipError("bad_map_file", str(exc)) from None
         t1 = time.perf_counter()

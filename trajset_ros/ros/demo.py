@@ -277,7 +277,13 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
                 )
             )
         )
+    from trajset_ros.evaluate.demo import evaluate_for_demo
+
+    evaluation = evaluate_for_demo(
+        manifest_path, cfg.out / "data" / "real_sensor_windows", cfg.out / "evaluate", cfg.workers
+    )
     summary = {
+        "evaluate": evaluation,
         "data": data,
         "build": {"sets": len(manifest.sets), "serve": manifest.serve},
         "report": [str(p) for p in report_files],

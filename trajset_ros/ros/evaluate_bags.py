@@ -10,6 +10,7 @@ is the last ``/av2/focal_track`` message of the observed steps, the true future
 
 from __future__ import annotations
 
+import hashlib
 import math
 import time
 from collections.abc import Sequence
@@ -170,4 +171,5 @@ def load_bag_scene(ref: SceneRef) -> EvalScene:
         future=check_future(fut.reshape(-1, 2), ref.path),
         vector_map=vector_map,
         load_seconds=time.perf_counter() - t0,
+        map_key=hashlib.sha256((map_text or "").encode()).hexdigest(),
     )

@@ -1,0 +1,173 @@
+"""Benchmark: ``trajset evaluate`` throughput, the cost of each part, memory vs scene count.
+
+Scenes: the real AV2 forecasting fixture scenario (a forecasting-sized map: 71 lanes, 2
+drivable areas) linked into N scenario folders (``--data ROOT`` evaluates a root of your own
+instead, e.g. synthetic scenes), scored against K=1000 sets per cluster (motion-profile futures,
+builder-named, with a provenance record that does not overlap). Each run is a fresh process
+(so peak RSS is its own), with the map-state cache off (every AV2 scenario has its own map;
+the replicas would otherwise share one): the full evaluation (load map, build map state,
+answer, score every method, summarize with bootstrap, write no files) with 1 and with
+``--workers`` processes.
+
+Figures: scenes/s, the per-scene time of each part (map load, map state, answer - the serving
+core alone, the same-run baseline - and scoring of the baselines), the projection for 25,000
+scenes, and peak RSS at N/4, N/2 and N scenes (flat: the records are a few floats per scene).
+
+Usage: .venv/bin/python bench/evaluate.py [--scenes 400] [--workers 2] [--data ROOT]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+PROJECTED_SCENES = 25_000
+K = 1000
+
+
+def _sets(root: Path) -> Path:
+    from trajset_ros.sets.artifacts import save_set, write_manifest
+    from trajset_ros.sets.provenance import BuildScenes, write_build_scenes
+    from trajset_ros.testing.motion_profiles import generate_futures
+
+    sets = {}
+    for i, (cluster, sampler) in enumerate(
+        [
+            ("intersection", "rids"),
+            ("non_intersection", "rids"),
+            ("all", "rids"),
+            ("intersection", "covernet"),
+            ("non_intersection", "covernet"),
+            ("all", "covernet"),
+        ]
+    ):
+        name = f"{cluster}-{sampler}-k{K}"
+        meta = {"cluster": cluster, "sampler": sampler}
+        sets[name] = save_set(root / f"{name}.npz", generate_futures(K, seed=i), meta)
+    serve = {
+        "intersection": f"intersection-rids-k{K}",
+        "non_intersection": f"non_intersection-rids-k{K}",
+        "unknown": f"all-rids-k{K}",
+    }
+    info = {"build": {"scenes": write_build_scenes(root, BuildScenes.of(["bench-none"]))}}
+    return write_manifest(root, sets, serve, info)
+
+
+def _replicated(root: Path, n: int) -> Path:
+    from trajset_ros.core.resources import fixtures_root
+
+    src = next((fixtures_root() / "forecasting").iterdir())
+    for i in range(n):
+        d = root / f"{i:06d}"
+        d.mkdir(parents=True)
+        for f in src.iterdir():
+            (d / f.name).symlink_to(f)
+    return root
+
+
+def one_run(manifest: str, data: str, n: int, workers: int) -> dict[str, Any]:
+    """Evaluate the first ``n`` scenes of ``data`` in this process; figures as a dict."""
+    from trajset_ros.evaluate.run import EvalConfig, evaluate_scenes
+    from trajset_ros.evaluate.scenes import av2_scene_refs
+
+    refs = av2_scene_refs([data])[:n]
+    t0 = time.perf_counter()
+    res = evaluate_scenes(
+        EvalConfig(manifest=Path(manifest), workers=workers, progress=False, map_cache=False), refs
+    )
+    wall = time.perf_counter() - t0
+    scored = max(1, len(res.records))
+    rss_self = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    rss_children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return {
+        "scenes": len(refs),
+        "scored": len(res.records),
+        "skipped": res.skipped,
+        "workers": workers,
+        "wall_s": round(wall, 3),
+        "scenes_per_s": round(len(refs) / wall, 2),
+        "ms_per_scene": {
+            k: round(1e3 * v / scored, 3) for k, v in res.seconds.items() if k != "wall"
+        },
+        "peak_rss_mb": round(max(rss_self, rss_children) / 1024, 1),
+    }
+
+
+def _run(manifest: Path, data: Path, n: int, workers: int) -> dict[str, Any]:
+    out = subprocess.run(
+        [sys.executable, __file__, "--one", str(manifest), str(data), str(n), str(workers)],
+        check=True,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    result: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
+    return result
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenes", type=int, default=400)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--data", type=Path, default=None, help="an AV2 root to evaluate instead")
+    ap.add_argument("--one", nargs=4, default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.one is not None:
+        m, d, n, w = args.one
+        print(json.dumps(one_run(m, d, int(n), int(w))))
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        manifest = _sets(Path(tmp) / "sets")
+        data = args.data or _replicated(Path(tmp) / "data", args.scenes)
+        n = args.scenes
+        _run(manifest, data, min(n, 8), 1)  # warm the numba cache
+        single = _run(manifest, data, max(1, n // 4), 1)
+        runs = {q: _run(manifest, data, max(1, n * q // 4), args.workers) for q in (1, 2, 4)}
+    full = runs[4]
+    rate = full["scenes_per_s"]
+    projected = PROJECTED_SCENES / rate if rate > 0 else float("inf")
+    print(
+        f"scenes: {full['scenes']} ({'fixture scenario x N' if args.data is None else args.data})"
+    )
+    print(f"1 worker : {single['scenes_per_s']:.1f} scenes/s ({single['scenes']} scenes)")
+    print(f"{args.workers} workers: {rate:.1f} scenes/s (target >= 50)")
+    print(
+        "per scene (ms, summed over workers): "
+        + ", ".join(f"{k} {v:.2f}" for k, v in full["ms_per_scene"].items())
+        + "  (answer = the serving core alone, the node's work)"
+    )
+    print(f"projected {PROJECTED_SCENES} scenes: {projected / 60:.1f} min (target <= 10)")
+    print(
+        "peak RSS vs scenes: "
+        + ", ".join(f"{r['scenes']}: {r['peak_rss_mb']:.0f} MB" for r in runs.values())
+    )
+    print(
+        json.dumps(
+            {
+                "bench": "evaluate",
+                "scenes": full["scenes"],
+                "workers": args.workers,
+                "scenes_per_s": rate,
+                "scenes_per_s_1_worker": single["scenes_per_s"],
+                "ms_per_scene": full["ms_per_scene"],
+                "projected_25k_minutes": round(projected / 60, 2),
+                "peak_rss_mb_by_scenes": {
+                    str(r["scenes"]): r["peak_rss_mb"] for r in runs.values()
+                },
+                "cores": os.cpu_count(),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
