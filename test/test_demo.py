@@ -33,3 +33,6 @@ def test_demo_builds_sets_and_replays_the_real_scene_through_the_node(
     assert last["set_name"] == manifest["serve"]["intersection"]
     assert (out / "scene_replayed.png").stat().st_size > 10_000
     assert (out / "report" / "report.md").is_file()
+    # the sets never saw the sensor-log windows: the evaluation on them is out of sample
+    assert summary["evaluate"]["provenance"] == "out_of_sample"
+    assert summary["evaluate"]["overall"]

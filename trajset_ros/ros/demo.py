@@ -70,8 +70,17 @@ def _link_tree(src: Path, dst: Path) -> int:
     return n
 
 
+def eval_windows_dir(cfg: DemoConfig) -> Path:
+    """Where the demo converts the fixture sensor log: evaluation scenes, outside the build."""
+    return cfg.out / "evaluation_scenes" / "real_sensor_windows"
+
+
 def prepare_data(cfg: DemoConfig) -> dict[str, Any]:
-    """Synthetic scenes plus the real fixture data (when present) under ``out/data``."""
+    """Synthetic scenes plus the real forecasting fixture under ``out/data`` (the build root).
+
+    The fixture sensor log is converted into forecasting-style windows beside it
+    (:func:`eval_windows_dir`), never into the build root.
+    """
     from trajset_ros.av2.scenarios import find_scenarios
     from trajset_ros.av2.sensor_convert import convert_sensor_log
     from trajset_ros.synth.dataset import generate_dataset
@@ -93,7 +102,9 @@ def prepare_data(cfg: DemoConfig) -> dict[str, Any]:
         _log(f"linked {len(real)} real AV2 forecasting scenario(s) from {fc}")
     sensor = cfg.fixtures / "sensor"
     if sensor.is_dir():
-        out = root / "real_sensor_windows"
+        # Outside the build root: the sets never see these windows, so the evaluation on them
+        # is out of sample (SPEC 9).
+        out = eval_windows_dir(cfg)
         if not out.exists():
             for log_dir in sorted(p for p in sensor.iterdir() if p.is_dir()):
                 summary = convert_sensor_log(log_dir, out, stride=10, map_radius_m=80.0)
@@ -280,7 +291,7 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     from trajset_ros.evaluate.demo import evaluate_for_demo
 
     evaluation = evaluate_for_demo(
-        manifest_path, cfg.out / "data" / "real_sensor_windows", cfg.out / "evaluate", cfg.workers
+        manifest_path, eval_windows_dir(cfg), cfg.out / "evaluate", cfg.workers
     )
     summary = {
         "evaluate": evaluation,
