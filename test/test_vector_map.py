@@ -89,3 +89,122 @@ def test_nan_coordinate_names_the_point(fixture_map_path: Path) -> None:
     doc["lane_segments"][lane_id]["centerline"][2]["y"] = float("nan")
     with pytest.raises(MapFormatError, match=rf"lane_segments\[{lane_id}\].centerline\[2\]: NaN"):
         VectorMap.from_dict(doc, source="m.json")
+
+
+# Hostile maps (issue 16 item 9): each refused with MapFormatError naming the lane and field.
+
+
+def _first_lane(doc: dict) -> tuple[str, dict]:  # type: ignore[type-arg]
+    key = next(iter(doc["lane_segments"]))
+    return key, doc["lane_segments"][key]
+
+
+def test_repeated_lane_key_is_refused(fixture_map_path: Path) -> None:
+    text = fixture_map_path.read_text()
+    key, lane = _first_lane(json.loads(text))
+    dup = json.dumps(lane)
+    marker = '"lane_segments": {'
+    assert marker in text
+    bad = text.replace(marker, f'{marker}"{key}": {dup}, ', 1)
+    with pytest.raises(MapFormatError, match=rf"key '{key}' appears twice"):
+        VectorMap.from_json(bad, source="m.json")
+
+
+def test_key_that_disagrees_with_the_lane_id_is_refused(fixture_map_path: Path) -> None:
+    doc = _doc(fixture_map_path)
+    key, lane = _first_lane(doc)
+    doc["lane_segments"]["999"] = dict(lane)  # a second key for the same lane id
+    with pytest.raises(MapFormatError, match=r"lane_segments\[999\]\.id: .* disagrees"):
+        VectorMap.from_dict(doc, source="m.json")
+
+
+@pytest.mark.parametrize("bad_id", [1.5, True, "7", 2**70])
+def test_non_integer_lane_id_is_refused(fixture_map_path: Path, bad_id: object) -> None:
+    doc = _doc(fixture_map_path)
+    key, lane = _first_lane(doc)
+    lane["id"] = bad_id
+    with pytest.raises(MapFormatError, match=rf"lane_segments\[{key}\]\.id: expected an integer"):
+        VectorMap.from_dict(doc, source="m.json")
+
+
+def test_non_integer_successor_is_refused(fixture_map_path: Path) -> None:
+    doc = _doc(fixture_map_path)
+    key, lane = _first_lane(doc)
+    lane["successors"] = [1.7]
+    with pytest.raises(MapFormatError, match=rf"\[{key}\]\.successors\[0\]: expected an integer"):
+        VectorMap.from_dict(doc, source="m.json")
+
+
+@pytest.mark.parametrize("value", ["12.5", True, None, [1.0]])
+def test_non_number_coordinate_is_refused(fixture_map_path: Path, value: object) -> None:
+    doc = _doc(fixture_map_path)
+    key, lane = _first_lane(doc)
+    lane["centerline"][1]["x"] = value
+    with pytest.raises(MapFormatError, match=rf"\[{key}\]\.centerline\[1\]\.x: expected a number"):
+        VectorMap.from_dict(doc, source="m.json")
+
+
+def test_string_coordinate_in_a_sensor_map_is_refused(fixture_sensor_log: Path) -> None:
+    path = next((fixture_sensor_log / "map").glob("log_map_archive_*.json"))
+    doc = json.loads(path.read_text())
+    key, lane = _first_lane(doc)
+    lane["left_lane_boundary"][0]["z"] = "0"
+    with pytest.raises(MapFormatError, match=rf"\[{key}\]\.left_lane_boundary\[0\]\.z: expected"):
+        VectorMap.from_dict(doc, source="m.json")
+
+
+@pytest.mark.parametrize("value", [1e308, -1e308, 2e7, 10**400])
+def test_far_point_is_refused(fixture_map_path: Path, value: float) -> None:
+    doc = _doc(fixture_map_path)
+    key, lane = _first_lane(doc)
+    lane["right_lane_boundary"][0]["y"] = value
+    text = json.dumps(doc)
+    with pytest.raises(MapFormatError, match=rf"\[{key}\]\.right_lane_boundary\[0\]: out-of-range"):
+        VectorMap.from_json(text, source="m.json")
+
+
+def test_zero_area_drivable_polygon_is_refused(fixture_map_path: Path) -> None:
+    doc = _doc(fixture_map_path)
+    key = next(iter(doc["drivable_areas"]))
+    doc["drivable_areas"][key]["area_boundary"] = [
+        {"x": 1.0, "y": 1.0, "z": 0.0},
+        {"x": 2.0, "y": 2.0, "z": 0.0},
+        {"x": 3.0, "y": 3.0, "z": 0.0},
+    ]
+    with pytest.raises(MapFormatError, match=rf"drivable_areas\[{key}\]\.area_boundary: .* m\^2"):
+        VectorMap.from_dict(doc, source="m.json")
+
+
+def _nested(depth: int) -> bytes:
+    return b"[" * depth + b"]" * depth
+
+
+@pytest.mark.parametrize(
+    "data",
+    [
+        b'{"lane_segments": {"1": {"id": 1, "is_intersection": false, "lane_type": ["V"], '
+        b'"left_lane_boundary": [], "right_lane_boundary": [], "successors": []}}, '
+        b'"drivable_areas": {}}',
+        b'{"lane_segments": {}, "drivable_areas": {"0": {"area_boundary": '
+        b'[{"x": 1e999, "y": 0}, {"x": 0, "y": 1}, {"x": 1, "y": 1}]}}}',
+        b'{"lane_segments": {}, "drivable_areas": {"0": {"area_boundary": '
+        b'[{"x": 123456789012345678901234567890, "y": 0}, {"x": 0, "y": 1}, {"x": 1, "y": 1}]}}}',
+        b'{"lane_segments": {"1": {"id": 1, "is_intersection": false, "lane_type": "VEHICLE", '
+        b'"left_lane_boundary": [["x"]], "right_lane_boundary": [3], "successors": []}}, '
+        b'"drivable_areas": {}}',
+        b'{"lane_segments": {"1": {"id": 1, "is_intersection": false, "lane_type": "VEHICLE", '
+        b'"left_lane_boundary": [{"x": 0, "y": 0}], "right_lane_boundary": [{"x": 0, "y": 1}], '
+        b'"successors": [], "left_lane_mark_type": {"a": 1}}}, "drivable_areas": {}}',
+        _nested(100_000),
+        b"\xff\xfe{",
+        "\ud800".encode("utf-8", "surrogatepass"),
+    ],
+)
+def test_hostile_documents_raise_only_map_format_error(data: bytes) -> None:
+    with pytest.raises(MapFormatError):
+        VectorMap.from_json(data, source="hostile")
+
+
+def test_surrogate_text_raises_map_format_error() -> None:
+    with pytest.raises(MapFormatError, match="not UTF-8"):
+        VectorMap.from_json("\ud800", source="hostile")
