@@ -149,9 +149,16 @@ def test_real_scenario_reads_back_equal_to_av2_loader(
         assert log_t == ts[step] and cloud.header.frame_id == "map"
         pts = _cloud_points(cloud)
         got = {
-            table[int(p["track_index"])]["id"]: (p["x"], p["y"], p["heading"], p["velocity_x"])
+            table[int(p["track_index"])]["id"]: (
+                p["position_x"],
+                p["position_y"],
+                p["heading"],
+                p["velocity_x"],
+            )
             for p in pts
         }
+        np.testing.assert_allclose(pts["x"], pts["position_x"].astype(np.float32))
+        np.testing.assert_allclose(pts["y"], pts["position_y"].astype(np.float32))
         want = {
             tid: (st.position[0], st.position[1], st.heading, st.velocity[0])
             for tid, t in tracks.items()
@@ -348,15 +355,28 @@ def _write_custom_bag(path: Path, specs: list[tuple[TopicSpec, str | None, list[
     return path
 
 
-def test_unknown_schema_is_refused(tmp_path: Path, capsys: Any) -> None:
+def test_unknown_schema_is_refused_only_when_selected(tmp_path: Path, capsys: Any) -> None:
+    cdr = b"\x00\x01\x00\x00\x07\x00\x00\x00"
     path = _write_custom_bag(
         tmp_path / "unknown.mcap",
-        [(TopicSpec("/x", "foo_msgs/msg/Bar"), "int32 x\n", [b"\x00\x01\x00\x00\x07\x00\x00\x00"])],
+        [
+            (TopicSpec("/x", "foo_msgs/msg/Bar"), "int32 x\n", [cdr]),
+            (
+                TopicSpec("/s", "std_msgs/msg/String"),
+                None,
+                [b"\x00\x01\x00\x00\x01\x00\x00\x00\x00"],
+            ),
+        ],
     )
-    assert open_bag(path).topics["/x"].type == "foo_msgs/msg/Bar"  # the file itself is fine
-    assert cli_main(["bag", "info", str(path)]) == 2
-    err = capsys.readouterr().err
-    assert "unknown.mcap" in err and "unknown schema 'foo_msgs/msg/Bar'" in err
+    bag = open_bag(path)
+    assert bag.topics["/x"].type == "foo_msgs/msg/Bar"  # the file itself is fine
+    with pytest.raises(BagError, match=r"unknown\.mcap: topic '/x': unknown schema 'foo_msgs"):
+        check_playable(bag)
+    check_playable(bag, topics={"/s"})  # a topic left out with --topics is not checked
+    # info lists the topic and says it cannot be played, as `ros2 bag info` would list it.
+    assert cli_main(["bag", "info", str(path), "--json"]) == 0
+    desc = json.loads(capsys.readouterr().out)
+    assert {t["name"]: t["playable"] for t in desc["topics"]} == {"/x": False, "/s": True}
     # A schema encoding other than ros2msg.
     other = tmp_path / "proto.mcap"
     with other.open("wb") as fh:
@@ -500,3 +520,23 @@ def test_mcap_ros2_support_decodes_every_message_too(fixture_bag: Path) -> None:
         assert a.pose.pose.position.x == b.pose.pose.position.x
         assert a.twist.twist.linear.y == b.twist.twist.linear.y
     assert bytes(decoded[TOPIC_AGENTS][7].data) == bytes(rosbags_msgs[TOPIC_AGENTS][7][1].data)
+
+
+def test_agents_cloud_is_rviz_ready(fixture_bag: Path) -> None:
+    """RViz's XYZ transformer: float32 x, y, z; every float64 value 8-byte aligned in a point."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import PointCloud2, PointField
+
+    bag = open_bag(fixture_bag)
+    cloud = deserialize_message(next(d for _, _, d in bag.messages([TOPIC_AGENTS])), PointCloud2)
+    fields = {f.name: (f.offset, f.datatype, f.count) for f in cloud.fields}
+    assert [fields[a] for a in "xyz"] == [
+        (0, PointField.FLOAT32, 1),
+        (4, PointField.FLOAT32, 1),
+        (8, PointField.FLOAT32, 1),
+    ]
+    for name in ("position_x", "position_y", "position_z", "heading", "velocity_x", "velocity_y"):
+        offset, datatype, _ = fields[name]
+        assert datatype == PointField.FLOAT64 and offset % 8 == 0
+    assert cloud.point_step % 8 == 0 and cloud.row_step == cloud.point_step * cloud.width
+    assert not any(name.startswith("_") for name in fields)

@@ -112,7 +112,7 @@ def test_repeated_lane_key_is_refused(fixture_map_path: Path) -> None:
 
 def test_key_that_disagrees_with_the_lane_id_is_refused(fixture_map_path: Path) -> None:
     doc = _doc(fixture_map_path)
-    key, lane = _first_lane(doc)
+    _, lane = _first_lane(doc)
     doc["lane_segments"]["999"] = dict(lane)  # a second key for the same lane id
     with pytest.raises(MapFormatError, match=r"lane_segments\[999\]\.id: .* disagrees"):
         VectorMap.from_dict(doc, source="m.json")

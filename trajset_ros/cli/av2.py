@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from trajset_ros.av2.sensor_log import ANNOTATIONS_FILE
+from trajset_ros.cli.argtypes import positive_float, positive_int
 
 
 def register(subparsers: Any) -> None:
@@ -25,7 +26,7 @@ def register(subparsers: Any) -> None:
         "--no-map", action="store_true", help="do not parse the maps (faster; misses bad maps)"
     )
     info.add_argument("--json", action="store_true", help="print the counts as one JSON object")
-    info.add_argument("--workers", type=int, default=1, help="processes to scan with")
+    info.add_argument("--workers", type=positive_int, default=1, help="processes to scan with")
     info.set_defaults(func=cmd_info)
 
     conv = sub.add_parser(
@@ -40,12 +41,17 @@ def register(subparsers: Any) -> None:
     )
     conv.add_argument("out", type=Path, help="output dataset root (one folder per scenario)")
     conv.add_argument(
-        "--stride", type=int, default=10, help="frames between windows of a track (default 10)"
+        "--stride",
+        type=positive_int,
+        default=10,
+        help="frames between windows of a track (default 10)",
     )
-    conv.add_argument("--limit", type=int, default=None, help="write at most N scenarios per log")
+    conv.add_argument(
+        "--limit", type=positive_int, default=None, help="write at most N scenarios per log"
+    )
     conv.add_argument(
         "--map-radius",
-        type=float,
+        type=positive_float,
         default=None,
         metavar="M",
         help="crop each scenario's map to M metres around the focal and AV paths "
@@ -90,8 +96,6 @@ def cmd_from_sensor_log(args: argparse.Namespace) -> int:
     from trajset_ros.av2.sensor_log import load_sensor_log
     from trajset_ros.av2.sensor_windows import enumerate_windows
 
-    if args.stride < 1:
-        raise ValueError(f"--stride must be >= 1, got {args.stride}")
     total = 0
     for log_dir in _log_dirs(args.log_dir):
         if args.count_only:

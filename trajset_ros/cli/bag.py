@@ -1,6 +1,7 @@
 """``trajset bag``: AV2 scenes as rosbag2 MCAP files (from-av2, play, record, info).
 
-rclpy is imported inside the command functions, after :func:`ensure_local_dds`.
+rclpy is imported inside the command functions, after :func:`ensure_local_dds`. ``play`` and
+``record`` honour ``--ros-args`` (remaps, parameters, log levels) for their node.
 """
 
 from __future__ import annotations
@@ -14,8 +15,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+from trajset_ros.cli.argtypes import non_negative_float, positive_float, positive_int
 from trajset_ros.ros.bag.writer import COMPRESSIONS
 from trajset_ros.ros.env import ensure_local_dds
+
+DEFAULT_CLOCK_HZ = 40.0
+"""``bag play --clock`` without a value: ``ros2 bag play --clock``'s 40 Hz."""
 
 
 def register(subparsers: Any) -> None:
@@ -26,7 +31,9 @@ def register(subparsers: Any) -> None:
     p = sub.add_parser("from-av2", help="convert AV2 scenarios into one MCAP file each")
     p.add_argument("inputs", nargs="+", type=Path, help="scenario folders or dataset roots")
     p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: CPUs)")
+    p.add_argument(
+        "--jobs", type=positive_int, default=None, help="worker processes (default: CPUs)"
+    )
     p.add_argument("--compression", choices=tuple(COMPRESSIONS), default="zstd")
     p.add_argument(
         "--bag-dirs",
@@ -40,7 +47,12 @@ def register(subparsers: Any) -> None:
 
     p = sub.add_parser("play", help="publish bags into live topics with their recorded QoS")
     p.add_argument("bags", nargs="+", type=Path)
-    p.add_argument("--rate", type=float, default=1.0, help="rate factor (0: as fast as possible)")
+    p.add_argument(
+        "--rate",
+        type=non_negative_float,
+        default=1.0,
+        help="rate factor (0: as fast as possible)",
+    )
     p.add_argument("--loop", action="store_true")
     p.add_argument("--topics", nargs="+", default=None, help="only these topics")
     p.add_argument(
@@ -48,31 +60,51 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--wait-for-subscribers",
-        type=float,
+        type=non_negative_float,
         default=0.0,
         metavar="S",
         help="wait up to S seconds for every topic to have a subscriber",
     )
     p.add_argument(
         "--latch-delay",
-        type=float,
+        type=non_negative_float,
         default=0.0,
         metavar="S",
         help="pause S seconds after each bag's latched messages (let the node load the map)",
     )
-    p.set_defaults(func=cmd_play)
+    p.add_argument(
+        "--clock",
+        type=positive_float,
+        nargs="?",
+        const=DEFAULT_CLOCK_HZ,
+        default=None,
+        metavar="HZ",
+        help=f"publish /clock (bag time) at HZ (default {DEFAULT_CLOCK_HZ:g}), for use_sim_time",
+    )
+    p.add_argument(
+        "--verify", action="store_true", help="read every bag whole (CRCs, counts) before playing"
+    )
+    p.set_defaults(func=cmd_play, takes_ros_args=True)
 
     p = sub.add_parser("record", help="record live topics into one MCAP file")
     p.add_argument("topics", nargs="+")
     p.add_argument("--out", type=Path, required=True, help="output .mcap file")
-    p.add_argument("--duration", type=float, default=None, help="stop after S seconds")
-    p.add_argument("--max-messages", type=int, default=None, help="stop after N messages")
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace an existing --out file when done"
+    )
+    p.add_argument("--duration", type=positive_float, default=None, help="stop after S seconds")
+    p.add_argument("--max-messages", type=positive_int, default=None, help="stop after N messages")
     p.add_argument("--compression", choices=tuple(COMPRESSIONS), default="zstd")
-    p.set_defaults(func=cmd_record)
+    p.set_defaults(func=cmd_record, takes_ros_args=True)
 
     p = sub.add_parser("info", help="validate a bag and list its topics, types and counts")
     p.add_argument("bag", type=Path)
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--verify",
+        action="store_true",
+        help="read the whole bag (every chunk CRC, counts against the statistics)",
+    )
     p.set_defaults(func=cmd_info)
 
 
@@ -120,6 +152,31 @@ def _parse_remap(items: list[str]) -> dict[str, str]:
     return out
 
 
+def _init_rclpy(args: argparse.Namespace) -> None:
+    """``rclpy.init`` with the command's ``--ros-args``; a bad one is a usage error."""
+    import rclpy
+
+    try:
+        rclpy.init(args=["trajset", *getattr(args, "ros_args", [])])
+    except Exception as exc:  # rclpy's RCLError: "Couldn't parse remap rule ..."
+        first = str(exc).split(", at ")[0]
+        raise ValueError(f"--ros-args {' '.join(args.ros_args[1:])!r}: {first}") from None
+
+
+def check_record_out(out: Path, overwrite: bool) -> None:
+    """Refuse an ``--out`` that cannot take the recording, before recording starts.
+
+    Raises:
+        ValueError: a folder, or an existing file without ``overwrite``.
+    """
+    if out.is_dir():
+        raise ValueError(f"--out {out}: is a folder; give the .mcap file to write")
+    if out.exists() and not overwrite:
+        raise ValueError(f"--out {out}: exists (pass --overwrite to replace it)")
+    if out.parent.exists() and not out.parent.is_dir():
+        raise ValueError(f"--out {out}: {out.parent} is not a folder")
+
+
 def cmd_play(args: argparse.Namespace) -> int:
     """Play bags; prints the counts."""
     ensure_local_dds()
@@ -128,8 +185,10 @@ def cmd_play(args: argparse.Namespace) -> int:
     from trajset_ros.ros.bag.play import BagPlayer
 
     remap = _parse_remap(args.remap)
-    rclpy.init(args=[])
-    node = rclpy.create_node("trajset_bag_player")
+    _init_rclpy(args)
+    node = rclpy.create_node(
+        "trajset_bag_player", automatically_declare_parameters_from_overrides=True
+    )
     try:
         player = BagPlayer(
             node,
@@ -140,6 +199,8 @@ def cmd_play(args: argparse.Namespace) -> int:
             remap=remap,
             wait_for_subscribers=args.wait_for_subscribers,
             latch_delay=args.latch_delay,
+            clock_hz=args.clock,
+            verify=args.verify,
         )
         signal.signal(signal.SIGINT, lambda *_: player.stop())
         stats = player.play()
@@ -167,14 +228,26 @@ def cmd_record(args: argparse.Namespace) -> int:
 
     from trajset_ros.ros.bag.record import BagRecorder
 
-    rclpy.init(args=[])
-    node = rclpy.create_node("trajset_bag_recorder")
+    check_record_out(args.out, args.overwrite)
+    _init_rclpy(args)
+    node = rclpy.create_node(
+        "trajset_bag_recorder", automatically_declare_parameters_from_overrides=True
+    )
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    recorder = BagRecorder(node, args.topics, args.out, compression=args.compression)
+    try:
+        recorder = BagRecorder(node, args.topics, args.out, compression=args.compression)
+    except BaseException:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()  # type: ignore[no-untyped-call]
+        if rclpy.ok():  # type: ignore[attr-defined]
+            rclpy.shutdown()
+        raise
+    for kept in recorder.writer.stale_kept:
+        print(f"trajset bag record: kept an interrupted recording as {kept}", file=sys.stderr)
     try:
         t_end = time.monotonic() + args.duration if args.duration is not None else None
         while not stop.is_set():
@@ -206,6 +279,6 @@ def cmd_info(args: argparse.Namespace) -> int:
     """Validate and describe one bag."""
     from trajset_ros.ros.bag.info import bag_info, format_info
 
-    desc = bag_info(args.bag)
+    desc = bag_info(args.bag, verify=args.verify)
     print(json.dumps(desc, indent=2) if args.json else format_info(desc))
     return 0

@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from trajset_ros.cli.argtypes import existing_dir, positive_int
+
 
 def _run(args: argparse.Namespace) -> int:
     from trajset_ros.core.resources import fixtures_root
@@ -39,10 +41,12 @@ def register(sub: Any) -> None:
         ),
     )
     p.add_argument("--out", type=Path, default=Path("demo_out"))
-    p.add_argument("--scenes", type=int, default=3000, help="synthetic scenes (default 3000)")
-    p.add_argument("--sizes", type=int, nargs="+", default=[250, 500, 1000])
+    p.add_argument(
+        "--scenes", type=positive_int, default=3000, help="synthetic scenes (default 3000)"
+    )
+    p.add_argument("--sizes", type=positive_int, nargs="+", default=[250, 500, 1000])
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--dac-scenes", type=int, default=100)
-    p.add_argument("--fixtures", type=Path, default=None, help="AV2 fixture folder")
+    p.add_argument("--workers", type=positive_int, default=2)
+    p.add_argument("--dac-scenes", type=positive_int, default=100)
+    p.add_argument("--fixtures", type=existing_dir, default=None, help="AV2 fixture folder")
     p.set_defaults(func=_run)

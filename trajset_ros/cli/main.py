@@ -4,15 +4,22 @@ Each module in :data:`COMMAND_MODULES` exposes ``register(subparsers)``, which a
 sub-commands and sets ``func`` (``args -> exit code``) on their parsers. Modules are imported
 only when the CLI starts, so ``trajset --help`` stays cheap and no ROS is imported unless a
 ROS sub-command runs.
+
+Errors end in one ``trajset <command>: error: ...`` line, never a traceback: exit 2 for bad
+input (a :class:`ValueError`, hence every :class:`~trajset_ros.core.errors.TrajsetError`, or a
+path that is missing, of the wrong kind or not permitted) and 1 for a failure while running (a
+full disk, a file-size limit, an I/O error). ROS arguments (``--ros-args ... [--]``) are set
+apart before parsing and handed to rclpy by the ROS sub-commands (``args.ros_args``).
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
 from collections.abc import Sequence
-from typing import Final
+from typing import Final, NoReturn
 
 COMMAND_MODULES: Final[tuple[str, ...]] = (
     "trajset_ros.cli.av2",
@@ -22,11 +29,64 @@ COMMAND_MODULES: Final[tuple[str, ...]] = (
     "trajset_ros.cli.bag",
     "trajset_ros.cli.demo",
 )
+ROS_ARGS_FLAG: Final[str] = "--ros-args"
+_USAGE_ERRNOS: Final[frozenset[int]] = frozenset(
+    {
+        errno.ENOENT,
+        errno.ENOTDIR,
+        errno.EISDIR,
+        errno.EEXIST,
+        errno.EACCES,
+        errno.EPERM,
+        errno.ENAMETOOLONG,
+        errno.ELOOP,
+        errno.EROFS,
+    }
+)
+"""OSError numbers that mean the path the user named cannot be used (exit 2, not 1)."""
+
+
+def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """Split ``--ros-args ... [--]`` blocks off the command line (as rclpy parses them).
+
+    Returns:
+        The arguments for argparse, and the ROS arguments (each block with its flag).
+    """
+    own: list[str] = []
+    ros: list[str] = []
+    inside = False
+    for item in argv:
+        if item == ROS_ARGS_FLAG:
+            inside = True
+            ros.append(item)
+        elif inside and item == "--":
+            inside = False
+        elif inside:
+            ros.append(item)
+        else:
+            own.append(item)
+    return own, ros
+
+
+def describe_os_error(exc: OSError) -> str:
+    """One line naming the path(s) and the fault of an OSError (no ``[Errno N]`` noise)."""
+    what = exc.strerror or str(exc)
+    paths = [str(p) for p in (exc.filename, exc.filename2) if p is not None]
+    if not paths:
+        return what
+    return f"{' -> '.join(paths)}: {what}"
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (sub-parsers inherit the class)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command registered."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="trajset",
         description="Scene-specific anchor trajectory sets for motion forecasting (AV2, ROS 2).",
     )
@@ -46,16 +106,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         Process exit code: 0 on success, 1 on a failed run, 2 on a usage or input error.
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(own)
     func = getattr(args, "func", None)
     if func is None:
         parser.print_help()
         return 2
+    if ros_args and not getattr(args, "takes_ros_args", False):
+        parser.error(f"trajset {args.command} takes no {ROS_ARGS_FLAG}")
+    args.ros_args = ros_args
+    where = f"trajset {args.command}: error:"
     try:
         return int(func(args))
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"trajset {args.command}: error: {exc}", file=sys.stderr)
+    except ValueError as exc:
+        print(f"{where} {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        print(f"{where} {describe_os_error(exc)}", file=sys.stderr)
+        return 2 if exc.errno in _USAGE_ERRNOS else 1
     except KeyboardInterrupt:
         return 130
 

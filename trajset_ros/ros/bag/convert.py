@@ -151,8 +151,10 @@ def read_scene(files: ScenarioFiles) -> SceneData:
     order = np.lexsort((inverse[rows], steps[rows]))
     rows = rows[order]
     agents = np.zeros(len(rows), dtype=AGENT_DTYPE)
-    agents["x"] = cols["position_x"][rows]
-    agents["y"] = cols["position_y"][rows]
+    agents["position_x"] = cols["position_x"][rows]
+    agents["position_y"] = cols["position_y"][rows]
+    agents["x"] = agents["position_x"]
+    agents["y"] = agents["position_y"]
     agents["heading"] = cols["heading"][rows]
     agents["velocity_x"] = cols["velocity_x"][rows]
     agents["velocity_y"] = cols["velocity_y"][rows]
@@ -212,6 +214,7 @@ def scene_messages(scene: SceneData) -> list[tuple[str, int, bytes]]:
             count=1,
         )
         for name in AGENT_DTYPE.names or ()
+        if not name.startswith("_")
     ]
     focal_obs = scene.focal_steps < NUM_OBSERVED_STEPS
     half = 0.5 * scene.focal_headings

@@ -1,13 +1,16 @@
 """``trajset bag info``: topics, types, counts, QoS and time span of a bag, after validating it.
 
 Also the checks shared with the player: a scene bag (one with ``/av2/focal_track``) must carry
-its map, and every type must be importable with an installed definition whose RIHS01 hash matches
-the one recorded.
+its map, and every selected topic's type must be importable with an installed definition whose
+RIHS01 hash matches the one recorded. ``info`` lists a topic whose type is not installed (a
+``ros2 bag record -a`` bag carries ``/events/write_split``) and says so, rather than refusing the
+bag. It reads the summary only (statistics, schemas, channels); ``verify`` reads every chunk.
 """
 
 from __future__ import annotations
 
 import importlib
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -32,28 +35,55 @@ def message_class(type_name: str, where: str) -> Any:
         ) from None
 
 
-def check_playable(bag: BagContents, map_topic: str = TOPIC_MAP) -> None:
-    """Raise :class:`BagError` if the bag cannot be replayed faithfully.
-
-    - a scene bag (has ``/av2/focal_track``) without a message on ``map_topic``;
-    - a type no installed package provides (unknown schema);
-    - a recorded ``topic_type_hash`` that differs from the installed type's.
-    """
-    if TOPIC_FOCAL in bag.topics:
-        info = bag.topics.get(map_topic)
-        if info is None or info.count == 0:
-            raise BagError(
-                f"{bag.path}: scene bag has no map (no message on {map_topic!r}); "
-                "the node needs the map before the focal track"
-            )
-    for t in bag.topics.values():
+def type_problem(bag: BagContents, topic: str) -> str | None:
+    """Why a topic cannot be replayed (type not installed, or another type hash), else None."""
+    t = bag.topics[topic]
+    try:
         message_class(t.type, f"{bag.path}: topic {t.name!r}")
-        installed = type_hash(t.type)
-        if t.type_hash and installed and t.type_hash != installed:
-            raise BagError(
-                f"{bag.path}: topic {t.name!r}: schema {t.type!r} hash {t.type_hash} differs from "
-                f"the installed definition's {installed}"
-            )
+    except BagError as exc:
+        return str(exc)
+    installed = type_hash(t.type)
+    if t.type_hash and installed and t.type_hash != installed:
+        return (
+            f"{bag.path}: topic {t.name!r}: schema {t.type!r} hash {t.type_hash} differs from "
+            f"the installed definition's {installed}"
+        )
+    return None
+
+
+def check_scene_map(bag: BagContents, map_topic: str = TOPIC_MAP) -> None:
+    """Raise :class:`BagError` if a scene bag (one with ``/av2/focal_track``) has no map."""
+    if TOPIC_FOCAL not in bag.topics:
+        return
+    info = bag.topics.get(map_topic)
+    if info is None or info.count == 0:
+        raise BagError(
+            f"{bag.path}: scene bag has no map (no message on {map_topic!r}); "
+            "the node needs the map before the focal track"
+        )
+
+
+def check_playable(
+    bag: BagContents, map_topic: str = TOPIC_MAP, topics: Collection[str] | None = None
+) -> None:
+    """Raise :class:`BagError` if the selected topics cannot be replayed faithfully.
+
+    - a scene bag (has ``/av2/focal_track`` selected) without a message on ``map_topic``;
+    - a selected topic whose type no installed package provides (unknown schema);
+    - a selected topic whose recorded ``topic_type_hash`` differs from the installed type's.
+
+    Args:
+        bag: the opened bag.
+        map_topic: the scene bag's map topic.
+        topics: the topics to be played (default all); other topics are not checked.
+    """
+    selected = [t for t in bag.topics if topics is None or t in topics]
+    if TOPIC_FOCAL in selected:
+        check_scene_map(bag, map_topic)
+    for name in selected:
+        problem = type_problem(bag, name)
+        if problem is not None:
+            raise BagError(problem)
 
 
 def describe(bag: BagContents) -> dict[str, Any]:
@@ -73,6 +103,7 @@ def describe(bag: BagContents) -> dict[str, Any]:
                 "reliability": t.qos[0].reliability if t.qos else "unknown",
                 "durability": t.qos[0].durability if t.qos else "unknown",
                 "depth": t.qos[0].depth if t.qos else 0,
+                "playable": type_problem(bag, t.name) is None,
             }
             for t in bag.topics.values()
         ],
@@ -95,16 +126,20 @@ def format_info(desc: dict[str, Any]) -> str:
         lines.append(
             f"  {t['name']:<{width}}  {t['type']:<36} {t['count']:>7} msgs  "
             f"{t['reliability']}/{t['durability']}/depth {t['depth']}"
+            + ("" if t.get("playable", True) else "  (type not installed: not playable)")
         )
     return "\n".join(lines)
 
 
-def bag_info(path: Path | str) -> dict[str, Any]:
-    """Open, validate (every chunk CRC, counts vs statistics, scene-bag checks) and describe.
+def bag_info(path: Path | str, verify: bool = False) -> dict[str, Any]:
+    """Open (the summary; with ``verify`` every chunk CRC and the counts too) and describe.
+
+    A scene bag without its map is refused; a topic whose type is not installed is listed
+    with ``playable: false``.
 
     Raises:
         BagError: naming the file and the fault.
     """
-    bag = open_bag(path, verify=True)
-    check_playable(bag)
+    bag = open_bag(path, verify=verify)
+    check_scene_map(bag)
     return describe(bag)

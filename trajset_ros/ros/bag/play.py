@@ -5,13 +5,22 @@ depth; a profile recorded with unknown history gets keep-last of depth 100), so 
 (transient local) reaches subscribers that join late. Messages go out as recorded CDR bytes
 (``Publisher.publish(bytes)``), in log-time order, paced by ``rate`` (1.0 = real time, 0 = as
 fast as possible). Several bags play one after the other; ``loop`` repeats the list.
+
+Only the selected topics are checked (a type that is not installed on a topic left out with
+``topics`` does not stop the replay). Playing starts after reading the bags' summaries: the
+messages are decompressed on a reader thread a bounded number ahead of the player (the next bag
+is read ahead while the current one plays), never the whole bag first. With ``clock_hz`` the
+player publishes ``/clock`` (``rosgraph_msgs/msg/Clock``, the bag time scaled by the rate, as
+``ros2 bag play --clock``): before every message and at ``clock_hz`` while it waits, so a node
+run with ``use_sim_time`` follows the bag.
 """
 
 from __future__ import annotations
 
+import queue
 import threading
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final
@@ -24,6 +33,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from trajset_ros.ros.bag.errors import BagError
 from trajset_ros.ros.bag.info import check_playable, message_class
 from trajset_ros.ros.bag.metadata import QosProfile
+from trajset_ros.ros.bag.names import resolve_topic
 from trajset_ros.ros.bag.reader import BagContents, open_bag
 
 UNKNOWN_HISTORY_DEPTH: Final[int] = 100
@@ -31,9 +41,53 @@ MIN_STREAM_DEPTH: Final[int] = 1000
 """History depth offered at least for volatile topics: a reliable writer only redelivers what is
 still in its history, so a fast replay with the recorded depth (10) can overwrite messages a
 subscriber has not acknowledged yet. History plays no part in QoS compatibility."""
-PRELOAD_BYTES: Final[int] = 64 * 1024 * 1024
-"""Bags whose files add up to at most this are read into memory before playing (no file or
-decompression work between messages, nor between bags); larger ones are streamed."""
+READ_AHEAD_MESSAGES: Final[int] = 4096
+"""Messages the reader thread decompresses ahead of the player (bounds the memory used)."""
+CLOCK_TOPIC: Final[str] = "/clock"
+CLOCK_QOS: Final[QoSProfile] = QoSProfile(  # type: ignore[no-untyped-call]
+    depth=1, reliability=ReliabilityPolicy.BEST_EFFORT
+)
+"""rclcpp's ClockQoS, what ``ros2 bag play --clock`` offers and a sim-time subscriber asks."""
+_END: Final[object] = object()
+
+
+class _ReadAhead:
+    """Iterate a bag's messages that a daemon thread reads (and decompresses) ahead."""
+
+    def __init__(self, messages: Iterator[tuple[str, int, bytes]]) -> None:
+        self._queue: queue.Queue[object] = queue.Queue(maxsize=READ_AHEAD_MESSAGES)
+        self._messages = messages
+        self._cancel = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        try:
+            for item in self._messages:
+                while not self._cancel.is_set():
+                    try:
+                        self._queue.put(item, timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if self._cancel.is_set():
+                    return
+            self._queue.put(_END)
+        except BaseException as exc:  # handed to the player's thread
+            self._queue.put(exc)
+
+    def __iter__(self) -> Iterator[tuple[str, int, bytes]]:
+        while True:
+            item = self._queue.get()
+            if item is _END:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item  # type: ignore[misc]
+
+    def cancel(self) -> None:
+        """Stop the reader thread (the player stopped early)."""
+        self._cancel.set()
 
 
 def to_rclpy_qos(profiles: Sequence[QosProfile]) -> QoSProfile:
@@ -112,10 +166,14 @@ class BagPlayer:
             subscriber still gets them). 0: do not wait.
         latch_delay: seconds to pause after each bag's leading latched messages (the map), so
             that subscribers can digest them before the stream starts (0: no pause, as rosbag2).
+        clock_hz: publish ``/clock`` at this rate while waiting (and before every message);
+            None: no clock.
+        verify: read every bag once (chunk CRCs, counts) before publishing anything.
 
     Raises:
-        BagError: a bag is corrupt, has an unknown schema, or is a scene bag with no map (checked
-            for every bag before anything is published).
+        BagError: a bag's summary is corrupt, a selected topic has an unknown schema or a
+            different type hash, a scene bag has no map (checked for every bag before anything
+            is published), or a remapped name is not a valid topic name.
     """
 
     def __init__(
@@ -128,31 +186,34 @@ class BagPlayer:
         remap: Mapping[str, str] | None = None,
         wait_for_subscribers: float = 0.0,
         latch_delay: float = 0.0,
+        clock_hz: float | None = None,
+        verify: bool = False,
     ) -> None:
         if not bags:
             raise BagError("bag play: no bag given")
+        for name, value in (("rate", rate), ("latch_delay", latch_delay)):
+            if not value >= 0 or value == float("inf"):
+                raise BagError(f"bag play: {name} must be a finite number >= 0, got {value}")
+        if clock_hz is not None and not 0 < clock_hz < float("inf"):
+            raise BagError(f"bag play: clock rate must be a finite number > 0, got {clock_hz}")
         self.node = node
         self.rate = rate
         self.loop = loop
         self.remap = dict(remap or {})
         self.wait_for_subscribers = wait_for_subscribers
         self.latch_delay = latch_delay
-        self.bags: list[BagContents] = []
-        for b in bags:
-            bag = open_bag(b, verify=True)
-            check_playable(bag)
-            self.bags.append(bag)
+        self.clock_hz = clock_hz
+        self.bags: list[BagContents] = [open_bag(b, verify=verify) for b in bags]
         wanted = set(topics) if topics else None
         if wanted:
             known = {t for bag in self.bags for t in bag.topics}
             missing = sorted(wanted - known)
             if missing:
                 raise BagError(f"{self.bags[0].path}: no topic {missing[0]!r} in the bag(s)")
+        for bag in self.bags:
+            check_playable(bag, topics=wanted)
         self.topics = wanted
         self._selected = list(wanted) if wanted is not None else None
-        self._preloaded: list[list[tuple[str, int, bytes]]] | None = None
-        if sum(b.path.stat().st_size for b in self.bags) <= PRELOAD_BYTES:
-            self._preloaded = [list(b.messages(self._selected)) for b in self.bags]
         self._publishers: dict[str, Publisher] = {}
         self._stop = threading.Event()
         self._due = time.monotonic()
@@ -160,10 +221,17 @@ class BagPlayer:
             for info in bag.topics.values():
                 if wanted is not None and info.name not in wanted:
                     continue
-                out = self.remap.get(info.name, info.name)
+                out = resolve_topic(node, self.remap.get(info.name, info.name), "--remap")
+                self.remap[info.name] = out
                 if out not in self._publishers:
                     cls = message_class(info.type, f"{bag.path}: topic {info.name!r}")
                     self._publishers[out] = node.create_publisher(cls, out, to_rclpy_qos(info.qos))
+        self._clock: Publisher | None = None
+        if clock_hz is not None:
+            from rosgraph_msgs.msg import Clock  # type: ignore[import-untyped]
+
+            self._clock = node.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
+            self._clock_msg = Clock()
 
     @property
     def publishers(self) -> dict[str, Publisher]:
@@ -192,23 +260,26 @@ class BagPlayer:
         the reliable publishers (at most 2 s).
         """
         stats = PlayStats(published=dict.fromkeys(self._publishers, 0))
+        readers = [_ReadAhead(self.bags[0].messages(self._selected))]
         if self.wait_for_subscribers > 0:
             self._wait_matched()
         start_wall = time.monotonic()
         stats.start_monotonic = start_wall
         self._due = start_wall
-        while True:
-            for k, bag in enumerate(self.bags):
-                if self._stop.is_set():
+        try:
+            while True:
+                for k in range(len(self.bags)):
+                    if self._stop.is_set():
+                        break
+                    nxt = (k + 1) % len(self.bags)
+                    if len(readers) == 1 and (nxt > 0 or self.loop):
+                        readers.append(_ReadAhead(self.bags[nxt].messages(self._selected)))
+                    self._play_bag(readers.pop(0), stats)
+                if not self.loop or self._stop.is_set():
                     break
-                source = (
-                    self._preloaded[k]
-                    if self._preloaded is not None
-                    else bag.messages(self._selected)
-                )
-                self._play_bag(source, stats)
-            if not self.loop or self._stop.is_set():
-                break
+        finally:
+            for reader in readers:
+                reader.cancel()
         for pub in self._publishers.values():
             if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
                 pub.wait_for_all_acked(Duration(seconds=2.0))
@@ -219,6 +290,8 @@ class BagPlayer:
         t_first: int | None = None
         t_last = 0
         wall0 = self._due
+        if self._clock is not None:  # each bag's clock starts afresh (its own time line)
+            self._clock_msg.clock.sec = self._clock_msg.clock.nanosec = 0
         leading = self.latch_delay > 0
         for topic, t_ns, data in messages:
             if self._stop.is_set():
@@ -237,15 +310,37 @@ class BagPlayer:
             t_last = t_ns
             if self.rate > 0:
                 self._due = wall0 + (t_ns - t_first) / 1e9 / self.rate
-                delay = self._due - time.monotonic()
-                if delay > 0 and self._stop.wait(delay):
+                if self._wait_until(self._due, t_ns):
                     break
             else:
                 self._due = time.monotonic()
+            if self._clock is not None:
+                self._publish_clock(t_ns)
             pub.publish(data)
             stats.published[out] += 1
         if t_first is not None:
             stats.bag_s += (t_last - t_first) / 1e9
+
+    def _wait_until(self, due: float, t_ns: int) -> bool:
+        """Sleep until ``due`` (publishing /clock meanwhile); True if stopped."""
+        if self._clock is None or self.clock_hz is None:
+            delay = due - time.monotonic()
+            return delay > 0 and self._stop.wait(delay)
+        period = 1.0 / self.clock_hz
+        while (left := due - time.monotonic()) > 0:
+            if self._stop.wait(min(period, left)):
+                return True
+            now_left = max(0.0, due - time.monotonic())
+            self._publish_clock(t_ns - int(now_left * self.rate * 1e9))
+        return False
+
+    def _publish_clock(self, t_ns: int) -> None:
+        assert self._clock is not None
+        stamp = self._clock_msg.clock
+        if t_ns < stamp.sec * 1_000_000_000 + stamp.nanosec:
+            return  # never backwards within a bag
+        stamp.sec, stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
+        self._clock.publish(self._clock_msg)
 
 
 def _latched(pub: Publisher) -> bool:

@@ -6,7 +6,8 @@ local only when every publisher offers it (rosbag2's ``adapt_request_to_offers``
 every publisher and still gets latched messages. Messages are stored as received CDR bytes
 (raw subscriptions), log time = receive time, publish time = the sender's source timestamp.
 Topics not yet in the graph are looked for again every 100 ms. The file is written under a
-temporary name and renamed into place by :meth:`BagRecorder.stop`.
+temporary name and renamed into place by :meth:`BagRecorder.stop`; a finished recording whose
+rename fails is kept under a visible name (:attr:`BagRecorder.kept`), never deleted.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from rclpy.subscription import Subscription
 from trajset_ros.ros.bag.info import message_class
 from trajset_ros.ros.bag.metadata import INFINITE_NSEC, INFINITE_SEC, QosProfile, TopicSpec
 from trajset_ros.ros.bag.msg_defs import normalize_type_name
+from trajset_ros.ros.bag.names import resolve_topic
 from trajset_ros.ros.bag.writer import BagWriter
 
 RECORD_DEPTH: Final[int] = 1000
@@ -78,8 +80,8 @@ class BagRecorder:
         if not topics:
             raise ValueError("bag record: no topic given")
         self.node = node
-        self.wanted = [node.resolve_topic_name(t) for t in topics]
-        self.writer = BagWriter(out, compression=compression, bag_dir=bag_dir)
+        self.wanted = [resolve_topic(node, t, "topic") for t in topics]
+        self.writer = BagWriter(out, compression=compression, bag_dir=bag_dir, keep_finished=True)
         self._lock = threading.Lock()
         self._subs: dict[str, Subscription] = {}
         self._counts: dict[str, int] = {}
@@ -169,8 +171,13 @@ class BagRecorder:
             self.node.destroy_subscription(sub)
         return self.writer.close()
 
+    @property
+    def kept(self) -> Path | None:
+        """Where the finished recording was kept when its final rename failed (else None)."""
+        return self.writer.kept
+
     def abort(self) -> None:
-        """Stop and leave no file behind."""
+        """Stop and leave no unfinished file behind (a finished, kept one stays)."""
         with self._lock:
             self._closed = True
         self.writer.abort()

@@ -16,10 +16,12 @@ topic                type                         content
                                                   position, yaw quaternion, twist = velocity in the
                                                   child (body) frame as nav_msgs/Odometry defines
 ``/av2/agents``      ``sensor_msgs/msg/PointCloud2`` every other track observed at that step, one
-                                                  point each: x, y, z, heading, velocity_x,
-                                                  velocity_y (float64, map frame), track_index
-                                                  (uint32, into the track table), object_type,
-                                                  category (uint8)
+                                                  point each: x, y, z (float32, for RViz),
+                                                  position_x, position_y, position_z, heading,
+                                                  velocity_x, velocity_y (float64, map frame),
+                                                  track_index (uint32, into the track table),
+                                                  object_type, category (uint8); 72-byte points,
+                                                  every field at its natural alignment
 ``/av2/focal_future`` ``nav_msgs/msg/Path``       the true future t=50..109 (for evaluation), once,
                                                   stamped at t=49
 ==================== ============================ ===============================================
@@ -65,18 +67,25 @@ OBJECT_TYPES: Final[tuple[str, ...]] = (
 
 AGENT_DTYPE: Final[np.dtype[Any]] = np.dtype(
     [
-        ("x", "<f8"),
-        ("y", "<f8"),
-        ("z", "<f8"),
+        ("x", "<f4"),
+        ("y", "<f4"),
+        ("z", "<f4"),
+        ("_pad0", "V4"),
+        ("position_x", "<f8"),
+        ("position_y", "<f8"),
+        ("position_z", "<f8"),
         ("heading", "<f8"),
         ("velocity_x", "<f8"),
         ("velocity_y", "<f8"),
         ("track_index", "<u4"),
         ("object_type", "u1"),
         ("category", "u1"),
+        ("_pad1", "V2"),
     ]
 )
-"""One ``/av2/agents`` point (packed, little endian, 54 bytes)."""
+"""One ``/av2/agents`` point (little endian, 72 bytes). RViz's XYZ transformer needs float32
+``x``, ``y``, ``z``; the full-precision map-frame position is ``position_*`` (float64, at 8-byte
+aligned offsets, as is every point's start). ``_pad*`` fields are padding, not PointFields."""
 
-POINTFIELD_TYPES: Final[dict[str, int]] = {"<f8": 8, "<u4": 6, "|u1": 2}
+POINTFIELD_TYPES: Final[dict[str, int]] = {"<f4": 7, "<f8": 8, "<u4": 6, "|u1": 2}
 """``sensor_msgs/msg/PointField`` datatype of each :data:`AGENT_DTYPE` field type."""

@@ -11,15 +11,21 @@ Layout written, as rosbag2 Jazzy's ``rosbag2_storage_mcap`` writes it:
   data with CRCs, message/chunk indexes, a statistics record and summary offsets.
 
 Every file is written to a temporary name in the destination folder and renamed into place
-only when complete, so a failed run never leaves a half-written bag. No rclpy here: messages go
-in as CDR bytes.
+only when complete, so a failed run never leaves a half-written bag. The temporary name carries
+the writer's process id (``.<name>.<pid>.<random>.tmp``): a later writer of the same file
+removes the empty ones a killed process left and keeps the others under a visible name
+(:func:`clear_stale_temp_files`). A finished file whose final rename fails is kept, never
+deleted (:attr:`BagWriter.kept`). An OS error names the file. No rclpy here: messages go in as
+CDR bytes.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import os
+import re
 import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -56,6 +62,62 @@ COMPRESSIONS: Final[dict[str, CompressionType]] = {
 }
 
 
+_STALE_RE: Final[re.Pattern[str]] = re.compile(r"\.(?P<name>.+)\.(?P<pid>\d+)\.[^.]+\.tmp$")
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
+def clear_stale_temp_files(folder: Path, file_name: str) -> list[Path]:
+    """Tidy the temporary files that killed writers of ``folder/file_name`` left behind.
+
+    Only this module's own names (``.<file_name>.<pid>.<random>.tmp``) whose process is gone are
+    touched: an empty one is removed; one with data (a recording cut short) is renamed to the
+    visible ``<stem>.interrupted-<pid><suffix>`` and kept.
+
+    Returns:
+        The kept (renamed) files.
+    """
+    kept: list[Path] = []
+    try:
+        candidates = list(folder.glob(f".{glob_escape(file_name)}.*.tmp"))
+    except OSError:
+        return kept
+    for tmp in candidates:
+        m = _STALE_RE.match(tmp.name)
+        if m is None or m["name"] != file_name or _pid_alive(int(m["pid"])) or not tmp.is_file():
+            continue
+        with contextlib.suppress(OSError):
+            if tmp.stat().st_size == 0:
+                tmp.unlink()
+                continue
+            name = Path(file_name)
+            dest = folder / f"{name.stem}.interrupted-{m['pid']}{name.suffix}"
+            if not dest.exists():
+                os.replace(tmp, dest)
+                kept.append(dest)
+    return kept
+
+
+def glob_escape(text: str) -> str:
+    """``text`` with glob's special characters quoted."""
+    return re.sub(r"([*?\[])", r"[\1]", text)
+
+
+def _named(exc: OSError, path: Path) -> OSError:
+    """The same OS error, naming ``path`` when it named no file (EFBIG, ENOSPC, EIO)."""
+    if exc.filename is not None:
+        return exc
+    return OSError(exc.errno, exc.strerror or str(exc), str(path))
+
+
 @dataclass
 class _TopicState:
     spec: TopicSpec
@@ -81,8 +143,12 @@ class BagWriter:
         fsync: flush the file to disk before the rename (durable against power loss; the
             rename alone already guarantees that no half-written file appears after a crash).
 
+        keep_finished: when the final rename of a finished file fails, keep the file under a
+            visible name (:attr:`kept`) instead of removing it (a recording cannot be redone).
+
     Raises:
-        BagError: an unknown compression.
+        BagError: an unknown compression, or ``path`` is an existing folder (a lone file).
+        OSError: the temporary file cannot be created (the error names the folder).
     """
 
     def __init__(
@@ -94,12 +160,20 @@ class BagWriter:
         bag_dir: bool = False,
         in_memory: bool = False,
         fsync: bool = True,
+        keep_finished: bool = False,
     ) -> None:
         if compression not in COMPRESSIONS:
             raise BagError(f"{path}: unknown compression {compression!r} (none, lz4, zstd)")
         self.path = Path(path)
+        if not bag_dir and self.path.is_dir():
+            raise BagError(f"{self.path}: is a folder; give the .mcap file to write")
         self.bag_dir = bag_dir
         self.fsync = fsync
+        self.keep_finished = keep_finished
+        self.kept: Path | None = None
+        """Where a finished file was kept because its final rename failed (else None)."""
+        self.stale_kept: list[Path] = []
+        """Interrupted recordings of earlier, killed writers, renamed to visible names."""
         self.custom_data = dict(custom_data or {})
         self._topics: dict[str, _TopicState] = {}
         self._schemas: dict[str, int] = {}
@@ -117,6 +191,7 @@ class BagWriter:
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self.file_name = self.path.name
+            self.stale_kept = clear_stale_temp_files(self.path.parent, self.file_name)
         self._buffer: io.BytesIO | None = None
         self._fh: IO[bytes]
         self._tmp_file: Path | None = None
@@ -172,24 +247,36 @@ class BagWriter:
     def write(
         self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None
     ) -> None:
-        """Append one CDR message to a registered topic."""
+        """Append one CDR message to a registered topic.
+
+        Raises:
+            OSError: the file cannot grow (a full disk, a file-size limit); names the file.
+        """
         state = self._topics[topic]
         state.sequence += 1
         state.count += 1
-        self._writer.add_message(
-            state.channel_id,
-            log_time=log_time_ns,
-            data=data,
-            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
-            sequence=state.sequence,
-        )
+        try:
+            self._writer.add_message(
+                state.channel_id,
+                log_time=log_time_ns,
+                data=data,
+                publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
+                sequence=state.sequence,
+            )
+        except OSError as exc:
+            raise _named(exc, self.path) from None
         if self._start is None or log_time_ns < self._start:
             self._start = log_time_ns
         if self._end is None or log_time_ns > self._end:
             self._end = log_time_ns
 
     def close(self) -> Path:
-        """Finish the file and move it into place; returns the destination."""
+        """Finish the file and move it into place; returns the destination.
+
+        Raises:
+            OSError: writing or the rename failed (names the file). A finished file whose
+                rename failed is kept at :attr:`kept` when ``keep_finished``, else removed.
+        """
         if self._closed:
             return self.path
         start = self._start or 0
@@ -200,9 +287,14 @@ class BagWriter:
             file_name=self.file_name,
             custom_data=self.custom_data,
         )
-        self._writer.add_metadata(METADATA_NAME, {METADATA_KEY: serialized_metadata(info)})
-        self._writer.finish()  # type: ignore[no-untyped-call]
         self._closed = True
+        try:
+            self._writer.add_metadata(METADATA_NAME, {METADATA_KEY: serialized_metadata(info)})
+            self._writer.finish()  # type: ignore[no-untyped-call]
+        except OSError as exc:
+            self.abort()
+            raise _named(exc, self.path) from None
+        finished = False
         try:
             if self._buffer is not None:
                 with self._open_temp_file() as fh:
@@ -213,6 +305,7 @@ class BagWriter:
                 self._fh.close()
             assert self._tmp_file is not None
             publish_mode(self._tmp_file)
+            finished = True
             if self._tmp_dir is None:
                 os.replace(self._tmp_file, self.path)
             else:
@@ -220,13 +313,39 @@ class BagWriter:
                 (self._tmp_dir / "metadata.yaml").write_text(metadata_yaml(info), encoding="utf-8")
                 publish_mode(self._tmp_dir, is_dir=True)
                 _replace_dir(self._tmp_dir, self.path)
-        except BaseException:
-            self._cleanup()
+        except BaseException as exc:
+            if finished and self.keep_finished and self._tmp_dir is None:
+                self.kept = self._keep_finished()
+            else:
+                self._cleanup()
+            if isinstance(exc, OSError):
+                if self.kept is not None:
+                    raise OSError(
+                        exc.errno or errno.EIO,
+                        f"{exc.strerror or exc}; the finished recording is kept as {self.kept}",
+                        str(self.path),
+                    ) from None
+                raise _named(exc, self.path) from None
             raise
         return self.path
 
+    def _keep_finished(self) -> Path:
+        """Move the finished temporary file to a visible name beside it (or leave it)."""
+        assert self._tmp_file is not None
+        name = Path(self.file_name)
+        dest = self._tmp_file.with_name(f"{name.stem}.unsaved-{os.getpid()}{name.suffix}")
+        try:
+            if dest.exists():
+                return self._tmp_file
+            os.replace(self._tmp_file, dest)
+        except OSError:
+            return self._tmp_file
+        return dest
+
     def abort(self) -> None:
-        """Drop everything written; nothing appears at the destination."""
+        """Drop everything written; nothing appears at the destination (a kept file stays)."""
+        if self.kept is not None:
+            return
         self._closed = True
         if self._buffer is None:
             with contextlib.suppress(OSError):
@@ -236,7 +355,11 @@ class BagWriter:
     def _open_temp_file(self) -> IO[bytes]:
         """Create the hidden temporary file beside the destination (or in the temp folder)."""
         folder = self._tmp_dir if self._tmp_dir is not None else self.path.parent
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.file_name}.", suffix=".tmp", dir=folder)
+        prefix = f".{self.file_name}.{os.getpid()}."
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=folder)
+        except OSError as exc:
+            raise _named(exc, folder) from None
         self._tmp_file = Path(tmp)
         return os.fdopen(fd, "wb")
 

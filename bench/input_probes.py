@@ -1,0 +1,255 @@
+"""Hostile and careless command lines (issue 16 items 2, 5, 15, 16): exit code, traceback, data.
+
+Each probe runs ``trajset`` as a process with the package found on ``--pythonpath`` (default:
+this checkout), so the same probes measure the code before a change (e.g. a read-only checkout
+of the previous commit) and after it. A probe passes when the command exits 2 (usage) or 1
+(runtime) as expected, with no traceback and an error line naming the argument or path, and
+nothing already written is lost.
+
+    python bench/input_probes.py [--pythonpath DIR] [--only NAME ...]
+
+Prints one row per probe, then the JSON summary as the last line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+FIXTURES = Path(os.environ.get("TRAJSET_AV2_FIXTURES", REPO.parent / "shared" / "fixtures" / "av2"))
+TIMEOUT_S = 180.0
+
+
+@dataclass
+class Outcome:
+    """What one probe saw."""
+
+    probe: str
+    exit_code: int | None
+    traceback: bool
+    stderr_lines: int
+    named: bool
+    data_lost: bool
+    ok: bool
+    note: str = ""
+
+
+def _env(pythonpath: str) -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = pythonpath
+    env.setdefault("ROS_DOMAIN_ID", str(30 + os.getpid() % 60))
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+def _trajset(
+    args: list[str], env: dict[str, str], preexec: Callable[[], None] | None = None
+) -> subprocess.CompletedProcess[str]:
+    try:
+        return subprocess.run(
+            [sys.executable, "-m", "trajset_ros.cli", *args],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=TIMEOUT_S,
+            preexec_fn=preexec,
+            cwd=tempfile.gettempdir(),
+        )
+    except subprocess.TimeoutExpired as exc:
+        return subprocess.CompletedProcess(args, -999, str(exc.stdout or ""), "timeout")
+
+
+def _judge(
+    name: str,
+    proc: subprocess.CompletedProcess[str],
+    want_exit: int,
+    needle: str,
+    lost: bool = False,
+    note: str = "",
+) -> Outcome:
+    err = proc.stderr.strip()
+    lines = [ln for ln in err.splitlines() if ln.strip() and "[WARN]" not in ln]
+    tb = "Traceback (most recent call last)" in err
+    named = needle in err
+    ok = proc.returncode == want_exit and not tb and named and not lost
+    return Outcome(name, proc.returncode, tb, len(lines), named, lost, ok, note)
+
+
+def _scene_bag(work: Path, env: dict[str, str]) -> Path:
+    out = work / "bags"
+    if not out.is_dir():
+        _trajset(["bag", "from-av2", str(FIXTURES / "forecasting"), "--out", str(out)], env)
+    return next(out.glob("*.mcap"))
+
+
+def probe_record_out_dir(work: Path, env: dict[str, str]) -> Outcome:
+    """``bag record --out EXISTING_DIR``: refused at start; no recording thrown away."""
+    d = work / "rec_dir"
+    d.mkdir()
+    (d / "keep.txt").write_text("mine")
+    proc = _trajset(["bag", "record", "/probe_nothing", "--out", str(d), "--duration", "1"], env)
+    lost = not (d / "keep.txt").is_file()
+    hidden = [p.name for p in d.parent.glob(".rec_dir.*")]
+    note = f"stale temp files: {len(hidden)}"
+    return _judge("record --out DIR", proc, 2, str(d), lost, note)
+
+
+def probe_record_sigkill(work: Path, env: dict[str, str]) -> Outcome:
+    """SIGKILL of ``bag record``, then a second run: no stray temp file survives."""
+    d = work / "rec_kill"
+    d.mkdir()
+    out = d / "run.mcap"
+    cmd = [sys.executable, "-m", "trajset_ros.cli", "bag", "record", "/probe_nothing"]
+    proc = subprocess.Popen([*cmd, "--out", str(out), "--duration", "60"], env=env)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    after_kill = sorted(p.name for p in d.iterdir() if p.name.startswith("."))
+    again = _trajset(["bag", "record", "/probe_nothing", "--out", str(out), "--duration", "1"], env)
+    left = [p.name for p in d.iterdir() if p.name.startswith(".")]
+    ok = again.returncode == 0 and not left and out.is_file()
+    note = f"after kill: {len(after_kill)} temp; after rerun: {len(left)} temp"
+    return Outcome("record SIGKILL temp", again.returncode, False, 0, True, False, ok, note)
+
+
+def probe_play_bad_remap(work: Path, env: dict[str, str]) -> Outcome:
+    bag = _scene_bag(work, env)
+    proc = _trajset(["bag", "play", str(bag), "--rate", "0", "--remap", "/av2/map:=bad//name"], env)
+    return _judge("play --remap /a:=bad//name", proc, 2, "bad//name")
+
+
+def probe_record_bad_topic(work: Path, env: dict[str, str]) -> Outcome:
+    out = work / "bad_topic.mcap"
+    proc = _trajset(["bag", "record", "bad topic!!", "--out", str(out), "--duration", "1"], env)
+    return _judge('record "bad topic!!"', proc, 2, "bad topic!!")
+
+
+def probe_efbig(work: Path, env: dict[str, str]) -> Outcome:
+    out = work / "efbig"
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+
+    proc = _trajset(
+        ["bag", "from-av2", str(FIXTURES / "forecasting"), "--out", str(out)], env, limit
+    )
+    return _judge("from-av2 under a 20 kB file limit (EFBIG)", proc, 1, str(out))
+
+
+def probe_out_is_file(work: Path, env: dict[str, str]) -> Outcome:
+    f = work / "a_file"
+    f.write_text("mine")
+    proc = _trajset(["bag", "from-av2", str(FIXTURES / "forecasting"), "--out", str(f)], env)
+    lost = f.read_text() != "mine"
+    return _judge("from-av2 --out FILE (FileExistsError)", proc, 2, str(f), lost)
+
+
+def probe_out_under_file(work: Path, env: dict[str, str]) -> Outcome:
+    f = work / "b_file"
+    f.write_text("mine")
+    proc = _trajset(["bag", "from-av2", str(FIXTURES / "forecasting"), "--out", str(f / "x")], env)
+    return _judge("from-av2 --out FILE/x (NotADirectoryError)", proc, 2, str(f))
+
+
+def probe_out_not_permitted(work: Path, env: dict[str, str]) -> Outcome:
+    out = "/sys/trajset_probe_out"
+    proc = _trajset(["bag", "from-av2", str(FIXTURES / "forecasting"), "--out", out], env)
+    return _judge("from-av2 --out /sys/x (PermissionError)", proc, 2, out)
+
+
+def _usage(name: str, args: list[str], needle: str) -> Callable[[Path, dict[str, str]], Outcome]:
+    def probe(work: Path, env: dict[str, str]) -> Outcome:
+        filled = [
+            a.replace("{bag}", str(_scene_bag(work, env)) if "{bag}" in a else a) for a in args
+        ]
+        filled = [a.replace("{work}", str(work)) for a in filled]
+        return _judge(name, _trajset(filled, env), 2, needle)
+
+    return probe
+
+
+PROBES: dict[str, Callable[[Path, dict[str, str]], Outcome]] = {
+    "record_out_dir": probe_record_out_dir,
+    "record_sigkill": probe_record_sigkill,
+    "play_bad_remap": probe_play_bad_remap,
+    "record_bad_topic": probe_record_bad_topic,
+    "efbig": probe_efbig,
+    "out_is_file": probe_out_is_file,
+    "out_under_file": probe_out_under_file,
+    "out_not_permitted": probe_out_not_permitted,
+    **{
+        f"rate_{v}": _usage(f"play --rate {v}", ["bag", "play", "{bag}", "--rate", v], "--rate")
+        for v in ("-1", "nan", "inf")
+    },
+    "latch_delay": _usage(
+        "play --latch-delay -1",
+        ["bag", "play", "{bag}", "--rate", "0", "--latch-delay", "-1"],
+        "--latch-delay",
+    ),
+    **{
+        f"jobs_{v}": _usage(
+            f"from-av2 --jobs {v}",
+            ["bag", "from-av2", str(FIXTURES / "forecasting"), "--out", "{work}/j", "--jobs", v],
+            "--jobs",
+        )
+        for v in ("0", "-1")
+    },
+    "limit": _usage(
+        "av2 from-sensor-log --limit -1",
+        ["av2", "from-sensor-log", str(FIXTURES / "sensor"), "{work}/s", "--limit", "-1"],
+        "--limit",
+    ),
+    "demo_fixtures": _usage(
+        "demo --fixtures MISSING",
+        ["demo", "--out", "{work}/demo", "--scenes", "20", "--sizes", "8", "--fixtures", "/nope"],
+        "/nope",
+    ),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the probes; print a row each and the JSON summary last."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    parser.add_argument("--pythonpath", default=str(REPO), help="where trajset_ros is found")
+    parser.add_argument("--only", nargs="+", choices=sorted(PROBES), default=None)
+    args = parser.parse_args(argv)
+    env = _env(args.pythonpath)
+    outcomes: list[Outcome] = []
+    with tempfile.TemporaryDirectory(prefix="trajset_probes_") as tmp:
+        for name in args.only or list(PROBES):
+            work = Path(tmp) / name
+            work.mkdir()
+            outcome = PROBES[name](work, env)
+            outcomes.append(outcome)
+            o = outcome
+            print(
+                f"{o.probe:<44} exit {o.exit_code!s:>4}  traceback {o.traceback!s:<5}"
+                f"  lines {o.stderr_lines:>3}  named {o.named!s:<5}  lost {o.data_lost!s:<5}"
+                f"  {'OK' if o.ok else 'FAIL'}  {o.note}",
+                flush=True,
+            )
+    summary = {
+        "pythonpath": args.pythonpath,
+        "probes": len(outcomes),
+        "ok": sum(o.ok for o in outcomes),
+        "tracebacks": sum(o.traceback for o in outcomes),
+        "data_lost": sum(o.data_lost for o in outcomes),
+        "results": [asdict(o) for o in outcomes],
+    }
+    print(json.dumps(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
