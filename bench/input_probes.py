@@ -99,9 +99,11 @@ def probe_record_out_dir(work: Path, env: dict[str, str]) -> Outcome:
     d.mkdir()
     (d / "keep.txt").write_text("mine")
     proc = _trajset(["bag", "record", "/probe_nothing", "--out", str(d), "--duration", "1"], env)
-    lost = not (d / "keep.txt").is_file()
+    recorded = proc.returncode != 2  # it recorded until the stop: a file must survive
+    survivors = [*work.glob("*.mcap"), *d.glob("*.mcap")]
+    lost = not (d / "keep.txt").is_file() or (recorded and not survivors)
     hidden = [p.name for p in d.parent.glob(".rec_dir.*")]
-    note = f"stale temp files: {len(hidden)}"
+    note = f"recorded: {recorded}, recording kept: {bool(survivors)}, temp files: {len(hidden)}"
     return _judge("record --out DIR", proc, 2, str(d), lost, note)
 
 
