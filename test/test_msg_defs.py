@@ -1,4 +1,4 @@
-"""msg_defs/ holds rosbag2's ros2msg texts of every written type, as the installed packages."""
+"""rosbag2's ros2msg texts of every written type, built from the installed packages."""
 
 from __future__ import annotations
 
@@ -8,32 +8,34 @@ from pathlib import Path
 import pytest
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from trajset_ros.core.resources import msg_defs_dir
 from trajset_ros.ros.bag.msg_defs import (
     PROJECT_TYPES,
     SEPARATOR,
-    file_name,
+    MessageDefinitionError,
     find_msg_file,
     full_definition,
-    main,
+    project_definition,
     share_roots,
     type_hash,
 )
 
 
 @pytest.mark.parametrize("type_name", PROJECT_TYPES)
-def test_checked_in_definition_matches_installed_package(type_name: str) -> None:
-    checked_in = (msg_defs_dir() / file_name(type_name)).read_text(encoding="utf-8")
-    assert checked_in == full_definition(type_name)
+def test_definition_is_rosbag2s_concatenation_of_installed_files(type_name: str) -> None:
+    text = project_definition(type_name)
     # The root text is the installed .msg file verbatim, then "====\nMSG: pkg/Type" blocks.
     root = find_msg_file(type_name).read_text(encoding="utf-8")
-    assert checked_in.startswith(root)
-    blocks = checked_in[len(root) :].split(f"\n{SEPARATOR}\n")[1:]
+    assert text.startswith(root)
+    blocks = text[len(root) :].split(f"\n{SEPARATOR}\n")[1:]
     for block in blocks:
         header, body = block.split("\n", 1)
         m = re.fullmatch(r"MSG: (\w+)/(\w+)", header)
         assert m is not None, header
-        dep_file = next(r / m.group(1) / "msg" / f"{m.group(2)}.msg" for r in share_roots())
+        dep_file = next(
+            r / m.group(1) / "msg" / f"{m.group(2)}.msg"
+            for r in share_roots()
+            if (r / m.group(1) / "msg" / f"{m.group(2)}.msg").is_file()
+        )
         assert body.startswith(dep_file.read_text(encoding="utf-8"))
 
 
@@ -46,13 +48,36 @@ def test_rosbags_parses_definition_and_hash_matches_rosidl(type_name: str) -> No
     assert type_hash(type_name).startswith("RIHS01_")
 
 
-def test_every_file_in_msg_defs_is_a_project_type() -> None:
-    files = {p.name for p in Path(msg_defs_dir()).glob("*.msg")}
-    assert files == {file_name(t) for t in PROJECT_TYPES}
+def test_no_checked_in_copies_remain() -> None:
+    folder = Path(__file__).resolve().parents[1] / "msg_defs"
+    assert not list(folder.glob("*.msg"))
 
 
-def test_check_mode_reports_drift(tmp_path: Path) -> None:
-    assert main(["--dir", str(msg_defs_dir())]) == 0
-    assert main(["--write", "--dir", str(tmp_path)]) == 0
-    (tmp_path / file_name("nav_msgs/msg/Odometry")).write_text("int32 x\n")
-    assert main(["--dir", str(tmp_path)]) == 1
+def test_anchor_set_is_recordable(tmp_path: Path) -> None:
+    """A bag with a trajset_msgs/AnchorSet topic: the installed schema, rosbags decodes it."""
+    from rclpy.serialization import serialize_message
+    from rosbags.highlevel import AnyReader
+    from trajset_msgs.msg import AnchorSet  # type: ignore[import-not-found,unused-ignore]
+
+    from trajset_ros.ros.bag.info import check_playable
+    from trajset_ros.ros.bag.metadata import TopicSpec
+    from trajset_ros.ros.bag.reader import open_bag
+    from trajset_ros.ros.bag.writer import BagWriter
+
+    msg = AnchorSet()
+    msg.track_id = "track-7"
+    path = tmp_path / "anchors.mcap"
+    with BagWriter(path) as writer:
+        writer.add_topic(TopicSpec("/trajset/anchor_set", "trajset_msgs/msg/AnchorSet"))
+        writer.write("/trajset/anchor_set", 1_000, serialize_message(msg))
+    bag = open_bag(path)
+    check_playable(bag)
+    assert bag.topics["/trajset/anchor_set"].type_hash == type_hash("trajset_msgs/msg/AnchorSet")
+    with AnyReader([path], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+        ((conn, _, raw),) = list(reader.messages())
+        assert reader.deserialize(raw, conn.msgtype).track_id == "track-7"
+
+
+def test_unknown_type_names_its_search_path() -> None:
+    with pytest.raises(MessageDefinitionError, match=r"no \.msg file for 'foo_msgs/msg/Bar'"):
+        full_definition("foo_msgs/msg/Bar")

@@ -4,30 +4,25 @@ rosbag2 stores, as each MCAP schema's data, the "complete message definition" of
 the type's own ``.msg`` text first, then every type it depends on (recursively, depth first, each
 type once, the dependencies of one file in sorted order), each preceded by a line of 80 ``=`` and
 a line ``MSG: pkg/Type`` (rosbag2_cpp's ``LocalMessageDefinitionSource``). This module builds that
-text from the ``.msg`` files of the installed message packages (``<prefix>/share/<pkg>/msg``) and
-reads the project's checked-in copies from ``msg_defs/`` (one file per type, named
-``pkg__msg__Type.msg``), which a test keeps equal to the installed packages.
+text from the ``.msg`` files of the installed message packages (``<prefix>/share/<pkg>/msg``, over
+the ament prefixes and the venv's ``share/``), so a bag always carries the definitions of the
+packages it was written with, the project's own ``trajset_msgs`` included.
 
 No rclpy here: the texts are plain files.
-
-Regenerate ``msg_defs/`` after a message package upgrade with
-``python -m trajset_ros.ros.bag.msg_defs --write``.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import re
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
 from typing import Final
 
 from trajset_ros.core.errors import TrajsetError
-from trajset_ros.core.resources import msg_defs_dir
 
 SEPARATOR: Final[str] = "=" * 80
 """The line rosbag2 puts before each dependency's definition."""
@@ -44,6 +39,7 @@ PROJECT_TYPES: Final[tuple[str, ...]] = (
     "std_msgs/msg/UInt32MultiArray",
     "visualization_msgs/msg/MarkerArray",
     "diagnostic_msgs/msg/DiagnosticArray",
+    "trajset_msgs/msg/AnchorSet",
 )
 """Every topic type the project writes into MCAP files (converter and recorded node outputs)."""
 
@@ -179,33 +175,20 @@ def full_definition(type_name: str, roots: Sequence[Path] | None = None) -> str:
     return append(normalize_type_name(type_name), 50)
 
 
-def file_name(type_name: str) -> str:
-    """``pkg/msg/Type`` -> ``pkg__msg__Type.msg`` (the file in ``msg_defs/``)."""
-    pkg, ns, name = split_type_name(type_name)
-    return f"{pkg}__{ns}__{name}.msg"
-
-
 @cache
 def project_definition(type_name: str) -> str:
-    """The checked-in definition text of a type from ``msg_defs/``, else the installed one.
+    """The complete ``ros2msg`` definition of a type from the installed packages (cached).
 
     Args:
         type_name: ``pkg/msg/Type`` (``pkg/Type`` accepted).
 
     Returns:
-        The ``ros2msg`` text.
+        The ``ros2msg`` text (:func:`full_definition`).
 
     Raises:
-        MessageDefinitionError: neither ``msg_defs/`` nor an installed package has it.
+        MessageDefinitionError: no installed package has the type (or a type it uses).
     """
-    name = normalize_type_name(type_name)
-    try:
-        path = msg_defs_dir() / file_name(name)
-    except FileNotFoundError:
-        path = None
-    if path is not None and path.is_file():
-        return path.read_text(encoding="utf-8")
-    return full_definition(name)
+    return full_definition(normalize_type_name(type_name))
 
 
 @cache
@@ -225,40 +208,3 @@ def type_hash(type_name: str, roots: tuple[Path, ...] | None = None) -> str:
                 if entry.get("type_name") == name:
                     return str(entry["hash_string"])
     return ""
-
-
-def write_project_definitions(out_dir: Path, types: Iterable[str] = PROJECT_TYPES) -> list[Path]:
-    """Write the installed definitions of ``types`` into ``out_dir`` (one file per type)."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for t in types:
-        path = out_dir / file_name(t)
-        path.write_text(full_definition(t), encoding="utf-8")
-        paths.append(path)
-    return paths
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Check (default) or rewrite (``--write``) the checked-in ``msg_defs/`` texts."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
-    parser.add_argument("--write", action="store_true", help="rewrite msg_defs/ from installed")
-    parser.add_argument("--dir", type=Path, default=None, help="msg_defs folder (default: found)")
-    args = parser.parse_args(argv)
-    out_dir: Path = args.dir or msg_defs_dir()
-    if args.write:
-        for p in write_project_definitions(out_dir):
-            print(p)
-        return 0
-    bad = [
-        t
-        for t in PROJECT_TYPES
-        if not (out_dir / file_name(t)).is_file()
-        or (out_dir / file_name(t)).read_text(encoding="utf-8") != full_definition(t)
-    ]
-    for t in bad:
-        print(f"{out_dir / file_name(t)}: differs from the installed definition of {t}")
-    return 1 if bad else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

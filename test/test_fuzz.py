@@ -1,0 +1,54 @@
+"""The hostile-input fuzz in the suite: a few deterministic cases per target (bench/fuzz.py: many).
+
+Targets of other helpers' areas (manifests: sets/artifacts.py; track ids: serve/) carry a strict
+xfail until their fixes merge: the seed is fixed, so the mark flips to a failure (XPASS) the day
+those fixes land, and the mark must then go.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+from trajset_ros.ros.bag.fuzz_targets import build_targets
+from trajset_ros.testing.fuzz import run_target, scratch_dir
+
+EXAMPLES = 60
+
+
+@pytest.fixture(scope="module")
+def targets() -> Iterator[dict[str, Any]]:
+    folder = scratch_dir()
+    try:
+        yield build_targets(folder)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _run(targets: dict[str, Any], name: str) -> Any:
+    strategy, check = targets[name]
+    return run_target(name, strategy, check, EXAMPLES, seed=16)
+
+
+@pytest.mark.parametrize("name", ["map_json", "load_map_json", "mcap"])
+def test_no_undocumented_exception_and_no_wrong_valid(targets: dict[str, Any], name: str) -> None:
+    report = _run(targets, name)
+    assert report.cases == EXAMPLES
+    assert (report.exceptions, report.wrong_valid) == (0, 0), report.examples
+
+
+def test_track_queries_raise_nothing(targets: dict[str, Any]) -> None:
+    report = _run(targets, "track_query")
+    assert report.exceptions == 0, report.examples
+    # Blank track ids are the serve helper's (issue 16 item 10); nothing else may be wrong.
+    wrong = report.examples.get("wrong_valid", [])
+    assert all(w.startswith("blank track id") for w in wrong), wrong
+
+
+@pytest.mark.xfail(strict=True, reason="manifest hardening is on branch w2-buildsafe (issue 16)")
+def test_manifests_raise_only_artifact_error(targets: dict[str, Any]) -> None:
+    report = _run(targets, "manifest")
+    assert (report.exceptions, report.wrong_valid) == (0, 0), report.examples
