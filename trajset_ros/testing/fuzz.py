@@ -190,6 +190,9 @@ def _apply_map_mutation(draw: Callable[..., Any], doc: dict[str, Any], case: Cas
         lane["left_lane_mark_type"] = draw(st.sampled_from((3, ["X"], {"a": 1})))
         case.must_refuse = True
     elif kind == "valid_id_change":  # a legal edit: id and key changed together
+        if case.must_refuse:  # it could repair an earlier bad id or key: keep the case clear
+            case.mutations.append("skipped")
+            return
         new = draw(st.integers(1_000, 2**62))
         lane["id"] = new
         lanes[str(new)] = lanes.pop(key)
@@ -411,19 +414,19 @@ def check_answer(service: AnchorService) -> Callable[[Case], Verdict]:
 
     def check(case: Case) -> Verdict:
         f = case.data
-        query = TrackQuery(
-            track_id=f["track_id"],
-            frame_id=f["frame_id"],
-            stamp_ns=f["stamp_ns"],
-            x=f["x"],
-            y=f["y"],
-            yaw=yaw_from_quaternion(*f["q"]),
-            speed=f["speed"],
-        )
-        try:
+        try:  # the node's Odometry -> query conversion, then the answer
+            query = TrackQuery(
+                track_id=f["track_id"],
+                frame_id=f["frame_id"],
+                stamp_ns=f["stamp_ns"],
+                x=f["x"],
+                y=f["y"],
+                yaw=yaw_from_quaternion(*f["q"]),
+                speed=f["speed"],
+            )
             result = service.answer(query)
         except Exception as exc:  # what the fuzz counts
-            return Verdict(EXCEPTION, f"{type(exc).__name__}: {str(exc)[:160]}")
+            return Verdict(EXCEPTION, f"{type(exc).__name__}: {str(exc)[:120]} q={f['q']}")
         if not result.valid:
             return Verdict(OK)
         state = service.map_state
