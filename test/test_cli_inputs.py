@@ -140,17 +140,15 @@ def _env() -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
 
 
+def _run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(_trajset(*args), env=_env(), capture_output=True, text=True, timeout=60)
+
+
 def test_record_refuses_a_folder_out_at_start(tmp_path: Path) -> None:
     folder = tmp_path / "out"
     folder.mkdir()
     t0 = time.monotonic()
-    proc = subprocess.run(
-        _trajset("bag", "record", "/nothing", "--out", str(folder), "--duration", "20"),
-        env=_env(),
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    proc = _run("bag", "record", "/nothing", "--out", str(folder), "--duration", "20")
     assert proc.returncode == 2 and time.monotonic() - t0 < 15  # refused, not recorded first
     assert "Traceback" not in proc.stderr and f"--out {folder}: is a folder" in proc.stderr
 
@@ -167,13 +165,7 @@ def test_record_refuses_a_folder_out_at_start(tmp_path: Path) -> None:
 )
 def test_record_bad_names_are_one_line(tmp_path: Path, args: list[str], needle: str) -> None:
     argv = [a.replace("{tmp}", str(tmp_path)) for a in args]
-    proc = subprocess.run(
-        _trajset(*argv, "--duration", "1") if "--ros-args" not in argv else _trajset(*argv),
-        env=_env(),
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    proc = _run(*argv, "--duration", "1") if "--ros-args" not in argv else _run(*argv)
     lines = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(lines) == 1 and needle in lines[0]
@@ -190,12 +182,6 @@ def test_sigkilled_record_leaves_no_temp_file_after_the_next_run(tmp_path: Path)
         time.sleep(0.1)
     rec.send_signal(signal.SIGKILL)
     rec.wait()
-    proc = subprocess.run(
-        _trajset("bag", "record", "/nothing", "--out", str(out), "--duration", "0.5"),
-        env=_env(),
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    proc = _run("bag", "record", "/nothing", "--out", str(out), "--duration", "0.5")
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.mcap"]

@@ -239,17 +239,28 @@ def map_json_cases(draw: Callable[..., Any]) -> Case:
     return case
 
 
-def check_vector_map(case: Case) -> Verdict:
-    """``VectorMap.from_json`` raises only MapFormatError and accepts no must-refuse map."""
+def refusal_verdict(
+    case: Case, run: Callable[[], object], documented: type[BaseException] | tuple[type, ...]
+) -> Verdict:
+    """Classify one run of a case by what it raised.
+
+    A documented error is a refusal (:data:`OK`), another error an :data:`EXCEPTION`, and the
+    acceptance of a must-refuse case a :data:`WRONG_VALID`.
+    """
     try:
-        VectorMap.from_json(case.data, source="fuzz")
-    except MapFormatError:
+        run()
+    except documented:
         return Verdict(OK)
     except Exception as exc:  # what the fuzz counts
-        return Verdict(EXCEPTION, f"{type(exc).__name__}: {str(exc)[:160]} [{case.mutations}]")
+        return Verdict(EXCEPTION, f"{type(exc).__name__}: {str(exc)[:160]} {case.mutations}")
     if case.must_refuse:
         return Verdict(WRONG_VALID, f"accepted {case.mutations}")
     return Verdict(OK)
+
+
+def check_vector_map(case: Case) -> Verdict:
+    """``VectorMap.from_json`` raises only MapFormatError and accepts no must-refuse map."""
+    return refusal_verdict(case, lambda: VectorMap.from_json(case.data, "fuzz"), MapFormatError)
 
 
 def check_load_map_json(service: AnchorService) -> Callable[[Case], Verdict]:
@@ -257,15 +268,9 @@ def check_load_map_json(service: AnchorService) -> Callable[[Case], Verdict]:
     from trajset_ros.serve.anchor_service import MapRejectedError
 
     def check(case: Case) -> Verdict:
-        try:
-            service.load_map_json(case.data, source="fuzz")
-        except MapRejectedError:
-            return Verdict(OK)
-        except Exception as exc:  # what the fuzz counts
-            return Verdict(EXCEPTION, f"{type(exc).__name__}: {str(exc)[:160]} {case.mutations}")
-        if case.must_refuse:
-            return Verdict(WRONG_VALID, f"accepted {case.mutations}")
-        return Verdict(OK)
+        return refusal_verdict(
+            case, lambda: service.load_map_json(case.data, source="fuzz"), MapRejectedError
+        )
 
     return check
 
@@ -344,15 +349,7 @@ def check_manifest(folder: Path) -> Callable[[Case], Verdict]:
 
     def check(case: Case) -> Verdict:
         (folder / "manifest.json").write_bytes(case.data)
-        try:
-            load_manifest(folder).load_served()
-        except ArtifactError:
-            return Verdict(OK)
-        except Exception as exc:  # what the fuzz counts
-            return Verdict(EXCEPTION, f"{type(exc).__name__}: {str(exc)[:160]} {case.mutations}")
-        if case.must_refuse:
-            return Verdict(WRONG_VALID, f"loaded {case.mutations}")
-        return Verdict(OK)
+        return refusal_verdict(case, lambda: load_manifest(folder).load_served(), ArtifactError)
 
     return check
 
