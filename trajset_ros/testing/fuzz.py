@@ -239,9 +239,7 @@ def map_json_cases(draw: Callable[..., Any]) -> Case:
     return case
 
 
-def refusal_verdict(
-    case: Case, run: Callable[[], object], documented: type[BaseException] | tuple[type, ...]
-) -> Verdict:
+def refusal_verdict(case: Case, run: Callable[[], object], documented: type[Exception]) -> Verdict:
     """Classify one run of a case by what it raised.
 
     A documented error is a refusal (:data:`OK`), another error an :data:`EXCEPTION`, and the
