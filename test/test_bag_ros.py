@@ -174,3 +174,50 @@ def test_cli_play_into_cli_record(scene_bag: Path, tmp_path: Path) -> None:
     with AnyReader([out]) as reader:
         n = sum(1 for conn, _, raw in reader.messages() if reader.deserialize(raw, conn.msgtype))
     assert n == 51
+
+
+def test_play_clock_publishes_bag_time(ros: RosHarness, scene_bag: Path) -> None:
+    """``--clock``: /clock follows the bag's time, so a use_sim_time node stamps with it."""
+    from rclpy.qos import qos_profile_sensor_data
+    from rosgraph_msgs.msg import Clock
+
+    clocks: list[int] = []
+    sub = ros.node("bag_test_clock_sub")
+    sub.create_subscription(
+        Clock,
+        "/clock",
+        lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
+        qos_profile_sensor_data,
+    )
+    player = BagPlayer(
+        ros.node("bag_test_clock"), [scene_bag], rate=10.0, topics=[TOPIC_FOCAL], clock_hz=1000.0
+    )
+    assert ros.wait_for(
+        lambda: player._clock is not None and player._clock.get_subscription_count() > 0
+    )
+    player.play()
+    bag = open_bag(scene_bag, verify=False)
+    assert ros.wait_for(lambda: len(clocks) >= 50, timeout=5.0)
+    assert all(bag.start_ns <= t <= bag.end_ns for t in clocks)
+    focal_times = [t for _, t, _ in bag.messages([TOPIC_FOCAL])]
+    assert ros.wait_for(lambda: max(clocks) == focal_times[-1], timeout=5.0)  # reached the end
+    assert len(set(clocks)) > len(focal_times)  # every message's time, and ticks in between
+
+
+def test_play_starts_without_reading_the_whole_bag(
+    ros: RosHarness, scene_bag: Path, tmp_path: Path
+) -> None:
+    """A damaged chunk: play reads only the summary before starting; --verify reads it all."""
+    from mcap.reader import make_reader
+
+    data = bytearray(scene_bag.read_bytes())
+    with scene_bag.open("rb") as fh:
+        chunk = make_reader(fh).get_summary().chunk_indexes[-1]
+    data[chunk.chunk_start_offset + chunk.chunk_length - 10] ^= 0xFF
+    bad = tmp_path / "late_damage.mcap"
+    bad.write_bytes(bytes(data))
+    player = BagPlayer(ros.node("bag_test_lazy"), [bad], rate=0.0, topics=[TOPIC_FOCAL])
+    with pytest.raises(BagError, match=r"late_damage\.mcap"):
+        player.play()  # found when the reader reaches the chunk, as a BagError
+    with pytest.raises(BagError, match=r"late_damage\.mcap"):
+        BagPlayer(ros.node("bag_test_verify"), [bad], topics=[TOPIC_FOCAL], verify=True)
