@@ -386,8 +386,18 @@ def odometry_cases(draw: Callable[..., Any]) -> Case:
     return Case(data=fields, must_refuse=False)
 
 
-def reference_yaw(q: list[float]) -> float:
-    """Yaw of a quaternion normalised with ``math.hypot`` (no overflow), NaN if unusable."""
+YAW_CONDITION_MIN: Final[float] = 1e-9
+"""Below this length of atan2's argument vector the heading is undefined (a pure roll or pitch
+of 180 degrees): any yaw is as right as another there, so the yaw check skips the case."""
+
+
+def reference_yaw(q: list[float]) -> float | None:
+    """Yaw of a quaternion normalised with ``math.hypot`` (no overflow).
+
+    Returns:
+        The yaw; NaN for an unusable quaternion (non-finite or zero); None when the heading
+        is undefined (see :data:`YAW_CONDITION_MIN`).
+    """
     if not all(math.isfinite(v) for v in q):
         return math.nan
     peak = max(abs(v) for v in q)
@@ -396,7 +406,10 @@ def reference_yaw(q: list[float]) -> float:
     qx, qy, qz, qw = (v / peak for v in q)
     n = math.hypot(qx, qy, qz, qw)
     qx, qy, qz, qw = (v / n for v in (qx, qy, qz, qw))
-    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    num, den = 2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)
+    if math.hypot(num, den) < YAW_CONDITION_MIN:
+        return None
+    return math.atan2(num, den)
 
 
 def check_answer(service: AnchorService) -> Callable[[Case], Verdict]:
@@ -434,7 +447,9 @@ def check_answer(service: AnchorService) -> Callable[[Case], Verdict]:
         ):
             wrong.append("pose off the map")
         ref = reference_yaw(f["q"])
-        if not math.isfinite(ref) or abs(math.remainder(yaw - ref, 2 * math.pi)) > 1e-6:
+        if ref is not None and (
+            not math.isfinite(ref) or abs(math.remainder(yaw - ref, 2 * math.pi)) > 1e-6
+        ):
             wrong.append(f"yaw {yaw} for quaternion {f['q']} (expected {ref})")
         if not f["track_id"].strip():
             wrong.append(f"blank track id {f['track_id']!r}")
