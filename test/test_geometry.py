@@ -97,3 +97,9 @@ def test_yaw_from_rotations_matches_the_rotation_matrix() -> None:
     rot[:, :2, :2] = np.stack([rotation_matrix(float(h)) for h in yaws])
     rot[:, 2, 2] = 1.0
     np.testing.assert_allclose(yaw_from_rotations(rot), yaws, atol=1e-15)
+
+
+def test_yaw_from_quaternion_near_the_float_limit_does_not_overflow() -> None:
+    big = 1.7976931348623157e308
+    assert yaw_from_quaternion(0.0, 0.0, big, big) == pytest.approx(math.pi / 2)
+    assert yaw_from_quaternion(big, big, big, big) == pytest.approx(math.pi / 2)

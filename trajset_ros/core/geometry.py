@@ -98,7 +98,7 @@ def yaw_from_quaternion(qx: float, qy: float, qz: float, qw: float) -> float:
     exponent = math.frexp(peak)[1]
     qx, qy, qz, qw = (math.ldexp(v, -exponent) for v in q)
     scaled_norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-    if math.ldexp(scaled_norm, exponent) < MIN_QUATERNION_NORM:
+    if scaled_norm < math.ldexp(MIN_QUATERNION_NORM, -exponent):  # compared scaled: no overflow
         return math.nan
     qx, qy, qz, qw = (v / scaled_norm for v in (qx, qy, qz, qw))
     return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
