@@ -17,7 +17,7 @@ from trajset_ros.evaluate.methods import METHODS
 from trajset_ros.evaluate.run import EvalConfig, evaluate_scenes
 from trajset_ros.evaluate.scenes import av2_scene_refs
 from trajset_ros.ros.bag.convert import convert_scene, read_scene, scene_messages
-from trajset_ros.ros.bag.scene_topics import TOPIC_FUTURE, TOPICS
+from trajset_ros.ros.bag.scene_topics import CUSTOM_SCENARIO_ID, TOPIC_FUTURE, TOPICS
 from trajset_ros.ros.bag.writer import BagWriter
 from trajset_ros.ros.evaluate_bags import bag_scene_refs
 from trajset_ros.sets.provenance import BuildScenes
@@ -51,7 +51,7 @@ def test_bag_without_future_is_skipped(
     bag, sets = bag_and_sets
     scene = read_scene(find_scenarios(fixture_scenario_dir)[0])
     cut = tmp_path / "cut" / "nofuture.mcap"
-    with BagWriter(cut, custom_data={"trajset_ros.scenario_id": "nofuture"}) as w:
+    with BagWriter(cut, custom_data={CUSTOM_SCENARIO_ID: "nofuture"}) as w:
         for spec in TOPICS:
             if spec.name != TOPIC_FUTURE:
                 w.add_topic(spec)

@@ -34,10 +34,15 @@ from trajset_ros.evaluate.scenes import (
 )
 from trajset_ros.ros.bag.errors import BagError
 from trajset_ros.ros.bag.reader import BagContents, open_bag
-from trajset_ros.ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_FUTURE, TOPIC_MAP, TOPIC_SCENARIO
+from trajset_ros.ros.bag.scene_topics import (
+    CUSTOM_LOG_ID,
+    CUSTOM_SCENARIO_ID,
+    TOPIC_FOCAL,
+    TOPIC_FUTURE,
+    TOPIC_MAP,
+    TOPIC_SCENARIO,
+)
 
-KEY_SCENARIO: Final[str] = "trajset_ros.scenario_id"
-KEY_LOG: Final[str] = "trajset_ros.log_id"
 SKIP_NO_MAP: Final[str] = "missing_map"
 
 
@@ -78,10 +83,12 @@ def bag_ref(path: Path) -> SceneRef:
     bag = open_bag(path, verify=False)
     custom = _custom(bag)
     doc = _scenario_doc(bag) if TOPIC_SCENARIO in bag.topics else {}
-    scenario_id = custom.get(KEY_SCENARIO) or doc.get("scenario_id")
+    scenario_id = custom.get(CUSTOM_SCENARIO_ID) or doc.get("scenario_id")
     if not scenario_id:
-        raise BagError(f"{bag.path}: names no scenario (custom_data {KEY_SCENARIO}, /av2/scenario)")
-    log_id = custom.get(KEY_LOG) or doc.get("slice_id") or None
+        raise BagError(
+            f"{bag.path}: names no scenario (custom_data {CUSTOM_SCENARIO_ID}, /av2/scenario)"
+        )
+    log_id = custom.get(CUSTOM_LOG_ID) or doc.get("slice_id") or None
     return SceneRef(
         kind=KIND_BAG,
         path=str(bag.path),

@@ -28,6 +28,7 @@ from trajset_ros.av2.scenarios import (
     focal_track_from_columns,
     read_scenario_columns,
     scenario_timestamps_ns,
+    source_log_id,
 )
 from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
 from trajset_ros.core.constants import NUM_OBSERVED_STEPS
@@ -35,6 +36,11 @@ from trajset_ros.core.errors import TrajsetError
 from trajset_ros.core.pool import TaskRunner, default_workers
 from trajset_ros.ros.bag.scene_topics import (
     AGENT_DTYPE,
+    CUSTOM_FOCAL_TRACK_ID,
+    CUSTOM_LOG_ID,
+    CUSTOM_SCENARIO_ID,
+    CUSTOM_SOURCE_MAP,
+    CUSTOM_SOURCE_PARQUET,
     MAP_FRAME,
     OBJECT_TYPES,
     POINTFIELD_TYPES,
@@ -309,11 +315,17 @@ def convert_scene(
     scene = read_scene(files)
     messages = scene_messages(scene)
     custom = {
-        "trajset_ros.source_parquet": files.parquet_path.name,
-        "trajset_ros.source_map": files.map_path.name,
-        "trajset_ros.scenario_id": scene.scenario_id,
-        "trajset_ros.focal_track_id": scene.focal_track_id,
+        CUSTOM_SOURCE_PARQUET: files.parquet_path.name,
+        CUSTOM_SOURCE_MAP: files.map_path.name,
+        CUSTOM_SCENARIO_ID: scene.scenario_id,
+        CUSTOM_FOCAL_TRACK_ID: scene.focal_track_id,
     }
+    try:
+        log_id = source_log_id(files)
+    except ScenarioError as exc:
+        raise ConversionError(str(exc)) from None
+    if log_id is not None:  # a window converted from a sensor log: splits go by log
+        custom[CUSTOM_LOG_ID] = log_id
     dest = output_path(out_dir, scene.scenario_id, bag_dir)
     with BagWriter(
         dest,

@@ -89,3 +89,10 @@ aligned offsets, as is every point's start). ``_pad*`` fields are padding, not P
 
 POINTFIELD_TYPES: Final[dict[str, int]] = {"<f4": 7, "<f8": 8, "<u4": 6, "|u1": 2}
 """``sensor_msgs/msg/PointField`` datatype of each :data:`AGENT_DTYPE` field type."""
+
+# Keys of a scene bag's rosbag2 custom_data (what it was converted from).
+CUSTOM_SCENARIO_ID: Final[str] = "trajset_ros.scenario_id"
+CUSTOM_LOG_ID: Final[str] = "trajset_ros.log_id"
+CUSTOM_FOCAL_TRACK_ID: Final[str] = "trajset_ros.focal_track_id"
+CUSTOM_SOURCE_PARQUET: Final[str] = "trajset_ros.source_parquet"
+CUSTOM_SOURCE_MAP: Final[str] = "trajset_ros.source_map"
