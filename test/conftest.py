@@ -1,8 +1,8 @@
 """Launch-free ROS 2 test harness and shared fixtures.
 
-DDS stays on this host: the discovery range and a per-run domain id are set here, before any
-test module imports rclpy, and Fast DDS gets the package's profile (as ``trajset_ros.ros.env``
-gives every entry point).
+DDS stays on this host: the discovery range is pinned to LOCALHOST and the run gets a domain of
+its own (the one ``ROS_DOMAIN_ID`` names, else one reserved by ``domain_coordinator`` for the
+whole session), before any test module imports rclpy; Fast DDS gets the package's profile.
 """
 
 from __future__ import annotations

@@ -64,11 +64,12 @@ def test_cloud_bytes_equal_numpy_reference(k: int, seed: int) -> None:
     msg = anchor_cloud_msg(a, ids, _header())
     assert bytes(msg.data) == pack_cloud_reference(a, ids)
     back = deserialize_message(serialize_message(msg), PointCloud2)
-    assert (back.height, back.width, back.point_step, back.row_step) == (k, 60, 12, 720)
+    assert (back.height, back.width, back.point_step, back.row_step) == (k, 60, 16, 960)
     assert [(f.name, f.offset, f.datatype, f.count) for f in back.fields] == [
         ("x", 0, PointField.FLOAT32, 1),
         ("y", 4, PointField.FLOAT32, 1),
-        ("anchor_id", 8, PointField.UINT32, 1),
+        ("z", 8, PointField.FLOAT32, 1),
+        ("anchor_id", 12, PointField.UINT32, 1),
     ]
     assert back.header.stamp.sec == 12 and back.header.stamp.nanosec == 345
     assert back.header.frame_id == "map" and back.is_dense and not back.is_bigendian
@@ -76,8 +77,47 @@ def test_cloud_bytes_equal_numpy_reference(k: int, seed: int) -> None:
     np.testing.assert_array_equal(xy, a)
     np.testing.assert_array_equal(got_ids, ids)
     if k:  # every point of a row carries its anchor's id
-        rec = np.frombuffer(bytes(back.data), dtype="<u4").reshape(k, 60, 3)[:, :, 2]
-        assert (rec == ids[:, None]).all()
+        words = np.frombuffer(bytes(back.data), dtype="<u4").reshape(k, 60, 4)
+        assert (words[:, :, 3] == ids[:, None]).all()
+        assert (words[:, :, 2].view("<f4") == 0.0).all()  # z
+
+
+def _rviz_xyz_transformer_accepts(msg: PointCloud2) -> bool:
+    """What rviz_default_plugins' XYZPCTransformer::supports() checks (point_cloud_transformers.cpp),
+    plus the point layout its transform() reads (three float32 at their offsets in each point)."""
+    fields = {f.name: f for f in msg.fields}
+    if not all(n in fields for n in ("x", "y", "z")):
+        return False
+    if any(fields[n].datatype != PointField.FLOAT32 or fields[n].count != 1 for n in "xyz"):
+        return False
+    offsets = [fields[n].offset for n in "xyz"]
+    return (
+        all(o % 4 == 0 and o + 4 <= msg.point_step for o in offsets)
+        and msg.row_step == msg.point_step * msg.width
+        and len(msg.data) == msg.row_step * msg.height
+        and not msg.is_bigendian
+    )
+
+
+def test_cloud_has_the_fields_rviz_xyz_transformer_requires() -> None:
+    from trajset_ros.ros.anchor_msgs import anchor_messages
+
+    a = _anchors(5)
+    _, cloud = anchor_messages(a, np.arange(5), (10.0, -3.0, 0.4), True, _header())
+    back = deserialize_message(serialize_message(cloud), PointCloud2)
+    assert _rviz_xyz_transformer_accepts(back)
+    fields = {f.name: (f.offset, f.datatype) for f in back.fields}
+    assert fields["x"] == (0, PointField.FLOAT32) and fields["y"] == (4, PointField.FLOAT32)
+    assert fields["z"] == (8, PointField.FLOAT32)
+    assert fields["anchor_id"] == (12, PointField.UINT32)
+    # The check can fail: the cloud of before (x, y and anchor_id in 12-byte points) is refused.
+    old = PointCloud2(height=1, width=1, point_step=12, row_step=12, data=bytes(12))
+    old.fields = [
+        PointField(name="x", offset=0, datatype=PointField.FLOAT32, count=1),
+        PointField(name="y", offset=4, datatype=PointField.FLOAT32, count=1),
+        PointField(name="anchor_id", offset=8, datatype=PointField.UINT32, count=1),
+    ]
+    assert not _rviz_xyz_transformer_accepts(old)
 
 
 def test_cloud_rejects_mismatched_ids() -> None:
@@ -163,3 +203,54 @@ def test_split_filling_equals_one_pass() -> None:
         pool.shutdown()
     assert a3.data == a1.data and a3.layout == a1.layout
     assert c3 == c1
+
+
+def test_anchor_set_msg_carries_the_answer_and_the_same_anchors() -> None:
+    from trajset_msgs.msg import AnchorSet
+
+    from trajset_ros.ros.anchor_msgs import anchor_messages, anchor_set_msg, place_kept
+    from trajset_ros.serve.anchor_service import AnchorResult
+
+    local = _anchors(20, seed=5)
+    ids = np.array([1, 4, 7, 19], dtype=np.uint32)
+    pose = (-420.5, 1445.25, 2.1)
+    xy, points = place_kept(local, ids, pose, True)
+    assert points is None
+    a, _ = anchor_messages(local, ids, pose, True, _header())
+    assert xy == a.data  # the same placement with or without the cloud
+    result = AnchorResult(
+        track_id="138951",
+        stamp_ns=12 * 10**9 + 345,
+        valid=True,
+        reason=None,
+        scene_type="unknown",
+        set_name="all_rids_k20",
+        k_total=20,
+        anchor_ids=ids,
+        local_set=local,
+        pose=pose,
+        placed=True,
+        frame_id="map",
+        dac=0.2,
+        scene=None,
+        map_id="m",
+        seconds=0.0,
+    )
+    back = deserialize_message(
+        serialize_message(anchor_set_msg(result, _header(), xy)), AnchorSet
+    )
+    assert (back.header.stamp.sec, back.header.stamp.nanosec, back.header.frame_id) == (
+        12,
+        345,
+        "map",
+    )
+    assert (back.track_id, back.scene_type, back.cluster, back.set_name) == (
+        "138951",
+        "unknown",
+        "all",
+        "all_rids_k20",
+    )
+    assert back.k_total == 20 and list(back.anchor_ids) == [1, 4, 7, 19]
+    assert back.num_steps == 60 and back.dac == np.float32(0.2) and not back.dac_fallback
+    got = np.frombuffer(back.xy, np.float32).reshape(-1, back.num_steps, 2)
+    np.testing.assert_array_equal(got, anchors_from_msg(a))

@@ -1,7 +1,8 @@
 """Entry point of ``trajset_node`` (also ``python -m trajset_ros.node``).
 
-Sets the process environment first (DDS discovery and profile, single-threaded BLAS), then
-imports and runs the node of :mod:`trajset_ros.ros.node`. Nothing happens at import time.
+Sets the process environment first (the user's DDS environment, only an unset discovery range
+defaulted to LOCALHOST, and the DDS profile; single-threaded BLAS), then imports and runs the
+node of :mod:`trajset_ros.ros.node`. Nothing happens at import time.
 """
 
 from __future__ import annotations
@@ -20,9 +21,9 @@ def main(args: Sequence[str] | None = None) -> int:
     Returns:
         Process exit code (2 on a refused parameter or manifest).
     """
-    from trajset_ros.ros.env import ensure_local_dds
+    from trajset_ros.ros.env import use_user_dds
 
-    ensure_local_dds()
+    use_user_dds()
     # The node's numpy work is small arrays: BLAS worker threads would only spin on the cores
     # the DDS threads and the node's subscribers need (set before numpy loads OpenBLAS).
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")

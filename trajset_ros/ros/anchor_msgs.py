@@ -3,13 +3,15 @@
 Messages are made with ``check_fields=True``: with rclpy's default (no field checks) the
 ``array.array`` setters copy the buffer; with checks on they keep it after a typecode check.
 
-- :func:`anchors_msg`: ``std_msgs/Float32MultiArray`` with layout dims ``anchor`` (K kept),
-  ``step`` (60), ``xy`` (2); ``data`` is an ``array.array('f')`` filled by one buffer copy.
-- :func:`anchor_cloud_msg`: ``sensor_msgs/PointCloud2`` of height K and width 60 with fields
-  ``x``, ``y`` (float32) and ``anchor_id`` (uint32); the 12-byte points are packed by a numba
-  kernel straight into the message's ``array.array('B')`` buffer.
-- :func:`anchor_messages`: both of the above for the kept anchors of a set, placed at a pose by
-  one numba pass straight into the two buffers (what the node publishes).
+- :func:`place_kept`: the kept anchors of a set placed at a pose by one numba pass straight into
+  an ``array.array('f')`` xy buffer (M x 60 x 2) and, when asked, the cloud's point buffer.
+- :func:`anchor_set_msg`: ``trajset_msgs/AnchorSet``, the primary output, around that buffer.
+- :func:`anchors_msg` / :func:`anchors_buffer_msg`: ``std_msgs/Float32MultiArray`` with layout
+  dims ``anchor`` (K kept), ``step`` (60), ``xy`` (2).
+- :func:`anchor_cloud_msg` / :func:`cloud_buffer_msg`: ``sensor_msgs/PointCloud2`` of height K
+  and width 60, fields ``x``, ``y``, ``z`` (float32, z = 0: RViz's XYZ transformer needs all
+  three) and ``anchor_id`` (uint32), 16-byte points packed by numba into the message buffer.
+- :func:`anchor_messages`: anchors and cloud of the kept anchors in one pass.
 - :func:`anchor_ids_msg`: ``std_msgs/UInt32MultiArray`` of each kept anchor's index in its set.
 - :func:`scene_msg`: ``std_msgs/String``, the answer's JSON document.
 - :class:`MarkerArrayEncoder`: ``visualization_msgs/MarkerArray`` with one ``LINE_LIST`` marker,
@@ -20,7 +22,6 @@ Messages are made with ``check_fields=True``: with rclpy's default (no field che
   Tests deserialize the bytes with rclpy and compare them with the marker built point by point
   (``trajset_ros.ros.reference``).
 """
-
 from __future__ import annotations
 
 import array
@@ -44,19 +45,27 @@ from std_msgs.msg import (
     String,
     UInt32MultiArray,
 )
+from trajset_msgs.msg import AnchorSet
 from visualization_msgs.msg import Marker, MarkerArray
 
 from trajset_ros.core.array_types import NDArrayFloat32
-from trajset_ros.core.constants import NUM_FUTURE_STEPS, SCENE_INTERSECTION, SCENE_NON_INTERSECTION
+from trajset_ros.core.constants import (
+    CLUSTER_OF_SCENE_TYPE,
+    NUM_FUTURE_STEPS,
+    SCENE_INTERSECTION,
+    SCENE_NON_INTERSECTION,
+)
 from trajset_ros.core.parallel import run_split
 from trajset_ros.dac.placement import place_point
 from trajset_ros.serve.anchor_service import AnchorResult
 
-CLOUD_POINT_STEP: Final[int] = 12  # x float32, y float32, anchor_id uint32
+CLOUD_POINT_STEP: Final[int] = 16  # x, y, z float32, anchor_id uint32
+CLOUD_WORDS: Final[int] = CLOUD_POINT_STEP // 4
 CLOUD_FIELDS: Final[tuple[tuple[str, int, int], ...]] = (
     ("x", 0, PointField.FLOAT32),
     ("y", 4, PointField.FLOAT32),
-    ("anchor_id", 8, PointField.UINT32),
+    ("z", 8, PointField.FLOAT32),
+    ("anchor_id", 12, PointField.UINT32),
 )
 MARKER_NS_PREFIX: Final[str] = "trajset/"
 MARKER_LINE_WIDTH_M: Final[float] = 0.05
@@ -138,10 +147,11 @@ def _pack_cloud(
     for i in range(k):
         aid = anchor_ids[i]
         for j in range(t):
-            base = (i * t + j) * 3
+            base = (i * t + j) * 4
             out_f32[base] = anchors[i, j, 0]
             out_f32[base + 1] = anchors[i, j, 1]
-            out_u32[base + 2] = aid
+            out_f32[base + 2] = 0.0
+            out_u32[base + 3] = aid
 
 
 def anchor_cloud_msg(anchors: NDArrayFloat32, anchor_ids: Any, header: Header) -> PointCloud2:
@@ -153,7 +163,7 @@ def anchor_cloud_msg(anchors: NDArrayFloat32, anchor_ids: Any, header: Header) -
         header: the input's stamp and the output frame.
 
     Returns:
-        The message (height K, width 60, point_step 12, little endian, dense).
+        The message (height K, width 60, point_step 16, little endian, dense).
     """
     arr = _check_anchors(anchors)
     ids = np.ascontiguousarray(anchor_ids, dtype=np.uint32).reshape(-1)
@@ -178,6 +188,7 @@ def _place_pack(
     px: float,
     py: float,
     out_xy: Any,
+    with_cloud: bool,
     cloud_f32: Any,
     cloud_u32: Any,
 ) -> None:  # pragma: no cover
@@ -197,9 +208,120 @@ def _place_pack(
             k = j * t_steps + t
             out_xy[2 * k] = x
             out_xy[2 * k + 1] = y
-            cloud_f32[3 * k] = x
-            cloud_f32[3 * k + 1] = y
-            cloud_u32[3 * k + 2] = i
+            if with_cloud:
+                cloud_f32[4 * k] = x
+                cloud_f32[4 * k + 1] = y
+                cloud_f32[4 * k + 2] = 0.0
+                cloud_u32[4 * k + 3] = i
+
+
+def place_kept(
+    local_set: NDArrayFloat32,
+    anchor_ids: Any,
+    pose: tuple[float, float, float],
+    placed: bool,
+    *,
+    cloud: bool = False,
+    pool: Executor | None = None,
+    parts: int = 1,
+) -> tuple[array.array[float], array.array[int] | None]:
+    """The kept anchors in the output frame, straight into message buffers (one numba pass).
+
+    Args:
+        local_set: (K, 60, 2) float32 set in the actor frame.
+        anchor_ids: (M,) indices of the kept anchors in the set.
+        pose: (x, y, yaw) to place at (``xy = local @ R(yaw).T + p``, SPEC section 2).
+        placed: place at the pose (output frame ``map``) or keep the actor frame.
+        cloud: also write the cloud's 16-byte points (x, y, z = 0, anchor_id).
+        pool: helper threads to split the anchors over (``trajset_ros.core.parallel``), or None.
+        parts: number of chunks with a pool (each writes its own rows of the buffers).
+
+    Returns:
+        ``array.array('f')`` of M * 60 * 2 floats (row-major anchor, step, xy) and the cloud's
+        ``array.array('B')`` of M * 60 * 16 bytes (None unless ``cloud``).
+
+    Raises:
+        ValueError: a set of the wrong shape or an index outside it.
+    """
+    local = _check_anchors(local_set)
+    ids = np.ascontiguousarray(anchor_ids, dtype=np.uint32).reshape(-1)
+    m, t = int(ids.shape[0]), int(local.shape[1])
+    if m and int(ids.max()) >= local.shape[0]:
+        raise ValueError(f"anchor_ids: index {int(ids.max())} outside a set of {local.shape[0]}")
+    xy = array.array("f", [0.0]) * (m * t * 2)
+    points = array.array("B", b"\x00") * (m * t * CLOUD_POINT_STEP) if cloud else None
+    if m:
+        x, y, yaw = pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        out_xy = np.frombuffer(xy, np.float32)
+        buf = np.frombuffer(points, np.uint8) if points is not None else np.zeros(4, np.uint8)
+        cloud_f32, cloud_u32 = buf.view(np.float32), buf.view(np.uint32)
+        w = CLOUD_WORDS if cloud else 0
+
+        def chunk(lo: int, hi: int) -> None:  # rows lo..hi of the kept anchors
+            _place_pack(
+                local,
+                ids[lo:hi],
+                placed,
+                c,
+                s,
+                float(x),
+                float(y),
+                out_xy[lo * t * 2 : hi * t * 2],
+                cloud,
+                cloud_f32[lo * t * w : hi * t * w] if cloud else cloud_f32,
+                cloud_u32[lo * t * w : hi * t * w] if cloud else cloud_u32,
+            )
+
+        run_split(pool, parts, m, chunk)
+    return xy, points
+
+
+def anchors_buffer_msg(xy: array.array[float], m: int) -> Float32MultiArray:
+    """``~/output/anchors`` around an xy buffer of :func:`place_kept` (``m`` anchors)."""
+    t = NUM_FUTURE_STEPS
+    msg = Float32MultiArray(check_fields=True)  # setter keeps our buffer
+    msg.layout.dim = [
+        MultiArrayDimension(label="anchor", size=m, stride=m * t * 2),
+        MultiArrayDimension(label="step", size=t, stride=t * 2),
+        MultiArrayDimension(label="xy", size=2, stride=2),
+    ]
+    msg.data = xy
+    return msg
+
+
+def cloud_buffer_msg(header: Header, m: int, points: array.array[int]) -> PointCloud2:
+    """``~/output/anchor_cloud`` around a point buffer of :func:`place_kept` (``m`` anchors)."""
+    return _cloud_shell(header, m, NUM_FUTURE_STEPS, points)
+
+
+def anchor_set_msg(result: AnchorResult, header: Header, xy: array.array[float]) -> AnchorSet:
+    """``~/output/anchor_set`` (``trajset_msgs/AnchorSet``) of one answer.
+
+    Args:
+        result: the service's answer (a rejected one gives an empty set: ``k_total`` 0,
+            ``set_name`` and ``cluster`` empty, ``scene_type`` ``unknown``).
+        header: the input's stamp and the output frame.
+        xy: the kept anchors, M * 60 * 2 floats (:func:`place_kept`), empty when rejected.
+
+    Returns:
+        The message (its ``xy`` and ``anchor_ids`` keep the given buffers).
+    """
+    msg = AnchorSet(check_fields=True)  # setters keep our buffers
+    msg.header = header
+    msg.track_id = result.track_id
+    msg.scene_type = result.scene_type
+    msg.cluster = CLUSTER_OF_SCENE_TYPE[result.scene_type] if result.valid else ""
+    msg.set_name = result.set_name or ""
+    msg.k_total = result.k_total
+    ids = array.array("I")
+    ids.frombytes(np.ascontiguousarray(result.anchor_ids, dtype=np.uint32).view(np.uint8).data)
+    msg.anchor_ids = ids
+    msg.num_steps = NUM_FUTURE_STEPS
+    msg.xy = xy
+    msg.dac = float(result.dac) if result.dac is not None else (1.0 if result.valid else 0.0)
+    msg.dac_fallback = False
+    return msg
 
 
 def anchor_messages(
@@ -213,9 +335,8 @@ def anchor_messages(
 ) -> tuple[Float32MultiArray, PointCloud2]:
     """``anchors`` and ``anchor_cloud`` of the kept anchors, placed straight into the buffers.
 
-    One numba pass reads each kept anchor of the actor-frame set, places it at the pose (if
-    ``placed``) and writes it into both messages' ``array.array`` buffers; equal to
-    ``anchors_msg(a)`` and ``anchor_cloud_msg(a, ids, header)`` of the placed anchors ``a``.
+    Equal to ``anchors_msg(a)`` and ``anchor_cloud_msg(a, ids, header)`` of the placed anchors
+    ``a`` (one :func:`place_kept` pass).
 
     Args:
         local_set: (K, 60, 2) float32 set in the actor frame.
@@ -223,52 +344,19 @@ def anchor_messages(
         pose: (x, y, yaw) to place at.
         placed: place at the pose (output frame ``map``) or keep the actor frame.
         header: the cloud's header (input stamp, output frame).
-        pool: helper threads to split the anchors over (``trajset_ros.core.parallel``), or None.
-        parts: number of chunks with a pool (each writes its own rows of both buffers).
+        pool: helper threads to split the anchors over, or None.
+        parts: number of chunks with a pool.
 
     Returns:
         (Float32MultiArray, PointCloud2).
     """
-    local = _check_anchors(local_set)
-    ids = np.ascontiguousarray(anchor_ids, dtype=np.uint32).reshape(-1)
-    m, t = int(ids.shape[0]), int(local.shape[1])
-    if m and int(ids.max()) >= local.shape[0]:
-        raise ValueError(f"anchor_ids: index {int(ids.max())} outside a set of {local.shape[0]}")
-    xy = array.array("f", [0.0]) * (m * t * 2)
-    cloud = array.array("B", b"\x00") * (m * t * CLOUD_POINT_STEP)
-    if m:
-        x, y, yaw = pose
-        c, s = math.cos(yaw), math.sin(yaw)
-        buf = np.frombuffer(cloud, dtype=np.uint8)
-        out_xy, cloud_f32, cloud_u32 = (
-            np.frombuffer(xy, np.float32),
-            buf.view(np.float32),
-            buf.view(np.uint32),
-        )
-
-        def chunk(lo: int, hi: int) -> None:  # rows lo..hi of the kept anchors
-            _place_pack(
-                local,
-                ids[lo:hi],
-                placed,
-                c,
-                s,
-                float(x),
-                float(y),
-                out_xy[lo * t * 2 : hi * t * 2],
-                cloud_f32[lo * t * 3 : hi * t * 3],
-                cloud_u32[lo * t * 3 : hi * t * 3],
-            )
-
-        run_split(pool, parts, m, chunk)
-    msg = Float32MultiArray(check_fields=True)  # setter keeps our buffer
-    msg.layout.dim = [
-        MultiArrayDimension(label="anchor", size=m, stride=m * t * 2),
-        MultiArrayDimension(label="step", size=t, stride=t * 2),
-        MultiArrayDimension(label="xy", size=2, stride=2),
-    ]
-    msg.data = xy
-    return msg, _cloud_shell(header, m, t, cloud)
+    xy, points = place_kept(
+        local_set, anchor_ids, pose, placed, cloud=True, pool=pool, parts=parts
+    )
+    if points is None:  # pragma: no cover - place_kept(cloud=True) always fills it
+        raise RuntimeError("place_kept returned no cloud")
+    m = len(xy) // (2 * NUM_FUTURE_STEPS)
+    return anchors_buffer_msg(xy, m), cloud_buffer_msg(header, m, points)
 
 
 def _cloud_shell(header: Header, k: int, t: int, data: array.array[int]) -> PointCloud2:

@@ -1,10 +1,19 @@
-"""Keep DDS on this host: set the discovery range and a domain id before rclpy is imported.
+"""The DDS environment, set before rclpy is imported (SPEC section 8).
 
-Every entry point that starts rclpy (the node, the bag player and recorder, benchmarks, demos)
-calls :func:`ensure_local_dds` first. An explicit ``ROS_DOMAIN_ID`` in the environment is kept;
-otherwise one is derived from the process id so that concurrent runs do not see each other.
-It also points Fast DDS at the package's profile (``config/fastdds_profiles.xml``: a 10 ms
-writer heartbeat, so a fragment lost under load is repaired in about 10 ms, not 3 s) unless the
+Two policies, one function each:
+
+- :func:`use_user_dds`: the production entry points (``trajset_node``, ``trajset bag
+  play/record``). They behave like any ROS 2 tool: ``ROS_DOMAIN_ID``, ``ROS_STATIC_PEERS`` and
+  ``ROS_AUTOMATIC_DISCOVERY_RANGE`` are taken as the user's environment gives them; only an
+  unset (or empty) discovery range defaults to ``LOCALHOST``. No domain id is ever picked.
+- :func:`ensure_local_dds`: tests, benchmarks and the demo. Discovery is pinned to
+  ``LOCALHOST``, ``ROS_STATIC_PEERS`` is removed, and the domain is the one the environment
+  names or else one reserved for this process by ``domain_coordinator`` (a port held until
+  the process exits), so concurrent runs on one host do not see each other. Child processes
+  inherit the variables, so a test's node process joins the test's domain.
+
+Both point Fast DDS at the package's profile (``config/fastdds_profiles.xml``: a 10 ms writer
+heartbeat, so a fragment lost under load is repaired in about 10 ms, not 3 s) unless the
 environment already names a profile file.
 """
 
@@ -17,8 +26,9 @@ from typing import Final
 from trajset_ros.core.resources import config_path
 
 LOCALHOST: Final[str] = "LOCALHOST"
-_DOMAIN_BASE: Final[int] = 20
-_DOMAIN_SPAN: Final[int] = 80  # ids 20..99: inside the Linux-safe 0..101 range
+DISCOVERY_RANGE_ENV: Final[str] = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+DOMAIN_ENV: Final[str] = "ROS_DOMAIN_ID"
+STATIC_PEERS_ENV: Final[str] = "ROS_STATIC_PEERS"
 DDS_PROFILE_NAME: Final[str] = "fastdds_profiles.xml"
 # Fast DDS 2.x reads the first, 3.x the second.
 DDS_PROFILE_ENV: Final[tuple[str, str]] = (
@@ -26,25 +36,60 @@ DDS_PROFILE_ENV: Final[tuple[str, str]] = (
     "FASTDDS_DEFAULT_PROFILES_FILE",
 )
 
+# The domain reservation of this process (domain_coordinator holds a port while it is open).
+_RESERVATION: contextlib.ExitStack | None = None
+
+
+def use_user_dds() -> dict[str, str | None]:
+    """The DDS environment of a production entry point: the user's, discovery range defaulted.
+
+    Returns:
+        The discovery range, domain id and static peers in force (None: unset).
+    """
+    if not os.environ.get(DISCOVERY_RANGE_ENV):
+        os.environ[DISCOVERY_RANGE_ENV] = LOCALHOST
+    ensure_dds_profile()
+    return {k: os.environ.get(k) for k in (DISCOVERY_RANGE_ENV, DOMAIN_ENV, STATIC_PEERS_ENV)}
+
+
+def reserve_domain_id() -> int:
+    """A ROS domain id (1..100) no other coordinated process on this host holds.
+
+    The reservation (``domain_coordinator.domain_id``) lasts until this process exits; a second
+    call returns the same id.
+
+    Raises:
+        RuntimeError: every id is taken.
+    """
+    global _RESERVATION
+    if _RESERVATION is None:
+        from domain_coordinator import domain_id
+
+        stack = contextlib.ExitStack()
+        reserved = int(stack.enter_context(domain_id()))
+        _RESERVATION = stack
+        os.environ[DOMAIN_ENV] = str(reserved)
+    return int(os.environ[DOMAIN_ENV])
+
 
 def ensure_local_dds(domain_id: int | None = None) -> int:
-    """Restrict DDS discovery to localhost and pick a ROS domain id.
+    """Tests, benchmarks, the demo: localhost discovery and a domain of their own.
 
     Args:
-        domain_id: the id to use; default: ``ROS_DOMAIN_ID`` if set, else one derived from
-            the process id.
+        domain_id: the id to use; default: ``ROS_DOMAIN_ID`` if set, else a reserved one
+            (:func:`reserve_domain_id`).
 
     Returns:
         The domain id in force.
     """
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = LOCALHOST
-    os.environ.pop("ROS_STATIC_PEERS", None)
+    os.environ[DISCOVERY_RANGE_ENV] = LOCALHOST
+    os.environ.pop(STATIC_PEERS_ENV, None)
     if domain_id is not None:
-        os.environ["ROS_DOMAIN_ID"] = str(domain_id)
-    elif "ROS_DOMAIN_ID" not in os.environ:
-        os.environ["ROS_DOMAIN_ID"] = str(_DOMAIN_BASE + os.getpid() % _DOMAIN_SPAN)
+        os.environ[DOMAIN_ENV] = str(domain_id)
+    elif not os.environ.get(DOMAIN_ENV):
+        reserve_domain_id()
     ensure_dds_profile()
-    return int(os.environ["ROS_DOMAIN_ID"])
+    return int(os.environ[DOMAIN_ENV])
 
 
 def ensure_dds_profile() -> str | None:

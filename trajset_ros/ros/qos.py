@@ -1,16 +1,32 @@
 """The QoS profiles of the node's topics (SPEC section 6), one home for every user.
 
-The map is latched: reliable, transient local, keep-last depth 1, so a node that joins late still
-receives the last map published. The profile is the rclpy form of the bag layer's
-``LATCHED_QOS`` (what ``trajset bag from-av2`` records for the map and ``trajset bag play``
-offers when it replays it). Track states and outputs are reliable and volatile.
+- The map is latched: reliable, transient local, keep-last depth 1, so a node that joins late
+  still receives the last map published. The profile is the rclpy form of the bag layer's
+  ``LATCHED_QOS`` (what ``trajset bag from-av2`` records for the map and ``trajset bag play``
+  offers when it replays it).
+- Focal-track states are taken best effort (keep last ``input_depth``, volatile): a
+  best-effort subscription matches a reliable publisher and a best-effort one
+  (``SensorDataQoS``) alike, while a reliable subscription never matches a best-effort
+  publisher. On one host nothing is lost in transport either way.
+- The outputs are reliable and volatile.
+
+Both subscriptions take :data:`SUBSCRIPTION_OVERRIDES`: parameters
+``qos_overrides.<topic>.subscription.{history,depth,reliability,durability}`` (in the params
+file) replace these defaults.
 """
 
 from __future__ import annotations
 
 from typing import Final
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSPolicyKind,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from trajset_ros.ros.bag.metadata import LATCHED_QOS
 from trajset_ros.ros.bag.play import to_rclpy_qos
@@ -18,12 +34,36 @@ from trajset_ros.ros.bag.play import to_rclpy_qos
 MAP_QOS: Final[QoSProfile] = to_rclpy_qos((LATCHED_QOS,))
 """``~/input/vector_map``: reliable, transient local, keep last 1."""
 
+OVERRIDABLE_POLICIES: Final[tuple[QoSPolicyKind, ...]] = (
+    QoSPolicyKind.HISTORY,
+    QoSPolicyKind.DEPTH,
+    QoSPolicyKind.RELIABILITY,
+    QoSPolicyKind.DURABILITY,
+)
+"""``QoSOverridingOptions.with_default_policies()`` (history, depth, reliability) + durability."""
+
+
+def subscription_overrides() -> QoSOverridingOptions:
+    """The QoS overriding options of both subscriptions (the policies of
+    :data:`OVERRIDABLE_POLICIES` become read-only ``qos_overrides.*`` parameters)."""
+    return QoSOverridingOptions(policy_kinds=OVERRIDABLE_POLICIES)
+
+
+def track_qos(depth: int) -> QoSProfile:
+    """``~/input/focal_track``: best effort, volatile, keep-last ``depth`` (``input_depth``)."""
+    return QoSProfile(  # type: ignore[no-untyped-call]
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+
 
 def stream_qos(depth: int) -> QoSProfile:
-    """Reliable, volatile, keep-last ``depth``: the track input and the outputs.
+    """Reliable, volatile, keep-last ``depth``: the outputs (``output_depth``).
 
     Args:
-        depth: the history depth (``input_depth``, ``output_depth``).
+        depth: the history depth.
 
     Returns:
         The profile.

@@ -20,7 +20,7 @@ from visualization_msgs.msg import MarkerArray
 from trajset_ros.core.array_types import NDArrayFloat32
 from trajset_ros.ros.anchor_msgs import line_list_marker
 
-_CLOUD_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("anchor_id", "<u4")])
+_CLOUD_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("anchor_id", "<u4")])
 
 
 def pack_cloud_reference(anchors: NDArrayFloat32, anchor_ids: Any) -> bytes:
@@ -29,6 +29,7 @@ def pack_cloud_reference(anchors: NDArrayFloat32, anchor_ids: Any) -> bytes:
     rec = np.empty((k, anchors.shape[1]), dtype=_CLOUD_DTYPE)
     rec["x"] = anchors[..., 0]
     rec["y"] = anchors[..., 1]
+    rec["z"] = 0.0
     rec["anchor_id"] = np.asarray(anchor_ids, dtype=np.uint32)[:, None]
     return rec.tobytes()
 

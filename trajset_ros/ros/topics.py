@@ -1,7 +1,8 @@
-"""The node's topic contract: names (relative to the node) and message types (SPEC section 6).
+"""The node's topic and service contract: names (relative to the node) and types (SPEC section 6).
 
 The node, :mod:`trajset_ros.ros.client` and the benchmarks name topics from here; the QoS of
-each topic is in :mod:`trajset_ros.ros.qos`.
+each topic is in :mod:`trajset_ros.ros.qos`. ``anchor_set`` is the primary output; the others
+(:data:`LAZY_OUTPUTS`) are built and published only while they have a subscriber.
 """
 
 from __future__ import annotations
@@ -11,17 +12,21 @@ from typing import Any, Final
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float32MultiArray, String, UInt32MultiArray
+from trajset_msgs.msg import AnchorSet
+from trajset_msgs.srv import GetAnchorSet
 from visualization_msgs.msg import MarkerArray
 
 NODE_NAME: Final[str] = "trajset_node"
 INPUT_MAP: Final[str] = "input/vector_map"
 INPUT_TRACK: Final[str] = "input/focal_track"
+OUTPUT_ANCHOR_SET: Final[str] = "anchor_set"
 OUTPUT_ANCHORS: Final[str] = "anchors"
 OUTPUT_CLOUD: Final[str] = "anchor_cloud"
 OUTPUT_IDS: Final[str] = "anchor_ids"
 OUTPUT_MARKERS: Final[str] = "markers"
 OUTPUT_SCENE: Final[str] = "scene"
 OUTPUTS: Final[tuple[str, ...]] = (
+    OUTPUT_ANCHOR_SET,
     OUTPUT_ANCHORS,
     OUTPUT_CLOUD,
     OUTPUT_IDS,
@@ -29,13 +34,18 @@ OUTPUTS: Final[tuple[str, ...]] = (
     OUTPUT_SCENE,
 )
 """The outputs, under ``~/output/``."""
+LAZY_OUTPUTS: Final[tuple[str, ...]] = tuple(k for k in OUTPUTS if k != OUTPUT_ANCHOR_SET)
+"""The outputs built and published only while subscribed (``anchor_set`` always is)."""
 OUTPUT_TYPES: Final[dict[str, Any]] = {
+    OUTPUT_ANCHOR_SET: AnchorSet,
     OUTPUT_ANCHORS: Float32MultiArray,
     OUTPUT_CLOUD: PointCloud2,
     OUTPUT_IDS: UInt32MultiArray,
     OUTPUT_MARKERS: MarkerArray,
     OUTPUT_SCENE: String,
 }
+SERVICE_GET_ANCHOR_SET: Final[str] = "get_anchor_set"
+SERVICE_TYPE: Final[Any] = GetAnchorSet
 TOPIC_DIAGNOSTICS: Final[str] = "/diagnostics"
 DIAGNOSTICS_TYPE: Final[Any] = DiagnosticArray
 
