@@ -83,8 +83,12 @@ def test_cloud_bytes_equal_numpy_reference(k: int, seed: int) -> None:
 
 
 def _rviz_xyz_transformer_accepts(msg: PointCloud2) -> bool:
-    """What rviz_default_plugins' XYZPCTransformer::supports() checks (point_cloud_transformers.cpp),
-    plus the point layout its transform() reads (three float32 at their offsets in each point)."""
+    """RViz's XYZ transformer (rviz_default_plugins, point_cloud_transformers.cpp).
+
+    ``XYZPCTransformer::supports`` needs fields x, y and z with x FLOAT32; ``transform`` reads
+    three float32 at their offsets in each point (checked here for all three, aligned, inside
+    the point), rows of ``point_step * width`` bytes, little endian.
+    """
     fields = {f.name: f for f in msg.fields}
     if not all(n in fields for n in ("x", "y", "z")):
         return False
@@ -236,9 +240,7 @@ def test_anchor_set_msg_carries_the_answer_and_the_same_anchors() -> None:
         map_id="m",
         seconds=0.0,
     )
-    back = deserialize_message(
-        serialize_message(anchor_set_msg(result, _header(), xy)), AnchorSet
-    )
+    back = deserialize_message(serialize_message(anchor_set_msg(result, _header(), xy)), AnchorSet)
     assert (back.header.stamp.sec, back.header.stamp.nanosec, back.header.frame_id) == (
         12,
         345,

@@ -12,11 +12,19 @@ from typing import Any
 
 import numpy as np
 import pytest
+import rclpy
 import yaml
 from conftest import REPO_ROOT, RosHarness
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 from visualization_msgs.msg import Marker
 
 from trajset_ros.av2.vector_map import VectorMap
@@ -28,6 +36,7 @@ from trajset_ros.ros.node import TrajsetNode
 from trajset_ros.ros.params import GROUP_CLASSIFIER, PARAMS, ParameterError
 from trajset_ros.ros.reference import cloud_to_arrays
 from trajset_ros.ros.topics import OUTPUT_MARKERS, OUTPUTS
+from trajset_ros.ros.track_msgs import odometry_msg
 from trajset_ros.sets.artifacts import ArtifactError, load_manifest
 from trajset_ros.testing.fixture_map import (
     AGAINST_XY,
@@ -127,6 +136,10 @@ def test_fixture_scene_gives_intersection_and_only_drivable_anchors(
     assert marker.header.frame_id == "map" and marker.header.stamp == cloud.header.stamp
 
 
+def _dropped(node: TrajsetNode) -> int:
+    return sum(node.inbox.dropped.values())
+
+
 def test_several_tracks_interleaved_are_answered_each_for_its_own(
     ros: RosHarness, manifest: Path, fixture_map_path: Path
 ) -> None:
@@ -144,8 +157,11 @@ def test_several_tracks_interleaved_are_answered_each_for_its_own(
             stamp = 10**9 * (100 + rnd) + i
             sent[stamp] = tid
             _send(client, tid, xy, yaw, stamp)
-    scenes = client.wait_scenes(len(sent))
-    assert ros.wait_for(lambda: client.count("anchor_cloud") == len(sent))
+    # Sent back to back: a busy node answers the latest state of each track, drops counted.
+    assert ros.wait_for(lambda: client.count("scene") + _dropped(node) == len(sent), 10.0)
+    assert node.inbox.dropped["overflow"] == 0
+    scenes = client.scenes()
+    assert ros.wait_for(lambda: client.count("anchor_cloud") == len(scenes))
     sets = load_manifest(manifest).load_served()
     kept: dict[str, set[int]] = {}
     for s in scenes:
@@ -155,14 +171,21 @@ def test_several_tracks_interleaved_are_answered_each_for_its_own(
         assert s["scene_type"] == tracks[tid][2]
         assert s["set_name"] == sets[tracks[tid][2]].name
         kept.setdefault(tid, set()).add(s["k_kept"])
-    assert all(len(v) == 1 for v in kept.values())  # same pose, same answer every round
-    # Responses come in input order; each cloud matches its input by stamp.
-    cloud_stamps = [
-        c.header.stamp.sec * 10**9 + c.header.stamp.nanosec for c in client.got["anchor_cloud"]
-    ]
-    assert cloud_stamps == sorted(sent)
+    assert set(kept) == set(tracks) and all(len(v) == 1 for v in kept.values())
+    last = {tid: stamp for stamp, tid in sent.items()}  # the latest state of each track wins
+    answered = [s["stamp"]["sec"] * 10**9 + s["stamp"]["nanosec"] for s in scenes]
+    assert set(last.values()) <= set(answered)
+
+    def stamps(key: str) -> list[int]:
+        return [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in client.got[key]]
+
+    # Each cloud and each anchor set matches its input by stamp, in answer order.
+    assert ros.wait_for(lambda: client.count("anchor_set") == len(scenes))
+    assert stamps("anchor_cloud") == stamps("anchor_set") == answered
     for c, s in zip(client.got["anchor_cloud"], scenes, strict=True):
         assert c.height == s["k_kept"]
+    diag = client.diagnostic_values()
+    assert int(diag["dropped"]) == int(diag["dropped.superseded"]) == len(sent) - len(scenes)
 
 
 def test_map_replaced_mid_stream(
@@ -222,7 +245,8 @@ def test_no_answer_ever_mixes_two_maps(
                 _send(client, "a", FOCAL_XY, FOCAL_YAW, n)
                 n += 1
                 time.sleep(0.004)
-        scenes = client.wait_scenes(n, timeout=30.0)
+        assert ros.wait_for(lambda: client.count("scene") + _dropped(node) == n, 30.0)
+        scenes = client.scenes()
         first = {s["map_id"] for s in scenes if s["valid"]}
         assert len(first) == 1  # valid answers only ever from the original map
         kept = {s["k_kept"] for s in scenes if s["valid"]}
@@ -356,12 +380,13 @@ def test_topics_types_and_qos(ros: RosHarness, manifest: Path) -> None:
     track = node.sub_track.qos_profile
     assert node.sub_track.topic_name == "/trajset_node/input/focal_track"
     assert (track.history, track.depth) == (HistoryPolicy.KEEP_LAST, 7)
-    assert track.reliability == ReliabilityPolicy.RELIABLE
+    assert track.reliability == ReliabilityPolicy.BEST_EFFORT  # matches either publisher
     assert track.durability == DurabilityPolicy.VOLATILE
     types = dict(node.get_topic_names_and_types())
     want = {
         "/trajset_node/input/vector_map": "std_msgs/msg/String",
         "/trajset_node/input/focal_track": "nav_msgs/msg/Odometry",
+        "/trajset_node/output/anchor_set": "trajset_msgs/msg/AnchorSet",
         "/trajset_node/output/anchors": "std_msgs/msg/Float32MultiArray",
         "/trajset_node/output/anchor_cloud": "sensor_msgs/msg/PointCloud2",
         "/trajset_node/output/anchor_ids": "std_msgs/msg/UInt32MultiArray",
@@ -370,11 +395,58 @@ def test_topics_types_and_qos(ros: RosHarness, manifest: Path) -> None:
         "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
     }
     assert all(types.get(topic) == [t] for topic, t in want.items()), types
-    for pub in (node.pub_anchors, node.pub_cloud, node.pub_ids, node.pub_markers, node.pub_scene):
+    services = dict(node.get_service_names_and_types())
+    assert services["/trajset_node/get_anchor_set"] == ["trajset_msgs/srv/GetAnchorSet"]
+    for pub in node.pubs.values():
         out = pub.qos_profile
         assert (out.history, out.depth) == (HistoryPolicy.KEEP_LAST, 3)
         assert out.reliability == ReliabilityPolicy.RELIABLE
         assert out.durability == DurabilityPolicy.VOLATILE
+
+
+def test_qos_of_both_subscriptions_can_be_overridden_from_a_params_file(
+    manifest: Path, tmp_path: Path
+) -> None:
+    params = tmp_path / "qos.yaml"
+    track, vmap = "/trajset_node/input/focal_track", "/trajset_node/input/vector_map"
+    doc = {
+        "/**": {
+            "ros__parameters": {
+                "manifest_path": str(manifest),
+                "qos_overrides": {
+                    track: {"subscription": {"reliability": "reliable", "depth": 3}},
+                    vmap: {"subscription": {"durability": "volatile"}},
+                },
+            }
+        }
+    }
+    params.write_text(yaml.safe_dump(doc))
+    ctx = Context()
+    rclpy.init(args=["--ros-args", "--params-file", str(params)], context=ctx)
+    try:
+        node = TrajsetNode(context=ctx)
+        got = node.sub_track.qos_profile
+        assert (got.reliability, got.depth) == (ReliabilityPolicy.RELIABLE, 3)
+        assert node.sub_map.qos_profile.durability == DurabilityPolicy.VOLATILE
+        assert node.sub_map.qos_profile.reliability == ReliabilityPolicy.RELIABLE  # kept
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_a_best_effort_sensor_data_publisher_is_answered(
+    ros: RosHarness, manifest: Path, fixture_map_path: Path
+) -> None:
+    node, client = _start(ros, manifest)
+    client.send_map(fixture_map_path.read_text())
+    assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
+    pub = ros.node("sensor_data_tracker").create_publisher(
+        Odometry, "/trajset_node/input/focal_track", qos_profile_sensor_data
+    )
+    assert ros.wait_for(lambda: pub.get_subscription_count() > 0, 10.0)
+    pub.publish(odometry_msg("be", 77, *FOCAL_XY, FOCAL_YAW))
+    (scene,) = client.wait_scenes(1)
+    assert scene["valid"] and scene["track_id"] == "be"
 
 
 @pytest.mark.parametrize(
@@ -440,19 +512,65 @@ def test_markers_payload_deserializes(
     np.testing.assert_array_equal(pts[1::2].reshape(3, 59, 2), anchors[:3, 1:])
 
 
-def test_markers_are_built_only_while_subscribed(
+def test_lazy_outputs_are_built_only_while_subscribed(
     ros: RosHarness, manifest: Path, fixture_map_path: Path
 ) -> None:
-    node, client = _start(ros, manifest, markers_subscribed=False)
+    node = _node(ros, manifest, diagnostics_period_s=0.2)
+    client = NodeClient(ros.node("anchor_set_only"), outputs=["anchor_set"], diagnostics=True)
+    assert client.wait_connected()
     client.send_map(fixture_map_path.read_text())
     assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
     for i in range(3):
-        _send(client, "138951", FOCAL_XY, FOCAL_YAW, 1_000 + i)
-    client.wait_scenes(3)
-    assert node.counters.answered == 3 and node.counters.markers_published == 0
+        assert client.request(odometry_msg("138951", 1_000 + i, *FOCAL_XY, FOCAL_YAW))
+    assert node.counters.answered == 3 and node.counters.published["anchor_set"] == 3
+    lazy = ("anchors", "anchor_cloud", "anchor_ids", "markers", "scene")
+    assert all(node.counters.published[k] == 0 for k in lazy)
+    diag = client.diagnostic_values()
+    assert diag["outputs_active"] == "anchor_set"
+    assert all(diag[f"output.{k}.active"] == "false" for k in lazy)
     client.subscribe(OUTPUT_MARKERS)
+    client.subscribe("anchor_cloud")
     assert ros.wait_for(lambda: node.pub_markers.get_subscription_count() > 0, 10.0)
-    _send(client, "138951", FOCAL_XY, FOCAL_YAW, 2_000)
-    assert ros.wait_for(lambda: client.count("markers") == 1, 10.0)
+    assert ros.wait_for(lambda: node.pub_cloud.get_subscription_count() > 0, 10.0)
+    assert client.request(odometry_msg("138951", 2_000, *FOCAL_XY, FOCAL_YAW))
+    assert ros.wait_for(lambda: client.count("markers") == 1 and client.count("anchor_cloud") == 1)
     assert node.counters.markers_published == 1
-    assert client.diagnostic_values()["markers_published"] == "1"
+    assert node.counters.published["anchors"] == node.counters.published["scene"] == 0
+    diag = client.diagnostic_values()
+    assert diag["markers_published"] == "1" and diag["published.anchor_cloud"] == "1"
+    assert diag["outputs_active"] == "anchor_set,anchor_cloud,markers"
+    assert diag["output.anchor_cloud.active"] == "true"
+
+
+def test_service_gives_the_same_answer_as_the_topic(
+    ros: RosHarness, manifest: Path, fixture_map_path: Path
+) -> None:
+    node, client = _start(ros, manifest)
+    msg = odometry_msg("138951", 4_242, *FOCAL_XY, FOCAL_YAW, vx=SPEED)
+    early = client.call(msg)  # no map yet: rejected with the reason, nothing as valid
+    assert not early.valid and early.reason == "no_map"
+    assert early.anchor_set.k_total == 0 and len(early.anchor_set.xy) == 0
+    client.send_map(fixture_map_path.read_text())
+    assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
+    assert client.request(msg)
+    assert ros.wait_for(lambda: client.count("anchor_set") == 1)
+    topic = client.got["anchor_set"][0]
+    resp = client.call(msg)
+    assert resp.valid and resp.reason == ""
+    got = resp.anchor_set
+    assert got.header == topic.header and got.header.stamp.nanosec == 4_242
+    assert (got.track_id, got.scene_type, got.cluster, got.set_name, got.k_total) == (
+        topic.track_id,
+        "intersection",
+        "intersection",
+        topic.set_name,
+        topic.k_total,
+    )
+    assert list(got.anchor_ids) == list(topic.anchor_ids) and got.xy == topic.xy
+    assert got.dac == topic.dac and 0 < len(got.anchor_ids) < got.k_total
+    anchors = anchors_from_msg(client.got["anchors"][0])
+    np.testing.assert_array_equal(np.frombuffer(got.xy, np.float32).reshape(anchors.shape), anchors)
+    bad = client.call(odometry_msg("x", 1, *FOCAL_XY, FOCAL_YAW, frame_id="odom"))
+    assert not bad.valid and bad.reason == "wrong_frame"
+    diag = client.diagnostic_values()
+    assert (diag["service_requests"], diag["service_rejected"]) == ("3", "2")

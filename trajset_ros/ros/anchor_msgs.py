@@ -22,6 +22,7 @@ Messages are made with ``check_fields=True``: with rclpy's default (no field che
   Tests deserialize the bytes with rclpy and compare them with the marker built point by point
   (``trajset_ros.ros.reference``).
 """
+
 from __future__ import annotations
 
 import array
@@ -350,9 +351,7 @@ def anchor_messages(
     Returns:
         (Float32MultiArray, PointCloud2).
     """
-    xy, points = place_kept(
-        local_set, anchor_ids, pose, placed, cloud=True, pool=pool, parts=parts
-    )
+    xy, points = place_kept(local_set, anchor_ids, pose, placed, cloud=True, pool=pool, parts=parts)
     if points is None:  # pragma: no cover - place_kept(cloud=True) always fills it
         raise RuntimeError("place_kept returned no cloud")
     m = len(xy) // (2 * NUM_FUTURE_STEPS)

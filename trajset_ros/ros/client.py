@@ -3,11 +3,13 @@
 The one harness the node tests, the node benchmarks and the demo drive a node with. It
 publishes the map with the map QoS and track states as ``nav_msgs/Odometry``
 (:mod:`trajset_ros.ros.track_msgs`), subscribes to the outputs (and ``/diagnostics`` if asked)
-and records, per output, the first arrival time of each input stamp (``scene`` and
-``anchor_cloud`` carry the stamp; the others are matched to the stamp :meth:`NodeClient.request`
-is waiting for). Options serve the benchmarks: outputs taken serialized (``raw``, as a C++
-consumer or RViz would take them, no Python message object), and messages kept or only timed
-(``keep``).
+and records, per output, the first arrival time of each input stamp (``anchor_set``, ``scene``
+and ``anchor_cloud`` carry the stamp; the others are matched to the stamp
+:meth:`NodeClient.request` is waiting for), and calls the ``~/get_anchor_set`` service
+(:meth:`NodeClient.call`). The node builds its lazy outputs only while subscribed, so a client
+subscribes to what it reads. Options serve the benchmarks: outputs taken serialized (``raw``,
+as a C++ consumer or RViz would take them, no Python message object), and messages kept or
+only timed (``keep``).
 """
 
 from __future__ import annotations
@@ -30,10 +32,13 @@ from trajset_ros.ros.topics import (
     INPUT_MAP,
     INPUT_TRACK,
     NODE_NAME,
+    OUTPUT_ANCHOR_SET,
     OUTPUT_CLOUD,
     OUTPUT_SCENE,
     OUTPUT_TYPES,
     OUTPUTS,
+    SERVICE_GET_ANCHOR_SET,
+    SERVICE_TYPE,
     TOPIC_DIAGNOSTICS,
     absolute,
     output_topic,
@@ -109,8 +114,11 @@ class NodeClient:
         self._scenes: dict[tuple[str, int], dict[str, Any]] = {}
         self._awaited: int | None = None
         self._answered = threading.Event()
+        # request() waits for the scene when subscribed, else for the anchor set.
+        self._answer_key = OUTPUT_SCENE if OUTPUT_SCENE in outputs else OUTPUT_ANCHOR_SET
         for key in outputs:
             self.subscribe(key)
+        self.srv_client = node.create_client(SERVICE_TYPE, absolute(target, SERVICE_GET_ANCHOR_SET))
         if diagnostics:
             node.create_subscription(
                 DIAGNOSTICS_TYPE, TOPIC_DIAGNOSTICS, self._callback(DIAGNOSTICS), depth
@@ -137,7 +145,7 @@ class NodeClient:
     def _stamp(self, key: str, msg: Any) -> int | None:
         if key == OUTPUT_SCENE:
             return scene_stamp_ns(msg)
-        if key == OUTPUT_CLOUD:
+        if key in (OUTPUT_CLOUD, OUTPUT_ANCHOR_SET):
             if isinstance(msg, bytes):
                 sec, nanosec = _CDR_STAMP.unpack_from(msg, 4)
                 return int(sec) * 1_000_000_000 + int(nanosec)
@@ -146,6 +154,7 @@ class NodeClient:
 
     def _callback(self, key: str) -> Callable[[Any], None]:
         is_scene = key == OUTPUT_SCENE
+        answers = key == self._answer_key
 
         def cb(msg: Any) -> None:
             t = time.perf_counter()
@@ -160,11 +169,10 @@ class NodeClient:
                 stamp = self._stamp(key, msg)
                 if stamp is not None:
                     self.arrived[key].setdefault(stamp, t)
-                if is_scene and stamp is not None:
-                    if key in self._keep:
-                        self._scenes[(msg["track_id"], stamp)] = msg
-                    if stamp == self._awaited:
-                        self._answered.set()
+                if is_scene and stamp is not None and key in self._keep:
+                    self._scenes[(msg["track_id"], stamp)] = msg
+                if answers and stamp is not None and stamp == self._awaited:
+                    self._answered.set()
 
         return cb
 
@@ -219,14 +227,15 @@ class NodeClient:
 
     # ----------------------------------------------------------------------------- inputs
     def wait_connected(self, timeout: float = 10.0, settle: float = 0.2) -> bool:
-        """Wait until the target subscribes to both inputs and publishes its scene."""
+        """Wait until the target takes both inputs, publishes anchor sets, offers its service."""
         pub_map, pub_track = self._inputs()
-        scene = absolute(self.target, output_topic(OUTPUT_SCENE))
+        primary = absolute(self.target, output_topic(OUTPUT_ANCHOR_SET))
         ok = wait_until(
             lambda: (
                 pub_track.get_subscription_count() > 0
                 and pub_map.get_subscription_count() > 0
-                and self.node.count_publishers(scene) > 0
+                and self.node.count_publishers(primary) > 0
+                and self.srv_client.service_is_ready()
             ),
             timeout,
         )
@@ -256,8 +265,28 @@ class NodeClient:
         """Publish one track state (``kw``: the rest of :func:`odometry_msg`); its stamp."""
         return self.publish(odometry_msg(track_id, stamp_ns, x, y, yaw, **kw))
 
+    def call(self, msg: Odometry, timeout: float = 5.0) -> Any:
+        """Ask ``~/get_anchor_set`` for the answer to one track state (the node must be spun).
+
+        Returns:
+            The ``GetAnchorSet`` response.
+
+        Raises:
+            TimeoutError: no response within ``timeout``.
+        """
+        future = self.srv_client.call_async(SERVICE_TYPE.Request(track=msg))
+        done = threading.Event()
+        future.add_done_callback(lambda _: done.set())  # type: ignore[no-untyped-call]
+        if not done.wait(timeout):
+            self.srv_client.remove_pending_request(future)
+            raise TimeoutError(f"no {SERVICE_GET_ANCHOR_SET} response within {timeout} s")
+        return future.result()  # type: ignore[no-untyped-call]
+
     def request(self, msg: Odometry, timeout: float = 5.0) -> bool:
-        """Closed loop: publish one track state, wait for its scene; False when it is missed."""
+        """Closed loop: publish one track state, wait for its answer; False when it is missed.
+
+        The answer awaited is the scene when subscribed, else the anchor set.
+        """
         stamp = stamp_to_ns(msg.header.stamp)
         with self.lock:
             self._awaited = stamp

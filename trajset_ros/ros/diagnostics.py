@@ -6,6 +6,7 @@ one ``DiagnosticStatus`` the node publishes (key/values listed in docs/node.md).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Final
 
@@ -14,6 +15,8 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import SCENE_TYPES
+from trajset_ros.ros.inbox import DROP_CAUSES
+from trajset_ros.ros.topics import LAZY_OUTPUTS, OUTPUTS
 from trajset_ros.serve.anchor_service import MAP_REJECT_CAUSES, REJECT_CAUSES, AnchorService
 
 REJECT_INTERNAL: Final[str] = "internal_error"
@@ -77,9 +80,12 @@ class NodeCounters:
     """The node's counts since start (written by its callbacks, read by the diagnostics timer).
 
     Attributes:
-        latency: processing latencies of the recent answers.
+        latency: processing latencies of the recent answers (receipt to last publish).
         answered: track states answered with anchors.
         markers_published: marker messages published.
+        published: messages published per output.
+        service_requests: ``~/get_anchor_set`` requests answered.
+        service_rejected: of those, the rejected inputs (``valid`` False).
         rejected: rejected track states per cause (the service's causes and ``internal_error``).
         maps_received: map messages received.
         maps_rejected: refused map messages per cause.
@@ -88,6 +94,9 @@ class NodeCounters:
     latency: LatencyWindow
     answered: int = 0
     markers_published: int = 0
+    published: dict[str, int] = field(default_factory=lambda: _zeros(OUTPUTS))
+    service_requests: int = 0
+    service_rejected: int = 0
     rejected: dict[str, int] = field(
         default_factory=lambda: _zeros((*REJECT_CAUSES, REJECT_INTERNAL))
     )
@@ -98,13 +107,22 @@ class NodeCounters:
         """Count one rejected track state."""
         self.rejected[cause] = self.rejected.get(cause, 0) + 1
 
-    def status(self, service: AnchorService, name: str, hardware_id: str) -> DiagnosticStatus:
-        """The node's status: map, sets, answered and rejected counts, latency percentiles.
+    def status(
+        self,
+        service: AnchorService,
+        name: str,
+        hardware_id: str,
+        dropped: Mapping[str, int] | None = None,
+        subscribers: Mapping[str, int] | None = None,
+    ) -> DiagnosticStatus:
+        """The node's status: map, sets, counts, drops, active outputs, latency percentiles.
 
         Args:
             service: the node's service (map in force, sets).
             name: the status name (``<node name>: anchor sets``).
             hardware_id: the node's fully qualified name.
+            dropped: track states dropped from the input queue per cause (``inbox``).
+            subscribers: subscriptions per output now (an output is active while > 0).
 
         Returns:
             WARN until a map is loaded, then OK.
@@ -121,6 +139,16 @@ class NodeCounters:
         values += [
             (f"set.{t}", f"{service.sets[t].name} (K={service.sets[t].size})") for t in SCENE_TYPES
         ]
+        drops = dict.fromkeys(DROP_CAUSES, 0) | dict(dropped or {})
+        values.append(("dropped", str(sum(drops.values()))))
+        values += [(f"dropped.{c}", str(n)) for c, n in drops.items()]
+        subs = dict(subscribers or {})
+        active = [k for k in OUTPUTS if subs.get(k, 0) > 0]
+        values.append(("outputs_active", ",".join(active)))
+        values += [(f"output.{k}.active", str(subs.get(k, 0) > 0).lower()) for k in LAZY_OUTPUTS]
+        values += [(f"published.{k}", str(n)) for k, n in self.published.items()]
+        values.append(("service_requests", str(self.service_requests)))
+        values.append(("service_rejected", str(self.service_rejected)))
         values.append(("answered", str(self.answered)))
         values.append(("markers_published", str(self.markers_published)))
         values.append(("rejected", str(sum(self.rejected.values()))))

@@ -2,14 +2,16 @@
 
 Subscribes to the AV2 vector map (``~/input/vector_map``, ``std_msgs/String``, latched) and to
 focal-track states (``~/input/focal_track``, ``nav_msgs/Odometry``; several tracks may share
-the topic, ``child_frame_id`` names the track). Each track state is answered on its own: the
-scene is classified on the cached lane graph (Algorithm 1), the set served for the scene type
-is placed at the track's pose and pruned for driving-area compliance, and the outputs are
-published in this order: ``~/output/anchor_ids``, ``~/output/anchors``, ``~/output/anchor_cloud``,
-``~/output/markers`` (when enabled and subscribed), ``~/output/scene``. A rejected input (no map
-yet, NaN pose, track off the map, wrong frame, no track id) publishes only ``~/output/scene`` with
-``"valid": false``, ``"scene_type": "unknown"`` and the reason. ``/diagnostics`` is published
-about once per second.
+the topic, ``child_frame_id`` names the track). The subscription callback only queues a state
+(:mod:`trajset_ros.ros.inbox`: the latest state per track wins, drops counted); the answering
+thread takes them in turn: the scene is classified on the cached lane graph (Algorithm 1), the
+set served for the scene type is placed at the track's pose and pruned for driving-area
+compliance, and the outputs are published: ``~/output/anchor_set`` (``trajset_msgs/AnchorSet``,
+always; an empty set with ``k_total`` 0 for a rejected input), then, each only while it has a
+subscriber, ``~/output/anchor_ids``, ``~/output/anchors``, ``~/output/anchor_cloud``,
+``~/output/markers`` and ``~/output/scene`` (JSON, ``"valid": false`` and the reason for a
+rejected input). The service ``~/get_anchor_set`` (``trajset_msgs/GetAnchorSet``) gives the same
+answer on request. ``/diagnostics`` is published about once per second.
 
 This is the rclpy shell: parameters are declared up front (:mod:`trajset_ros.ros.params`), the
 callbacks convert messages and call :class:`trajset_ros.serve.anchor_service.AnchorService`.
@@ -19,11 +21,12 @@ Run: ``trajset_node --ros-args --params-file config/trajset_node.yaml -p manifes
 
 from __future__ import annotations
 
+import array
 import sys
 import threading
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 import rclpy
@@ -39,38 +42,74 @@ from rclpy.node import Node
 from std_msgs.msg import ColorRGBA, Header, String
 
 from trajset_ros.core.constants import NUM_FUTURE_STEPS, SCENE_TYPES
+from trajset_ros.core.errors import TrajsetError
 from trajset_ros.ros.anchor_msgs import (
     MARKER_NS_PREFIX,
     MarkerArrayEncoder,
     anchor_ids_msg,
-    anchor_messages,
+    anchor_set_msg,
+    anchors_buffer_msg,
+    cloud_buffer_msg,
     line_list_points,
     marker_color,
+    place_kept,
     scene_msg,
 )
 from trajset_ros.ros.diagnostics import REJECT_INTERNAL, LatencyWindow, NodeCounters
+from trajset_ros.ros.inbox import LatestPerTrack
 from trajset_ros.ros.params import ParameterError, declare_parameters, node_settings
-from trajset_ros.ros.qos import MAP_QOS, stream_qos
+from trajset_ros.ros.qos import MAP_QOS, stream_qos, subscription_overrides, track_qos
 from trajset_ros.ros.topics import (
     DIAGNOSTICS_TYPE,
     INPUT_MAP,
     INPUT_TRACK,
     NODE_NAME,
+    OUTPUT_ANCHOR_SET,
     OUTPUT_ANCHORS,
     OUTPUT_CLOUD,
     OUTPUT_IDS,
     OUTPUT_MARKERS,
     OUTPUT_SCENE,
     OUTPUT_TYPES,
+    OUTPUTS,
+    SERVICE_GET_ANCHOR_SET,
+    SERVICE_TYPE,
     TOPIC_DIAGNOSTICS,
     output_topic,
     private,
 )
 from trajset_ros.ros.track_msgs import track_query
-from trajset_ros.serve.anchor_service import AnchorService, MapRejectedError
+from trajset_ros.serve.anchor_service import AnchorResult, AnchorService, MapRejectedError
 from trajset_ros.sets.artifacts import ArtifactError
 
-DIAGNOSTICS_DEPTH = 10
+DIAGNOSTICS_DEPTH: Final[int] = 10
+_WORKER_POLL_S: Final[float] = 0.5
+# What loading a malformed manifest may raise besides ArtifactError (refused at start, exit 2).
+_MANIFEST_ERRORS: Final[tuple[type[BaseException], ...]] = (
+    OSError,
+    ValueError,
+    KeyError,
+    TypeError,
+    RecursionError,
+    MemoryError,
+)
+
+
+def load_service(settings: Any) -> AnchorService:
+    """The service of the node's settings: the manifest's served sets loaded.
+
+    Raises:
+        ArtifactError: the manifest or a set cannot be used (one line naming the path).
+    """
+    path = settings.manifest_path
+    try:
+        return AnchorService.from_manifest(path, settings.service)
+    except (ArtifactError, ParameterError):
+        raise
+    except _MANIFEST_ERRORS as exc:
+        raise ArtifactError(
+            f"manifest_path '{path}': cannot load the manifest ({type(exc).__name__}: {exc})"
+        ) from exc
 
 
 class TrajsetNode(Node):
@@ -91,37 +130,60 @@ class TrajsetNode(Node):
         super().__init__(node_name, **kwargs)
         self.params: dict[str, Any] = declare_parameters(self)
         self.settings = node_settings(self.params)
-        self.service = AnchorService.from_manifest(
-            self.settings.manifest_path, self.settings.service
-        )
+        self.service = load_service(self.settings)
         self.counters = NodeCounters(LatencyWindow(self.settings.latency_window))
         self._marker_encoder = MarkerArrayEncoder()
         self._logged_causes: set[str] = set()
+        # One answer at a time: the answering thread and the service share the service.
+        self._answer_lock = threading.Lock()
 
-        def publisher(name: str) -> Any:
-            qos = stream_qos(self.settings.output_depth)
-            return self.create_publisher(OUTPUT_TYPES[name], private(output_topic(name)), qos)
-
-        self.pub_anchors = publisher(OUTPUT_ANCHORS)
-        self.pub_cloud = publisher(OUTPUT_CLOUD)
-        self.pub_ids = publisher(OUTPUT_IDS)
-        self.pub_scene = publisher(OUTPUT_SCENE)
-        self.pub_markers = publisher(OUTPUT_MARKERS)
+        self.pubs: dict[str, Any] = {
+            key: self.create_publisher(
+                OUTPUT_TYPES[key],
+                private(output_topic(key)),
+                stream_qos(self.settings.output_depth),
+            )
+            for key in OUTPUTS
+        }
+        self.pub_anchor_set = self.pubs[OUTPUT_ANCHOR_SET]
+        self.pub_anchors = self.pubs[OUTPUT_ANCHORS]
+        self.pub_cloud = self.pubs[OUTPUT_CLOUD]
+        self.pub_ids = self.pubs[OUTPUT_IDS]
+        self.pub_scene = self.pubs[OUTPUT_SCENE]
+        self.pub_markers = self.pubs[OUTPUT_MARKERS]
         self.pub_diag = self.create_publisher(
             DIAGNOSTICS_TYPE, TOPIC_DIAGNOSTICS, DIAGNOSTICS_DEPTH
         )
-        # The map is built in its own callback group: with a multi-threaded executor, tracks
-        # keep being answered on the old map while a new one is built, then one swap.
+        self.srv = self.create_service(
+            SERVICE_TYPE, private(SERVICE_GET_ANCHOR_SET), self._on_request
+        )
+        # The map is built in its own callback group: with a multi-threaded executor, the
+        # subscriptions keep being served while a new one is built, then one swap. The
+        # answering thread keeps answering on the old map meanwhile in any case.
         self._map_group = MutuallyExclusiveCallbackGroup()  # type: ignore[no-untyped-call]
         self.sub_map = self.create_subscription(
-            String, private(INPUT_MAP), self._on_map, MAP_QOS, callback_group=self._map_group
+            String,
+            private(INPUT_MAP),
+            self._on_map,
+            MAP_QOS,
+            callback_group=self._map_group,
+            qos_overriding_options=subscription_overrides(),
+        )
+        self.inbox: LatestPerTrack[tuple[Odometry, float]] = LatestPerTrack(
+            self.settings.input_depth
         )
         self.sub_track = self.create_subscription(
-            Odometry, private(INPUT_TRACK), self._on_track, stream_qos(self.settings.input_depth)
+            Odometry,
+            private(INPUT_TRACK),
+            self._on_track,
+            track_qos(self.settings.input_depth),
+            qos_overriding_options=subscription_overrides(),
         )
         self.diag_timer = self.create_timer(
             self.settings.diagnostics_period_s, self.publish_diagnostics
         )
+        self._worker = threading.Thread(target=self._work, name="trajset_answer", daemon=True)
+        self._worker.start()
         self.startup_seconds = time.perf_counter() - t_start
         # Ready: sets loaded. The compiled kernels (numba cache) load in the background while
         # the node waits for its map; the first map callback waits for them.
@@ -140,14 +202,17 @@ class TrajsetNode(Node):
         try:
             self.service.warm_up()
             local = self.service.sets[SCENE_TYPES[0]].trajectories[:1]
-            anchor_messages(local, np.zeros(1, np.uint32), (0.0, 0.0, 0.0), True, Header())
+            place_kept(local, np.zeros(1, np.uint32), (0.0, 0.0, 0.0), True, cloud=True)
+            place_kept(local, np.zeros(1, np.uint32), (0.0, 0.0, 0.0), True)
             self._marker_encoder.encode(Header(), "", ColorRGBA(), line_list_points(local, 1))
         except Exception as exc:  # a failed warm-up only costs the first answer time
             self._log().warning(f"kernel warm-up failed: {exc!r}")
         self.warm_seconds = time.perf_counter() - t_start
 
     def destroy_node(self) -> None:
-        """Destroy the node and stop the kernel helper threads."""
+        """Destroy the node and stop the answering and kernel helper threads."""
+        self.inbox.close()
+        self._worker.join(timeout=5.0)
         self.service.close()
         super().destroy_node()  # type: ignore[no-untyped-call]
 
@@ -164,6 +229,10 @@ class TrajsetNode(Node):
             return
         self._logged_causes.add(cause)
         self._log().warning(f"{text} [{cause}: logged once, counted in /diagnostics]")
+
+    def subscribers(self) -> dict[str, int]:
+        """Subscriptions per output now (the lazy outputs are built while > 0)."""
+        return {k: int(pub.get_subscription_count()) for k, pub in self.pubs.items()}
 
     # ----------------------------------------------------------------------------- callbacks
     def _on_map(self, msg: String) -> None:
@@ -188,41 +257,75 @@ class TrajsetNode(Node):
         )
 
     def _on_track(self, msg: Odometry) -> None:
-        t0 = time.perf_counter()
-        try:
-            self._answer(msg, t0)
-        except Exception as exc:  # never crash on input; nothing presented as valid
-            self.counters.reject(REJECT_INTERNAL)
-            self._log_once(REJECT_INTERNAL, f"could not answer a track state: {exc!r}")
+        """Queue one track state (the latest per track wins; a dropped one is counted)."""
+        cause = self.inbox.put(msg.child_frame_id, (msg, time.perf_counter()))
+        if cause is not None:
+            self._log_once(
+                f"dropped:{cause}",
+                f"track state of {msg.child_frame_id[:80]!r} dropped from the input queue "
+                f"({cause}: the node is busy; the latest state per track wins)",
+            )
+
+    def _work(self) -> None:
+        while True:
+            item = self.inbox.get(_WORKER_POLL_S)
+            if item is None:
+                if self.inbox.closed:
+                    return
+                continue
+            msg, t_received = item
+            try:
+                with self._answer_lock:
+                    self._answer(msg, t_received)
+            except Exception as exc:  # never crash on input; nothing presented as valid
+                self.counters.reject(REJECT_INTERNAL)
+                self._log_once(REJECT_INTERNAL, f"could not answer a track state: {exc!r}")
+
+    def _rejected(self, result: AnchorResult) -> None:
+        cause = result.reason or REJECT_INTERNAL
+        self.counters.reject(cause)
+        self._log_once(
+            cause,
+            f"track {result.track_id[:80]!r} (pose {result.pose[0]:.2f}, {result.pose[1]:.2f}, "
+            f"yaw {result.pose[2]:.3f}) not answered: {cause}",
+        )
 
     def _answer(self, msg: Odometry, t0: float) -> None:
-        query = track_query(msg)
-        result = self.service.answer(query)
-        if not result.valid:
-            cause = result.reason or REJECT_INTERNAL
-            self.counters.reject(cause)
-            self._log_once(
-                cause,
-                f"track {query.track_id!r} (frame {query.frame_id!r}, pose "
-                f"({query.x:.2f}, {query.y:.2f}, yaw {query.yaw:.3f})) not answered: {cause}",
-            )
-            self.pub_scene.publish(scene_msg(result, time.perf_counter() - t0))
-            return
+        result = self.service.answer(track_query(msg))
         header = Header(stamp=msg.header.stamp, frame_id=result.frame_id)
-        anchors, cloud = anchor_messages(
+        subs = self.subscribers()
+        published = self.counters.published
+        if not result.valid:
+            self._rejected(result)
+            self.pub_anchor_set.publish(anchor_set_msg(result, header, _empty_xy()))
+            published[OUTPUT_ANCHOR_SET] += 1
+            if subs[OUTPUT_SCENE]:
+                self.pub_scene.publish(scene_msg(result, time.perf_counter() - t0))
+                published[OUTPUT_SCENE] += 1
+            return
+        xy, points = place_kept(
             result.local_set,
             result.anchor_ids,
             result.pose,
             result.placed,
-            header,
+            cloud=subs[OUTPUT_CLOUD] > 0,
             pool=self.service.pool,
             parts=self.service.settings.kernel_threads,
         )
-        self.pub_ids.publish(anchor_ids_msg(result.anchor_ids))
-        self.pub_anchors.publish(anchors)
-        self.pub_cloud.publish(cloud)
-        if self.settings.markers_enabled and self.pub_markers.get_subscription_count() > 0:
-            kept = np.frombuffer(anchors.data, dtype=np.float32).reshape(-1, NUM_FUTURE_STEPS, 2)
+        m = result.k_kept
+        self.pub_anchor_set.publish(anchor_set_msg(result, header, xy))
+        published[OUTPUT_ANCHOR_SET] += 1
+        if subs[OUTPUT_IDS]:
+            self.pub_ids.publish(anchor_ids_msg(result.anchor_ids))
+            published[OUTPUT_IDS] += 1
+        if subs[OUTPUT_ANCHORS]:
+            self.pub_anchors.publish(anchors_buffer_msg(xy, m))
+            published[OUTPUT_ANCHORS] += 1
+        if points is not None:
+            self.pub_cloud.publish(cloud_buffer_msg(header, m, points))
+            published[OUTPUT_CLOUD] += 1
+        if self.settings.markers_enabled and subs[OUTPUT_MARKERS]:
+            kept = np.frombuffer(xy, dtype=np.float32).reshape(-1, NUM_FUTURE_STEPS, 2)
             self.pub_markers.publish(
                 self._marker_encoder.encode(
                     header,
@@ -231,10 +334,44 @@ class TrajsetNode(Node):
                     line_list_points(kept, self.settings.max_marker_anchors),
                 )
             )
+            published[OUTPUT_MARKERS] += 1
             self.counters.markers_published += 1
         self.counters.answered += 1
-        self.pub_scene.publish(scene_msg(result, time.perf_counter() - t0))
+        if subs[OUTPUT_SCENE]:
+            self.pub_scene.publish(scene_msg(result, time.perf_counter() - t0))
+            published[OUTPUT_SCENE] += 1
         self.counters.latency.add(time.perf_counter() - t0)
+
+    def _on_request(self, request: Any, response: Any) -> Any:
+        """``~/get_anchor_set``: the answer to one track state (``valid`` False: rejected)."""
+        self.counters.service_requests += 1
+        track = request.track
+        try:
+            with self._answer_lock:
+                result = self.service.answer(track_query(track))
+                xy = (
+                    place_kept(
+                        result.local_set,
+                        result.anchor_ids,
+                        result.pose,
+                        result.placed,
+                        pool=self.service.pool,
+                        parts=self.service.settings.kernel_threads,
+                    )[0]
+                    if result.valid
+                    else _empty_xy()
+                )
+            header = Header(stamp=track.header.stamp, frame_id=result.frame_id)
+            response.anchor_set = anchor_set_msg(result, header, xy)
+            response.valid = result.valid
+            response.reason = result.reason or ""
+        except Exception as exc:  # never crash on input; nothing presented as valid
+            self._log_once(REJECT_INTERNAL, f"could not answer a request: {exc!r}")
+            response.valid = False
+            response.reason = REJECT_INTERNAL
+        if not response.valid:
+            self.counters.service_rejected += 1
+        return response
 
     # ----------------------------------------------------------------------------- diagnostics
     def publish_diagnostics(self) -> None:
@@ -243,7 +380,11 @@ class TrajsetNode(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [
             self.counters.status(
-                self.service, f"{self.get_name()}: anchor sets", self.get_fully_qualified_name()
+                self.service,
+                f"{self.get_name()}: anchor sets",
+                self.get_fully_qualified_name(),
+                dropped=self.inbox.dropped,
+                subscribers=self.subscribers(),
             )
         ]
         self.pub_diag.publish(arr)
@@ -262,7 +403,7 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         try:
             node = TrajsetNode()
-        except (ParameterError, ArtifactError) as exc:
+        except TrajsetError as exc:  # ParameterError, ArtifactError: one line, no traceback
             rclpy.logging.get_logger(NODE_NAME).error(str(exc))  # type: ignore[no-untyped-call]
             return 2
         threads = node.settings.executor_threads
@@ -281,3 +422,7 @@ def main(args: Sequence[str] | None = None) -> int:
         if rclpy.utilities.ok():
             rclpy.shutdown()
     return 0
+
+
+def _empty_xy() -> array.array[float]:
+    return array.array("f")

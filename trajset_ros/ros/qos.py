@@ -44,8 +44,11 @@ OVERRIDABLE_POLICIES: Final[tuple[QoSPolicyKind, ...]] = (
 
 
 def subscription_overrides() -> QoSOverridingOptions:
-    """The QoS overriding options of both subscriptions (the policies of
-    :data:`OVERRIDABLE_POLICIES` become read-only ``qos_overrides.*`` parameters)."""
+    """The QoS overriding options of both subscriptions.
+
+    The policies of :data:`OVERRIDABLE_POLICIES` become read-only ``qos_overrides.*``
+    parameters.
+    """
     return QoSOverridingOptions(policy_kinds=OVERRIDABLE_POLICIES)
 
 
