@@ -574,3 +574,29 @@ def test_service_gives_the_same_answer_as_the_topic(
     assert not bad.valid and bad.reason == "wrong_frame"
     diag = client.diagnostic_values()
     assert (diag["service_requests"], diag["service_rejected"]) == ("3", "2")
+
+
+@pytest.mark.parametrize(
+    ("manifest_text", "arg", "named"),
+    [
+        (None, "manifest_path:=", "manifest_path"),  # rcl refuses the empty rule
+        ('{"format_version": 1, "sets": ', None, "manifest.json"),  # malformed JSON
+        (  # a field of the wrong type (TypeError inside the loader)
+            '{"format_version": 1, "sets": {"a": {"file": 7}}, '
+            '"serve": {"intersection": "a", "non_intersection": "a", "unknown": "a"}}',
+            None,
+            "manifest_path",
+        ),
+    ],
+)
+def test_console_entry_refuses_a_bad_manifest_with_one_line_and_exit_2(
+    tmp_path: Path, manifest_text: str | None, arg: str | None, named: str
+) -> None:
+    if manifest_text is not None:
+        (tmp_path / "manifest.json").write_text(manifest_text)
+    rule = arg if arg is not None else f"manifest_path:={tmp_path}"
+    cmd = [sys.executable, "-m", "trajset_ros.node", "--ros-args", "-p", rule]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 2, out
+    assert "Traceback" not in out and named in out.strip().splitlines()[-1], out

@@ -32,7 +32,9 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.exceptions import NameValidationException
 from rclpy.executors import (
     ExternalShutdownException,
     MultiThreadedExecutor,
@@ -397,14 +399,21 @@ def main(args: Sequence[str] | None = None) -> int:
         args: command line (default ``sys.argv``), ROS arguments included.
 
     Returns:
-        Exit code: 0, or 2 when a parameter or the manifest is refused.
+        Exit code: 0, or 2 when the ROS arguments, a parameter or the manifest is refused
+        (one line on stderr naming it, no traceback).
     """
-    rclpy.init(args=list(args) if args is not None else sys.argv)
+    try:
+        rclpy.init(args=list(args) if args is not None else sys.argv)
+    except RCLError as exc:  # e.g. "-p manifest_path:=" (an empty value is written:='')
+        print(f"{NODE_NAME}: invalid ROS arguments: {_rcl_message(exc)}", file=sys.stderr)
+        return 2
     try:
         try:
             node = TrajsetNode()
-        except TrajsetError as exc:  # ParameterError, ArtifactError: one line, no traceback
-            rclpy.logging.get_logger(NODE_NAME).error(str(exc))  # type: ignore[no-untyped-call]
+        except (TrajsetError, RCLError, NameValidationException) as exc:
+            # ParameterError, ArtifactError, a bad remapped name: one line, no traceback.
+            text = _rcl_message(exc) if isinstance(exc, RCLError) else str(exc)
+            rclpy.logging.get_logger(NODE_NAME).error(text)  # type: ignore[no-untyped-call]
             return 2
         threads = node.settings.executor_threads
         executor: SingleThreadedExecutor | MultiThreadedExecutor = (
@@ -422,6 +431,11 @@ def main(args: Sequence[str] | None = None) -> int:
         if rclpy.utilities.ok():
             rclpy.shutdown()
     return 0
+
+
+def _rcl_message(exc: BaseException) -> str:
+    """The rcl error text without its source location (``..., at /project/src/...``)."""
+    return str(exc).split(", at /", 1)[0].replace("Error: error not set", "").strip(" .")
 
 
 def _empty_xy() -> array.array[float]:
