@@ -1,5 +1,6 @@
 """ament_python build of trajset_ros (also installable with plain pip)."""
 
+import os
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -15,7 +16,8 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE_NAME}"]),
         (f"share/{PACKAGE_NAME}", ["package.xml"]),
         (f"share/{PACKAGE_NAME}/config", glob("config/*.yaml") + glob("config/*.xml")),
-        (f"share/{PACKAGE_NAME}/msg_defs", glob("msg_defs/*")),
+        (f"share/{PACKAGE_NAME}/launch", glob("launch/*.launch.py")),
+        (f"share/{PACKAGE_NAME}/msg_defs", [p for p in glob("msg_defs/*") if os.path.isfile(p)]),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
