@@ -6,12 +6,13 @@ import sys
 from pathlib import Path
 from typing import Final
 
-from trajset_ros.testing.fixture_map import POSES, REPO_ROOT, fixture_map_path
+from trajset_ros.testing.fixture_map import POSES, fixture_map_path
 from trajset_ros.testing.sets import write_fixture_sets
 
 __all__ = ["POSES", "REPO_ROOT", "build_manifest", "percentiles_ms", "require_fixture_map"]
 
 BENCH_SOURCE: Final[str] = "motion_profiles (benchmark)"
+REPO_ROOT: Final[Path] = Path(__file__).resolve().parents[1]
 
 
 def require_fixture_map() -> Path:

@@ -1,24 +1,22 @@
-"""trajset_node latency: processing (callback entered -> last output published) and end to end.
+"""trajset_node latency: processing (track state received -> last output published), service.
 
 Set-up: three 5,000-anchor sets (motion_profiles futures), the real fixture map, DAC on, the
 default configuration (markers on, 50 anchors drawn). Track states cycle over three poses on
-the map (intersection, non-intersection, unknown -> fallback set) and ten track ids.
+the map (intersection, non-intersection, unknown -> fallback set) and ten track ids, one in
+flight at a time (closed loop on ``~/output/anchor_set``).
 
-1. Processing latency of the node, callback entry -> last publish, one message in flight at a
-   time: (a) the node as its own process (``python -m trajset_ros.node``, as deployed; figures
-   from its /diagnostics over the last ``--messages`` answers), every output subscribed by a
-   sink in another process (so every publish is delivered, as in a real stack; the sink takes
-   the serialized messages, as a C++ consumer or RViz would, instead of building Python
-   objects of 23,600 marker points); (b) a ``TrajsetNode`` in this process, sharing the GIL
-   with the driver, with the sink subscribed and (c) without it (only the driver's
-   subscription to ``~/output/scene``: the node's own work plus publishing).
-2. Same-run baseline: the straightforward implementation of the same callback (numpy placement,
-   shapely containment of every point, ``.tolist()`` message filling, Marker points as objects).
-3. End to end: odometry published -> anchors / anchor_cloud received by another node in this
-   process, beside the floor: a relay node that answers each odometry with prebuilt messages of
-   the same sizes (DDS transport and rclpy (de)serialization only). The relay's own callback
-   time (entry -> last publish, the same sink subscribed) is the processing floor: what
-   publishing these outputs costs before any work is done.
+1. The node as its own process (``python -m trajset_ros.node``, as deployed), a sink process
+   subscribed to ``~/output/anchor_set`` only (the lazy outputs are not built): processing
+   p50 / p99 from the node's /diagnostics over the last ``--messages`` answers.
+2. The service round trip: ``~/get_anchor_set`` called from this process, request sent ->
+   response received.
+3. Every output subscribed (a second sink process takes all of them, serialized, as a C++
+   consumer or RViz would): the node process's processing latency beside the floor of the
+   same outputs, a relay process answering each odometry with prebuilt messages of the same
+   sizes (DDS transport and rclpy serialization only), the same sink subscribed.
+4. Same-run baseline: the straightforward implementation of the same callback (numpy
+   placement, shapely containment of every point, ``.tolist()`` message filling, Marker points
+   as objects), in this process.
 
 Run: ``.venv/bin/python bench/node_latency.py`` (``--messages``, ``--anchors`` for smaller runs).
 The last line printed is one JSON object with every figure.
@@ -30,6 +28,7 @@ import argparse
 import contextlib
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -60,7 +59,6 @@ from node_bench_common import (  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import PointCloud2, PointField  # noqa: E402
 from std_msgs.msg import (  # noqa: E402
     ColorRGBA,
@@ -80,15 +78,14 @@ from trajset_ros.ros.anchor_msgs import (  # noqa: E402
     MarkerArrayEncoder,
     anchor_cloud_msg,
     anchor_ids_msg,
+    anchor_set_msg,
     anchors_msg,
     line_list_points,
+    place_kept,
 )
 from trajset_ros.ros.client import NodeClient, wait_matched  # noqa: E402
-from trajset_ros.ros.node import TrajsetNode  # noqa: E402
 from trajset_ros.ros.topics import (  # noqa: E402
-    OUTPUT_ANCHORS,
-    OUTPUT_CLOUD,
-    OUTPUT_SCENE,
+    OUTPUT_ANCHOR_SET,
     OUTPUTS,
 )
 from trajset_ros.ros.topics import OUTPUT_TYPES as TYPES  # noqa: E402
@@ -102,10 +99,11 @@ def odometry(i: int, frame: str = "map") -> Odometry:
     return odometry_msg(f"track{i % 10}", i + 1, x, y, yaw, vx=5.0, frame_id=frame)
 
 
-def driver(node: Node, target: str, big_outputs: bool) -> NodeClient:
-    """A client of ``target`` timing its outputs (scene only, or anchors and cloud too)."""
-    outputs = (OUTPUT_SCENE, OUTPUT_ANCHORS, OUTPUT_CLOUD) if big_outputs else (OUTPUT_SCENE,)
-    return NodeClient(node, target, outputs, keep=(), depth=100)
+def driver(node: Node, target: str) -> NodeClient:
+    """A client of ``target`` waiting for each answer on ``~/output/anchor_set`` (serialized)."""
+    return NodeClient(
+        node, target, (OUTPUT_ANCHOR_SET,), raw=(OUTPUT_ANCHOR_SET,), keep=(), depth=100
+    )
 
 
 def run(client: NodeClient, n: int, offset: int = 0, timeout: float = 5.0) -> tuple[list[int], int]:
@@ -219,10 +217,11 @@ class RelayNode(Node):
         t0 = time.perf_counter()
         i = msg.header.stamp.nanosec - 1
         pre = self.prebuilt[i % len(self.prebuilt)]
-        pre["anchor_cloud"].header.stamp = msg.header.stamp
+        for k in ("anchor_set", "anchor_cloud"):
+            pre[k].header.stamp = msg.header.stamp
         scene = dict(pre["scene_doc"])
         scene["stamp"] = {"sec": msg.header.stamp.sec, "nanosec": msg.header.stamp.nanosec}
-        for k in ("anchor_ids", "anchors", "anchor_cloud", "markers"):
+        for k in ("anchor_set", "anchor_ids", "anchors", "anchor_cloud", "markers"):
             self.pubs[k].publish(pre[k])
         self.pubs["scene"].publish(String(data=orjson.dumps(scene).decode()))
         self.latency.append(time.perf_counter() - t0)
@@ -236,8 +235,10 @@ def prebuild(manifest: Path, vector_map: VectorMap, cap: int) -> list[dict[str, 
     for i, (x, y, yaw, _) in enumerate(POSES):
         r = svc.answer(TrackQuery(f"track{i}", "map", i + 1, x, y, yaw))
         header = Header(frame_id="map")
+        xy, _ = place_kept(r.local_set, r.anchor_ids, r.pose, r.placed)
         out.append(
             {
+                "anchor_set": anchor_set_msg(r, Header(frame_id="map"), xy),
                 "anchors": anchors_msg(r.anchors),
                 "anchor_ids": anchor_ids_msg(r.anchor_ids),
                 "anchor_cloud": anchor_cloud_msg(r.anchors, r.anchor_ids, header),
@@ -259,113 +260,156 @@ def spin_in_thread(context: Context, *nodes: Node) -> SingleThreadedExecutor:
     return ex
 
 
-def sink_main(prefixes: list[str]) -> None:
-    """Subscriber process: takes every output of the nodes under test."""
+def sink_main(specs: list[str]) -> None:
+    """Subscriber process: takes the outputs of the nodes under test (``prefix=out1,out2``)."""
     ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("trajset_bench_sink", context=ctx)
-    counts = dict.fromkeys(OUTPUTS, 0)
 
-    def cb(key: str) -> Any:
-        def f(_: Any) -> None:
-            counts[key] += 1
+    def ignore(_: Any) -> None:
+        return None
 
-        return f
-
-    for prefix in prefixes:
-        for k in OUTPUTS:
-            node.create_subscription(TYPES[k], f"{prefix}/output/{k}", cb(k), 100, raw=True)
+    for spec in specs:
+        prefix, _, keys = spec.partition("=")
+        for k in keys.split(",") if keys else OUTPUTS:
+            node.create_subscription(TYPES[k], f"{prefix}/output/{k}", ignore, 100, raw=True)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     with contextlib.suppress(BaseException):  # killed by the parent
         ex.spin()
 
 
-def node_process_latency(
-    ctx: Context, manifest: Path, map_text: str, n: int, warmup: int, cap: int
-) -> dict[str, Any]:
-    """Processing latency of ``python -m trajset_ros.node`` (read from its /diagnostics)."""
-    cmd = [
-        sys.executable,
-        "-m",
-        "trajset_ros.node",
-        "--ros-args",
-        "-r",
-        "__node:=trajset_node_proc",
-        "-p",
-        f"manifest_path:={manifest}",
-        "-p",
-        f"latency_window:={n}",
-        "-p",
-        "diagnostics_period_s:=0.25",
-        "-p",
-        f"markers.max_anchors:={cap}",
-    ]
-    proc = subprocess.Popen(cmd, env=dict(os.environ))
-    sink = subprocess.Popen(
-        [sys.executable, __file__, "--sink", "/trajset_node_proc"], env=dict(os.environ)
+def relay_main(manifest: str, map_path: str, n: int, cap: int) -> None:
+    """Relay process: answer odometry with prebuilt outputs; on SIGTERM print the last ``n``."""
+    ctx = Context()
+    rclpy.init(context=ctx)
+    relay = RelayNode(ctx, prebuild(Path(manifest), VectorMap.from_file(Path(map_path)), cap))
+    stopped = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stopped.set())
+    spin_in_thread(ctx, relay)
+    relay.get_logger().info("relay ready")
+    while not stopped.wait(0.1):
+        pass
+    print("RELAY " + json.dumps(percentiles_ms(relay.latency[-n:])), flush=True)
+    os._exit(0)
+
+
+def until_answered(drv: NodeClient, what: str, timeout: float = 120.0) -> None:
+    """Send probe states until one is answered (publications and subscriptions matched)."""
+    deadline = time.monotonic() + timeout
+    i = 5 * 10**6
+    while not drv.request(odometry(i), 1.0):
+        i += 1
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"{what}: no answer")
+
+
+def spawn(*args: str, stdout: Any = None) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, __file__, *args], env=dict(os.environ), stdout=stdout, text=True
     )
-    node = rclpy.create_node("trajset_bench_proc_driver", context=ctx)
-    drv = driver(node, "/trajset_node_proc", big_outputs=False)
-    diag: list[dict[str, str]] = []
 
-    def on_diag(msg: DiagnosticArray) -> None:
+
+def stop(*procs: subprocess.Popen[str]) -> None:
+    for p in procs:
+        p.terminate()
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+class NodeProcess:
+    """``python -m trajset_ros.node`` as deployed, watched through its /diagnostics."""
+
+    NAME = "trajset_node_proc"
+
+    def __init__(self, ctx: Context, manifest: Path, window: int, cap: int) -> None:
+        cmd = [
+            sys.executable,
+            "-m",
+            "trajset_ros.node",
+            "--ros-args",
+            "-r",
+            f"__node:={self.NAME}",
+            "-p",
+            f"manifest_path:={manifest}",
+            "-p",
+            f"latency_window:={window}",
+            "-p",
+            "diagnostics_period_s:=0.25",
+            "-p",
+            f"markers.max_anchors:={cap}",
+        ]
+        self.proc = subprocess.Popen(cmd, env=dict(os.environ))
+        self.node = rclpy.create_node("trajset_bench_proc_driver", context=ctx)
+        self.drv = driver(self.node, f"/{self.NAME}")
+        self.diag: list[dict[str, str]] = []
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
+        self.ex = spin_in_thread(ctx, self.node)
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
-            if st.name.startswith("trajset_node_proc"):
-                diag.append({kv.key: kv.value for kv in st.values})
+            if st.name.startswith(self.NAME):
+                self.diag.append({kv.key: kv.value for kv in st.values})
 
-    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
-    ex = spin_in_thread(ctx, node)
-    try:
-        wait_matched(drv.pub_track, 1, timeout=60.0)
-        deadline = time.monotonic() + 60.0
-        while node.count_subscribers("/trajset_node_proc/output/anchor_cloud") < 1:
+    def wait(self, pred: Any, what: str, timeout: float = 120.0) -> None:
+        deadline = time.monotonic() + timeout
+        while not pred():
             if time.monotonic() > deadline:
-                raise RuntimeError("sink did not subscribe")
+                raise RuntimeError(what)
             time.sleep(0.05)
-        drv.send_map(map_text)
-        while not (diag and diag[-1].get("map_loaded") == "true"):
-            if time.monotonic() > deadline:
-                raise RuntimeError("node process did not load the map")
-            time.sleep(0.05)
-        run(drv, warmup, offset=0)
-        _, missed = run(drv, n, offset=warmup)
-        total = warmup + n
-        while not (diag and diag[-1].get("answered") == str(total)):
-            if time.monotonic() > deadline + 120:
-                raise RuntimeError("diagnostics did not report every answer")
-            time.sleep(0.05)
-        last = diag[-1]
+
+    def latency(self, n: int) -> dict[str, Any]:
+        """The node's processing percentiles over its last ``n`` answers (all reported)."""
+        total = self.drv.count(OUTPUT_ANCHOR_SET)
+        self.wait(
+            lambda: self.diag and int(self.diag[-1].get("answered", "0")) >= total,
+            "diagnostics did not report every answer",
+        )
+        last = self.diag[-1]
         return {
             "p50": float(last["latency_p50_ms"]),
             "p90": float(last["latency_p90_ms"]),
             "p99": float(last["latency_p99_ms"]),
             "max": float(last["latency_max_ms"]),
             "n": int(last["latency_samples"]),
-            "missed": missed,
+            "outputs_active": last["outputs_active"],
+            "dropped": int(last["dropped"]),
         }
-    finally:
-        ex.shutdown(timeout_sec=1.0)
-        for p in (proc, sink):
-            p.terminate()
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+
+    def close(self) -> None:
+        self.ex.shutdown(timeout_sec=1.0)
+        stop(self.proc)
+
+
+def service_round_trips(drv: NodeClient, n: int, offset: int) -> list[float]:
+    out = []
+    for i in range(offset, offset + n):
+        t0 = time.perf_counter()
+        resp = drv.call(odometry(i), timeout=10.0)
+        out.append(time.perf_counter() - t0)
+        if not resp.valid:
+            raise RuntimeError(f"service answer not valid: {resp.reason}")
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--anchors", type=int, default=5000, help="anchors per set (default 5000)")
     ap.add_argument("--messages", type=int, default=2000, help="processing-latency messages")
+    ap.add_argument("--service-calls", type=int, default=500)
     ap.add_argument("--baseline-messages", type=int, default=150)
-    ap.add_argument("--e2e-messages", type=int, default=600)
     ap.add_argument("--warmup", type=int, default=50)
     ap.add_argument("--max-marker-anchors", type=int, default=50)
     ap.add_argument("--sink", nargs="*", help=argparse.SUPPRESS)
+    ap.add_argument("--relay", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.sink is not None:
         sink_main(args.sink)
+        return
+    if args.relay is not None:
+        relay_main(*args.relay, args.messages, args.max_marker_anchors)
         return
     map_path = require_fixture_map()
     vector_map = VectorMap.from_file(map_path)
@@ -373,151 +417,118 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="trajset_bench_"))
     manifest = build_manifest(tmp, args.anchors)
     print(f"sets: 3 x {args.anchors} anchors in {tmp}; map {map_path.name}")
-
-    sink: subprocess.Popen[bytes] | None = None
+    n, warm = args.messages, args.warmup
     ctx = Context()
     rclpy.init(context=ctx)
     figures: dict[str, Any] = {"anchors_per_set": args.anchors, "cores": os.cpu_count()}
+    procs: list[subprocess.Popen[str]] = []
+    node_proc = NodeProcess(ctx, manifest, n, args.max_marker_anchors)
+    target = f"/{NodeProcess.NAME}"
     try:
-        node = TrajsetNode(
-            context=ctx,
-            parameter_overrides=[
-                Parameter("manifest_path", value=str(manifest)),
-                Parameter("latency_window", value=4 * (args.messages + args.warmup)),
-                Parameter("markers.max_anchors", value=args.max_marker_anchors),
-            ],
+        drv = node_proc.drv
+        # 1. node process, a sink process subscribed to anchor_set only.
+        procs.append(spawn("--sink", f"{target}={OUTPUT_ANCHOR_SET}"))
+        node_proc.wait(lambda: drv.pub_track is not None and drv.wait_connected(1.0), "no node")
+        node_proc.wait(
+            lambda: drv.node.count_subscribers(f"{target}/output/{OUTPUT_ANCHOR_SET}") >= 2,
+            "sink did not subscribe",
         )
-        spin_in_thread(ctx, node)
-        drv_node = rclpy.create_node("trajset_bench_driver", context=ctx)
-        drv = driver(drv_node, "/trajset_node", big_outputs=False)
-        spin_in_thread(ctx, drv_node)
-        wait_matched(drv.pub_track, 1)
         drv.send_map(map_text)
-        while node.service.map_state is None:
-            time.sleep(0.01)
-        figures["map_build_ms"] = round(node.service.map_state.build_seconds * 1e3, 1)
-
-        # 1c. processing latency in this process, no subscriber but the driver's (scene).
-        run(drv, args.warmup)
-        n0 = node.counters.latency.count
-        _, missed = run(drv, args.messages, offset=args.warmup)
-        samples = node.counters.latency.since(n0)
-        figures["processing_in_process_unsubscribed_ms"] = percentiles_ms(list(samples))
-        print(
-            "in process, outputs not subscribed: processing latency (ms): "
-            f"{figures['processing_in_process_unsubscribed_ms']}"
+        node_proc.wait(
+            lambda: node_proc.diag and node_proc.diag[-1].get("map_loaded") == "true", "no map"
         )
-        sink = subprocess.Popen(
-            [
-                sys.executable,
-                __file__,
-                "--sink",
-                "/trajset_node",
-                "/trajset_baseline",
-                "/trajset_floor",
-            ],
-            env=dict(os.environ),
+        until_answered(drv, "node process")
+        run(drv, warm)
+        _, missed = run(drv, n, offset=warm)
+        figures["processing_anchor_set_only_ms"] = node_proc.latency(n)
+        figures["processing_anchor_set_only_ms"]["missed"] = missed
+        print(f"node process, anchor_set only: processing (ms): {node_proc.diag[-1:]!s:.0}", end="")
+        print(figures["processing_anchor_set_only_ms"])
+
+        # 2. the service round trip.
+        service_round_trips(drv, 20, 10**6)
+        rtt = service_round_trips(drv, args.service_calls, 2 * 10**6)
+        figures["service_round_trip_ms"] = percentiles_ms(rtt)
+        print(f"service ~/get_anchor_set round trip (ms): {figures['service_round_trip_ms']}")
+
+        # 3. every output subscribed by a sink process, beside the relay floor of the same.
+        relay = spawn(
+            "--relay", str(manifest), str(map_path), f"--messages={n}", stdout=subprocess.PIPE
         )
-        wait_matched(node.pub_cloud, 1)  # the sink process
-        wait_matched(node.pub_markers, 1)
-
-        # 1a. processing latency of a node process (as deployed), outputs to the sink process.
-        figures["processing_node_process_ms"] = node_process_latency(
-            ctx, manifest, map_text, args.messages, args.warmup, args.max_marker_anchors
+        procs.append(relay)
+        procs.append(spawn("--sink", target, "/trajset_floor"))
+        node_proc.wait(
+            lambda: (
+                drv.node.count_subscribers(f"{target}/output/markers") >= 1
+                and drv.node.count_subscribers("/trajset_floor/output/markers") >= 1
+            ),
+            "sink did not subscribe to every output",
         )
-        print(f"node process: processing latency (ms): {figures['processing_node_process_ms']}")
+        every = ",".join(OUTPUTS)
+        node_proc.wait(
+            lambda: node_proc.diag and node_proc.diag[-1].get("outputs_active") == every,
+            "the node does not see every output subscribed",
+        )
+        off = warm + n
+        run(drv, warm, offset=off)
+        _, missed = run(drv, n, offset=off + warm)
+        all_out = node_proc.latency(n)
+        all_out["missed"] = missed
+        figures["processing_all_outputs_ms"] = all_out
+        print(f"node process, every output subscribed: processing (ms): {all_out}")
+        floor_node = rclpy.create_node("trajset_bench_floor_driver", context=ctx)
+        floor = driver(floor_node, "/trajset_floor")
+        spin_in_thread(ctx, floor_node)
+        wait_matched(floor.pub_track, 1, timeout=60.0)
+        node_proc.wait(
+            lambda: floor_node.count_publishers("/trajset_floor/output/anchor_set") >= 1,
+            "no relay",
+        )
+        until_answered(floor, "relay")
+        run(floor, warm)
+        _, floor_missed = run(floor, n, offset=warm)
+        relay.terminate()
+        assert relay.stdout is not None
+        line = next(x for x in relay.stdout if x.startswith("RELAY "))
+        figures["floor_processing_all_outputs_ms"] = json.loads(line[len("RELAY ") :])
+        figures["floor_missed"] = floor_missed
+        fl = figures["floor_processing_all_outputs_ms"]
+        figures["all_outputs_p50_over_floor"] = round(all_out["p50"] / fl["p50"], 2)
+        print(f"relay floor, same outputs and sink: processing (ms): {fl}")
 
-        # 1b. processing latency in this process (sharing its GIL with the driver).
-        off = args.warmup + args.messages
-        run(drv, args.warmup, offset=off)
-        n0 = node.counters.latency.count
-        _, missed = run(drv, args.messages, offset=off + args.warmup)
-        samples = node.counters.latency.since(n0)
-        proc = percentiles_ms(list(samples))
-        figures["processing_in_process_ms"] = proc
-        figures["processing_missed"] = missed
-        print(f"in process: processing latency over {len(samples)} messages (ms): {proc}")
-
-        # 2. baseline, same set-up.
+        # 4. baseline in this process, the sink process subscribed.
+        procs.append(spawn("--sink", "/trajset_baseline"))
         base = BaselineNode(ctx, manifest, vector_map, args.max_marker_anchors)
         spin_in_thread(ctx, base)
         base_drv_node = rclpy.create_node("trajset_bench_driver_b", context=ctx)
-        base_driver = driver(base_drv_node, "/trajset_baseline", big_outputs=False)
+        base_driver = NodeClient(base_drv_node, "/trajset_baseline", ("scene",), keep=(), depth=100)
         spin_in_thread(ctx, base_drv_node)
         wait_matched(base_driver.pub_track, 1)
-        wait_matched(base.pubs["anchor_cloud"], 1)
+        wait_matched(base.pubs["anchor_cloud"], 1, timeout=60.0)
         run(base_driver, 5)
         base.latency.clear()
         run(base_driver, args.baseline_messages, offset=5)
         bproc = percentiles_ms(base.latency)
         figures["baseline_processing_ms"] = bproc
-        figures["baseline_ratio_p50"] = round(bproc["p50"] / proc["p50"], 1)
-        figures["baseline_note"] = "baseline runs in this process: compare with in-process"
-        print(f"baseline (shapely + .tolist()) over {len(base.latency)} messages (ms): {bproc}")
-        print(f"speed-up at p50: {figures['baseline_ratio_p50']}x")
-
-        # 3. end to end in this process, beside the DDS floor.
-        e2e_node = rclpy.create_node("trajset_bench_e2e", context=ctx)
-        e2e = driver(e2e_node, "/trajset_node", big_outputs=True)
-        spin_in_thread(ctx, e2e_node)
-        wait_matched(e2e.pub_track, 1)
-        wait_matched(node.pub_cloud, 2)
-        off = 2 * (args.warmup + args.messages)
-        run(e2e, 20, offset=off)
-        sent, missed_e2e = run(e2e, args.e2e_messages, offset=off + 20)
-        lat_cloud = arrival_latencies(e2e, OUTPUT_CLOUD, sent)
-        lat_anchors = arrival_latencies(e2e, OUTPUT_ANCHORS, sent)
-        prebuilt = prebuild(manifest, vector_map, args.max_marker_anchors)
-        relay = RelayNode(ctx, prebuilt)
-        spin_in_thread(ctx, relay)
-        fl_node = rclpy.create_node("trajset_bench_floor", context=ctx)
-        floor = driver(fl_node, "/trajset_floor", big_outputs=True)
-        spin_in_thread(ctx, fl_node)
-        wait_matched(floor.pub_track, 1)
-        wait_matched(relay.pubs["anchor_cloud"], 2)  # the floor driver and the sink
-        wait_matched(relay.pubs["markers"], 1)
-        run(floor, 20)
-        relay.latency.clear()
-        f_sent, missed_floor = run(floor, args.e2e_messages, offset=20)
-        figures["floor_processing_ms"] = percentiles_ms(relay.latency)
-        fl_cloud = arrival_latencies(floor, OUTPUT_CLOUD, f_sent)
-        fl_anchors = arrival_latencies(floor, OUTPUT_ANCHORS, f_sent)
-        figures["e2e_anchors_ms"] = percentiles_ms(lat_anchors)
-        figures["e2e_cloud_ms"] = percentiles_ms(lat_cloud)
-        figures["floor_anchors_ms"] = percentiles_ms(fl_anchors)
-        figures["floor_cloud_ms"] = percentiles_ms(fl_cloud)
-        figures["e2e_missed"] = missed_e2e
-        figures["floor_missed"] = missed_floor
-        figures["kept_per_pose"] = {
-            p[3]: pre["k_kept"] for p, pre in zip(POSES, prebuilt, strict=True)
-        }
-        figures["message_bytes_per_pose"] = {
-            p[3]: {
-                "anchors": pre["k_kept"] * 480,
-                "anchor_cloud": pre["k_kept"] * 720,
-                "markers": len(pre["markers"]),
-            }
-            for p, pre in zip(POSES, prebuilt, strict=True)
-        }
-        print(f"kept anchors per pose: {figures['kept_per_pose']}")
-        print(f"end to end odometry -> anchors (ms): {figures['e2e_anchors_ms']}")
-        print(f"end to end odometry -> anchor_cloud (ms): {figures['e2e_cloud_ms']}")
-        print(f"floor (relay of prebuilt messages) -> anchors (ms): {figures['floor_anchors_ms']}")
-        print(f"floor -> anchor_cloud (ms): {figures['floor_cloud_ms']}")
-        print(
-            "processing floor (relay callback publishing prebuilt outputs, sink subscribed) "
-            f"(ms): {figures['floor_processing_ms']}"
+        figures["baseline_note"] = (
+            "baseline in the benchmark process, its outputs to a sink process"
         )
-        npp = figures["processing_node_process_ms"]
+        print(f"baseline (shapely + .tolist()) over {len(base.latency)} messages (ms): {bproc}")
+        figures["kept_per_pose"] = {
+            p[3]: pre["k_kept"]
+            for p, pre in zip(POSES, prebuild(manifest, vector_map, 1), strict=True)
+        }
+        a_only = figures["processing_anchor_set_only_ms"]
         figures["targets"] = {
-            "processing_p50_le_2ms": npp["p50"] <= 2.0,
-            "processing_p99_le_5ms": npp["p99"] <= 5.0,
+            "processing_p50_le_2ms": a_only["p50"] <= 2.0,
+            "processing_p99_le_5ms": a_only["p99"] <= 5.0,
+            "service_p50_le_5ms": figures["service_round_trip_ms"]["p50"] <= 5.0,
+            "all_outputs_p50_le_1_5x_floor": figures["all_outputs_p50_over_floor"] <= 1.5,
         }
         figures["note"] = "2 cores of a shared VM host: noisy; re-run for figures"
     finally:
-        if sink is not None:
-            sink.terminate()
-            sink.wait(timeout=10)
+        node_proc.close()
+        stop(*procs)
         rclpy.shutdown(context=ctx)
     print(json.dumps(figures))
 
