@@ -103,3 +103,50 @@ def test_a_profile_named_by_the_user_is_kept(monkeypatch: pytest.MonkeyPatch) ->
     monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", "/opt/site/fastdds.xml")
     assert ensure_dds_profile() == "/opt/site/fastdds.xml"
     assert os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] == "/opt/site/fastdds.xml"
+
+
+def test_entry_points_keep_the_users_dds_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    from trajset_ros.ros.env import use_user_dds
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", "57")
+    monkeypatch.setenv("ROS_STATIC_PEERS", "192.168.1.7")
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+    assert use_user_dds() == {
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
+        "ROS_DOMAIN_ID": "57",
+        "ROS_STATIC_PEERS": "192.168.1.7",
+    }
+    monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    monkeypatch.delenv("ROS_DOMAIN_ID")
+    got = use_user_dds()  # only an unset range defaults; no domain is picked
+    assert got["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and got["ROS_DOMAIN_ID"] is None
+    assert os.environ["ROS_STATIC_PEERS"] == "192.168.1.7"
+
+
+def test_node_entry_point_does_not_pick_a_domain(tmp_path: Path) -> None:
+    code = (
+        "import os, sys; import trajset_ros.ros.env as e; "
+        "e.use_user_dds(); print(os.environ.get('ROS_DOMAIN_ID'), "
+        "os.environ.get('ROS_STATIC_PEERS'), os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'])"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    env.update(ROS_STATIC_PEERS="10.0.0.2", ROS_AUTOMATIC_DISCOVERY_RANGE="")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.stdout.split() == ["None", "10.0.0.2", "LOCALHOST"], out.stderr
+
+
+def test_test_domains_are_reserved_by_the_domain_coordinator() -> None:
+    code = (
+        "import os; os.environ.pop('ROS_DOMAIN_ID', None); "
+        "import socket; from trajset_ros.ros.env import ensure_local_dds; d = ensure_local_dds(); "
+        "import domain_coordinator.impl as i; b = socket.socket(); "
+        "busy = False\n"
+        "try:\n    b.bind(('', i.PORT_BASE + d))\nexcept OSError:\n    busy = True\n"
+        "print(d, os.environ['ROS_DOMAIN_ID'], busy, 'ROS_STATIC_PEERS' in os.environ)"
+    )
+    env = {**os.environ, "ROS_STATIC_PEERS": "10.0.0.2"}
+    env.pop("ROS_DOMAIN_ID", None)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    dom, env_dom, busy, peers = out.stdout.split()
+    assert 1 <= int(dom) <= 100 and dom == env_dom, out.stderr
+    assert busy == "True" and peers == "False"  # the port is held while the process runs
