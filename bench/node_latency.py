@@ -83,7 +83,7 @@ from trajset_ros.ros.anchor_msgs import (  # noqa: E402
     line_list_points,
     place_kept,
 )
-from trajset_ros.ros.client import NodeClient, wait_matched  # noqa: E402
+from trajset_ros.ros.client import NodeClient, stop_process, wait_matched  # noqa: E402
 from trajset_ros.ros.topics import (  # noqa: E402
     OUTPUT_ANCHOR_SET,
     OUTPUTS,
@@ -312,11 +312,7 @@ def spawn(*args: str, stdout: Any = None) -> subprocess.Popen[str]:
 
 def stop(*procs: subprocess.Popen[str]) -> None:
     for p in procs:
-        p.terminate()
-        try:
-            p.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            p.kill()
+        stop_process(p)
 
 
 class NodeProcess:

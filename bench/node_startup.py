@@ -31,6 +31,7 @@ from node_bench_common import build_manifest, percentiles_ms  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
+from trajset_ros.ros.client import node_command  # noqa: E402
 from trajset_ros.ros.node import TrajsetNode  # noqa: E402
 
 FLOOR_CODE = """
@@ -103,14 +104,7 @@ def main() -> None:
     }
     print(f"in process, construction -> ready (ms): {figures['in_process_ready_ms']}")
     print(f"in process, construction -> kernels warm (ms): {figures['in_process_warm_ms']}")
-    node_cmd = [
-        sys.executable,
-        "-m",
-        "trajset_ros.node",
-        "--ros-args",
-        "-p",
-        f"manifest_path:={manifest}",
-    ]
+    node_cmd = node_command(f"manifest_path:={manifest}")
     proc_runs = max(1, min(3, args.runs))
     node_proc = [time_process(node_cmd, "ready in") for _ in range(proc_runs)]
     floor = [time_process([sys.executable, "-c", FLOOR_CODE], "ready") for _ in range(proc_runs)]

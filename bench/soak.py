@@ -47,7 +47,7 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
 from trajset_ros.av2.vector_map import VectorMap  # noqa: E402
-from trajset_ros.ros.client import NodeClient  # noqa: E402
+from trajset_ros.ros.client import NodeClient, stop_process  # noqa: E402
 from trajset_ros.ros.topics import OUTPUT_CLOUD, OUTPUT_SCENE  # noqa: E402
 
 TARGET = "/trajset_node"
@@ -82,6 +82,7 @@ def driver(ctx: Context) -> NodeClient:
         keep=(OUTPUT_SCENE,),
         depth=500,
         track_depth=200,
+        diagnostics=True,
     )
 
 
@@ -193,6 +194,8 @@ def main() -> None:
                 if a is not None:
                     key = a["scene_type"] if a["valid"] else f"rejected:{a['reason']}"
                     types[key] = types.get(key, 0) + 1
+        diag = drv.diagnostic_values(timeout=5.0)
+        figures["node_dropped"] = {k: int(v) for k, v in diag.items() if k.startswith("dropped")}
         warm_i = max(1, len(rss) // 10)
         rss_start, rss_end = rss[warm_i][1], rss[-1][1]
         figures.update(
@@ -216,15 +219,13 @@ def main() -> None:
             }
         )
         figures["target_no_missed"] = missed_scene == 0 and missed_cloud == 0
+        # Every missed answer is a state the node dropped and counted (latest per track wins).
+        figures["missed_all_counted"] = missed_scene == figures["node_dropped"]["dropped"]
         figures["target_rss_growth_lt_5pct"] = figures["rss_growth_pct"] < 5.0
         for k, v in figures.items():
             print(f"{k}: {v}")
     finally:
-        node_proc.terminate()
-        try:
-            node_proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            node_proc.kill()
+        stop_process(node_proc)
         ex.shutdown(timeout_sec=1.0)
         rclpy.shutdown(context=ctx)
     print(json.dumps(figures))

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from conftest import REPO_ROOT
 
+from trajset_ros.ros.client import stop_process
 from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
 from trajset_ros.testing.sets import write_fixture_sets
 
@@ -56,11 +57,7 @@ def test_consumer_gets_the_same_anchors_by_topic_and_by_service(
             check=False,
         )
     finally:
-        node.terminate()
-        try:
-            node.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            node.kill()
+        stop_process(node)
     assert consumer.returncode == 0, consumer.stdout + consumer.stderr
     doc = json.loads(consumer.stdout.strip().splitlines()[-1])
     assert doc["ok"] and doc["service_valid"] and doc["scene_type"] == "intersection"

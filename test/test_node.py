@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -31,7 +30,7 @@ from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.ros.anchor_msgs import anchors_from_msg
-from trajset_ros.ros.client import NodeClient
+from trajset_ros.ros.client import NodeClient, node_command
 from trajset_ros.ros.node import TrajsetNode
 from trajset_ros.ros.params import GROUP_CLASSIFIER, PARAMS, ParameterError
 from trajset_ros.ros.reference import cloud_to_arrays
@@ -481,16 +480,7 @@ def test_missing_manifest_is_refused(ros: RosHarness, tmp_path: Path) -> None:
 
 
 def test_console_entry_refuses_a_bad_parameter_and_exits_2(manifest: Path) -> None:
-    cmd = [
-        sys.executable,
-        "-m",
-        "trajset_ros.node",
-        "--ros-args",
-        "-p",
-        f"manifest_path:={manifest}",
-        "-p",
-        "output_frame:=odom",
-    ]
+    cmd = node_command(f"manifest_path:={manifest}", "output_frame:=odom")
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert "output_frame" in proc.stderr + proc.stdout
@@ -595,7 +585,7 @@ def test_console_entry_refuses_a_bad_manifest_with_one_line_and_exit_2(
     if manifest_text is not None:
         (tmp_path / "manifest.json").write_text(manifest_text)
     rule = arg if arg is not None else f"manifest_path:={tmp_path}"
-    cmd = [sys.executable, "-m", "trajset_ros.node", "--ros-args", "-p", rule]
+    cmd = node_command(rule)
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 2, out

@@ -15,9 +15,11 @@ only timed (``keep``).
 from __future__ import annotations
 
 import struct
+import subprocess
+import sys
 import threading
 import time
-from collections.abc import Callable, Collection
+from collections.abc import Callable, Collection, Sequence
 from typing import Any, Final
 
 import orjson
@@ -293,3 +295,29 @@ class NodeClient:
             self._answered.clear()
         self.publish(msg)
         return self._answered.wait(timeout)
+
+
+def node_command(*params: str, args: Sequence[str] = ()) -> list[str]:
+    """The command line of a ``trajset_node`` process (``python -m trajset_ros.node``).
+
+    Args:
+        *params: ``NAME:=VALUE`` parameter rules (each after a ``-p``).
+        args: further ROS arguments (``-r``, ``--params-file``, ...).
+
+    Returns:
+        The argv, this interpreter first.
+    """
+    cmd = [sys.executable, "-m", "trajset_ros.node", "--ros-args", *args]
+    for rule in params:
+        cmd += ["-p", rule]
+    return cmd
+
+
+def stop_process(proc: subprocess.Popen[Any], timeout: float = 10.0) -> None:
+    """Terminate a child process, kill it when it does not end within ``timeout``."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
