@@ -67,12 +67,17 @@ def test_replay_fixture_bag_into_node_gives_intersection_and_drivable_anchors(
     assert ros.wait_for(lambda: recorder.counts.get(f"{OUT}/scene", -1) == 0)
     stats = player.play()
     assert stats.published["/trajset_node/input/focal_track"] == 50
+    # Played at 50x, one track: the node answers the latest state, the others dropped, counted.
     assert ros.wait_for(
-        lambda: client.count(OUTPUT_SCENE) == 50 and client.count(OUTPUT_ANCHORS) == 50,
+        lambda: (
+            client.count(OUTPUT_SCENE) + sum(node.inbox.dropped.values()) == 50
+            and client.count(OUTPUT_ANCHORS) == client.count(OUTPUT_SCENE)
+        ),
         timeout=20.0,
     ), client.count(OUTPUT_SCENE)
     scenes = client.scenes()
-    assert ros.wait_for(lambda: recorder.counts[f"{OUT}/scene"] == 50, timeout=10.0)
+    n = len(scenes)
+    assert ros.wait_for(lambda: recorder.counts[f"{OUT}/scene"] == n, timeout=10.0)
 
     assert all(s["valid"] and s["track_id"] == "138951" for s in scenes)
     last = scenes[-1]
@@ -96,7 +101,7 @@ def test_replay_fixture_bag_into_node_gives_intersection_and_drivable_anchors(
             if conn.topic == f"{OUT}/anchors":
                 last_anchors = msg
         types = {c.topic: c.msgtype for c in reader.connections}
-    assert counts[f"{OUT}/scene"] == 50 and counts[f"{OUT}/anchors"] == 50
+    assert counts[f"{OUT}/scene"] == n and counts[f"{OUT}/anchors"] == n
     assert types[f"{OUT}/anchor_cloud"] == "sensor_msgs/msg/PointCloud2"
     assert types[f"{OUT}/markers"] == "visualization_msgs/msg/MarkerArray"
     data = np.asarray(last_anchors.data, dtype=np.float32).reshape(-1, 60, 2)

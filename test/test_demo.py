@@ -23,9 +23,10 @@ def test_demo_builds_sets_and_replays_the_real_scene_through_the_node(
     assert summary["data"]["sensor_windows"] > 0
     manifest = json.loads((out / "sets" / "manifest.json").read_text())
     assert set(manifest["serve"]) == {"intersection", "non_intersection", "unknown"}
-    # the real fixture scenario replayed through the node: 50 observed states answered
+    # the real fixture scenario replayed through the node: 50 observed states answered or
+    # dropped and counted (replayed at 20x, the latest state of the track wins)
     node = summary["node"]
-    assert node["answers"] == 50
+    assert node["answers"] + node["dropped"] == 50 and node["answers"] > 0
     last = node["last"]
     assert last["valid"] and last["scene_type"] == "intersection"
     assert last["track_id"] == "138951"

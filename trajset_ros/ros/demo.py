@@ -106,7 +106,7 @@ def prepare_data(cfg: DemoConfig) -> dict[str, Any]:
 
 def replay_through_node(
     manifest: Path, bag: Path, rate: float = 20.0
-) -> tuple[list[dict[str, Any]], Any, Any]:
+) -> tuple[list[dict[str, Any]], Any, Any, int]:
     """Play a scene bag into a live ``trajset_node`` and collect its answers.
 
     Args:
@@ -115,7 +115,8 @@ def replay_through_node(
         rate: replay rate factor.
 
     Returns:
-        The scene JSON answers, the last anchors (K, 60, 2) and the last anchor ids (K,).
+        The scene JSON answers, the last anchors (K, 60, 2), the last anchor ids (K,) and the
+        track states the node dropped (counted; the latest state per track wins).
     """
     ensure_local_dds()
     import rclpy
@@ -126,7 +127,7 @@ def replay_through_node(
     from trajset_ros.ros.anchor_msgs import anchors_from_msg
     from trajset_ros.ros.bag.play import BagPlayer
     from trajset_ros.ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
-    from trajset_ros.ros.client import NodeClient
+    from trajset_ros.ros.client import NodeClient, wait_until
     from trajset_ros.ros.node import TrajsetNode
     from trajset_ros.ros.topics import (
         INPUT_MAP,
@@ -170,7 +171,12 @@ def replay_through_node(
             latch_delay=1.0,
         )
         stats = player.play()
-        client.wait_count(OUTPUT_SCENE, stats.published.get(track_topic, 0), REPLAY_TIMEOUT_S)
+        sent = stats.published.get(track_topic, 0)  # answered or dropped (latest state wins)
+        wait_until(
+            lambda: client.count(OUTPUT_SCENE) + sum(node.inbox.dropped.values()) >= sent,
+            REPLAY_TIMEOUT_S,
+        )
+        dropped = sum(node.inbox.dropped.values())
         time.sleep(0.3)  # the last anchors / ids follow the scene message
     finally:
         executor.shutdown(timeout_sec=2.0)
@@ -181,7 +187,7 @@ def replay_through_node(
         ids = client.got[OUTPUT_IDS]
         last_anchors = anchors_from_msg(anchors[-1]) if anchors else None
         last_ids = np.asarray(ids[-1].data, dtype=np.int64) if ids else None
-    return client.scenes(), last_anchors, last_ids
+    return client.scenes(), last_anchors, last_ids, dropped
 
 
 def run_demo(cfg: DemoConfig) -> dict[str, Any]:
@@ -236,7 +242,7 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     files = collect_scenarios([scene_dir])[0]
     bag = convert_scene(files, cfg.out / "bags")
     _log(f"replaying {bag.name} into trajset_node")
-    answers, _, ids = replay_through_node(manifest_path, bag)
+    answers, _, ids, dropped = replay_through_node(manifest_path, bag)
     final = answers[-1] if answers else {}
     _log(
         "node answered {} messages; last: scene_type={} set={} kept {}/{} DAC={:.3f} "
@@ -282,7 +288,7 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
         "build": {"sets": len(manifest.sets), "serve": manifest.serve},
         "report": [str(p) for p in report_files],
         "bag": str(bag),
-        "node": {"answers": len(answers), "last": final},
+        "node": {"answers": len(answers), "dropped": dropped, "last": final},
         "pictures": pictures,
         "seconds": round(time.perf_counter() - t_start, 1),
     }
