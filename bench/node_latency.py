@@ -252,11 +252,15 @@ def prebuild(manifest: Path, vector_map: VectorMap, cap: int) -> list[dict[str, 
     return out
 
 
+EXECUTORS: list[SingleThreadedExecutor] = []
+
+
 def spin_in_thread(context: Context, *nodes: Node) -> SingleThreadedExecutor:
     ex = SingleThreadedExecutor(context=context)
     for n in nodes:
         ex.add_node(n)
     threading.Thread(target=ex.spin, daemon=True).start()
+    EXECUTORS.append(ex)  # shut down before the context
     return ex
 
 
@@ -525,6 +529,8 @@ def main() -> None:
     finally:
         node_proc.close()
         stop(*procs)
+        for ex in EXECUTORS:
+            ex.shutdown(timeout_sec=1.0)
         rclpy.shutdown(context=ctx)
     print(json.dumps(figures))
 
