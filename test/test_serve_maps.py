@@ -79,7 +79,8 @@ def test_an_absurd_point_is_refused_and_a_pose_at_1e300_stays_off_map(
     lane = next(iter(doc["lane_segments"].values()))
     lane["left_lane_boundary"][0]["x"] = 1e308
     err = _refused(service, orjson.dumps(doc))
-    assert err.cause == MAP_REJECT_INVALID and "beyond" in str(err)
+    # refused by the map layer, naming the lane and field
+    assert err.cause == MAP_REJECT_INVALID and "left_lane_boundary[0]" in str(err)
     far = service.answer(TrackQuery("a", "map", 1, 1e300, FOCAL_XY[1], 0.0))
     assert not far.valid and far.reason == REJECT_OFF_MAP
 
