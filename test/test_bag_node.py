@@ -70,7 +70,7 @@ def test_replay_fixture_bag_into_node_gives_intersection_and_drivable_anchors(
     # Played at 50x, one track: the node answers the latest state, the others dropped, counted.
     assert ros.wait_for(
         lambda: (
-            client.count(OUTPUT_SCENE) + sum(node.inbox.dropped.values()) == 50
+            client.count(OUTPUT_SCENE) + node.inbox.counts.dropped == 50
             and client.count(OUTPUT_ANCHORS) == client.count(OUTPUT_SCENE)
         ),
         timeout=20.0,

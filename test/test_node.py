@@ -136,7 +136,7 @@ def test_fixture_scene_gives_intersection_and_only_drivable_anchors(
 
 
 def _dropped(node: TrajsetNode) -> int:
-    return sum(node.inbox.dropped.values())
+    return node.inbox.counts.dropped
 
 
 def test_several_tracks_interleaved_are_answered_each_for_its_own(
@@ -158,7 +158,7 @@ def test_several_tracks_interleaved_are_answered_each_for_its_own(
             _send(client, tid, xy, yaw, stamp)
     # Sent back to back: a busy node answers the latest state of each track, drops counted.
     assert ros.wait_for(lambda: client.count("scene") + _dropped(node) == len(sent), 10.0)
-    assert node.inbox.dropped["overflow"] == 0
+    assert node.inbox.counts.overflowed == 0
     scenes = client.scenes()
     assert ros.wait_for(lambda: client.count("anchor_cloud") == len(scenes))
     sets = load_manifest(manifest).load_served()
@@ -203,7 +203,8 @@ def test_map_replaced_mid_stream(
         10.0,
     )
     moved_xy = (FOCAL_XY[0] + 1000.0, FOCAL_XY[1] - 500.0)
-    _send(client, "a", FOCAL_XY, FOCAL_YAW, 2)  # now off the map
+    # two tracks: two states of one track sent back to back may supersede (latest wins)
+    _send(client, "b", FOCAL_XY, FOCAL_YAW, 2)  # now off the map
     _send(client, "a", moved_xy, FOCAL_YAW, 3)
     s1, s2, s3 = client.wait_scenes(3)
     assert s1["valid"] and s1["map_id"] == first_id

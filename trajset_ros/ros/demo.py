@@ -184,10 +184,10 @@ def replay_through_node(
         stats = player.play()
         sent = stats.published.get(track_topic, 0)  # answered or dropped (latest state wins)
         wait_until(
-            lambda: client.count(OUTPUT_SCENE) + sum(node.inbox.dropped.values()) >= sent,
+            lambda: client.count(OUTPUT_SCENE) + node.inbox.counts.dropped >= sent,
             REPLAY_TIMEOUT_S,
         )
-        dropped = sum(node.inbox.dropped.values())
+        dropped = node.inbox.counts.dropped
         time.sleep(0.3)  # the last anchors / ids follow the scene message
     finally:
         executor.shutdown(timeout_sec=2.0)

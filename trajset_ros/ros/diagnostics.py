@@ -15,9 +15,9 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import SCENE_TYPES
-from trajset_ros.ros.inbox import DROP_CAUSES
 from trajset_ros.ros.topics import LAZY_OUTPUTS, OUTPUTS
 from trajset_ros.serve.anchor_service import MAP_REJECT_CAUSES, REJECT_CAUSES, AnchorService
+from trajset_ros.serve.track_queue import TrackQueueCounts
 
 REJECT_INTERNAL: Final[str] = "internal_error"
 """An unexpected error while answering (a bug): counted, nothing published."""
@@ -112,7 +112,7 @@ class NodeCounters:
         service: AnchorService,
         name: str,
         hardware_id: str,
-        dropped: Mapping[str, int] | None = None,
+        dropped: TrackQueueCounts | None = None,
         subscribers: Mapping[str, int] | None = None,
     ) -> DiagnosticStatus:
         """The node's status: map, sets, counts, drops, active outputs, latency percentiles.
@@ -121,7 +121,7 @@ class NodeCounters:
             service: the node's service (map in force, sets).
             name: the status name (``<node name>: anchor sets``).
             hardware_id: the node's fully qualified name.
-            dropped: track states dropped from the input queue per cause (``inbox``).
+            dropped: the input queue's counts (superseded and overflowed states are dropped).
             subscribers: subscriptions per output now (an output is active while > 0).
 
         Returns:
@@ -139,9 +139,13 @@ class NodeCounters:
         values += [
             (f"set.{t}", f"{service.sets[t].name} (K={service.sets[t].size})") for t in SCENE_TYPES
         ]
-        drops = dict.fromkeys(DROP_CAUSES, 0) | dict(dropped or {})
-        values.append(("dropped", str(sum(drops.values()))))
-        values += [(f"dropped.{c}", str(n)) for c, n in drops.items()]
+        c = dropped if dropped is not None else TrackQueueCounts(0, 0, 0, 0, 0)
+        values += [
+            ("dropped", str(c.dropped)),
+            ("dropped.superseded", str(c.superseded)),
+            ("dropped.overflow", str(c.overflowed)),
+            ("input_waiting", str(c.waiting)),
+        ]
         subs = dict(subscribers or {})
         active = [k for k in OUTPUTS if subs.get(k, 0) > 0]
         values.append(("outputs_active", ",".join(active)))

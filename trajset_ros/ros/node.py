@@ -1,11 +1,11 @@
 """``trajset_node``: scene-specific anchor sets for focal tracks, online (SPEC section 6).
 
 Subscribes to the AV2 vector map (``~/input/vector_map``, ``std_msgs/String``, latched) and to
-focal-track states (``~/input/focal_track``, ``nav_msgs/Odometry``; several tracks may share
-the topic, ``child_frame_id`` names the track). The subscription callback only queues a state
-(:mod:`trajset_ros.ros.inbox`: the latest state per track wins, drops counted); the answering
-thread takes them in turn: the scene is classified on the cached lane graph (Algorithm 1), the
-set served for the scene type is placed at the track's pose and pruned for driving-area
+focal-track states (``~/input/focal_track``, ``nav_msgs/Odometry``; several tracks may share the
+topic, ``child_frame_id`` names the track). The subscription callback only queues a state
+(:mod:`trajset_ros.serve.track_queue`: the latest state per track wins, drops counted); the
+answering thread takes them in turn: the scene is classified on the cached lane graph (Algorithm
+1), the set served for the scene type is placed at the track's pose and pruned for driving-area
 compliance, and the outputs are published: ``~/output/anchor_set`` (``trajset_msgs/AnchorSet``,
 always; an empty set with ``k_total`` 0 for a rejected input), then, each only while it has a
 subscriber, ``~/output/anchor_ids``, ``~/output/anchors``, ``~/output/anchor_cloud``,
@@ -58,7 +58,6 @@ from trajset_ros.ros.anchor_msgs import (
     scene_msg,
 )
 from trajset_ros.ros.diagnostics import REJECT_INTERNAL, LatencyWindow, NodeCounters
-from trajset_ros.ros.inbox import LatestPerTrack
 from trajset_ros.ros.params import ParameterError, declare_parameters, node_settings
 from trajset_ros.ros.qos import MAP_QOS, stream_qos, subscription_overrides, track_qos
 from trajset_ros.ros.topics import (
@@ -81,11 +80,15 @@ from trajset_ros.ros.topics import (
     private,
 )
 from trajset_ros.ros.track_msgs import track_query
-from trajset_ros.serve.anchor_service import AnchorResult, AnchorService, MapRejectedError
+from trajset_ros.serve.anchor_service import AnchorResult, AnchorService
+from trajset_ros.serve.map_builder import MapBuilder, MapBuildOutcome
+from trajset_ros.serve.query import track_id_problem
+from trajset_ros.serve.track_queue import LatestPerTrack
 from trajset_ros.sets.artifacts import ArtifactError
 
 DIAGNOSTICS_DEPTH: Final[int] = 10
 _WORKER_POLL_S: Final[float] = 0.5
+_BAD_ID_KEY: Final[str] = "\x00refused track id"  # no valid id contains NUL
 # What loading a malformed manifest may raise besides ArtifactError (refused at start, exit 2).
 _MANIFEST_ERRORS: Final[tuple[type[BaseException], ...]] = (
     OSError,
@@ -138,6 +141,7 @@ class TrajsetNode(Node):
         self._logged_causes: set[str] = set()
         # One answer at a time: the answering thread and the service share the service.
         self._answer_lock = threading.Lock()
+        self._closing = False
 
         self.pubs: dict[str, Any] = {
             key: self.create_publisher(
@@ -172,8 +176,10 @@ class TrajsetNode(Node):
             qos_overriding_options=subscription_overrides(),
         )
         self.inbox: LatestPerTrack[tuple[Odometry, float]] = LatestPerTrack(
-            self.settings.input_depth
+            max_tracks=self.settings.input_depth
         )
+        # Maps are parsed and built on the builder's thread while the map in force answers.
+        self.map_builder = MapBuilder(self.service, on_done=self._on_map_built)
         self.sub_track = self.create_subscription(
             Odometry,
             private(INPUT_TRACK),
@@ -213,8 +219,10 @@ class TrajsetNode(Node):
 
     def destroy_node(self) -> None:
         """Destroy the node and stop the answering and kernel helper threads."""
+        self._closing = True
         self.inbox.close()
         self._worker.join(timeout=5.0)
+        self.map_builder.close(timeout=5.0)
         self.service.close()
         super().destroy_node()  # type: ignore[no-untyped-call]
 
@@ -238,44 +246,47 @@ class TrajsetNode(Node):
 
     # ----------------------------------------------------------------------------- callbacks
     def _on_map(self, msg: String) -> None:
+        """Hand a map message to the builder (it returns at once; a newer map supersedes)."""
         self.counters.maps_received += 1
-        self.wait_warm()
-        try:
-            state = self.service.load_map_json(msg.data, source=self.sub_map.topic_name)
-        except MapRejectedError as exc:
+        self.map_builder.submit(msg.data, source=self.sub_map.topic_name)
+
+    def _on_map_built(self, outcome: MapBuildOutcome) -> None:
+        """Log and count how one map submission ended (on the builder's thread)."""
+        if outcome.error is not None:
+            exc = outcome.error
             self.counters.maps_rejected[exc.cause] += 1
             kept = self.service.map_state
             keep = f"keeping map {kept.map_id}" if kept is not None else "no map yet"
             self._log_once(f"map:{exc.cause}", f"map refused ({keep}): {exc}")
-            return
-        except Exception as exc:  # never crash on input
-            self.counters.maps_rejected["invalid_map"] += 1
-            self._log_once("map:build_error", f"map refused, could not build it: {exc!r}")
-            return
-        vm = state.vector_map
-        self._log().info(
-            f"map {state.map_id}: {len(vm.lanes)} lanes, {len(vm.drivable_areas)} drivable "
-            f"areas, built in {state.build_seconds * 1e3:.0f} ms"
-        )
+        elif outcome.state is not None:
+            state = outcome.state
+            vm = state.vector_map
+            self._log().info(
+                f"map {state.map_id}: {len(vm.lanes)} lanes, {len(vm.drivable_areas)} drivable "
+                f"areas, built in {state.build_seconds * 1e3:.0f} ms"
+            )
 
     def _on_track(self, msg: Odometry) -> None:
         """Queue one track state (the latest per track wins; a dropped one is counted)."""
-        cause = self.inbox.put(msg.child_frame_id, (msg, time.perf_counter()))
-        if cause is not None:
+        t_received = time.perf_counter()
+        # A refused track id (answered as rejected) waits under one shared key, so a hostile
+        # id never takes more than one place in the queue.
+        key = msg.child_frame_id if track_id_problem(msg.child_frame_id) is None else _BAD_ID_KEY
+        if self.inbox.put(key, (msg, t_received)):
             self._log_once(
-                f"dropped:{cause}",
-                f"track state of {msg.child_frame_id[:80]!r} dropped from the input queue "
-                f"({cause}: the node is busy; the latest state per track wins)",
+                "dropped:superseded",
+                f"a waiting state of track {msg.child_frame_id!r} was superseded (the node is "
+                "busy; the latest state per track wins; counted in /diagnostics)",
             )
 
     def _work(self) -> None:
         while True:
             item = self.inbox.get(_WORKER_POLL_S)
             if item is None:
-                if self.inbox.closed:
+                if self._closing:
                     return
                 continue
-            msg, t_received = item
+            msg, t_received = item[1]
             try:
                 with self._answer_lock:
                     self._answer(msg, t_received)
@@ -385,7 +396,7 @@ class TrajsetNode(Node):
                 self.service,
                 f"{self.get_name()}: anchor sets",
                 self.get_fully_qualified_name(),
-                dropped=self.inbox.dropped,
+                dropped=self.inbox.counts,
                 subscribers=self.subscribers(),
             )
         ]
