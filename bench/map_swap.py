@@ -36,11 +36,9 @@ ensure_local_dds()
 
 import numpy as np  # noqa: E402
 
-from trajset_ros.serve.anchor_service import (  # noqa: E402
-    AnchorService,
-    MapRejectedError,
-    TrackQuery,
-)
+from trajset_ros.serve.anchor_service import AnchorService  # noqa: E402
+from trajset_ros.serve.causes import MapRejectedError  # noqa: E402
+from trajset_ros.serve.query import TrackQuery  # noqa: E402
 from trajset_ros.testing.fixture_map import POSES  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

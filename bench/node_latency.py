@@ -90,7 +90,9 @@ from trajset_ros.ros.topics import (  # noqa: E402
 )
 from trajset_ros.ros.topics import OUTPUT_TYPES as TYPES  # noqa: E402
 from trajset_ros.ros.track_msgs import odometry_msg  # noqa: E402
-from trajset_ros.serve.anchor_service import AnchorService, ServiceSettings, TrackQuery  # noqa: E402
+from trajset_ros.serve.anchor_service import AnchorService  # noqa: E402
+from trajset_ros.serve.query import TrackQuery  # noqa: E402
+from trajset_ros.serve.settings import ServiceSettings  # noqa: E402
 from trajset_ros.sets.artifacts import load_manifest  # noqa: E402
 
 

@@ -45,12 +45,10 @@ import numpy as np  # noqa: E402
 
 from trajset_ros.av2.vector_map import VectorMap  # noqa: E402
 from trajset_ros.ros.track_msgs import odometry_msg, track_query  # noqa: E402
-from trajset_ros.serve.anchor_service import (  # noqa: E402
-    AnchorService,
-    MapRejectedError,
-    ServiceSettings,
-    TrackQuery,
-)
+from trajset_ros.serve.anchor_service import AnchorService  # noqa: E402
+from trajset_ros.serve.causes import MapRejectedError  # noqa: E402
+from trajset_ros.serve.query import TrackQuery  # noqa: E402
+from trajset_ros.serve.settings import ServiceSettings  # noqa: E402
 from trajset_ros.testing.fixture_map import POSES, fixture_map_path  # noqa: E402
 from trajset_ros.testing.sets import write_fixture_sets  # noqa: E402
 

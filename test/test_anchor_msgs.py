@@ -213,7 +213,7 @@ def test_anchor_set_msg_carries_the_answer_and_the_same_anchors() -> None:
     from trajset_msgs.msg import AnchorSet
 
     from trajset_ros.ros.anchor_msgs import anchor_messages, anchor_set_msg, place_kept
-    from trajset_ros.serve.anchor_service import AnchorResult
+    from trajset_ros.serve.result import AnchorResult
 
     local = _anchors(20, seed=5)
     ids = np.array([1, 4, 7, 19], dtype=np.uint32)

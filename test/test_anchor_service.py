@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.dac.placement import place_set
-from trajset_ros.serve.anchor_service import (
+from trajset_ros.serve.anchor_service import AnchorService
+from trajset_ros.serve.causes import (
     MAP_REJECT_INVALID,
     MAP_REJECT_MALFORMED_JSON,
     REJECT_NAN_POSE,
@@ -21,11 +22,10 @@ from trajset_ros.serve.anchor_service import (
     REJECT_NO_TRACK_ID,
     REJECT_OFF_MAP,
     REJECT_WRONG_FRAME,
-    AnchorService,
     MapRejectedError,
-    ServiceSettings,
-    TrackQuery,
 )
+from trajset_ros.serve.query import TrackQuery
+from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.sets.artifacts import load_manifest
 from trajset_ros.testing.fixture_map import (
     AGAINST_XY,

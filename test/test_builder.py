@@ -218,7 +218,9 @@ def test_dac_matches_exact_polygons_and_the_node(built: Path, data_root: Path) -
     from trajset_ros.av2.vector_map import VectorMap
     from trajset_ros.core.constants import SCENE_TYPES
     from trajset_ros.core.geometry import to_map_frame
-    from trajset_ros.serve.anchor_service import AnchorService, ServiceSettings, TrackQuery
+    from trajset_ros.serve.anchor_service import AnchorService
+    from trajset_ros.serve.query import TrackQuery
+    from trajset_ros.serve.settings import ServiceSettings
 
     cfg = _config(data_root, built)
     scan = _cache_dir(built, "scan")

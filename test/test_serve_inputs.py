@@ -11,17 +11,16 @@ import pytest
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import quaternion_from_yaw
-from trajset_ros.serve.anchor_service import (
+from trajset_ros.serve.anchor_service import AnchorService
+from trajset_ros.serve.causes import (
+    MAP_REJECT_TOO_LARGE,
     REJECT_BAD_TRACK_ID,
     REJECT_CAUSES,
     REJECT_NO_TRACK_ID,
-    AnchorService,
-    ServiceSettings,
-    TrackQuery,
 )
-from trajset_ros.serve.causes import MAP_REJECT_TOO_LARGE
 from trajset_ros.serve.map_builder import MapBuilder
-from trajset_ros.serve.query import TRACK_ID_MAX_CHARS
+from trajset_ros.serve.query import TRACK_ID_MAX_CHARS, TrackQuery
+from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.serve.track_queue import LatestPerTrack
 from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
 from trajset_ros.testing.hostile_maps import square_map_json

@@ -13,17 +13,17 @@ import pytest
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.dac.boundary import CLEARANCE_CAP, STATE_ON, make_skip_code
-from trajset_ros.serve.anchor_service import (
+from trajset_ros.serve.anchor_service import AnchorService
+from trajset_ros.serve.causes import (
     MAP_REJECT_CAUSES,
     MAP_REJECT_INVALID,
     MAP_REJECT_MALFORMED_JSON,
+    MAP_REJECT_TOO_LARGE,
     REJECT_OFF_MAP,
-    AnchorService,
     MapRejectedError,
-    ServiceSettings,
-    TrackQuery,
 )
-from trajset_ros.serve.causes import MAP_REJECT_TOO_LARGE
+from trajset_ros.serve.query import TrackQuery
+from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
 from trajset_ros.testing.hostile_maps import (
     fixture_doc,

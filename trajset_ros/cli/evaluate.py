@@ -85,7 +85,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from trajset_ros.classify.settings import ClassifierSettings
     from trajset_ros.evaluate.outputs import format_table, overall_rows, write_outputs
     from trajset_ros.evaluate.run import EvalConfig, evaluate_scenes
-    from trajset_ros.serve.anchor_service import ServiceSettings
+    from trajset_ros.serve.settings import ServiceSettings
 
     if args.workers < 0:
         raise ValueError(f"--workers: expected >= 0, got {args.workers}")

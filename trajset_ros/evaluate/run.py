@@ -23,7 +23,7 @@ from trajset_ros.evaluate.methods import method_sets
 from trajset_ros.evaluate.scenes import SceneRef, SceneSkipError
 from trajset_ros.evaluate.scoring import TIMED_PARTS, SceneRecord, ScoreSpec, scorer_for
 from trajset_ros.evaluate.stats import GroupRow, summarize
-from trajset_ros.serve.anchor_service import ServiceSettings
+from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.sets.artifacts import Manifest, load_manifest
 from trajset_ros.sets.provenance import ProvenanceError, load_build_scenes
 

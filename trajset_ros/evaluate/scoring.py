@@ -49,13 +49,11 @@ from trajset_ros.evaluate.methods import (
     method_sets,
 )
 from trajset_ros.evaluate.scenes import SKIP_REJECTED_PREFIX, EvalScene, SceneSkipError
-from trajset_ros.serve.anchor_service import (
-    AnchorResult,
-    AnchorService,
-    MapState,
-    ServiceSettings,
-    TrackQuery,
-)
+from trajset_ros.serve.anchor_service import AnchorService
+from trajset_ros.serve.map_state import MapState
+from trajset_ros.serve.query import TrackQuery
+from trajset_ros.serve.result import AnchorResult
+from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.sets.artifacts import TrajectorySet, load_manifest
 from trajset_ros.sets.metrics import ade, fde
 
@@ -225,7 +223,7 @@ class Scorer:
             SceneSkipError: ``bad_map`` (no drivable area) or ``rejected_<cause>`` (the serving core
                 refused the t=49 state, e.g. ``off_map``).
         """
-        from trajset_ros.serve.anchor_service import MapRejectedError
+        from trajset_ros.serve.causes import MapRejectedError
 
         t0 = time.perf_counter()
         try:

@@ -58,7 +58,7 @@ from trajset_ros.core.constants import (
 )
 from trajset_ros.core.parallel import run_split
 from trajset_ros.dac.placement import place_point
-from trajset_ros.serve.anchor_service import AnchorResult
+from trajset_ros.serve.result import AnchorResult
 
 CLOUD_POINT_STEP: Final[int] = 16  # x, y, z float32, anchor_id uint32
 CLOUD_WORDS: Final[int] = CLOUD_POINT_STEP // 4

@@ -16,7 +16,8 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import SCENE_TYPES
 from trajset_ros.ros.topics import LAZY_OUTPUTS, OUTPUTS
-from trajset_ros.serve.anchor_service import MAP_REJECT_CAUSES, REJECT_CAUSES, AnchorService
+from trajset_ros.serve.anchor_service import AnchorService
+from trajset_ros.serve.causes import MAP_REJECT_CAUSES, REJECT_CAUSES
 from trajset_ros.serve.track_queue import TrackQueueCounts
 
 REJECT_INTERNAL: Final[str] = "internal_error"

@@ -80,9 +80,10 @@ from trajset_ros.ros.topics import (
     private,
 )
 from trajset_ros.ros.track_msgs import track_query
-from trajset_ros.serve.anchor_service import AnchorResult, AnchorService
+from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.serve.map_builder import MapBuilder, MapBuildOutcome
 from trajset_ros.serve.query import track_id_problem
+from trajset_ros.serve.result import AnchorResult
 from trajset_ros.serve.track_queue import LatestPerTrack
 from trajset_ros.sets.artifacts import ArtifactError
 

@@ -3,7 +3,7 @@
 Every parameter is declared up front (read-only, typed, described, with a range where
 numeric). Each rule is checked once, by the settings object that owns the field:
 classifier fields by :class:`~trajset_ros.classify.settings.ClassifierSettings`, service
-fields by :class:`~trajset_ros.serve.anchor_service.ServiceSettings`, the node's own fields by
+fields by :class:`~trajset_ros.serve.settings.ServiceSettings`, the node's own fields by
 :class:`NodeSettings`. This module declares, converts types (``< 0`` -> None for the unbounded
 classifier bounds) and turns a settings error into a :class:`ParameterError` naming the
 parameter. Defaults come from those settings classes where they have one; the node-only
@@ -27,11 +27,7 @@ from rclpy.node import Node
 
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.errors import TrajsetError
-from trajset_ros.serve.anchor_service import (
-    MAX_KERNEL_THREADS,
-    MAX_RASTER_RESOLUTION_M,
-    ServiceSettings,
-)
+from trajset_ros.serve.settings import MAX_KERNEL_THREADS, MAX_RASTER_RESOLUTION_M, ServiceSettings
 
 GROUP_CLASSIFIER: Final[str] = "classifier"
 GROUP_SERVICE: Final[str] = "service"

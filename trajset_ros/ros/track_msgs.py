@@ -13,7 +13,8 @@ from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 
 from trajset_ros.core.geometry import quaternion_from_yaw, yaw_from_quaternion
-from trajset_ros.serve.anchor_service import DEFAULT_MAP_FRAME, TrackQuery
+from trajset_ros.serve.query import TrackQuery
+from trajset_ros.serve.settings import DEFAULT_MAP_FRAME
 
 NS_PER_S = 1_000_000_000
 

@@ -45,61 +45,19 @@ from trajset_ros.dac.exact import (
 from trajset_ros.dac.placement import place_set
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.serve.causes import (
-    MAP_REJECT_CAUSES,
-    MAP_REJECT_INVALID,
-    MAP_REJECT_MALFORMED_JSON,
-    MAP_REJECT_TOO_LARGE,
-    REJECT_BAD_TRACK_ID,
-    REJECT_CAUSES,
     REJECT_NAN_POSE,
     REJECT_NO_MAP,
-    REJECT_NO_TRACK_ID,
     REJECT_OFF_MAP,
     REJECT_WRONG_FRAME,
-    MapRejectedError,
 )
-from trajset_ros.serve.map_state import MapState, build_map_state, map_bounds, parse_map_json
+from trajset_ros.serve.map_state import MapState, build_map_state, parse_map_json
 from trajset_ros.serve.query import TrackQuery, shown_track_id, track_id_problem
 from trajset_ros.serve.result import AnchorResult, empty_anchors
 from trajset_ros.serve.settings import (
-    DEFAULT_MAP_FRAME,
-    MAX_KERNEL_THREADS,
-    MAX_RASTER_RESOLUTION_M,
-    OUTPUT_FRAME_ACTOR,
     OUTPUT_FRAME_MAP,
-    OUTPUT_FRAMES,
     ServiceSettings,
-    ServiceSettingsError,
 )
 from trajset_ros.sets.artifacts import TrajectorySet, load_manifest
-
-__all__ = [  # the service's names, with those it re-exports from its modules
-    "DEFAULT_MAP_FRAME",
-    "MAP_REJECT_CAUSES",
-    "MAP_REJECT_INVALID",
-    "MAP_REJECT_MALFORMED_JSON",
-    "MAP_REJECT_TOO_LARGE",
-    "MAX_KERNEL_THREADS",
-    "MAX_RASTER_RESOLUTION_M",
-    "OUTPUT_FRAMES",
-    "OUTPUT_FRAME_ACTOR",
-    "OUTPUT_FRAME_MAP",
-    "REJECT_BAD_TRACK_ID",
-    "REJECT_CAUSES",
-    "REJECT_NAN_POSE",
-    "REJECT_NO_MAP",
-    "REJECT_NO_TRACK_ID",
-    "REJECT_OFF_MAP",
-    "REJECT_WRONG_FRAME",
-    "AnchorResult",
-    "AnchorService",
-    "MapRejectedError",
-    "MapState",
-    "ServiceSettings",
-    "ServiceSettingsError",
-    "TrackQuery",
-    "map_bounds",
-]
 
 
 class AnchorService:

@@ -32,7 +32,8 @@ from hypothesis import strategies as st
 from trajset_ros.av2.vector_map import MAX_ABS_COORDINATE, MapFormatError, VectorMap
 from trajset_ros.core.constants import SCENE_TYPES
 from trajset_ros.core.geometry import yaw_from_quaternion
-from trajset_ros.serve.anchor_service import AnchorService, TrackQuery
+from trajset_ros.serve.anchor_service import AnchorService
+from trajset_ros.serve.query import TrackQuery
 from trajset_ros.sets.artifacts import ArtifactError, load_manifest
 
 OK: Final[str] = "ok"
@@ -263,7 +264,7 @@ def check_vector_map(case: Case) -> Verdict:
 
 def check_load_map_json(service: AnchorService) -> Callable[[Case], Verdict]:
     """``AnchorService.load_map_json`` raises only MapRejectedError, accepts no bad map."""
-    from trajset_ros.serve.anchor_service import MapRejectedError
+    from trajset_ros.serve.causes import MapRejectedError
 
     def check(case: Case) -> Verdict:
         return refusal_verdict(

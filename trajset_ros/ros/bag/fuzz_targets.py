@@ -16,7 +16,8 @@ from trajset_ros.ros.bag.errors import BagError
 from trajset_ros.ros.bag.metadata import LATCHED_QOS, TopicSpec
 from trajset_ros.ros.bag.reader import open_bag
 from trajset_ros.ros.bag.writer import BagWriter
-from trajset_ros.serve.anchor_service import AnchorService, ServiceSettings
+from trajset_ros.serve.anchor_service import AnchorService
+from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.testing.fuzz import (
     EXCEPTION,
     OK,
