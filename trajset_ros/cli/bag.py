@@ -1,6 +1,7 @@
 """``trajset bag``: AV2 scenes as rosbag2 MCAP files (from-av2, play, record, info).
 
-rclpy is imported inside the command functions, after :func:`ensure_local_dds`. ``play`` and
+rclpy is imported inside the command functions, after :func:`use_user_dds` (the user's DDS
+environment, SPEC 8; only an unset discovery range defaults to LOCALHOST). ``play`` and
 ``record`` honour ``--ros-args`` (remaps, parameters, log levels) for their node.
 """
 
@@ -17,7 +18,7 @@ from typing import Any
 
 from trajset_ros.cli.argtypes import non_negative_float, positive_float, positive_int
 from trajset_ros.ros.bag.writer import COMPRESSIONS
-from trajset_ros.ros.env import ensure_local_dds
+from trajset_ros.ros.env import use_user_dds
 
 DEFAULT_CLOCK_HZ = 40.0
 """``bag play --clock`` without a value: ``ros2 bag play --clock``'s 40 Hz."""
@@ -110,7 +111,7 @@ def register(subparsers: Any) -> None:
 
 def cmd_from_av2(args: argparse.Namespace) -> int:
     """Convert; exit 0 if every scenario converted, 1 if some failed, 2 on bad input."""
-    ensure_local_dds()
+    use_user_dds()
     from trajset_ros.ros.bag.convert import collect_scenarios, convert_many
 
     scenarios = collect_scenarios(args.inputs)
@@ -179,7 +180,7 @@ def check_record_out(out: Path, overwrite: bool) -> None:
 
 def cmd_play(args: argparse.Namespace) -> int:
     """Play bags; prints the counts."""
-    ensure_local_dds()
+    use_user_dds()
     import rclpy
 
     from trajset_ros.ros.bag.play import BagPlayer
@@ -222,7 +223,7 @@ def cmd_play(args: argparse.Namespace) -> int:
 
 def cmd_record(args: argparse.Namespace) -> int:
     """Record until SIGINT, ``--duration`` or ``--max-messages``."""
-    ensure_local_dds()
+    use_user_dds()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
