@@ -188,21 +188,36 @@ def _brute_lb(traj: np.ndarray, queries: np.ndarray) -> tuple[float, float, floa
     return float(ade.min(1).mean()), float(fde.min(1).mean()), float((fde.min(1) > 2.0).mean())
 
 
-def test_metrics_match_brute_force(built: Path) -> None:
+def _split_queries(built: Path, cluster: str) -> dict[str, np.ndarray]:  # type: ignore[type-arg]
+    """A cluster's T_full split by ``scenes_used.json`` (independent of the build's split)."""
     scan = _cache_dir(built, "scan")
+    index = load_index(scan)
+    used = set(json.loads((built / "scenes_used.json").read_text())["scenario_ids"])
+    rows = index.rows_of(cluster)
+    in_sample = np.array([index.scenario_id[r] in used for r in rows], dtype=bool)
+    tfull = np.load(scan / f"tfull_{cluster}.npy")
+    return {"queries": tfull[in_sample], "holdout": tfull[~in_sample]}
+
+
+def test_metrics_match_brute_force(built: Path) -> None:
+    """In-sample and held-out LB metrics against brute force on the split of the scenes."""
     m = load_manifest(built)
-    checked = 0
+    checked = {"queries": 0, "holdout": 0}
     for entry in m.sets.values():
         s = load_set(built / entry["file"])
-        for q, got in s.metadata["metrics"]["queries"].items():
-            queries = np.load(scan / f"tfull_{q}.npy")
-            lb, lbf, miss = _brute_lb(s.trajectories, queries)
-            assert got["lb_min_ade"] == pytest.approx(lb, rel=1e-4, abs=1e-5)
-            assert got["lb_min_fde"] == pytest.approx(lbf, rel=1e-4, abs=1e-5)
-            assert got["miss_rate"] == pytest.approx(miss, abs=1e-9)
-            assert got["num_queries"] == queries.shape[0]
-            checked += 1
-    assert checked >= len(m.sets)
+        for part in ("queries", "holdout"):
+            for q, got in s.metadata["metrics"][part].items():
+                queries = _split_queries(built, q)[part]
+                lb, lbf, miss = _brute_lb(s.trajectories, queries)
+                assert got["lb_min_ade"] == pytest.approx(lb, rel=1e-4, abs=1e-5)
+                assert got["lb_min_fde"] == pytest.approx(lbf, rel=1e-4, abs=1e-5)
+                assert got["miss_rate"] == pytest.approx(miss, abs=1e-9)
+                assert got["num_queries"] == queries.shape[0]
+                checked[part] += 1
+        assert s.metadata["pool_size"] == len(
+            _split_queries(built, s.metadata["cluster"])["queries"]
+        )
+    assert checked["queries"] >= len(m.sets) and checked["holdout"] >= len(m.sets)
 
 
 def test_dac_matches_exact_polygons_and_the_node(built: Path, data_root: Path) -> None:

@@ -25,6 +25,8 @@ SKIP_NO_FOCAL: Final[SkipReason] = "no_focal_track"
 SKIP_BAD_SCENARIO: Final[SkipReason] = "bad_scenario_file"
 SKIP_MISSING_MAP: Final[SkipReason] = "missing_map"
 SKIP_BAD_MAP: Final[SkipReason] = "bad_map_file"
+# A map without drivable area: the node refuses it (no DAC), so the build does not use it.
+SKIP_NO_DRIVABLE_AREA: Final[SkipReason] = "no_drivable_area"
 SKIP_REASONS: Final[tuple[SkipReason, ...]] = (
     SKIP_NOT_VEHICLE,
     SKIP_MISSING_STEPS,
@@ -33,6 +35,7 @@ SKIP_REASONS: Final[tuple[SkipReason, ...]] = (
     SKIP_BAD_SCENARIO,
     SKIP_MISSING_MAP,
     SKIP_BAD_MAP,
+    SKIP_NO_DRIVABLE_AREA,
 )
 
 KEPT_OBJECT_TYPE: Final[str] = "vehicle"  # av2 ObjectType.VEHICLE: the paper's "car"

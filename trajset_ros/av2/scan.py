@@ -18,6 +18,7 @@ from trajset_ros.av2.focal import (
     SKIP_BAD_MAP,
     SKIP_BAD_SCENARIO,
     SKIP_MISSING_MAP,
+    SKIP_NO_DRIVABLE_AREA,
     SKIP_NO_FOCAL,
     FocalTrack,
     SkipReason,
@@ -75,7 +76,9 @@ def read_scenario(
     2. the focal track passes the paper's filter, :func:`~trajset_ros.av2.focal.check_focal`
        (:data:`SKIP_NOT_VEHICLE`, :data:`SKIP_MISSING_STEPS`, :data:`SKIP_NON_FINITE`);
     3. the map file exists (:data:`SKIP_MISSING_MAP`);
-    4. with ``load_vector_map``, the map parses (:data:`SKIP_BAD_MAP`).
+    4. with ``load_vector_map``, the map parses (:data:`SKIP_BAD_MAP`) and has a drivable
+       area (:data:`SKIP_NO_DRIVABLE_AREA`: the node refuses such a map, so no set is built
+       from it).
 
     Args:
         files: the scenario.
@@ -106,6 +109,9 @@ def read_scenario(
             vmap = map_loader(files.map_path)
         except (MapFormatError, OSError) as exc:
             return ScenarioRecord(files, focal, None, SKIP_BAD_MAP, str(exc))
+        if not vmap.drivable_areas:
+            msg = f"{files.map_path}: the map has no drivable area"
+            return ScenarioRecord(files, focal, None, SKIP_NO_DRIVABLE_AREA, msg)
     return ScenarioRecord(files, focal, vmap, None)
 
 

@@ -25,14 +25,23 @@ from typing import Any, Final, TypeVar
 from trajset_ros.build.cache import CACHE_DIR_NAME, open_cache
 from trajset_ros.build.config import BuildConfig
 from trajset_ros.build.evaluate import run_evaluate
+from trajset_ros.build.outdir import (
+    FIXED_FILES,
+    OutputLock,
+    WrittenFiles,
+    check_output_folder,
+    remove_stale_temp_files,
+)
+from trajset_ros.build.pools import degenerate_warnings, split_pools
 from trajset_ros.build.progress import StageTimes, log
-from trajset_ros.build.sample import run_sample
+from trajset_ros.build.sample import run_sample, sample_stage
 from trajset_ros.build.scan import SceneIndex, run_scan
-from trajset_ros.build.write import check_output_folder, run_write
+from trajset_ros.build.specs import set_specs
+from trajset_ros.build.write import run_write
 from trajset_ros.core.atomic_io import write_json_atomic
 from trajset_ros.core.constants import CLUSTERS
 from trajset_ros.core.pool import TaskRunner
-from trajset_ros.sets.artifacts import TrajectorySet
+from trajset_ros.sets.artifacts import SET_SUFFIX, TrajectorySet
 
 R = TypeVar("R")
 
@@ -63,6 +72,7 @@ class BuildResult:
         counts: scene counts (found, kept, per scene type, skipped by reason, per cluster).
         skipped_sets: set name -> why it was not built.
         times: per-stage wall times of this run.
+        warnings: the degenerate-size warnings (one line per cluster and size).
     """
 
     manifest_path: Path
@@ -71,6 +81,7 @@ class BuildResult:
     counts: dict[str, Any]
     skipped_sets: dict[str, str]
     times: StageTimes
+    warnings: tuple[str, ...] = ()
 
 
 class Builder:
@@ -88,9 +99,19 @@ class Builder:
         self.cache = self.out / CACHE_DIR_NAME
         self.times = StageTimes()
 
-    def check_output_folder(self) -> None:
-        """Refuse a folder of another format version unless ``force`` (then clear it)."""
-        check_output_folder(self.cfg, self.cache)
+    def check_output_folder(self) -> WrittenFiles:
+        """Refuse a folder this build cannot write safely, then remove stale temp files.
+
+        See :func:`.outdir.check_output_folder`; call under the :class:`OutputLock`.
+
+        Returns:
+            The folder's record of the files builds wrote there.
+        """
+        written = WrittenFiles(self.out)
+        to_write = [f"{s.name}{SET_SUFFIX}" for s in set_specs(self.cfg)]
+        check_output_folder(self.out, written, to_write, self.cfg.force)
+        remove_stale_temp_files(self.out, [*written.files, *FIXED_FILES, *to_write], self.cache)
+        return written
 
     def stage_scan(self, runner: TaskRunner) -> tuple[SceneIndex, str]:
         """Stage 1 alone (the cache must be open); returns the index and the stage's key."""
@@ -103,14 +124,23 @@ class Builder:
         Returns:
             What was written.
         """
+        with OutputLock(self.out):
+            return self._run_locked()
+
+    def _run_locked(self) -> BuildResult:
         cfg, cache, times = self.cfg, self.cache, self.times
-        self.check_output_folder()
+        written_files = self.check_output_folder()
         open_cache(cache)
         with TaskRunner(cfg.workers, cfg.scheduler, POOL_PRELOAD) as runner:
             index, scan_dir = self._timed("scan", lambda: run_scan(cfg, cache, times, runner))
-            pools = {c: scan_dir / f"tfull_{c}.npy" for c in CLUSTERS}
-            sampled, skipped, sample_dir = self._timed(
-                "sample", lambda: run_sample(cfg, cache, times, runner, pools, scan_dir.name)
+            tfull = {c: scan_dir / f"tfull_{c}.npy" for c in CLUSTERS}
+            sample_dir = sample_stage(cfg, cache, scan_dir.name)
+            pools = split_pools(cfg, index, tfull, sample_dir)
+            warnings = degenerate_warnings(cfg.set_sizes, pools.sizes)
+            for line in warnings:
+                log(line)
+            sampled, skipped = self._timed(
+                "sample", lambda: run_sample(cfg, times, runner, pools.sample, sample_dir)
             )
             metrics = self._timed(
                 "evaluate",
@@ -118,10 +148,12 @@ class Builder:
             )
         manifest, written, serve, counts = self._timed(
             "write",
-            lambda: run_write(cfg, times, index, pools, sampled, skipped, metrics, sample_dir),
+            lambda: run_write(
+                cfg, times, index, pools, sampled, skipped, metrics, sample_dir, written_files
+            ),
         )
         write_json_atomic(cache / "timings.json", asdict(times))
-        return BuildResult(manifest, written, serve, counts, dict(skipped), times)
+        return BuildResult(manifest, written, serve, counts, dict(skipped), times, tuple(warnings))
 
     def _timed(self, stage: str, fn: Callable[[], R]) -> R:
         t0 = time.perf_counter()

@@ -2,13 +2,17 @@
 
 Each stage keeps its results in ``<stage>/<key>/``, the key a hash of everything the stage
 depends on (:func:`stage_dir`); folders of other keys (an older configuration) are removed.
-A file that is missing or unreadable reads as None and is recomputed: the cache is only a
-cache. A cache written by another :data:`CACHE_VERSION` is dropped as a whole.
+Every cached file carries the sha256 of its content, recorded when it was written
+(:func:`save_checked_npz`, :func:`write_checked_json`, :func:`file_record`); a file that is
+missing, unreadable or whose content no longer matches reads as None and is recomputed: the
+cache is only a cache. A cache written by another :data:`CACHE_VERSION` is dropped as a whole.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
 import shutil
 import zipfile
 from pathlib import Path
@@ -20,14 +24,18 @@ from trajset_ros.build.config import BuildError
 from trajset_ros.build.progress import log
 from trajset_ros.build.specs import stable_hash
 from trajset_ros.core.array_types import NDArrayFloat32, NDArrayInt
-from trajset_ros.core.atomic_io import write_json_atomic
+from trajset_ros.core.atomic_io import save_npz_atomic, write_json_atomic
 from trajset_ros.sets.artifacts import FORMAT_VERSION
 
 CACHE_DIR_NAME: Final[str] = ".trajset_build"
 # 3: stage 1 keyed on every classifier field; DAC by the node's exact definition.
-CACHE_VERSION: Final[int] = 3
+# 4: checksums on every cached file; log ids and the no_drivable_area skip in stage 1;
+#    held-out scenes and best-of-N random seeds in stages 2 and 3.
+CACHE_VERSION: Final[int] = 4
 KEY_LENGTH: Final[int] = 20
 MARKER_NAME: Final[str] = "cache.json"
+CHECKSUM_KEY: Final[str] = "_sha256"
+HASH_CHUNK: Final[int] = 1 << 20
 
 
 def read_json(path: Path) -> Any:
@@ -38,13 +46,88 @@ def read_json(path: Path) -> Any:
         return None
 
 
+def _arrays_sha256(arrays: dict[str, Any]) -> str:
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        arr = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}|{arr.dtype.str}|{arr.shape}|".encode())
+        h.update(arr.tobytes())
+    return h.hexdigest()
+
+
+def save_checked_npz(path: Path, **arrays: Any) -> None:
+    """Write named arrays as an ``.npz`` with the sha256 of their content (atomic)."""
+    save_npz_atomic(path, **arrays, **{CHECKSUM_KEY: np.array(_arrays_sha256(arrays))})
+
+
 def load_npz(path: Path) -> dict[str, Any] | None:
-    """A cached npz as a dict, or None when missing or unreadable (then it is recomputed)."""
+    """A cached npz as a dict, or None when missing, unreadable or not matching its checksum."""
     try:
         with np.load(path, allow_pickle=False) as npz:
-            return {k: npz[k] for k in npz.files}
-    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
+            arrays = {k: npz[k] for k in npz.files}
+    except (OSError, ValueError, EOFError, KeyError, AttributeError, zipfile.BadZipFile):
         return None
+    recorded = arrays.pop(CHECKSUM_KEY, None)
+    if recorded is None or str(recorded) != _arrays_sha256(arrays):
+        log(f"{path}: cached file does not match its checksum: recomputed")
+        return None
+    return arrays
+
+
+def write_checked_json(path: Path, doc: Any) -> None:
+    """Write a JSON document with the sha256 of its canonical form (atomic)."""
+    write_json_atomic(path, {"sha256": _doc_sha256(doc), "doc": doc})
+
+
+def read_checked_json(path: Path) -> Any:
+    """A document of :func:`write_checked_json`, or None (missing, unreadable, tampered)."""
+    wrapped = read_json(path)
+    if not isinstance(wrapped, dict) or "doc" not in wrapped:
+        return None
+    if wrapped.get("sha256") != _doc_sha256(wrapped["doc"]):
+        log(f"{path}: cached file does not match its checksum: recomputed")
+        return None
+    return wrapped["doc"]
+
+
+def _doc_sha256(doc: Any) -> str:
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def file_sha256(path: Path) -> str:
+    """sha256 of a file's bytes (read in chunks)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while chunk := fh.read(HASH_CHUNK):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def file_record(folder: Path, names: list[str]) -> dict[str, dict[str, Any]]:
+    """Size and sha256 of files in a folder, to verify them when reused (:func:`bad_files`)."""
+    out: dict[str, dict[str, Any]] = {}
+    for name in names:
+        p = folder / name
+        out[name] = {"size": p.stat().st_size, "sha256": file_sha256(p)}
+    return out
+
+
+def bad_files(folder: Path, record: Any) -> list[str]:
+    """Files of a :func:`file_record` that are missing or changed (with why), or all if bad."""
+    if not isinstance(record, dict) or not record:
+        return ["(no checksum record)"]
+    bad: list[str] = []
+    for name, want in sorted(record.items()):
+        p = folder / name
+        try:
+            size = p.stat().st_size
+            if not isinstance(want, dict) or size != want.get("size"):
+                bad.append(f"{name} (size {size}, recorded {want.get('size')})")
+            elif file_sha256(p) != want.get("sha256"):
+                bad.append(f"{name} (sha256 differs from the one recorded)")
+        except OSError as exc:
+            bad.append(f"{name} ({exc.strerror or exc})")
+    return bad
 
 
 def stage_key(*parts: Any) -> str:
@@ -78,15 +161,27 @@ def open_cache(cache: Path) -> None:
     )
 
 
-_POOL_MEMO: dict[str, NDArrayFloat32] = {}
+_POOL_MEMO: dict[tuple[str, int, int, int], NDArrayFloat32] = {}
 
 
 def cached_pool(path: str) -> NDArrayFloat32:
-    """A cluster's T_full ``tfull_<cluster>.npy``, memory-mapped once per process."""
-    arr = _POOL_MEMO.get(path)
+    """A cluster's pool (``tfull_<cluster>.npy``, ...), memory-mapped once per process and file.
+
+    Raises:
+        BuildError: the file is gone or unreadable (the message names it).
+    """
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise BuildError(f"{path}: cached pool missing ({exc.strerror}); run again") from None
+    memo_key = (path, st.st_ino, st.st_size, st.st_mtime_ns)
+    arr = _POOL_MEMO.get(memo_key)
     if arr is None:
-        arr = np.load(path, mmap_mode="r", allow_pickle=False)
-        _POOL_MEMO[path] = arr
+        try:
+            arr = np.load(path, mmap_mode="r", allow_pickle=False)
+        except (OSError, ValueError, EOFError) as exc:
+            raise BuildError(f"{path}: cached T_full unreadable ({exc}); run again") from None
+        _POOL_MEMO[memo_key] = arr
     return arr
 
 

@@ -17,6 +17,8 @@ DEFAULT_TAUS: Final[tuple[float, ...]] = (0.2, 0.5)
 DEFAULT_DAC_SCENES: Final[int] = 200
 DEFAULT_CHUNK_SIZE: Final[int] = 256
 DEFAULT_WORKERS: Final[int] = 2
+DEFAULT_HOLDOUT_SHARE: Final[float] = 0.2
+DEFAULT_RANDOM_SEEDS: Final[int] = 1
 
 
 class BuildError(TrajsetError):
@@ -40,6 +42,11 @@ class BuildConfig:
         covernet_eps_m: epsilon of the CoverNet cover.
         chunk_size: scenarios per scan task.
         classifier: Algorithm 1 settings (SPEC 3), as the node takes them.
+        holdout_share: share of each scene type's scenes kept out of sampling (0 = the
+            paper's all-in-sample build).
+        random_seeds: seeds drawn per random-family set (``random``, ``random-threshold``,
+            ``rids``); the one with the lowest in-sample LB.minADE is kept (the paper's
+            Ran-Samp protocol).
         scheduler: Dask distributed scheduler address (None = local pool).
         force: replace an output folder of another format version.
         progress: draw progress bars on stderr.
@@ -57,6 +64,8 @@ class BuildConfig:
     covernet_eps_m: float = DEFAULT_COVER_EPS_M
     chunk_size: int = DEFAULT_CHUNK_SIZE
     classifier: ClassifierSettings = field(default_factory=ClassifierSettings)
+    holdout_share: float = DEFAULT_HOLDOUT_SHARE
+    random_seeds: int = DEFAULT_RANDOM_SEEDS
     scheduler: str | None = None
     force: bool = False
     progress: bool = True
@@ -89,6 +98,13 @@ class BuildConfig:
             raise BuildError(f"--covernet-eps: an epsilon > 0 m, got {self.covernet_eps_m}")
         if self.chunk_size < 1:
             raise BuildError(f"--chunk-size: at least 1, got {self.chunk_size}")
+        share = self.holdout_share
+        if not (isinstance(share, int | float) and math.isfinite(share) and 0.0 <= share < 1.0):
+            raise BuildError(f"--holdout-share: a share in [0, 1), got {share}")
+        if isinstance(self.random_seeds, bool) or not isinstance(self.random_seeds, int):
+            raise BuildError(f"--random-seeds: an integer, got {self.random_seeds!r}")
+        if self.random_seeds < 1:
+            raise BuildError(f"--random-seeds: at least 1, got {self.random_seeds}")
         if not isinstance(self.classifier, ClassifierSettings):
             raise BuildError(f"classifier: ClassifierSettings needed, got {self.classifier!r}")
         if not Path(self.data_root).is_dir():

@@ -1,7 +1,8 @@
 """Stage 3, ``evaluate``: LB metrics and DAC of every set (SPEC 4), cached per set and chunk.
 
-LB.minADE / LB.minFDE / miss rate of each set on its cluster's queries, and of each T_full
-set on every cluster's queries (the paper's "LB.minADE w/ T_full"). DAC on a seeded sample of
+LB.minADE / LB.minFDE / miss rate of each set on its cluster's in-sample queries, and of each
+T_full set on every cluster's (the paper's "LB.minADE w/ T_full"); the same on the held-out
+queries (:mod:`.pools`, the out-of-sample column). DAC on a seeded sample of
 each cluster's scenes: each set placed at the scene's focal pose and tested with the node's
 exact definition (``trajset_ros.dac.exact``: every point inside the union of the drivable
 areas, boundary cells decided by the polygons), so a set's DAC is the share the node keeps.
@@ -18,18 +19,20 @@ import numpy as np
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.build.cache import (
+    CACHE_VERSION,
     cached_pool,
-    read_json,
+    read_checked_json,
     set_trajectories,
     stage_dir,
     stage_key,
+    write_checked_json,
 )
 from trajset_ros.build.config import BuildConfig
+from trajset_ros.build.pools import SplitPools
 from trajset_ros.build.progress import StageTimes, progress_bar
 from trajset_ros.build.scan import SceneIndex
 from trajset_ros.build.specs import SetSpec, derive_seed
 from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
-from trajset_ros.core.atomic_io import write_json_atomic
 from trajset_ros.core.constants import CLUSTER_ALL, CLUSTERS
 from trajset_ros.core.pool import TaskRunner
 from trajset_ros.dac.exact import ExactDrivableArea, arc_lengths, dac_mask_exact_at_pose
@@ -45,9 +48,9 @@ class MetricTask:
     """Evaluate one set on one cluster's queries (picklable).
 
     Attributes:
-        set_pool_path: the T_full file of the set's cluster.
+        set_pool_path: the in-sample pool of the set's cluster.
         indices_path: the set's cached indices (stage 2).
-        query_pool_path: the T_full file of the query cluster.
+        query_pool_path: the queries (a cluster's in-sample or held-out pool).
     """
 
     set_pool_path: str
@@ -137,37 +140,56 @@ def dac_summary(values: NDArrayFloat64) -> dict[str, float]:
     return {"mean": mean, "se": se, "n_scenes": n}
 
 
+HOLDOUT: Final[str] = "holdout"
+IN_SAMPLE: Final[str] = "queries"
+
+
 def _lb_metrics(
     cfg: BuildConfig,
     times: StageTimes,
     runner: TaskRunner,
     stage: Path,
-    pools: Mapping[str, Path],
+    pools: SplitPools,
     sampled: Mapping[str, SetSpec],
     sample_dir: Path,
-) -> dict[tuple[str, str], dict[str, float]]:
-    """(set, query cluster) -> LB metrics: each set on its cluster's queries, T_full sets on all."""
-    sizes = {c: int(np.load(pools[c], mmap_mode="r").shape[0]) for c in CLUSTERS}
-    jobs: list[tuple[str, str]] = []
-    for name, spec in sampled.items():
-        query_clusters = CLUSTERS if spec.cluster == CLUSTER_ALL else (spec.cluster,)
-        jobs.extend((name, q) for q in query_clusters if sizes[q] > 0)
-    lb: dict[tuple[str, str], dict[str, float]] = {}
+) -> dict[tuple[str, str, str], dict[str, float]]:
+    """(set, query cluster, part) -> LB metrics of each set on its cluster's queries.
+
+    T_full sets are scored on every cluster's; ``part`` is :data:`IN_SAMPLE` or :data:`HOLDOUT`.
+    """
+    queries = {
+        IN_SAMPLE: {c: (pools.sample[c], pools.sizes[c]) for c in CLUSTERS},
+        HOLDOUT: {c: (pools.holdout[c], pools.holdout_sizes[c]) for c in pools.holdout},
+    }
+    jobs: list[tuple[str, str, str]] = []
+    for part, by_cluster in queries.items():
+        for name, spec in sampled.items():
+            query_clusters = CLUSTERS if spec.cluster == CLUSTER_ALL else (spec.cluster,)
+            jobs.extend(
+                (name, q, part) for q in query_clusters if by_cluster.get(q, (None, 0))[1] > 0
+            )
+    lb: dict[tuple[str, str, str], dict[str, float]] = {}
     todo: list[tuple[int, MetricTask]] = []
-    for i, (name, q) in enumerate(jobs):
-        doc = read_json(stage / "lb" / f"{name}@{q}.json")
+
+    def cache_file(name: str, q: str, part: str) -> Path:
+        suffix = "" if part == IN_SAMPLE else f".{part}"
+        return stage / "lb" / f"{name}@{q}{suffix}.json"
+
+    for i, (name, q, part) in enumerate(jobs):
+        doc = read_checked_json(cache_file(name, q, part))
         if isinstance(doc, dict):
-            lb[(name, q)] = doc
+            lb[(name, q, part)] = doc
             continue
-        set_pool = str(pools[sampled[name].cluster])
-        todo.append((i, MetricTask(set_pool, str(sample_dir / f"{name}.npz"), str(pools[q]))))
+        set_pool = str(pools.sample[sampled[name].cluster])
+        query_pool = str(queries[part][q][0])
+        todo.append((i, MetricTask(set_pool, str(sample_dir / f"{name}.npz"), query_pool)))
     # Long tasks first so the pool drains evenly.
-    todo.sort(key=lambda t: -sampled[jobs[t[0]][0]].size * sizes[jobs[t[0]][1]])
+    todo.sort(key=lambda t: -sampled[jobs[t[0]][0]].size * queries[jobs[t[0]][2]][jobs[t[0]][1]][1])
     bar = progress_bar(len(jobs), "stage 3 LB metrics", "eval", cfg.progress, len(jobs) - len(todo))
     for i, res in runner.run(metric_task, todo):
-        name, q = jobs[i]
-        write_json_atomic(stage / "lb" / f"{name}@{q}.json", res)
-        lb[(name, q)] = res
+        name, q, part = jobs[i]
+        write_checked_json(cache_file(name, q, part), res)
+        lb[(name, q, part)] = res
         bar.update(1)
     bar.close()
     times.items["evaluate_lb"] = len(todo)
@@ -196,7 +218,7 @@ def _dac_per_scene(
     per_scene: dict[int, dict[str, float]] = {}
     todo: list[tuple[int, DacTask]] = []
     for ci, rows in enumerate(chunks):
-        doc = read_json(stage / "dac" / f"chunk_{ci:06d}.json")
+        doc = read_checked_json(stage / "dac" / f"chunk_{ci:06d}.json")
         if (
             isinstance(doc, dict)
             and doc.get("rows") == rows
@@ -220,7 +242,7 @@ def _dac_per_scene(
     bar = progress_bar(len(scene_rows), "stage 3 DAC", "scene", cfg.progress, done)
     for ci, res in runner.run(dac_task, todo):
         rows = chunks[ci]
-        write_json_atomic(stage / "dac" / f"chunk_{ci:06d}.json", {"rows": rows, "dac": res})
+        write_checked_json(stage / "dac" / f"chunk_{ci:06d}.json", {"rows": rows, "dac": res})
         per_scene.update(zip(rows, res, strict=True))
         bar.update(len(rows))
     bar.close()
@@ -234,17 +256,23 @@ def run_evaluate(
     times: StageTimes,
     runner: TaskRunner,
     index: SceneIndex,
-    pools: Mapping[str, Path],
+    pools: SplitPools,
     sampled: Mapping[str, SetSpec],
     sample_dir: Path,
 ) -> dict[str, dict[str, Any]]:
     """Stage 3: displacement metrics and DAC of every set (cached per set / scene chunk).
 
     Returns:
-        Set name -> ``{"queries": {cluster: metrics}, "dac": {cluster: {mean, se, ...}}}``.
+        Set name -> ``{"queries": {cluster: metrics}, "holdout": {cluster: metrics},
+        "dac": {cluster: {mean, se, ...}}}`` (``holdout`` empty with no held-out scene).
     """
     key = stage_key(
-        "evaluate", sample_dir.name, cfg.dac_scenes, cfg.dac_resolution_m, DAC_DEFINITION
+        "evaluate",
+        CACHE_VERSION,
+        sample_dir.name,
+        cfg.dac_scenes,
+        cfg.dac_resolution_m,
+        DAC_DEFINITION,
     )
     stage = stage_dir(cache, "evaluate", key)
     (stage / "lb").mkdir(parents=True, exist_ok=True)
@@ -252,7 +280,7 @@ def run_evaluate(
     lb = _lb_metrics(cfg, times, runner, stage, pools, sampled, sample_dir)
     samples = {c: dac_sample(cfg, index, c) for c in CLUSTERS}
     sources = {
-        name: (str(pools[spec.cluster]), str(sample_dir / f"{name}.npz"))
+        name: (str(pools.sample[spec.cluster]), str(sample_dir / f"{name}.npz"))
         for name, spec in sampled.items()
     }
     per_scene = _dac_per_scene(cfg, times, runner, stage, index, samples, sampled, sources)
@@ -261,12 +289,13 @@ def run_evaluate(
     )
     out: dict[str, dict[str, Any]] = {}
     for name, spec in sampled.items():
-        queries = {q: lb[(name, q)] for q in CLUSTERS if (name, q) in lb}
+        queries = {q: lb[(name, q, IN_SAMPLE)] for q in CLUSTERS if (name, q, IN_SAMPLE) in lb}
+        holdout = {q: lb[(name, q, HOLDOUT)] for q in CLUSTERS if (name, q, HOLDOUT) in lb}
         dac: dict[str, Any] = {}
         for c in CLUSTERS:
             if spec.cluster not in (c, CLUSTER_ALL) or len(samples[c]) == 0:
                 continue
             vals = np.array([per_scene[int(r)][name] for r in samples[c]], dtype=np.float64)
             dac[c] = dac_summary(vals)
-        out[name] = {"queries": queries, "dac": dac}
+        out[name] = {"queries": queries, "holdout": holdout, "dac": dac}
     return out

@@ -1,8 +1,11 @@
 """Stage 2, ``sample``: one set per cluster, sampler, size and tau, cached per set.
 
 The clusters are M_0 ``non_intersection``, M_1 ``intersection`` and ``all`` (T_full). A set
-is cached as its indices into the cluster's T_full (or the reason it could not be built), so
-a killed stage resumes at the first set it had not finished.
+is sampled from its cluster's in-sample pool (:mod:`.pools`) and cached as its indices into
+that pool (or the reason it could not be built), so a killed stage resumes at the first set
+it had not finished. A random-family set is drawn with each of ``--random-seeds`` seeds and
+the draw with the lowest LB.minADE on the pool is kept (the paper's Ran-Samp protocol: "we
+report the lowest value, as it exhibits a variance of +-2%").
 """
 
 from __future__ import annotations
@@ -15,12 +18,19 @@ from typing import Any
 
 import numpy as np
 
-from trajset_ros.build.cache import cached_pool, load_npz, stage_dir, stage_key
+from trajset_ros.build.cache import (
+    CACHE_VERSION,
+    cached_pool,
+    load_npz,
+    save_checked_npz,
+    stage_dir,
+    stage_key,
+)
 from trajset_ros.build.config import BuildConfig
 from trajset_ros.build.progress import StageTimes, progress_bar
-from trajset_ros.build.specs import SetSpec, sampler_params, set_seed, set_specs
-from trajset_ros.core.atomic_io import save_npz_atomic
+from trajset_ros.build.specs import RANDOM_FAMILY, SetSpec, sampler_params, set_seeds, set_specs
 from trajset_ros.core.pool import TaskRunner
+from trajset_ros.sets.metrics import set_metrics
 from trajset_ros.sets.registry import sample
 
 
@@ -30,14 +40,15 @@ class SampleTask:
 
     Attributes:
         spec: the set.
-        pool_path: the cluster's ``tfull_<cluster>.npy``.
-        seed: the set's seed (:func:`~trajset_ros.build.specs.set_seed`).
+        pool_path: the cluster's in-sample pool ``.npy``.
+        seeds: the seeds to draw with (:func:`~trajset_ros.build.specs.set_seeds`); with more
+            than one, the draw of lowest LB.minADE on the pool is kept.
         params: the sampler's extra options.
     """
 
     spec: SetSpec
     pool_path: str
-    seed: int
+    seeds: tuple[int, ...]
     params: dict[str, Any]
 
 
@@ -45,8 +56,9 @@ def sample_task(task: SampleTask) -> dict[str, Any]:
     """Sample one set (stage 2 worker).
 
     Returns:
-        ``indices`` (K,) int64 into the cluster's T_full and ``info`` (the sampler's report),
-        or ``error`` when the sampler refused (e.g. fewer candidates than k).
+        ``indices`` (K,) int64 into the cluster's in-sample pool and ``info`` (the sampler's
+        report, with ``protocol``: the seeds drawn and LB.minADE of each), or ``error`` when
+        the sampler refused (e.g. fewer candidates than k).
     """
     pool = np.asarray(cached_pool(task.pool_path))
     spec = task.spec
@@ -55,11 +67,26 @@ def sample_task(task: SampleTask) -> dict[str, Any]:
     kwargs = dict(task.params)
     if spec.tau is not None:
         kwargs["tau"] = spec.tau
-    try:
-        res = sample(spec.sampler, pool, spec.size, task.seed, **kwargs)
-    except ValueError as exc:
-        return {"error": f"{spec.sampler}: {exc}"}
+    draws = []
+    for seed in task.seeds:
+        try:
+            draws.append(sample(spec.sampler, pool, spec.size, seed, **kwargs))
+        except ValueError as exc:
+            return {"error": f"{spec.sampler}: {exc}"}
+    protocol: dict[str, Any] = {"random_seeds": len(draws)}
+    best = 0
+    if len(draws) > 1:
+        ades = [float(set_metrics(pool[np.sort(d.indices)], pool).lb_min_ade) for d in draws]
+        best = int(np.argmin(ades))  # the first of equal values: deterministic
+        low, high = min(ades), max(ades)
+        protocol.update(
+            chosen_seed=int(task.seeds[best]),
+            lb_min_ade_by_seed=ades,
+            spread_pct=100.0 * (high - low) / low if low > 0.0 else None,
+        )
+    res = draws[best]
     info = {k: _jsonable(v) for k, v in dict(res.info).items()}
+    info["protocol"] = protocol
     return {"indices": np.asarray(res.indices, dtype=np.int64), "info": info}
 
 
@@ -75,30 +102,41 @@ def _jsonable(v: Any) -> Any:
     return v
 
 
+def sample_stage(cfg: BuildConfig, cache: Path, scan_key: str) -> Path:
+    """The folder of stage 2, keyed on stage 1 and every option that changes a sampled set."""
+    key = stage_key(
+        "sample",
+        CACHE_VERSION,
+        scan_key,
+        cfg.seed,
+        cfg.covernet_eps_m,
+        float(cfg.holdout_share),
+        int(cfg.random_seeds),
+    )
+    return stage_dir(cache, "sample", key)
+
+
 def run_sample(
     cfg: BuildConfig,
-    cache: Path,
     times: StageTimes,
     runner: TaskRunner,
     pools: Mapping[str, Path],
-    scan_key: str,
-) -> tuple[dict[str, SetSpec], dict[str, str], Path]:
+    stage: Path,
+) -> tuple[dict[str, SetSpec], dict[str, str]]:
     """Stage 2: sample every set of the build (cached per set).
 
     Args:
         cfg: the build configuration.
-        cache: the cache root.
         times: the run's stage times (updated).
         runner: the pool.
-        pools: cluster -> its T_full file.
-        scan_key: the cache key of stage 1.
+        pools: cluster -> its in-sample pool file.
+        stage: the stage's folder (:func:`sample_stage`).
 
     Returns:
-        Built set name -> spec (in :func:`~trajset_ros.build.specs.set_specs` order), not
-        built set name -> reason, and the stage's folder.
+        Built set name -> spec (in :func:`~trajset_ros.build.specs.set_specs` order) and not
+        built set name -> reason.
     """
     specs = set_specs(cfg)
-    stage = stage_dir(cache, "sample", stage_key("sample", scan_key, cfg.seed, cfg.covernet_eps_m))
     sampled: dict[str, SetSpec] = {}
     skipped: dict[str, str] = {}
     todo: list[tuple[int, SampleTask]] = []
@@ -110,9 +148,10 @@ def run_sample(
             else:
                 sampled[spec.name] = spec
             continue
-        seed = set_seed(cfg.seed, spec.cluster, spec.size)
+        n = cfg.random_seeds if spec.sampler in RANDOM_FAMILY else 1
+        seeds = set_seeds(cfg.seed, spec.cluster, spec.size, n)
         todo.append(
-            (i, SampleTask(spec, str(pools[spec.cluster]), seed, sampler_params(cfg, spec)))
+            (i, SampleTask(spec, str(pools[spec.cluster]), seeds, sampler_params(cfg, spec)))
         )
     times.reused["sample"] = not todo
     bar = progress_bar(len(specs), "stage 2 sample", "set", cfg.progress, len(specs) - len(todo))
@@ -120,15 +159,15 @@ def run_sample(
         spec = specs[i]
         path = stage / f"{spec.name}.npz"
         if "error" in res:
-            save_npz_atomic(path, error=np.array(res["error"]))
+            save_checked_npz(path, error=np.array(res["error"]))
             skipped[spec.name] = res["error"]
         else:
             info = np.array(json.dumps(res["info"], sort_keys=True))
-            save_npz_atomic(path, indices=res["indices"], info=info)
+            save_checked_npz(path, indices=res["indices"], info=info)
             sampled[spec.name] = spec
         bar.update(1)
     bar.close()
     times.items["sample"] = len(todo)
     order = {s.name: i for i, s in enumerate(specs)}
     sampled = dict(sorted(sampled.items(), key=lambda kv: order[kv[0]]))
-    return sampled, dict(sorted(skipped.items())), stage
+    return sampled, dict(sorted(skipped.items()))

@@ -21,25 +21,33 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from trajset_ros.av2.focal import SKIP_BAD_SCENARIO
 from trajset_ros.av2.scan import read_scenario
 from trajset_ros.av2.scenarios import (
     ScenarioError,
     ScenarioFiles,
     find_scenarios,
+    source_log_id,
 )
-from trajset_ros.build.cache import CACHE_VERSION, load_npz, read_json, stage_dir, stage_key
+from trajset_ros.build.cache import (
+    CACHE_VERSION,
+    bad_files,
+    file_record,
+    load_npz,
+    read_checked_json,
+    read_json,
+    save_checked_npz,
+    stage_dir,
+    stage_key,
+    write_checked_json,
+)
 from trajset_ros.build.config import BuildConfig, BuildError
 from trajset_ros.build.progress import StageTimes, log, progress_bar
 from trajset_ros.classify.lane_graph import get_lane_graph
 from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.array_types import NDArrayFloat32, NDArrayFloat64, NDArrayInt
-from trajset_ros.core.atomic_io import (
-    atomic_write_bytes,
-    save_npy_atomic,
-    save_npz_atomic,
-    write_json_atomic,
-)
+from trajset_ros.core.atomic_io import atomic_write_bytes, save_npy_atomic, write_json_atomic
 from trajset_ros.core.constants import (
     CLUSTER_ALL,
     CLUSTERS,
@@ -61,8 +69,10 @@ SCAN_FIELDS: Final[tuple[str, ...]] = (
     "map_id",
     "map_path",
     "parquet_path",
+    "log_id",
     "error",
 )
+NO_LOG: Final[str] = ""  # log_id of a scene not converted from a sensor log
 
 
 @dataclass(frozen=True)
@@ -77,6 +87,7 @@ class ScannedScene:
         map_id: the map's id, once the map was parsed.
         scene_type: Algorithm 1's scene type (kept scenes).
         classifier_reason: why the tag is unknown ("" otherwise).
+        log_id: the sensor log a converted window came from ("" for AV2 scenarios).
         tag: 1, 0 or :data:`TAG_UNKNOWN`.
         pose: x, y, heading at t=49 in the map frame (kept scenes).
         future: (60, 2) float32 focal future in the actor frame (kept scenes).
@@ -88,6 +99,7 @@ class ScannedScene:
     map_id: str = ""
     scene_type: str = ""
     classifier_reason: str = ""
+    log_id: str = NO_LOG
     tag: int = TAG_UNKNOWN
     pose: tuple[float, float, float] | None = None
     future: NDArrayFloat32 | None = None
@@ -115,6 +127,10 @@ def scan_scene(files: ScenarioFiles, settings: ClassifierSettings) -> ScannedSce
             city = str(record.focal.city_name)
         if record.skip_reason is not None:
             return ScannedScene(str(record.skip_reason), error=record.error or "", city=city)
+        try:
+            log_id = source_log_id(files) or NO_LOG
+        except ScenarioError as exc:
+            return ScannedScene(SKIP_BAD_SCENARIO, error=str(exc), city=city)
         track, vmap = record.focal, record.vector_map
         assert track is not None and vmap is not None  # a kept record has both
         map_id = vmap.map_id
@@ -129,6 +145,7 @@ def scan_scene(files: ScenarioFiles, settings: ClassifierSettings) -> ScannedSce
             map_id=map_id,
             scene_type=result.scene_type,
             classifier_reason=result.reason or "",
+            log_id=log_id,
             tag=TAG_UNKNOWN if result.tag is None else int(result.tag),
             pose=(float(position[0]), float(position[1]), heading),
             future=track.future_local(),
@@ -180,6 +197,7 @@ def scan_chunk(task: ScanTask) -> dict[str, Any]:
             "map_id": scene.map_id,
             "map_path": str(files.map_path),
             "parquet_path": str(files.parquet_path),
+            "log_id": scene.log_id,
             "error": scene.error,
         }
         for f in SCAN_FIELDS:
@@ -221,6 +239,7 @@ class SceneIndex:
         pose: (N, 3) x, y, heading at t=49 in the map frame.
         map_path: (N,) map file per scene.
         map_id: (N,) map id per scene.
+        log_id: (N,) source sensor log per scene (None for AV2 scenarios).
         counts: found, kept, per scene type, skipped by reason.
     """
 
@@ -229,6 +248,7 @@ class SceneIndex:
     pose: NDArrayFloat64
     map_path: list[str]
     map_id: list[str]
+    log_id: list[str | None]
     counts: dict[str, Any]
 
     def rows_of(self, cluster: str) -> NDArrayInt:
@@ -236,8 +256,12 @@ class SceneIndex:
         return cluster_rows(self.scene_type, cluster)
 
 
-def write_index(stage: Path, chunks: list[dict[str, Any]], found: int) -> None:
-    """Write ``scenes.parquet``, ``tfull_<cluster>.npy`` and ``counts.json`` from the chunks."""
+def write_index(stage: Path, chunks: list[dict[str, Any]], found: int) -> list[str]:
+    """Write ``scenes.parquet``, ``tfull_<cluster>.npy`` and ``counts.json`` from the chunks.
+
+    Returns:
+        The names of the files written (recorded with their checksums in ``done.json``).
+    """
     cat = {f: np.concatenate([c[f] for c in chunks]) for f in (*SCAN_FIELDS, "tag", "kept")}
     pose = np.concatenate([c["pose"] for c in chunks])
     futures = np.concatenate([c["futures"] for c in chunks]).astype(np.float32)
@@ -269,10 +293,15 @@ def write_index(stage: Path, chunks: list[dict[str, Any]], found: int) -> None:
         "by_scene_type": {t: int((types == t).sum()) for t in SCENE_TYPES},
     }
     write_json_atomic(stage / "counts.json", counts)
+    return ["scenes.parquet", *(f"tfull_{c}.npy" for c in CLUSTERS), "counts.json"]
 
 
 def load_index(stage: Path) -> SceneIndex:
-    """The scene index (kept scenes) of a finished scan folder."""
+    """The scene index (kept scenes) of a finished scan folder.
+
+    Raises:
+        OSError, ValueError, KeyError, pyarrow.ArrowException: a damaged index.
+    """
     table = pq.read_table(stage / "scenes.parquet")
     kept = np.asarray(table.column("kept").to_numpy(zero_copy_only=False), dtype=bool)
     col = {f: np.asarray(table.column(f).to_pylist(), dtype=object) for f in SCAN_FIELDS}
@@ -286,6 +315,7 @@ def load_index(stage: Path) -> SceneIndex:
         pose=pose[kept],
         map_path=[str(s) for s in col["map_path"][kept]],
         map_id=[str(s) for s in col["map_id"][kept]],
+        log_id=[str(s) if s else None for s in col["log_id"][kept]],
         counts=read_json(stage / "counts.json") or {},
     )
 
@@ -332,10 +362,14 @@ def run_scan(
     key = stage_key("scan", CACHE_VERSION, names, _file_stamps(items), classifier, cfg.chunk_size)
     stage = stage_dir(cache, "scan", key)
     done = stage / "done.json"
-    if read_json(done) is not None:
-        times.reused["scan"] = True
-        log(f"stage scan: reusing the cached scan of {len(items)} scenarios")
-        return load_index(stage), stage
+    doc = read_checked_json(done)
+    if isinstance(doc, dict):
+        index = _verified_index(stage, doc)
+        if index is not None:
+            times.reused["scan"] = True
+            log(f"stage scan: reusing the cached scan of {len(items)} scenarios")
+            return index, stage
+        done.unlink(missing_ok=True)
     times.reused["scan"] = False
     size = cfg.chunk_size
     chunks = [items[i : i + size] for i in range(0, len(items), size)]
@@ -345,7 +379,7 @@ def run_scan(
     todo: list[tuple[int, ScanTask]] = []
     for i, chunk in enumerate(chunks):
         cached = load_npz(chunk_dir / f"chunk_{i:06d}.npz")
-        if cached is not None and len(cached["scenario_id"]) == len(chunk):
+        if cached is not None and _chunk_matches(cached, chunk):
             results[i] = cached
         else:
             todo.append((i, ScanTask(tuple(chunk), cfg.classifier)))
@@ -353,13 +387,32 @@ def run_scan(
     bar = progress_bar(len(items), "stage 1 scan", "scene", cfg.progress, done_scenes)
     t0 = time.perf_counter()
     for i, res in runner.run(scan_chunk, todo):
-        save_npz_atomic(chunk_dir / f"chunk_{i:06d}.npz", **res)
+        save_checked_npz(chunk_dir / f"chunk_{i:06d}.npz", **res)
         results[i] = res
         bar.update(len(chunks[i]))
     bar.close()
     times.items["scan"] = sum(len(chunks[i]) for i, _ in todo)
     times.seconds["scan_compute"] = time.perf_counter() - t0
-    write_index(stage, [results[i] for i in range(len(chunks))], len(items))
+    written = write_index(stage, [results[i] for i in range(len(chunks))], len(items))
+    record = file_record(stage, written)
     shutil.rmtree(chunk_dir, ignore_errors=True)
-    write_json_atomic(done, {"key": key, "scenarios": len(items)})
+    write_checked_json(done, {"key": key, "scenarios": len(items), "files": record})
     return load_index(stage), stage
+
+
+def _chunk_matches(cached: dict[str, Any], chunk: list[ScenarioFiles]) -> bool:
+    ids = cached.get("scenario_id")
+    return ids is not None and ids.tolist() == [f.scenario_id for f in chunk]
+
+
+def _verified_index(stage: Path, done: dict[str, Any]) -> SceneIndex | None:
+    """The cached index when every file matches the sizes and sha256 recorded, else None."""
+    bad = bad_files(stage, done.get("files"))
+    if bad:
+        log(f"stage scan: cached {stage.name} damaged ({'; '.join(bad)}): scanning again")
+        return None
+    try:
+        return load_index(stage)
+    except (OSError, ValueError, KeyError, pa.ArrowException) as exc:
+        log(f"stage scan: cached {stage / 'scenes.parquet'} unreadable ({exc}): scanning again")
+        return None

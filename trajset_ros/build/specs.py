@@ -9,11 +9,14 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final
 
 from trajset_ros.build.config import BuildConfig
 from trajset_ros.core.constants import CLUSTERS
 from trajset_ros.sets.registry import TAU_SAMPLERS, sampler_spec
+
+# The samplers whose set is a random draw: ``--random-seeds N`` keeps the best of N draws.
+RANDOM_FAMILY: Final[frozenset[str]] = frozenset({"random", "random-threshold", "rids"})
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,16 @@ def set_seed(base_seed: int, cluster: str, size: int) -> int:
     pairs "Ran-Samp" with "Ran-Samp (0.2m)" this way) and RIDS refills that same set.
     """
     return derive_seed(base_seed, "set", cluster, int(size))
+
+
+def set_seeds(base_seed: int, cluster: str, size: int, n: int) -> tuple[int, ...]:
+    """The n seeds drawn for a random-family set: :func:`set_seed` first, then derived ones.
+
+    The first is the one-seed build's seed, so ``--random-seeds 1`` draws the same sets.
+    """
+    first = set_seed(base_seed, cluster, size)
+    rest = (derive_seed(base_seed, "set", cluster, int(size), "draw", j) for j in range(1, n))
+    return (first, *rest)
 
 
 def set_specs(cfg: BuildConfig) -> list[SetSpec]:

@@ -12,9 +12,12 @@ from trajset_ros.build.builder import build, format_summary
 from trajset_ros.build.config import (
     DEFAULT_CHUNK_SIZE,
     DEFAULT_DAC_SCENES,
+    DEFAULT_HOLDOUT_SHARE,
+    DEFAULT_RANDOM_SEEDS,
     DEFAULT_TAUS,
     BuildConfig,
 )
+from trajset_ros.build.outdir import OutputBusyError
 from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
 from trajset_ros.sets.registry import DEFAULT_SAMPLERS, SAMPLERS, SET_SIZES
@@ -65,6 +68,27 @@ def register(subparsers: Any) -> None:
     p.add_argument("--dac-resolution", type=float, default=DEFAULT_RESOLUTION_M, metavar="M")
     p.add_argument("--covernet-eps", type=float, default=DEFAULT_COVER_EPS_M, metavar="M")
     p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, metavar="N")
+    p.add_argument(
+        "--holdout-share",
+        type=float,
+        default=DEFAULT_HOLDOUT_SHARE,
+        metavar="S",
+        help=(
+            "seeded share of each scene type's scenes kept out of sampling, scored as the "
+            f"out-of-sample column (default {DEFAULT_HOLDOUT_SHARE}; 0 = the paper's "
+            "all-in-sample build)"
+        ),
+    )
+    p.add_argument(
+        "--random-seeds",
+        type=int,
+        default=DEFAULT_RANDOM_SEEDS,
+        metavar="N",
+        help=(
+            "draws per random/random-threshold/rids set; the one of lowest in-sample "
+            f"LB.minADE is kept, as in the paper (default {DEFAULT_RANDOM_SEEDS})"
+        ),
+    )
     p.add_argument("--force", action="store_true", help="replace artifacts of another version")
     p.add_argument(
         "--scheduler",
@@ -101,12 +125,17 @@ def run_build(args: argparse.Namespace) -> int:
         covernet_eps_m=args.covernet_eps,
         chunk_size=args.chunk_size,
         classifier=classifier_settings(args),
+        holdout_share=args.holdout_share,
+        random_seeds=args.random_seeds,
         scheduler=args.scheduler,
         force=args.force,
         progress=not args.no_progress,
     )
     try:
         result = build(config)
+    except OutputBusyError as exc:
+        print(f"trajset build: error: {exc}", file=sys.stderr)
+        return 1
     except OSError as exc:  # e.g. a full disk: nothing half-written is left as good
         print(
             f"trajset build: error: {exc}; finished stages are cached, run again to resume",

@@ -13,7 +13,10 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
+import stat
 import zipfile
+import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +32,11 @@ from trajset_ros.core.errors import TrajsetError
 FORMAT_VERSION: Final[int] = 1
 MANIFEST_NAME: Final[str] = "manifest.json"
 SET_SUFFIX: Final[str] = ".npz"
+# Bounds checked before anything is read: a malformed or hostile file is refused, not loaded.
+MAX_SET_SIZE: Final[int] = 200_000  # anchors (96 MB of float32)
+MAX_SET_FILE_BYTES: Final[int] = 1 << 30
+MAX_METADATA_CHARS: Final[int] = 1 << 22
+MAX_MANIFEST_BYTES: Final[int] = 1 << 26
 
 
 class ArtifactError(TrajsetError):
@@ -85,6 +93,7 @@ class Manifest:
         for scene_type, name in self.serve.items():
             if name not in cache:
                 entry = self.sets[name]
+                _check_entry(self.root / MANIFEST_NAME, name, entry)
                 loaded = load_set(self.root / entry["file"])
                 if loaded.metadata.get("sha256") != entry.get("sha256"):
                     raise ArtifactError(
@@ -155,6 +164,11 @@ def save_set(path: Path | str, trajectories: Any, metadata: Mapping[str, Any]) -
 def load_set(path: Path | str) -> TrajectorySet:
     """Read and verify one set artifact.
 
+    The file must be a regular file holding a zip archive with ``metadata`` (a JSON object of
+    at most :data:`MAX_METADATA_CHARS`) and ``trajectories``, whose declared shape (read from
+    its npy header before any data) must be (K, 60, 2) float32 with K the metadata's ``size``
+    and at most :data:`MAX_SET_SIZE`; then the array's sha256 must match the metadata's.
+
     Args:
         path: the ``.npz`` file.
 
@@ -162,23 +176,94 @@ def load_set(path: Path | str) -> TrajectorySet:
         The set.
 
     Raises:
-        ArtifactError: unreadable file, wrong format version, bad shape or checksum mismatch.
+        ArtifactError: anything else (the message names the file and the field).
     """
     p = Path(path)
+    _require_regular_file(p, MAX_SET_FILE_BYTES)
     try:
-        with np.load(p, allow_pickle=False) as npz:
-            traj = np.ascontiguousarray(npz["trajectories"])
-            meta = json.loads(str(npz["metadata"]))
-    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise ArtifactError(f"{p}: not a readable set artifact: {exc}") from exc
-    _check_document(p, meta, "metadata must be")
+        with zipfile.ZipFile(p) as zf:
+            meta_text = _read_member(p, zf, "metadata", None, MAX_METADATA_CHARS)
+            try:
+                meta = json.loads(str(meta_text))
+            except (ValueError, RecursionError) as exc:
+                raise ArtifactError(f"{p}: metadata: not a JSON document: {exc}") from None
+            _check_document(p, meta, "metadata must be")
+            size = meta.get("size")
+            if isinstance(size, bool) or not isinstance(size, int) or not 1 <= size <= MAX_SET_SIZE:
+                raise ArtifactError(
+                    f"{p}: metadata.size: a set size in [1, {MAX_SET_SIZE}] needed, got {size!r}"
+                )
+            traj = _read_member(p, zf, "trajectories", (size, NUM_FUTURE_STEPS, 2), None)
+    except zipfile.BadZipFile as exc:
+        raise ArtifactError(f"{p}: not a set artifact (an .npz zip archive): {exc}") from None
+    except (OSError, EOFError, ValueError, RecursionError, MemoryError, zlib.error) as exc:
+        if isinstance(exc, ArtifactError):
+            raise
+        raise ArtifactError(f"{p}: not a readable set artifact: {exc}") from None
+    except NotImplementedError as exc:  # a zip compression numpy's zipfile cannot read
+        raise ArtifactError(f"{p}: not a readable set artifact: {exc}") from None
     try:
         traj = validate_trajectories(traj, f"{p}: trajectories")
     except ValueError as exc:
-        raise ArtifactError(str(exc)) from exc
+        raise ArtifactError(str(exc)) from None
     if trajectories_sha256(traj) != meta.get("sha256"):
         raise ArtifactError(f"{p}: sha256 of 'trajectories' does not match its metadata")
     return TrajectorySet(name=p.stem, trajectories=traj, metadata=meta)
+
+
+def _require_regular_file(p: Path, max_bytes: int) -> None:
+    """Refuse a path that is not a regular file (a FIFO would block) or is too large."""
+    try:
+        st = os.stat(p)
+    except OSError as exc:
+        raise ArtifactError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ArtifactError(f"{p}: not a regular file")
+    if st.st_size > max_bytes:
+        raise ArtifactError(f"{p}: {st.st_size} bytes, more than the limit of {max_bytes}")
+
+
+def _read_member(
+    p: Path,
+    zf: zipfile.ZipFile,
+    name: str,
+    shape: tuple[int, ...] | None,
+    max_chars: int | None,
+) -> Any:
+    """One array of an npz, its npy header checked before the data is read.
+
+    Args:
+        p: the file (for messages).
+        zf: the open archive.
+        name: the array name (member ``name.npy``).
+        shape: the (K, 60, 2) float32 shape required, or None for a 0-d unicode string of at
+            most ``max_chars`` characters.
+        max_chars: see ``shape``.
+    """
+    member = f"{name}.npy"
+    if member not in zf.namelist():
+        raise ArtifactError(f"{p}: no '{name}' array")
+    with zf.open(member) as fh:
+        version = np.lib.format.read_magic(fh)
+        if version == (1, 0):
+            header = np.lib.format.read_array_header_1_0(fh)
+        elif version == (2, 0):
+            header = np.lib.format.read_array_header_2_0(fh)
+        else:
+            raise ArtifactError(f"{p}: {name}: npy format version {version} not supported")
+    found_shape, fortran, dtype = header
+    if shape is None:
+        if dtype.kind != "U" or found_shape != () or max_chars is None:
+            raise ArtifactError(f"{p}: {name}: a JSON string expected, got {dtype} {found_shape}")
+        if dtype.itemsize // 4 > max_chars:
+            raise ArtifactError(f"{p}: {name}: longer than {max_chars} characters")
+    elif dtype != np.dtype("<f4") or tuple(found_shape) != shape or fortran:
+        raise ArtifactError(
+            f"{p}: {name}: declared {dtype} {tuple(found_shape)}, expected float32 {shape} "
+            "(metadata.size anchors)"
+        )
+    with zf.open(member) as fh:
+        return np.lib.format.read_array(fh, allow_pickle=False)
 
 
 def write_manifest(
@@ -216,6 +301,7 @@ def write_manifest(
                 "cluster": s.metadata.get("cluster"),
                 "sampler": s.metadata.get("sampler"),
                 "size": s.size,
+                "requested_size": s.metadata.get("requested_size", s.size),
                 "sha256": s.metadata["sha256"],
             }
             for name, s in sorted(sets.items())
@@ -238,26 +324,63 @@ def load_manifest(path: Path | str) -> Manifest:
         The manifest (set files are loaded by :meth:`Manifest.load_served`).
 
     Raises:
-        ArtifactError: missing or malformed manifest, wrong version, dangling names.
+        ArtifactError: for any malformed input, naming the file and the field: not a regular
+            file, too large, not JSON, wrong version, a set entry without a plain ``file``
+            name inside the folder or a ``sha256``, dangling served names.
     """
     p = Path(path)
     if p.is_dir():
         p = p / MANIFEST_NAME
+    _require_regular_file(p, MAX_MANIFEST_BYTES)
     try:
-        doc = json.loads(p.read_text())
-    except (OSError, ValueError) as exc:
-        raise ArtifactError(f"{p}: not a readable manifest: {exc}") from exc
+        doc = json.loads(p.read_bytes())
+    except (OSError, ValueError, RecursionError, MemoryError) as exc:
+        raise ArtifactError(f"{p}: not a readable manifest: {exc}") from None
     _check_document(p, doc, "a manifest must be")
-    sets, serve = doc.get("sets"), doc.get("serve")
+    sets, serve, info = doc.get("sets"), doc.get("serve"), doc.get("info", {})
     if not isinstance(sets, dict) or not isinstance(serve, dict):
         raise ArtifactError(f"{p}: 'sets' and 'serve' must be objects")
+    if not isinstance(info, dict):
+        raise ArtifactError(f"{p}: 'info' must be an object")
+    for name, entry in sets.items():
+        _check_entry(p, name, entry)
     for scene_type in SCENE_TYPES:
         name = serve.get(scene_type)
         if name is None:
             raise ArtifactError(f"{p}: serve.{scene_type}: no set named")
-        if name not in sets:
+        if not isinstance(name, str) or name not in sets:
             raise ArtifactError(f"{p}: serve.{scene_type}: set {name!r} is not listed in 'sets'")
-    return Manifest(root=p.parent, sets=sets, serve=serve, info=dict(doc.get("info", {})))
+    return Manifest(root=p.parent, sets=sets, serve=serve, info=dict(info))
+
+
+def _check_entry(p: Path, name: str, entry: object) -> None:
+    """A set entry: an object with a plain ``file`` name (inside the folder) and a sha256."""
+    where = f"{p}: sets.{name}"
+    if not isinstance(entry, dict):
+        raise ArtifactError(f"{where}: must be an object")
+    file = entry.get("file")
+    if not isinstance(file, str) or not plain_file_name(file):
+        raise ArtifactError(
+            f"{where}.file: {file!r} must be a plain file name inside the manifest's folder"
+        )
+    digest = entry.get("sha256")
+    if not isinstance(digest, str) or len(digest) != 64:
+        raise ArtifactError(f"{where}.sha256: a sha256 hex digest needed, got {digest!r}")
+    size = entry.get("size")
+    if size is not None and (isinstance(size, bool) or not isinstance(size, int) or size < 1):
+        raise ArtifactError(f"{where}.size: a positive integer needed, got {size!r}")
+
+
+def plain_file_name(name: object) -> bool:
+    """Whether ``name`` is a file name that stays inside its folder (no path, not absolute)."""
+    return (
+        isinstance(name, str)
+        and name not in ("", ".", "..")
+        and "/" not in name
+        and "\\" not in name
+        and "\0" not in name
+        and Path(name).name == name
+    )
 
 
 def _check_document(path: Path, doc: object, what: str) -> None:

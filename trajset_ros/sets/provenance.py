@@ -17,6 +17,7 @@ from typing import Any, Final
 
 from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.core.errors import TrajsetError
+from trajset_ros.sets.artifacts import plain_file_name
 
 SCENES_FILE: Final[str] = "scenes_used.json"
 SCENES_FORMAT_VERSION: Final[int] = 1
@@ -96,7 +97,7 @@ def load_build_scenes(root: Path, entry: Any) -> BuildScenes:
             "(info.build.scenes); rebuild the sets to evaluate them out of sample"
         )
     name = entry["file"]
-    if Path(name).name != name:
+    if not plain_file_name(name):
         raise ProvenanceError(f"{root}: info.build.scenes.file {name!r} must be a plain file name")
     path = root / name
     try:
