@@ -70,6 +70,7 @@ class Env:
             text=True,
             env=self.env,
             timeout=timeout,
+            cwd=self.work,
         )
 
     def popen(self, *args: str) -> subprocess.Popen[str]:
@@ -79,6 +80,7 @@ class Env:
             stderr=subprocess.PIPE,
             text=True,
             env=self.env,
+            cwd=self.work,
         )
 
     def build(self, out: Path, *extra: str) -> subprocess.CompletedProcess[str]:
@@ -95,6 +97,7 @@ class Env:
             text=True,
             env=self.env,
             timeout=timeout,
+            cwd=self.work,
         )
 
 
@@ -311,6 +314,7 @@ def _load(e: Env, path: Path, timeout: float = 20.0) -> tuple[str, str, float]:
             text=True,
             env=e.env,
             timeout=timeout,
+            cwd=e.work,
         )
     except subprocess.TimeoutExpired:
         return "HANG", "", 0.0
@@ -432,6 +436,7 @@ import json; print(json.dumps(dict(out))); print(json.dumps(ex))
         text=True,
         env=e.env,
         timeout=900,
+        cwd=e.work,
     )
     counts = json.loads(proc.stdout.splitlines()[0]) if proc.stdout else {"crash": len(cases)}
     kinds = json.loads(proc.stdout.splitlines()[1]) if proc.stdout else {}

@@ -189,11 +189,13 @@ def load_set(path: Path | str) -> TrajectorySet:
                 raise ArtifactError(f"{p}: metadata: not a JSON document: {exc}") from None
             _check_document(p, meta, "metadata must be")
             size = meta.get("size")
-            if isinstance(size, bool) or not isinstance(size, int) or not 1 <= size <= MAX_SET_SIZE:
+            if size is not None and (
+                isinstance(size, bool) or not isinstance(size, int) or not 1 <= size <= MAX_SET_SIZE
+            ):
                 raise ArtifactError(
                     f"{p}: metadata.size: a set size in [1, {MAX_SET_SIZE}] needed, got {size!r}"
                 )
-            traj = _read_member(p, zf, "trajectories", (size, NUM_FUTURE_STEPS, 2), None)
+            traj = _read_member(p, zf, "trajectories", size, None)
     except zipfile.BadZipFile as exc:
         raise ArtifactError(f"{p}: not a set artifact (an .npz zip archive): {exc}") from None
     except (OSError, EOFError, ValueError, RecursionError, MemoryError, zlib.error) as exc:
@@ -227,7 +229,7 @@ def _read_member(
     p: Path,
     zf: zipfile.ZipFile,
     name: str,
-    shape: tuple[int, ...] | None,
+    size: int | None,
     max_chars: int | None,
 ) -> Any:
     """One array of an npz, its npy header checked before the data is read.
@@ -236,9 +238,10 @@ def _read_member(
         p: the file (for messages).
         zf: the open archive.
         name: the array name (member ``name.npy``).
-        shape: the (K, 60, 2) float32 shape required, or None for a 0-d unicode string of at
-            most ``max_chars`` characters.
-        max_chars: see ``shape``.
+        size: read ``trajectories``: (K, 60, 2) float32 with K this size (any K up to
+            :data:`MAX_SET_SIZE` when None); else (``max_chars`` given) a 0-d unicode string of
+            at most ``max_chars`` characters.
+        max_chars: see ``size``.
     """
     member = f"{name}.npy"
     if member not in zf.namelist():
@@ -252,16 +255,22 @@ def _read_member(
         else:
             raise ArtifactError(f"{p}: {name}: npy format version {version} not supported")
     found_shape, fortran, dtype = header
-    if shape is None:
-        if dtype.kind != "U" or found_shape != () or max_chars is None:
-            raise ArtifactError(f"{p}: {name}: a JSON string expected, got {dtype} {found_shape}")
+    found = tuple(found_shape)
+    if max_chars is not None:
+        if dtype.kind != "U" or found != ():
+            raise ArtifactError(f"{p}: {name}: a JSON string expected, got {dtype} {found}")
         if dtype.itemsize // 4 > max_chars:
             raise ArtifactError(f"{p}: {name}: longer than {max_chars} characters")
-    elif dtype != np.dtype("<f4") or tuple(found_shape) != shape or fortran:
-        raise ArtifactError(
-            f"{p}: {name}: declared {dtype} {tuple(found_shape)}, expected float32 {shape} "
-            "(metadata.size anchors)"
-        )
+    else:
+        k = found[0] if len(found) == 3 and size is None else size
+        want = (k, NUM_FUTURE_STEPS, 2)
+        if dtype != np.dtype("<f4") or found != want or fortran:
+            raise ArtifactError(
+                f"{p}: {name}: declared {dtype} {found}, expected float32 (K, "
+                f"{NUM_FUTURE_STEPS}, 2) with K = metadata.size ({size})"
+            )
+        if not 1 <= int(found[0]) <= MAX_SET_SIZE:
+            raise ArtifactError(f"{p}: {name}: {found[0]} anchors, the limit is {MAX_SET_SIZE}")
     with zf.open(member) as fh:
         return np.lib.format.read_array(fh, allow_pickle=False)
 
@@ -342,14 +351,14 @@ def load_manifest(path: Path | str) -> Manifest:
         raise ArtifactError(f"{p}: 'sets' and 'serve' must be objects")
     if not isinstance(info, dict):
         raise ArtifactError(f"{p}: 'info' must be an object")
-    for name, entry in sets.items():
-        _check_entry(p, name, entry)
     for scene_type in SCENE_TYPES:
         name = serve.get(scene_type)
         if name is None:
             raise ArtifactError(f"{p}: serve.{scene_type}: no set named")
         if not isinstance(name, str) or name not in sets:
             raise ArtifactError(f"{p}: serve.{scene_type}: set {name!r} is not listed in 'sets'")
+    for name, entry in sets.items():
+        _check_entry(p, name, entry)
     return Manifest(root=p.parent, sets=sets, serve=serve, info=dict(info))
 
 
