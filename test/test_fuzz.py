@@ -1,8 +1,7 @@
 """The hostile-input fuzz in the suite: a few deterministic cases per target (bench/fuzz.py: many).
 
-Targets of other helpers' areas (manifests: sets/artifacts.py; track ids: serve/) carry a strict
-xfail until their fixes merge: the seed is fixed, so the mark flips to a failure (XPASS) the day
-those fixes land, and the mark must then go.
+Every target must show no exception outside its documented error types and no wrong valid
+answer.
 """
 
 from __future__ import annotations
@@ -43,12 +42,9 @@ def test_no_undocumented_exception_and_no_wrong_valid(targets: dict[str, Any], n
 def test_track_queries_raise_nothing(targets: dict[str, Any]) -> None:
     report = _run(targets, "track_query")
     assert report.exceptions == 0, report.examples
-    # Blank track ids are the serve helper's (issue 16 item 10); nothing else may be wrong.
-    wrong = report.examples.get("wrong_valid", [])
-    assert all(w.startswith("blank track id") for w in wrong), wrong
+    assert report.wrong_valid == 0, report.examples
 
 
-@pytest.mark.xfail(strict=True, reason="manifest hardening is on branch w2-buildsafe (issue 16)")
 def test_manifests_raise_only_artifact_error(targets: dict[str, Any]) -> None:
     report = _run(targets, "manifest")
     assert (report.exceptions, report.wrong_valid) == (0, 0), report.examples

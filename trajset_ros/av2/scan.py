@@ -24,6 +24,7 @@ from trajset_ros.av2.focal import (
     SkipReason,
     check_focal,
 )
+from trajset_ros.av2.map_limits import PROBLEM_NO_DRIVABLE_AREA, map_problem
 from trajset_ros.av2.scenarios import (
     NoFocalTrackError,
     ScenarioError,
@@ -109,9 +110,12 @@ def read_scenario(
             vmap = map_loader(files.map_path)
         except (MapFormatError, OSError) as exc:
             return ScenarioRecord(files, focal, None, SKIP_BAD_MAP, str(exc))
-        if not vmap.drivable_areas:
-            msg = f"{files.map_path}: the map has no drivable area"
-            return ScenarioRecord(files, focal, None, SKIP_NO_DRIVABLE_AREA, msg)
+        problem = map_problem(vmap)  # the node refuses such a map: no set is built from it
+        if problem is not None:
+            reason = (
+                SKIP_NO_DRIVABLE_AREA if problem.kind == PROBLEM_NO_DRIVABLE_AREA else SKIP_BAD_MAP
+            )
+            return ScenarioRecord(files, focal, None, reason, problem.message)
     return ScenarioRecord(files, focal, vmap, None)
 
 

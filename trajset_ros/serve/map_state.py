@@ -7,10 +7,8 @@ misses (a ``TypeError`` deep in a field, JSON nested too deeply, a failure while
 becomes a refusal naming it, so a hostile map can never take the node down. A map is refused
 when:
 
-- it has no drivable area, or its polygons enclose less than :data:`MIN_DRIVABLE_AREA_M2`
-  (every answer would keep 0 anchors);
-- a coordinate lies beyond :data:`MAX_MAP_COORD_M` or its extent beyond
-  :data:`MAX_MAP_EXTENT_M` (the off-map check would pass any pose);
+- it breaks the limits of :mod:`trajset_ros.av2.map_limits` (no usable drivable area, a far
+  point or too large an extent: the rule the builder's scan shares);
 - its drivable-area raster would take more than :data:`MAX_MAP_RASTER_BYTES` to build
   (cause ``map_too_large``; checked before anything is allocated).
 
@@ -25,9 +23,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Final
 
-import numpy as np
 import orjson
 
+from trajset_ros.av2.map_limits import map_bounds, map_problem
 from trajset_ros.av2.vector_map import MapFormatError, VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph
 from trajset_ros.core.array_types import NDArrayFloat64
@@ -43,12 +41,6 @@ from trajset_ros.serve.causes import (
 MAX_MAP_RASTER_BYTES: Final[int] = 256 * 2**20
 """Most memory the drivable area of one map may take (raster, states, skip code; about
 0.95 km x 0.95 km at 0.1 m); a larger one is refused and the map in force stays."""
-MAX_MAP_COORD_M: Final[float] = 1e6
-"""Largest |x| or |y| of a map point (AV2 city frames stay within tens of km)."""
-MAX_MAP_EXTENT_M: Final[float] = 20_000.0
-"""Largest width or height of a map's lanes and drivable areas together."""
-MIN_DRIVABLE_AREA_M2: Final[float] = 1.0
-"""Least total area the drivable-area polygons must enclose."""
 MAX_CAUSE_CHARS: Final[int] = 300
 """Longest text of an unexpected failure quoted in a refusal."""
 
@@ -93,15 +85,6 @@ class MapState:
         )
 
 
-def map_bounds(vector_map: VectorMap) -> NDArrayFloat64:
-    """(4,) xmin, ymin, xmax, ymax over a map's lane boundaries and drivable areas."""
-    parts: list[NDArrayFloat64] = [np.asarray(a)[:, :2] for a in vector_map.drivable_areas]
-    for lane in vector_map.lanes.values():
-        parts.extend((lane.left_boundary[:, :2], lane.right_boundary[:, :2], lane.centerline))
-    pts = np.vstack(parts)
-    return np.array([*pts.min(axis=0), *pts.max(axis=0)], dtype=np.float64)
-
-
 def _unexpected(source: str, stage: str, exc: BaseException) -> MapRejectedError:
     text = f"{type(exc).__name__}: {exc}"
     if len(text) > MAX_CAUSE_CHARS:
@@ -142,15 +125,6 @@ def parse_map_json(data: bytes | str, source: str = "<map message>") -> VectorMa
         raise _unexpected(source, "parsing", exc) from exc
 
 
-def _drivable_area_m2(vector_map: VectorMap) -> float:
-    """Sum of the polygons' areas (shoelace, each ring as given)."""
-    total = 0.0
-    for ring in vector_map.drivable_areas:
-        x, y = np.asarray(ring[:, 0], np.float64), np.asarray(ring[:, 1], np.float64)
-        total += 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
-    return total
-
-
 def check_map(vector_map: VectorMap, dac_enabled: bool, resolution_m: float) -> NDArrayFloat64:
     """Check a parsed map against the limits of the module docstring.
 
@@ -167,28 +141,10 @@ def check_map(vector_map: VectorMap, dac_enabled: bool, resolution_m: float) -> 
             ``map_too_large``.
     """
     src = vector_map.source
-    if not vector_map.drivable_areas:
-        raise MapRejectedError(f"{src}: the map has no drivable area", MAP_REJECT_INVALID)
+    problem = map_problem(vector_map)
+    if problem is not None:
+        raise MapRejectedError(problem.message, MAP_REJECT_INVALID)
     bounds = map_bounds(vector_map)
-    if not (np.isfinite(bounds).all() and np.abs(bounds).max() <= MAX_MAP_COORD_M):
-        raise MapRejectedError(
-            f"{src}: a map point lies beyond {MAX_MAP_COORD_M:g} m (bounds {bounds.tolist()})",
-            MAP_REJECT_INVALID,
-        )
-    size = bounds[2:] - bounds[:2]
-    if size.max() > MAX_MAP_EXTENT_M:
-        raise MapRejectedError(
-            f"{src}: the map spans {size[0]:.0f} m x {size[1]:.0f} m, beyond "
-            f"{MAX_MAP_EXTENT_M:g} m",
-            MAP_REJECT_INVALID,
-        )
-    area_m2 = _drivable_area_m2(vector_map)
-    if not area_m2 >= MIN_DRIVABLE_AREA_M2:
-        raise MapRejectedError(
-            f"{src}: the drivable area encloses {area_m2:g} m^2 (at least "
-            f"{MIN_DRIVABLE_AREA_M2:g} m^2 needed)",
-            MAP_REJECT_INVALID,
-        )
     if dac_enabled:
         need = ExactDrivableArea.build_bytes(vector_map.drivable_areas, resolution_m)
         if need > MAX_MAP_RASTER_BYTES:
