@@ -1,6 +1,6 @@
 """Hypothesis fuzz of hostile input over every target (issue 16): exceptions and wrong answers.
 
-Targets (:mod:`trajset_ros.ros.bag.fuzz_targets`): map JSON through ``VectorMap.from_json`` and
+Targets (:mod:`trajset_ros.testing.fuzz_targets`): map JSON through ``VectorMap.from_json`` and
 ``AnchorService.load_map_json``, manifests through ``load_manifest(folder).load_served()``,
 Odometry-shaped track states through ``AnchorService.answer``, damaged MCAP bytes through
 ``open_bag``. A case counts as an exception when it raises an error outside the target's
@@ -21,8 +21,8 @@ import shutil
 import sys
 import time
 
-from trajset_ros.ros.bag.fuzz_targets import TARGETS, build_targets
 from trajset_ros.testing.fuzz import scratch_dir
+from trajset_ros.testing.fuzz_targets import TARGETS, build_targets
 
 DEFAULT_CASES = 10_000
 

@@ -12,8 +12,8 @@ from typing import Any
 
 import pytest
 
-from trajset_ros.ros.bag.fuzz_targets import build_targets
 from trajset_ros.testing.fuzz import run_target, scratch_dir
+from trajset_ros.testing.fuzz_targets import build_targets
 
 EXAMPLES = 60
 

@@ -24,7 +24,10 @@ ALLOWED: dict[str, frozenset[str]] = {
     "build": frozenset({"core", "av2", "classify", "sets", "dac"}),
     "report": frozenset({"core", "av2", "classify", "sets", "dac"}),
     "serve": frozenset({"core", "av2", "classify", "sets", "dac"}),
-    "testing": frozenset({"core", "av2", "classify", "sets", "dac", "synth", "serve"}),
+    # fixtures shared by tests and benches: above everything but the command line
+    "testing": frozenset(
+        {"core", "av2", "classify", "sets", "dac", "synth", "serve", "evaluate", "ros"}
+    ),
     "evaluate": frozenset({"core", "av2", "classify", "sets", "dac", "serve"}),
     "ros": frozenset(
         {
@@ -37,7 +40,6 @@ ALLOWED: dict[str, frozenset[str]] = {
             "build",
             "report",
             "serve",
-            "testing",
             "evaluate",
         }
     ),

@@ -576,7 +576,7 @@ def test_service_gives_the_same_answer_as_the_topic(
             '{"format_version": 1, "sets": {"a": {"file": 7}}, '
             '"serve": {"intersection": "a", "non_intersection": "a", "unknown": "a"}}',
             None,
-            "manifest_path",
+            "sets.a.file",
         ),
     ],
 )

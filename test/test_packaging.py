@@ -46,10 +46,12 @@ def _package_xml() -> tuple[dict[str, set[str]], set[str]]:
     return deps, pip
 
 
-def _third_party_imports(folder: Path) -> set[str]:
+def _third_party_imports(folder: Path, skip: tuple[str, ...] = ()) -> set[str]:
     stdlib = set(sys.stdlib_module_names)
     out: set[str] = set()
     for path in folder.rglob("*.py"):
+        if any(part in skip for part in path.relative_to(folder).parts):
+            continue
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import):
                 names = [a.name for a in node.names]
@@ -64,7 +66,9 @@ def _third_party_imports(folder: Path) -> set[str]:
 @pytest.mark.parametrize(
     ("folder", "kinds"),
     [
+        # trajset_ros/testing/ holds the fixtures tests and benches share: test dependencies
         (REPO_ROOT / PACKAGE, ("exec_depend",)),
+        (REPO_ROOT / PACKAGE / "testing", ("exec_depend", "test_depend")),
         (REPO_ROOT / "launch", ("exec_depend",)),
         (REPO_ROOT / "test", ("exec_depend", "test_depend", "buildtool_depend")),
     ],
@@ -75,7 +79,8 @@ def test_package_xml_declares_every_import(folder: Path, kinds: tuple[str, ...])
     local = {p.stem for p in (REPO_ROOT / "test").glob("*.py")} | {"conftest"}
     missing = sorted(
         name
-        for name in _third_party_imports(folder) - local
+        for name in _third_party_imports(folder, ("testing",) if folder.name == PACKAGE else ())
+        - local
         if PYTHON_KEYS.get(name, name) not in declared
     )
     assert not missing, f"package.xml does not declare: {missing}"
