@@ -239,12 +239,16 @@ def test_no_answer_ever_mixes_two_maps(
         client.send_map(original)
         assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
         n = 0
+        installed = node.map_builder.counts.installed
         for i in range(6):
             client.send_map(moved if i % 2 == 0 else original)
-            for _ in range(15):
+            for _ in range(15):  # tracks stream while the map builds in the background
                 _send(client, "a", FOCAL_XY, FOCAL_YAW, n)
                 n += 1
                 time.sleep(0.004)
+            # then the map is installed before the next one comes, so both maps are in force
+            assert ros.wait_for(lambda: node.map_builder.counts.installed > installed, 10.0)
+            installed = node.map_builder.counts.installed
         assert ros.wait_for(lambda: client.count("scene") + _dropped(node) == n, 30.0)
         scenes = client.scenes()
         first = {s["map_id"] for s in scenes if s["valid"]}
