@@ -5,7 +5,7 @@ same-run baselines. This runs the scripts named (default: all), stores each JSON
 date, machine, command and commit, and regenerates the "Latest figures" section of
 docs/benchmarks.md from the stored files, so the figures there are never typed by hand.
 
-Usage: .venv/bin/python bench/record.py [NAME ...] [--args NAME='--flag value' ...]
+Usage: .venv/bin/python bench/record.py [NAME ...] [--args NAME='--flag value' ...] [--tag T]
        .venv/bin/python bench/record.py --render-only
 """
 
@@ -160,6 +160,9 @@ def main() -> int:
     ap.add_argument("names", nargs="*", help=f"benches (default all: {', '.join(bench_names())})")
     ap.add_argument("--args", action="append", default=[], metavar="NAME=ARGS")
     ap.add_argument("--render-only", action="store_true")
+    ap.add_argument(
+        "--tag", default="", help="store as <name>.<tag>.json (e.g. 'before' with --args ...)"
+    )
     args = ap.parse_args()
     extra: dict[str, list[str]] = {}
     for item in args.args:
@@ -174,7 +177,10 @@ def main() -> int:
         for name in names:
             print(f"== bench/{name}.py {' '.join(extra.get(name, []))}", flush=True)
             rec = run_bench(name, extra.get(name, []))
-            (STORE / f"{name}.json").write_text(json.dumps(rec, indent=2, sort_keys=True) + "\n")
+            if args.tag:
+                rec["bench"] = f"{name} ({args.tag})"
+            stem = f"{name}.{args.tag}" if args.tag else name
+            (STORE / f"{stem}.json").write_text(json.dumps(rec, indent=2, sort_keys=True) + "\n")
             print(f"   {rec['seconds']} s", flush=True)
     write_doc()
     return 0
