@@ -247,7 +247,7 @@ def test_no_answer_ever_mixes_two_maps(
                 n += 1
                 time.sleep(0.004)
             # then the map is installed before the next one comes, so both maps are in force
-            assert ros.wait_for(lambda: node.map_builder.counts.installed > installed, 10.0)
+            assert ros.wait_for(lambda n0=installed: node.map_builder.counts.installed > n0, 10.0)
             installed = node.map_builder.counts.installed
         assert ros.wait_for(lambda: client.count("scene") + _dropped(node) == n, 30.0)
         scenes = client.scenes()
