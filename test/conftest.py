@@ -7,9 +7,15 @@ whole session), before any test module imports rclpy; Fast DDS gets the package'
 
 from __future__ import annotations
 
+import os
+
 from trajset_ros.ros.env import ensure_local_dds
 
-ensure_local_dds()  # before rclpy is imported
+# Before rclpy is imported: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and this run's own
+# ROS_DOMAIN_ID (ensure_local_dds sets both; checked here so a change there cannot loosen it).
+ensure_local_dds()
+assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+assert os.environ["ROS_DOMAIN_ID"].isdigit()
 
 import threading  # noqa: E402
 from collections.abc import Iterator  # noqa: E402
