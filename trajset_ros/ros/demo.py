@@ -14,7 +14,6 @@
 from __future__ import annotations
 
 import json
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -130,16 +129,10 @@ def replay_through_node(
         track states the node dropped (counted; the latest state per track wins).
     """
     ensure_local_dds()
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import MultiThreadedExecutor
-    from rclpy.parameter import Parameter
-
     from trajset_ros.ros.anchor_msgs import anchors_from_msg
     from trajset_ros.ros.bag.play import BagPlayer
     from trajset_ros.ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
-    from trajset_ros.ros.client import NodeClient, wait_until
-    from trajset_ros.ros.node import TrajsetNode
+    from trajset_ros.ros.client import in_process_node, wait_until
     from trajset_ros.ros.topics import (
         INPUT_MAP,
         INPUT_TRACK,
@@ -149,31 +142,20 @@ def replay_through_node(
         absolute,
     )
 
-    ctx = Context()
-    rclpy.init(args=[], context=ctx)
-    executor = MultiThreadedExecutor(num_threads=2, context=ctx)
     target = f"/{NODE_NAME}"
-    try:
-        node = TrajsetNode(
-            NODE_NAME,
-            context=ctx,
-            parameter_overrides=[Parameter("manifest_path", value=str(manifest))],  # type: ignore[no-untyped-call]
-        )
-        client = NodeClient(
-            rclpy.create_node("trajset_demo_client", context=ctx),
-            target,
-            (OUTPUT_SCENE, OUTPUT_ANCHORS, OUTPUT_IDS),
-            depth=100,
-            inputs=False,
-        )
-        player_node = rclpy.create_node("trajset_demo_player", context=ctx)
-        for n in (node, client.node, player_node):
-            executor.add_node(n)
-        spin = threading.Thread(target=executor.spin, daemon=True)
-        spin.start()
+    with in_process_node(
+        manifest,
+        NODE_NAME,
+        "trajset_demo_client",
+        (OUTPUT_SCENE, OUTPUT_ANCHORS, OUTPUT_IDS),
+        depth=100,
+        inputs=False,
+        extra_nodes=("trajset_demo_player",),
+    ) as session:
+        node, client = session.node, session.client
         track_topic = absolute(target, INPUT_TRACK)
         player = BagPlayer(
-            player_node,
+            session.extra[0],
             [bag],
             rate=rate,
             topics=[TOPIC_MAP, TOPIC_FOCAL],
@@ -189,10 +171,6 @@ def replay_through_node(
         )
         dropped = node.inbox.counts.dropped
         time.sleep(0.3)  # the last anchors / ids follow the scene message
-    finally:
-        executor.shutdown(timeout_sec=2.0)
-        if ctx.ok():
-            rclpy.shutdown(context=ctx)
     with client.lock:
         anchors = client.got[OUTPUT_ANCHORS]
         ids = client.got[OUTPUT_IDS]

@@ -111,7 +111,16 @@ def bag_scene_refs(paths: Sequence[Path]) -> tuple[list[SceneRef], list[tuple[st
 
 
 def load_bag_scene(ref: SceneRef) -> EvalScene:
-    """Read one bag's scene (t=49 state, true future, map).
+    """Read one bag's scene (t=49 state, true future, map): :func:`load_bag_inputs`'s first part.
+
+    Raises:
+        SceneSkipError: as :func:`load_bag_inputs`.
+    """
+    return load_bag_inputs(ref)[0]
+
+
+def load_bag_inputs(ref: SceneRef) -> tuple[EvalScene, Any, str]:
+    """Read one bag in one pass: its scene, and the node's inputs (t=49 Odometry, map JSON).
 
     Raises:
         SceneSkipError: a bag without ``/av2/focal_future`` (``no_future``) or ``/av2/map``
@@ -166,7 +175,7 @@ def load_bag_scene(ref: SceneRef) -> EvalScene:
         vector_map = VectorMap.from_json(map_text or "", source=f"{ref.path}:{TOPIC_MAP}")
     except MapFormatError as exc:
         raise SceneSkipError("bad_map_file", str(exc)) from None
-    return EvalScene(
+    scene = EvalScene(
         scenario_id=ref.scenario_id,
         log_id=ref.log_id,
         source=ref.path,
@@ -180,3 +189,4 @@ def load_bag_scene(ref: SceneRef) -> EvalScene:
         load_seconds=time.perf_counter() - t0,
         map_key=hashlib.sha256((map_text or "").encode()).hexdigest(),
     )
+    return scene, odo, map_text or ""

@@ -12,7 +12,6 @@ the in-process answer of the same scene.
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -46,47 +45,32 @@ def compare_through_node(
         minADE / minFDE of its kept anchors, and the first differences.
     """
     ensure_local_dds()
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import MultiThreadedExecutor
-    from rclpy.parameter import Parameter
-
     from trajset_ros.ros.anchor_msgs import anchors_from_msg
-    from trajset_ros.ros.client import NodeClient
-    from trajset_ros.ros.node import TrajsetNode
+    from trajset_ros.ros.client import in_process_node
+    from trajset_ros.ros.evaluate_bags import load_bag_inputs
     from trajset_ros.ros.topics import OUTPUT_ANCHORS, OUTPUT_IDS, OUTPUT_SCENE
 
     by_id = {r.scenario_id: r for r in result.records}
     todo = [ref for ref in refs if ref.scenario_id in by_id]
-    ctx = Context()
-    rclpy.init(args=[], context=ctx)
-    executor = MultiThreadedExecutor(num_threads=2, context=ctx)
     out: dict[str, Any] = {"sent": 0, "answered": 0, "ids_equal": 0, "id_mismatches": 0}
     differences: list[dict[str, Any]] = []
     node_ade: list[float] = []
     node_fde: list[float] = []
-    try:
-        node = TrajsetNode(
-            NODE_NAME,
-            context=ctx,
-            parameter_overrides=[Parameter("manifest_path", value=str(manifest))],  # type: ignore[no-untyped-call]
-        )
-        client = NodeClient(
-            rclpy.create_node("trajset_evaluate_client", context=ctx),
-            f"/{NODE_NAME}",
-            (OUTPUT_SCENE, OUTPUT_ANCHORS, OUTPUT_IDS),
-            depth=10,
-        )
-        for n in (node, client.node):
-            executor.add_node(n)
-        threading.Thread(target=executor.spin, daemon=True).start()
+    with in_process_node(
+        manifest,
+        NODE_NAME,
+        "trajset_evaluate_client",
+        (OUTPUT_SCENE, OUTPUT_ANCHORS, OUTPUT_IDS),
+        depth=10,
+    ) as session:
+        node, client = session.node, session.client
         node.wait_warm(60.0)
         if not client.wait_connected(timeout=15.0):
             raise RuntimeError(f"/{NODE_NAME}: the node did not connect within 15 s")
         for ref in todo:
             record = by_id[ref.scenario_id]
             try:
-                scene, odo, map_text = _bag_inputs(ref)
+                scene, odo, map_text = load_bag_inputs(ref)
             except SceneSkipError:
                 continue
             out["sent"] += 1
@@ -131,34 +115,9 @@ def compare_through_node(
             if len(anchors):
                 node_ade.append(float(ade(anchors, scene.future).min()))
                 node_fde.append(float(fde(anchors, scene.future).min()))
-    finally:
-        executor.shutdown(timeout_sec=2.0)
-        if ctx.ok():
-            rclpy.shutdown(context=ctx)
     out["unanswered"] = out["sent"] - out["answered"]
     out["node_min_ade"] = float(np.mean(node_ade)) if node_ade else math.nan
     out["node_min_fde"] = float(np.mean(node_fde)) if node_fde else math.nan
     out["node_miss_2m"] = float(np.mean(np.asarray(node_fde) > 2.0)) if node_fde else math.nan
     out["differences"] = differences
     return out
-
-
-def _bag_inputs(ref: SceneRef) -> tuple[Any, Any, str]:
-    """The scene, its t=49 Odometry message and its map text, from the bag."""
-    from nav_msgs.msg import Odometry
-    from rclpy.serialization import deserialize_message
-    from std_msgs.msg import String
-
-    from trajset_ros.ros.bag.reader import open_bag
-    from trajset_ros.ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
-
-    scene = ref.load()
-    bag = open_bag(ref.path, verify=False)
-    odo: Any = None
-    map_text = ""
-    for topic, _, data in bag.messages([TOPIC_MAP, TOPIC_FOCAL]):
-        if topic == TOPIC_MAP and not map_text:
-            map_text = deserialize_message(data, String).data
-        elif topic == TOPIC_FOCAL:
-            odo = deserialize_message(data, Odometry)
-    return scene, odo, map_text
