@@ -35,31 +35,13 @@ K = 1000
 
 
 def _sets(root: Path) -> Path:
-    from trajset_ros.sets.artifacts import save_set, write_manifest
-    from trajset_ros.sets.provenance import BuildScenes, write_build_scenes
-    from trajset_ros.testing.motion_profiles import generate_futures
+    from trajset_ros.sets.provenance import BuildScenes
+    from trajset_ros.testing.sets import write_builder_named_sets
 
-    sets = {}
-    for i, (cluster, sampler) in enumerate(
-        [
-            ("intersection", "rids"),
-            ("non_intersection", "rids"),
-            ("all", "rids"),
-            ("intersection", "covernet"),
-            ("non_intersection", "covernet"),
-            ("all", "covernet"),
-        ]
-    ):
-        name = f"{cluster}-{sampler}-k{K}"
-        meta = {"cluster": cluster, "sampler": sampler}
-        sets[name] = save_set(root / f"{name}.npz", generate_futures(K, seed=i), meta)
-    serve = {
-        "intersection": f"intersection-rids-k{K}",
-        "non_intersection": f"non_intersection-rids-k{K}",
-        "unknown": f"all-rids-k{K}",
-    }
-    info = {"build": {"scenes": write_build_scenes(root, BuildScenes.of(["bench-none"]))}}
-    return write_manifest(root, sets, serve, info)
+    pairs = [
+        (c, s) for s in ("rids", "covernet") for c in ("intersection", "non_intersection", "all")
+    ]
+    return write_builder_named_sets(root, pairs, K, "rids", BuildScenes.of(["bench-none"]))
 
 
 def _replicated(root: Path, n: int) -> Path:

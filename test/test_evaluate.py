@@ -20,9 +20,9 @@ from trajset_ros.evaluate.run import EvalConfig, EvaluationRefusedError, evaluat
 from trajset_ros.evaluate.scenes import av2_scene_refs
 from trajset_ros.evaluate.scoring import equal_count_rows
 from trajset_ros.evaluate.stats import bootstrap_means, speed_bin
-from trajset_ros.sets.artifacts import load_manifest, save_set, write_manifest
-from trajset_ros.sets.provenance import BuildScenes, write_build_scenes
-from trajset_ros.testing.motion_profiles import generate_futures
+from trajset_ros.sets.artifacts import load_manifest
+from trajset_ros.sets.provenance import BuildScenes
+from trajset_ros.testing.sets import write_builder_named_sets
 
 K = 120
 SETS = (
@@ -35,21 +35,7 @@ SETS = (
 
 def write_sets(root: Path, used: BuildScenes | None, k: int = K) -> Path:
     """Builder-named sets (``<cluster>-<sampler>-k<K>``) and a manifest, with provenance."""
-    root.mkdir(parents=True, exist_ok=True)
-    sets = {}
-    for i, (cluster, sampler) in enumerate(SETS):
-        name = f"{cluster}-{sampler}-k{k}"
-        meta = {"cluster": cluster, "sampler": sampler}
-        sets[name] = save_set(root / f"{name}.npz", generate_futures(k, seed=i), meta)
-    serve = {
-        "intersection": f"intersection-random-k{k}",
-        "non_intersection": f"non_intersection-random-k{k}",
-        "unknown": f"all-random-k{k}",
-    }
-    info: dict[str, Any] = {"build": {}}
-    if used is not None:
-        info["build"]["scenes"] = write_build_scenes(root, used)
-    return write_manifest(root, sets, serve, info)
+    return write_builder_named_sets(root, SETS, k, "random", used)
 
 
 @pytest.fixture()

@@ -5,11 +5,12 @@ The sets are vehicle-like futures of :mod:`trajset_ros.testing.motion_profiles`.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Final
+from typing import Any, Final
 
 from trajset_ros.sets.artifacts import save_set, write_manifest
+from trajset_ros.sets.provenance import BuildScenes, write_build_scenes
 from trajset_ros.testing.motion_profiles import generate_futures
 
 CLUSTERS: Final[tuple[str, ...]] = ("intersection", "non_intersection", "all")
@@ -56,3 +57,32 @@ def write_fixture_sets(
     names = {s.metadata["cluster"]: n for n, s in sets.items()}
     serve = {scene: names[cluster] for scene, cluster in SERVED_CLUSTER.items()}
     return write_manifest(root, sets, serve, {"source": source})
+
+
+def write_builder_named_sets(
+    root: Path,
+    sets: Sequence[tuple[str, str]],
+    k: int,
+    served_sampler: str,
+    used: BuildScenes | None,
+) -> Path:
+    """Sets named as the builder names them (``<cluster>-<sampler>-k<K>``) and their manifest.
+
+    The i-th (cluster, sampler) set holds ``k`` motion-profile futures of seed i; each scene
+    type is served the ``served_sampler`` set of its cluster (``unknown``: ``all``), and
+    ``used`` (when given) is recorded as the scenes of the build (``info.build.scenes``).
+
+    Returns:
+        The manifest path.
+    """
+    root.mkdir(parents=True, exist_ok=True)
+    written = {}
+    for i, (cluster, sampler) in enumerate(sets):
+        name = f"{cluster}-{sampler}-k{k}"
+        meta = {"cluster": cluster, "sampler": sampler}
+        written[name] = save_set(root / f"{name}.npz", generate_futures(k, seed=i), meta)
+    serve = {scene: f"{c}-{served_sampler}-k{k}" for scene, c in SERVED_CLUSTER.items()}
+    info: dict[str, Any] = {"build": {}}
+    if used is not None:
+        info["build"]["scenes"] = write_build_scenes(root, used)
+    return write_manifest(root, written, serve, info)
