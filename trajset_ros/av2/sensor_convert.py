@@ -10,7 +10,7 @@ the ``window_meta_<id>.json`` sidecar naming the source log (train/test splits g
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from trajset_ros.av2.forecasting_map import ForecastingMap, forecasting_map_bytes
@@ -18,6 +18,7 @@ from trajset_ros.av2.parquet import WRITER_ARROW, WRITER_AV2, write_scenario_par
 from trajset_ros.av2.scenarios import MAP_PREFIX, SCENARIO_PREFIX, ScenarioFiles, window_meta_path
 from trajset_ros.av2.sensor_log import SensorLog, load_sensor_log
 from trajset_ros.av2.sensor_windows import Window, enumerate_windows, window_region, window_rows
+from trajset_ros.av2.window_split import PARTS, SPLIT_FILE, select_windows, split_tracks
 from trajset_ros.core.atomic_io import atomic_write_bytes, write_json_atomic
 
 
@@ -91,6 +92,9 @@ class ConversionSummary:
         num_windows: windows at the stride.
         num_written: scenarios written.
         stride: the stride.
+        num_selected: windows whose focal track moves at least the minimum displacement.
+        min_displacement_m: that minimum (0: every window).
+        split: part -> windows written into ``out/<part>/`` (empty: no split).
     """
 
     log_id: str
@@ -100,6 +104,9 @@ class ConversionSummary:
     num_windows: int
     num_written: int
     stride: int
+    num_selected: int = 0
+    min_displacement_m: float = 0.0
+    split: dict[str, int] = field(default_factory=dict)
 
 
 def iter_convert(
@@ -131,6 +138,8 @@ def convert_sensor_log(
     stride: int = 1,
     limit: int | None = None,
     map_radius_m: float | None = None,
+    min_displacement_m: float = 0.0,
+    split_seed: int | None = None,
 ) -> ConversionSummary:
     """Convert a sensor log into forecasting scenarios (module docstring).
 
@@ -141,6 +150,11 @@ def convert_sensor_log(
         limit: write at most this many windows (the first ones in order); None for all.
         map_radius_m: crop each scenario's map to this radius around the window's focal and
             AV paths (None: the full log map).
+        min_displacement_m: keep only windows whose focal track moves at least this far over
+            the 6 s future (``trajset_ros.av2.window_split.focal_displacement``).
+        split_seed: deal the tracks into a tuning and a reporting half with this seed
+            (``split_tracks``) and write the windows into ``out/tuning/`` and
+            ``out/reporting/``, with the split in ``out/split.json``; None: no split.
 
     Returns:
         Counts.
@@ -148,13 +162,39 @@ def convert_sensor_log(
     Raises:
         SensorLogError: bad log files.
         MapFormatError: a malformed map.
+        ValueError: a map radius or minimum displacement out of range.
     """
-    log = load_sensor_log(log_dir)
-    windows = enumerate_windows(log, stride)
-    todo = windows if limit is None else windows[: max(limit, 0)]
     if map_radius_m is not None and not map_radius_m > 0:
         raise ValueError(f"map radius must be > 0, got {map_radius_m}")
-    n = sum(1 for _ in iter_convert(log, Path(out_root), todo, map_radius_m))
+    if not min_displacement_m >= 0:
+        raise ValueError(f"minimum displacement must be >= 0, got {min_displacement_m}")
+    log = load_sensor_log(log_dir)
+    windows = enumerate_windows(log, stride)
+    selected = select_windows(log, windows, min_displacement_m)
+    todo = selected if limit is None else selected[: max(limit, 0)]
+    root = Path(out_root)
+    parts: dict[str, int] = {}
+    if split_seed is None:
+        n = sum(1 for _ in iter_convert(log, root, todo, map_radius_m))
+    else:
+        split = split_tracks((w.track_id for w in todo), split_seed)
+        n = 0
+        for part in PARTS:
+            mine = [w for w in todo if split.part_of(w.track_id) == part]
+            parts[part] = sum(1 for _ in iter_convert(log, root / part, mine, map_radius_m))
+            n += parts[part]
+        write_json_atomic(
+            root / SPLIT_FILE,
+            {
+                "log_id": log.log_id,
+                "seed": split.seed,
+                "by": "track_id",
+                "stride": stride,
+                "min_displacement_m": float(min_displacement_m),
+                "tracks": {"tuning": list(split.tuning), "reporting": list(split.reporting)},
+                "windows": parts,
+            },
+        )
     return ConversionSummary(
         log_id=log.log_id,
         num_frames=len(log.timestamps_ns),
@@ -163,4 +203,7 @@ def convert_sensor_log(
         num_windows=len(windows),
         num_written=n,
         stride=stride,
+        num_selected=len(selected),
+        min_displacement_m=float(min_displacement_m),
+        split=parts,
     )

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from trajset_ros.av2.sensor_log import ANNOTATIONS_FILE
-from trajset_ros.cli.argtypes import positive_float, positive_int
+from trajset_ros.cli.argtypes import non_negative_float, positive_float, positive_int
 
 
 def register(subparsers: Any) -> None:
@@ -56,6 +56,21 @@ def register(subparsers: Any) -> None:
         metavar="M",
         help="crop each scenario's map to M metres around the focal and AV paths "
         "(default: the full log map)",
+    )
+    conv.add_argument(
+        "--min-displacement",
+        type=non_negative_float,
+        default=0.0,
+        metavar="M",
+        help="keep only windows whose focal track moves at least M metres over the 6 s future",
+    )
+    conv.add_argument(
+        "--split-by-track",
+        type=int,
+        default=None,
+        metavar="SEED",
+        help="deal the tracks into seeded halves: windows go to OUT/tuning/ and OUT/reporting/, "
+        "the split to OUT/split.json (tune defaults on one part, report on the other)",
     )
     conv.add_argument("--count-only", action="store_true", help="count the windows, write nothing")
     conv.set_defaults(func=cmd_from_sensor_log)
@@ -111,7 +126,13 @@ def cmd_from_sensor_log(args: argparse.Namespace) -> int:
             }
         else:
             summary = convert_sensor_log(
-                log_dir, args.out, args.stride, args.limit, args.map_radius
+                log_dir,
+                args.out,
+                args.stride,
+                args.limit,
+                args.map_radius,
+                args.min_displacement,
+                args.split_by_track,
             )
             doc = asdict(summary)
             total += doc["num_written"]
