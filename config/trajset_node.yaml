@@ -11,9 +11,10 @@
     classifier:
       search_radius_m: 5.0          # > 0
       heading_threshold_deg: 10.0   # (0, 180]
-      max_goal_distance_m: -1.0     # DFS bound on travelled length; < 0: unbounded (the paper)
+      max_goal_distance_m: -1.0     # fixed cap on the goal search's travelled length; < 0: none
       dfs_roots: "source"           # "source" or "all_candidates" (the paper's text)
-      goal_horizon_s: -1.0          # >= 0: bound = speed * horizon + goal_margin_m; < 0: off
+      goal_horizon_s: 6.0           # goal lanes within speed * horizon + goal_margin_m of travel
+                                    # (SPEC 3 default); < 0: unbounded (the paper's text)
       goal_margin_m: 10.0           # >= 0
       tag_rule: "any"               # "any" goal lane in an intersection, or the "first" one
     # Driving-area compliance pruning of the placed set (raster built once per map).

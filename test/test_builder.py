@@ -457,12 +457,12 @@ def test_build_records_and_keys_every_classifier_field(data_root: Path, tmp_path
         (["--heading-threshold", "12"], ClassifierSettings(heading_threshold_deg=12.0)),
         (["--max-goal-distance", "50"], ClassifierSettings(max_goal_distance_m=50.0)),
         (["--dfs-roots", "all_candidates"], ClassifierSettings(dfs_roots="all_candidates")),
-        (["--goal-horizon", "6"], ClassifierSettings(goal_horizon_s=6.0)),
+        (["--goal-horizon", "none"], ClassifierSettings(goal_horizon_s=None)),
         (["--goal-margin", "12"], ClassifierSettings(goal_margin_m=12.0)),
         (["--tag-rule", "first"], ClassifierSettings(tag_rule="first")),
         (
-            ["--setting", "speed_bound", "--goal-margin", "3"],
-            ClassifierSettings(goal_horizon_s=6.0, goal_margin_m=3.0),
+            ["--setting", "paper_unbounded", "--goal-margin", "3"],
+            ClassifierSettings(goal_horizon_s=None, goal_margin_m=3.0),
         ),
     ]
     keys = []

@@ -30,6 +30,10 @@ def test_classify_lines(av2_root: Path, capsys: pytest.CaptureFixture[str]) -> N
     assert "source=205119377" in line and "truth=0" in line and "reason=-" in line
     goals = line.split("goals=")[1].split()[0].split(",")
     assert goals[0] == "205119377"
+    # the default reach bound (1.85 m/s x 6 s + 10 m = 21 m) enters the two intersection lanes
+    assert set(goals) == {"205119377", "205119424", "205119385"}
+    assert main(["classify", str(av2_root), "--setting", "paper_unbounded"]) == 0
+    goals = capsys.readouterr().out.split("goals=")[1].split()[0].split(",")
     assert set(goals) == {"205119377", "205119424", "205119435", "205119385", "205119357"}
 
 
@@ -166,7 +170,7 @@ def test_eval_real_sensor_windows(fixture_sensor_log: Path, tmp_path: Path) -> N
     for c in report.confusion.values():
         assert c.total == len(recs)
     # a bound can only drop goal lanes: never more intersection tags than unbounded
-    paper, bounded = report.confusion["paper"], report.confusion["speed_bound"]
+    paper, bounded = report.confusion["paper_unbounded"], report.confusion["paper"]
     assert bounded.get(0, 1) + bounded.get(1, 1) <= paper.get(0, 1) + paper.get(1, 1)
     assert bounded.unknown == paper.unknown
 
@@ -184,11 +188,11 @@ def test_eval_synthetic_scenes(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert report["synth_label_agree"] == 48
     assert 0 < report["truth_positive"] < 48
     s = report["settings"]
-    # the seeded 48 scenes: paper and speed bound 48/48 when written (2,000 scenes: ~95-97%)
-    assert s["paper"]["agreement"] >= 0.85
-    assert s["speed_bound"]["agreement"] >= s["paper"]["agreement"]
+    # the seeded 48 scenes: the bounded default and the unbounded search (2,000 scenes: bench)
+    assert s["paper_unbounded"]["agreement"] >= 0.85
+    assert s["paper"]["agreement"] >= s["paper_unbounded"]["agreement"]
     # unbounded DFS never misses an intersection the future enters (recall 1 on these maps)
-    assert s["paper"]["truth1_tag0"] == 0
+    assert s["paper_unbounded"]["truth1_tag0"] == 0
     # the literal reading (source lane decides) misses approaches: worse than "any"
     assert s["literal_first_lane"]["agreement"] < s["paper"]["agreement"]
 
@@ -207,7 +211,7 @@ def test_classify_many_jobs(tmp_path: Path, fixture_scenario_dir: Path) -> None:
     for name in ("a", "b", "c"):
         shutil.copytree(fixture_scenario_dir, tmp_path / name)
     files = scenarios_from_paths([tmp_path])
-    settings = resolve_settings(["paper", "speed_bound"])
+    settings = resolve_settings(["paper", "paper_unbounded"])
     serial = [r.to_dict() for r in classify_many(files, settings, jobs=1)]
     parallel = [r.to_dict() for r in classify_many(files, settings, jobs=2)]
     assert serial == parallel and len(serial) == 3
@@ -234,7 +238,7 @@ def test_every_classifier_field_has_one_flag() -> None:
 
 @pytest.mark.parametrize("command", [["classify", "x"], ["build", "x", "--out", "y"]])
 def test_classifier_flags_override_the_preset(command: list[str]) -> None:
-    # No flag: the paper preset, which is ClassifierSettings' own defaults.
+    # No flag: the paper preset, which is ClassifierSettings' own defaults (SPEC 3).
     assert _flag_settings(command) == SETTING_PRESETS["paper"] == ClassifierSettings()
     assert _flag_settings([*command, "--setting", "bound_50m"]) == SETTING_PRESETS["bound_50m"]
     every = [
@@ -247,20 +251,22 @@ def test_classifier_flags_override_the_preset(command: list[str]) -> None:
     )
     # Explicit flags override only their field of the preset; "none" unsets a bound.
     got = _flag_settings(
-        [*command, "--setting", "speed_bound", "--goal-margin", "3", "--goal-horizon", "none"]
+        [*command, "--setting", "all_candidates", "--goal-margin", "3", "--goal-horizon", "none"]
     )
     assert got == dataclasses.replace(
-        SETTING_PRESETS["speed_bound"], goal_margin_m=3.0, goal_horizon_s=None
+        SETTING_PRESETS["all_candidates"], goal_margin_m=3.0, goal_horizon_s=None
     )
+    assert got == dataclasses.replace(SETTING_PRESETS["all_candidates_unbounded"], goal_margin_m=3)
     got = _flag_settings([*command, "--setting", "bound_50m", "--max-goal-distance", "none"])
-    assert got == ClassifierSettings()
+    assert got == SETTING_PRESETS["paper_unbounded"]
+    assert _flag_settings([*command, "--goal-horizon", "none"]) == SETTING_PRESETS["paper_unbounded"]
 
 
 def test_classify_takes_every_classifier_flag(
     fixture_scenario_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     parquet = str(next(fixture_scenario_dir.glob("scenario_*.parquet")))
-    args = ["classify", parquet, "--json", "--setting", "speed_bound"]
+    args = ["classify", parquet, "--json"]
     assert main(args) == 0
     preset_bound = orjson.loads(capsys.readouterr().out)["goal_distance_bound_m"]
     assert main([*args, "--goal-margin", "4"]) == 0  # speed * 6 s + 4 m instead of + 10 m
@@ -270,3 +276,39 @@ def test_classify_takes_every_classifier_flag(
     assert orjson.loads(capsys.readouterr().out)["goal_distance_bound_m"] == 5.0
     assert main(["classify", parquet, "--goal-margin", "-1"]) == 2
     assert "goal_margin_m" in capsys.readouterr().err
+
+
+# ---- the reach bound (SPEC 3): the tag does not depend on how large the map crop is ----
+
+# A real fixture-log window (stride 5): a car standing (0.02 m/s, 0.2 m in 6 s) whose lanes lead,
+# 89 lanes away in the whole log map, into an intersection that a 50 m crop does not hold.
+STANDING_WINDOW = ("912fa1d7-e3dc-4612-a86b-b6aa74919792", 45)
+
+
+def test_reach_bound_tag_is_independent_of_the_map_crop(
+    fixture_sensor_log: Path, tmp_path: Path
+) -> None:
+    from trajset_ros.av2.sensor_convert import write_window
+    from trajset_ros.av2.sensor_log import load_sensor_log
+    from trajset_ros.av2.sensor_windows import Window
+
+    log = load_sensor_log(fixture_sensor_log)
+    window = Window(*STANDING_WINDOW)
+    settings = resolve_settings(["paper", "paper_unbounded"])
+    recs = {
+        radius: classify_files(
+            write_window(log, window, tmp_path / f"r{radius}", map_radius_m=radius), settings
+        )
+        for radius in (None, 50.0)
+    }
+    whole, crop = recs[None], recs[50.0]
+    assert whole.truth == crop.truth == 0 and whole.speed is not None and whole.speed < 0.1
+    # the default: goal lanes within 0.02 m/s x 6 s + 10 m, the same with either map
+    bounded = whole.results["paper"], crop.results["paper"]
+    assert [r.tag for r in bounded] == [0, 0]
+    assert bounded[0].goal_lanes == bounded[1].goal_lanes
+    assert bounded[0].goal_distance_bound_m == pytest.approx(whole.speed * 6 + 10)
+    # the unbounded search reaches whatever the map holds: intersection with the whole map
+    unbounded = whole.results["paper_unbounded"], crop.results["paper_unbounded"]
+    assert [r.tag for r in unbounded] == [1, 0]
+    assert len(unbounded[0].goal_lanes) > len(unbounded[1].goal_lanes)

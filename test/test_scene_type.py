@@ -30,6 +30,7 @@ from trajset_ros.classify.settings import (
     ClassifierSettingsError,
 )
 
+UNBOUNDED = SETTING_PRESETS["paper_unbounded"]  # the paper's text: DFS not bounded by reach
 STATS = {"classified": 0}
 FIXTURE_SOURCE = 205119377
 FIXTURE_REACHABLE = {205119377, 205119424, 205119435, 205119385, 205119357}
@@ -132,7 +133,7 @@ def test_fixture_scene_type(fixture_map: VectorMap, fixture_focal: Any) -> None:
     pos, heading, speed, _ = fixture_focal
     assert pos == pytest.approx([-421.92, 1445.48], abs=0.01)
     assert heading == pytest.approx(1.4896, abs=1e-4)
-    result = classify_scene(get_lane_graph(fixture_map), pos, heading, ClassifierSettings())
+    result = classify_scene(get_lane_graph(fixture_map), pos, heading, UNBOUNDED)
     assert result.tag == 1
     assert result.scene_type == "intersection"
     assert result.reason is None
@@ -152,13 +153,16 @@ def test_fixture_scene_type(fixture_map: VectorMap, fixture_focal: Any) -> None:
         get_lane_graph(fixture_map), pos, heading, SETTING_PRESETS["literal_first_lane"]
     )
     assert literal.tag == 0
-    # a bound of speed x 6 s + 10 m still reaches the two intersection lanes (~10 m ahead)
-    bounded = classify_scene(
-        get_lane_graph(fixture_map), pos, heading, SETTING_PRESETS["speed_bound"], speed=speed
-    )
+    # the default reach bound, speed x 6 s + 10 m, still reaches the two intersection lanes
+    # (~10 m ahead) but not the lanes behind them
+    bounded = classify_scene(get_lane_graph(fixture_map), pos, heading, speed=speed)
     assert bounded.tag == 1
     assert bounded.goal_distance_bound_m == pytest.approx(speed * 6 + 10)
     assert set(bounded.goal_lanes) == {FIXTURE_SOURCE, *FIXTURE_INTERSECTION_GOALS}
+    # no speed: bounded as a standing vehicle (10 m), the intersection is out of reach
+    standing = classify_scene(get_lane_graph(fixture_map), pos, heading)
+    assert (standing.tag, standing.goal_lanes) == (0, (FIXTURE_SOURCE,))
+    assert standing.goal_distance_bound_m == 10.0
 
 
 def test_fixture_ground_truth(fixture_map: VectorMap, fixture_focal: Any) -> None:
@@ -199,7 +203,7 @@ def test_corridor() -> None:
     g = LaneGraph.from_map(vm)
     assert set(g.graph.nodes) == {1, 2, 3, 4}  # the BIKE lane is never a node
     assert (3, 999) in g.dropped_successors
-    r = classify_scene(g, (5.0, 0.3), 0.0)
+    r = classify_scene(g, (5.0, 0.3), 0.0, UNBOUNDED)
     assert (r.tag, r.source_lane, r.goal_lanes) == (1, 1, (1, 2, 3))
     assert [c.lane_id for c in r.candidates] == [1]  # lane 4 runs the other way
     # on lane 3, past the intersection: nothing ahead is an intersection lane
@@ -224,14 +228,22 @@ def test_bounded_goals() -> None:
         (34.0, (1, 2), 1),
         (40, (1, 2, 3), 1),
     ]:
-        s = ClassifierSettings(max_goal_distance_m=bound)
+        s = ClassifierSettings(goal_horizon_s=None, max_goal_distance_m=bound)
         r = classify_scene(g, (5.0, 0.0), 0.0, s)
         assert (r.goal_lanes, r.tag) == (goals, tag), bound
     s = ClassifierSettings(goal_horizon_s=6.0, goal_margin_m=10.0)
     assert classify_scene(g, (5.0, 0.0), 0.0, s, speed=0.5).goal_lanes == (1,)  # 13 m
     assert classify_scene(g, (5.0, 0.0), 0.0, s, speed=1.0).goal_lanes == (1, 2)  # 16 m
-    # without a speed, the speed bound falls back to max_goal_distance_m (unbounded here)
-    assert classify_scene(g, (5.0, 0.0), 0.0, s).goal_lanes == (1, 2, 3)
+    assert classify_scene(g, (5.0, 0.0), 0.0, s, speed=-1.0).goal_lanes == (1, 2)  # |speed|
+    # without a finite speed: bounded as a standing vehicle (10 m), never unbounded
+    for speed in (None, math.nan, math.inf):
+        r = classify_scene(g, (5.0, 0.0), 0.0, s, speed=speed)
+        assert (r.goal_lanes, r.goal_distance_bound_m) == ((1,), 10.0), speed
+    # max_goal_distance_m caps the reach bound: min(3 x 6 + 10, 12) = 12 m
+    capped = ClassifierSettings(max_goal_distance_m=12.0)
+    assert classify_scene(g, (5.0, 0.0), 0.0, capped, speed=3.0).goal_lanes == (1,)
+    assert ClassifierSettings().goal_distance_bound(3.0) == 28.0
+    assert UNBOUNDED.goal_distance_bound(3.0) is None
 
 
 def test_all_candidates_roots() -> None:
@@ -245,17 +257,18 @@ def test_all_candidates_roots() -> None:
         ]
     )
     g = LaneGraph.from_map(vm)
-    r = classify_scene(g, (5.0, 0.5), 0.0)
+    r = classify_scene(g, (5.0, 0.5), 0.0, speed=5.0)
     assert (r.source_lane, r.tag, r.goal_lanes) == (1, 0, (1, 3))
-    r = classify_scene(g, (5.0, 0.5), 0.0, ClassifierSettings(dfs_roots="all_candidates"))
-    assert (r.source_lane, r.tag, r.goal_lanes) == (1, 1, (1, 3, 2, 4))
+    for s in (SETTING_PRESETS["all_candidates"], SETTING_PRESETS["all_candidates_unbounded"]):
+        r = classify_scene(g, (5.0, 0.5), 0.0, s, speed=5.0)
+        assert (r.source_lane, r.tag, r.goal_lanes) == (1, 1, (1, 3, 2, 4))
 
 
 def test_cycle_terminates() -> None:
     ring = [lane_doc(k, straight(10 * k, 0, 10 * k + 10, 0), [(k + 1) % 4]) for k in range(4)]
     ring[2]["is_intersection"] = True
     g = LaneGraph.from_map(make_map(ring))
-    for s in (ClassifierSettings(), ClassifierSettings(max_goal_distance_m=1e6)):
+    for s in (UNBOUNDED, ClassifierSettings(goal_horizon_s=None, max_goal_distance_m=1e6)):
         r = classify_scene(g, (5.0, 0.0), 0.0, s)
         assert r.tag == 1 and sorted(r.goal_lanes) == [0, 1, 2, 3]
     # a long ring (5,000 lanes): iterative searches, no recursion limit, bounded or not
@@ -266,9 +279,11 @@ def test_cycle_terminates() -> None:
     ]
     long_ring[n - 1]["is_intersection"] = True
     g = LaneGraph.from_map(make_map(long_ring, map_id="long_ring"))
-    r = classify_scene(g, (1.0, 0.0), 0.0)
+    r = classify_scene(g, (1.0, 0.0), 0.0, UNBOUNDED)
     assert r.tag == 1 and len(r.goal_lanes) == n
-    r = classify_scene(g, (1.0, 0.0), 0.0, ClassifierSettings(max_goal_distance_m=100.0))
+    r = classify_scene(g, (1.0, 0.0), 0.0, speed=1e4)  # the reach bound covers the ring
+    assert r.tag == 1 and len(r.goal_lanes) == n
+    r = classify_scene(g, (1.0, 0.0), 0.0, ClassifierSettings(max_goal_distance_m=100.0), 20.0)
     assert r.tag == 0 and len(r.goal_lanes) == 51  # lanes entered within 100 m: 0..50
     # a self-loop
     g = LaneGraph.from_map(make_map([lane_doc(7, straight(0, 0, 10, 0), [7])]))
@@ -425,7 +440,9 @@ def test_property_matches_reference(
     vm: VectorMap, data: st.DataObject, radius: float, threshold: float
 ) -> None:
     pos, heading = draw_pose(vm, data)
-    s = ClassifierSettings(search_radius_m=radius, heading_threshold_deg=threshold)
+    s = ClassifierSettings(
+        search_radius_m=radius, heading_threshold_deg=threshold, goal_horizon_s=None
+    )
     r = classify_scene(LaneGraph.from_map(vm), pos, heading, s)
     tag, source, reach = reference_classify(vm, pos, heading, s)
     if tag is None:
@@ -489,7 +506,12 @@ def test_property_dfs_order_is_networkx(vm: VectorMap) -> None:
 
 
 def test_settings_presets_are_valid() -> None:
+    # the SPEC's default is the goal search bounded by reach; the paper's text is unbounded
     assert SETTING_PRESETS["paper"] == ClassifierSettings()
+    assert ClassifierSettings().goal_horizon_s == 6.0 and ClassifierSettings().goal_margin_m == 10
+    assert UNBOUNDED.goal_horizon_s is None and UNBOUNDED.max_goal_distance_m is None
+    for name, s in SETTING_PRESETS.items():
+        assert (s.goal_distance_bound(5.0) is None) == name.endswith("_unbounded"), name
     for s in SETTING_PRESETS.values():
         assert ClassifierSettings.from_dict(s.to_dict()) == s
 

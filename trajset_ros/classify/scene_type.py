@@ -10,8 +10,10 @@ non-intersection (0) or unknown (None):
 2. source (line 6): the candidate with the smallest L1 distance between the position and its
    nearest centerline point;
 3. goal lanes (line 7): every lane reachable by DFS over successor edges from the source (the
-   source included), optionally bounded by travelled centerline length, or from every candidate
-   (``dfs_roots="all_candidates"``, the paper's wording "DFS on all the nodes in N_nearest");
+   source included) within the reach bound, travelled centerline length <= speed x 6 s + 10 m
+   (SPEC default; ``goal_horizon_s=None``: unbounded, the paper's text), or from every
+   candidate (``dfs_roots="all_candidates"``, the paper's wording "DFS on all the nodes in
+   N_nearest");
 4. tag (lines 8-13): 1 if any goal lane is an intersection lane, else 0; None (line 15) when
    there is no candidate.
 
@@ -220,9 +222,10 @@ def classify_scene(
         graph: the map's lane graph (:func:`~trajset_ros.classify.lane_graph.get_lane_graph`).
         position: (2,) focal position at t=49 in the map frame.
         heading: focal heading at t=49 in radians.
-        settings: classifier settings (default: the paper's).
-        speed: focal speed at t=49 in m/s; used only by a speed-dependent goal bound
-            (``settings.goal_horizon_s``).
+        settings: classifier settings (default: ``ClassifierSettings()``, the SPEC's).
+        speed: focal speed at t=49 in m/s, for the reach bound (``settings.goal_horizon_s``);
+            None or non-finite: bounded as a standing vehicle
+            (:meth:`~trajset_ros.classify.settings.ClassifierSettings.goal_distance_bound`).
 
     Returns:
         The tag and its evidence.

@@ -1,5 +1,10 @@
 """Classifier settings of Algorithm 1 (SPEC section 3) and the named presets.
 
+The default goal search is bounded by reach (SPEC 3, revised): goal lanes are the lanes the
+focal track can enter within ``speed x goal_horizon_s + goal_margin_m`` of travelled
+centerline, so the tag does not depend on how large the map crop is. The unbounded search of
+the paper's text is the preset ``paper_unbounded``.
+
 The one home of the classifier's fields, defaults and validation: the builder, the node, the
 CLI and ``config/trajset_node.yaml`` all take them from :class:`ClassifierSettings` (a test
 checks the shipped params file against these defaults).
@@ -17,6 +22,10 @@ DfsRoots = Literal["source", "all_candidates"]
 TagRule = Literal["any", "first"]
 DFS_ROOTS: Final[tuple[str, ...]] = ("source", "all_candidates")
 TAG_RULES: Final[tuple[str, ...]] = ("any", "first")
+GOAL_HORIZON_S: Final[float] = 6.0
+"""Reach bound horizon (SPEC 3): the 6 s forecast horizon."""
+GOAL_MARGIN_M: Final[float] = 10.0
+"""Reach bound margin (SPEC 3)."""
 
 
 class ClassifierSettingsError(TrajsetError):
@@ -25,18 +34,19 @@ class ClassifierSettingsError(TrajsetError):
 
 @dataclass(frozen=True)
 class ClassifierSettings:
-    """Parameters of Algorithm 1 (SPEC section 3); the defaults are the paper's.
+    """Parameters of Algorithm 1 (SPEC section 3); the defaults are the SPEC's.
 
     Attributes:
         search_radius_m: candidate lanes pass within this distance of the position.
         heading_threshold_deg: candidate lanes run within this angle of the heading (10 deg in
             the paper).
-        max_goal_distance_m: bound on the travelled centerline length from the position to the
-            start of a goal lane; None = unbounded (the paper).
+        max_goal_distance_m: fixed cap on the travelled centerline length from the position to
+            the start of a goal lane; None = no cap.
         dfs_roots: ``source`` (SPEC default) or ``all_candidates`` (the paper's text).
-        goal_horizon_s: if set, the bound is ``speed * goal_horizon_s + goal_margin_m`` for a
-            call that passes a finite speed (else ``max_goal_distance_m`` applies).
-        goal_margin_m: margin added to the speed-dependent bound.
+        goal_horizon_s: the reach bound is ``speed * goal_horizon_s + goal_margin_m`` (SPEC
+            default 6 s); None = no reach bound (``paper_unbounded``). A call without a finite
+            speed is bounded as a standing vehicle (``goal_margin_m``), never unbounded.
+        goal_margin_m: margin added to the reach bound (SPEC default 10 m).
         tag_rule: ``any`` (SPEC: 1 if any goal lane is an intersection lane) or ``first``
             (Algorithm 1 read literally: the first goal lane in DFS order decides).
     """
@@ -45,8 +55,8 @@ class ClassifierSettings:
     heading_threshold_deg: float = 10.0
     max_goal_distance_m: float | None = None
     dfs_roots: DfsRoots = "source"
-    goal_horizon_s: float | None = None
-    goal_margin_m: float = 10.0
+    goal_horizon_s: float | None = GOAL_HORIZON_S
+    goal_margin_m: float = GOAL_MARGIN_M
     tag_rule: TagRule = "any"
 
     def __post_init__(self) -> None:
@@ -81,18 +91,25 @@ class ClassifierSettings:
         return math.cos(math.radians(self.heading_threshold_deg))
 
     def goal_distance_bound(self, speed: float | None) -> float | None:
-        """The travelled-distance bound for a track moving at ``speed`` (None = unbounded).
+        """The travelled-distance bound of the goal search (Algorithm 1, line 7; None = none).
+
+        With ``goal_horizon_s`` set (the default), the reach bound is
+        ``|speed| * goal_horizon_s + goal_margin_m``. A speed that is None or not finite is
+        read as 0 (a standing vehicle: ``goal_margin_m``): an unknown speed never widens the
+        search to whatever the map crop holds. ``max_goal_distance_m``, when set, caps it.
 
         Args:
             speed: the track's speed at t=49 in m/s, or None.
 
         Returns:
-            ``speed * goal_horizon_s + goal_margin_m`` when ``goal_horizon_s`` is set and the
-            speed is finite, else ``max_goal_distance_m``.
+            The bound in metres, or None for the unbounded search (``goal_horizon_s`` and
+            ``max_goal_distance_m`` both None).
         """
-        if self.goal_horizon_s is not None and speed is not None and math.isfinite(speed):
-            return abs(speed) * self.goal_horizon_s + self.goal_margin_m
-        return self.max_goal_distance_m
+        if self.goal_horizon_s is None:
+            return self.max_goal_distance_m
+        v = abs(speed) if speed is not None and math.isfinite(speed) else 0.0
+        reach = v * self.goal_horizon_s + self.goal_margin_m
+        return reach if self.max_goal_distance_m is None else min(reach, self.max_goal_distance_m)
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a JSON-serializable dict."""
@@ -136,12 +153,15 @@ def _non_negative(name: str, value: float) -> None:
 
 SETTING_PRESETS: Final[dict[str, ClassifierSettings]] = {
     "paper": ClassifierSettings(),
-    "speed_bound": ClassifierSettings(goal_horizon_s=6.0, goal_margin_m=10.0),
+    "paper_unbounded": ClassifierSettings(goal_horizon_s=None),
     "all_candidates": ClassifierSettings(dfs_roots="all_candidates"),
-    "all_candidates_speed_bound": ClassifierSettings(
-        dfs_roots="all_candidates", goal_horizon_s=6.0, goal_margin_m=10.0
-    ),
-    "bound_50m": ClassifierSettings(max_goal_distance_m=50.0),
+    "all_candidates_unbounded": ClassifierSettings(dfs_roots="all_candidates", goal_horizon_s=None),
+    "bound_50m": ClassifierSettings(goal_horizon_s=None, max_goal_distance_m=50.0),
     "literal_first_lane": ClassifierSettings(tag_rule="first"),
 }
-"""Named settings compared by ``trajset classify --eval`` (``paper`` is the default)."""
+"""Named settings compared by ``trajset classify --eval``.
+
+``paper`` is the SPEC's default (``ClassifierSettings()``: DFS from the source bounded by
+reach); ``paper_unbounded`` is the unbounded search of the paper's text; ``_unbounded`` names
+the presets without the reach bound; ``bound_50m`` is a fixed 50 m bound instead of it.
+"""

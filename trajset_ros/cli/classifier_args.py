@@ -1,7 +1,8 @@
 """The classifier flags of ``trajset build`` and ``trajset classify``, defined once.
 
-``--setting PRESET`` picks one of ``SETTING_PRESETS`` (default ``paper``: the defaults of
-:class:`~trajset_ros.classify.settings.ClassifierSettings`); each field flag given overrides
+``--setting PRESET`` picks one of ``SETTING_PRESETS`` (default ``paper``: the SPEC's defaults
+of :class:`~trajset_ros.classify.settings.ClassifierSettings`, the goal search bounded by
+reach; ``paper_unbounded``: the paper's unbounded search); each field flag given overrides
 that preset's field. A flag not given leaves the preset's value, so no default is written
 here. ``none`` unsets an optional bound (``--max-goal-distance none``).
 """
@@ -41,6 +42,7 @@ class ClassifierFlag:
         metavar: the value's name in the help.
         choices: the allowed values (None: a number).
         optional: whether ``none`` is accepted (a field that may be None).
+        what: what the field does, for the help (empty: the field name says it).
     """
 
     flag: str
@@ -48,15 +50,28 @@ class ClassifierFlag:
     metavar: str
     choices: tuple[str, ...] | None = None
     optional: bool = False
+    what: str = ""
 
 
 CLASSIFIER_FLAGS: Final[tuple[ClassifierFlag, ...]] = (
     ClassifierFlag("--search-radius", "search_radius_m", "M"),
     ClassifierFlag("--heading-threshold", "heading_threshold_deg", "DEG"),
-    ClassifierFlag("--max-goal-distance", "max_goal_distance_m", "M", optional=True),
+    ClassifierFlag(
+        "--max-goal-distance",
+        "max_goal_distance_m",
+        "M",
+        optional=True,
+        what="fixed cap on the goal search's travelled length, 'none': no cap",
+    ),
     ClassifierFlag("--dfs-roots", "dfs_roots", "ROOTS", choices=DFS_ROOTS),
-    ClassifierFlag("--goal-horizon", "goal_horizon_s", "S", optional=True),
-    ClassifierFlag("--goal-margin", "goal_margin_m", "M"),
+    ClassifierFlag(
+        "--goal-horizon",
+        "goal_horizon_s",
+        "S",
+        optional=True,
+        what="reach bound speed x S + margin; 'none': unbounded (the paper's text)",
+    ),
+    ClassifierFlag("--goal-margin", "goal_margin_m", "M", what="margin of the reach bound"),
     ClassifierFlag("--tag-rule", "tag_rule", "RULE", choices=TAG_RULES),
 )
 
@@ -69,7 +84,9 @@ def add_classifier_args(parser: argparse.ArgumentParser) -> None:
     """
     group = parser.add_argument_group(
         "classifier (Algorithm 1, SPEC 3)",
-        f"--setting picks a preset (default {DEFAULT_PRESET}); a field flag overrides its field",
+        f"--setting picks a preset (default {DEFAULT_PRESET}: the goal search bounded by reach, "
+        "SPEC 3; paper_unbounded: the paper's unbounded search); a field flag overrides its "
+        "field",
     )
     group.add_argument(
         "--setting",
@@ -91,7 +108,7 @@ def add_classifier_args(parser: argparse.ArgumentParser) -> None:
             f.flag,
             dest=f.field,
             default=argparse.SUPPRESS,
-            help=f"{f.field} (paper default: {shown})",
+            help=f"{f.field}{': ' + f.what if f.what else ''} (default: {shown})",
             **kwargs,
         )
 

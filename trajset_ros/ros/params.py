@@ -175,7 +175,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         GROUP_CLASSIFIER,
         "max_goal_distance_m",
         _bound(_CLASSIFIER.max_goal_distance_m),
-        "DFS bound on travelled centerline length (m); < 0: unbounded (the paper)",
+        "fixed cap on the goal search's travelled centerline length (m); < 0: no cap",
         none_below_zero=True,
     ),
     ParamSpec(
@@ -190,7 +190,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         GROUP_CLASSIFIER,
         "goal_horizon_s",
         _bound(_CLASSIFIER.goal_horizon_s),
-        "speed-dependent DFS bound: speed * horizon + goal_margin_m (s); < 0: off",
+        "goal search reach bound: speed * horizon + goal_margin_m (s); < 0: unbounded",
         none_below_zero=True,
     ),
     ParamSpec(
