@@ -1,9 +1,10 @@
 """Scene-classifier throughput on a loaded, cached map, against a straightforward baseline.
 
-The classifier (``classify_scene`` on a cached ``LaneGraph``) and a straightforward
-implementation of the same Algorithm 1 (per-lane shapely distances, ``networkx`` DFS per call)
-run on the same poses of the real AV2 fixture maps (the forecasting map and the sensor log's
-city map). Both must agree on every pose. Single-threaded (one core).
+The classifier (``classify_scene`` on a cached ``LaneGraph``: the reach-bounded default, the
+``paper_unbounded`` preset, ``all_candidates``) and a straightforward implementation of the
+unbounded Algorithm 1 (per-lane shapely distances, ``networkx`` DFS per call) run on the same
+poses of the real AV2 fixture maps (the forecasting map and the sensor log's city map). The
+baseline and ``paper_unbounded`` must agree on every pose. Single-threaded (one core).
 
 Usage: .venv/bin/python bench/classifier.py [--poses N] [--repeat R]
 The last line printed is a JSON object with the figures.
@@ -35,7 +36,7 @@ FIXTURES = fixtures_root()
 def baseline_classify(
     vm: VectorMap, pos: np.ndarray, heading: float, s: ClassifierSettings
 ) -> tuple[int | None, int | None]:
-    """Straightforward Algorithm 1: graph per call, shapely per lane, networkx DFS."""
+    """Straightforward unbounded Algorithm 1: graph per call, shapely per lane, networkx DFS."""
     g = nx.DiGraph()
     usable = {i: ln for i, ln in vm.lanes.items() if ln.lane_type in VEHICLE_LANE_TYPES}
     g.add_nodes_from(usable)
@@ -98,7 +99,7 @@ def bench_map(vm: VectorMap, n: int, repeat: int, seed: int) -> dict[str, float 
         "poses": n,
         "graph_build_ms": round(build_ms, 2),
     }
-    for name in ("paper", "speed_bound", "all_candidates"):
+    for name in ("paper", "paper_unbounded", "all_candidates"):
         s = SETTING_PRESETS[name]
         classify_scene(get_lane_graph(vm), pos[0], head[0], s)  # warm
         best = math.inf
@@ -112,18 +113,21 @@ def bench_map(vm: VectorMap, n: int, repeat: int, seed: int) -> dict[str, float 
     m = max(50, n // 20)
     t0 = time.perf_counter()
     for k in range(m):
-        classify_scene(LaneGraph.from_map(vm), pos[k], float(head[k]))
+        classify_scene(LaneGraph.from_map(vm), pos[k], float(head[k]), speed=float(speeds[k]))
     out["uncached_per_s"] = round(m / (time.perf_counter() - t0))
     # baseline: same decisions, straightforward code
     m = max(50, n // 20)
     t0 = time.perf_counter()
-    base = [baseline_classify(vm, pos[k], float(head[k]), ClassifierSettings()) for k in range(m)]
+    unbounded = SETTING_PRESETS["paper_unbounded"]
+    base = [baseline_classify(vm, pos[k], float(head[k]), unbounded) for k in range(m)]
     out["baseline_per_s"] = round(m / (time.perf_counter() - t0))
-    ours = [classify_scene(get_lane_graph(vm), pos[k], float(head[k])) for k in range(m)]
+    ours = [classify_scene(get_lane_graph(vm), pos[k], float(head[k]), unbounded) for k in range(m)]
     agree = sum((r.tag, r.source_lane) == b for r, b in zip(ours, base, strict=True))
     out["baseline_agreement"] = f"{agree}/{m}"
     out["unknown_share"] = round(sum(r.tag is None for r in ours) / m, 3)
-    out["speedup_vs_baseline"] = round(float(out["paper_per_s"]) / float(out["baseline_per_s"]), 1)
+    out["speedup_vs_baseline"] = round(
+        float(out["paper_unbounded_per_s"]) / float(out["baseline_per_s"]), 1
+    )
     return out
 
 
@@ -146,7 +150,8 @@ def main() -> int:
         print(
             f"{r['map'][:8]} lanes={r['lanes']} segments={r['segments']} "
             f"build={r['graph_build_ms']} ms | paper {r['paper_per_s']}/s, "
-            f"speed_bound {r['speed_bound_per_s']}/s, all_candidates {r['all_candidates_per_s']}/s"
+            f"paper_unbounded {r['paper_unbounded_per_s']}/s, "
+            f"all_candidates {r['all_candidates_per_s']}/s"
             f" | uncached {r['uncached_per_s']}/s | baseline {r['baseline_per_s']}/s "
             f"(agree {r['baseline_agreement']}) | x{r['speedup_vs_baseline']}"
         )

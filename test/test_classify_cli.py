@@ -259,7 +259,8 @@ def test_classifier_flags_override_the_preset(command: list[str]) -> None:
     assert got == dataclasses.replace(SETTING_PRESETS["all_candidates_unbounded"], goal_margin_m=3)
     got = _flag_settings([*command, "--setting", "bound_50m", "--max-goal-distance", "none"])
     assert got == SETTING_PRESETS["paper_unbounded"]
-    assert _flag_settings([*command, "--goal-horizon", "none"]) == SETTING_PRESETS["paper_unbounded"]
+    unbounded = _flag_settings([*command, "--goal-horizon", "none"])
+    assert unbounded == SETTING_PRESETS["paper_unbounded"]
 
 
 def test_classify_takes_every_classifier_flag(
