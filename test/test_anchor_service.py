@@ -30,6 +30,7 @@ from trajset_ros.sets.artifacts import load_manifest
 from trajset_ros.testing.fixture_map import (
     AGAINST_XY,
     AGAINST_YAW,
+    FOCAL_SPEED,
     FOCAL_XY,
     FOCAL_YAW,
     STRAIGHT_XY,
@@ -58,10 +59,20 @@ def _service(manifest: Path, vector_map: VectorMap | None = None, **kw: object) 
 
 
 def _q(
-    xy: tuple[float, float], yaw: float, track: str = "138951", frame: str = "map"
+    xy: tuple[float, float],
+    yaw: float,
+    track: str = "138951",
+    frame: str = "map",
+    speed: float = FOCAL_SPEED,
 ) -> TrackQuery:
     return TrackQuery(
-        track_id=track, frame_id=frame, stamp_ns=49_000_000_000, x=xy[0], y=xy[1], yaw=yaw
+        track_id=track,
+        frame_id=frame,
+        stamp_ns=49_000_000_000,
+        x=xy[0],
+        y=xy[1],
+        yaw=yaw,
+        speed=speed,
     )
 
 
@@ -100,6 +111,11 @@ def test_fixture_pose_is_intersection_and_keeps_exactly_the_compliant_anchors(
     assert exact_inside(union, r.anchors).all()
     assert r.dac == pytest.approx(r.k_kept / r.k_total)
     assert 0 < r.k_kept < r.k_total  # some anchors leave this small map crop
+    # the reach bound (SPEC 3): standing at the same pose, the intersection ~10 m ahead is
+    # beyond the 10 m margin, and so is it when the speed is unknown (NaN)
+    for speed in (0.0, math.nan):
+        standing = svc.answer(_q(FOCAL_XY, FOCAL_YAW, speed=speed))
+        assert standing.valid and standing.scene_type == "non_intersection", speed
 
 
 @pytest.mark.parametrize(

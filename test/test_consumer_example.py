@@ -60,5 +60,7 @@ def test_consumer_gets_the_same_anchors_by_topic_and_by_service(
         stop_process(node)
     assert consumer.returncode == 0, consumer.stdout + consumer.stderr
     doc = json.loads(consumer.stdout.strip().splitlines()[-1])
-    assert doc["ok"] and doc["service_valid"] and doc["scene_type"] == "intersection"
+    # the example publishes a standing track (zero twist): the reach bound (SPEC 3, 10 m when
+    # standing) does not reach the intersection ~10 m ahead of the fixture pose
+    assert doc["ok"] and doc["service_valid"] and doc["scene_type"] == "non_intersection"
     assert 0 < doc["kept"] < doc["k_total"] and len(doc["first_xy"]) == 2

@@ -27,6 +27,9 @@ SENSOR_LOG_ID: Final[str] = "7fab2350-7eaf-3b7e-a39d-6937a4c1bede"
 # The real scenario's focal state at t=49 (fixture README).
 FOCAL_XY: Final[tuple[float, float]] = (-421.92, 1445.48)
 FOCAL_YAW: Final[float] = 1.4896
+# Its speed: the reach bound 1.85 x 6 s + 10 m enters the intersection lanes ~10 m ahead; a
+# track standing at FOCAL_XY (bound 10 m) does not reach them: non_intersection.
+FOCAL_SPEED: Final[float] = 1.85
 # Midpoint of lane 205119357 (after the intersection, its successor is outside the crop).
 STRAIGHT_XY: Final[tuple[float, float]] = (-420.35, 1482.49)
 STRAIGHT_YAW: Final[float] = 1.5334
@@ -38,7 +41,7 @@ POSES: Final[tuple[tuple[float, float, float, str], ...]] = (
     (*STRAIGHT_XY, STRAIGHT_YAW, SCENE_NON_INTERSECTION),
     (*AGAINST_XY, AGAINST_YAW, SCENE_UNKNOWN),
 )
-"""(x, y, yaw, expected scene type) of the three poses."""
+"""(x, y, yaw, expected scene type) of the three poses (the first at FOCAL_SPEED)."""
 
 
 def fixture_map_path(root: Path | None = None) -> Path:
