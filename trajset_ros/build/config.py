@@ -10,6 +10,7 @@ from typing import Final
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
+from trajset_ros.sets.clusters import ClusterScheme
 from trajset_ros.sets.registry import DEFAULT_SAMPLERS, SAMPLERS, SET_SIZES, TAU_SAMPLERS
 from trajset_ros.sets.samplers import DEFAULT_COVER_EPS_M
 
@@ -44,6 +45,8 @@ class BuildConfig:
         classifier: Algorithm 1 settings (SPEC 3), as the node takes them.
         holdout_share: share of each scene type's scenes kept out of sampling (0 = the
             paper's all-in-sample build).
+        clusters: the cluster scheme (``state``: scene type x speed bin, the default;
+            ``ClusterScheme.paper()``: the paper's two clusters).
         random_seeds: seeds drawn per random-family set (``random``, ``random-threshold``,
             ``rids``); the one with the lowest in-sample LB.minADE is kept (the paper's
             Ran-Samp protocol).
@@ -66,6 +69,7 @@ class BuildConfig:
     classifier: ClassifierSettings = field(default_factory=ClassifierSettings)
     holdout_share: float = DEFAULT_HOLDOUT_SHARE
     random_seeds: int = DEFAULT_RANDOM_SEEDS
+    clusters: ClusterScheme = field(default_factory=ClusterScheme)
     scheduler: str | None = None
     force: bool = False
     progress: bool = True
@@ -107,6 +111,8 @@ class BuildConfig:
             raise BuildError(f"--random-seeds: at least 1, got {self.random_seeds}")
         if not isinstance(self.classifier, ClassifierSettings):
             raise BuildError(f"classifier: ClassifierSettings needed, got {self.classifier!r}")
+        if not isinstance(self.clusters, ClusterScheme):
+            raise BuildError(f"clusters: ClusterScheme needed, got {self.clusters!r}")
         if not Path(self.data_root).is_dir():
             raise BuildError(f"{self.data_root}: data root is not a folder")
 

@@ -3,9 +3,11 @@
 LB.minADE / LB.minFDE / miss rate of each set on its cluster's in-sample queries, and of each
 T_full set on every cluster's (the paper's "LB.minADE w/ T_full"); the same on the held-out
 queries (:mod:`.pools`, the out-of-sample column). DAC on a seeded sample of
-each cluster's scenes: each set placed at the scene's focal pose and tested with the node's
-exact definition (``trajset_ros.dac.exact``: every point inside the union of the drivable
-areas, boundary cells decided by the polygons), so a set's DAC is the share the node keeps.
+each paper cluster's scenes (a speed cluster's sample: its scenes in its scene-type cluster's
+sample, so the state scheme adds no scene to rasterize): each set placed at the scene's focal
+pose and tested with the node's exact definition (``trajset_ros.dac.exact``: every point inside
+the union of the drivable areas, boundary cells decided by the polygons), so a set's DAC is the
+share the node keeps.
 """
 
 from __future__ import annotations
@@ -118,7 +120,14 @@ def dac_task(task: DacTask) -> list[dict[str, float]]:
 
 
 def dac_sample(cfg: BuildConfig, index: SceneIndex, cluster: str) -> NDArrayInt:
-    """The seeded sample of a cluster's scenes used for DAC (row indices, sorted)."""
+    """The seeded sample of a cluster's scenes used for DAC (row indices, sorted).
+
+    A speed cluster's is the part of its scene-type cluster's sample in its speed bin.
+    """
+    if cluster not in CLUSTERS:
+        parent = cfg.clusters.parent(cluster)
+        assert parent is not None  # a speed cluster has its scene-type cluster
+        return np.intersect1d(dac_sample(cfg, index, parent), index.rows_of(cluster, cfg.clusters))
     rows = index.rows_of(cluster)
     n = min(cfg.dac_scenes, len(rows))
     rng = np.random.default_rng(derive_seed(cfg.seed, "dac", cluster))
@@ -157,14 +166,15 @@ def _lb_metrics(
 
     T_full sets are scored on every cluster's; ``part`` is :data:`IN_SAMPLE` or :data:`HOLDOUT`.
     """
+    clusters = cfg.clusters.clusters
     queries = {
-        IN_SAMPLE: {c: (pools.sample[c], pools.sizes[c]) for c in CLUSTERS},
+        IN_SAMPLE: {c: (pools.sample[c], pools.sizes[c]) for c in clusters},
         HOLDOUT: {c: (pools.holdout[c], pools.holdout_sizes[c]) for c in pools.holdout},
     }
     jobs: list[tuple[str, str, str]] = []
     for part, by_cluster in queries.items():
         for name, spec in sampled.items():
-            query_clusters = CLUSTERS if spec.cluster == CLUSTER_ALL else (spec.cluster,)
+            query_clusters = clusters if spec.cluster == CLUSTER_ALL else (spec.cluster,)
             jobs.extend(
                 (name, q, part) for q in query_clusters if by_cluster.get(q, (None, 0))[1] > 0
             )
@@ -207,9 +217,9 @@ def _dac_per_scene(
     sources: Mapping[str, tuple[str, str]],
 ) -> dict[int, dict[str, float]]:
     """Scene row -> set name -> DAC: every set of cluster c on c's sample, T_full sets on all."""
-    scene_rows = sorted({int(r) for c in CLUSTERS for r in samples[c]})
+    scene_rows = sorted({int(r) for c in samples for r in samples[c]})
     per_scene_sets: dict[int, list[str]] = {r: [] for r in scene_rows}
-    for c in CLUSTERS:
+    for c in samples:
         for r in samples[c].tolist():
             for name, spec in sampled.items():
                 if spec.cluster in (c, CLUSTER_ALL) and name not in per_scene_sets[r]:
@@ -278,7 +288,8 @@ def run_evaluate(
     (stage / "lb").mkdir(parents=True, exist_ok=True)
     (stage / "dac").mkdir(parents=True, exist_ok=True)
     lb = _lb_metrics(cfg, times, runner, stage, pools, sampled, sample_dir)
-    samples = {c: dac_sample(cfg, index, c) for c in CLUSTERS}
+    clusters = cfg.clusters.clusters
+    samples = {c: dac_sample(cfg, index, c) for c in clusters}
     sources = {
         name: (str(pools.sample[spec.cluster]), str(sample_dir / f"{name}.npz"))
         for name, spec in sampled.items()
@@ -289,10 +300,10 @@ def run_evaluate(
     )
     out: dict[str, dict[str, Any]] = {}
     for name, spec in sampled.items():
-        queries = {q: lb[(name, q, IN_SAMPLE)] for q in CLUSTERS if (name, q, IN_SAMPLE) in lb}
-        holdout = {q: lb[(name, q, HOLDOUT)] for q in CLUSTERS if (name, q, HOLDOUT) in lb}
+        queries = {q: lb[(name, q, IN_SAMPLE)] for q in clusters if (name, q, IN_SAMPLE) in lb}
+        holdout = {q: lb[(name, q, HOLDOUT)] for q in clusters if (name, q, HOLDOUT) in lb}
         dac: dict[str, Any] = {}
-        for c in CLUSTERS:
+        for c in clusters:
             if spec.cluster not in (c, CLUSTER_ALL) or len(samples[c]) == 0:
                 continue
             vals = np.array([per_scene[int(r)][name] for r in samples[c]], dtype=np.float64)

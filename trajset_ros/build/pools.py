@@ -4,7 +4,9 @@ A seeded share (``--holdout-share``) of each scene type's kept scenes is held ou
 futures go into no sampling pool, and every set is also scored on its cluster's held-out part
 (the out-of-sample column; ``all`` holds out the union). The rest, the in-sample pool of a
 cluster, is what its sets are sampled from and scored on (the paper's in-sample column). With
-share 0 the in-sample pool is the cluster's whole T_full, as in the paper.
+share 0 the in-sample pool is the cluster's whole T_full, as in the paper. A speed cluster
+(``trajset_ros.sets.clusters``) holds the rows of ``all`` in its scene type and speed bin; the
+held-out scenes are the same ones as its scene-type cluster's.
 """
 
 from __future__ import annotations
@@ -26,9 +28,9 @@ from trajset_ros.build.cache import (
 from trajset_ros.build.config import BuildConfig
 from trajset_ros.build.scan import SceneIndex, cluster_rows
 from trajset_ros.build.specs import derive_seed
-from trajset_ros.core.array_types import NDArrayBool
+from trajset_ros.core.array_types import NDArrayBool, NDArrayInt
 from trajset_ros.core.atomic_io import save_npy_atomic
-from trajset_ros.core.constants import CLUSTERS, SCENE_TYPES
+from trajset_ros.core.constants import CLUSTER_ALL, CLUSTERS, SCENE_TYPES
 
 POOLS_RECORD: Final[str] = "pools.json"
 
@@ -79,11 +81,12 @@ def split_pools(
     Args:
         cfg: the build configuration.
         index: the scene index of stage 1.
-        tfull: cluster -> its ``tfull_<cluster>.npy`` (rows in :meth:`SceneIndex.rows_of` order).
+        tfull: paper cluster -> its ``tfull_<cluster>.npy`` (rows in :meth:`SceneIndex.rows_of`
+            order); a speed cluster's futures are taken from ``all``'s.
         stage: the sample stage folder (the split files are written there).
 
     Returns:
-        The pools; with no held-out scene, each cluster's in-sample pool is its T_full file.
+        The pools; with no held-out scene, each paper cluster's in-sample pool is its T_full file.
     """
     held = holdout_mask(cfg, index)
     types = index.scene_type
@@ -92,22 +95,35 @@ def split_pools(
     sizes: dict[str, int] = {}
     holdout_sizes: dict[str, int] = {}
     names: list[str] = []
-    parts: dict[str, tuple[NDArrayBool, NDArrayBool]] = {}
-    for c in CLUSTERS:
-        out_of_sample = held[cluster_rows(types, c)]
+    # cluster -> (source T_full file, its rows kept in sample, its rows held out)
+    parts: dict[str, tuple[Path, NDArrayInt, NDArrayInt]] = {}
+    for c in cfg.clusters.clusters:
+        if c in CLUSTERS:
+            source, rows = tfull[c], np.arange(len(cluster_rows(types, c)), dtype=np.int64)
+            out_of_sample = held[cluster_rows(types, c)]
+        else:
+            source, rows = tfull[CLUSTER_ALL], index.rows_of(c, cfg.clusters)
+            out_of_sample = held[rows]
         sizes[c] = int((~out_of_sample).sum())
         holdout_sizes[c] = int(out_of_sample.sum())
-        if not out_of_sample.any():
+        if c in CLUSTERS and not out_of_sample.any():
             sample[c] = tfull[c]
             continue
-        sample[c], holdout[c] = stage / f"pool_{c}.npy", stage / f"holdout_{c}.npy"
-        names += [sample[c].name, holdout[c].name]
-        parts[c] = (~out_of_sample, out_of_sample)
-    if names and bad_files(stage, read_checked_json(stage / POOLS_RECORD)):
-        for c, (keep, hold) in parts.items():
-            futures = np.asarray(cached_pool(str(tfull[c])))
+        sample[c] = stage / f"pool_{c}.npy"
+        names.append(sample[c].name)
+        if out_of_sample.any():
+            holdout[c] = stage / f"holdout_{c}.npy"
+            names.append(holdout[c].name)
+        parts[c] = (source, rows[~out_of_sample], rows[out_of_sample])
+    record = read_checked_json(stage / POOLS_RECORD)
+    if names and (
+        not isinstance(record, dict) or set(record) != set(names) or bad_files(stage, record)
+    ):
+        for c, (source, keep, hold) in parts.items():
+            futures = np.asarray(cached_pool(str(source)))
             save_npy_atomic(sample[c], futures[keep])
-            save_npy_atomic(holdout[c], futures[hold])
+            if c in holdout:
+                save_npy_atomic(holdout[c], futures[hold])
         write_checked_json(stage / POOLS_RECORD, file_record(stage, names))
     return SplitPools(sample, holdout, sizes, holdout_sizes, held)
 
@@ -127,8 +143,7 @@ def degenerate_warnings(sizes: list[int], pool_sizes: Mapping[str, int]) -> list
         The warning lines (empty when every size is meaningful).
     """
     lines: list[str] = []
-    for c in CLUSTERS:
-        n = int(pool_sizes[c])
+    for c, n in pool_sizes.items():
         for k in sizes:
             if k > n:
                 lines.append(

@@ -1,6 +1,7 @@
 """Stage 2, ``sample``: one set per cluster, sampler, size and tau, cached per set.
 
-The clusters are M_0 ``non_intersection``, M_1 ``intersection`` and ``all`` (T_full). A set
+The clusters are M_0 ``non_intersection``, M_1 ``intersection``, ``all`` (T_full) and, for the
+``state`` scheme, each scene type x speed bin (``trajset_ros.sets.clusters``). A set
 is sampled from its cluster's in-sample pool (:mod:`.pools`) and cached as its indices into
 that pool (or the reason it could not be built), so a killed stage resumes at the first set
 it had not finished. A random-family set is drawn with each of ``--random-seeds`` seeds and
@@ -112,6 +113,8 @@ def sample_stage(cfg: BuildConfig, cache: Path, scan_key: str) -> Path:
         cfg.covernet_eps_m,
         float(cfg.holdout_share),
         int(cfg.random_seeds),
+        # the paper scheme keeps its key (its pools are the scan's T_full files)
+        *([list(cfg.clusters.speed_edges_mps)] if cfg.clusters.speed_edges_mps else []),
     )
     return stage_dir(cache, "sample", key)
 

@@ -3,13 +3,15 @@
 :func:`scan_scene` is the builder's per-scene policy: which scenarios are kept, and why the
 others are skipped. :func:`scan_chunk` runs it over one chunk of scenarios (a pool task);
 :func:`run_scan` caches every finished chunk, so a killed scan resumes at the first missing
-one, and then writes the scene index ``scenes.parquet`` and T_full per cluster
+one, and then writes the scene index ``scenes.parquet`` (with the focal speed at t=49, which
+the state clusters of ``trajset_ros.sets.clusters`` bin) and T_full per scene-type cluster
 ``tfull_<cluster>.npy`` (the focal futures in the actor frame, SPEC 2).
 """
 
 from __future__ import annotations
 
 import io
+import math
 import os
 import shutil
 import time
@@ -56,6 +58,7 @@ from trajset_ros.core.constants import (
     SCENE_TYPES,
 )
 from trajset_ros.core.pool import TaskRunner
+from trajset_ros.sets.clusters import ClusterScheme
 
 STATUS_KEPT: Final[str] = "kept"
 SCAN_ERROR: Final[str] = "scan_error"
@@ -90,6 +93,7 @@ class ScannedScene:
         log_id: the sensor log a converted window came from ("" for AV2 scenarios).
         tag: 1, 0 or :data:`TAG_UNKNOWN`.
         pose: x, y, heading at t=49 in the map frame (kept scenes).
+        speed: the focal track's speed at t=49, m/s (``speed_at_current``; NaN when skipped).
         future: (60, 2) float32 focal future in the actor frame (kept scenes).
     """
 
@@ -102,6 +106,7 @@ class ScannedScene:
     log_id: str = NO_LOG
     tag: int = TAG_UNKNOWN
     pose: tuple[float, float, float] | None = None
+    speed: float = math.nan
     future: NDArrayFloat32 | None = None
 
 
@@ -136,9 +141,8 @@ def scan_scene(files: ScenarioFiles, settings: ClassifierSettings) -> ScannedSce
         map_id = vmap.map_id
         position = track.position_at_current
         heading = track.heading_at_current
-        result = classify_scene(
-            get_lane_graph(vmap), position, heading, settings, speed=track.speed_at_current
-        )
+        speed = track.speed_at_current
+        result = classify_scene(get_lane_graph(vmap), position, heading, settings, speed=speed)
         return ScannedScene(
             STATUS_KEPT,
             city=city,
@@ -148,6 +152,7 @@ def scan_scene(files: ScenarioFiles, settings: ClassifierSettings) -> ScannedSce
             log_id=log_id,
             tag=TAG_UNKNOWN if result.tag is None else int(result.tag),
             pose=(float(position[0]), float(position[1]), heading),
+            speed=float(speed),
             future=track.future_local(),
         )
     except Exception as exc:  # one odd scene must not end a 200k-scene scan: count it
@@ -178,12 +183,14 @@ def scan_chunk(task: ScanTask) -> dict[str, Any]:
     Returns:
         Columns of the chunk: the string fields of :data:`SCAN_FIELDS` (n,), ``tag`` (n,) int8
         (-1 unknown or skipped), ``pose`` (n, 3) float64 (x, y, heading at t=49, NaN when
-        skipped), ``kept`` (n,) bool, and ``futures`` (n_kept, 60, 2) float32 in the actor frame.
+        skipped), ``speed`` (n,) float64 (speed at t=49, NaN when skipped), ``kept`` (n,) bool,
+        and ``futures`` (n_kept, 60, 2) float32 in the actor frame.
     """
     n = len(task.items)
     cols: dict[str, list[str]] = {f: [] for f in SCAN_FIELDS}
     tags = np.full(n, TAG_UNKNOWN, dtype=np.int8)
     poses = np.full((n, 3), np.nan, dtype=np.float64)
+    speeds = np.full(n, np.nan, dtype=np.float64)
     kept = np.zeros(n, dtype=bool)
     futures: list[NDArrayFloat32] = []
     for i, files in enumerate(task.items):
@@ -205,12 +212,14 @@ def scan_chunk(task: ScanTask) -> dict[str, Any]:
         if scene.future is not None and scene.pose is not None:
             tags[i] = scene.tag
             poses[i] = scene.pose
+            speeds[i] = scene.speed
             kept[i] = True
             futures.append(scene.future)
     out: dict[str, Any] = {f: np.array(cols[f], dtype=np.str_) for f in SCAN_FIELDS}
     out.update(
         tag=tags,
         pose=poses,
+        speed=speeds,
         kept=kept,
         futures=(
             np.stack(futures).astype(np.float32)
@@ -237,6 +246,7 @@ class SceneIndex:
         scenario_id: (N,) ids of the kept scenes.
         scene_type: (N,) ``intersection`` / ``non_intersection`` / ``unknown``.
         pose: (N, 3) x, y, heading at t=49 in the map frame.
+        speed: (N,) focal speed at t=49, m/s.
         map_path: (N,) map file per scene.
         map_id: (N,) map id per scene.
         log_id: (N,) source sensor log per scene (None for AV2 scenarios).
@@ -246,14 +256,17 @@ class SceneIndex:
     scenario_id: list[str]
     scene_type: list[str]
     pose: NDArrayFloat64
+    speed: NDArrayFloat64
     map_path: list[str]
     map_id: list[str]
     log_id: list[str | None]
     counts: dict[str, Any]
 
-    def rows_of(self, cluster: str) -> NDArrayInt:
-        """Row indices (into T_full) of a cluster's scenes."""
-        return cluster_rows(self.scene_type, cluster)
+    def rows_of(self, cluster: str, scheme: ClusterScheme | None = None) -> NDArrayInt:
+        """Row indices (into T_full) of a cluster's scenes (a speed cluster needs its scheme)."""
+        if scheme is None:
+            return cluster_rows(self.scene_type, cluster)
+        return scheme.rows_of(cluster, self.scene_type, self.speed)
 
 
 def write_index(stage: Path, chunks: list[dict[str, Any]], found: int) -> list[str]:
@@ -264,6 +277,7 @@ def write_index(stage: Path, chunks: list[dict[str, Any]], found: int) -> list[s
     """
     cat = {f: np.concatenate([c[f] for c in chunks]) for f in (*SCAN_FIELDS, "tag", "kept")}
     pose = np.concatenate([c["pose"] for c in chunks])
+    speed = np.concatenate([c["speed"] for c in chunks]).astype(np.float64)
     futures = np.concatenate([c["futures"] for c in chunks]).astype(np.float32)
     kept = cat["kept"].astype(bool)
     table = pa.table(
@@ -274,6 +288,7 @@ def write_index(stage: Path, chunks: list[dict[str, Any]], found: int) -> list[s
             "x": pa.array(pose[:, 0]),
             "y": pa.array(pose[:, 1]),
             "heading": pa.array(pose[:, 2]),
+            "speed": pa.array(speed),
         }
     )
     buf = io.BytesIO()
@@ -313,6 +328,7 @@ def load_index(stage: Path) -> SceneIndex:
         scenario_id=[str(s) for s in col["scenario_id"][kept]],
         scene_type=[str(s) for s in col["scene_type"][kept]],
         pose=pose[kept],
+        speed=np.asarray(table.column("speed").to_numpy(), dtype=np.float64)[kept],
         map_path=[str(s) for s in col["map_path"][kept]],
         map_id=[str(s) for s in col["map_id"][kept]],
         log_id=[str(s) if s else None for s in col["log_id"][kept]],
@@ -402,7 +418,7 @@ def run_scan(
 
 def _chunk_matches(cached: dict[str, Any], chunk: list[ScenarioFiles]) -> bool:
     ids = cached.get("scenario_id")
-    return ids is not None and ids.tolist() == [f.scenario_id for f in chunk]
+    return ids is not None and "speed" in cached and ids.tolist() == [f.scenario_id for f in chunk]
 
 
 def _verified_index(stage: Path, done: dict[str, Any]) -> SceneIndex | None:

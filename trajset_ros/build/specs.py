@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from typing import Any, Final
 
 from trajset_ros.build.config import BuildConfig
-from trajset_ros.core.constants import CLUSTERS
 from trajset_ros.sets.registry import TAU_SAMPLERS, sampler_spec
 
 # The samplers whose set is a random draw: ``--random-seeds N`` keeps the best of N draws.
@@ -24,7 +23,8 @@ class SetSpec:
     """One set to build.
 
     Attributes:
-        cluster: ``non_intersection``, ``intersection`` or ``all``.
+        cluster: a cluster of the build's scheme (``non_intersection``, ``intersection``,
+            ``all``, or a speed cluster such as ``intersection_v05-10``).
         sampler: sampler name.
         size: requested size k.
         tau: threshold for the samplers that take one (None otherwise).
@@ -79,10 +79,11 @@ def set_specs(cfg: BuildConfig) -> list[SetSpec]:
         cfg: the build configuration.
 
     Returns:
-        One spec per cluster, sampler, size and (for the samplers that take one) tau.
+        One spec per cluster of the scheme (``cfg.clusters``), sampler, size and (for the
+        samplers that take one) tau.
     """
     out: list[SetSpec] = []
-    for cluster in CLUSTERS:
+    for cluster in cfg.clusters.clusters:
         for sampler in cfg.samplers:
             for size in cfg.set_sizes:
                 if sampler in TAU_SAMPLERS:

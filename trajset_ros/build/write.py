@@ -22,7 +22,7 @@ from trajset_ros.build.pools import SplitPools
 from trajset_ros.build.progress import StageTimes, log, progress_bar
 from trajset_ros.build.scan import SceneIndex
 from trajset_ros.build.specs import SetSpec, sampler_params, set_seed
-from trajset_ros.core.constants import CLUSTER_ALL, CLUSTER_OF_SCENE_TYPE, CLUSTERS
+from trajset_ros.core.constants import CLUSTER_ALL, CLUSTER_OF_SCENE_TYPE
 from trajset_ros.sets.artifacts import SET_SUFFIX, TrajectorySet, save_set, write_manifest
 from trajset_ros.sets.provenance import SCENES_FILE, BuildScenes, write_build_scenes
 from trajset_ros.sets.registry import SERVE_PREFERENCE, TAU_SAMPLERS
@@ -30,17 +30,31 @@ from trajset_ros.sets.registry import SERVE_PREFERENCE, TAU_SAMPLERS
 SERVE_POLICY: Final[str] = (
     f"per cluster: the first of {', '.join(SERVE_PREFERENCE)} that was built, "
     "at the first tau given and the largest size built; a cluster without sets and the unknown "
-    "scene type are served the set of the same sampler and size sampled from T_full ('all')"
+    "scene type are served the set of the same sampler and size sampled from T_full ('all'); "
+    "a speed cluster without a set of its scene-type cluster's sampler, tau and size is served "
+    "its parent's (recursively; recorded in the manifest's 'clusters.served_by')"
 )
 
 
-def choose_served(cfg: BuildConfig, sampled: Mapping[str, SetSpec]) -> dict[str, str]:
-    """The set served per scene type (see :data:`SERVE_POLICY`).
+def choose_served(
+    cfg: BuildConfig, sampled: Mapping[str, SetSpec], skipped: Mapping[str, str] | None = None
+) -> tuple[dict[str, str], dict[str, dict[str, Any]]]:
+    """The set served per serve key, and which cluster serves which (see :data:`SERVE_POLICY`).
+
+    Args:
+        cfg: the build configuration (its cluster scheme).
+        sampled: the sets built.
+        skipped: set name -> why it was not built (the reason of a fallback).
+
+    Returns:
+        Serve key (scene type or speed cluster) -> set name, and cluster -> ``{"set",
+        "cluster"`` (the cluster whose set serves it), ``"fallback"`` (why not its own; None)``}``.
 
     Raises:
         BuildError: no set could be sampled from T_full.
     """
-    by_cluster: dict[str, list[SetSpec]] = {c: [] for c in CLUSTERS}
+    scheme = cfg.clusters
+    by_cluster: dict[str, list[SetSpec]] = {c: [] for c in scheme.clusters}
     for spec in sampled.values():
         by_cluster[spec.cluster].append(spec)
 
@@ -56,11 +70,26 @@ def choose_served(cfg: BuildConfig, sampled: Mapping[str, SetSpec]) -> dict[str,
     chosen_all = pick(by_cluster[CLUSTER_ALL])
     if chosen_all is None:
         raise BuildError("no set could be sampled from T_full (all sizes larger than T_full?)")
-    serve: dict[str, str] = {}
-    for scene_type, cluster in CLUSTER_OF_SCENE_TYPE.items():
-        chosen = pick(by_cluster[cluster])
-        serve[scene_type] = (chosen if chosen is not None else chosen_all).name
-    return serve
+    chosen: dict[str, SetSpec] = {CLUSTER_ALL: chosen_all}
+    served_by: dict[str, dict[str, Any]] = {
+        CLUSTER_ALL: {"set": chosen_all.name, "cluster": CLUSTER_ALL, "fallback": None}
+    }
+    for c in scheme.clusters:  # parents before children: M_0 / M_1, then their speed bins
+        parent = scheme.parent(c)
+        if parent is None:
+            continue
+        up = chosen[parent]
+        want = SetSpec(c, up.sampler, up.size, up.tau)
+        own = pick(by_cluster[c]) if parent == CLUSTER_ALL else sampled.get(want.name)
+        if own is not None:
+            chosen[c], why = own, None
+        else:
+            chosen[c] = up
+            why = (skipped or {}).get(want.name, f"no set {want.name} built")
+        served_by[c] = {"set": chosen[c].name, "cluster": chosen[c].cluster, "fallback": why}
+    serve = {t: chosen[c].name for t, c in CLUSTER_OF_SCENE_TYPE.items()}
+    serve.update({c: chosen[c].name for c in scheme.speed_clusters})
+    return serve, served_by
 
 
 def _deterministic(info: dict[str, Any]) -> dict[str, Any]:
@@ -114,14 +143,14 @@ def run_write(
     """Stage 4: write the set artifacts, the scenes used and, last, the manifest (all atomic).
 
     Returns:
-        The manifest path, the sets written, scene type -> served set, the scene counts.
+        The manifest path, the sets written, serve key -> served set, the scene counts.
     """
-    serve = choose_served(cfg, sampled)
+    serve, served_by = choose_served(cfg, sampled, skipped)
     out = cfg.out
     files = [f"{n}{SET_SUFFIX}" for n in sampled]
     written_files.record([*files, SCENES_FILE])
     counts = dict(index.counts)
-    counts["clusters"] = {c: len(index.rows_of(c)) for c in CLUSTERS}
+    counts["clusters"] = {c: len(index.rows_of(c, cfg.clusters)) for c in cfg.clusters.clusters}
     source = {
         "dataset": "Argoverse 2 motion forecasting layout",
         "data_root": str(cfg.data_root),
@@ -169,10 +198,11 @@ def run_write(
         "share": float(cfg.holdout_share),
         "seed": int(cfg.seed),
         "scenes": int(held.sum()),
-        "by_cluster": {c: pools.holdout_sizes[c] for c in CLUSTERS},
+        "by_cluster": {c: pools.holdout_sizes[c] for c in cfg.clusters.clusters},
     }
     info_doc = build_info(cfg, source, skipped, holdout, scenes)
-    manifest = write_manifest(out, written, serve, info_doc)
+    clusters = {**cfg.clusters.to_dict(), "served_by": served_by}
+    manifest = write_manifest(out, written, serve, info_doc, clusters)
     removed = written_files.keep_only([*files, SCENES_FILE])
     if removed:
         log(f"removed {len(removed)} file(s) an earlier build wrote and this one did not")

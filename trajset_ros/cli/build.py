@@ -20,6 +20,7 @@ from trajset_ros.build.config import (
 from trajset_ros.build.outdir import OutputBusyError
 from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
+from trajset_ros.sets.clusters import DEFAULT_SPEED_EDGES_MPS, SCHEME_STATE, SCHEMES, ClusterScheme
 from trajset_ros.sets.registry import DEFAULT_SAMPLERS, SAMPLERS, SET_SIZES
 from trajset_ros.sets.samplers import DEFAULT_COVER_EPS_M
 
@@ -89,6 +90,26 @@ def register(subparsers: Any) -> None:
             f"LB.minADE is kept, as in the paper (default {DEFAULT_RANDOM_SEEDS})"
         ),
     )
+    p.add_argument(
+        "--clusters",
+        choices=list(SCHEMES),
+        default=SCHEME_STATE,
+        help=(
+            "state: scene type x speed bin at t=49 (default); paper: the paper's two clusters "
+            "(M_0 non-intersection, M_1 intersection)"
+        ),
+    )
+    p.add_argument(
+        "--speed-bins",
+        type=float,
+        nargs="+",
+        default=list(DEFAULT_SPEED_EDGES_MPS),
+        metavar="MPS",
+        help=(
+            "inner speed bin edges of --clusters state, m/s (default "
+            f"{' '.join(f'{e:g}' for e in DEFAULT_SPEED_EDGES_MPS)}: 0-1, 1-5, 5-10, 10-15, 15+)"
+        ),
+    )
     p.add_argument("--force", action="store_true", help="replace artifacts of another version")
     p.add_argument(
         "--scheduler",
@@ -127,6 +148,7 @@ def run_build(args: argparse.Namespace) -> int:
         classifier=classifier_settings(args),
         holdout_share=args.holdout_share,
         random_seeds=args.random_seeds,
+        clusters=ClusterScheme.named(args.clusters, tuple(args.speed_bins)),
         scheduler=args.scheduler,
         force=args.force,
         progress=not args.no_progress,

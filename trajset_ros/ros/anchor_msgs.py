@@ -51,7 +51,6 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from trajset_ros.core.array_types import NDArrayFloat32
 from trajset_ros.core.constants import (
-    CLUSTER_OF_SCENE_TYPE,
     NUM_FUTURE_STEPS,
     SCENE_INTERSECTION,
     SCENE_NON_INTERSECTION,
@@ -312,7 +311,7 @@ def anchor_set_msg(result: AnchorResult, header: Header, xy: array.array[float])
     msg.header = header
     msg.track_id = result.track_id
     msg.scene_type = result.scene_type
-    msg.cluster = CLUSTER_OF_SCENE_TYPE[result.scene_type] if result.valid else ""
+    msg.cluster = result.cluster if result.valid else ""
     msg.set_name = result.set_name or ""
     msg.k_total = result.k_total
     ids = array.array("I")
@@ -452,6 +451,7 @@ def scene_msg(result: AnchorResult, latency_s: float) -> String:
         "valid": result.valid,
         "reason": result.reason,
         "scene_type": result.scene_type,
+        "cluster": result.cluster if result.valid else "",
         "set_name": result.set_name,
         "k_total": result.k_total,
         "k_kept": result.k_kept,

@@ -8,8 +8,9 @@ answer never sees a half-built map). :meth:`AnchorService.answer` handles one fo
 1. check the input (track id: ``serve.query.track_id_problem``; frame; finite pose; a map;
    the pose within the map's extent);
 2. classify the scene on the cached lane graph (Algorithm 1, SPEC section 3);
-3. pick the set served for the scene type (the fallback set sampled from T_full for
-   ``unknown``);
+3. pick the set served for the scene's cluster, ``ClusterScheme.cluster_of(scene_type, speed)``
+   (scene type x speed bin of a ``state`` manifest; the scene type's set for a NaN speed or a
+   two-cluster manifest; the fallback set sampled from T_full for ``unknown``);
 4. place the set at the track's pose (``xy = local @ R(yaw).T + p``, SPEC section 2);
 5. keep the anchors whose 60 points all lie in the drivable area (the paper's DAC,
    ``DAC = (|T'| - n) / |T'|`` with n the off-road anchors), on the raster built once per map,
@@ -35,7 +36,7 @@ import numpy as np
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.core.array_types import NDArrayFloat32
-from trajset_ros.core.constants import SCENE_TYPES, SCENE_UNKNOWN
+from trajset_ros.core.constants import SCENE_UNKNOWN
 from trajset_ros.core.parallel import kernel_pool
 from trajset_ros.dac.exact import (
     ExactDrivableArea,
@@ -58,25 +59,34 @@ from trajset_ros.serve.settings import (
     ServiceSettings,
 )
 from trajset_ros.sets.artifacts import TrajectorySet, load_manifest
+from trajset_ros.sets.clusters import ClusterScheme
 
 
 class AnchorService:
     """Loaded sets + current map -> anchors for one track (see the module docstring).
 
     Args:
-        sets: scene type -> the set served for it (``intersection``, ``non_intersection``,
-            ``unknown``); as returned by ``Manifest.load_served``.
+        sets: serve key -> the set served for it (``intersection``, ``non_intersection``,
+            ``unknown`` and the scheme's speed clusters); as returned by
+            ``Manifest.load_served``.
         settings: how to answer.
+        scheme: the manifest's cluster scheme (default: the paper's two clusters).
 
     Raises:
-        ValueError: a scene type without a set.
+        ValueError: a serve key without a set.
     """
 
-    def __init__(self, sets: Mapping[str, TrajectorySet], settings: ServiceSettings) -> None:
-        missing = [t for t in SCENE_TYPES if t not in sets]
+    def __init__(
+        self,
+        sets: Mapping[str, TrajectorySet],
+        settings: ServiceSettings,
+        scheme: ClusterScheme | None = None,
+    ) -> None:
+        self.scheme = ClusterScheme.paper() if scheme is None else scheme
+        missing = [t for t in self.scheme.serve_keys if t not in sets]
         if missing:
-            raise ValueError(f"sets: no set for scene types {missing}")
-        self.sets: dict[str, TrajectorySet] = {t: sets[t] for t in SCENE_TYPES}
+            raise ValueError(f"sets: no set for serve keys {missing}")
+        self.sets: dict[str, TrajectorySet] = {t: sets[t] for t in self.scheme.serve_keys}
         # Cumulative length along each anchor, for the DAC kernel's clearance skips.
         self.arcs: dict[str, NDArrayFloat32] = {
             t: arc_lengths(s.trajectories) for t, s in self.sets.items()
@@ -99,7 +109,8 @@ class AnchorService:
         Raises:
             ArtifactError: a missing, corrupt or mismatching manifest or set file.
         """
-        return cls(load_manifest(path).load_served(), settings)
+        manifest = load_manifest(path)
+        return cls(manifest.load_served(), settings, manifest.scheme)
 
     def warm_up(self) -> None:
         """Load the compiled kernels (numba cache) on a tiny map, so the first answer is fast."""
@@ -235,7 +246,9 @@ class AnchorService:
         scene = classify_scene(
             state.lane_graph, position, query.yaw, self.settings.classifier, speed=speed
         )
-        served = self.sets[scene.scene_type]
+        cluster = self.scheme.cluster_of(scene.scene_type, query.speed)
+        key = self.scheme.serve_key(scene.scene_type, query.speed)
+        served = self.sets[key]
         local = served.trajectories
         k_total = int(local.shape[0])
         to_map = self.settings.output_frame == OUTPUT_FRAME_MAP
@@ -250,7 +263,7 @@ class AnchorService:
                 query.x,
                 query.y,
                 query.yaw,
-                self.arcs[scene.scene_type],
+                self.arcs[key],
                 pool=self.pool,
                 parts=self.settings.kernel_threads,
             )
@@ -273,4 +286,5 @@ class AnchorService:
             scene=scene,
             map_id=map_id,
             seconds=time.perf_counter() - t0,
+            cluster=cluster,
         )

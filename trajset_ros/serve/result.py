@@ -38,6 +38,8 @@ class AnchorResult:
         scene: the classifier's result (None when rejected before classification).
         map_id: the map the answer used.
         seconds: processing time of :meth:`AnchorService.answer`.
+        cluster: the cluster picked for the scene (``ClusterScheme.cluster_of``, e.g.
+            ``intersection_v05-10``; ``all`` for ``unknown``; "" when rejected).
     """
 
     track_id: str
@@ -56,6 +58,7 @@ class AnchorResult:
     scene: SceneResult | None
     map_id: str | None
     seconds: float
+    cluster: str = ""
 
     @property
     def k_kept(self) -> int:

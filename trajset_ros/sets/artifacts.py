@@ -2,10 +2,12 @@
 
 One ``.npz`` file per set (no pickle) holds ``trajectories`` (K, 60, 2) float32 in the actor frame
 and ``metadata`` (a JSON document stored as a 0-d unicode array). ``manifest.json`` in the same
-folder lists the sets and names the one to serve per scene type, with the set sampled from
-T_full as the fallback for ``unknown``. Writes are atomic (temporary file, fsync, rename);
-loading verifies the format version and the sha256 of the array and refuses a bad file with an
-error that names it.
+folder lists the sets and names the one to serve per serve key (each scene type, with the set
+sampled from T_full as the fallback for ``unknown``, and each speed cluster of a ``state``
+build), and records the cluster scheme (``trajset_ros.sets.clusters``) and which cluster serves
+which key; a manifest without that record is a two-cluster (``paper``) one. Writes are atomic
+(temporary file, fsync, rename); loading verifies the format version and the sha256 of the
+array and refuses a bad file with an error that names it.
 """
 
 from __future__ import annotations
@@ -26,8 +28,9 @@ import numpy as np
 
 from trajset_ros.core.array_types import NDArrayFloat32
 from trajset_ros.core.atomic_io import atomic_write_bytes, write_json_atomic
-from trajset_ros.core.constants import NUM_FUTURE_STEPS, SCENE_TYPES
+from trajset_ros.core.constants import NUM_FUTURE_STEPS
 from trajset_ros.core.errors import TrajsetError
+from trajset_ros.sets.clusters import ClusterScheme, ClusterSchemeError
 
 FORMAT_VERSION: Final[int] = 1
 MANIFEST_NAME: Final[str] = "manifest.json"
@@ -70,20 +73,29 @@ class Manifest:
     Attributes:
         root: the folder holding the manifest and the set files.
         sets: entry per set name (``file``, ``cluster``, ``sampler``, ``size``, ``sha256``, ...).
-        serve: set name per scene type (``intersection``, ``non_intersection``, ``unknown``).
+        serve: set name per serve key (``intersection``, ``non_intersection``, ``unknown``, and
+            the speed clusters of a ``state`` build).
         info: other manifest fields (dataset description, scene counts, build parameters).
+        clusters: the cluster scheme's record and ``served_by`` (cluster -> the set serving it,
+            its cluster, the fallback reason); empty for a two-cluster manifest.
     """
 
     root: Path
     sets: dict[str, dict[str, Any]]
     serve: dict[str, str]
     info: dict[str, Any] = field(default_factory=dict)
+    clusters: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def scheme(self) -> ClusterScheme:
+        """The manifest's cluster scheme (``paper`` when none is recorded)."""
+        return ClusterScheme.from_dict(self.clusters or None)
 
     def load_served(self) -> dict[str, TrajectorySet]:
-        """Load the set served for each scene type (each file read once).
+        """Load the set served for each serve key (each file read once).
 
         Returns:
-            Scene type -> set.
+            Serve key -> set.
 
         Raises:
             ArtifactError: a missing, corrupt or mismatching set file.
@@ -280,15 +292,18 @@ def write_manifest(
     sets: Mapping[str, TrajectorySet],
     serve: Mapping[str, str],
     info: Mapping[str, Any] | None = None,
+    clusters: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write ``manifest.json`` atomically for sets already saved under ``root``.
 
     Args:
         root: the output folder.
         sets: set name -> set (as returned by :func:`save_set`).
-        serve: scene type -> set name, for each of ``intersection``, ``non_intersection``,
-            ``unknown``.
+        serve: serve key -> set name, for each of ``intersection``, ``non_intersection``,
+            ``unknown`` and each speed cluster of ``clusters``' scheme.
         info: extra fields (dataset description, scene counts, parameters).
+        clusters: the scheme's record (``ClusterScheme.to_dict``) with ``served_by``; None
+            writes a two-cluster manifest without one.
 
     Returns:
         The manifest path.
@@ -296,9 +311,10 @@ def write_manifest(
     Raises:
         ValueError: a scene type without a set, or a served name that is not in ``sets``.
     """
-    missing = [t for t in SCENE_TYPES if t not in serve]
+    keys = ClusterScheme.from_dict(dict(clusters) if clusters else None).serve_keys
+    missing = [t for t in keys if t not in serve]
     if missing:
-        raise ValueError(f"serve: no set named for scene types {missing}")
+        raise ValueError(f"serve: no set named for serve keys {missing}")
     unknown = sorted(set(serve.values()) - set(sets))
     if unknown:
         raise ValueError(f"serve: sets {unknown} are not in 'sets'")
@@ -317,6 +333,7 @@ def write_manifest(
         },
         "serve": dict(sorted(serve.items())),
         "info": dict(info or {}),
+        **({"clusters": dict(clusters)} if clusters else {}),
     }
     path = Path(root) / MANIFEST_NAME
     write_json_atomic(path, doc)
@@ -351,15 +368,20 @@ def load_manifest(path: Path | str) -> Manifest:
         raise ArtifactError(f"{p}: 'sets' and 'serve' must be objects")
     if not isinstance(info, dict):
         raise ArtifactError(f"{p}: 'info' must be an object")
-    for scene_type in SCENE_TYPES:
-        name = serve.get(scene_type)
+    clusters = doc.get("clusters", {})
+    try:
+        scheme = ClusterScheme.from_dict(clusters or None)
+    except ClusterSchemeError as exc:
+        raise ArtifactError(f"{p}: {exc}") from None
+    for key in (*scheme.serve_keys, *(k for k in serve if k not in scheme.serve_keys)):
+        name = serve.get(key)
         if name is None:
-            raise ArtifactError(f"{p}: serve.{scene_type}: no set named")
+            raise ArtifactError(f"{p}: serve.{key}: no set named")
         if not isinstance(name, str) or name not in sets:
-            raise ArtifactError(f"{p}: serve.{scene_type}: set {name!r} is not listed in 'sets'")
+            raise ArtifactError(f"{p}: serve.{key}: set {name!r} is not listed in 'sets'")
     for name, entry in sets.items():
         _check_entry(p, name, entry)
-    return Manifest(root=p.parent, sets=sets, serve=serve, info=dict(info))
+    return Manifest(root=p.parent, sets=sets, serve=serve, info=dict(info), clusters=clusters)
 
 
 def _check_entry(p: Path, name: str, entry: object) -> None:
