@@ -1,7 +1,8 @@
 """Stage 3, ``evaluate``: LB metrics and DAC of every set (SPEC 4), cached per set and chunk.
 
-LB.minADE / LB.minFDE / miss rate of each set on its cluster's in-sample queries, and of each
-T_full set on every cluster's (the paper's "LB.minADE w/ T_full"); the same on the held-out
+LB.minADE / LB.minFDE / miss rate of each set on its cluster's in-sample queries, of each
+T_full set on every cluster's (the paper's "LB.minADE w/ T_full"), and of each scene-type set
+on its speed clusters' (the state report's "w/ scene-type set"); the same on the held-out
 queries (:mod:`.pools`, the out-of-sample column). DAC on a seeded sample of
 each paper cluster's scenes (a speed cluster's sample: its scenes in its scene-type cluster's
 sample, so the state scheme adds no scene to rasterize): each set placed at the scene's focal
@@ -149,6 +150,14 @@ def dac_summary(values: NDArrayFloat64) -> dict[str, float]:
     return {"mean": mean, "se": se, "n_scenes": n}
 
 
+def _query_clusters(cfg: BuildConfig, cluster: str) -> tuple[str, ...]:
+    """The clusters a set of ``cluster`` is scored on: its own and every descendant's."""
+    scheme = cfg.clusters
+    if cluster == CLUSTER_ALL:
+        return scheme.clusters
+    return (cluster, *(c for c in scheme.speed_clusters if scheme.parent(c) == cluster))
+
+
 HOLDOUT: Final[str] = "holdout"
 IN_SAMPLE: Final[str] = "queries"
 
@@ -174,7 +183,7 @@ def _lb_metrics(
     jobs: list[tuple[str, str, str]] = []
     for part, by_cluster in queries.items():
         for name, spec in sampled.items():
-            query_clusters = clusters if spec.cluster == CLUSTER_ALL else (spec.cluster,)
+            query_clusters = _query_clusters(cfg, spec.cluster)
             jobs.extend(
                 (name, q, part) for q in query_clusters if by_cluster.get(q, (None, 0))[1] > 0
             )
@@ -304,7 +313,7 @@ def run_evaluate(
         holdout = {q: lb[(name, q, HOLDOUT)] for q in clusters if (name, q, HOLDOUT) in lb}
         dac: dict[str, Any] = {}
         for c in clusters:
-            if spec.cluster not in (c, CLUSTER_ALL) or len(samples[c]) == 0:
+            if spec.cluster not in (c, CLUSTER_ALL, cfg.clusters.parent(c)) or not len(samples[c]):
                 continue
             vals = np.array([per_scene[int(r)][name] for r in samples[c]], dtype=np.float64)
             dac[c] = dac_summary(vals)

@@ -3,33 +3,32 @@
 ========================= ==================================================================
 method                    what it serves for a scene
 ========================= ==================================================================
-``served``                the node's answer: the set of the scene type, placed, DAC-pruned
+``served``                the node's answer: the set of the scene's cluster (scene type x
+                          speed bin of a ``state`` manifest), placed, DAC-pruned
 ``all_scenes``            the T_full set of the same sampler and size, pruned the same way
 ``unpruned``              the served set without DAC
 ``equal_count``           a seeded random subset of the unpruned served set, of the kept count
-``oracle_tag``            the set served for the true future's cluster, pruned the same way
+``oracle_tag``            the set served for the true future's scene type at the same speed
+                          bin, pruned the same way
 ``covernet``              the epsilon-cover set of the served cluster and size, pruned (where
                           the manifest has one)
 ``constant_velocity``     one trajectory extrapolated from the t=49 velocity
 ========================= ==================================================================
 
 Set names follow the builder's ``<cluster>-<sampler>[-tau<t>]-k<size>``; the baselines are
-looked up in the manifest by that name, with the served set's cluster prefix replaced.
+looked up in the manifest by that name, with the served set's cluster prefix replaced. Every
+method's sets are keyed by the manifest's serve keys (``ClusterScheme.serve_key``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Final
 
-from trajset_ros.core.constants import (
-    CLUSTER_ALL,
-    CLUSTER_OF_SCENE_TYPE,
-    SCENE_TYPE_OF_CLUSTER,
-    SCENE_TYPES,
-)
+from trajset_ros.core.constants import CLUSTER_ALL, SCENE_UNKNOWN
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.sets.artifacts import ArtifactError, Manifest, TrajectorySet, load_set
+from trajset_ros.sets.clusters import ClusterScheme
 
 SERVED: Final[str] = "served"
 ALL_SCENES: Final[str] = "all_scenes"
@@ -56,22 +55,26 @@ class MethodSetsError(TrajsetError):
 
 @dataclass(frozen=True)
 class MethodSets:
-    """The sets each method serves, per scene type.
+    """The sets each method serves, per serve key (scene type or speed cluster).
 
     Attributes:
-        served: scene type -> the set the node serves.
-        all_scenes: scene type -> the T_full set of the served set's sampler and size.
-        covernet: scene type -> the cover set of the served cluster and size (absent: none).
-        oracle: cluster (``intersection`` / ``non_intersection``) -> the set served for it.
+        served: serve key -> the set the node serves.
+        all_scenes: serve key -> the T_full set of the served set's sampler and size.
+        covernet: serve key -> the cover set of the served set's cluster and size (absent:
+            none).
+        oracle: serve key of a known scene type (``intersection``, ``non_intersection`` and
+            their speed clusters) -> the set served for it.
+        scheme: the manifest's cluster scheme.
     """
 
     served: dict[str, TrajectorySet]
     all_scenes: dict[str, TrajectorySet]
     covernet: dict[str, TrajectorySet]
     oracle: dict[str, TrajectorySet]
+    scheme: ClusterScheme = field(default_factory=ClusterScheme.paper)
 
     def names(self) -> dict[str, dict[str, str]]:
-        """Method -> scene type (or cluster) -> set name, for the outputs."""
+        """Method -> serve key -> set name, for the outputs."""
         return {
             SERVED: {t: s.name for t, s in self.served.items()},
             ALL_SCENES: {t: s.name for t, s in self.all_scenes.items()},
@@ -128,19 +131,19 @@ def method_sets(manifest: Manifest) -> MethodSets:
     served: dict[str, TrajectorySet] = {}
     all_scenes: dict[str, TrajectorySet] = {}
     covernet: dict[str, TrajectorySet] = {}
-    for scene_type in SCENE_TYPES:
-        name = manifest.serve[scene_type]
-        served[scene_type] = _load(manifest, name, cache)
+    scheme = manifest.scheme
+    for key in scheme.serve_keys:
+        name = manifest.serve[key]
+        served[key] = _load(manifest, name, cache)
         cluster = str(manifest.sets[name].get("cluster"))
         all_name = sibling_name(name, cluster, CLUSTER_ALL)
         if all_name not in manifest.sets:
             raise MethodSetsError(
                 f"{where}: no T_full set {all_name!r} for the all_scenes baseline of {name!r}"
             )
-        all_scenes[scene_type] = _load(manifest, all_name, cache)
-        cover_cluster = CLUSTER_OF_SCENE_TYPE[scene_type] if cluster != CLUSTER_ALL else cluster
-        cover_name = sibling_name(name, cluster, cover_cluster, COVERNET_SAMPLER)
+        all_scenes[key] = _load(manifest, all_name, cache)
+        cover_name = sibling_name(name, cluster, cluster, COVERNET_SAMPLER)
         if cover_name in manifest.sets:
-            covernet[scene_type] = _load(manifest, cover_name, cache)
-    oracle = {c: served[t] for c, t in SCENE_TYPE_OF_CLUSTER.items()}
-    return MethodSets(served=served, all_scenes=all_scenes, covernet=covernet, oracle=oracle)
+            covernet[key] = _load(manifest, cover_name, cache)
+    oracle = {k: s for k, s in served.items() if k != SCENE_UNKNOWN}
+    return MethodSets(served, all_scenes, covernet, oracle, scheme)

@@ -29,10 +29,10 @@ import numpy.typing as npt
 from trajset_ros.classify.ground_truth import future_enters_intersection
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat64
 from trajset_ros.core.constants import (
-    CLUSTER_INTERSECTION,
-    CLUSTER_NON_INTERSECTION,
     NUM_FUTURE_STEPS,
     SAMPLE_RATE_HZ,
+    SCENE_INTERSECTION,
+    SCENE_NON_INTERSECTION,
 )
 from trajset_ros.core.geometry import to_actor_frame
 from trajset_ros.dac.exact import arc_lengths, dac_mask_exact_at_pose
@@ -95,7 +95,8 @@ class SceneRecord:
         source: the file it came from.
         scene_type: the serving core's scene type.
         set_name: the served set.
-        oracle_cluster: the true future's cluster (``intersection`` if it enters one).
+        oracle_cluster: the true future's cluster (``intersection`` if it enters one, else
+            ``non_intersection``; at the scene's speed bin for a ``state`` manifest).
         speed: speed at t=49, m/s.
         future_compliant: whether all 60 points of the true future lie in the drivable area.
         k: (M,) int kept count per method of :data:`METHODS` (-1: no set for this scene).
@@ -166,7 +167,7 @@ class Scorer:
     def __init__(self, spec: ScoreSpec) -> None:
         self.spec = spec
         self.sets: MethodSets = method_sets(load_manifest(spec.manifest))
-        self.service = AnchorService(self.sets.served, spec.settings)
+        self.service = AnchorService(self.sets.served, spec.settings, self.sets.scheme)
         self._arcs: dict[str, npt.NDArray[np.float32]] = {}
         self._states: dict[str, MapState] = {}  # map_key -> built state (a few, LRU)
 
@@ -257,7 +258,9 @@ class Scorer:
             i = METHOD_INDEX[method]
             k[i], min_ade[i], min_fde[i] = value
 
-        served = self.sets.served[res.scene_type]
+        scheme = self.sets.scheme
+        key = scheme.serve_key(res.scene_type, scene.speed)  # the service's pick
+        served = self.sets.served[key]
         ea, ef = errors(served)
         kept = res.anchor_ids.astype(np.intp)
         put(SERVED, _minima(ea, ef, kept))
@@ -277,11 +280,12 @@ class Scorer:
             a, f = errors(s)
             put(method, _minima(a, f, masks[s.name]))
 
-        pruned(ALL_SCENES, self.sets.all_scenes[res.scene_type])
+        pruned(ALL_SCENES, self.sets.all_scenes[key])
         enters = future_enters_intersection(scene.vector_map, scene.future)
-        oracle_cluster = CLUSTER_INTERSECTION if enters else CLUSTER_NON_INTERSECTION
-        pruned(ORACLE_TAG, self.sets.oracle[oracle_cluster])
-        cover = self.sets.covernet.get(res.scene_type)
+        true_type = SCENE_INTERSECTION if enters else SCENE_NON_INTERSECTION
+        oracle_cluster = scheme.cluster_of(true_type, scene.speed)
+        pruned(ORACLE_TAG, self.sets.oracle[scheme.serve_key(true_type, scene.speed)])
+        cover = self.sets.covernet.get(key)
         if cover is not None:
             pruned(COVERNET, cover)
         cv = constant_velocity(scene.position, scene.velocity)

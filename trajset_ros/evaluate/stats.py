@@ -29,8 +29,10 @@ from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import SCENE_TYPES
 from trajset_ros.evaluate.methods import METHODS
 from trajset_ros.evaluate.scoring import NOT_AVAILABLE, SceneRecord
+from trajset_ros.sets.clusters import DEFAULT_SPEED_EDGES_MPS
 
-SPEED_BIN_EDGES_MPS: Final[tuple[float, ...]] = (0.0, 1.0, 5.0, 10.0, 15.0, math.inf)
+# The state clusters' default bins (one home: trajset_ros.sets.clusters).
+SPEED_BIN_EDGES_MPS: Final[tuple[float, ...]] = (0.0, *DEFAULT_SPEED_EDGES_MPS, math.inf)
 MISS_THRESHOLDS_M: Final[tuple[float, ...]] = (1.0, 2.0, 4.0)
 BOOTSTRAP_RESAMPLES: Final[int] = 1000
 CONFIDENCE: Final[float] = 0.95

@@ -15,6 +15,7 @@ from typing import Any, Final
 from trajset_ros.core.constants import CLUSTERS
 from trajset_ros.sets import registry
 from trajset_ros.sets.artifacts import TrajectorySet, load_manifest, load_set
+from trajset_ros.sets.clusters import ClusterScheme
 
 # (sampler, tau) method keys; tau None for samplers without a threshold.
 MethodKey = tuple[str, float | None]
@@ -36,7 +37,7 @@ class SetRecord:
 
     Attributes:
         name: set name.
-        cluster: ``non_intersection``, ``intersection`` or ``all``.
+        cluster: ``non_intersection``, ``intersection``, ``all`` or a speed cluster.
         sampler: sampler name.
         tau: threshold (``random-threshold`` / ``rids``) or None.
         requested_size: the nominal k.
@@ -179,15 +180,20 @@ class BuildRecords:
 
     Attributes:
         records: one per set artifact.
-        served: scene type -> the set it serves.
-        serve: scene type -> the served set's name.
+        served: serve key -> the set it serves.
+        serve: serve key -> the served set's name.
         info: the manifest's info (dataset counts, serve policy, ...).
+        scheme: the build's cluster scheme (``paper`` for a two-cluster manifest).
+        served_by: cluster -> the manifest's ``clusters.served_by`` entry (set, cluster,
+            fallback reason); empty for a two-cluster manifest.
     """
 
     records: list[SetRecord]
     served: dict[str, TrajectorySet] = field(default_factory=dict)
     serve: dict[str, str] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
+    scheme: ClusterScheme = field(default_factory=ClusterScheme.paper)
+    served_by: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def get(
         self, cluster: str, sampler: str, size: int, tau: float | None = None
@@ -250,4 +256,12 @@ def load_build(sets_dir: Path | str) -> BuildRecords:
     for _name, entry in sorted(manifest.sets.items()):
         s = load_set(manifest.root / entry["file"])
         records.append(record_from_set(s))
-    return BuildRecords(records, manifest.load_served(), dict(manifest.serve), manifest.info)
+    served_by = manifest.clusters.get("served_by") if manifest.clusters else None
+    return BuildRecords(
+        records,
+        manifest.load_served(),
+        dict(manifest.serve),
+        manifest.info,
+        manifest.scheme,
+        dict(served_by) if isinstance(served_by, dict) else {},
+    )

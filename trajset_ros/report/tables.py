@@ -248,7 +248,8 @@ def table2(b: BuildRecords) -> Table:
             block.append(cells)
         for i, cells in enumerate(block):
             rows.append([f"**{method_title(*m)}**" if i == len(block) // 2 else "", *cells])
-    ni = b.info.get("dataset", {}).get("scene_counts", {}).get("clusters", {})
+    counts = b.info.get("dataset", {}).get("scene_counts", {}).get("clusters", {})
+    ni = {c: n for c, n in counts.items() if c in CLUSTERS}  # speed clusters: table2_clusters
     notes = [
         "LB. minADE: the cluster's set on the cluster's own T_full (queries). LB. minADE w/ "
         "T_full: the set of the same method and size sampled from all scenes, on the same "
@@ -369,7 +370,7 @@ def metrics_table(b: BuildRecords) -> Table:
     crows: list[list[Any]] = []
     for r in b.records:
         why = degenerate_reason(r)
-        for c in CLUSTERS:
+        for c in b.scheme.clusters:
             m, d, h = r.lb.get(c), r.dac.get(c), r.holdout.get(c)
             if m is None and d is None and h is None:
                 continue

@@ -12,6 +12,7 @@ from typing import Final
 
 from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.report.claims import claims, claims_table
+from trajset_ros.report.cluster_tables import table2_clusters
 from trajset_ros.report.degenerate import degenerate_table
 from trajset_ros.report.fidelity import fidelity_table
 from trajset_ros.report.figures import figure_dac_vs_size, figure_lb_vs_size, figure_served_sets
@@ -26,6 +27,7 @@ REPORT_ORDER: Final[tuple[str, ...]] = (
     "claims",
     "table1",
     "table2",
+    "table2_clusters",
     "table3",
     "table4",
     "fidelity",
@@ -36,10 +38,14 @@ REPORT_ORDER: Final[tuple[str, ...]] = (
 def build_tables(b: BuildRecords) -> list[Table]:
     """Every table of the report, in :data:`REPORT_ORDER` (other taus' tables, metrics last).
 
-    Tables 1-4 (3: tau 0.5, 4: tau 0.2, other taus their own), the degenerate sets, the claims,
+    Tables 1-4 (3: tau 0.5, 4: tau 0.2, other taus their own), Table 2 per speed cluster of a
+    ``state`` build, the degenerate sets, the claims,
     the fidelity rows, the seed protocol and the per-set metrics.
     """
     tables = [table1(b), table2(b)]
+    per_cluster = table2_clusters(b)  # state builds only
+    if per_cluster is not None:
+        tables.append(per_cluster)
     for tau in b.taus():
         if math.isclose(tau, 0.5):
             name = "table3"

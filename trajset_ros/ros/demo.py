@@ -247,11 +247,11 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     )
 
     pictures: list[str] = []
-    served = manifest.load_served()
+    served = {s.name: s for s in manifest.load_served().values()}  # the node names its set
     vm = VectorMap.from_file(files.map_path)
     track = load_focal_track(files)
-    if ids is not None and final.get("scene_type") in served:
-        ts = served[final["scene_type"]]
+    if ids is not None and final.get("set_name") in served:
+        ts = served[final["set_name"]]
         placed = to_map_frame(ts.trajectories, track.position_at_current, track.heading_at_current)
         kept = np.zeros(ts.size, dtype=bool)
         kept[ids] = True
