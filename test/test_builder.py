@@ -46,6 +46,7 @@ from trajset_ros.sets.artifacts import (
     load_set,
     save_set,
 )
+from trajset_ros.sets.clusters import ClusterScheme
 
 REPO = Path(__file__).resolve().parents[1]
 N_SYNTH = 36
@@ -66,6 +67,8 @@ BUILD_ARGS = [
     "5",
     "--chunk-size",
     "6",
+    "--clusters",
+    "paper",
 ]
 
 
@@ -81,6 +84,7 @@ def _config(data: Path, out: Path, **kw: Any) -> BuildConfig:
         chunk_size=6,
         workers=2,
         progress=False,
+        clusters=ClusterScheme.paper(),
     )
     base.update(kw)
     return BuildConfig(**base)
@@ -585,3 +589,81 @@ def test_report_of_a_missing_build_is_a_clear_error(tmp_path: Path) -> None:
     assert cli.main(["report", str(tmp_path), "--out", str(tmp_path / "r")]) == 2
     with pytest.raises(ValueError, match="manifest"):
         write_report(tmp_path, tmp_path / "r")
+
+
+# ---- state clusters (scene type x speed bin) ----
+
+# One edge: each scene type splits into below / above 5 m/s, so that at k=8 one speed cluster
+# of the fixture data is large enough and another is not.
+STATE = ClusterScheme((5.0,))
+
+
+@pytest.fixture(scope="module")
+def built_state(data_root: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("sets_state")
+    build(_config(data_root, out, clusters=STATE))
+    return out
+
+
+def test_state_build_bins_by_speed_and_falls_back_to_the_parent(built_state: Path) -> None:
+    m = load_manifest(built_state)
+    assert m.scheme == STATE and m.clusters["scheme"] == "state"
+    index = load_index(_cache_dir(built_state, "scan"))
+    speeds, types = index.speed, np.asarray(index.scene_type)
+    assert np.isfinite(speeds).all() and (speeds >= 0).all()
+    tfull = np.load(_cache_dir(built_state, "scan") / "tfull_all.npy")
+    counts = m.info["dataset"]["scene_counts"]["clusters"]
+    held = m.info["build"]["holdout"]["by_cluster"]
+    served_by = m.clusters["served_by"]
+    own = fallback = 0
+    for c in STATE.speed_clusters:
+        base, label = STATE.split(c)
+        low, high = STATE.speed_range(str(label))
+        rows = np.flatnonzero((types == base) & (speeds >= low) & (speeds < high))
+        assert counts[c] == len(rows)
+        name = f"{c}-rids-tau0.2-k8"
+        entry = served_by[c]
+        if name in m.sets:  # its own set: trajectories are futures of its own scenes
+            own += 1
+            assert m.serve[c] == name and entry == {"set": name, "cluster": c, "fallback": None}
+            s = load_set(built_state / m.sets[name]["file"])
+            assert s.metadata["pool_size"] == len(rows) - held[c]
+            mine = {t.tobytes() for t in tfull[rows]}
+            assert all(t.tobytes() in mine for t in s.trajectories)
+        else:  # too small for k=8: its parent's set, and the manifest says why
+            fallback += 1
+            assert len(rows) - held[c] < 8
+            assert m.serve[c] == m.serve[base] == entry["set"]
+            assert entry["cluster"] == base and "fewer than k=8" in entry["fallback"]
+    assert own and fallback
+
+
+def test_state_build_keeps_the_paper_sets_and_tables(
+    built: Path, built_state: Path, report_dir: Path, tmp_path: Path
+) -> None:
+    paper, state = load_manifest(built), load_manifest(built_state)
+    for name, entry in paper.sets.items():  # M_0, M_1 and T_full sets: the same bytes
+        assert state.sets[name]["sha256"] == entry["sha256"]
+    assert all(state.serve[t] == paper.serve[t] for t in paper.serve)
+    assert cli.main(["report", str(built_state), "--out", str(tmp_path)]) == 0
+    for t in ("table1", "table2", "table3", "table4"):
+        for ext in (".md", ".csv"):
+            assert (tmp_path / f"{t}{ext}").read_text() == (report_dir / f"{t}{ext}").read_text()
+    assert not (report_dir / "table2_clusters.csv").exists()
+    rows = _rows(tmp_path / "table2_clusters.csv")
+    sets = {n: load_set(built_state / e["file"]) for n, e in state.sets.items()}
+    assert {r["cluster"] for r in rows} == set(STATE.speed_clusters) - {
+        c for c in STATE.speed_clusters if not any(n.startswith(f"{c}-") for n in sets)
+    } | {r["cluster"] for r in rows if r["lb_min_ade"] == ""}
+    for r in rows:
+        tau = f"-tau{float(r['tau']):g}" if r["tau"] else ""
+        parent = f"{r['parent']}-{r['method']}{tau}-k{r['set_size']}"
+        if parent in sets and r["lb_min_ade_w_parent"]:
+            want = sets[parent].metadata["metrics"]["queries"][r["cluster"]]["lb_min_ade"]
+            assert float(r["lb_min_ade_w_parent"]) == pytest.approx(want)
+        own = f"{r['cluster']}-{r['method']}{tau}-k{r['set_size']}"
+        if own in sets:
+            meta = sets[own].metadata["metrics"]
+            assert float(r["lb_min_ade"]) == pytest.approx(
+                meta["queries"][r["cluster"]]["lb_min_ade"]
+            )

@@ -1,5 +1,8 @@
 """Small real set artifacts for the node's tests and benchmarks: one set per cluster, a manifest.
 
+:func:`write_fixture_sets` writes a two-cluster (``paper``) manifest without a cluster record;
+:func:`write_state_fixture_sets` one set per cluster of a ``state`` scheme, recorded.
+
 The sets are vehicle-like futures of :mod:`trajset_ros.testing.motion_profiles`.
 """
 
@@ -9,7 +12,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Final
 
+from trajset_ros.core.constants import CLUSTER_OF_SCENE_TYPE
 from trajset_ros.sets.artifacts import save_set, write_manifest
+from trajset_ros.sets.clusters import ClusterScheme
 from trajset_ros.sets.provenance import BuildScenes, write_build_scenes
 from trajset_ros.testing.motion_profiles import generate_futures
 
@@ -86,3 +91,30 @@ def write_builder_named_sets(
     if used is not None:
         info["build"]["scenes"] = write_build_scenes(root, used)
     return write_manifest(root, written, serve, info)
+
+
+def write_state_fixture_sets(
+    root: Path, scheme: ClusterScheme, k: int = 300, seed: int = 11
+) -> Path:
+    """One set of ``k`` motion-profile futures per cluster of ``scheme`` and its manifest.
+
+    The i-th cluster of ``scheme.clusters`` gets seed ``seed + i`` and the name
+    ``<cluster>-random-k<k>``; every serve key is served its own cluster's set (``unknown``:
+    ``all``), and the scheme is recorded with ``served_by``.
+
+    Returns:
+        The manifest path.
+    """
+    root.mkdir(parents=True, exist_ok=True)
+    sets = {}
+    for i, cluster in enumerate(scheme.clusters):
+        name = f"{cluster}-random-k{k}"
+        meta = {"cluster": cluster, "sampler": "random", "seed": seed + i, "params": {}}
+        sets[name] = save_set(root / f"{name}.npz", generate_futures(k, seed=seed + i), meta)
+    serve = {t: f"{c}-random-k{k}" for t, c in CLUSTER_OF_SCENE_TYPE.items()}
+    serve.update({c: f"{c}-random-k{k}" for c in scheme.speed_clusters})
+    served_by = {
+        c: {"set": f"{c}-random-k{k}", "cluster": c, "fallback": None} for c in scheme.clusters
+    }
+    clusters = {**scheme.to_dict(), "served_by": served_by}
+    return write_manifest(root, sets, serve, {"source": "motion_profiles (test)"}, clusters)
