@@ -652,13 +652,11 @@ def test_state_build_keeps_the_paper_sets_and_tables(
     assert not (report_dir / "table2_clusters.csv").exists()
     rows = _rows(tmp_path / "table2_clusters.csv")
     sets = {n: load_set(built_state / e["file"]) for n, e in state.sets.items()}
-    assert {r["cluster"] for r in rows} == set(STATE.speed_clusters) - {
-        c for c in STATE.speed_clusters if not any(n.startswith(f"{c}-") for n in sets)
-    } | {r["cluster"] for r in rows if r["lb_min_ade"] == ""}
+    assert {r["cluster"] for r in rows} == set(STATE.speed_clusters)  # parents' rows at least
     for r in rows:
         tau = f"-tau{float(r['tau']):g}" if r["tau"] else ""
         parent = f"{r['parent']}-{r['method']}{tau}-k{r['set_size']}"
-        if parent in sets and r["lb_min_ade_w_parent"]:
+        if r["lb_min_ade_w_parent"]:
             want = sets[parent].metadata["metrics"]["queries"][r["cluster"]]["lb_min_ade"]
             assert float(r["lb_min_ade_w_parent"]) == pytest.approx(want)
         own = f"{r['cluster']}-{r['method']}{tau}-k{r['set_size']}"
