@@ -1,4 +1,8 @@
-"""trajset_node start-up to ready (sets loaded) for a manifest of three 5,000-anchor sets.
+"""trajset_node start-up to ready (sets loaded): a three-set manifest and an n-cluster one.
+
+Two manifests of 5,000-anchor sets, in the same run: the two-cluster (``paper``) one of
+three sets (the baseline) and a ``state`` one of one set per cluster of the default scheme
+(scene type x speed bin: 13 sets, every one loaded and verified at start-up).
 
 - in process: ``TrajsetNode(...)`` construction -> ready (parameters validated, manifest and
   sets loaded and verified, publishers and subscriptions made); and -> warm (the compiled
@@ -33,6 +37,8 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from trajset_ros.ros.client import node_command  # noqa: E402
 from trajset_ros.ros.node import TrajsetNode  # noqa: E402
+from trajset_ros.sets.clusters import ClusterScheme  # noqa: E402
+from trajset_ros.testing.sets import write_state_fixture_sets  # noqa: E402
 
 FLOOR_CODE = """
 import time, sys
@@ -73,15 +79,10 @@ def time_process(cmd: list[str], marker: str, timeout: float = 60.0) -> float:
             proc.wait()
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--anchors", type=int, default=5000)
-    ap.add_argument("--runs", type=int, default=5)
-    args = ap.parse_args()
-    tmp = Path(tempfile.mkdtemp(prefix="trajset_startup_"))
-    manifest = build_manifest(tmp, args.anchors)
+def in_process(manifest: Path, runs: int) -> tuple[list[float], list[float]]:
+    """Seconds of ``TrajsetNode`` construction -> ready, and -> kernels warm, per run."""
     ready, warm = [], []
-    for i in range(args.runs):
+    for i in range(runs):
         ctx = Context()
         rclpy.init(context=ctx)
         t0 = time.perf_counter()
@@ -95,24 +96,38 @@ def main() -> None:
         warm.append(node.warm_seconds or 0.0)
         node.destroy_node()
         rclpy.shutdown(context=ctx)
-    figures: dict[str, object] = {
-        "anchors_per_set": args.anchors,
-        "sets": 3,
-        "in_process_ready_ms": percentiles_ms(ready),
-        "in_process_warm_ms": percentiles_ms(warm),
-        "first_construction_ready_ms": round(ready[0] * 1e3, 1),
-    }
-    print(f"in process, construction -> ready (ms): {figures['in_process_ready_ms']}")
-    print(f"in process, construction -> kernels warm (ms): {figures['in_process_warm_ms']}")
-    node_cmd = node_command(f"manifest_path:={manifest}")
+    return ready, warm
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--anchors", type=int, default=5000)
+    ap.add_argument("--runs", type=int, default=5)
+    args = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="trajset_startup_"))
+    manifest = build_manifest(tmp / "paper", args.anchors)
+    state = write_state_fixture_sets(tmp / "state", ClusterScheme(), args.anchors)
+    figures: dict[str, object] = {"anchors_per_set": args.anchors, "sets": 3}
+    ready: list[float] = []
+    for prefix, path in (("", manifest), ("state_", state)):
+        ready, warm = in_process(path, args.runs)
+        figures[f"{prefix}in_process_ready_ms"] = percentiles_ms(ready)
+        figures[f"{prefix}in_process_warm_ms"] = percentiles_ms(warm)
+        figures[f"{prefix}first_construction_ready_ms"] = round(ready[0] * 1e3, 1)
+        what = "state manifest" if prefix else "three-set manifest"
+        print(f"{what}, in process, construction -> ready (ms): {percentiles_ms(ready)}")
+        print(f"{what}, in process, construction -> kernels warm (ms): {percentiles_ms(warm)}")
+    figures["state_sets"] = len(ClusterScheme().clusters)
     proc_runs = max(1, min(3, args.runs))
-    node_proc = [time_process(node_cmd, "ready in") for _ in range(proc_runs)]
+    for prefix, path in (("", manifest), ("state_", state)):
+        node_cmd = node_command(f"manifest_path:={path}")
+        node_proc = [time_process(node_cmd, "ready in") for _ in range(proc_runs)]
+        figures[f"{prefix}process_spawn_to_ready_ms"] = percentiles_ms(node_proc)
+        print(f"{prefix or 'three-set '}process spawn -> ready (ms): {percentiles_ms(node_proc)}")
     floor = [time_process([sys.executable, "-c", FLOOR_CODE], "ready") for _ in range(proc_runs)]
-    figures["process_spawn_to_ready_ms"] = percentiles_ms(node_proc)
     figures["floor_process_rclpy_node_ms"] = percentiles_ms(floor)
-    print(f"process spawn -> ready (ms): {figures['process_spawn_to_ready_ms']}")
     print(f"floor: spawn -> rclpy node up (ms): {figures['floor_process_rclpy_node_ms']}")
-    figures["target_ready_le_1s"] = bool(max(ready) <= 1.0)
+    figures["target_ready_le_1s"] = bool(max(ready) <= 1.0)  # the state manifest's
     figures["note"] = "2 shared cores, other jobs running: noisy"
     print(json.dumps(figures))
 
