@@ -228,6 +228,7 @@ def test_anchor_set_msg_carries_the_answer_and_the_same_anchors() -> None:
         valid=True,
         reason=None,
         scene_type="unknown",
+        cluster="all",
         set_name="all_rids_k20",
         k_total=20,
         anchor_ids=ids,

@@ -28,6 +28,7 @@ from trajset_ros.build.config import BuildConfig, BuildError
 from trajset_ros.build.pools import degenerate_warnings
 from trajset_ros.cli import main as cli
 from trajset_ros.sets.artifacts import load_manifest, load_set
+from trajset_ros.sets.clusters import ClusterScheme
 from trajset_ros.sets.metrics import set_metrics
 from trajset_ros.sets.registry import sample
 
@@ -52,6 +53,7 @@ def _config(data: Path, out: Path, **kw: Any) -> BuildConfig:
         workers=1,
         chunk_size=8,
         progress=False,
+        clusters=ClusterScheme.paper(),  # the state scheme: test_builder.py
     )
     base.update(kw)
     return BuildConfig(**base)

@@ -22,7 +22,7 @@ def test_demo_builds_sets_and_replays_the_real_scene_through_the_node(
     assert summary["data"]["synthetic_scenes"] == 40
     assert summary["data"]["sensor_windows"] > 0
     manifest = json.loads((out / "sets" / "manifest.json").read_text())
-    assert set(manifest["serve"]) == {"intersection", "non_intersection", "unknown"}
+    assert {"intersection", "non_intersection", "unknown"} <= set(manifest["serve"])
     # the real fixture scenario replayed through the node: 50 observed states answered or
     # dropped and counted (replayed at 20x, the latest state of the track wins)
     node = summary["node"]
@@ -31,7 +31,9 @@ def test_demo_builds_sets_and_replays_the_real_scene_through_the_node(
     assert last["valid"] and last["scene_type"] == "intersection"
     assert last["track_id"] == "138951"
     assert 0 < last["k_kept"] <= last["k_total"]
-    assert last["set_name"] == manifest["serve"]["intersection"]
+    # the set of its state cluster (scene type x speed bin), or the one that cluster falls back to
+    assert last["cluster"].startswith("intersection")
+    assert last["set_name"] == manifest["clusters"]["served_by"][last["cluster"]]["set"]
     assert (out / "scene_replayed.png").stat().st_size > 10_000
     assert (out / "report" / "report.md").is_file()
     # the sets never saw the sensor-log windows: the evaluation on them is out of sample

@@ -143,7 +143,12 @@ def degenerate_warnings(sizes: list[int], pool_sizes: Mapping[str, int]) -> list
         The warning lines (empty when every size is meaningful).
     """
     lines: list[str] = []
-    for c, n in pool_sizes.items():
+    paper_first = [
+        *(c for c in CLUSTERS if c in pool_sizes),
+        *(c for c in pool_sizes if c not in CLUSTERS),
+    ]
+    for c in paper_first:
+        n = int(pool_sizes[c])
         for k in sizes:
             if k > n:
                 lines.append(

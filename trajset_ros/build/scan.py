@@ -51,10 +51,8 @@ from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.array_types import NDArrayFloat32, NDArrayFloat64, NDArrayInt
 from trajset_ros.core.atomic_io import atomic_write_bytes, save_npy_atomic, write_json_atomic
 from trajset_ros.core.constants import (
-    CLUSTER_ALL,
     CLUSTERS,
     NUM_FUTURE_STEPS,
-    SCENE_TYPE_OF_CLUSTER,
     SCENE_TYPES,
 )
 from trajset_ros.core.pool import TaskRunner
@@ -76,6 +74,7 @@ SCAN_FIELDS: Final[tuple[str, ...]] = (
     "error",
 )
 NO_LOG: Final[str] = ""  # log_id of a scene not converted from a sensor log
+PAPER_SCHEME: Final[ClusterScheme] = ClusterScheme.paper()
 
 
 @dataclass(frozen=True)
@@ -231,11 +230,8 @@ def scan_chunk(task: ScanTask) -> dict[str, Any]:
 
 
 def cluster_rows(scene_types: Any, cluster: str) -> NDArrayInt:
-    """Row indices of a cluster's scenes among kept scenes of the given types (N,)."""
-    types = np.asarray(scene_types)
-    if cluster == CLUSTER_ALL:
-        return np.arange(len(types), dtype=np.int64)
-    return np.flatnonzero(types == SCENE_TYPE_OF_CLUSTER[cluster]).astype(np.int64)
+    """Row indices of a paper cluster's scenes among kept scenes of the given types (N,)."""
+    return PAPER_SCHEME.rows_of(cluster, scene_types, ())
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,8 @@ SCENE_TYPES: Final[tuple[str, str, str]] = (
     SCENE_UNKNOWN,
 )
 
-# Cluster names of set artifacts: M_0, M_1 and the set sampled from all scenes (T_full).
+# Cluster names of set artifacts: M_0, M_1 and the set sampled from all scenes (T_full). The
+# state scheme's scene type x speed bin clusters are built on these (trajset_ros.sets.clusters).
 CLUSTER_NON_INTERSECTION: Final[str] = "non_intersection"
 CLUSTER_INTERSECTION: Final[str] = "intersection"
 CLUSTER_ALL: Final[str] = "all"
