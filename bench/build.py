@@ -7,6 +7,9 @@
 2. A full build (all samplers, the sizes, both taus) on ``--scenes`` synthetic scenes: wall time
    per stage and the peak resident memory of the build (this process plus its workers, sampled
    every 0.1 s).
+   With ``--clusters both`` (the default) the full build runs twice on the same scenes: the
+   two-cluster ``paper`` scheme (the figure of the builder before state clusters, the same-run
+   baseline) and the default ``state`` scheme (scene type x speed bin).
 3. Optionally (``--memory-scenes N``) a second full build on N scenes for the peak-memory figure
    of a 50k-scene build (the target is <= 2 GB).
 
@@ -41,6 +44,7 @@ from trajset_ros.build.config import BuildConfig  # noqa: E402
 from trajset_ros.build.scan import ScanTask, scan_chunk  # noqa: E402
 from trajset_ros.classify.settings import ClassifierSettings  # noqa: E402
 from trajset_ros.core.pool import TaskRunner  # noqa: E402
+from trajset_ros.sets.clusters import SCHEME_PAPER, SCHEME_STATE, ClusterScheme  # noqa: E402
 from trajset_ros.sets.registry import SAMPLERS, SET_SIZES  # noqa: E402
 
 
@@ -161,8 +165,11 @@ def scan_only(root: Path, out: Path, workers: int, chunk: int) -> dict[str, floa
     }
 
 
-def full_build(root: Path, out: Path, args: argparse.Namespace) -> dict[str, Any]:
+def full_build(
+    root: Path, out: Path, args: argparse.Namespace, clusters: ClusterScheme | None = None
+) -> dict[str, Any]:
     cfg = BuildConfig(
+        clusters=ClusterScheme() if clusters is None else clusters,
         data_root=root,
         out=out,
         sizes=tuple(args.sizes),
@@ -203,6 +210,7 @@ def main() -> int:
     p.add_argument("--dac-scenes", type=int, default=200)
     p.add_argument("--seed", type=int, default=7)
     p.add_argument("--data", type=Path, default=Path(tempfile.gettempdir()) / "trajset_bench")
+    p.add_argument("--clusters", choices=["both", SCHEME_STATE, SCHEME_PAPER], default="both")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args()
     print(f"cores: {os.cpu_count()} (shared machine: timings are noisy)")
@@ -225,12 +233,25 @@ def main() -> int:
     )
 
     root = ensure_scenes(args.data, args.scenes, args.seed)
-    with tempfile.TemporaryDirectory() as tmp:
-        full = full_build(root, Path(tmp) / "sets", args)
-    print(
-        f"full build on {full['scenes']} scenes: {full['stage_seconds']} s, "
-        f"peak RSS {full['peak_rss_mb']} MB"
-    )
+    state_full = None
+    schemes = {
+        "state": [SCHEME_STATE],
+        "paper": [SCHEME_PAPER],
+        "both": [SCHEME_PAPER, SCHEME_STATE],
+    }
+    for name in schemes[args.clusters]:
+        with tempfile.TemporaryDirectory() as tmp:
+            one = full_build(root, Path(tmp) / "sets", args, ClusterScheme.named(name))
+        print(
+            f"full build ({name} clusters) on {one['scenes']} scenes: {one['stage_seconds']} s, "
+            f"wall {one['wall_seconds']} s, peak RSS {one['peak_rss_mb']} MB"
+        )
+        if name == SCHEME_STATE and args.clusters == "both":
+            state_full = one
+        else:
+            full = one
+    if state_full is not None:
+        print(f"state / paper wall time: {state_full['wall_seconds'] / full['wall_seconds']:.2f}")
     memory = None
     if args.memory_scenes:
         mroot = ensure_scenes(args.data, args.memory_scenes, args.seed)
@@ -258,6 +279,11 @@ def main() -> int:
             scan["scenes_per_s"] / (baseline["scenes_per_s_per_core"] * args.workers), 2
         ),
         "full_build": full,
+        "clusters": args.clusters,
+        "state_full_build": state_full,
+        "state_over_paper_wall": (
+            round(state_full["wall_seconds"] / full["wall_seconds"], 3) if state_full else None
+        ),
         "memory_build": memory,
         "peak_rss_target_mb": 2048,
     }
