@@ -50,6 +50,9 @@ def fixture_map(fixture_map_path: Path) -> VectorMap:
     return VectorMap.from_file(fixture_map_path)
 
 
+STRICT = {"dac_margin_m": 0.0, "dac_min_kept": 0}  # the paper's rule (SPEC section 4)
+
+
 def _service(manifest: Path, vector_map: VectorMap | None = None, **kw: object) -> AnchorService:
     svc = AnchorService.from_manifest(manifest, ServiceSettings(**kw))  # type: ignore[arg-type]
     if vector_map is not None:
@@ -83,9 +86,9 @@ def test_place_set_matches_the_numpy_reference(x: float, y: float, yaw: float, s
 def test_fixture_pose_is_intersection_and_keeps_exactly_the_compliant_anchors(
     manifest: Path, fixture_map: VectorMap
 ) -> None:
-    svc = _service(manifest, fixture_map)
+    svc = _service(manifest, fixture_map, **STRICT)
     r = svc.answer(_q(FOCAL_XY, FOCAL_YAW))
-    assert r.valid and r.reason is None
+    assert r.valid and r.reason is None and not r.dac_fallback
     assert r.scene_type == "intersection"
     assert r.scene is not None and r.scene.source_lane == 205119377
     served = load_manifest(manifest).load_served()["intersection"]
@@ -111,7 +114,7 @@ def test_5k_set_pruning_equals_exact_containment(
     big = write_fixture_sets(
         tmp_path, {"intersection": 5000, "non_intersection": 5000, "all": 5000}
     )
-    svc = _service(big, fixture_map)
+    svc = _service(big, fixture_map, **STRICT)
     r = svc.answer(_q(xy, yaw))
     placed_all = to_map_frame(svc.sets[r.scene_type].trajectories, np.array(xy), yaw)
     want = np.flatnonzero(exact_inside(drivable_union(fixture_map), placed_all))

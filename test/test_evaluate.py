@@ -20,6 +20,7 @@ from trajset_ros.evaluate.run import EvalConfig, EvaluationRefusedError, evaluat
 from trajset_ros.evaluate.scenes import av2_scene_refs
 from trajset_ros.evaluate.scoring import equal_count_rows
 from trajset_ros.evaluate.stats import bootstrap_means, speed_bin
+from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.sets.artifacts import load_manifest
 from trajset_ros.sets.provenance import BuildScenes
 from trajset_ros.testing.sets import write_builder_named_sets
@@ -47,7 +48,8 @@ def test_served_score_equals_brute_force_in_the_map_frame(
     out_of_sample: Path, fixture_scenario_dir: Path
 ) -> None:
     refs = av2_scene_refs([fixture_scenario_dir])
-    res = evaluate_scenes(EvalConfig(manifest=out_of_sample, progress=False), refs)
+    strict = ServiceSettings(dac_margin_m=0.0, dac_min_kept=0)  # the paper's rule
+    res = evaluate_scenes(EvalConfig(manifest=out_of_sample, settings=strict, progress=False), refs)
     assert res.provenance["status"] == "out_of_sample" and not res.skipped
     (rec,) = res.records
     # Independent: place every anchor in the map frame, test all 60 points exactly, brute force.

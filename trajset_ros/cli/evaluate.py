@@ -11,6 +11,7 @@ from trajset_ros.cli.classifier_args import add_classifier_args, classifier_sett
 from trajset_ros.core.pool import default_workers
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
 from trajset_ros.evaluate.scenes import SceneRef, av2_scene_refs
+from trajset_ros.serve.settings import DEFAULT_DAC_MARGIN_M, DEFAULT_DAC_MIN_KEPT
 
 BAG_SUFFIX = ".mcap"
 
@@ -46,6 +47,20 @@ def register(subparsers: Any) -> None:
         help="also replay the bags into a live trajset_node and check its answers",
     )
     p.add_argument("--dac-resolution", type=float, default=DEFAULT_RESOLUTION_M, metavar="M")
+    p.add_argument(
+        "--dac-margin",
+        type=float,
+        default=DEFAULT_DAC_MARGIN_M,
+        metavar="M",
+        help=f"dac.margin_m of the serving core (default: the node's, {DEFAULT_DAC_MARGIN_M:g})",
+    )
+    p.add_argument(
+        "--dac-min-kept",
+        type=int,
+        default=DEFAULT_DAC_MIN_KEPT,
+        metavar="N",
+        help=f"dac.min_kept of the serving core (default: the node's, {DEFAULT_DAC_MIN_KEPT})",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_classifier_args(p)
     p.set_defaults(func=run_evaluate)
@@ -85,13 +100,25 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from trajset_ros.classify.settings import ClassifierSettings
     from trajset_ros.evaluate.outputs import format_table, overall_rows, write_outputs
     from trajset_ros.evaluate.run import EvalConfig, evaluate_scenes
-    from trajset_ros.serve.settings import ServiceSettings
+    from trajset_ros.serve.settings import ServiceSettings, ServiceSettingsError
 
     if args.workers < 0:
         raise ValueError(f"--workers: expected >= 0, got {args.workers}")
-    settings = ServiceSettings(
-        classifier=classifier_settings(args), raster_resolution_m=args.dac_resolution
-    )
+    try:
+        settings = ServiceSettings(
+            classifier=classifier_settings(args),
+            raster_resolution_m=args.dac_resolution,
+            dac_margin_m=args.dac_margin,
+            dac_min_kept=args.dac_min_kept,
+        )
+    except ServiceSettingsError as exc:
+        flag = {
+            "raster_resolution_m": "--dac-resolution",
+            "dac_margin_m": "--dac-margin",
+            "dac_min_kept": "--dac-min-kept",
+        }
+        field, _, rest = str(exc).partition(":")
+        raise ValueError(f"{flag.get(field, field)}:{rest}") from None
     refs, bags = scene_refs(list(args.data))
     if args.through_node:
         if refs:
@@ -101,8 +128,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
             )
         if settings != ServiceSettings(classifier=ClassifierSettings()):
             raise ValueError(
-                "--through-node: the node runs its default settings; drop the classifier and "
-                "--dac-resolution flags to compare its answers"
+                "--through-node: the node runs its default settings; drop the classifier, "
+                "--dac-resolution, --dac-margin and --dac-min-kept flags to compare its answers"
             )
     extra_skips: dict[str, list[str]] = {}
     if bags:

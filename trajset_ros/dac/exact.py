@@ -26,6 +26,8 @@ clearance D therefore vouches for every later point p_t' of the anchor with
 exceeds the arc, and the chessboard distance never exceeds the Euclidean one), and the kernel
 jumps past them. The answer is unchanged: ``trajset_ros.dac.reference`` holds the kernel that
 looks up every point and the shapely containment the tests compare with.
+:func:`outside_counts_at_pose` is the same kernel without the early stop: the number of
+off-road points per anchor (what ``trajset_ros.dac.prune`` ranks the fallback anchors by).
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from typing import Final, TypeAlias
 
 import numba as nb
 import numpy as np
+import numpy.typing as npt
 import shapely
 
 from trajset_ros.av2.vector_map import VectorMap
@@ -73,6 +76,8 @@ BUILD_BYTES_PER_CELL: Final[int] = 3
 """Peak bytes per raster cell while an :class:`ExactDrivableArea` is built, and what it keeps:
 the raster (1), the cell states (1) and the skip code (1, its scratch rewritten in place).
 The boundary-cell index adds memory in proportion to the polygons' perimeter, not their area."""
+
+NDArrayInt32: TypeAlias = npt.NDArray[np.int32]
 
 # What the kernels read of the boundary cells: (cells, base, group_start, group_inside,
 # group_edge_start, edges), the fields of ExactDrivableArea of the same names.
@@ -336,30 +341,34 @@ def _dac_pose_skip_kernel(
     y0: float,
     res: float,
     index: BoundaryIndex,
-) -> NDArrayBool:  # pragma: no cover - numba
+    count_all: bool,
+) -> NDArrayInt32:  # pragma: no cover - numba
+    """Off-road points per anchor: all of them (``count_all``), else 1 at the first one found."""
     h, w = code.shape
     inv = 1.0 / res
     n_steps = local.shape[1]
-    out = np.empty(local.shape[0], dtype=np.bool_)
+    out = np.zeros(local.shape[0], dtype=np.int32)
     for i in range(local.shape[0]):
-        ok = True
-        t = n_steps - 1  # the final point first: most leavers fail there
-        first = True
+        off = 0
+        # Stopping at the first off-road point: the final point first (most leavers fail there).
+        first = not count_all
+        t = 0 if count_all else n_steps - 1
         while t < n_steps:
             px, py = place_point(float(local[i, t, 0]), float(local[i, t, 1]), c, s, ox, oy)
             row, col = point_cell(px, py, x0, y0, inv, h, w)
-            if row < 0:
-                ok = False
-                break
-            v = code[row, col]
+            v = 0
+            if row >= 0:
+                v = int(code[row, col])
+                if v == CODE_BOUNDARY:
+                    # On the road: clearance 1, vouches for no other point.
+                    on = boundary_on_road(px, py, row, col, w, x0, y0, res, index)
+                    v = 2 if on else CODE_OFF
             if v == CODE_OFF:
-                ok = False
-                break
-            if v == CODE_BOUNDARY:
-                if not boundary_on_road(px, py, row, col, w, x0, y0, res, index):
-                    ok = False
+                off += 1
+                if not count_all:
                     break
-                v = 2  # on the road, clearance 1: vouches for no other point
+                t += 1
+                continue
             if first:  # then from the first point on
                 first = False
                 t = 0
@@ -368,8 +377,37 @@ def _dac_pose_skip_kernel(
             t += 1
             while t < n_steps and arc[i, t] < reach:  # vouched for by this point's clearance
                 t += 1
-        out[i] = ok
+        out[i] = off
     return out
+
+
+def _pose_kernel_run(
+    area: ExactDrivableArea,
+    trajectories_local: NDArrayFloat,
+    x: float,
+    y: float,
+    yaw: float,
+    arc: NDArrayFloat32 | None,
+    pool: Executor | None,
+    parts: int,
+    count_all: bool,
+) -> NDArrayInt32:
+    arr = kernel_input(trajectories_local)
+    lengths = arc_lengths(arr) if arc is None else np.ascontiguousarray(arc, dtype=np.float32)
+    if lengths.shape != arr.shape[:2]:
+        raise ValueError(f"arc: expected shape {arr.shape[:2]}, got {lengths.shape}")
+    r, index = area.raster, area.index
+    c, s = math.cos(yaw), math.sin(yaw)
+
+    def chunk(lo: int, hi: int) -> NDArrayInt32:
+        out: NDArrayInt32 = _dac_pose_skip_kernel(
+            arr[lo:hi], lengths[lo:hi], float(x), float(y), c, s,
+            area.skip_code, r.x0, r.y0, r.resolution_m, index, count_all,
+        )  # fmt: skip
+        return out
+
+    counts = run_split(pool, parts, int(arr.shape[0]), chunk)
+    return counts[0] if len(counts) == 1 else np.concatenate(counts)
 
 
 def dac_mask_exact_at_pose(
@@ -402,22 +440,41 @@ def dac_mask_exact_at_pose(
     Returns:
         (K,) bool, True where all T placed points lie in the drivable area.
     """
-    arr = kernel_input(trajectories_local)
-    lengths = arc_lengths(arr) if arc is None else np.ascontiguousarray(arc, dtype=np.float32)
-    if lengths.shape != arr.shape[:2]:
-        raise ValueError(f"arc: expected shape {arr.shape[:2]}, got {lengths.shape}")
-    r, index = area.raster, area.index
-    c, s = math.cos(yaw), math.sin(yaw)
+    counts = _pose_kernel_run(area, trajectories_local, x, y, yaw, arc, pool, parts, False)
+    mask: NDArrayBool = counts == 0
+    return mask
 
-    def chunk(lo: int, hi: int) -> NDArrayBool:
-        out: NDArrayBool = _dac_pose_skip_kernel(
-            arr[lo:hi], lengths[lo:hi], float(x), float(y), c, s,
-            area.skip_code, r.x0, r.y0, r.resolution_m, index,
-        )  # fmt: skip
-        return out
 
-    masks = run_split(pool, parts, int(arr.shape[0]), chunk)
-    return masks[0] if len(masks) == 1 else np.concatenate(masks)
+def outside_counts_at_pose(
+    area: ExactDrivableArea,
+    trajectories_local: NDArrayFloat,
+    x: float,
+    y: float,
+    yaw: float,
+    arc: NDArrayFloat32 | None = None,
+    pool: Executor | None = None,
+    parts: int = 1,
+) -> NDArrayInt32:
+    """How many of each anchor's T placed points lie outside the drivable area.
+
+    The same fused kernel as :func:`dac_mask_exact_at_pose` (same placement, same exact test,
+    same clearance skips), without stopping at the first off-road point. ``counts == 0`` is
+    that function's mask.
+
+    Args:
+        area: the map's exact drivable area.
+        trajectories_local: (K, T, 2) float32 or float64 set in the actor frame (finite).
+        x: pose x.
+        y: pose y.
+        yaw: pose heading in radians.
+        arc: (K, T) :func:`arc_lengths` of the set (computed here when None).
+        pool: helper threads to split the anchors over, or None.
+        parts: number of chunks with a pool.
+
+    Returns:
+        (K,) int32 in [0, T].
+    """
+    return _pose_kernel_run(area, trajectories_local, x, y, yaw, arc, pool, parts, True)
 
 
 def kernel_input(trajectories_local: NDArrayFloat) -> NDArrayFloat:

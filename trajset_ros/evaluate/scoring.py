@@ -35,7 +35,8 @@ from trajset_ros.core.constants import (
     SAMPLE_RATE_HZ,
 )
 from trajset_ros.core.geometry import to_actor_frame
-from trajset_ros.dac.exact import arc_lengths, dac_mask_exact_at_pose
+from trajset_ros.dac.exact import arc_lengths
+from trajset_ros.dac.prune import prune
 from trajset_ros.evaluate.methods import (
     ALL_SCENES,
     CONSTANT_VELOCITY,
@@ -206,14 +207,17 @@ class Scorer:
     def _kept(self, state: MapState, s: TrajectorySet, scene: EvalScene) -> NDArrayBool:
         if state.area is None:
             return np.ones(s.size, dtype=bool)
-        mask: NDArrayBool = dac_mask_exact_at_pose(
+        pruned = prune(  # pruned the same way as the served set (margin, min_kept)
             state.area,
             s.trajectories,
             float(scene.position[0]),
             float(scene.position[1]),
             float(scene.yaw),
             self._arc(s),
+            self.spec.settings.dac_min_kept,
         )
+        mask = np.zeros(s.size, dtype=bool)
+        mask[pruned.ids] = True
         return mask
 
     def score(self, scene: EvalScene) -> SceneRecord:

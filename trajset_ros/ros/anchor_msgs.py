@@ -321,7 +321,7 @@ def anchor_set_msg(result: AnchorResult, header: Header, xy: array.array[float])
     msg.num_steps = NUM_FUTURE_STEPS
     msg.xy = xy
     msg.dac = float(result.dac) if result.dac is not None else (1.0 if result.valid else 0.0)
-    msg.dac_fallback = False
+    msg.dac_fallback = bool(result.dac_fallback)
     return msg
 
 
@@ -456,6 +456,7 @@ def scene_msg(result: AnchorResult, latency_s: float) -> String:
         "k_total": result.k_total,
         "k_kept": result.k_kept,
         "dac": result.dac,
+        "dac_fallback": result.dac_fallback,
         "latency_ms": latency_s * 1e3,
         "frame_id": result.frame_id if result.valid else None,
         "map_id": result.map_id,

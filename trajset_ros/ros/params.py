@@ -27,7 +27,13 @@ from rclpy.node import Node
 
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.errors import TrajsetError
-from trajset_ros.serve.settings import MAX_KERNEL_THREADS, MAX_RASTER_RESOLUTION_M, ServiceSettings
+from trajset_ros.dac.margin import MAX_MARGIN_M
+from trajset_ros.serve.settings import (
+    MAX_DAC_MIN_KEPT,
+    MAX_KERNEL_THREADS,
+    MAX_RASTER_RESOLUTION_M,
+    ServiceSettings,
+)
 
 GROUP_CLASSIFIER: Final[str] = "classifier"
 GROUP_SERVICE: Final[str] = "service"
@@ -221,6 +227,23 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         _SERVICE.raster_resolution_m,
         "cell size of the drivable-area raster (m)",
         float_range=(0.0, MAX_RASTER_RESOLUTION_M),
+    ),
+    ParamSpec(
+        "dac.margin_m",
+        GROUP_SERVICE,
+        "dac_margin_m",
+        _SERVICE.dac_margin_m,
+        "a point within this distance of the drivable area counts as inside (m; 0: strict)",
+        float_range=(0.0, MAX_MARGIN_M),
+    ),
+    ParamSpec(
+        "dac.min_kept",
+        GROUP_SERVICE,
+        "dac_min_kept",
+        _SERVICE.dac_min_kept,
+        "fewer anchors inside: serve this many with the fewest points outside, flagged "
+        "dac_fallback (0: strict; no anchor inside is then an invalid answer)",
+        int_range=(0, MAX_DAC_MIN_KEPT),
     ),
     ParamSpec(
         "output_frame",

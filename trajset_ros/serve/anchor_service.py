@@ -13,7 +13,8 @@ answer never sees a half-built map). :meth:`AnchorService.answer` handles one fo
 4. place the set at the track's pose (``xy = local @ R(yaw).T + p``, SPEC section 2);
 5. keep the anchors whose 60 points all lie in the drivable area (the paper's DAC,
    ``DAC = (|T'| - n) / |T'|`` with n the off-road anchors), on the raster built once per map,
-   its boundary cells decided exactly by the polygons (``trajset_ros.dac.exact``).
+   its boundary cells decided exactly by the polygons (``trajset_ros.dac.exact``), grown by
+   ``dac_margin_m``; fewer than ``dac_min_kept`` left: the fallback of ``trajset_ros.dac.prune``.
 
 The node (``trajset_ros/ros/node.py``) and the latency benchmark use it; it never raises on a bad
 track state: a rejected input comes back as an :class:`AnchorResult` with ``valid`` False, a
@@ -43,9 +44,11 @@ from trajset_ros.dac.exact import (
     dac_mask_exact_at_pose,
 )
 from trajset_ros.dac.placement import place_set
+from trajset_ros.dac.prune import prune
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.serve.causes import (
     REJECT_NAN_POSE,
+    REJECT_NO_COMPLIANT_ANCHOR,
     REJECT_NO_MAP,
     REJECT_OFF_MAP,
     REJECT_WRONG_FRAME,
@@ -130,8 +133,9 @@ class AnchorService:
                 drivable area, absurd extent, raster beyond ``MAX_MAP_RASTER_BYTES``) or fails
                 to build.
         """
+        s = self.settings
         return build_map_state(
-            vector_map, self.settings.dac_enabled, self.settings.raster_resolution_m, superseded
+            vector_map, s.dac_enabled, s.raster_resolution_m, superseded, s.dac_margin_m
         )
 
     def prepare_map(
@@ -241,21 +245,25 @@ class AnchorService:
         to_map = self.settings.output_frame == OUTPUT_FRAME_MAP
         frame_id = self.settings.map_frame if to_map else query.track_id
         dac: float | None = None
+        fallback = False
         if state.area is None:
             ids = np.arange(k_total, dtype=np.uint32)
-        else:  # one fused kernel: place and test (exact) without materializing the set
-            mask = dac_mask_exact_at_pose(
+        else:  # fused kernels: place and test (exact) without materializing the set
+            pruned = prune(
                 state.area,
                 local,
                 query.x,
                 query.y,
                 query.yaw,
                 self.arcs[scene.scene_type],
+                self.settings.dac_min_kept,
                 pool=self.pool,
                 parts=self.settings.kernel_threads,
             )
-            ids = np.flatnonzero(mask).astype(np.uint32)
-            dac = float(ids.size) / float(k_total)
+            if pruned.ids.size == 0:  # min_kept 0 (strict): never valid with zero anchors
+                return self._rejected(query, REJECT_NO_COMPLIANT_ANCHOR, t0, map_id)
+            ids, fallback = pruned.ids, pruned.fallback
+            dac = float(pruned.compliant) / float(k_total)
         return AnchorResult(
             track_id=query.track_id,
             stamp_ns=query.stamp_ns,
@@ -273,4 +281,5 @@ class AnchorService:
             scene=scene,
             map_id=map_id,
             seconds=time.perf_counter() - t0,
+            dac_fallback=fallback,
         )

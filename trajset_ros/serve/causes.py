@@ -20,6 +20,8 @@ REJECT_BAD_TRACK_ID: Final[str] = "bad_track_id"
 REJECT_WRONG_FRAME: Final[str] = "wrong_frame"
 REJECT_NAN_POSE: Final[str] = "nan_pose"
 REJECT_OFF_MAP: Final[str] = "off_map"
+REJECT_NO_COMPLIANT_ANCHOR: Final[str] = "no_compliant_anchor"
+"""With ``dac.min_kept`` 0 (strict), no anchor of the placed set lies in the drivable area."""
 REJECT_CAUSES: Final[tuple[str, ...]] = (
     REJECT_NO_MAP,
     REJECT_NO_TRACK_ID,
@@ -27,6 +29,7 @@ REJECT_CAUSES: Final[tuple[str, ...]] = (
     REJECT_WRONG_FRAME,
     REJECT_NAN_POSE,
     REJECT_OFF_MAP,
+    REJECT_NO_COMPLIANT_ANCHOR,
 )
 
 # Why a map message is refused (the previous map, if any, stays in force).

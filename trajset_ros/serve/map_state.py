@@ -30,6 +30,7 @@ from trajset_ros.av2.vector_map import MapFormatError, VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.dac.exact import ExactDrivableArea
+from trajset_ros.dac.margin import map_area_with_margin
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.serve.causes import (
     MAP_REJECT_INVALID,
@@ -56,9 +57,11 @@ class MapState:
     Attributes:
         vector_map: the parsed map.
         lane_graph: its lane graph (Algorithm 1's G).
-        area: its drivable area: the raster, boundary cells decided exactly (None: DAC off).
+        area: its drivable area, grown by ``dac_margin_m``: the raster, boundary cells
+            decided exactly (None: DAC off). The area the service prunes against.
         bounds: (4,) xmin, ymin, xmax, ymax of its lanes and drivable areas.
         build_seconds: time taken to build graph and raster.
+        dac_margin_m: the margin ``area`` is grown by (0: the strict drivable area).
     """
 
     vector_map: VectorMap
@@ -66,6 +69,7 @@ class MapState:
     area: ExactDrivableArea | None
     bounds: NDArrayFloat64
     build_seconds: float
+    dac_margin_m: float = 0.0
 
     @property
     def raster(self) -> DrivableAreaRaster | None:
@@ -162,6 +166,7 @@ def build_map_state(
     dac_enabled: bool,
     resolution_m: float,
     superseded: Callable[[], bool] | None = None,
+    margin_m: float = 0.0,
 ) -> MapState:
     """Check a map and build its lane graph, exact drivable area and extent.
 
@@ -170,6 +175,7 @@ def build_map_state(
         dac_enabled: build the drivable area (None in the state when False).
         resolution_m: the raster's cell size.
         superseded: asked between stages; True stops the build (``BuildSuperseded``).
+        margin_m: grow the drivable area by this margin (``trajset_ros.dac.margin``; 0: strict).
 
     Returns:
         The state (not installed anywhere).
@@ -189,7 +195,7 @@ def build_map_state(
         stage()
         graph = LaneGraph.from_map(vector_map)
         stage()
-        area = ExactDrivableArea.from_map(vector_map, resolution_m) if dac_enabled else None
+        area = map_area_with_margin(vector_map, resolution_m, margin_m) if dac_enabled else None
     except (MapRejectedError, BuildSuperseded):
         raise
     except Exception as exc:  # the safety net: a map that breaks a builder is refused
@@ -200,4 +206,5 @@ def build_map_state(
         area=area,
         bounds=bounds,
         build_seconds=time.perf_counter() - t0,
+        dac_margin_m=margin_m,
     )

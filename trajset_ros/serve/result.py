@@ -33,8 +33,10 @@ class AnchorResult:
         pose: (x, y, yaw) the set is placed at.
         placed: whether the output frame is the map (anchors placed at ``pose``).
         frame_id: the output frame: the map frame, or the track id for ``actor``.
-        dac: share of the placed set inside the drivable area, M / K (None: DAC off or
-            rejected).
+        dac: share of the placed set inside the drivable area (M / K unless a fallback;
+            None: DAC off or rejected).
+        dac_fallback: fewer than ``dac_min_kept`` anchors lay inside, and the served ones
+            are those with the fewest points outside (``trajset_ros.dac.prune``).
         scene: the classifier's result (None when rejected before classification).
         map_id: the map the answer used.
         seconds: processing time of :meth:`AnchorService.answer`.
@@ -56,6 +58,7 @@ class AnchorResult:
     scene: SceneResult | None
     map_id: str | None
     seconds: float
+    dac_fallback: bool = False
 
     @property
     def k_kept(self) -> int:

@@ -8,6 +8,7 @@ from typing import Final
 
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.errors import TrajsetError
+from trajset_ros.dac.margin import MAX_MARGIN_M
 
 OUTPUT_FRAME_MAP: Final[str] = "map"
 OUTPUT_FRAME_ACTOR: Final[str] = "actor"
@@ -16,6 +17,11 @@ DEFAULT_MAP_FRAME: Final[str] = "map"
 MAX_RASTER_RESOLUTION_M: Final[float] = 5.0
 
 MAX_KERNEL_THREADS: Final[int] = 16
+MAX_DAC_MIN_KEPT: Final[int] = 100_000
+DEFAULT_DAC_MARGIN_M: Final[float] = 0.5
+"""Chosen on the tuning windows by ``bench/prune_tuning.py`` (docs/pruning.md)."""
+DEFAULT_DAC_MIN_KEPT: Final[int] = 5
+"""Chosen on the tuning windows by ``bench/prune_tuning.py`` (docs/pruning.md)."""
 
 
 class ServiceSettingsError(TrajsetError):
@@ -29,6 +35,11 @@ class ServiceSettings:
     Attributes:
         classifier: Algorithm 1 settings (SPEC section 3).
         dac_enabled: prune anchors that leave the drivable area.
+        dac_margin_m: a point within this distance of the drivable area counts as inside
+            (0: the strict rule; ``trajset_ros.dac.margin``).
+        dac_min_kept: when fewer anchors survive, serve the ``dac_min_kept`` with the fewest
+            points outside, flagged as a fallback (0: strict; an answer with no surviving
+            anchor is then invalid; ``trajset_ros.dac.prune``).
         raster_resolution_m: cell size of the drivable-area raster.
         output_frame: ``map`` (anchors placed at the pose) or ``actor`` (anchors as stored;
             the DAC check still uses the placed set).
@@ -39,6 +50,8 @@ class ServiceSettings:
 
     classifier: ClassifierSettings = field(default_factory=ClassifierSettings)
     dac_enabled: bool = True
+    dac_margin_m: float = DEFAULT_DAC_MARGIN_M
+    dac_min_kept: int = DEFAULT_DAC_MIN_KEPT
     raster_resolution_m: float = 0.1
     output_frame: str = OUTPUT_FRAME_MAP
     map_frame: str = DEFAULT_MAP_FRAME
@@ -59,6 +72,15 @@ class ServiceSettings:
             raise ServiceSettingsError(
                 f"raster_resolution_m: expected a value in (0, {MAX_RASTER_RESOLUTION_M:g}] m, "
                 f"got {res}"
+            )
+        margin = self.dac_margin_m
+        if not (math.isfinite(margin) and 0.0 <= margin <= MAX_MARGIN_M):
+            raise ServiceSettingsError(
+                f"dac_margin_m: expected a value in [0, {MAX_MARGIN_M:g}] m, got {margin}"
+            )
+        if not 0 <= self.dac_min_kept <= MAX_DAC_MIN_KEPT:
+            raise ServiceSettingsError(
+                f"dac_min_kept: expected 0..{MAX_DAC_MIN_KEPT}, got {self.dac_min_kept}"
             )
         if not self.map_frame.strip():
             raise ServiceSettingsError("map_frame: must not be empty")

@@ -456,7 +456,12 @@ def check_answer(service: AnchorService) -> Callable[[Case], Verdict]:
             wrong.append(f"blank track id {f['track_id']!r}")
         if result.scene_type not in SCENE_TYPES:
             wrong.append(f"scene type {result.scene_type!r}")
-        if state is not None and state.area is not None and result.k_kept:
+        if (
+            state is not None
+            and state.area is not None
+            and result.k_kept
+            and not result.dac_fallback
+        ):
             inside = state.area.contains(result.anchors.reshape(-1, 2).astype(np.float64))
             if not bool(np.all(inside)):
                 wrong.append("an anchor outside the drivable area")
