@@ -3,7 +3,9 @@
 - :func:`dac_mask_shapely`: exact containment by shapely on the union of the polygons, for
   map-frame trajectories (the definition of SPEC section 4, computed the slow, obvious way);
 - :func:`dac_mask_exact_at_pose_per_point`: ``trajset_ros.dac.exact.dac_mask_exact_at_pose``
-  without the clearance skips (every point of an anchor looked up), the reference of the skips.
+  without the clearance skips (every point of an anchor looked up), the reference of the skips;
+- :func:`outside_counts_per_point` and :func:`fewest_outside_reference`: the off-road point
+  counts and the ``min_kept`` fallback pick (``trajset_ros.dac.prune``), the plain way.
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ from collections.abc import Sequence
 import numba as nb
 import numpy as np
 
-from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat, NDArrayUInt8
+from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat, NDArrayInt, NDArrayUInt8
+from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.core.validation import check_trajectories
 from trajset_ros.dac.boundary import STATE_BOUNDARY, STATE_OFF
 from trajset_ros.dac.exact import (
@@ -107,3 +110,31 @@ def dac_mask_exact_at_pose_per_point(
         area.state, r.x0, r.y0, r.resolution_m, area.index,
     )  # fmt: skip
     return mask
+
+
+def outside_counts_per_point(
+    area: ExactDrivableArea, trajectories_local: NDArrayFloat, x: float, y: float, yaw: float
+) -> NDArrayInt:
+    """Off-road points per anchor, the plain way: placed by numpy, tested by ``contains``.
+
+    The reference of ``trajset_ros.dac.exact.outside_counts_at_pose``.
+
+    Args:
+        area: the map's exact drivable area.
+        trajectories_local: (K, T, 2) set in the actor frame (finite).
+        x: pose x.
+        y: pose y.
+        yaw: pose heading in radians.
+
+    Returns:
+        (K,) int64 in [0, T].
+    """
+    placed = to_map_frame(np.asarray(trajectories_local, np.float64), np.array([x, y]), yaw)
+    counts: NDArrayInt = np.count_nonzero(~area.contains(placed), axis=1).astype(np.int64)
+    return counts
+
+
+def fewest_outside_reference(counts: NDArrayInt, n: int) -> list[int]:
+    """``trajset_ros.dac.prune.fewest_outside`` by a plain sort of (count, index) pairs."""
+    ranked = sorted(range(len(counts)), key=lambda i: (int(counts[i]), i))
+    return sorted(ranked[: max(0, n)])
