@@ -48,9 +48,11 @@ from trajset_ros.testing.fixture_map import (
     exact_inside,
     shifted_map_json,
 )
+from trajset_ros.testing.off_road import off_road_pose
 from trajset_ros.testing.sets import write_fixture_sets
 
 SPEED = 1.85  # twist of every track state sent
+STRICT_DAC: dict[str, Any] = {"dac.margin_m": 0.0, "dac.min_kept": 0}  # the paper's rule
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +102,7 @@ def _start(
 def test_fixture_scene_gives_intersection_and_only_drivable_anchors(
     ros: RosHarness, manifest: Path, fixture_map_path: Path, fixture_map: VectorMap
 ) -> None:
-    node, client = _start(ros, manifest)
+    node, client = _start(ros, manifest, **STRICT_DAC)
     client.send_map(fixture_map_path.read_text())
     assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
     stamp = 1_700_000_049_123_456_789
@@ -133,6 +135,24 @@ def test_fixture_scene_gives_intersection_and_only_drivable_anchors(
     assert marker.type == Marker.LINE_LIST and marker.ns == "trajset/138951"
     assert len(marker.points) == 2 * 59 * min(scene["k_kept"], 50)  # markers.max_anchors
     assert marker.header.frame_id == "map" and marker.header.stamp == cloud.header.stamp
+
+
+def test_a_track_off_the_drivable_area_gets_a_flagged_fallback(
+    ros: RosHarness, manifest: Path, fixture_map_path: Path, fixture_map: VectorMap
+) -> None:
+    node, client = _start(ros, manifest, **{"dac.margin_m": 0.0, "dac.min_kept": 3})
+    client.send_map(fixture_map_path.read_text())
+    assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
+    x, y, yaw = off_road_pose(fixture_map, 4.0)
+    _send(client, "curb", (x, y), yaw, 11)
+    _send(client, "road", FOCAL_XY, FOCAL_YAW, 12)
+    scenes = {s["track_id"]: s for s in client.wait_scenes(2)}
+    assert ros.wait_for(lambda: client.count("anchor_set") == 2)
+    msgs = {m.track_id: m for m in client.got["anchor_set"]}
+    off, on = scenes["curb"], scenes["road"]
+    assert off["valid"] is True and off["dac_fallback"] is True and off["k_kept"] == 3
+    assert msgs["curb"].dac_fallback is True and len(msgs["curb"].anchor_ids) == 3
+    assert on["dac_fallback"] is False and msgs["road"].dac_fallback is False
 
 
 def _dropped(node: TrajsetNode) -> int:
@@ -462,6 +482,8 @@ def test_a_best_effort_sensor_data_publisher_is_answered(
         ("classifier.dfs_roots", "leaves"),
         ("classifier.tag_rule", "most"),
         ("dac.raster_resolution_m", 0.0),
+        ("dac.margin_m", -0.5),
+        ("dac.min_kept", -1),
         ("markers.max_anchors", 0),
         ("kernel_threads", 0),
         ("diagnostics_period_s", 0.0),

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 import shapely
 
-from trajset_ros.av2.map_limits import map_bounds
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.dac.exact import (
@@ -29,6 +28,7 @@ from trajset_ros.serve.result import AnchorResult
 from trajset_ros.serve.settings import ServiceSettings, ServiceSettingsError
 from trajset_ros.testing.fixture_map import POSES, drivable_union, exact_inside
 from trajset_ros.testing.motion_profiles import generate_futures
+from trajset_ros.testing.off_road import off_road_pose
 from trajset_ros.testing.sets import write_fixture_sets
 
 SQUARE = np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]])
@@ -140,29 +140,10 @@ def test_prune_serves_the_survivors_or_the_fallback(fixture_map: VectorMap) -> N
     assert prune(area, local, x, y, yaw, None, 10**5).ids.size == len(local)
 
 
-def _off_road_pose(vector_map: VectorMap, dist: float) -> tuple[float, float, float]:
-    """A pose ``dist`` outside the drivable area, heading away from it, within the map."""
-    union = drivable_union(vector_map)
-    b = map_bounds(vector_map)
-    for geom in getattr(union, "geoms", [union]):
-        ring = geom.exterior
-        for f in np.linspace(0.0, 1.0, 400, endpoint=False):
-            p = np.array(ring.interpolate(f, normalized=True).coords[0])
-            q = np.array(ring.interpolate(f + 1e-3, normalized=True).coords[0])
-            t = (q - p) / max(np.linalg.norm(q - p), 1e-9)
-            for n in (np.array([t[1], -t[0]]), np.array([-t[1], t[0]])):
-                c = p + dist * n
-                if not (b[0] + 10 < c[0] < b[2] - 10 and b[1] + 10 < c[1] < b[3] - 10):
-                    continue
-                if abs(union.distance(shapely.Point(c)) - dist) < 1e-3:
-                    return float(c[0]), float(c[1]), math.atan2(n[1], n[0])
-    raise AssertionError("no off-road pose found")
-
-
 def test_a_track_just_off_the_drivable_area_gets_min_kept_anchors_flagged(
     manifest: Path, fixture_map: VectorMap
 ) -> None:
-    x, y, yaw = _off_road_pose(fixture_map, 4.0)
+    x, y, yaw = off_road_pose(fixture_map, 4.0)
 
     def answer(margin: float, min_kept: int) -> tuple[AnchorService, AnchorResult]:
         s = ServiceSettings(dac_margin_m=margin, dac_min_kept=min_kept)
