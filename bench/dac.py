@@ -7,9 +7,13 @@ shapely ``contains_xy`` (exact, the reference), numpy indexing of the raster's c
 av2's ``get_raster_layer_points_boolean``
 (forecasting maps carry no raster: the layer is built with av2's own
 ``DrivableAreaMapLayer.from_vector_data`` at av2's resolution and attached to the map object).
-Also reports the raster build time for the fixture map (and the sensor log's city map).
+Also reports the raster build time for the fixture map (and the sensor log's city map), and
+the tolerant pruning (``dac.margin``, ``dac.prune``): the exact area's build at margin 0 (the
+same-run baseline) and ``--margin``, the mask kernel on the grown area, the outside-count pass
+(the ``min_kept`` fallback) beside the mask pass, and ``prune`` with ``--min-kept``.
 
-Usage: .venv/bin/python bench/dac.py [--set-size 5000] [--repeats 200]
+Usage: .venv/bin/python bench/dac.py [--set-size 5000] [--repeats 200] [--margin 0.25]
+       [--min-kept 100]
 """
 
 from __future__ import annotations
@@ -26,9 +30,22 @@ import numpy as np
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.core.resources import fixtures_root
-from trajset_ros.dac.exact import ExactDrivableArea, arc_lengths, dac, dac_mask_exact_at_pose
+from trajset_ros.dac.exact import (
+    ExactDrivableArea,
+    arc_lengths,
+    dac,
+    dac_mask_exact_at_pose,
+    outside_counts_at_pose,
+)
+from trajset_ros.dac.margin import map_area_with_margin
+from trajset_ros.dac.prune import prune
 from trajset_ros.dac.raster import DrivableAreaRaster
-from trajset_ros.dac.reference import dac_mask_exact_at_pose_per_point, dac_mask_shapely
+from trajset_ros.dac.reference import (
+    dac_mask_exact_at_pose_per_point,
+    dac_mask_shapely,
+    outside_counts_per_point,
+)
+from trajset_ros.serve.settings import DEFAULT_DAC_MARGIN_M, DEFAULT_DAC_MIN_KEPT
 from trajset_ros.testing.motion_profiles import GENERATOR_NAME, generate_futures
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,12 +68,55 @@ def timeit(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
     return float(np.median(times) * 1e3), float(np.min(times) * 1e3)
 
 
+def tolerant_figures(
+    vmap: VectorMap, local: np.ndarray, arc: np.ndarray, args: argparse.Namespace
+) -> dict[str, object]:
+    """Margin build and kernel cost, outside counts and prune (baseline: margin 0, mask pass)."""
+    fx, fy, fh = float(FOCAL_XY[0]), float(FOCAL_XY[1]), float(FOCAL_HEADING)
+    b0, _ = timeit(lambda: map_area_with_margin(vmap, args.resolution, 0.0), 3)
+    bm, _ = timeit(lambda: map_area_with_margin(vmap, args.resolution, args.margin), 3)
+    strict = map_area_with_margin(vmap, args.resolution, 0.0)
+    grown = map_area_with_margin(vmap, args.resolution, args.margin)
+    r = args.repeats
+    m0, _ = timeit(lambda: dac_mask_exact_at_pose(strict, local, fx, fy, fh, arc), r)
+    mm, _ = timeit(lambda: dac_mask_exact_at_pose(grown, local, fx, fy, fh, arc), r)
+    cm, _ = timeit(lambda: outside_counts_at_pose(grown, local, fx, fy, fh, arc), r)
+    pm, _ = timeit(lambda: prune(grown, local, fx, fy, fh, arc, args.min_kept), r)
+    counts = outside_counts_at_pose(grown, local, fx, fy, fh, arc)
+    kept0 = int(dac_mask_exact_at_pose(strict, local, fx, fy, fh, arc).sum())
+    keptm = int((counts == 0).sum())
+    info: dict[str, object] = {
+        "margin_m": args.margin,
+        "min_kept": args.min_kept,
+        "build_margin0_ms": round(b0, 1),
+        "build_margin_ms": round(bm, 1),
+        "mask_margin0_ms": round(m0, 4),
+        "mask_margin_ms": round(mm, 4),
+        "outside_counts_ms": round(cm, 4),
+        "prune_ms": round(pm, 4),
+        "kept_margin0": kept0,
+        "kept_margin": keptm,
+        "counts_equal_reference": bool(
+            np.array_equal(counts, outside_counts_per_point(grown, local, fx, fy, fh))
+        ),
+    }
+    print(
+        f"margin {args.margin:g} m: area build {bm:.1f} ms (margin 0: {b0:.1f} ms); mask "
+        f"{mm:.3f} ms (margin 0: {m0:.3f} ms), kept {keptm} (margin 0: {kept0}); outside counts "
+        f"{cm:.3f} ms; prune(min_kept {args.min_kept}) {pm:.3f} ms; counts equal reference: "
+        f"{info['counts_equal_reference']}"
+    )
+    return info
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--set-size", type=int, default=5000)
     ap.add_argument("--repeats", type=int, default=200)
     ap.add_argument("--resolution", type=float, default=0.1)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--margin", type=float, default=DEFAULT_DAC_MARGIN_M)
+    ap.add_argument("--min-kept", type=int, default=DEFAULT_DAC_MIN_KEPT)
     args = ap.parse_args()
 
     vmap = VectorMap.from_file(MAP_PATH)
@@ -131,6 +191,8 @@ def main() -> None:
         f"equal to shapely: {exact_info['equal_to_shapely']}"
     )
 
+    tolerant = tolerant_figures(vmap, local, arc, args)
+
     av2_info: dict[str, object] = {}
     try:
         from av2.map.map_api import (
@@ -190,6 +252,7 @@ def main() -> None:
                 "baseline_shapely_contains_xy_ms": round(shp_med, 3),
                 "baseline_av2": av2_info,
                 "exact_pose_kernel": exact_info,
+                "tolerant": tolerant,
                 "cores": os.cpu_count(),
             }
         )

@@ -10,6 +10,7 @@ import pytest
 import shapely
 
 from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.cli.main import main
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.dac.exact import (
     ExactDrivableArea,
@@ -179,3 +180,13 @@ def test_a_track_just_off_the_drivable_area_gets_min_kept_anchors_flagged(
 def test_settings_refuse_a_bad_margin_or_min_kept(field: str, value: float) -> None:
     with pytest.raises(ServiceSettingsError, match=f"^{field}:"):
         ServiceSettings(**{field: value})  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(("flag", "value"), [("--dac-margin", "-1"), ("--dac-min-kept", "-2")])
+def test_evaluate_refuses_a_bad_pruning_flag_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], flag: str, value: str
+) -> None:
+    args = ["evaluate", str(tmp_path), "--manifest", str(tmp_path / "m"), "--out", str(tmp_path)]
+    assert main([*args, flag, value]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and flag in err[0] and "Traceback" not in err[0]
