@@ -43,7 +43,12 @@ def test_replay_fixture_bag_into_node_gives_intersection_and_drivable_anchors(
     manifest = write_fixture_sets(tmp_path / "sets")
     bag = convert_scene(collect_scenarios([fixture_scenario_dir])[0], tmp_path / "bags")
     node = TrajsetNode(
-        context=ros.context, parameter_overrides=[Parameter("manifest_path", value=str(manifest))]
+        context=ros.context,
+        parameter_overrides=[
+            Parameter("manifest_path", value=str(manifest)),
+            Parameter("dac.margin_m", value=0.0),  # the strict rule, checked below
+            Parameter("dac.min_kept", value=0),
+        ],
     )
     ros.add(node)
     client = NodeClient(

@@ -457,19 +457,9 @@ def outside_counts_at_pose(
 ) -> NDArrayInt32:
     """How many of each anchor's T placed points lie outside the drivable area.
 
-    The same fused kernel as :func:`dac_mask_exact_at_pose` (same placement, same exact test,
-    same clearance skips), without stopping at the first off-road point. ``counts == 0`` is
-    that function's mask.
-
-    Args:
-        area: the map's exact drivable area.
-        trajectories_local: (K, T, 2) float32 or float64 set in the actor frame (finite).
-        x: pose x.
-        y: pose y.
-        yaw: pose heading in radians.
-        arc: (K, T) :func:`arc_lengths` of the set (computed here when None).
-        pool: helper threads to split the anchors over, or None.
-        parts: number of chunks with a pool.
+    The same fused kernel as :func:`dac_mask_exact_at_pose`, with the same arguments (same
+    placement, same exact test, same clearance skips), without stopping at the first off-road
+    point: ``counts == 0`` is that function's mask.
 
     Returns:
         (K,) int32 in [0, T].

@@ -117,14 +117,8 @@ def outside_counts_per_point(
 ) -> NDArrayInt:
     """Off-road points per anchor, the plain way: placed by numpy, tested by ``contains``.
 
-    The reference of ``trajset_ros.dac.exact.outside_counts_at_pose``.
-
-    Args:
-        area: the map's exact drivable area.
-        trajectories_local: (K, T, 2) set in the actor frame (finite).
-        x: pose x.
-        y: pose y.
-        yaw: pose heading in radians.
+    The reference of ``trajset_ros.dac.exact.outside_counts_at_pose`` (same arguments as
+    :func:`dac_mask_exact_at_pose_per_point`).
 
     Returns:
         (K,) int64 in [0, T].
