@@ -250,10 +250,11 @@ def test_dac_matches_exact_polygons_and_the_node(built: Path, data_root: Path) -
     for s in {s.name: s for s in m.load_served().values()}.values():
         cluster = s.metadata["cluster"]
         sample = dac_sample(cfg, index, cluster)
-        # The node serving this set whatever the scene type, pruning at the build's resolution.
+        # The node serving this set whatever the scene type, pruning at the build's resolution
+        # with the paper's strict rule (no margin; ``dac`` is the compliant share either way).
         service = AnchorService(
             dict.fromkeys(SCENE_TYPES, s),
-            ServiceSettings(raster_resolution_m=cfg.dac_resolution_m),
+            ServiceSettings(raster_resolution_m=cfg.dac_resolution_m, dac_margin_m=0.0),
         )
         node_vals, polygon_vals = [], []
         for r in sample:
@@ -630,11 +631,13 @@ def test_state_build_bins_by_speed_and_falls_back_to_the_parent(built_state: Pat
             assert s.metadata["pool_size"] == len(rows) - held[c]
             mine = {t.tobytes() for t in tfull[rows]}
             assert all(t.tobytes() in mine for t in s.trajectories)
-        else:  # too small for k=8: its parent's set, and the manifest says why
+        else:  # not built (too small for k=8, or too few distinct futures for rids at tau):
+            # its parent's set, and the manifest gives the builder's reason
             fallback += 1
-            assert len(rows) - held[c] < 8
             assert m.serve[c] == m.serve[base] == entry["set"]
-            assert entry["cluster"] == base and "fewer than k=8" in entry["fallback"]
+            assert entry["cluster"] == base and entry["fallback"] == m.info["skipped_sets"][name]
+            if len(rows) - held[c] < 8:
+                assert "fewer than k=8" in entry["fallback"]
     assert own and fallback
 
 
