@@ -26,6 +26,61 @@ from trajset_ros.synth.motion import (
     simulate_longitudinal,
 )
 from trajset_ros.synth.network import TURN_LEFT, TURN_RIGHT, TURN_STRAIGHT, RoadNetwork
+from trajset_ros.synth.queueing import standing_start
+
+STANDING_SHARE: Final[float] = 0.6
+"""Share of focal vehicles at rest at (or shortly before) t=49 (fit on the tuning windows)."""
+
+
+STANDING_AT_JUNCTION: Final[float] = 0.65
+"""On junction maps, share of standing vehicles queued before the junction's stop line."""
+
+
+PLACEMENT_WEIGHTS: Final[dict[str, float]] = {
+    "approach": 0.42,
+    "inside": 0.13,
+    "departed": 0.17,
+    "far": 0.28,
+}
+"""Planned placement of a moving focal vehicle on a junction map."""
+
+
+MANEUVER_WEIGHTS: Final[dict[str, dict[str, float]]] = {
+    "approach": {
+        "straight": 0.4,
+        "left_turn": 0.08,
+        "right_turn": 0.12,
+        "slow_for_intersection": 0.4,
+    },
+    "departed": {"straight": 0.66, "left_turn": 0.05, "right_turn": 0.09, "stop_and_go": 0.2},
+    "far": {"straight": 0.6, "lane_change": 0.08, "stop_and_go": 0.32},
+}
+"""Maneuver weights of a moving focal vehicle: approaching or inside a junction, departed from
+it, far from it or on a plain road (fit on the tuning windows: few turns, many slow-downs)."""
+
+
+STRAIGHT_CONNECTOR_SHARE: Final[float] = 0.9
+"""Share of non-turning maneuvers that take the straight connector (else any connector)."""
+
+
+CRUISE_BANDS_JUNCTION: Final[dict[tuple[float, float], float]] = {
+    (2.0, 5.0): 0.06,
+    (5.0, 9.0): 0.24,
+    (9.0, 11.5): 0.63,
+    (11.5, 14.0): 0.03,
+    (14.0, 17.0): 0.04,
+}
+"""Cruise speed bands (m/s) and their weights for moving vehicles on junction maps."""
+
+
+CRUISE_BANDS_ROAD: Final[dict[tuple[float, float], float]] = {
+    (2.0, 6.0): 0.06,
+    (6.0, 9.0): 0.24,
+    (9.0, 12.0): 0.5,
+    (12.0, 15.0): 0.06,
+    (15.0, 22.0): 0.14,
+}
+"""Cruise speed bands (m/s) and their weights for moving vehicles on plain roads."""
 
 MANEUVERS: Final[tuple[str, ...]] = (
     "straight",
@@ -34,6 +89,7 @@ MANEUVERS: Final[tuple[str, ...]] = (
     "lane_change",
     "stop_and_go",
     "slow_for_intersection",
+    "stationary",
 )
 
 
@@ -68,6 +124,13 @@ def weighted_choice(rng: np.random.Generator, weights: dict[str, float]) -> str:
     keys = list(weights)
     p = np.asarray([weights[k] for k in keys], dtype=np.float64)
     return keys[int(rng.choice(len(keys), p=p / p.sum()))]
+
+
+def _cruise_speed(rng: np.random.Generator, bands: dict[tuple[float, float], float]) -> float:
+    keys = list(bands)
+    p = np.fromiter(bands.values(), dtype=np.float64)
+    lo, hi = keys[int(rng.choice(len(keys), p=p / p.sum()))]
+    return float(rng.uniform(lo, hi))
 
 
 def _lane_seq(ids_by_piece: tuple[int, ...], forward: bool) -> list[int]:
@@ -153,34 +216,22 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
     Returns:
         The plan.
     """
+    if rng.random() < STANDING_SHARE:
+        return _plan_standing(net, rng)
     lc_duration = float(rng.uniform(3.0, 6.0))
     lc_start = float(rng.uniform(0.5, 7.5))
     path_b: LanePath | None = None
     stops: list[StopPoint] = []
     if net.has_junction:
-        placement = weighted_choice(
-            rng, {"approach": 0.42, "inside": 0.13, "departed": 0.17, "far": 0.28}
-        )
+        placement = weighted_choice(rng, PLACEMENT_WEIGHTS)
         if placement in ("approach", "inside"):
-            maneuver = weighted_choice(
-                rng,
-                {
-                    "straight": 0.18,
-                    "left_turn": 0.28,
-                    "right_turn": 0.24,
-                    "slow_for_intersection": 0.3,
-                },
-            )
+            maneuver = weighted_choice(rng, MANEUVER_WEIGHTS["approach"])
         elif placement == "departed":
-            maneuver = weighted_choice(
-                rng, {"straight": 0.4, "left_turn": 0.22, "right_turn": 0.2, "stop_and_go": 0.18}
-            )
+            maneuver = weighted_choice(rng, MANEUVER_WEIGHTS["departed"])
         else:
-            maneuver = weighted_choice(
-                rng, {"straight": 0.4, "lane_change": 0.35, "stop_and_go": 0.25}
-            )
+            maneuver = weighted_choice(rng, MANEUVER_WEIGHTS["far"])
         want = {"left_turn": TURN_LEFT, "right_turn": TURN_RIGHT}.get(maneuver)
-        if want is None and rng.random() < 0.6:
+        if want is None and rng.random() < STRAIGHT_CONNECTOR_SHARE:
             want = TURN_STRAIGHT
         seq, arm, lane_i, _turn = _junction_paths(net, rng, want)
         downstream = placement == "far" and rng.random() < 0.5
@@ -188,9 +239,7 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
             seq = seq[seq.index(next(i for i in seq if net.lanes[i].is_intersection)) + 1 :]
         path = _path_of(net, seq)
         span = path.junction_span()
-        v_cruise = (
-            float(rng.uniform(5.0, 16.0)) if rng.random() < 0.85 else float(rng.uniform(2.0, 5.0))
-        )
+        v_cruise = _cruise_speed(rng, CRUISE_BANDS_JUNCTION)
         if maneuver in ("left_turn", "right_turn"):
             v_cruise = min(v_cruise, float(rng.uniform(8.0, 14.0)))
         if span is None:  # downstream: start near the junction exit
@@ -233,7 +282,7 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
                 path_b = _path_of(net, list(out_road.fwd[nbrs[int(rng.integers(len(nbrs)))]]))
     else:
         placement = "no_junction"
-        maneuver = weighted_choice(rng, {"straight": 0.4, "lane_change": 0.35, "stop_and_go": 0.25})
+        maneuver = weighted_choice(rng, MANEUVER_WEIGHTS["far"])
         road = net.roads[0]
         forward = bool(rng.random() < 0.5)
         tables = road.fwd if forward else road.bwd
@@ -242,9 +291,7 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
             forward, tables = not forward, other
         lane_i = int(rng.integers(len(tables)))
         path = _path_of(net, _lane_seq(tables[lane_i], forward))
-        v_cruise = (
-            float(rng.uniform(6.0, 24.0)) if rng.random() < 0.9 else float(rng.uniform(1.0, 6.0))
-        )
+        v_cruise = _cruise_speed(rng, CRUISE_BANDS_ROAD)
         s49 = float(rng.uniform(v_cruise * 4.9 + 40.0, path.length - v_cruise * 6.0 - 60.0))
         if maneuver == "lane_change":
             nbrs = [k for k in (lane_i - 1, lane_i + 1) if 0 <= k < len(tables)]
@@ -295,6 +342,60 @@ def plan_focal(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
     if maneuver == "stop_and_go" and (profile.stopped_steps == 0 or profile.v.max() < 2.5):
         maneuver = "straight"  # stop and go: at standstill at some step, moving at another
     return FocalPlan(final_path, profile, xy, tangent, maneuver, placement, turn)
+
+
+def _road_lane_path(net: RoadNetwork, rng: np.random.Generator) -> LanePath:
+    """One lane of one direction of a plain road, in driving order."""
+    road = net.roads[0]
+    forward = bool(rng.random() < 0.5)
+    tables = road.fwd if forward else road.bwd
+    if not tables:
+        forward, tables = not forward, road.bwd if forward else road.fwd
+    return _path_of(net, _lane_seq(tables[int(rng.integers(len(tables)))], forward))
+
+
+def _plan_standing(net: RoadNetwork, rng: np.random.Generator) -> FocalPlan:
+    """A focal vehicle at rest at (or shortly before) t=49: queued, waiting or parked in lane.
+
+    On junction maps it is queued before the stop line (:data:`STANDING_AT_JUNCTION`) or
+    stands anywhere on a path through the junction (waiting in traffic, or inside the junction
+    waiting to turn); on plain roads anywhere in its lane. See
+    :func:`trajset_ros.synth.queueing.standing_start`.
+    """
+    stop_line: float | None = None
+    if net.has_junction:
+        want = TURN_STRAIGHT if rng.random() < STRAIGHT_CONNECTOR_SHARE else None
+        seq, _arm, _lane, _turn = _junction_paths(net, rng, want)
+        path = _path_of(net, seq)
+        span = path.junction_span()
+        if span is not None and rng.random() < STANDING_AT_JUNCTION:
+            stop_line = span[0] - float(rng.uniform(0.5, 5.0))
+    else:
+        path = _road_lane_path(net, rng)
+    start = standing_start(path, rng, stop_line)
+    profile = simulate_longitudinal(
+        path,
+        start.s0,
+        start.v0,
+        start.v_cruise,
+        [start.stop],
+        lateral_accel=float(rng.uniform(2.0, 3.0)),
+        accel=float(rng.uniform(1.2, 2.5)),
+        gain=float(rng.uniform(0.6, 1.0)),
+    )
+    xy, tangent = path.sample(profile.s)
+    planned = "far" if net.has_junction else "no_junction"
+    placement = _realized_placement(path, profile, planned)
+    turn = _covered_turn(net, path, profile)
+    if profile.v.max() < 0.5:
+        maneuver = "stationary"
+    elif profile.stopped_steps > 0 and profile.v.max() >= 2.5:
+        maneuver = "stop_and_go"
+    else:
+        maneuver = "straight"
+    if turn in (TURN_LEFT, TURN_RIGHT) and maneuver == "straight":
+        maneuver = f"{turn}_turn"
+    return FocalPlan(path, profile, xy, tangent, maneuver, placement, turn)
 
 
 def _realized_placement(path: LanePath, profile: LongitudinalProfile, planned: str) -> str:

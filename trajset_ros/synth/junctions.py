@@ -29,6 +29,10 @@ from trajset_ros.synth.roads import LaneIds, build_road, road_axis
 CONNECTOR_STEP_M: Final[float] = 3.0
 
 
+CURVED_ARM_SHARE: Final[float] = 0.6
+"""Share of junction arms that bend (radius 120-400 m) 10-80 m from the junction."""
+
+
 def _bezier(
     p0: NDArrayFloat64, h0: float, p1: NDArrayFloat64, h1: float
 ) -> tuple[NDArrayFloat64, NDArrayFloat64]:
@@ -175,8 +179,8 @@ def build_network(kind: str, rng: np.random.Generator, arm_length_m: float = 320
     for k, (n_out, n_in, bike, median) in enumerate(specs):
         start = origin + r_j * np.array([math.cos(angles[k]), math.sin(angles[k])])
         sections = []
-        if rng.random() < 0.35:  # a curved arm: straight near the junction, then a bend
-            s0 = float(rng.uniform(30.0, 90.0))
+        if rng.random() < CURVED_ARM_SHARE:  # a curved arm: straight near the junction, a bend
+            s0 = float(rng.uniform(10.0, 80.0))
             k_val = float(rng.uniform(1.0 / 400.0, 1.0 / 120.0)) * float(rng.choice([-1.0, 1.0]))
             sections = [(s0, k_val), (s0 + float(rng.uniform(40.0, 120.0)), 0.0)]
         ax = road_axis(start, float(angles[k]), arm_length_m, sections)

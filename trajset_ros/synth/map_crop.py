@@ -36,7 +36,9 @@ class CroppedMap:
     pedestrian_crossings: dict[str, dict[str, object]]
 
 
-def crop_network(net: RoadNetwork, keep_points: NDArrayFloat64, radius_m: float) -> CroppedMap:
+def crop_network(
+    net: RoadNetwork, keep_points: NDArrayFloat64, radius_m: float | NDArrayFloat64
+) -> CroppedMap:
     """Keep the lane segments whose centerline comes within ``radius_m`` of ``keep_points``.
 
     Successors and predecessors keep naming the dropped segments (they dangle, as in AV2 map
@@ -46,22 +48,23 @@ def crop_network(net: RoadNetwork, keep_points: NDArrayFloat64, radius_m: float)
     Args:
         net: the full network.
         keep_points: (M, 2) points the crop must cover (ego and focal path samples).
-        radius_m: crop radius.
+        radius_m: crop radius, or (M,) one radius per keep point.
 
     Returns:
         The cropped map.
     """
     ids = list(net.lanes)
     allpts, _, starts = net.centerline_points()
-    lo = keep_points.min(axis=0) - radius_m
-    hi = keep_points.max(axis=0) + radius_m
-    d2 = np.full(len(allpts), np.inf)
+    radii = np.broadcast_to(np.asarray(radius_m, dtype=np.float64), (len(keep_points),))
+    lo = (keep_points - radii[:, None]).min(axis=0)
+    hi = (keep_points + radii[:, None]).max(axis=0)
+    excess = np.full(len(allpts), np.inf)  # min over keep points of d^2 - r^2
     box = np.flatnonzero(((allpts >= lo) & (allpts <= hi)).all(axis=1))
     if len(box):
         diff = allpts[box, None, :] - keep_points[None, :, :]
-        d2[box] = (diff**2).sum(axis=2).min(axis=1)
-    lane_min = np.minimum.reduceat(d2, starts)
-    kept_ids = [i for i, m in zip(ids, lane_min, strict=True) if m <= radius_m**2]
+        excess[box] = ((diff**2).sum(axis=2) - radii[None, :] ** 2).min(axis=1)
+    lane_min = np.minimum.reduceat(excess, starts)
+    kept_ids = [i for i, m in zip(ids, lane_min, strict=True) if m <= 0.0]
     kept = set(kept_ids)
     lanes = {i: freeze_lane(net.lanes[i], kept) for i in kept_ids}
     # drivable areas: strip of each road over its kept pieces, plus the junction

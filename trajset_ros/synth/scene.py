@@ -36,7 +36,7 @@ from trajset_ros.synth.motion import (
     states_from_motion,
 )
 
-GENERATOR_VERSION: Final[int] = 2
+GENERATOR_VERSION: Final[int] = 3
 
 
 META_FORMAT: Final[str] = "trajset-synth-meta"
@@ -48,6 +48,15 @@ MAP_KIND_WEIGHTS: Final[dict[str, float]] = {
     "straight_road": 0.15,
     "curved_road": 0.25,
 }
+
+
+CROP_RADIUS_M: Final[tuple[float, float]] = (30.0, 40.0)
+"""Range of the crop radius around the focal and AV paths (whole lane segments are kept)."""
+
+
+FOCAL_REGION_M: Final[tuple[float, float]] = (45.0, 55.0)
+"""Range of the radius kept around the focal t=49 position (a standing focal vehicle still
+gets an AV2-sized map: about 100 m across)."""
 
 
 START_TIMESTAMP_NS: Final[int] = 315_966_000_000_000_000  # 2020-01-06 (AV2 era), GPS ns
@@ -147,8 +156,11 @@ def generate_scene(seed: int, index: int) -> SyntheticScene:
     focal = AgentTrack(str(focal_id), "vehicle", CATEGORY_FOCAL, focal_states)
     # crop the map around the focal and AV paths
     keep_pts = np.vstack([focal_states.positions[::5], av.states.positions[::10]])
-    radius = float(rng.uniform(10.0, 18.0))
-    cropped = crop_network(net, keep_pts, radius)
+    radius = float(rng.uniform(*CROP_RADIUS_M))
+    region = float(rng.uniform(*FOCAL_REGION_M))
+    radii = np.full(len(keep_pts) + 1, radius)
+    radii[-1] = region
+    cropped = crop_network(net, np.vstack([keep_pts, focal_states.positions[CURRENT_STEP]]), radii)
     clipped = [clip_to_crop(t, keep_pts, radius + 15.0) for t in others]
     near = [t for t in clipped if t is not None]
     far = [o for o, c in zip(others, clipped, strict=True) if c is None]
