@@ -152,7 +152,11 @@ def test_build_counts_and_manifest(built: Path, fixture_scenario_dir: Path) -> N
         if scene_type != SCENE_UNKNOWN and by_type[scene_type] >= max(SIZES):
             assert s.metadata["cluster"] == scene_type
             assert s.metadata["sampler"] == "rids"
-            assert s.size == max(SIZES)
+            # the largest K the pool has distinct futures for (standing cars share one future)
+            skipped = m.info["skipped_sets"]
+            assert s.size == max(
+                k for k in SIZES if f"{s.name.rsplit('-k', 1)[0]}-k{k}" not in skipped
+            )
     # The real scenario is in the index, tagged as the fixture README says (intersection).
     import pyarrow.parquet as pq
 

@@ -41,9 +41,9 @@ def test_queues_stops_and_starts_at_junctions(scenes: list[Any]) -> None:
             queued += 1  # at rest before the junction (stop line or behind other cars)
         if v[49] < 0.1 and v[109] > 3.0:
             starts += 1  # the queue is released during the future
-        if m["maneuver"] == "stationary":  # never creeps: only the tracker noise moves it
+        if m["maneuver"] == "stationary":  # never creeps: only the box-centre drift moves it
             p = sc.focal.states.positions
-            assert np.linalg.norm(p - p[0], axis=1).max() < 0.5, sc.scenario_id
+            assert np.linalg.norm(p - p[0], axis=1).max() < 1.2, sc.scenario_id
             assert m["stopped_steps"] == 110
     assert queued >= 10 and starts >= 4, (queued, starts)
 

@@ -26,6 +26,7 @@ DT: Final[float] = 1.0 / SAMPLE_RATE_HZ
 MAX_SPEED_MPS: Final[float] = 25.0
 MAX_ACCEL_MPS2: Final[float] = 3.0
 MAX_BRAKE_MPS2: Final[float] = 4.0
+DRIFT_WIDTH_STEPS: Final[float] = 30.0
 MAX_JERK_MPS3: Final[float] = 5.0
 
 
@@ -400,6 +401,7 @@ def states_from_motion(
     pos_sigma: float = 0.04,
     heading_sigma: float = 0.01,
     vel_sigma: float = 0.05,
+    drift_sigma: float = 0.0,
 ) -> TrackStates:
     """Turn clean positions into tracker-like states.
 
@@ -414,6 +416,8 @@ def states_from_motion(
         pos_sigma: position-noise std (m).
         heading_sigma: heading-noise std (rad).
         vel_sigma: velocity-noise std (m/s).
+        drift_sigma: std (m) of a slow position drift (correlation 3 s), as an annotated box
+            centre wanders about a standing car.
 
     Returns:
         States for steps 0..T-1.
@@ -429,6 +433,8 @@ def states_from_motion(
     heading = heading + smooth_noise(rng, n, heading_sigma, 6.0)[:, 0]
     heading = (heading + np.pi) % (2 * np.pi) - np.pi
     pos = xy + smooth_noise(rng, n, pos_sigma, 5.0, 2)
+    if drift_sigma > 0.0:
+        pos = pos + smooth_noise(rng, n, drift_sigma, DRIFT_WIDTH_STEPS, 2)
     vel_out = vel + smooth_noise(rng, n, vel_sigma, 4.0, 2)
     return TrackStates(np.arange(n, dtype=np.float64), pos, heading, vel_out)
 
