@@ -34,7 +34,13 @@ from trajset_ros.av2.window_split import select_windows, split_tracks
 from trajset_ros.core.resources import fixtures_root
 from trajset_ros.evaluate.stats import SPEED_BIN_EDGES_MPS, speed_bin_labels
 from trajset_ros.synth import generate_scene
-from trajset_ros.synth.realism import FEATURES, focal_features, moving
+from trajset_ros.synth.realism import (
+    DISPLACEMENT_COLUMN,
+    FEATURES,
+    MOVING_MIN_DISPLACEMENT_M,
+    focal_features,
+    moving,
+)
 
 LOG_ID = "7fab2350-7eaf-3b7e-a39d-6937a4c1bede"
 QUANTILES = (5, 10, 25, 50, 75, 90, 95)
@@ -130,6 +136,22 @@ def _baseline(path: str, scenes: int, seed: int) -> tuple[np.ndarray, np.ndarray
         return rows, z["extent"]
 
 
+def compare_standing(real: np.ndarray, synth: np.ndarray) -> dict[str, dict[str, Any]]:
+    """Path length and displacement of the non-moving rows (displacement < 5 m)."""
+    rs = real[real[:, DISPLACEMENT_COLUMN] < MOVING_MIN_DISPLACEMENT_M]
+    ss = synth[synth[:, DISPLACEMENT_COLUMN] < MOVING_MIN_DISPLACEMENT_M]
+    out: dict[str, dict[str, Any]] = {}
+    for j, name in ((1, "path_6s_m"), (DISPLACEMENT_COLUMN, "displacement_6s_m")):
+        ks = ks_2samp(rs[:, j], ss[:, j])
+        out[name] = {
+            "real_q": np.percentile(rs[:, j], QUANTILES).round(2).tolist(),
+            "synth_q": np.percentile(ss[:, j], QUANTILES).round(2).tolist(),
+            "ks": round(float(ks.statistic), 3),
+            "p": round(float(ks.pvalue), 4),
+        }
+    return out
+
+
 def _print_table(title: str, cmp: dict[str, dict[str, Any]]) -> None:
     print(f"\n{title}  (quantiles {', '.join(f'p{q}' for q in QUANTILES)})")
     for name, d in cmp.items():
@@ -155,6 +177,8 @@ def main() -> None:
     print(f"      {len(real['reporting'])} ({n_mov['reporting']} moving); synth: {len(synth)}")
     print(f"      scenes ({len(moving(synth))} moving), seed {args.seed}")
     _print_table("moving windows, tuning half (fit here)", tun)
+    standing = compare_standing(real["tuning"], synth)
+    _print_table("non-moving windows (displacement < 5 m), tuning half", standing)
     print("\nKS against the reporting half (check only, not tuned on):")
     print("  " + ", ".join(f"{k} {v['ks']:.3f}" for k, v in rep.items()))
     shares = {
@@ -193,6 +217,7 @@ def main() -> None:
         "real_moving": n_mov,
         "synth_moving": len(moving(synth)),
         "tuning": tun,
+        "standing": standing,
         "reporting_ks": {k: v["ks"] for k, v in rep.items()},
         "speed_bin_labels": labels,
         "speed_bin_shares": shares,

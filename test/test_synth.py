@@ -290,7 +290,7 @@ def test_size_per_scenario(dataset: Path) -> None:
     sizes = []
     for d in _scenes(dataset):
         sizes.append(sum(p.stat().st_size for p in d.iterdir() if not p.name.startswith("synth_")))
-    assert np.mean(sizes) <= 60_000, np.mean(sizes)
+    assert np.mean(sizes) <= 70_000, np.mean(sizes)  # AV2-sized map crops (about 100 m x 180 m)
     assert np.max(sizes) <= 150_000
 
 

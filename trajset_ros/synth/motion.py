@@ -27,6 +27,7 @@ MAX_SPEED_MPS: Final[float] = 25.0
 MAX_ACCEL_MPS2: Final[float] = 3.0
 MAX_BRAKE_MPS2: Final[float] = 4.0
 DRIFT_WIDTH_STEPS: Final[float] = 30.0
+WANDER_WIDTH_STEPS: Final[float] = 40.0
 MAX_JERK_MPS3: Final[float] = 5.0
 
 
@@ -402,6 +403,7 @@ def states_from_motion(
     heading_sigma: float = 0.01,
     vel_sigma: float = 0.05,
     drift_sigma: float = 0.0,
+    wander_sigma: float = 0.0,
 ) -> TrackStates:
     """Turn clean positions into tracker-like states.
 
@@ -418,11 +420,19 @@ def states_from_motion(
         vel_sigma: velocity-noise std (m/s).
         drift_sigma: std (m) of a slow position drift (correlation 3 s), as an annotated box
             centre wanders about a standing car.
+        wander_sigma: std (m) of a slow lateral offset from the path while moving (a driver
+            does not hold the lane centre; correlation 4 s, faded in above 2 m/s).
 
     Returns:
         States for steps 0..T-1.
     """
     n = len(xy)
+    if wander_sigma > 0.0:
+        speed0 = np.linalg.norm(np.gradient(xy, DT, axis=0), axis=1)
+        off = smooth_noise(rng, n, wander_sigma, WANDER_WIDTH_STEPS)[:, 0]
+        off *= np.clip(0.5 * (speed0 - 2.0), 0.0, 1.0)
+        nrm = np.stack([-np.sin(tangent), np.cos(tangent)], axis=1)
+        xy = xy + off[:, None] * nrm
     vel = np.gradient(xy, DT, axis=0)
     speed = np.linalg.norm(vel, axis=1)
     h_motion = np.arctan2(vel[:, 1], vel[:, 0])

@@ -20,8 +20,8 @@ import numpy as np
 
 from trajset_ros.synth.motion import LanePath, StopPoint
 
-RELEASE_WEIGHTS: Final[dict[str, float]] = {"stays": 0.78, "future": 0.16, "observed": 0.06}
-"""When a standing vehicle goes again: never, during t = 5-10.5 s, during t = 2-4.8 s."""
+RELEASE_WEIGHTS: Final[dict[str, float]] = {"stays": 0.84, "future": 0.1, "observed": 0.06}
+"""When a standing vehicle goes again: never, during t = 5-8 s (the future), during t = 2-4.8 s."""
 
 
 ARRIVES_SHARE: Final[float] = 0.35
@@ -55,7 +55,7 @@ def _release_wait(rng: np.random.Generator, stop_time_s: float) -> float:
     ]
     if when == "stays":
         return math.inf
-    t_go = float(rng.uniform(5.0, 10.5)) if when == "future" else float(rng.uniform(2.0, 4.8))
+    t_go = float(rng.uniform(5.0, 8.0)) if when == "future" else float(rng.uniform(2.0, 4.8))
     return max(0.5, t_go - stop_time_s)
 
 

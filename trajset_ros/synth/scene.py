@@ -63,6 +63,10 @@ FOCAL_DRIFT_M: Final[tuple[float, float]] = (0.04, 0.2)
 """Range of the focal track's slow position drift (fit on the tuning windows' standing cars)."""
 
 
+FOCAL_WANDER_M: Final[tuple[float, float]] = (0.1, 0.5)
+"""Range of the moving focal vehicle's slow lateral offset from its lane path."""
+
+
 START_TIMESTAMP_NS: Final[int] = 315_966_000_000_000_000  # 2020-01-06 (AV2 era), GPS ns
 
 
@@ -147,9 +151,10 @@ def generate_scene(seed: int, index: int) -> SyntheticScene:
         plan.xy,
         plan.tangent,
         rng,
-        pos_sigma=float(rng.uniform(0.02, 0.05)),
+        pos_sigma=float(rng.uniform(0.01, 0.04)),
         heading_sigma=float(rng.uniform(0.004, 0.015)),
         drift_sigma=float(rng.uniform(*FOCAL_DRIFT_M)),
+        wander_sigma=float(rng.uniform(*FOCAL_WANDER_M)),
     )
     k49 = int(np.searchsorted(plan.path.s, plan.profile.s[CURRENT_STEP], side="right")) - 1
     lane_k = int(np.searchsorted(plan.path.lane_start_s, plan.path.s[max(k49, 0)], "right")) - 1
