@@ -184,13 +184,14 @@ def test_eval_synthetic_scenes(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert report["synth_label_agree"] == 48
     assert 0 < report["truth_positive"] < 48
     s = report["settings"]
-    # the seeded 48 scenes: paper and speed bound 48/48 when written (2,000 scenes: ~95-97%)
-    assert s["paper"]["agreement"] >= 0.85
+    # AV2-sized map crops (synth generator 3): the unbounded DFS reaches far junctions that a
+    # standing car's future never enters, so paper < speed bound (48 scenes: 81% / 90%)
+    assert s["paper"]["agreement"] >= 0.75
     assert s["speed_bound"]["agreement"] >= s["paper"]["agreement"]
     # unbounded DFS never misses an intersection the future enters (recall 1 on these maps)
     assert s["paper"]["truth1_tag0"] == 0
-    # the literal reading (source lane decides) misses approaches: worse than "any"
-    assert s["literal_first_lane"]["agreement"] < s["paper"]["agreement"]
+    # the literal reading (source lane decides) misses approaches that "any" catches
+    assert s["literal_first_lane"]["truth1_tag0"] > s["paper"]["truth1_tag0"]
 
 
 def test_eval_moving_split(av2_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
