@@ -230,12 +230,17 @@ def main() -> None:
         bcmp = compare(real["tuning"], brows)
         print("\nbaseline generator (same run), moving windows, tuning half:")
         print("  " + ", ".join(f"{k} KS {v['ks']:.3f}" for k, v in bcmp.items()))
+        brep = compare(real["reporting"], brows)
+        print(
+            "  reporting half (check): " + ", ".join(f"{k} {v['ks']:.3f}" for k, v in brep.items())
+        )
         print(f"  speed-bin shares {bin_shares(brows)}")
         print(f"  map extent median {np.median(bext, axis=0).round(1).tolist()}")
         result["baseline"] = {
             "name": f"generator at {args.baseline_path}",
             "tuning_ks": {k: v["ks"] for k, v in bcmp.items()},
             "tuning_q": {k: v["synth_q"] for k, v in bcmp.items()},
+            "reporting_ks": {k: v["ks"] for k, v in brep.items()},
             "speed_bin_shares": bin_shares(brows),
             "map_extent": np.median(bext, axis=0).round(1).tolist(),
         }
