@@ -36,8 +36,10 @@ def _run(out: Path, scenes: int, seed: int, workers: int, writer: str) -> dict[s
         ],
         dtype=np.float64,
     )
+    map_sizes = np.array([p.stat().st_size for p in out.glob("*/log_map_archive_*.json")])
     return {
         "seconds": round(dt, 3),
+        "mean_map_kb": round(float(map_sizes.mean()) / 1000.0, 1),
         "scenes_per_s": round(scenes / dt, 1),
         "mean_kb": round(float(sizes.mean()) / 1000.0, 1),
         "p95_kb": round(float(np.percentile(sizes, 95)) / 1000.0, 1),

@@ -87,19 +87,25 @@ def bin_shares(rows: np.ndarray) -> list[float]:
     return [round(float(c) / max(1, len(rows)), 3) for c in counts]
 
 
-def compare(real: np.ndarray, synth: np.ndarray) -> dict[str, dict[str, Any]]:
-    """Quantiles and the KS statistic per feature on the moving rows."""
-    rm, sm = moving(real), moving(synth)
+def _ks_columns(
+    real: np.ndarray, synth: np.ndarray, columns: dict[str, int]
+) -> dict[str, dict[str, Any]]:
+    """Quantiles of both sides and the two-sample KS statistic per named column."""
     out: dict[str, dict[str, Any]] = {}
-    for j, name in enumerate(FEATURES):
-        ks = ks_2samp(rm[:, j], sm[:, j])
+    for name, j in columns.items():
+        ks = ks_2samp(real[:, j], synth[:, j])
         out[name] = {
-            "real_q": np.percentile(rm[:, j], QUANTILES).round(2).tolist(),
-            "synth_q": np.percentile(sm[:, j], QUANTILES).round(2).tolist(),
+            "real_q": np.percentile(real[:, j], QUANTILES).round(2).tolist(),
+            "synth_q": np.percentile(synth[:, j], QUANTILES).round(2).tolist(),
             "ks": round(float(ks.statistic), 3),
             "p": round(float(ks.pvalue), 4),
         }
     return out
+
+
+def compare(real: np.ndarray, synth: np.ndarray) -> dict[str, dict[str, Any]]:
+    """Quantiles and the KS statistic per feature on the moving rows."""
+    return _ks_columns(moving(real), moving(synth), {n: j for j, n in enumerate(FEATURES)})
 
 
 _BASELINE_CODE = """
@@ -140,16 +146,7 @@ def compare_standing(real: np.ndarray, synth: np.ndarray) -> dict[str, dict[str,
     """Path length and displacement of the non-moving rows (displacement < 5 m)."""
     rs = real[real[:, DISPLACEMENT_COLUMN] < MOVING_MIN_DISPLACEMENT_M]
     ss = synth[synth[:, DISPLACEMENT_COLUMN] < MOVING_MIN_DISPLACEMENT_M]
-    out: dict[str, dict[str, Any]] = {}
-    for j, name in ((1, "path_6s_m"), (DISPLACEMENT_COLUMN, "displacement_6s_m")):
-        ks = ks_2samp(rs[:, j], ss[:, j])
-        out[name] = {
-            "real_q": np.percentile(rs[:, j], QUANTILES).round(2).tolist(),
-            "synth_q": np.percentile(ss[:, j], QUANTILES).round(2).tolist(),
-            "ks": round(float(ks.statistic), 3),
-            "p": round(float(ks.pvalue), 4),
-        }
-    return out
+    return _ks_columns(rs, ss, {"path_6s_m": 1, "displacement_6s_m": DISPLACEMENT_COLUMN})
 
 
 def _print_table(title: str, cmp: dict[str, dict[str, Any]]) -> None:
