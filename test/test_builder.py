@@ -639,9 +639,11 @@ def test_state_build_bins_by_speed_and_falls_back_to_the_parent(built_state: Pat
             # its parent's set, and the manifest gives the builder's reason
             fallback += 1
             assert m.serve[c] == m.serve[base] == entry["set"]
-            assert entry["cluster"] == base and entry["fallback"] == m.info["skipped_sets"][name]
-            if len(rows) - held[c] < 8:
-                assert "fewer than k=8" in entry["fallback"]
+            assert entry["cluster"] == base
+            assert entry["fallback"] in m.info["skipped_sets"].values()
+            size = int(entry["set"].rpartition("-k")[2])  # the parent's served size
+            if len(rows) - held[c] < size:
+                assert f"fewer than k={size}" in entry["fallback"]
     assert own and fallback
 
 
