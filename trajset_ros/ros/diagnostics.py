@@ -83,6 +83,8 @@ class NodeCounters:
     Attributes:
         latency: processing latencies of the recent answers (receipt to last publish).
         answered: track states answered with anchors.
+        answered_direct: track states answered in the subscription callback (valid or not).
+        answered_queued: track states answered by the answering thread (valid or not).
         markers_published: marker messages published.
         published: messages published per output.
         service_requests: ``~/get_anchor_set`` requests answered.
@@ -94,6 +96,8 @@ class NodeCounters:
 
     latency: LatencyWindow
     answered: int = 0
+    answered_direct: int = 0
+    answered_queued: int = 0
     markers_published: int = 0
     published: dict[str, int] = field(default_factory=lambda: _zeros(OUTPUTS))
     service_requests: int = 0
@@ -155,6 +159,8 @@ class NodeCounters:
         values.append(("service_requests", str(self.service_requests)))
         values.append(("service_rejected", str(self.service_rejected)))
         values.append(("answered", str(self.answered)))
+        values.append(("answered.direct", str(self.answered_direct)))
+        values.append(("answered.queued", str(self.answered_queued)))
         values.append(("markers_published", str(self.markers_published)))
         values.append(("rejected", str(sum(self.rejected.values()))))
         values += [(f"rejected.{c}", str(n)) for c, n in self.rejected.items()]

@@ -2,11 +2,12 @@
 
 Subscribes to the AV2 vector map (``~/input/vector_map``, ``std_msgs/String``, latched) and to
 focal-track states (``~/input/focal_track``, ``nav_msgs/Odometry``; several tracks may share the
-topic, ``child_frame_id`` names the track). The subscription callback only queues a state
-(:mod:`trajset_ros.serve.track_queue`: the latest state per track wins, drops counted); the
-answering thread takes them in turn: the scene is classified on the cached lane graph (Algorithm
-1), the set served for the scene type is placed at the track's pose and pruned for driving-area
-compliance, and the outputs are published: ``~/output/anchor_set`` (``trajset_msgs/AnchorSet``,
+topic, ``child_frame_id`` names the track). Each state enters the input queue
+(:mod:`trajset_ros.serve.track_queue`: the latest state per track wins, drops counted); when no
+answer is in progress the subscription callback answers it at once (the direct path), otherwise
+the answering thread takes the waiting states in turn. An answer: the scene is classified on the
+cached lane graph (Algorithm 1), the set served for the scene type is placed at the track's pose
+and pruned for driving-area compliance, and the outputs are published: ``~/output/anchor_set`` (``trajset_msgs/AnchorSet``,
 always; an empty set with ``k_total`` 0 for a rejected input), then, each only while it has a
 subscriber, ``~/output/anchor_ids``, ``~/output/anchors``, ``~/output/anchor_cloud``,
 ``~/output/markers`` and ``~/output/scene`` (JSON, ``"valid": false`` and the reason for a
@@ -88,7 +89,6 @@ from trajset_ros.serve.track_queue import LatestPerTrack
 from trajset_ros.sets.artifacts import ArtifactError
 
 DIAGNOSTICS_DEPTH: Final[int] = 10
-_WORKER_POLL_S: Final[float] = 0.5
 _BAD_ID_KEY: Final[str] = "\x00refused track id"  # no valid id contains NUL
 # What loading a malformed manifest may raise besides ArtifactError (refused at start, exit 2).
 _MANIFEST_ERRORS: Final[tuple[type[BaseException], ...]] = (
@@ -142,7 +142,6 @@ class TrajsetNode(Node):
         self._logged_causes: set[str] = set()
         # One answer at a time: the answering thread and the service share the service.
         self._answer_lock = threading.Lock()
-        self._closing = False
 
         self.pubs: dict[str, Any] = {
             key: self.create_publisher(
@@ -220,7 +219,6 @@ class TrajsetNode(Node):
 
     def destroy_node(self) -> None:
         """Destroy the node and stop the answering and kernel helper threads."""
-        self._closing = True
         self.inbox.close()
         self._worker.join(timeout=5.0)
         self.map_builder.close(timeout=5.0)
@@ -268,32 +266,67 @@ class TrajsetNode(Node):
             )
 
     def _on_track(self, msg: Odometry) -> None:
-        """Queue one track state (the latest per track wins; a dropped one is counted)."""
-        t_received = time.perf_counter()
+        """Answer one track state here when nobody is answering, else queue it for the worker.
+
+        Every state first enters the inbox (the latest per track wins; a dropped one is
+        counted), with the states already waiting in the subscription, so a burst is never left
+        to the DDS reader queue. When no answer is in progress the oldest waiting state is
+        answered on this thread at once (the direct path: no hand-off to another thread); the
+        answering thread takes whatever is left.
+        """
+        self._queue(msg, time.perf_counter())
+        self._take_pending()
+        if not self._answer_lock.acquire(blocking=False):
+            self.inbox.notify()  # the worker or the service is answering: the worker takes it
+            return
+        try:
+            item = self.inbox.get(0)
+            if item is not None:
+                self.counters.answered_direct += 1
+                self._answer_safely(*item[1])
+        finally:
+            self._answer_lock.release()
+        if len(self.inbox):
+            self.inbox.notify()
+
+    def _queue(self, msg: Odometry, t_received: float) -> None:
         # A refused track id (answered as rejected) waits under one shared key, so a hostile
         # id never takes more than one place in the queue.
         key = msg.child_frame_id if track_id_problem(msg.child_frame_id) is None else _BAD_ID_KEY
-        if self.inbox.put(key, (msg, t_received)):
+        if self.inbox.put(key, (msg, t_received), notify=False):
             self._log_once(
                 "dropped:superseded",
                 f"a waiting state of track {msg.child_frame_id!r} was superseded (the node is "
                 "busy; the latest state per track wins; counted in /diagnostics)",
             )
 
+    def _take_pending(self) -> None:
+        """Move the states waiting in the subscription (received, not yet called back) in."""
+        sub = self.sub_track
+        for _ in range(self.settings.input_depth):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            self._queue(taken[0], time.perf_counter())
+
     def _work(self) -> None:
+        """The answering thread: the states the direct path left (bursts, a busy node)."""
         while True:
-            item = self.inbox.get(_WORKER_POLL_S)
-            if item is None:
-                if self._closing:
-                    return
-                continue
-            msg, t_received = item[1]
-            try:
-                with self._answer_lock:
-                    self._answer(msg, t_received)
-            except Exception as exc:  # never crash on input; nothing presented as valid
-                self.counters.reject(REJECT_INTERNAL)
-                self._log_once(REJECT_INTERNAL, f"could not answer a track state: {exc!r}")
+            item = self.inbox.get()
+            if item is None:  # closed and empty
+                return
+            with self._answer_lock:
+                self.counters.answered_queued += 1
+                self._answer_safely(*item[1])
+
+    def _answer_safely(self, msg: Odometry, t_received: float) -> None:
+        """Answer one state (the answer lock held); never raises, nothing presented as valid."""
+        try:
+            self._answer(msg, t_received)
+        except Exception as exc:  # never crash on input; nothing presented as valid
+            self.counters.reject(REJECT_INTERNAL)
+            self._log_once(REJECT_INTERNAL, f"could not answer a track state: {exc!r}")
 
     def _rejected(self, result: AnchorResult) -> None:
         cause = result.reason or REJECT_INTERNAL

@@ -11,6 +11,10 @@ per track id:
 - at most ``max_tracks`` tracks wait: a new track beyond that pushes out the track that has
   waited longest (counted ``overflowed``), so memory stays bounded whatever arrives.
 
+A producer that may answer the state itself (the node's direct path: answer in the subscription
+callback when nobody is answering) puts with ``notify=False``, so no consumer thread is woken to
+race for it, and calls :meth:`~LatestPerTrack.notify` when it leaves states for the consumer.
+
 Every state put is accounted for: ``received == taken + superseded + overflowed + waiting``.
 Validate the track id (``serve.query.track_id_problem``) before putting a state, so a
 hostile id is rejected at once and never held. Thread-safe.
@@ -75,12 +79,14 @@ class LatestPerTrack(Generic[T]):
         self._superseded = 0
         self._overflowed = 0
 
-    def put(self, track_id: str, state: T) -> bool:
+    def put(self, track_id: str, state: T, notify: bool = True) -> bool:
         """Add a track's state; True when it replaced a waiting state of that track.
 
         Args:
             track_id: the (validated) track id.
             state: the state, e.g. the message or its ``TrackQuery``.
+            notify: wake a waiting :meth:`get` (False: the caller may take the state itself
+                and calls :meth:`notify` if it leaves any).
 
         Returns:
             Whether an older state of the track was superseded.
@@ -94,8 +100,14 @@ class LatestPerTrack(Generic[T]):
                 self._items.popitem(last=False)
                 self._overflowed += 1
             self._items[track_id] = state  # an existing key keeps its place
-            self._cond.notify()
+            if notify:
+                self._cond.notify()
         return replaced
+
+    def notify(self) -> None:
+        """Wake a waiting :meth:`get` (after puts with ``notify=False``)."""
+        with self._cond:
+            self._cond.notify()
 
     def get(self, timeout: float | None = None) -> tuple[str, T] | None:
         """Take the state of the track that has waited longest.
