@@ -11,8 +11,11 @@ that counts every focal-track and agents message (lost = published - received). 
 ``--node`` (default when ``trajset_ros.ros.node`` imports), the same bags go through trajset_node
 (sets of 1000 motion-profile futures per cluster, the paper's smallest; input queue depth
 2000): ``/av2/map`` -> ``/trajset_node/input/vector_map``, ``/av2/focal_track`` ->
-``/trajset_node/input/focal_track``; every input must be answered on ``~/output/scene``
-(lost = inputs - answers). A warm-up replay of one bag first lets the node compile its
+``/trajset_node/input/focal_track``; every input is answered on ``~/output/scene`` or dropped
+and counted by the node (``dropped`` on /diagnostics: a waiting state superseded by a newer
+state of its track, the latest per track wins, or pushed out of a full queue). Reported apart:
+superseded (counted) = the node's ``dropped``; lost = inputs - answers - superseded (never
+answered and not counted: a defect). A warm-up replay of one bag first lets the node compile its
 kernels on the first map (not counted); the bags are copies of one scene, so the node always
 has the right map. Figures: the player's pace (bag time / publishing wall time) and end to end
 (bag time / time from the first message to the last answer received).
@@ -141,6 +144,7 @@ def bench_replay(
     node_process: bool = True,
 ) -> dict[str, Any]:
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -163,6 +167,7 @@ def bench_replay(
     extra: list[Any] = []
     extra_executors: list[Any] = []
     remap: dict[str, str] = {}
+    diag: list[tuple[float, dict[str, str]]] = []  # the node's /diagnostics values
 
     def bump(key: str) -> Any:
         def cb(msg: Any) -> None:
@@ -172,6 +177,18 @@ def bench_replay(
 
         return cb
 
+    def fresh_dropped() -> int:
+        """The node's ``dropped`` from a /diagnostics status published after this call."""
+        after = time.monotonic() + 0.05
+        deadline = after + 5.0
+        while time.monotonic() < deadline:
+            with lock:
+                if diag and diag[-1][0] > after:
+                    return int(diag[-1][1].get("dropped", "0"))
+            time.sleep(0.05)
+        raise RuntimeError("no /diagnostics status from trajset_node")
+
+    warm_dropped = 0
     proc: subprocess.Popen[bytes] | None = None
     if through_node and node_process:  # trajset_node as a process of its own (as deployed)
         proc = subprocess.Popen(
@@ -219,6 +236,14 @@ def bench_replay(
                 last_answer[0] = time.monotonic()
 
         sink.create_subscription(String, "/trajset_node/output/scene", on_scene, qos)
+
+        def on_diag(msg: DiagnosticArray) -> None:
+            for st in msg.status:
+                if st.hardware_id == "/trajset_node":
+                    with lock:
+                        diag.append((time.monotonic(), {kv.key: kv.value for kv in st.values}))
+
+        sink.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
         topics = [TOPIC_MAP, TOPIC_FOCAL]
     else:
         sink.create_subscription(Odometry, TOPIC_FOCAL, bump("focal"), qos)
@@ -257,6 +282,7 @@ def bench_replay(
         while time.monotonic() < deadline and counts["scene"] < 50:
             time.sleep(0.02)
         time.sleep(0.2)
+        warm_dropped = fresh_dropped()
         with lock:
             for k in counts:
                 counts[k] = 0
@@ -275,7 +301,9 @@ def bench_replay(
     with lock:
         got = dict(counts)
     e2e_s = last_answer[0] - stats.start_monotonic - stats.paused_s
-    lost = published_focal - got[key]
+    # Inputs the node dropped and counted (superseded or overflowed).
+    counted = fresh_dropped() - warm_dropped if through_node else 0
+    lost = published_focal - got[key] - counted
     if not through_node:
         lost += stats.published[TOPIC_AGENTS] - got["agents"]
     if proc is not None:
@@ -297,13 +325,14 @@ def bench_replay(
         f"replay {len(bags)} bags ({stats.bag_s:.1f} s of scene time) at {rate_label} into {label}:"
         f" {stats.wall_s - stats.paused_s:.2f} s wall (+{stats.paused_s:.1f} s map pauses)"
         f" = {stats.speedup:.1f}x real time,"
-        f" published {stats.total}, lost {lost}, answers {got};"
+        f" published {stats.total}, lost {lost}, superseded (counted) {counted}, answers {got};"
         f" last answer after {e2e_s:.2f} s = {stats.bag_s / e2e_s:.1f}x real time end to end"
     )
     return {
         f"replay_{label}_{rate_label}_speedup": round(stats.speedup, 1),
         f"replay_{label}_{rate_label}_e2e_speedup": round(stats.bag_s / e2e_s, 1),
         f"replay_{label}_{rate_label}_lost": lost,
+        **({f"replay_{label}_{rate_label}_superseded_counted": counted} if through_node else {}),
         f"replay_{label}_{rate_label}_published": stats.total,
         **({f"replay_{label}_{rate_label}_answers": got} if through_node else {}),
     }

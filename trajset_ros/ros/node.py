@@ -7,12 +7,13 @@ topic, ``child_frame_id`` names the track). Each state enters the input queue
 answer is in progress the subscription callback answers it at once (the direct path), otherwise
 the answering thread takes the waiting states in turn. An answer: the scene is classified on the
 cached lane graph (Algorithm 1), the set served for the scene type is placed at the track's pose
-and pruned for driving-area compliance, and the outputs are published: ``~/output/anchor_set`` (``trajset_msgs/AnchorSet``,
-always; an empty set with ``k_total`` 0 for a rejected input), then, each only while it has a
-subscriber, ``~/output/anchor_ids``, ``~/output/anchors``, ``~/output/anchor_cloud``,
-``~/output/markers`` and ``~/output/scene`` (JSON, ``"valid": false`` and the reason for a
-rejected input). The service ``~/get_anchor_set`` (``trajset_msgs/GetAnchorSet``) gives the same
-answer on request. ``/diagnostics`` is published about once per second.
+and pruned for driving-area compliance, and the outputs are published: ``~/output/anchor_set``
+(``trajset_msgs/AnchorSet``, always; an empty set with ``k_total`` 0 for a rejected input),
+then, each only while it has a subscriber, ``~/output/anchor_ids``, ``~/output/anchors``,
+``~/output/anchor_cloud``, ``~/output/markers`` and ``~/output/scene`` (JSON, ``"valid": false``
+and the reason for a rejected input). The service ``~/get_anchor_set``
+(``trajset_msgs/GetAnchorSet``) gives the same answer on request. ``/diagnostics`` is published
+about once per second.
 
 This is the rclpy shell: parameters are declared up front (:mod:`trajset_ros.ros.params`), the
 callbacks convert messages and call :class:`trajset_ros.serve.anchor_service.AnchorService`.
