@@ -187,6 +187,42 @@ def test_several_tracks_interleaved_are_answered_each_for_its_own(
     assert int(diag["dropped"]) == int(diag["dropped.superseded"]) == len(sent) - len(scenes)
 
 
+def test_a_state_is_answered_in_its_callback_and_a_burst_during_it_latest_per_track(
+    ros: RosHarness, manifest: Path, fixture_map_path: Path
+) -> None:
+    node, client = _start(ros, manifest)
+    client.send_map(fixture_map_path.read_text())
+    assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
+    _send(client, "a", FOCAL_XY, FOCAL_YAW, 1)
+    client.wait_scenes(1)
+    # Nobody was answering: answered on the subscription callback, no hand-off to the worker.
+    assert (node.counters.answered_direct, node.counters.answered_queued) == (1, 0)
+    answer = node.service.answer
+    slow = threading.Event()
+
+    def slow_answer(query: Any) -> Any:  # the first answer of the burst takes 0.5 s
+        if not slow.is_set():
+            slow.set()
+            time.sleep(0.5)
+        return answer(query)
+
+    node.service.answer = slow_answer  # type: ignore[method-assign]
+    for stamp in range(2, 8):  # a2..a7 arrive while a2 is being answered
+        _send(client, "a", FOCAL_XY, FOCAL_YAW, stamp)
+        time.sleep(0.02)
+    # The states waiting in the subscription were taken into the inbox, so the latest state
+    # of the track wins over the older ones (counted), not the DDS reader queue's order.
+    assert ros.wait_for(lambda: client.count("scene") + _dropped(node) == 7, 10.0)
+    answered = [s["stamp"]["nanosec"] for s in client.scenes()]
+    assert answered[0] == 1 and answered[-1] == 7 and len(answered) < 7
+    c = node.inbox.counts
+    assert c.received == 7 == c.taken + c.dropped and c.superseded == 7 - len(answered)
+    counters = node.counters
+    assert counters.answered_direct + counters.answered_queued == len(answered)
+    diag = client.diagnostic_values()
+    assert int(diag["answered.direct"]) + int(diag["answered.queued"]) == len(answered)
+
+
 def test_map_replaced_mid_stream(
     ros: RosHarness, manifest: Path, fixture_map_path: Path, fixture_map: VectorMap
 ) -> None:

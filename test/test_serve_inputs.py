@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -146,3 +147,17 @@ def test_a_newer_submission_supersedes_the_waiting_and_the_building_ones(
     finally:
         builder.close(10.0)
         service.install_map(old)
+
+
+def test_queue_put_without_notify_leaves_the_state_to_the_caller_until_notify() -> None:
+    q: LatestPerTrack[str] = LatestPerTrack()
+    got: list[tuple[str, str] | None] = []
+    t = threading.Thread(target=lambda: got.append(q.get(5.0)))
+    t.start()
+    time.sleep(0.05)  # the consumer waits
+    q.put("a", "s1", notify=False)
+    time.sleep(0.2)
+    assert got == [] and len(q) == 1  # not woken: the producer may still take it itself
+    q.notify()
+    t.join(5.0)
+    assert got == [("a", "s1")] and q.counts.taken == 1
