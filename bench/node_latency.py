@@ -326,7 +326,9 @@ class NodeProcess:
 
     NAME = "trajset_node_proc"
 
-    def __init__(self, ctx: Context, manifest: Path, window: int, cap: int) -> None:
+    def __init__(
+        self, ctx: Context, manifest: Path, window: int, cap: int, params: list[str]
+    ) -> None:
         cmd = [
             sys.executable,
             "-m",
@@ -342,6 +344,7 @@ class NodeProcess:
             "diagnostics_period_s:=0.25",
             "-p",
             f"markers.max_anchors:={cap}",
+            *(a for kv in params for a in ("-p", kv)),
         ]
         self.proc = subprocess.Popen(cmd, env=dict(os.environ))
         self.node = rclpy.create_node("trajset_bench_proc_driver", context=ctx)
@@ -378,6 +381,9 @@ class NodeProcess:
             "n": int(last["latency_samples"]),
             "outputs_active": last["outputs_active"],
             "dropped": int(last["dropped"]),
+            # answered in the subscription callback / by the answering thread (all time)
+            "answered_direct": int(last.get("answered.direct", "0")),
+            "answered_queued": int(last.get("answered.queued", "0")),
         }
 
     def close(self) -> None:
@@ -404,6 +410,13 @@ def main() -> None:
     ap.add_argument("--baseline-messages", type=int, default=150)
     ap.add_argument("--warmup", type=int, default=50)
     ap.add_argument("--max-marker-anchors", type=int, default=50)
+    ap.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE",
+        help="a node parameter over the defaults (repeatable, e.g. kernel_threads:=1)",
+    )
     ap.add_argument("--sink", nargs="*", help=argparse.SUPPRESS)
     ap.add_argument("--relay", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -422,9 +435,13 @@ def main() -> None:
     n, warm = args.messages, args.warmup
     ctx = Context()
     rclpy.init(context=ctx)
-    figures: dict[str, Any] = {"anchors_per_set": args.anchors, "cores": os.cpu_count()}
+    figures: dict[str, Any] = {
+        "anchors_per_set": args.anchors,
+        "cores": os.cpu_count(),
+        "node_params": args.param,
+    }
     procs: list[subprocess.Popen[str]] = []
-    node_proc = NodeProcess(ctx, manifest, n, args.max_marker_anchors)
+    node_proc = NodeProcess(ctx, manifest, n, args.max_marker_anchors, args.param)
     target = f"/{NodeProcess.NAME}"
     try:
         drv = node_proc.drv

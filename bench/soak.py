@@ -196,6 +196,10 @@ def main() -> None:
                     types[key] = types.get(key, 0) + 1
         diag = drv.diagnostic_values(timeout=5.0)
         figures["node_dropped"] = {k: int(v) for k, v in diag.items() if k.startswith("dropped")}
+        # answered in the subscription callback (direct) / by the answering thread (queued)
+        figures["node_answered"] = {
+            k: int(v) for k, v in diag.items() if k in ("answered.direct", "answered.queued")
+        }
         warm_i = max(1, len(rss) // 10)
         rss_start, rss_end = rss[warm_i][1], rss[-1][1]
         figures.update(
@@ -221,6 +225,8 @@ def main() -> None:
         figures["target_no_missed"] = missed_scene == 0 and missed_cloud == 0
         # Every missed answer is a state the node dropped and counted (latest per track wins).
         figures["missed_all_counted"] = missed_scene == figures["node_dropped"]["dropped"]
+        # Missed and not counted by the node (a defect, never expected): lost.
+        figures["lost_uncounted"] = missed_scene - figures["node_dropped"]["dropped"]
         figures["target_rss_growth_lt_5pct"] = figures["rss_growth_pct"] < 5.0
         for k, v in figures.items():
             print(f"{k}: {v}")
