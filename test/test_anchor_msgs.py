@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import array
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -13,6 +15,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from trajset_ros.ros.anchor_msgs import (
     MarkerArrayEncoder,
     anchor_cloud_msg,
+    anchor_ids_buffer_msg,
     anchor_ids_msg,
     anchors_from_msg,
     anchors_msg,
@@ -54,6 +57,16 @@ def test_anchor_ids_msg() -> None:
     msg = deserialize_message(serialize_message(anchor_ids_msg(ids)), UInt32MultiArray)
     assert list(msg.data) == ids.tolist()
     assert [(d.label, d.size) for d in msg.layout.dim] == [("anchor", 4)]
+
+
+def test_anchor_ids_buffer_msg_keeps_the_buffer_it_is_given() -> None:
+    ids = array.array("I", [5, 1, 4_000_000_000])
+    msg = anchor_ids_buffer_msg(ids)
+    assert msg.data is ids  # no copy: the node hands the AnchorSet's own buffer
+    back = deserialize_message(serialize_message(msg), UInt32MultiArray)
+    assert list(back.data) == list(ids) and [(d.label, d.size) for d in back.layout.dim] == [
+        ("anchor", 3)
+    ]
 
 
 @given(k=st.integers(0, 25), seed=st.integers(0, 1000))

@@ -97,12 +97,20 @@ def _start(
     return node, client
 
 
+def _start_with_map(
+    ros: RosHarness, manifest: Path, map_path: Path
+) -> tuple[TrajsetNode, NodeClient]:
+    """A node and its client, the fixture map in force."""
+    node, client = _start(ros, manifest)
+    client.send_map(map_path.read_text())
+    assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
+    return node, client
+
+
 def test_fixture_scene_gives_intersection_and_only_drivable_anchors(
     ros: RosHarness, manifest: Path, fixture_map_path: Path, fixture_map: VectorMap
 ) -> None:
-    node, client = _start(ros, manifest)
-    client.send_map(fixture_map_path.read_text())
-    assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
+    _, client = _start_with_map(ros, manifest, fixture_map_path)
     stamp = 1_700_000_049_123_456_789
     _send(client, "138951", FOCAL_XY, FOCAL_YAW, stamp)
     (scene,) = client.wait_scenes(1)
@@ -142,9 +150,7 @@ def _dropped(node: TrajsetNode) -> int:
 def test_several_tracks_interleaved_are_answered_each_for_its_own(
     ros: RosHarness, manifest: Path, fixture_map_path: Path
 ) -> None:
-    node, client = _start(ros, manifest)
-    client.send_map(fixture_map_path.read_text())
-    assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
+    node, client = _start_with_map(ros, manifest, fixture_map_path)
     tracks = {
         "focal": (FOCAL_XY, FOCAL_YAW, "intersection"),
         "straight": (STRAIGHT_XY, STRAIGHT_YAW, "non_intersection"),
@@ -190,9 +196,7 @@ def test_several_tracks_interleaved_are_answered_each_for_its_own(
 def test_a_state_is_answered_in_its_callback_and_a_burst_during_it_latest_per_track(
     ros: RosHarness, manifest: Path, fixture_map_path: Path
 ) -> None:
-    node, client = _start(ros, manifest)
-    client.send_map(fixture_map_path.read_text())
-    assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
+    node, client = _start_with_map(ros, manifest, fixture_map_path)
     _send(client, "a", FOCAL_XY, FOCAL_YAW, 1)
     client.wait_scenes(1)
     # Nobody was answering: answered on the subscription callback, no hand-off to the worker.
@@ -226,9 +230,7 @@ def test_a_state_is_answered_in_its_callback_and_a_burst_during_it_latest_per_tr
 def test_map_replaced_mid_stream(
     ros: RosHarness, manifest: Path, fixture_map_path: Path, fixture_map: VectorMap
 ) -> None:
-    node, client = _start(ros, manifest)
-    client.send_map(fixture_map_path.read_text())
-    assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
+    node, client = _start_with_map(ros, manifest, fixture_map_path)
     first_id = node.service.map_state.map_id  # type: ignore[union-attr]
     _send(client, "a", FOCAL_XY, FOCAL_YAW, 1)
     client.wait_scenes(1)
@@ -477,9 +479,7 @@ def test_qos_of_both_subscriptions_can_be_overridden_from_a_params_file(
 def test_a_best_effort_sensor_data_publisher_is_answered(
     ros: RosHarness, manifest: Path, fixture_map_path: Path
 ) -> None:
-    node, client = _start(ros, manifest)
-    client.send_map(fixture_map_path.read_text())
-    assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
+    _, client = _start_with_map(ros, manifest, fixture_map_path)
     pub = ros.node("sensor_data_tracker").create_publisher(
         Odometry, "/trajset_node/input/focal_track", qos_profile_sensor_data
     )

@@ -12,7 +12,8 @@ Messages are made with ``check_fields=True``: with rclpy's default (no field che
   and width 60, fields ``x``, ``y``, ``z`` (float32, z = 0: RViz's XYZ transformer needs all
   three) and ``anchor_id`` (uint32), 16-byte points packed by numba into the message buffer.
 - :func:`anchor_messages`: anchors and cloud of the kept anchors in one pass.
-- :func:`anchor_ids_msg`: ``std_msgs/UInt32MultiArray`` of each kept anchor's index in its set.
+- :func:`anchor_ids_msg` / :func:`anchor_ids_buffer_msg`: ``std_msgs/UInt32MultiArray`` of
+  each kept anchor's index in its set (the latter around the ``AnchorSet``'s own buffer).
 - :func:`scene_msg`: ``std_msgs/String``, the answer's JSON document.
 - :class:`MarkerArrayEncoder`: ``visualization_msgs/MarkerArray`` with one ``LINE_LIST`` marker,
   produced as serialized CDR bytes (``Publisher.publish`` accepts them). A ``Marker``'s points
@@ -132,11 +133,24 @@ def anchor_ids_msg(anchor_ids: Any) -> UInt32MultiArray:
         The message.
     """
     ids = np.ascontiguousarray(anchor_ids, dtype=np.uint32).reshape(-1)
-    msg = UInt32MultiArray(check_fields=True)  # setter keeps our buffer
-    msg.layout.dim = [MultiArrayDimension(label="anchor", size=ids.size, stride=ids.size)]
     data = array.array("I")
     data.frombytes(ids.view(np.uint8).data)
-    msg.data = data
+    return anchor_ids_buffer_msg(data)
+
+
+def anchor_ids_buffer_msg(ids: array.array[int]) -> UInt32MultiArray:
+    """``~/output/anchor_ids`` around a ``uint32`` buffer, e.g. an ``AnchorSet.anchor_ids``.
+
+    Args:
+        ids: (M,) ``array.array('I')`` of each kept anchor's index in its set (kept, not
+            copied: the node hands the one its ``AnchorSet`` carries).
+
+    Returns:
+        The message.
+    """
+    msg = UInt32MultiArray(check_fields=True)  # setter keeps our buffer
+    msg.layout.dim = [MultiArrayDimension(label="anchor", size=len(ids), stride=len(ids))]
+    msg.data = ids
     return msg
 
 

@@ -50,7 +50,7 @@ from trajset_ros.core.errors import TrajsetError
 from trajset_ros.ros.anchor_msgs import (
     MARKER_NS_PREFIX,
     MarkerArrayEncoder,
-    anchor_ids_msg,
+    anchor_ids_buffer_msg,
     anchor_set_msg,
     anchors_buffer_msg,
     cloud_buffer_msg,
@@ -361,10 +361,11 @@ class TrajsetNode(Node):
             parts=self.service.settings.kernel_threads,
         )
         m = result.k_kept
-        self.pub_anchor_set.publish(anchor_set_msg(result, header, xy))
+        anchor_set = anchor_set_msg(result, header, xy)
+        self.pub_anchor_set.publish(anchor_set)
         published[OUTPUT_ANCHOR_SET] += 1
-        if subs[OUTPUT_IDS]:
-            self.pub_ids.publish(anchor_ids_msg(result.anchor_ids))
+        if subs[OUTPUT_IDS]:  # the lazy outputs reuse the AnchorSet's buffers
+            self.pub_ids.publish(anchor_ids_buffer_msg(anchor_set.anchor_ids))
             published[OUTPUT_IDS] += 1
         if subs[OUTPUT_ANCHORS]:
             self.pub_anchors.publish(anchors_buffer_msg(xy, m))
