@@ -161,3 +161,14 @@ def test_queue_put_without_notify_leaves_the_state_to_the_caller_until_notify() 
     q.notify()
     t.join(5.0)
     assert got == [("a", "s1")] and q.counts.taken == 1
+
+
+def test_queue_wait_does_not_take_and_is_false_once_closed_and_empty() -> None:
+    q: LatestPerTrack[str] = LatestPerTrack()
+    assert q.wait(0.01) is False
+    q.put("a", "s1")
+    assert q.wait(0.01) is True and len(q) == 1  # nothing taken
+    q.close()
+    assert q.wait() is True  # closed, a state still waits: it can be taken
+    assert q.get(0) == ("a", "s1")
+    assert q.wait() is False  # closed and empty: returns at once

@@ -313,13 +313,14 @@ class TrajsetNode(Node):
 
     def _work(self) -> None:
         """The answering thread: the states the direct path left (bursts, a busy node)."""
-        while True:
-            item = self.inbox.get()
-            if item is None:  # closed and empty
-                return
+        # The state is taken under the answer lock, as on the direct path: answers go out in
+        # the order states are taken, never an older state of a track after a newer one.
+        while self.inbox.wait():  # False: closed and empty
             with self._answer_lock:
-                self.counters.answered_queued += 1
-                self._answer_safely(*item[1])
+                item = self.inbox.get(0)  # None: the direct path took it meanwhile
+                if item is not None:
+                    self.counters.answered_queued += 1
+                    self._answer_safely(*item[1])
 
     def _answer_safely(self, msg: Odometry, t_received: float) -> None:
         """Answer one state (the answer lock held); never raises, nothing presented as valid."""

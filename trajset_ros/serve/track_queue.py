@@ -127,6 +127,22 @@ class LatestPerTrack(Generic[T]):
             self._taken += 1
             return self._items.popitem(last=False)
 
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait until a state waits or the queue closes, without taking it.
+
+        A consumer that must take states under a lock of its own (so that the order of its
+        answers is the order of its takes) waits here, then takes the lock, then :meth:`get`.
+
+        Args:
+            timeout: seconds to wait (None: until a state comes or the queue closes).
+
+        Returns:
+            True when a state waits; False on timeout or when closed and empty.
+        """
+        with self._cond:
+            self._cond.wait_for(lambda: bool(self._items) or self._closed, timeout)
+            return bool(self._items)
+
     def close(self) -> None:
         """Wake every waiting :meth:`get` (states still waiting can be taken)."""
         with self._cond:
