@@ -305,8 +305,12 @@ class TrajsetNode(Node):
         """Move the states waiting in the subscription (received, not yet called back) in."""
         sub = self.sub_track
         for _ in range(self.settings.input_depth):
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            try:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            except Exception as exc:  # e.g. the subscription destroyed while shutting down
+                self._log_once("take_pending", f"could not take waiting track states: {exc!r}")
+                return
             if taken is None:
                 return
             self._queue(taken[0], time.perf_counter())
