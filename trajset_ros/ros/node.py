@@ -356,14 +356,17 @@ class TrajsetNode(Node):
                 self.pub_scene.publish(scene_msg(result, time.perf_counter() - t0))
                 published[OUTPUT_SCENE] += 1
             return
+        cloud = subs[OUTPUT_CLOUD] > 0
         xy, points = place_kept(
             result.local_set,
             result.anchor_ids,
             result.pose,
             result.placed,
-            cloud=subs[OUTPUT_CLOUD] > 0,
-            pool=self.service.pool,
-            parts=self.service.settings.kernel_threads,
+            cloud=cloud,
+            # xy alone is a short memory-bound pass: split, it costs a helper thread's wake-up
+            # (same median, a longer tail); with the cloud (3x the bytes) it is split.
+            pool=self.service.pool if cloud else None,
+            parts=self.service.settings.kernel_threads if cloud else 1,
         )
         m = result.k_kept
         anchor_set = anchor_set_msg(result, header, xy)
@@ -404,13 +407,8 @@ class TrajsetNode(Node):
             with self._answer_lock:
                 result = self.service.answer(track_query(track))
                 xy = (
-                    place_kept(
-                        result.local_set,
-                        result.anchor_ids,
-                        result.pose,
-                        result.placed,
-                        pool=self.service.pool,
-                        parts=self.service.settings.kernel_threads,
+                    place_kept(  # xy alone: on this thread (see _answer)
+                        result.local_set, result.anchor_ids, result.pose, result.placed
                     )[0]
                     if result.valid
                     else _empty_xy()
