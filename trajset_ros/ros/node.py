@@ -2,16 +2,18 @@
 
 Subscribes to the AV2 vector map (``~/input/vector_map``, ``std_msgs/String``, latched) and to
 focal-track states (``~/input/focal_track``, ``nav_msgs/Odometry``; several tracks may share the
-topic, ``child_frame_id`` names the track). The subscription callback only queues a state
-(:mod:`trajset_ros.serve.track_queue`: the latest state per track wins, drops counted); the
-answering thread takes them in turn: the scene is classified on the cached lane graph (Algorithm
-1), the set served for the scene type is placed at the track's pose and pruned for driving-area
-compliance, and the outputs are published: ``~/output/anchor_set`` (``trajset_msgs/AnchorSet``,
-always; an empty set with ``k_total`` 0 for a rejected input), then, each only while it has a
-subscriber, ``~/output/anchor_ids``, ``~/output/anchors``, ``~/output/anchor_cloud``,
-``~/output/markers`` and ``~/output/scene`` (JSON, ``"valid": false`` and the reason for a
-rejected input). The service ``~/get_anchor_set`` (``trajset_msgs/GetAnchorSet``) gives the same
-answer on request. ``/diagnostics`` is published about once per second.
+topic, ``child_frame_id`` names the track). Each state enters the input queue
+(:mod:`trajset_ros.serve.track_queue`: the latest state per track wins, drops counted); when no
+answer is in progress the subscription callback answers it at once (the direct path), otherwise
+the answering thread takes the waiting states in turn. An answer: the scene is classified on the
+cached lane graph (Algorithm 1), the set served for the scene type is placed at the track's pose
+and pruned for driving-area compliance, and the outputs are published: ``~/output/anchor_set``
+(``trajset_msgs/AnchorSet``, always; an empty set with ``k_total`` 0 for a rejected input),
+then, each only while it has a subscriber, ``~/output/anchor_ids``, ``~/output/anchors``,
+``~/output/anchor_cloud``, ``~/output/markers`` and ``~/output/scene`` (JSON, ``"valid": false``
+and the reason for a rejected input). The service ``~/get_anchor_set``
+(``trajset_msgs/GetAnchorSet``) gives the same answer on request. ``/diagnostics`` is published
+about once per second.
 
 This is the rclpy shell: parameters are declared up front (:mod:`trajset_ros.ros.params`), the
 callbacks convert messages and call :class:`trajset_ros.serve.anchor_service.AnchorService`.
@@ -48,7 +50,7 @@ from trajset_ros.core.errors import TrajsetError
 from trajset_ros.ros.anchor_msgs import (
     MARKER_NS_PREFIX,
     MarkerArrayEncoder,
-    anchor_ids_msg,
+    anchor_ids_buffer_msg,
     anchor_set_msg,
     anchors_buffer_msg,
     cloud_buffer_msg,
@@ -88,7 +90,6 @@ from trajset_ros.serve.track_queue import LatestPerTrack
 from trajset_ros.sets.artifacts import ArtifactError
 
 DIAGNOSTICS_DEPTH: Final[int] = 10
-_WORKER_POLL_S: Final[float] = 0.5
 _BAD_ID_KEY: Final[str] = "\x00refused track id"  # no valid id contains NUL
 # What loading a malformed manifest may raise besides ArtifactError (refused at start, exit 2).
 _MANIFEST_ERRORS: Final[tuple[type[BaseException], ...]] = (
@@ -142,7 +143,6 @@ class TrajsetNode(Node):
         self._logged_causes: set[str] = set()
         # One answer at a time: the answering thread and the service share the service.
         self._answer_lock = threading.Lock()
-        self._closing = False
 
         self.pubs: dict[str, Any] = {
             key: self.create_publisher(
@@ -220,7 +220,6 @@ class TrajsetNode(Node):
 
     def destroy_node(self) -> None:
         """Destroy the node and stop the answering and kernel helper threads."""
-        self._closing = True
         self.inbox.close()
         self._worker.join(timeout=5.0)
         self.map_builder.close(timeout=5.0)
@@ -268,32 +267,72 @@ class TrajsetNode(Node):
             )
 
     def _on_track(self, msg: Odometry) -> None:
-        """Queue one track state (the latest per track wins; a dropped one is counted)."""
-        t_received = time.perf_counter()
+        """Answer one track state here when nobody is answering, else queue it for the worker.
+
+        Every state first enters the inbox (the latest per track wins; a dropped one is
+        counted), with the states already waiting in the subscription, so a burst is never left
+        to the DDS reader queue. When no answer is in progress the oldest waiting state is
+        answered on this thread at once (the direct path: no hand-off to another thread); the
+        answering thread takes whatever is left.
+        """
+        self._queue(msg, time.perf_counter())
+        self._take_pending()
+        if not self._answer_lock.acquire(blocking=False):
+            self.inbox.notify()  # the worker or the service is answering: the worker takes it
+            return
+        try:
+            item = self.inbox.get(0)
+            if item is not None:
+                self.counters.answered_direct += 1
+                self._answer_safely(*item[1])
+        finally:
+            self._answer_lock.release()
+        if len(self.inbox):
+            self.inbox.notify()
+
+    def _queue(self, msg: Odometry, t_received: float) -> None:
         # A refused track id (answered as rejected) waits under one shared key, so a hostile
         # id never takes more than one place in the queue.
         key = msg.child_frame_id if track_id_problem(msg.child_frame_id) is None else _BAD_ID_KEY
-        if self.inbox.put(key, (msg, t_received)):
+        if self.inbox.put(key, (msg, t_received), notify=False):
             self._log_once(
                 "dropped:superseded",
                 f"a waiting state of track {msg.child_frame_id!r} was superseded (the node is "
                 "busy; the latest state per track wins; counted in /diagnostics)",
             )
 
-    def _work(self) -> None:
-        while True:
-            item = self.inbox.get(_WORKER_POLL_S)
-            if item is None:
-                if self._closing:
-                    return
-                continue
-            msg, t_received = item[1]
+    def _take_pending(self) -> None:
+        """Move the states waiting in the subscription (received, not yet called back) in."""
+        sub = self.sub_track
+        for _ in range(self.settings.input_depth):
             try:
-                with self._answer_lock:
-                    self._answer(msg, t_received)
-            except Exception as exc:  # never crash on input; nothing presented as valid
-                self.counters.reject(REJECT_INTERNAL)
-                self._log_once(REJECT_INTERNAL, f"could not answer a track state: {exc!r}")
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            except Exception as exc:  # e.g. the subscription destroyed while shutting down
+                self._log_once("take_pending", f"could not take waiting track states: {exc!r}")
+                return
+            if taken is None:
+                return
+            self._queue(taken[0], time.perf_counter())
+
+    def _work(self) -> None:
+        """The answering thread: the states the direct path left (bursts, a busy node)."""
+        # The state is taken under the answer lock, as on the direct path: answers go out in
+        # the order states are taken, never an older state of a track after a newer one.
+        while self.inbox.wait():  # False: closed and empty
+            with self._answer_lock:
+                item = self.inbox.get(0)  # None: the direct path took it meanwhile
+                if item is not None:
+                    self.counters.answered_queued += 1
+                    self._answer_safely(*item[1])
+
+    def _answer_safely(self, msg: Odometry, t_received: float) -> None:
+        """Answer one state (the answer lock held); never raises, nothing presented as valid."""
+        try:
+            self._answer(msg, t_received)
+        except Exception as exc:  # never crash on input; nothing presented as valid
+            self.counters.reject(REJECT_INTERNAL)
+            self._log_once(REJECT_INTERNAL, f"could not answer a track state: {exc!r}")
 
     def _rejected(self, result: AnchorResult) -> None:
         cause = result.reason or REJECT_INTERNAL
@@ -317,20 +356,24 @@ class TrajsetNode(Node):
                 self.pub_scene.publish(scene_msg(result, time.perf_counter() - t0))
                 published[OUTPUT_SCENE] += 1
             return
+        cloud = subs[OUTPUT_CLOUD] > 0
         xy, points = place_kept(
             result.local_set,
             result.anchor_ids,
             result.pose,
             result.placed,
-            cloud=subs[OUTPUT_CLOUD] > 0,
-            pool=self.service.pool,
-            parts=self.service.settings.kernel_threads,
+            cloud=cloud,
+            # xy alone is a short memory-bound pass: split, it costs a helper thread's wake-up
+            # (same median, a longer tail); with the cloud (3x the bytes) it is split.
+            pool=self.service.pool if cloud else None,
+            parts=self.service.settings.kernel_threads if cloud else 1,
         )
         m = result.k_kept
-        self.pub_anchor_set.publish(anchor_set_msg(result, header, xy))
+        anchor_set = anchor_set_msg(result, header, xy)
+        self.pub_anchor_set.publish(anchor_set)
         published[OUTPUT_ANCHOR_SET] += 1
-        if subs[OUTPUT_IDS]:
-            self.pub_ids.publish(anchor_ids_msg(result.anchor_ids))
+        if subs[OUTPUT_IDS]:  # the lazy outputs reuse the AnchorSet's buffers
+            self.pub_ids.publish(anchor_ids_buffer_msg(anchor_set.anchor_ids))
             published[OUTPUT_IDS] += 1
         if subs[OUTPUT_ANCHORS]:
             self.pub_anchors.publish(anchors_buffer_msg(xy, m))
@@ -364,13 +407,8 @@ class TrajsetNode(Node):
             with self._answer_lock:
                 result = self.service.answer(track_query(track))
                 xy = (
-                    place_kept(
-                        result.local_set,
-                        result.anchor_ids,
-                        result.pose,
-                        result.placed,
-                        pool=self.service.pool,
-                        parts=self.service.settings.kernel_threads,
+                    place_kept(  # xy alone: on this thread (see _answer)
+                        result.local_set, result.anchor_ids, result.pose, result.placed
                     )[0]
                     if result.valid
                     else _empty_xy()
