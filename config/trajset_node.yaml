@@ -33,5 +33,5 @@
     latency_window: 2000            # answers covered by the latency percentiles, >= 10
     input_depth: 100                # queue depth of ~/input/focal_track, >= 1
     executor_threads: 1             # 1: lowest latency; >= 2: a new map builds while answering
-    kernel_threads: 2               # [1, 16]: DAC and message filling split over this many threads
+    kernel_threads: 2               # [1, 16]: the DAC pass and the cloud filling split over this many threads
     output_depth: 10                # queue depth of the outputs, >= 1

@@ -305,8 +305,8 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         GROUP_SERVICE,
         "kernel_threads",
         2,  # the node's default; the library's (ServiceSettings) is 1
-        "threads the DAC and message-filling passes of an answer are split over "
-        "(1: the callback thread alone)",
+        "threads the DAC pass of an answer and the point-cloud filling are split over "
+        "(1: the answering thread alone; the anchors alone are placed on one thread)",
         int_range=(1, MAX_KERNEL_THREADS),
     ),
     ParamSpec(
