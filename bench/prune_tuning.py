@@ -11,10 +11,12 @@ bootstrap 95% intervals (``trajset_ros.evaluate.stats.bootstrap_means``, seeded)
 same-run baseline.
 
 Chosen defaults, by a stated rule: the lowest miss rate at 2 m; ties -> the fewest empty
-answers (an invalid answer serves no consumer), then the smaller margin, then the smaller
-``min_kept``. The table and the choice are written between the generated
-markers of ``--doc`` (docs/pruning.md); the defaults in ``trajset_ros/serve/settings.py`` and
-``config/trajset_node.yaml`` are set from it by hand (the script says when they differ).
+answers (an invalid answer serves no consumer), then the lower minADE (to the millimetre),
+then the smaller margin, then the larger
+``min_kept`` (a flagged fallback rather than an invalid answer). The table and the choice are
+written between the generated markers of ``--doc`` (docs/pruning.md); the defaults in
+``trajset_ros/serve/settings.py`` and ``config/trajset_node.yaml`` are set from it by hand
+(the script says when they differ).
 
 Refuses a windows folder named ``reporting`` (its figures are reported once, never tuned on).
 
@@ -86,10 +88,20 @@ def sweep_point(
 
 
 def choose(points: list[dict[str, Any]]) -> dict[str, Any]:
-    """The rule: lowest miss@2m; ties -> fewest empty, smaller margin, smaller min_kept."""
+    """The rule: lowest miss@2m; ties: fewest empty, lower minADE, smaller margin, more kept.
+
+    The larger ``min_kept`` wins a tie because it answers a track whose whole set leaves the
+    drivable area with a flagged fallback instead of an invalid answer.
+    """
     return min(
         points,
-        key=lambda p: (round(p["miss_2m"][0], 12), p["empty"], p["margin_m"], p["min_kept"]),
+        key=lambda p: (
+            round(p["miss_2m"][0], 12),
+            p["empty"],
+            round(p["min_ade"][0], 3),
+            p["margin_m"],
+            -p["min_kept"],
+        ),
     )
 
 
@@ -167,7 +179,9 @@ def main(argv: list[str] | None = None) -> int:
     chosen = choose(points)
     baseline = next((p for p in points if p["margin_m"] == 0 and p["min_kept"] == 0), None)
     rule = (
-        "lowest miss@2m; ties -> fewest empty answers, then smaller margin, then smaller min_kept"
+        "lowest miss@2m; ties -> fewest empty answers, then the lower minADE (to the mm), then "
+        "the smaller margin, then the larger min_kept (a flagged fallback rather than an "
+        "invalid answer)"
     )
     body = "\n".join(
         [

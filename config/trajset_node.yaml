@@ -21,7 +21,7 @@
     dac:
       enabled: true
       raster_resolution_m: 0.1      # (0, 5]
-      margin_m: 0.25                # [0, 10]: a point this close to the drivable area is inside
+      margin_m: 2.0                 # [0, 10]: a point this close to the drivable area is inside
       min_kept: 100                 # fewer inside: the 100 least off-road, dac_fallback; 0: strict
     # "map": anchors placed at the track's pose (frame map_frame);
     # "actor": anchors as stored, in the track's frame (frame id = the track id).

@@ -55,6 +55,29 @@ def test_rows_of_bins_every_scene_once() -> None:
     assert sorted(r for rows in got.values() for r in rows) == [0, 1, 2, 4]  # unknown: none
 
 
+def test_speed_scheme_bins_every_scene_type_by_speed_alone() -> None:
+    speed = ClusterScheme.named("speed")
+    assert speed.name == "speed" and ClusterScheme.from_dict(speed.to_dict()) == speed
+    assert speed != STATE and speed.bin_labels == STATE.bin_labels
+    assert speed.speed_clusters == tuple(f"all_{b}" for b in STATE.bin_labels)
+    for scene_type in ("intersection", "non_intersection", "unknown"):  # the tag does not pick
+        assert speed.cluster_of(scene_type, 7.0) == "all_v05-10"
+        assert speed.serve_key(scene_type, 7.0) == "all_v05-10"
+    assert speed.cluster_of("intersection", math.nan) == "all"  # no speed: T_full
+    assert ancestors(speed, "all_v05-10") == ("all_v05-10", "all")
+    types = ["intersection", "non_intersection", "intersection", "unknown", "intersection"]
+    speeds = [0.5, 12.0, 7.0, 3.0, 30.0]
+    got = {c: speed.rows_of(c, types, speeds).tolist() for c in speed.speed_clusters}
+    assert got == {
+        "all_v00-01": [0],
+        "all_v01-05": [3],
+        "all_v05-10": [2],
+        "all_v10-15": [1],
+        "all_v15-up": [4],
+    }
+    assert speed.rows_of("all", types, speeds).tolist() == [0, 1, 2, 3, 4]
+
+
 @pytest.fixture(scope="module")
 def state_manifest(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_state_fixture_sets(tmp_path_factory.mktemp("state"), STATE, k=200)

@@ -10,7 +10,7 @@ from typing import Final
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
-from trajset_ros.sets.clusters import ClusterScheme
+from trajset_ros.sets.clusters import DEFAULT_SCHEME, ClusterScheme
 from trajset_ros.sets.registry import DEFAULT_SAMPLERS, SAMPLERS, SET_SIZES, TAU_SAMPLERS
 from trajset_ros.sets.samplers import DEFAULT_COVER_EPS_M
 
@@ -45,8 +45,9 @@ class BuildConfig:
         classifier: Algorithm 1 settings (SPEC 3), as the node takes them.
         holdout_share: share of each scene type's scenes kept out of sampling (0 = the
             paper's all-in-sample build).
-        clusters: the cluster scheme (``state``: scene type x speed bin, the default;
-            ``ClusterScheme.paper()``: the paper's two clusters).
+        clusters: the cluster scheme (``speed``: speed bins, the default, ``DEFAULT_SCHEME``;
+            ``state``: scene type x speed bin; ``ClusterScheme.paper()``: the paper's two
+            clusters).
         random_seeds: seeds drawn per random-family set (``random``, ``random-threshold``,
             ``rids``); the one with the lowest in-sample LB.minADE is kept (the paper's
             Ran-Samp protocol).
@@ -69,7 +70,7 @@ class BuildConfig:
     classifier: ClassifierSettings = field(default_factory=ClassifierSettings)
     holdout_share: float = DEFAULT_HOLDOUT_SHARE
     random_seeds: int = DEFAULT_RANDOM_SEEDS
-    clusters: ClusterScheme = field(default_factory=ClusterScheme)
+    clusters: ClusterScheme = field(default_factory=lambda: ClusterScheme.named(DEFAULT_SCHEME))
     scheduler: str | None = None
     force: bool = False
     progress: bool = True

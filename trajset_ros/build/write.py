@@ -22,7 +22,7 @@ from trajset_ros.build.pools import SplitPools
 from trajset_ros.build.progress import StageTimes, log, progress_bar
 from trajset_ros.build.scan import SceneIndex
 from trajset_ros.build.specs import SetSpec, sampler_params, set_seed
-from trajset_ros.core.constants import CLUSTER_ALL, CLUSTER_OF_SCENE_TYPE
+from trajset_ros.core.constants import CLUSTER_ALL, CLUSTER_OF_SCENE_TYPE, CLUSTERS
 from trajset_ros.sets.artifacts import SET_SUFFIX, TrajectorySet, save_set, write_manifest
 from trajset_ros.sets.provenance import SCENES_FILE, BuildScenes, write_build_scenes
 from trajset_ros.sets.registry import SERVE_PREFERENCE, TAU_SAMPLERS
@@ -31,7 +31,7 @@ SERVE_POLICY: Final[str] = (
     f"per cluster: the first of {', '.join(SERVE_PREFERENCE)} that was built, "
     "at the first tau given and the largest size built; a cluster without sets and the unknown "
     "scene type are served the set of the same sampler and size sampled from T_full ('all'); "
-    "a speed cluster without a set of its scene-type cluster's sampler, tau and size is served "
+    "a speed cluster without a set of its parent cluster's sampler, tau and size is served "
     "its parent's (recursively; recorded in the manifest's 'clusters.served_by')"
 )
 
@@ -80,7 +80,9 @@ def choose_served(
             continue
         up = chosen[parent]
         want = SetSpec(c, up.sampler, up.size, up.tau)
-        own = pick(by_cluster[c]) if parent == CLUSTER_ALL else sampled.get(want.name)
+        # M_0 / M_1 pick by the serve preference; a speed cluster is served its own set only at
+        # its parent's sampler, tau and size (equal K), else its parent's set
+        own = pick(by_cluster[c]) if c in CLUSTERS else sampled.get(want.name)
         if own is not None:
             chosen[c], why = own, None
         else:

@@ -20,7 +20,12 @@ from trajset_ros.build.config import (
 from trajset_ros.build.outdir import OutputBusyError
 from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
-from trajset_ros.sets.clusters import DEFAULT_SPEED_EDGES_MPS, SCHEME_STATE, SCHEMES, ClusterScheme
+from trajset_ros.sets.clusters import (
+    DEFAULT_SCHEME,
+    DEFAULT_SPEED_EDGES_MPS,
+    SCHEMES,
+    ClusterScheme,
+)
 from trajset_ros.sets.registry import DEFAULT_SAMPLERS, SAMPLERS, SET_SIZES
 from trajset_ros.sets.samplers import DEFAULT_COVER_EPS_M
 
@@ -93,10 +98,11 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--clusters",
         choices=list(SCHEMES),
-        default=SCHEME_STATE,
+        default=DEFAULT_SCHEME,
         help=(
-            "state: scene type x speed bin at t=49 (default); paper: the paper's two clusters "
-            "(M_0 non-intersection, M_1 intersection)"
+            "speed: speed bin at t=49 alone, every scene type (default: it serves real windows "
+            "best, docs/evaluate.md); state: scene type x speed bin; paper: the paper's two "
+            "clusters (M_0 non-intersection, M_1 intersection)"
         ),
     )
     p.add_argument(
@@ -106,7 +112,7 @@ def register(subparsers: Any) -> None:
         default=list(DEFAULT_SPEED_EDGES_MPS),
         metavar="MPS",
         help=(
-            "inner speed bin edges of --clusters state, m/s (default "
+            "inner speed bin edges of --clusters speed/state, m/s (default "
             f"{' '.join(f'{e:g}' for e in DEFAULT_SPEED_EDGES_MPS)}: 0-1, 1-5, 5-10, 10-15, 15+)"
         ),
     )

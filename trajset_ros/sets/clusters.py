@@ -3,13 +3,16 @@
 The paper formulates n clusters M_i of the futures; the ``paper`` scheme builds two (M_0
 non-intersection, M_1 intersection, plus ``all``, T_full). The ``state`` scheme splits each
 scene-type cluster by the focal track's speed at t=49 (``speed_at_current``; the node's
-Odometry twist), with bins ``[0, e_1), [e_1, e_2), ..., [e_n, inf)``. Cluster keys are file-name
-safe, e.g. ``intersection_v05-10``; a speed cluster's parent is its scene-type cluster, whose
+Odometry twist), with bins ``[0, e_1), [e_1, e_2), ..., [e_n, inf)``; the ``speed`` scheme
+splits T_full by speed alone (every scene type, ``unknown`` included, is served its speed
+bin's set). Cluster keys are file-name safe, e.g. ``intersection_v05-10`` or ``all_v05-10``; a
+speed cluster's parent is its scene-type cluster (``all`` for the ``speed`` scheme), whose
 parent is ``all``. A cluster with no set of the served size is served its parent's
 (recursively), as recorded in the manifest.
 
-Serve keys (the manifest's ``serve``) are the scene types (``unknown`` is served T_full; a
-track without a finite speed is served its scene-type set) and the speed cluster keys.
+Serve keys (the manifest's ``serve``) are the scene types (``unknown`` is served T_full under
+``state``; a track without a finite speed is served its scene-type set) and the speed cluster
+keys.
 """
 
 from __future__ import annotations
@@ -31,8 +34,12 @@ from trajset_ros.core.constants import (
 from trajset_ros.core.errors import TrajsetError
 
 SCHEME_STATE: Final[str] = "state"
+SCHEME_SPEED: Final[str] = "speed"
 SCHEME_PAPER: Final[str] = "paper"
-SCHEMES: Final[tuple[str, str]] = (SCHEME_STATE, SCHEME_PAPER)
+SCHEMES: Final[tuple[str, ...]] = (SCHEME_STATE, SCHEME_SPEED, SCHEME_PAPER)
+DEFAULT_SCHEME: Final[str] = SCHEME_SPEED
+"""The builder's default, chosen on the tuning half of the real windows (bench/real_eval.py
+``--part tuning``): speed bins alone beat scene type x speed bin there (docs/evaluate.md)."""
 DEFAULT_SPEED_EDGES_MPS: Final[tuple[float, ...]] = (1.0, 5.0, 10.0, 15.0)
 """Inner edges of the default speed bins: 0-1, 1-5, 5-10, 10-15 and over 15 m/s."""
 MAX_SPEED_BINS: Final[int] = 32
@@ -52,9 +59,12 @@ class ClusterScheme:
 
     Attributes:
         speed_edges_mps: inner bin edges, strictly increasing, > 0 (m/s); empty = ``paper``.
+        by_scene_type: split each scene-type cluster by speed (``state``); False splits T_full
+            by speed alone (``speed``).
     """
 
     speed_edges_mps: tuple[float, ...] = DEFAULT_SPEED_EDGES_MPS
+    by_scene_type: bool = True
 
     def __post_init__(self) -> None:
         edges = self.speed_edges_mps
@@ -78,17 +88,20 @@ class ClusterScheme:
 
     @classmethod
     def named(cls, name: str, speed_edges_mps: tuple[float, ...] | None = None) -> ClusterScheme:
-        """The scheme ``state`` (with the given or default edges) or ``paper``."""
+        """The scheme ``state`` or ``speed`` (with the given or default edges) or ``paper``."""
         if name == SCHEME_PAPER:
             return cls.paper()
-        if name != SCHEME_STATE:
+        if name not in (SCHEME_STATE, SCHEME_SPEED):
             raise ClusterSchemeError(f"--clusters: one of {list(SCHEMES)}, got {name!r}")
-        return cls(DEFAULT_SPEED_EDGES_MPS if speed_edges_mps is None else speed_edges_mps)
+        edges = DEFAULT_SPEED_EDGES_MPS if speed_edges_mps is None else speed_edges_mps
+        return cls(edges, by_scene_type=name == SCHEME_STATE)
 
     @property
     def name(self) -> str:
-        """``paper`` without speed bins, else ``state``."""
-        return SCHEME_STATE if self.speed_edges_mps else SCHEME_PAPER
+        """``paper`` without speed bins, else ``state`` or ``speed``."""
+        if not self.speed_edges_mps:
+            return SCHEME_PAPER
+        return SCHEME_STATE if self.by_scene_type else SCHEME_SPEED
 
     @property
     def bin_labels(self) -> tuple[str, ...]:
@@ -118,7 +131,9 @@ class ClusterScheme:
 
     @property
     def speed_clusters(self) -> tuple[str, ...]:
-        """The scene-type x speed-bin cluster keys (empty for ``paper``)."""
+        """The speed cluster keys: scene type x speed bin, or ``all`` x bin (empty: ``paper``)."""
+        if not self.by_scene_type:
+            return tuple(f"{CLUSTER_ALL}_{b}" for b in self.bin_labels)
         return tuple(f"{c}_{b}" for c in CLUSTERS if c != CLUSTER_ALL for b in self.bin_labels)
 
     @property
@@ -154,11 +169,12 @@ class ClusterScheme:
     def cluster_of(self, scene_type: str, speed: float) -> str:
         """The cluster of a scene (Algorithm 1's tag x speed bin).
 
-        ``all`` for ``unknown``; the scene-type cluster for a speed that is not finite or the
-        ``paper`` scheme; else its speed cluster.
+        ``all`` for ``unknown`` (``state``); the scene-type cluster for a speed that is not finite
+        or the ``paper`` scheme; else its speed cluster (``speed``: ``all_<bin>`` whatever the
+        scene type).
         """
-        base = CLUSTER_OF_SCENE_TYPE[scene_type]
-        label = self.speed_bin(speed) if base != CLUSTER_ALL else None
+        base = CLUSTER_OF_SCENE_TYPE[scene_type] if self.by_scene_type else CLUSTER_ALL
+        label = self.speed_bin(speed) if base != CLUSTER_ALL or not self.by_scene_type else None
         return base if label is None else f"{base}_{label}"
 
     def serve_key(self, scene_type: str, speed: float) -> str:
@@ -170,9 +186,13 @@ class ClusterScheme:
         """Row indices of a cluster's scenes among scenes of the given types and speeds (N,)."""
         types = np.asarray(scene_types)
         base, label = self.split(cluster)
-        if base == CLUSTER_ALL:
+        if base == CLUSTER_ALL and label is None:
             return np.arange(len(types), dtype=np.int64)
-        ok = types == SCENE_TYPE_OF_CLUSTER[base]
+        ok = (
+            types == SCENE_TYPE_OF_CLUSTER[base]
+            if base != CLUSTER_ALL
+            else np.ones(len(types), bool)
+        )
         if label is not None:
             lo, hi = self.speed_range(label)
             v = np.asarray(speeds, dtype=np.float64)
@@ -213,7 +233,7 @@ class ClusterScheme:
             raise ClusterSchemeError("clusters.speed_edges_mps: a list of edges needed")
         if doc["scheme"] == SCHEME_PAPER:
             return cls.paper()
-        return cls(tuple(edges))
+        return cls(tuple(edges), by_scene_type=doc["scheme"] == SCHEME_STATE)
 
 
 def ancestors(scheme: ClusterScheme, cluster: str) -> tuple[str, ...]:
