@@ -31,8 +31,9 @@ def test_demo_builds_sets_and_replays_the_real_scene_through_the_node(
     assert last["valid"] and last["scene_type"] == "intersection"
     assert last["track_id"] == "138951"
     assert 0 < last["k_kept"] <= last["k_total"]
-    # the set of its state cluster (scene type x speed bin), or the one that cluster falls back to
-    assert last["cluster"].startswith("intersection")
+    # the set of its speed cluster (the default scheme: speed bins over every scene type; the
+    # fixture's focal moves at 1.85 m/s), or the one that cluster falls back to
+    assert last["cluster"] == "all_v01-05"
     assert last["set_name"] == manifest["clusters"]["served_by"][last["cluster"]]["set"]
     assert (out / "scene_replayed.png").stat().st_size > 10_000
     assert (out / "report" / "report.md").is_file()
