@@ -44,7 +44,12 @@ from trajset_ros.build.config import BuildConfig  # noqa: E402
 from trajset_ros.build.scan import ScanTask, scan_chunk  # noqa: E402
 from trajset_ros.classify.settings import ClassifierSettings  # noqa: E402
 from trajset_ros.core.pool import TaskRunner  # noqa: E402
-from trajset_ros.sets.clusters import SCHEME_PAPER, SCHEME_STATE, ClusterScheme  # noqa: E402
+from trajset_ros.sets.clusters import (  # noqa: E402
+    SCHEME_PAPER,
+    SCHEME_SPEED,
+    SCHEME_STATE,
+    ClusterScheme,
+)
 from trajset_ros.sets.registry import SAMPLERS, SET_SIZES  # noqa: E402
 
 
@@ -210,7 +215,12 @@ def main() -> int:
     p.add_argument("--dac-scenes", type=int, default=200)
     p.add_argument("--seed", type=int, default=7)
     p.add_argument("--data", type=Path, default=Path(tempfile.gettempdir()) / "trajset_bench")
-    p.add_argument("--clusters", choices=["both", SCHEME_STATE, SCHEME_PAPER], default="both")
+    p.add_argument(
+        "--clusters",
+        choices=["both", SCHEME_STATE, SCHEME_SPEED, SCHEME_PAPER],
+        default="both",
+        help="both: the paper build (the baseline), then the speed and state builds",
+    )
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args()
     print(f"cores: {os.cpu_count()} (shared machine: timings are noisy)")
@@ -233,11 +243,12 @@ def main() -> int:
     )
 
     root = ensure_scenes(args.data, args.scenes, args.seed)
-    state_full = None
+    state_full = speed_full = None
     schemes = {
         "state": [SCHEME_STATE],
+        "speed": [SCHEME_SPEED],
         "paper": [SCHEME_PAPER],
-        "both": [SCHEME_PAPER, SCHEME_STATE],
+        "both": [SCHEME_PAPER, SCHEME_SPEED, SCHEME_STATE],
     }
     for name in schemes[args.clusters]:
         with tempfile.TemporaryDirectory() as tmp:
@@ -248,10 +259,13 @@ def main() -> int:
         )
         if name == SCHEME_STATE and args.clusters == "both":
             state_full = one
+        elif name == SCHEME_SPEED and args.clusters == "both":
+            speed_full = one
         else:
             full = one
-    if state_full is not None:
-        print(f"state / paper wall time: {state_full['wall_seconds'] / full['wall_seconds']:.2f}")
+    for label, other in (("speed", speed_full), ("state", state_full)):
+        if other is not None:
+            print(f"{label} / paper wall time: {other['wall_seconds'] / full['wall_seconds']:.2f}")
     memory = None
     if args.memory_scenes:
         mroot = ensure_scenes(args.data, args.memory_scenes, args.seed)
@@ -283,6 +297,10 @@ def main() -> int:
         "state_full_build": state_full,
         "state_over_paper_wall": (
             round(state_full["wall_seconds"] / full["wall_seconds"], 3) if state_full else None
+        ),
+        "speed_full_build": speed_full,
+        "speed_over_paper_wall": (
+            round(speed_full["wall_seconds"] / full["wall_seconds"], 3) if speed_full else None
         ),
         "memory_build": memory,
         "peak_rss_target_mb": 2048,

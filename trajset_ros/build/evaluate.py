@@ -35,11 +35,14 @@ from trajset_ros.build.pools import SplitPools
 from trajset_ros.build.progress import StageTimes, progress_bar
 from trajset_ros.build.scan import SceneIndex
 from trajset_ros.build.specs import SetSpec, derive_seed
-from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
+from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat64, NDArrayInt
+from trajset_ros.core.atomic_io import save_npy_atomic
 from trajset_ros.core.constants import CLUSTER_ALL, CLUSTERS
 from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.validation import check_trajectories
 from trajset_ros.dac.exact import ExactDrivableArea, arc_lengths, dac_mask_exact_at_pose
-from trajset_ros.sets.metrics import set_metrics
+from trajset_ros.sets.metrics import SetMetrics, require_queries, set_metrics
+from trajset_ros.sets.nearest import nearest_ade, nearest_fde
 
 DAC_CHUNK_SIZE: Final[int] = 16
 # Part of the stage's cache key: DAC values of another definition are never reused.
@@ -61,17 +64,58 @@ class MetricTask:
     query_pool_path: str
 
 
-def metric_task(task: MetricTask) -> dict[str, float]:
-    """LB.minADE, LB.minFDE and miss rate of a set on queries (SPEC 4; stage 3 worker)."""
-    traj = set_trajectories(task.set_pool_path, Path(task.indices_path))
-    queries = np.asarray(cached_pool(task.query_pool_path))
-    m = set_metrics(traj, queries)
+def _metrics_doc(m: SetMetrics) -> dict[str, float]:
     return {
         "lb_min_ade": float(m.lb_min_ade),
         "lb_min_fde": float(m.lb_min_fde),
         "miss_rate": float(m.miss_rate),
-        "num_queries": int(queries.shape[0]),
+        "num_queries": int(m.num_queries),
     }
+
+
+def metric_task(task: MetricTask) -> dict[str, float]:
+    """LB.minADE, LB.minFDE and miss rate of a set on queries (SPEC 4; stage 3 worker)."""
+    traj = set_trajectories(task.set_pool_path, Path(task.indices_path))
+    queries = np.asarray(cached_pool(task.query_pool_path))
+    return _metrics_doc(set_metrics(traj, queries))
+
+
+@dataclass(frozen=True)
+class SubsetMetricTask:
+    """A T_full set on T_full's queries and on every cluster's part of them (picklable).
+
+    Attributes:
+        task: the set and T_full's queries (in-sample or held-out).
+        subsets: (cluster, ``.npy`` of the positions of its queries among T_full's) pairs.
+    """
+
+    task: MetricTask
+    subsets: tuple[tuple[str, str], ...]
+
+
+def subset_metric_task(task: SubsetMetricTask) -> dict[str, dict[str, float]]:
+    """Each query's minima once, then the metrics of every subset (stage 3 worker).
+
+    A cluster's queries are a subset of T_full's (the same held-out split), and each query's
+    min ADE / FDE to the set does not depend on the other queries, so a subset's metrics are
+    the means over its rows of the same minima: no query is searched twice.
+
+    Returns:
+        ``""`` (T_full's queries) and each subset's cluster -> its metrics.
+    """
+    t = task.task
+    traj = check_trajectories(
+        "trajectory_set", set_trajectories(t.set_pool_path, Path(t.indices_path))
+    )
+    queries = require_queries(np.asarray(cached_pool(t.query_pool_path)), traj.shape[1])
+    min_ade = nearest_ade(traj, queries).distance
+    min_fde = nearest_fde(traj, queries).distance
+    out = {"": _metrics_doc(SetMetrics.from_minima(min_ade, min_fde, len(traj)))}
+    for cluster, path in task.subsets:
+        rows = np.load(path)
+        m = SetMetrics.from_minima(min_ade[rows], min_fde[rows], len(traj))
+        out[cluster] = _metrics_doc(m)
+    return out
 
 
 @dataclass(frozen=True)
@@ -162,11 +206,29 @@ HOLDOUT: Final[str] = "holdout"
 IN_SAMPLE: Final[str] = "queries"
 
 
+def _subset_rows(
+    stage: Path, index: SceneIndex, cfg: BuildConfig, held: NDArrayBool
+) -> dict[tuple[str, str], Path]:
+    """(cluster, part) -> ``.npy`` of the positions of its queries among T_full's same part."""
+    out: dict[tuple[str, str], Path] = {}
+    pos = {IN_SAMPLE: np.cumsum(~held) - 1, HOLDOUT: np.cumsum(held) - 1}
+    for c in cfg.clusters.clusters:
+        if c == CLUSTER_ALL:
+            continue
+        rows = index.rows_of(c, cfg.clusters)
+        for part, mine in ((IN_SAMPLE, ~held[rows]), (HOLDOUT, held[rows])):
+            path = stage / "lb" / f"rows_{c}.{part}.npy"
+            save_npy_atomic(path, pos[part][rows[mine]].astype(np.int64))
+            out[(c, part)] = path
+    return out
+
+
 def _lb_metrics(
     cfg: BuildConfig,
     times: StageTimes,
     runner: TaskRunner,
     stage: Path,
+    index: SceneIndex,
     pools: SplitPools,
     sampled: Mapping[str, SetSpec],
     sample_dir: Path,
@@ -174,6 +236,8 @@ def _lb_metrics(
     """(set, query cluster, part) -> LB metrics of each set on its cluster's queries.
 
     T_full sets are scored on every cluster's; ``part`` is :data:`IN_SAMPLE` or :data:`HOLDOUT`.
+    A T_full set's queries are searched once: every cluster's figures are the means over its
+    rows of the same per-query minima (:func:`subset_metric_task`).
     """
     clusters = cfg.clusters.clusters
     queries = {
@@ -188,31 +252,70 @@ def _lb_metrics(
                 (name, q, part) for q in query_clusters if by_cluster.get(q, (None, 0))[1] > 0
             )
     lb: dict[tuple[str, str, str], dict[str, float]] = {}
-    todo: list[tuple[int, MetricTask]] = []
 
     def cache_file(name: str, q: str, part: str) -> Path:
         suffix = "" if part == IN_SAMPLE else f".{part}"
         return stage / "lb" / f"{name}@{q}{suffix}.json"
 
-    for i, (name, q, part) in enumerate(jobs):
-        doc = read_checked_json(cache_file(name, q, part))
+    missing: list[tuple[str, str, str]] = []
+    for job in jobs:
+        doc = read_checked_json(cache_file(*job))
         if isinstance(doc, dict):
-            lb[(name, q, part)] = doc
-            continue
-        set_pool = str(pools.sample[sampled[name].cluster])
-        query_pool = str(queries[part][q][0])
-        todo.append((i, MetricTask(set_pool, str(sample_dir / f"{name}.npz"), query_pool)))
-    # Long tasks first so the pool drains evenly.
-    todo.sort(key=lambda t: -sampled[jobs[t[0]][0]].size * queries[jobs[t[0]][2]][jobs[t[0]][1]][1])
-    bar = progress_bar(len(jobs), "stage 3 LB metrics", "eval", cfg.progress, len(jobs) - len(todo))
-    for i, res in runner.run(metric_task, todo):
-        name, q, part = jobs[i]
-        write_checked_json(cache_file(name, q, part), res)
-        lb[(name, q, part)] = res
-        bar.update(1)
+            lb[job] = doc
+        else:
+            missing.append(job)
+    # A T_full set's jobs go together: one search of T_full's queries, subsets by rows.
+    grouped: dict[tuple[str, str], list[str]] = {}
+    single: list[tuple[str, str, str]] = []
+    for name, q, part in missing:
+        if sampled[name].cluster == CLUSTER_ALL and (name, CLUSTER_ALL, part) in jobs:
+            grouped.setdefault((name, part), []).append(q)
+        else:
+            single.append((name, q, part))
+    rows = _subset_rows(stage, index, cfg, pools.held_out) if grouped else {}
+
+    def task_of(name: str, q: str, part: str) -> MetricTask:
+        return MetricTask(
+            str(pools.sample[sampled[name].cluster]),
+            str(sample_dir / f"{name}.npz"),
+            str(queries[part][q][0]),
+        )
+
+    todo: list[tuple[tuple[str, str, str], MetricTask | SubsetMetricTask]] = [
+        (job, task_of(*job)) for job in single
+    ]
+    for (name, part), qs in grouped.items():
+        subsets = tuple((q, str(rows[(q, part)])) for q in qs if q != CLUSTER_ALL)
+        todo.append(
+            ((name, CLUSTER_ALL, part), SubsetMetricTask(task_of(name, CLUSTER_ALL, part), subsets))
+        )
+
+    def cost(item: tuple[tuple[str, str, str], Any]) -> int:
+        (name, q, part), _ = item
+        return sampled[name].size * queries[part][q][1]
+
+    todo.sort(key=lambda t: -cost(t))  # long tasks first so the pool drains evenly
+    bar = progress_bar(
+        len(jobs), "stage 3 LB metrics", "eval", cfg.progress, len(jobs) - len(missing)
+    )
+    for i, res in runner.run(_run_metric_task, enumerate(t for _, t in todo)):
+        name, q, part = todo[i][0]
+        docs = res if isinstance(todo[i][1], SubsetMetricTask) else {"": res}
+        for sub, doc in docs.items():
+            job = (name, sub or q, part)
+            write_checked_json(cache_file(*job), doc)
+            lb[job] = doc
+            bar.update(1)
     bar.close()
-    times.items["evaluate_lb"] = len(todo)
+    times.items["evaluate_lb"] = len(missing)
     return lb
+
+
+def _run_metric_task(task: MetricTask | SubsetMetricTask) -> Any:
+    """One stage-3 metric task of either kind (the pool's one entry point)."""
+    if isinstance(task, SubsetMetricTask):
+        return subset_metric_task(task)
+    return metric_task(task)
 
 
 def _dac_per_scene(
@@ -296,7 +399,7 @@ def run_evaluate(
     stage = stage_dir(cache, "evaluate", key)
     (stage / "lb").mkdir(parents=True, exist_ok=True)
     (stage / "dac").mkdir(parents=True, exist_ok=True)
-    lb = _lb_metrics(cfg, times, runner, stage, pools, sampled, sample_dir)
+    lb = _lb_metrics(cfg, times, runner, stage, index, pools, sampled, sample_dir)
     clusters = cfg.clusters.clusters
     samples = {c: dac_sample(cfg, index, c) for c in clusters}
     sources = {
