@@ -138,9 +138,11 @@ def prepare(work: Path, scenes: int, seed: int, split_seed: int, workers: int) -
     return times
 
 
-def evaluate(work: Path, build: str, part: str, workers: int) -> Path:
-    """``trajset evaluate`` of one build on one part; the output folder."""
+def evaluate(work: Path, build: str, part: str, workers: int, reuse: bool = False) -> Path:
+    """``trajset evaluate`` of one build on one part; the output folder (kept with ``reuse``)."""
     out = work / f"eval_{build}_{part}"
+    if reuse and (out / "evaluate_scenes.csv").exists():
+        return out
     run(
         [
             "evaluate",
@@ -283,7 +285,7 @@ def _pm(row: dict[str, Any], name: str, pct: bool = False) -> str:
 def _gain(g: list[float]) -> str:
     if not math.isfinite(g[0]):
         return "undefined (no miss in the baseline)"
-    return f"{100 * g[0]:+.1f}% [{100 * g[1]:+.1f}, {100 * g[2]:+.1f}]"
+    return f"{100 * g[0]:+.2f}% [{100 * g[1]:+.1f}, {100 * g[2]:+.1f}]"
 
 
 def report(fig: dict[str, Any], part: str, times: dict[str, float], scenes: int) -> str:
@@ -314,8 +316,16 @@ def report(fig: dict[str, Any], part: str, times: dict[str, float], scenes: int)
         lines += [""]
         for base in ("all_scenes", "constant_velocity"):
             ga, gm = row[f"gain_min_ade_vs_{base}"], row[f"gain_miss_2m_vs_{base}"]
+            n = row["scenes"]
+            misses = (round(row["served_miss_2m"] * n), round(row[f"{base}_miss_2m"] * n))
+            few = (
+                f" (misses: {misses[0]} served, {misses[1]} {base}: too few for the interval "
+                "to mean much)"
+                if max(misses) < 5
+                else ""
+            )
             lines.append(
-                f"- served vs `{base}`: minADE {_gain(ga)}, miss@2m {_gain(gm)}"
+                f"- served vs `{base}`: minADE {_gain(ga)}, miss@2m {_gain(gm)}{few}"
                 + (
                     f" (targets: at least {100 * TARGET_ADE_GAIN:.0f}% and "
                     f"{100 * TARGET_MISS_GAIN:.0f}%: "
@@ -365,13 +375,16 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--work", type=Path, default=ROOT / "build" / "real_eval")
     ap.add_argument("--doc", type=Path, default=None, help="write the Markdown section here")
+    ap.add_argument(
+        "--reuse", action="store_true", help="keep the evaluate outputs of an earlier run"
+    )
     args = ap.parse_args()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     args.work.mkdir(parents=True, exist_ok=True)
     times = prepare(args.work, args.scenes, args.seed, args.split_seed, args.workers)
     scenes: dict[str, dict[str, Any]] = {}
     for build in BUILDS:
-        out = evaluate(args.work, build, args.part, args.workers)
+        out = evaluate(args.work, build, args.part, args.workers, args.reuse)
         scenes[build] = load_scenes(out, args.work / "windows" / args.part)
     fig = figures(scenes, args.seed)
     text = report(fig, args.part, times, args.scenes)
