@@ -98,6 +98,16 @@ def test_set_metrics_match_reference() -> None:
     assert metrics.lb_min_ade(tset, tset) == 0.0
 
 
+def test_subset_of_query_minima_is_the_subset_metrics() -> None:
+    """The builder scores a T_full set on each cluster by subsetting one search's minima."""
+    pool = generate_futures(900, seed=5)
+    tset, queries = pool[:150], pool[150:]
+    min_ade, min_fde = metrics.query_minima(tset, queries)
+    rows = np.flatnonzero(np.arange(len(queries)) % 3 == 1)
+    whole = metrics.SetMetrics.from_minima(min_ade[rows], min_fde[rows], len(tset))
+    assert whole == metrics.set_metrics(tset, queries[rows])  # bit for bit
+
+
 def test_empty_queries_give_empty_result() -> None:
     tset = generate_futures(5, seed=1)
     res = nearest.nearest_ade(tset, np.empty((0, 60, 2)))

@@ -39,10 +39,8 @@ from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat64, NDArrayInt
 from trajset_ros.core.atomic_io import save_npy_atomic
 from trajset_ros.core.constants import CLUSTER_ALL, CLUSTERS
 from trajset_ros.core.pool import TaskRunner
-from trajset_ros.core.validation import check_trajectories
 from trajset_ros.dac.exact import ExactDrivableArea, arc_lengths, dac_mask_exact_at_pose
-from trajset_ros.sets.metrics import SetMetrics, require_queries, set_metrics
-from trajset_ros.sets.nearest import nearest_ade, nearest_fde
+from trajset_ros.sets.metrics import SetMetrics, query_minima, set_metrics
 
 DAC_CHUNK_SIZE: Final[int] = 16
 # Part of the stage's cache key: DAC values of another definition are never reused.
@@ -104,12 +102,8 @@ def subset_metric_task(task: SubsetMetricTask) -> dict[str, dict[str, float]]:
         ``""`` (T_full's queries) and each subset's cluster -> its metrics.
     """
     t = task.task
-    traj = check_trajectories(
-        "trajectory_set", set_trajectories(t.set_pool_path, Path(t.indices_path))
-    )
-    queries = require_queries(np.asarray(cached_pool(t.query_pool_path)), traj.shape[1])
-    min_ade = nearest_ade(traj, queries).distance
-    min_fde = nearest_fde(traj, queries).distance
+    traj = set_trajectories(t.set_pool_path, Path(t.indices_path))
+    min_ade, min_fde = query_minima(traj, np.asarray(cached_pool(t.query_pool_path)))
     out = {"": _metrics_doc(SetMetrics.from_minima(min_ade, min_fde, len(traj)))}
     for cluster, path in task.subsets:
         rows = np.load(path)

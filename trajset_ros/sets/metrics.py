@@ -144,11 +144,29 @@ def set_metrics(
     Raises:
         TrajectoryArrayError: empty inputs, wrong shapes or NaN values.
     """
+    min_ade, min_fde = query_minima(trajectory_set, queries)
+    return SetMetrics.from_minima(min_ade, min_fde, len(trajectory_set), miss_threshold_m)
+
+
+def query_minima(
+    trajectory_set: NDArrayFloat, queries: NDArrayFloat
+) -> tuple[NDArrayFloat64, NDArrayFloat64]:
+    """Every query's min ADE and min FDE to a set (exact; the inner terms of LB.minADE).
+
+    Args:
+        trajectory_set: (K, T, 2) set T' (K >= 1).
+        queries: (Q, T, 2) queries (Q >= 1).
+
+    Returns:
+        (Q,) min ADE and (Q,) min FDE per query. A query's minima do not depend on the
+        other queries, so the metrics of any subset of queries are means over its rows.
+
+    Raises:
+        TrajectoryArrayError: empty inputs, wrong shapes or NaN values.
+    """
     tset = check_trajectories("trajectory_set", trajectory_set)
     q = require_queries(queries, tset.shape[1])
-    min_ade = nearest_ade(tset, q).distance
-    min_fde = nearest_fde(tset, q).distance
-    return SetMetrics.from_minima(min_ade, min_fde, len(tset), miss_threshold_m)
+    return nearest_ade(tset, q).distance, nearest_fde(tset, q).distance
 
 
 def require_queries(queries: NDArrayFloat, num_steps: int | None = None) -> NDArrayFloat64:
