@@ -135,9 +135,14 @@ class TrajsetNode(Node):
     def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
         t_start = time.perf_counter()
         super().__init__(node_name, **kwargs)
-        self.params: dict[str, Any] = declare_parameters(self)
-        self.settings = node_settings(self.params)
-        self.service = load_service(self.settings)
+        try:
+            self.params: dict[str, Any] = declare_parameters(self)
+            self.settings = node_settings(self.params)
+            self.service = load_service(self.settings)
+        except BaseException:
+            # A refused start destroys its rcl node here, not in a garbage collection later.
+            Node.destroy_node(self)  # type: ignore[no-untyped-call]
+            raise
         self.counters = NodeCounters(LatencyWindow(self.settings.latency_window))
         self._marker_encoder = MarkerArrayEncoder()
         self._logged_causes: set[str] = set()
