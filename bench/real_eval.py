@@ -182,17 +182,25 @@ def load_scenes(out: Path, windows: Path) -> dict[str, Any]:
             "fde": np.array([_float(r[f"{m}_min_fde"]) for r in rows]),
             "k": np.array([_float(r[f"{m}_k"]) for r in rows]),
         }
-    doc["cluster"] = [r["set_name"] for r in rows]
     return doc
 
 
-def _miss(fde: np.ndarray) -> np.ndarray:
-    out: np.ndarray = ~(np.nan_to_num(fde, nan=np.inf) <= MISS_M)
-    return out.astype(np.float64)
+def per_scene(method: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """A method's per-scene statistics: ``min_ade`` (NaN: nothing served) and ``miss_2m``.
+
+    A miss is minFDE_K > 2 m, an empty answer (NaN) counting as a miss.
+    """
+    miss = ~(np.nan_to_num(method["fde"], nan=np.inf) <= MISS_M)
+    return {"min_ade": method["ade"], "miss_2m": miss.astype(np.float64)}
 
 
-def _ade(ade: np.ndarray) -> np.ndarray:
-    return ade
+def _track_weights(tracks: np.ndarray, seed: int) -> np.ndarray:
+    """(RESAMPLES, N) how often each scene's track is drawn in each resample of the tracks."""
+    ids, inverse = np.unique(tracks, return_inverse=True)
+    rng = np.random.default_rng(seed)
+    draws = rng.integers(0, len(ids), size=(RESAMPLES, len(ids)))
+    weights: np.ndarray = np.stack([np.bincount(d, minlength=len(ids)) for d in draws])
+    return weights[:, inverse]
 
 
 def track_bootstrap(
@@ -208,10 +216,7 @@ def track_bootstrap(
     Returns:
         name -> (lo, hi) of the mean over resamples of tracks.
     """
-    ids, inverse = np.unique(tracks, return_inverse=True)
-    rng = np.random.default_rng(seed)
-    draws = rng.integers(0, len(ids), size=(RESAMPLES, len(ids)))
-    weights = np.stack([np.bincount(d, minlength=len(ids)) for d in draws])[:, inverse]
+    weights = _track_weights(tracks, seed)
     out: dict[str, tuple[float, float]] = {}
     for name, v in values.items():
         ok = np.isfinite(v)
@@ -226,11 +231,8 @@ def gain_interval(
 ) -> tuple[float, float, float]:
     """``1 - mean(a) / mean(b)`` over the scenes where both are finite, with its interval."""
     ok = np.isfinite(a) & np.isfinite(b)
-    a, b, t = a[ok], b[ok], tracks[ok]
-    ids, inverse = np.unique(t, return_inverse=True)
-    rng = np.random.default_rng(seed)
-    draws = rng.integers(0, len(ids), size=(RESAMPLES, len(ids)))
-    w = np.stack([np.bincount(d, minlength=len(ids)) for d in draws])[:, inverse]
+    a, b = a[ok], b[ok]
+    w = _track_weights(tracks[ok], seed)
     wb = w @ b
     ga = np.where(wb > 0, 1.0 - (w @ a) / np.where(wb > 0, wb, 1.0), np.nan)  # 0/0: undefined
     point = 1.0 - a.mean() / b.mean() if b.mean() > 0 else math.nan
@@ -244,10 +246,11 @@ def figures(scenes: dict[str, dict[str, Any]], seed: int) -> dict[str, Any]:
     fig: dict[str, Any] = {}
     for build, doc in scenes.items():
         t = doc["track"]
+        stats = {m: per_scene(doc[m]) for m in METHODS}
         vals: dict[str, np.ndarray] = {}
         for m in METHODS:
-            vals[f"{m}_min_ade"] = _ade(doc[m]["ade"])
-            vals[f"{m}_miss_2m"] = _miss(doc[m]["fde"])
+            vals[f"{m}_min_ade"] = stats[m]["min_ade"]
+            vals[f"{m}_miss_2m"] = stats[m]["miss_2m"]
             vals[f"{m}_k"] = doc[m]["k"]
         ci = track_bootstrap(t, vals, seed)
         row: dict[str, Any] = {
@@ -259,19 +262,18 @@ def figures(scenes: dict[str, dict[str, Any]], seed: int) -> dict[str, Any]:
             row[name] = float(np.nanmean(v))
             row[f"{name}_ci"] = list(ci[name])
         for base in ("all_scenes", "constant_velocity"):
-            for metric, fn, key in (("min_ade", _ade, "ade"), ("miss_2m", _miss, "fde")):
-                a = fn(doc["served"][key])
-                b = fn(doc[base][key])
-                p, lo, hi = gain_interval(t, a, b, seed)
-                row[f"gain_{metric}_vs_{base}"] = [p, lo, hi]
+            for metric in ("min_ade", "miss_2m"):
+                gain = gain_interval(t, stats["served"][metric], stats[base][metric], seed)
+                row[f"gain_{metric}_vs_{base}"] = list(gain)
         fig[build] = row
     p = scenes.get("paper")
     for build in (b for b in scenes if b != "paper" and p is not None):
         s = scenes[build]
         if s["scenario_id"] == p["scenario_id"]:
-            for metric, fn, key in (("min_ade", _ade, "ade"), ("miss_2m", _miss, "fde")):
+            mine, theirs = per_scene(s["served"]), per_scene(p["served"])
+            for metric in ("min_ade", "miss_2m"):
                 fig[f"gain_{metric}_{build}_vs_paper"] = list(
-                    gain_interval(s["track"], fn(s["served"][key]), fn(p["served"][key]), seed)
+                    gain_interval(s["track"], mine[metric], theirs[metric], seed)
                 )
     return fig
 
