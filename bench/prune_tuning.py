@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
+from _doc_section import replace_section
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -132,16 +133,6 @@ def table(points: list[dict[str, Any]], chosen: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def write_doc(doc: Path, body: str) -> None:
-    """Replace the generated section of ``doc`` (between :data:`BEGIN` and :data:`END`)."""
-    text = doc.read_text()
-    if BEGIN not in text or END not in text:
-        raise SystemExit(f"{doc}: no generated markers ({BEGIN!r} ... {END!r})")
-    head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    doc.write_text(f"{head}{BEGIN}\n{body}\n{END}{tail}")
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the sweep, print the table, write the doc section, print the JSON figures last."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -207,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
     if not args.no_doc:
-        write_doc(args.doc, body)
+        replace_section(args.doc, BEGIN, END, body)
         print(f"wrote {args.doc}", file=sys.stderr)
     figures = {
         "windows": len(refs),

@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
+from _doc_section import replace_section
 
 ROOT: Final[Path] = Path(__file__).resolve().parents[1]
 K: Final[int] = 1000
@@ -352,21 +353,6 @@ def report(fig: dict[str, Any], part: str, times: dict[str, float], scenes: int)
     return "\n".join(lines) + "\n"
 
 
-def write_doc(path: Path, text: str, part: str) -> None:
-    """Replace the generated section of ``part`` in ``path`` (between its markers) with ``text``.
-
-    Raises:
-        SystemExit: ``path`` has no markers of that part.
-    """
-    begin, end = BEGIN.format(part=part), END.format(part=part)
-    doc = path.read_text()
-    if begin not in doc or end not in doc:
-        raise SystemExit(f"{path}: no '{begin}' ... '{end}' markers to write between")
-    head, _, rest = doc.partition(begin)
-    _, _, tail = rest.partition(end)
-    path.write_text(f"{head}{begin}\n{text}{end}{tail}")
-
-
 def main() -> int:
     """Run the protocol and print the figures (last line: one JSON object)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -392,7 +378,8 @@ def main() -> int:
     text = report(fig, args.part, times, args.scenes)
     print(text)
     if args.doc is not None:
-        write_doc(args.doc, text, args.part)
+        begin, end = BEGIN.format(part=args.part), END.format(part=args.part)
+        replace_section(args.doc, begin, end, text)
     print(json.dumps({"part": args.part, "k": K, "synthetic_scenes": args.scenes, **fig, **times}))
     return 0
 
