@@ -30,14 +30,13 @@ import numpy as np
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.core.resources import fixtures_root
-from trajset_ros.dac.exact import (
-    ExactDrivableArea,
+from trajset_ros.dac.exact import ExactDrivableArea, dac
+from trajset_ros.dac.margin import map_area_with_margin
+from trajset_ros.dac.pose_kernel import (
     arc_lengths,
-    dac,
     dac_mask_exact_at_pose,
     outside_counts_at_pose,
 )
-from trajset_ros.dac.margin import map_area_with_margin
 from trajset_ros.dac.prune import prune
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.dac.reference import (

@@ -81,7 +81,6 @@ from trajset_ros.ros.anchor_msgs import (  # noqa: E402
     anchor_set_msg,
     anchors_msg,
     line_list_points,
-    place_kept,
 )
 from trajset_ros.ros.client import NodeClient, stop_process, wait_matched  # noqa: E402
 from trajset_ros.ros.topics import (  # noqa: E402
@@ -237,10 +236,9 @@ def prebuild(manifest: Path, vector_map: VectorMap, cap: int) -> list[dict[str, 
     for i, (x, y, yaw, _) in enumerate(POSES):
         r = svc.answer(TrackQuery(f"track{i}", "map", i + 1, x, y, yaw))
         header = Header(frame_id="map")
-        xy, _ = place_kept(r.local_set, r.anchor_ids, r.pose, r.placed)
         out.append(
             {
-                "anchor_set": anchor_set_msg(r, Header(frame_id="map"), xy),
+                "anchor_set": anchor_set_msg(r, Header(frame_id="map")),
                 "anchors": anchors_msg(r.anchors),
                 "anchor_ids": anchor_ids_msg(r.anchor_ids),
                 "anchor_cloud": anchor_cloud_msg(r.anchors, r.anchor_ids, header),

@@ -225,14 +225,16 @@ def test_split_filling_equals_one_pass() -> None:
 def test_anchor_set_msg_carries_the_answer_and_the_same_anchors() -> None:
     from trajset_msgs.msg import AnchorSet
 
-    from trajset_ros.ros.anchor_msgs import anchor_messages, anchor_set_msg, place_kept
+    from trajset_ros.dac.pose_kernel import place_kept
+    from trajset_ros.ros.anchor_msgs import anchor_messages, anchor_set_msg
     from trajset_ros.serve.result import AnchorResult
 
     local = _anchors(20, seed=5)
     ids = np.array([1, 4, 7, 19], dtype=np.uint32)
     pose = (-420.5, 1445.25, 2.1)
-    xy, points = place_kept(local, ids, pose, True)
-    assert points is None
+    kept = place_kept(local, ids, pose, True)
+    xy = kept.xy
+    assert kept.cloud is None
     a, _ = anchor_messages(local, ids, pose, True, _header())
     assert xy == a.data  # the same placement with or without the cloud
     result = AnchorResult(
@@ -253,8 +255,9 @@ def test_anchor_set_msg_carries_the_answer_and_the_same_anchors() -> None:
         scene=None,
         map_id="m",
         seconds=0.0,
+        xy=xy,
     )
-    back = deserialize_message(serialize_message(anchor_set_msg(result, _header(), xy)), AnchorSet)
+    back = deserialize_message(serialize_message(anchor_set_msg(result, _header())), AnchorSet)
     assert (back.header.stamp.sec, back.header.stamp.nanosec, back.header.frame_id) == (
         12,
         345,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import array
 import json
 import math
 from pathlib import Path
@@ -127,7 +126,7 @@ def test_service_picks_the_speed_cluster_from_the_twist(
     assert r.valid and r.scene_type == "intersection"
     assert r.cluster == want and r.set_name == f"{want}-random-k200"
     assert r.local_set is svc.sets[want].trajectories
-    out = anchor_set_msg(r, Header(), array.array("f"))
+    out = anchor_set_msg(r, Header())
     assert out.cluster == want and out.set_name == r.set_name
     assert json.loads(scene_msg(r, 0.001).data)["cluster"] == want
 

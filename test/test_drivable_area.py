@@ -10,7 +10,8 @@ import pytest
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.dac import raster as da
-from trajset_ros.dac.exact import ExactDrivableArea, dac, dac_mask_exact_at_pose
+from trajset_ros.dac.exact import ExactDrivableArea, dac
+from trajset_ros.dac.pose_kernel import dac_mask_exact_at_pose
 from trajset_ros.dac.reference import dac_mask_shapely
 from trajset_ros.testing.motion_profiles import generate_futures
 

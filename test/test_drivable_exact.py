@@ -21,7 +21,8 @@ from trajset_ros.dac.boundary import (
     STATE_OFF,
     STATE_ON,
 )
-from trajset_ros.dac.exact import ExactDrivableArea, arc_lengths, dac_mask_exact_at_pose
+from trajset_ros.dac.exact import ExactDrivableArea
+from trajset_ros.dac.pose_kernel import arc_lengths, dac_mask_exact_at_pose
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.dac.reference import dac_mask_exact_at_pose_per_point, dac_mask_shapely
 from trajset_ros.testing.fixture_map import drivable_union

@@ -12,13 +12,13 @@ import shapely
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.cli.main import main
 from trajset_ros.core.geometry import to_map_frame
-from trajset_ros.dac.exact import (
-    ExactDrivableArea,
+from trajset_ros.dac.exact import ExactDrivableArea
+from trajset_ros.dac.margin import QUAD_SEGMENTS, area_with_margin, grown_rings
+from trajset_ros.dac.pose_kernel import (
     arc_lengths,
     dac_mask_exact_at_pose,
     outside_counts_at_pose,
 )
-from trajset_ros.dac.margin import QUAD_SEGMENTS, area_with_margin, grown_rings
 from trajset_ros.dac.prune import fewest_outside, prune
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.dac.reference import fewest_outside_reference, outside_counts_per_point

@@ -58,6 +58,7 @@ POOL_PRELOAD: Final[tuple[str, ...]] = (
     "trajset_ros.sets.samplers",
     "trajset_ros.sets.metrics",
     "trajset_ros.dac.exact",
+    "trajset_ros.dac.pose_kernel",
 )
 
 

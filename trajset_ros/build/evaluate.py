@@ -39,7 +39,8 @@ from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat64, NDArrayInt
 from trajset_ros.core.atomic_io import save_npy_atomic
 from trajset_ros.core.constants import CLUSTER_ALL, CLUSTERS
 from trajset_ros.core.pool import TaskRunner
-from trajset_ros.dac.exact import ExactDrivableArea, arc_lengths, dac_mask_exact_at_pose
+from trajset_ros.dac.exact import ExactDrivableArea
+from trajset_ros.dac.pose_kernel import arc_lengths, dac_mask_exact_at_pose
 from trajset_ros.sets.metrics import SetMetrics, query_minima, set_metrics
 
 DAC_CHUNK_SIZE: Final[int] = 16

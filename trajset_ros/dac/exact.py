@@ -14,27 +14,14 @@ states (``trajset_ros.dac.boundary``):
   an edge near the cell keep their status at ``c``. The union of the polygons is the drivable
   area (SPEC section 4).
 
-:func:`dac_mask_exact_at_pose` is the DAC kernel (the node's and the builder's): it places each
-anchor at the pose (``trajset_ros.dac.placement``), tests its final point first, stops at its
-first off-road point, and skips the points it does not need to look up. Per cell, the clearance
-D is the chessboard distance (in cells) to the nearest cell that is not fully drivable, so every
-cell within D - 1 cells of an interior cell is fully drivable; the skip code packs state and
-clearance into one byte (0 off-road, 1 boundary, v >= 2 drivable with D = v - 1), so a lookup
-touches one raster, not two (the kernel is bound by memory latency). A point p_t in a cell of
-clearance D therefore vouches for every later point p_t' of the anchor with
-``arc(t') - arc(t) < (D - 1) * res`` (arc: cumulative length along the anchor; the chord never
-exceeds the arc, and the chessboard distance never exceeds the Euclidean one), and the kernel
-jumps past them. The answer is unchanged: ``trajset_ros.dac.reference`` holds the kernel that
-looks up every point and the shapely containment the tests compare with.
-:func:`outside_counts_at_pose` is the same kernel without the early stop: the number of
-off-road points per anchor (what ``trajset_ros.dac.prune`` ranks the fallback anchors by).
+Each cell also carries its clearance (``skip_code``: the chessboard distance to the nearest
+cell that is not fully drivable, packed with the state in one byte), which lets the DAC kernel
+at a pose (``trajset_ros.dac.pose_kernel``) skip the points it does not need to look up.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Final, TypeAlias
 
@@ -47,31 +34,23 @@ from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.array_types import (
     NDArrayBool,
     NDArrayFloat,
-    NDArrayFloat32,
     NDArrayFloat64,
     NDArrayInt,
     NDArrayUInt8,
 )
-from trajset_ros.core.parallel import run_split
 from trajset_ros.core.validation import TrajectoryArrayError
 from trajset_ros.dac.boundary import (
-    CODE_BOUNDARY,
-    CODE_OFF,
     STATE_BOUNDARY,
     STATE_ON,
     edge_cells,
     make_skip_code,
 )
-from trajset_ros.dac.placement import place_point
 from trajset_ros.dac.raster import DrivableAreaRaster, raster_shape
 
 # The reference point of a boundary cell, in cell units from its lower-left corner: off the
 # centre, because AV2 vertices sit on a 1 cm grid and so do the centres of a 0.1 m raster.
 REF_FX: Final[float] = 0.5 + 0.0123456789
 REF_FY: Final[float] = 0.5 - 0.0234567891
-# Slack on the skip distance (m): covers float32 rounding of the stored arc lengths (about
-# 1e-5 m at 100 m) and of the cell index at a cell edge, by two orders of magnitude.
-SKIP_SLACK_M: Final[float] = 1e-3
 BUILD_BYTES_PER_CELL: Final[int] = 3
 """Peak bytes per raster cell while an :class:`ExactDrivableArea` is built, and what it keeps:
 the raster (1), the cell states (1) and the skip code (1, its scratch rewritten in place).
@@ -84,22 +63,6 @@ NDArrayInt32: TypeAlias = npt.NDArray[np.int32]
 BoundaryIndex: TypeAlias = tuple[
     NDArrayInt, NDArrayUInt8, NDArrayInt, NDArrayUInt8, NDArrayInt, NDArrayFloat64
 ]
-
-
-def arc_lengths(trajectories: NDArrayFloat) -> NDArrayFloat32:
-    """Cumulative length along each trajectory, from its first point.
-
-    Args:
-        trajectories: (K, T, 2) trajectories (any frame: lengths are rotation invariant).
-
-    Returns:
-        (K, T) float32, ``arc[:, 0] = 0``, non-decreasing along each row.
-    """
-    arr = np.asarray(trajectories, dtype=np.float64)
-    seg = np.sqrt(np.sum(np.diff(arr, axis=1) ** 2, axis=-1))
-    arc = np.zeros(arr.shape[:2], dtype=np.float64)
-    np.cumsum(seg, axis=1, out=arc[:, 1:])
-    return arc.astype(np.float32)
 
 
 @nb.njit(cache=True, inline="always")
@@ -326,153 +289,6 @@ def _contains_kernel(
         else:
             out[i] = st == STATE_ON
     return out
-
-
-@nb.njit(cache=True, nogil=True)
-def _dac_pose_skip_kernel(
-    local: NDArrayFloat,
-    arc: NDArrayFloat32,
-    ox: float,
-    oy: float,
-    c: float,
-    s: float,
-    code: NDArrayUInt8,
-    x0: float,
-    y0: float,
-    res: float,
-    index: BoundaryIndex,
-    count_all: bool,
-) -> NDArrayInt32:  # pragma: no cover - numba
-    """Off-road points per anchor: all of them (``count_all``), else 1 at the first one found."""
-    h, w = code.shape
-    inv = 1.0 / res
-    n_steps = local.shape[1]
-    out = np.zeros(local.shape[0], dtype=np.int32)
-    for i in range(local.shape[0]):
-        off = 0
-        # Stopping at the first off-road point: the final point first (most leavers fail there).
-        first = not count_all
-        t = 0 if count_all else n_steps - 1
-        while t < n_steps:
-            px, py = place_point(float(local[i, t, 0]), float(local[i, t, 1]), c, s, ox, oy)
-            row, col = point_cell(px, py, x0, y0, inv, h, w)
-            v = 0
-            if row >= 0:
-                v = int(code[row, col])
-                if v == CODE_BOUNDARY:
-                    # On the road: clearance 1, vouches for no other point.
-                    on = boundary_on_road(px, py, row, col, w, x0, y0, res, index)
-                    v = 2 if on else CODE_OFF
-            if v == CODE_OFF:
-                off += 1
-                if not count_all:
-                    break
-                t += 1
-                continue
-            if first:  # then from the first point on
-                first = False
-                t = 0
-                continue
-            reach = arc[i, t] + (float(v) - 2.0) * res - SKIP_SLACK_M
-            t += 1
-            while t < n_steps and arc[i, t] < reach:  # vouched for by this point's clearance
-                t += 1
-        out[i] = off
-    return out
-
-
-def _pose_kernel_run(
-    area: ExactDrivableArea,
-    trajectories_local: NDArrayFloat,
-    x: float,
-    y: float,
-    yaw: float,
-    arc: NDArrayFloat32 | None,
-    pool: Executor | None,
-    parts: int,
-    count_all: bool,
-) -> NDArrayInt32:
-    arr = kernel_input(trajectories_local)
-    lengths = arc_lengths(arr) if arc is None else np.ascontiguousarray(arc, dtype=np.float32)
-    if lengths.shape != arr.shape[:2]:
-        raise ValueError(f"arc: expected shape {arr.shape[:2]}, got {lengths.shape}")
-    r, index = area.raster, area.index
-    c, s = math.cos(yaw), math.sin(yaw)
-
-    def chunk(lo: int, hi: int) -> NDArrayInt32:
-        out: NDArrayInt32 = _dac_pose_skip_kernel(
-            arr[lo:hi], lengths[lo:hi], float(x), float(y), c, s,
-            area.skip_code, r.x0, r.y0, r.resolution_m, index, count_all,
-        )  # fmt: skip
-        return out
-
-    counts = run_split(pool, parts, int(arr.shape[0]), chunk)
-    return counts[0] if len(counts) == 1 else np.concatenate(counts)
-
-
-def dac_mask_exact_at_pose(
-    area: ExactDrivableArea,
-    trajectories_local: NDArrayFloat,
-    x: float,
-    y: float,
-    yaw: float,
-    arc: NDArrayFloat32 | None = None,
-    pool: Executor | None = None,
-    parts: int = 1,
-) -> NDArrayBool:
-    """Exact per-anchor compliance of an actor-frame set placed at a pose (the paper's DAC).
-
-    The placement ``xy = local @ R(yaw).T + p`` (SPEC section 2) is fused into the kernel, which
-    tests an anchor's final point first, stops at its first off-road point, and skips the points
-    that a looked-up point's clearance vouches for (module docstring).
-
-    Args:
-        area: the map's exact drivable area.
-        trajectories_local: (K, T, 2) float32 or float64 set in the actor frame (finite).
-        x: pose x.
-        y: pose y.
-        yaw: pose heading in radians.
-        arc: (K, T) :func:`arc_lengths` of the set (computed here when None; a caller that
-            tests one set many times computes it once).
-        pool: helper threads to split the anchors over (``trajset_ros.core.parallel``), or None.
-        parts: number of chunks with a pool (the calling thread runs the first).
-
-    Returns:
-        (K,) bool, True where all T placed points lie in the drivable area.
-    """
-    counts = _pose_kernel_run(area, trajectories_local, x, y, yaw, arc, pool, parts, False)
-    mask: NDArrayBool = counts == 0
-    return mask
-
-
-def outside_counts_at_pose(
-    area: ExactDrivableArea,
-    trajectories_local: NDArrayFloat,
-    x: float,
-    y: float,
-    yaw: float,
-    arc: NDArrayFloat32 | None = None,
-    pool: Executor | None = None,
-    parts: int = 1,
-) -> NDArrayInt32:
-    """How many of each anchor's T placed points lie outside the drivable area.
-
-    The same fused kernel as :func:`dac_mask_exact_at_pose`, with the same arguments (same
-    placement, same exact test, same clearance skips), without stopping at the first off-road
-    point: ``counts == 0`` is that function's mask.
-
-    Returns:
-        (K,) int32 in [0, T].
-    """
-    return _pose_kernel_run(area, trajectories_local, x, y, yaw, arc, pool, parts, True)
-
-
-def kernel_input(trajectories_local: NDArrayFloat) -> NDArrayFloat:
-    """A set as the pose kernels take it: C-contiguous float32 or float64 (no other check)."""
-    arr = np.asarray(trajectories_local)
-    if arr.dtype not in (np.float32, np.float64):
-        arr = arr.astype(np.float64)
-    return np.ascontiguousarray(arr)
 
 
 def dac(mask: NDArrayBool) -> float:

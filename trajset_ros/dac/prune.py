@@ -12,6 +12,10 @@
 
 ``min_kept = 0`` is the strict rule: only surviving anchors, possibly none (the service then
 answers invalid, ``no_compliant_anchor``: it never answers valid with zero anchors).
+
+:func:`prune_place` is the same rule with the served anchors written into flat output buffers
+in the same pass over the set (``trajset_ros.dac.pose_kernel.kept_at_pose``); the serving core
+uses it, and the tests compare it with :func:`prune` followed by ``place_kept``.
 """
 
 from __future__ import annotations
@@ -23,11 +27,13 @@ import numpy as np
 import numpy.typing as npt
 
 from trajset_ros.core.array_types import NDArrayFloat, NDArrayFloat32
-from trajset_ros.dac.exact import (
-    ExactDrivableArea,
-    NDArrayInt32,
+from trajset_ros.dac.exact import ExactDrivableArea, NDArrayInt32
+from trajset_ros.dac.pose_kernel import (
+    KeptAnchors,
     dac_mask_exact_at_pose,
+    kept_at_pose,
     outside_counts_at_pose,
+    place_kept,
 )
 
 NDArrayUInt32 = npt.NDArray[np.uint32]
@@ -97,3 +103,47 @@ def prune(
         return Pruned(ids=ids, fallback=False, compliant=int(ids.size))
     counts = outside_counts_at_pose(area, local, x, y, yaw, arcs, pool=pool, parts=parts)
     return Pruned(ids=fewest_outside(counts, min_kept), fallback=True, compliant=int(ids.size))
+
+
+def prune_place(
+    area: ExactDrivableArea,
+    local: NDArrayFloat,
+    x: float,
+    y: float,
+    yaw: float,
+    arcs: NDArrayFloat32 | None,
+    min_kept: int,
+    *,
+    place: bool = True,
+    cloud: bool = False,
+    pool: Executor | None = None,
+    parts: int = 1,
+) -> tuple[Pruned, KeptAnchors]:
+    """:func:`prune`, with the served anchors written into flat buffers in the same pass.
+
+    Args:
+        area: as :func:`prune`.
+        local: as :func:`prune`.
+        x: as :func:`prune`.
+        y: as :func:`prune`.
+        yaw: as :func:`prune`.
+        arcs: as :func:`prune`.
+        min_kept: as :func:`prune`.
+        place: write the anchors in the map frame (placed at the pose), else the actor frame.
+        cloud: also write the cloud points (``KeptAnchors.cloud``).
+        pool: as :func:`prune`.
+        parts: as :func:`prune`.
+
+    Returns:
+        What :func:`prune` returns, and the served anchors' buffers (``ids`` the same).
+    """
+    kept = kept_at_pose(
+        area, local, x, y, yaw, arcs, place=place, cloud=cloud, pool=pool, parts=parts
+    )
+    n_inside, k_total = int(kept.ids.size), int(local.shape[0])
+    if n_inside >= min(int(min_kept), k_total):
+        return Pruned(ids=kept.ids, fallback=False, compliant=n_inside), kept
+    counts = outside_counts_at_pose(area, local, x, y, yaw, arcs, pool=pool, parts=parts)
+    ids = fewest_outside(counts, min_kept)
+    served = place_kept(local, ids, (x, y, yaw), place, cloud=cloud, pool=pool, parts=parts)
+    return Pruned(ids=ids, fallback=True, compliant=n_inside), served

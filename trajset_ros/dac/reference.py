@@ -2,7 +2,7 @@
 
 - :func:`dac_mask_shapely`: exact containment by shapely on the union of the polygons, for
   map-frame trajectories (the definition of SPEC section 4, computed the slow, obvious way);
-- :func:`dac_mask_exact_at_pose_per_point`: ``trajset_ros.dac.exact.dac_mask_exact_at_pose``
+- :func:`dac_mask_exact_at_pose_per_point`: ``trajset_ros.dac.pose_kernel.dac_mask_exact_at_pose``
   without the clearance skips (every point of an anchor looked up), the reference of the skips;
 - :func:`outside_counts_per_point` and :func:`fewest_outside_reference`: the off-road point
   counts and the ``min_kept`` fallback pick (``trajset_ros.dac.prune``), the plain way.
@@ -24,10 +24,10 @@ from trajset_ros.dac.exact import (
     BoundaryIndex,
     ExactDrivableArea,
     boundary_on_road,
-    kernel_input,
     point_cell,
 )
 from trajset_ros.dac.placement import place_point
+from trajset_ros.dac.pose_kernel import kernel_input
 
 
 def dac_mask_shapely(
@@ -117,7 +117,7 @@ def outside_counts_per_point(
 ) -> NDArrayInt:
     """Off-road points per anchor, the plain way: placed by numpy, tested by ``contains``.
 
-    The reference of ``trajset_ros.dac.exact.outside_counts_at_pose`` (same arguments as
+    The reference of ``trajset_ros.dac.pose_kernel.outside_counts_at_pose`` (same arguments as
     :func:`dac_mask_exact_at_pose_per_point`).
 
     Returns:

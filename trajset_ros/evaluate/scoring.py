@@ -35,7 +35,7 @@ from trajset_ros.core.constants import (
     SCENE_NON_INTERSECTION,
 )
 from trajset_ros.core.geometry import to_actor_frame
-from trajset_ros.dac.exact import arc_lengths
+from trajset_ros.dac.pose_kernel import arc_lengths
 from trajset_ros.dac.prune import prune
 from trajset_ros.evaluate.methods import (
     ALL_SCENES,

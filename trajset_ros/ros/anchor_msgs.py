@@ -3,9 +3,9 @@
 Messages are made with ``check_fields=True``: with rclpy's default (no field checks) the
 ``array.array`` setters copy the buffer; with checks on they keep it after a typecode check.
 
-- :func:`place_kept`: the kept anchors of a set placed at a pose by one numba pass straight into
-  an ``array.array('f')`` xy buffer (M x 60 x 2) and, when asked, the cloud's point buffer.
-- :func:`anchor_set_msg`: ``trajset_msgs/AnchorSet``, the primary output, around that buffer.
+- :func:`anchor_set_msg`: ``trajset_msgs/AnchorSet``, the primary output, around the answer's
+  ``xy`` buffer (``AnchorResult.xy``: the kept anchors written by the DAC kernel's pass,
+  ``trajset_ros.dac.pose_kernel``).
 - :func:`anchors_msg` / :func:`anchors_buffer_msg`: ``std_msgs/Float32MultiArray`` with layout
   dims ``anchor`` (K kept), ``step`` (60), ``xy`` (2).
 - :func:`anchor_cloud_msg` / :func:`cloud_buffer_msg`: ``sensor_msgs/PointCloud2`` of height K
@@ -27,7 +27,6 @@ Messages are made with ``check_fields=True``: with rclpy's default (no field che
 from __future__ import annotations
 
 import array
-import math
 import struct
 from concurrent.futures import Executor
 from typing import Any, Final
@@ -56,12 +55,9 @@ from trajset_ros.core.constants import (
     SCENE_INTERSECTION,
     SCENE_NON_INTERSECTION,
 )
-from trajset_ros.core.parallel import run_split
-from trajset_ros.dac.placement import place_point
+from trajset_ros.dac.pose_kernel import CLOUD_POINT_STEP, place_kept
 from trajset_ros.serve.result import AnchorResult
 
-CLOUD_POINT_STEP: Final[int] = 16  # x, y, z float32, anchor_id uint32
-CLOUD_WORDS: Final[int] = CLOUD_POINT_STEP // 4
 CLOUD_FIELDS: Final[tuple[tuple[str, int, int], ...]] = (
     ("x", 0, PointField.FLOAT32),
     ("y", 4, PointField.FLOAT32),
@@ -192,107 +188,8 @@ def anchor_cloud_msg(anchors: NDArrayFloat32, anchor_ids: Any, header: Header) -
     return _cloud_shell(header, k, t, data)
 
 
-@njit(cache=True, nogil=True)
-def _place_pack(
-    local: Any,
-    ids: Any,
-    place: bool,
-    c: float,
-    s: float,
-    px: float,
-    py: float,
-    out_xy: Any,
-    with_cloud: bool,
-    cloud_f32: Any,
-    cloud_u32: Any,
-) -> None:  # pragma: no cover
-    t_steps = local.shape[1]
-    for j in range(ids.shape[0]):
-        i = ids[j]
-        for t in range(t_steps):
-            lx = np.float64(local[i, t, 0])
-            ly = np.float64(local[i, t, 1])
-            if place:  # the placement of trajset_ros.dac.placement (one home)
-                mx, my = place_point(lx, ly, c, s, px, py)
-                x = np.float32(mx)
-                y = np.float32(my)
-            else:
-                x = np.float32(lx)
-                y = np.float32(ly)
-            k = j * t_steps + t
-            out_xy[2 * k] = x
-            out_xy[2 * k + 1] = y
-            if with_cloud:
-                cloud_f32[4 * k] = x
-                cloud_f32[4 * k + 1] = y
-                cloud_f32[4 * k + 2] = 0.0
-                cloud_u32[4 * k + 3] = i
-
-
-def place_kept(
-    local_set: NDArrayFloat32,
-    anchor_ids: Any,
-    pose: tuple[float, float, float],
-    placed: bool,
-    *,
-    cloud: bool = False,
-    pool: Executor | None = None,
-    parts: int = 1,
-) -> tuple[array.array[float], array.array[int] | None]:
-    """The kept anchors in the output frame, straight into message buffers (one numba pass).
-
-    Args:
-        local_set: (K, 60, 2) float32 set in the actor frame.
-        anchor_ids: (M,) indices of the kept anchors in the set.
-        pose: (x, y, yaw) to place at (``xy = local @ R(yaw).T + p``, SPEC section 2).
-        placed: place at the pose (output frame ``map``) or keep the actor frame.
-        cloud: also write the cloud's 16-byte points (x, y, z = 0, anchor_id).
-        pool: helper threads to split the anchors over (``trajset_ros.core.parallel``), or None.
-        parts: number of chunks with a pool (each writes its own rows of the buffers).
-
-    Returns:
-        ``array.array('f')`` of M * 60 * 2 floats (row-major anchor, step, xy) and the cloud's
-        ``array.array('B')`` of M * 60 * 16 bytes (None unless ``cloud``).
-
-    Raises:
-        ValueError: a set of the wrong shape or an index outside it.
-    """
-    local = _check_anchors(local_set)
-    ids = np.ascontiguousarray(anchor_ids, dtype=np.uint32).reshape(-1)
-    m, t = int(ids.shape[0]), int(local.shape[1])
-    if m and int(ids.max()) >= local.shape[0]:
-        raise ValueError(f"anchor_ids: index {int(ids.max())} outside a set of {local.shape[0]}")
-    xy = array.array("f", [0.0]) * (m * t * 2)
-    points = array.array("B", b"\x00") * (m * t * CLOUD_POINT_STEP) if cloud else None
-    if m:
-        x, y, yaw = pose
-        c, s = math.cos(yaw), math.sin(yaw)
-        out_xy = np.frombuffer(xy, np.float32)
-        buf = np.frombuffer(points, np.uint8) if points is not None else np.zeros(4, np.uint8)
-        cloud_f32, cloud_u32 = buf.view(np.float32), buf.view(np.uint32)
-        w = CLOUD_WORDS if cloud else 0
-
-        def chunk(lo: int, hi: int) -> None:  # rows lo..hi of the kept anchors
-            _place_pack(
-                local,
-                ids[lo:hi],
-                placed,
-                c,
-                s,
-                float(x),
-                float(y),
-                out_xy[lo * t * 2 : hi * t * 2],
-                cloud,
-                cloud_f32[lo * t * w : hi * t * w] if cloud else cloud_f32,
-                cloud_u32[lo * t * w : hi * t * w] if cloud else cloud_u32,
-            )
-
-        run_split(pool, parts, m, chunk)
-    return xy, points
-
-
 def anchors_buffer_msg(xy: array.array[float], m: int) -> Float32MultiArray:
-    """``~/output/anchors`` around an xy buffer of :func:`place_kept` (``m`` anchors)."""
+    """``~/output/anchors`` around an answer's ``xy`` buffer (``m`` anchors)."""
     t = NUM_FUTURE_STEPS
     msg = Float32MultiArray(check_fields=True)  # setter keeps our buffer
     msg.layout.dim = [
@@ -305,21 +202,20 @@ def anchors_buffer_msg(xy: array.array[float], m: int) -> Float32MultiArray:
 
 
 def cloud_buffer_msg(header: Header, m: int, points: array.array[int]) -> PointCloud2:
-    """``~/output/anchor_cloud`` around a point buffer of :func:`place_kept` (``m`` anchors)."""
+    """``~/output/anchor_cloud`` around an answer's ``cloud`` buffer (``m`` anchors)."""
     return _cloud_shell(header, m, NUM_FUTURE_STEPS, points)
 
 
-def anchor_set_msg(result: AnchorResult, header: Header, xy: array.array[float]) -> AnchorSet:
+def anchor_set_msg(result: AnchorResult, header: Header) -> AnchorSet:
     """``~/output/anchor_set`` (``trajset_msgs/AnchorSet``) of one answer.
 
     Args:
         result: the service's answer (a rejected one gives an empty set: ``k_total`` 0,
             ``set_name`` and ``cluster`` empty, ``scene_type`` ``unknown``).
         header: the input's stamp and the output frame.
-        xy: the kept anchors, M * 60 * 2 floats (:func:`place_kept`), empty when rejected.
 
     Returns:
-        The message (its ``xy`` and ``anchor_ids`` keep the given buffers).
+        The message (its ``xy`` keeps the answer's ``xy`` buffer).
     """
     msg = AnchorSet(check_fields=True)  # setters keep our buffers
     msg.header = header
@@ -332,7 +228,7 @@ def anchor_set_msg(result: AnchorResult, header: Header, xy: array.array[float])
     ids.frombytes(np.ascontiguousarray(result.anchor_ids, dtype=np.uint32).view(np.uint8).data)
     msg.anchor_ids = ids
     msg.num_steps = NUM_FUTURE_STEPS
-    msg.xy = xy
+    msg.xy = result.xy
     msg.dac = float(result.dac) if result.dac is not None else (1.0 if result.valid else 0.0)
     msg.dac_fallback = bool(result.dac_fallback)
     return msg
@@ -350,7 +246,7 @@ def anchor_messages(
     """``anchors`` and ``anchor_cloud`` of the kept anchors, placed straight into the buffers.
 
     Equal to ``anchors_msg(a)`` and ``anchor_cloud_msg(a, ids, header)`` of the placed anchors
-    ``a`` (one :func:`place_kept` pass).
+    ``a`` (one ``trajset_ros.dac.pose_kernel.place_kept`` pass).
 
     Args:
         local_set: (K, 60, 2) float32 set in the actor frame.
@@ -364,11 +260,10 @@ def anchor_messages(
     Returns:
         (Float32MultiArray, PointCloud2).
     """
-    xy, points = place_kept(local_set, anchor_ids, pose, placed, cloud=True, pool=pool, parts=parts)
-    if points is None:  # pragma: no cover - place_kept(cloud=True) always fills it
-        raise RuntimeError("place_kept returned no cloud")
-    m = len(xy) // (2 * NUM_FUTURE_STEPS)
-    return anchors_buffer_msg(xy, m), cloud_buffer_msg(header, m, points)
+    kept = place_kept(local_set, anchor_ids, pose, placed, cloud=True, pool=pool, parts=parts)
+    m = int(kept.ids.shape[0])
+    cloud = kept.cloud if kept.cloud is not None else array.array("B")
+    return anchors_buffer_msg(kept.xy, m), cloud_buffer_msg(header, m, cloud)
 
 
 def _cloud_shell(header: Header, k: int, t: int, data: array.array[int]) -> PointCloud2:

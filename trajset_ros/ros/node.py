@@ -23,7 +23,6 @@ Run: ``trajset_node --ros-args --params-file config/trajset_node.yaml -p manifes
 
 from __future__ import annotations
 
-import array
 import sys
 import threading
 import time
@@ -56,7 +55,6 @@ from trajset_ros.ros.anchor_msgs import (
     cloud_buffer_msg,
     line_list_points,
     marker_color,
-    place_kept,
     scene_msg,
 )
 from trajset_ros.ros.diagnostics import REJECT_INTERNAL, LatencyWindow, NodeCounters
@@ -216,8 +214,6 @@ class TrajsetNode(Node):
         try:
             self.service.warm_up()
             local = self.service.sets[SCENE_TYPES[0]].trajectories[:1]
-            place_kept(local, np.zeros(1, np.uint32), (0.0, 0.0, 0.0), True, cloud=True)
-            place_kept(local, np.zeros(1, np.uint32), (0.0, 0.0, 0.0), True)
             self._marker_encoder.encode(Header(), "", ColorRGBA(), line_list_points(local, 1))
         except Exception as exc:  # a failed warm-up only costs the first answer time
             self._log().warning(f"kernel warm-up failed: {exc!r}")
@@ -349,32 +345,21 @@ class TrajsetNode(Node):
         )
 
     def _answer(self, msg: Odometry, t0: float) -> None:
-        result = self.service.answer(track_query(msg))
-        header = Header(stamp=msg.header.stamp, frame_id=result.frame_id)
         subs = self.subscribers()
+        cloud = subs[OUTPUT_CLOUD] > 0  # the kernel writes the cloud's points in its pass
+        result = self.service.answer(track_query(msg), cloud=cloud)
+        header = Header(stamp=msg.header.stamp, frame_id=result.frame_id)
         published = self.counters.published
         if not result.valid:
             self._rejected(result)
-            self.pub_anchor_set.publish(anchor_set_msg(result, header, _empty_xy()))
+            self.pub_anchor_set.publish(anchor_set_msg(result, header))
             published[OUTPUT_ANCHOR_SET] += 1
             if subs[OUTPUT_SCENE]:
                 self.pub_scene.publish(scene_msg(result, time.perf_counter() - t0))
                 published[OUTPUT_SCENE] += 1
             return
-        cloud = subs[OUTPUT_CLOUD] > 0
-        xy, points = place_kept(
-            result.local_set,
-            result.anchor_ids,
-            result.pose,
-            result.placed,
-            cloud=cloud,
-            # xy alone is a short memory-bound pass: split, it costs a helper thread's wake-up
-            # (same median, a longer tail); with the cloud (3x the bytes) it is split.
-            pool=self.service.pool if cloud else None,
-            parts=self.service.settings.kernel_threads if cloud else 1,
-        )
-        m = result.k_kept
-        anchor_set = anchor_set_msg(result, header, xy)
+        xy, points, m = result.xy, result.cloud, result.k_kept
+        anchor_set = anchor_set_msg(result, header)
         self.pub_anchor_set.publish(anchor_set)
         published[OUTPUT_ANCHOR_SET] += 1
         if subs[OUTPUT_IDS]:  # the lazy outputs reuse the AnchorSet's buffers
@@ -411,15 +396,8 @@ class TrajsetNode(Node):
         try:
             with self._answer_lock:
                 result = self.service.answer(track_query(track))
-                xy = (
-                    place_kept(  # xy alone: on this thread (see _answer)
-                        result.local_set, result.anchor_ids, result.pose, result.placed
-                    )[0]
-                    if result.valid
-                    else _empty_xy()
-                )
             header = Header(stamp=track.header.stamp, frame_id=result.frame_id)
-            response.anchor_set = anchor_set_msg(result, header, xy)
+            response.anchor_set = anchor_set_msg(result, header)
             response.valid = result.valid
             response.reason = result.reason or ""
         except Exception as exc:  # never crash on input; nothing presented as valid
@@ -491,7 +469,3 @@ def main(args: Sequence[str] | None = None) -> int:
 def _rcl_message(exc: BaseException) -> str:
     """The rcl error text without its source location (``..., at /project/src/...``)."""
     return str(exc).split(", at /", 1)[0].replace("Error: error not set", "").strip(" .")
-
-
-def _empty_xy() -> array.array[float]:
-    return array.array("f")

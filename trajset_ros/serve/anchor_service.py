@@ -11,11 +11,14 @@ answer never sees a half-built map). :meth:`AnchorService.answer` handles one fo
 3. pick the set served for the scene's cluster, ``ClusterScheme.cluster_of(scene_type, speed)``
    (scene type x speed bin of a ``state`` manifest; the scene type's set for a NaN speed or a
    two-cluster manifest; the fallback set sampled from T_full for ``unknown``);
-4. place the set at the track's pose (``xy = local @ R(yaw).T + p``, SPEC section 2);
+4. place the set at the track's pose (``xy = local @ R(yaw).T + p``, SPEC section 2), and
 5. keep the anchors whose 60 points all lie in the drivable area (the paper's DAC,
    ``DAC = (|T'| - n) / |T'|`` with n the off-road anchors), on the raster built once per map,
    its boundary cells decided exactly by the polygons (``trajset_ros.dac.exact``), grown by
    ``dac_margin_m``; fewer than ``dac_min_kept`` left: the fallback of ``trajset_ros.dac.prune``.
+   Steps 4 and 5 are one kernel pass (``trajset_ros.dac.prune.prune_place``), which also writes
+   the kept anchors in the output frame into the flat buffers the messages carry
+   (``AnchorResult.xy``, and ``AnchorResult.cloud`` when asked for).
 
 The node (``trajset_ros/ros/node.py``) and the latency benchmark use it; it never raises on a bad
 track state: a rejected input comes back as an :class:`AnchorResult` with ``valid`` False, a
@@ -39,13 +42,10 @@ from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.core.array_types import NDArrayFloat32
 from trajset_ros.core.constants import SCENE_UNKNOWN
 from trajset_ros.core.parallel import kernel_pool
-from trajset_ros.dac.exact import (
-    ExactDrivableArea,
-    arc_lengths,
-    dac_mask_exact_at_pose,
-)
+from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.placement import place_set
-from trajset_ros.dac.prune import prune
+from trajset_ros.dac.pose_kernel import arc_lengths, dac_mask_exact_at_pose, place_kept
+from trajset_ros.dac.prune import prune_place
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.serve.causes import (
     REJECT_NAN_POSE,
@@ -122,7 +122,9 @@ class AnchorService:
             [square], DrivableAreaRaster.from_polygons([square], 1.0)
         )
         local = self.sets[SCENE_UNKNOWN].trajectories[:2]
-        dac_mask_exact_at_pose(area, local, 0.0, 0.0, 0.0, self.arcs[SCENE_UNKNOWN][:2])
+        arcs = self.arcs[SCENE_UNKNOWN][:2]
+        dac_mask_exact_at_pose(area, local, 0.0, 0.0, 0.0, arcs)
+        prune_place(area, local, 0.0, 0.0, 0.0, arcs, 1, cloud=True)
         place_set(local, 0.0, 0.0, 0.0)
 
     @property
@@ -230,11 +232,12 @@ class AnchorService:
             return REJECT_OFF_MAP
         return None
 
-    def answer(self, query: TrackQuery) -> AnchorResult:
+    def answer(self, query: TrackQuery, cloud: bool = False) -> AnchorResult:
         """Anchors for one track state (never raises on bad input; see the module docstring).
 
         Args:
             query: the track state.
+            cloud: also write the kept anchors' cloud points (``AnchorResult.cloud``).
 
         Returns:
             The result; ``valid`` False with a ``reason`` and no anchors for a rejected input.
@@ -259,10 +262,14 @@ class AnchorService:
         frame_id = self.settings.map_frame if to_map else query.track_id
         dac: float | None = None
         fallback = False
+        pose = (query.x, query.y, query.yaw)
+        pool, parts = self.pool, self.settings.kernel_threads
         if state.area is None:
-            ids = np.arange(k_total, dtype=np.uint32)
-        else:  # fused kernels: place and test (exact) without materializing the set
-            pruned = prune(
+            kept = place_kept(
+                local, np.arange(k_total), pose, to_map, cloud=cloud, pool=pool, parts=parts
+            )
+        else:  # one kernel pass: place, test (exact) and write the kept anchors' buffers
+            pruned, kept = prune_place(
                 state.area,
                 local,
                 query.x,
@@ -270,12 +277,14 @@ class AnchorService:
                 query.yaw,
                 self.arcs[key],
                 self.settings.dac_min_kept,
-                pool=self.pool,
-                parts=self.settings.kernel_threads,
+                place=to_map,
+                cloud=cloud,
+                pool=pool,
+                parts=parts,
             )
             if pruned.ids.size == 0:  # min_kept 0 (strict): never valid with zero anchors
                 return self._rejected(query, REJECT_NO_COMPLIANT_ANCHOR, t0, map_id)
-            ids, fallback = pruned.ids, pruned.fallback
+            fallback = pruned.fallback
             dac = float(pruned.compliant) / float(k_total)
         return AnchorResult(
             track_id=query.track_id,
@@ -285,9 +294,9 @@ class AnchorService:
             scene_type=scene.scene_type,
             set_name=served.name,
             k_total=k_total,
-            anchor_ids=ids,
+            anchor_ids=kept.ids,
             local_set=local,
-            pose=(query.x, query.y, query.yaw),
+            pose=pose,
             placed=to_map,
             frame_id=frame_id,
             dac=dac,
@@ -296,4 +305,6 @@ class AnchorService:
             seconds=time.perf_counter() - t0,
             cluster=cluster,
             dac_fallback=fallback,
+            xy=kept.xy,
+            cloud=kept.cloud,
         )

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import array
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -42,6 +43,11 @@ class AnchorResult:
         seconds: processing time of :meth:`AnchorService.answer`.
         cluster: the cluster picked for the scene (``ClusterScheme.cluster_of``, e.g.
             ``intersection_v05-10``; ``all`` for ``unknown``; "" when rejected).
+        xy: the kept anchors in the output frame as one ``array.array('f')`` of M * 60 * 2
+            floats (row-major anchor, step, x/y), the buffer the messages carry; empty when
+            rejected.
+        cloud: the kept anchors' cloud points, ``array.array('B')`` of M * 60 * 16 bytes (x, y,
+            z = 0 float32, anchor id uint32), when asked for (else None).
     """
 
     track_id: str
@@ -62,6 +68,8 @@ class AnchorResult:
     seconds: float
     cluster: str = ""
     dac_fallback: bool = False
+    xy: array.array[float] = field(default_factory=lambda: array.array("f"))
+    cloud: array.array[int] | None = None
 
     @property
     def k_kept(self) -> int:
@@ -70,13 +78,15 @@ class AnchorResult:
 
     @cached_property
     def anchors(self) -> NDArrayFloat32:
-        """(M, 60, 2) float32 kept anchors in the output frame (computed on first use).
+        """(M, 60, 2) float32 kept anchors in the output frame (a view of ``xy`` when filled).
 
-        The node does not use this: ``ros.anchor_msgs.anchor_messages`` places the kept anchors
-        straight into the message buffers, with the same arithmetic as :func:`place_set`.
+        A result made without ``xy`` places the kept anchors here, with the same arithmetic
+        (:func:`place_set`).
         """
         if self.k_kept == 0:
             return empty_anchors()[0]
+        if len(self.xy) == self.k_kept * NUM_FUTURE_STEPS * 2:
+            return np.frombuffer(self.xy, dtype=np.float32).reshape(-1, NUM_FUTURE_STEPS, 2)
         kept = self.local_set[self.anchor_ids]
         if not self.placed:
             return np.ascontiguousarray(kept)
