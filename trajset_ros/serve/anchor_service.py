@@ -44,7 +44,7 @@ from trajset_ros.core.constants import SCENE_UNKNOWN
 from trajset_ros.core.parallel import kernel_pool
 from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.placement import place_set
-from trajset_ros.dac.pose_kernel import arc_lengths, dac_mask_exact_at_pose, place_kept
+from trajset_ros.dac.pose_kernel import arc_lengths, place_kept
 from trajset_ros.dac.prune import prune_place
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.serve.causes import (
@@ -122,9 +122,7 @@ class AnchorService:
             [square], DrivableAreaRaster.from_polygons([square], 1.0)
         )
         local = self.sets[SCENE_UNKNOWN].trajectories[:2]
-        arcs = self.arcs[SCENE_UNKNOWN][:2]
-        dac_mask_exact_at_pose(area, local, 0.0, 0.0, 0.0, arcs)
-        prune_place(area, local, 0.0, 0.0, 0.0, arcs, 1, cloud=True)
+        prune_place(area, local, 0.0, 0.0, 0.0, self.arcs[SCENE_UNKNOWN][:2], 1, cloud=True)
         place_set(local, 0.0, 0.0, 0.0)
 
     @property
