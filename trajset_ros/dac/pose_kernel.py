@@ -250,7 +250,7 @@ def _run(
     points_u32 = points.view(np.uint32)
     w = CLOUD_WORDS if cloud else 0
 
-    def chunk(lo: int, hi: int) -> int:  # rows lo..hi, written from row lo of the buffers
+    def chunk(lo: int, hi: int) -> tuple[int, int]:  # rows lo..hi, written from row lo
         m: int = _pose_kernel(
             local, lengths, rows[lo:hi], float(x), float(y), c, s, place,
             code, x0, y0, res, index, test, count_all, counts[lo:hi] if test else counts,
@@ -260,17 +260,16 @@ def _run(
             points_u32[lo * t_steps * w : hi * t_steps * w] if cloud else points_u32,
             ids[lo:hi] if write else ids,
         )  # fmt: skip
-        return m
+        return lo, m
 
     written = run_split(pool, parts, n, chunk)
     if not write:
         return counts, KeptAnchors(ids=_NO_U32, xy=array.array("f"), cloud=None)
     # The chunks' kept rows, in order, into buffers of exactly M anchors.
-    starts = [n * k // len(written) for k in range(len(written))]
     out_xy = array.array("f")
     out_cloud = array.array("B") if cloud else None
     kept_ids = []
-    for lo, m in zip(starts, written, strict=True):
+    for lo, m in written:
         out_xy.frombytes(xy[lo * t_steps * 2 : (lo + m) * t_steps * 2].view(np.uint8).data)
         if out_cloud is not None:
             part = points[lo * t_steps * w : (lo + m) * t_steps * w]

@@ -97,12 +97,28 @@ def prune(
         The served anchors.
     """
     mask = dac_mask_exact_at_pose(area, local, x, y, yaw, arcs, pool=pool, parts=parts)
-    ids = np.flatnonzero(mask).astype(np.uint32)
-    k_total = int(mask.shape[0])
-    if ids.size >= min(int(min_kept), k_total):
-        return Pruned(ids=ids, fallback=False, compliant=int(ids.size))
+    return _served(area, local, x, y, yaw, arcs, min_kept, np.flatnonzero(mask), pool, parts)
+
+
+def _served(
+    area: ExactDrivableArea,
+    local: NDArrayFloat,
+    x: float,
+    y: float,
+    yaw: float,
+    arcs: NDArrayFloat32 | None,
+    min_kept: int,
+    inside: npt.ArrayLike,
+    pool: Executor | None,
+    parts: int,
+) -> Pruned:
+    """Steps 1-2 of the module docstring, given the anchors found inside (ascending ids)."""
+    ids = np.asarray(inside).astype(np.uint32, copy=False)
+    n_inside = int(ids.size)
+    if n_inside >= min(int(min_kept), int(local.shape[0])):
+        return Pruned(ids=ids, fallback=False, compliant=n_inside)
     counts = outside_counts_at_pose(area, local, x, y, yaw, arcs, pool=pool, parts=parts)
-    return Pruned(ids=fewest_outside(counts, min_kept), fallback=True, compliant=int(ids.size))
+    return Pruned(ids=fewest_outside(counts, min_kept), fallback=True, compliant=n_inside)
 
 
 def prune_place(
@@ -140,10 +156,8 @@ def prune_place(
     kept = kept_at_pose(
         area, local, x, y, yaw, arcs, place=place, cloud=cloud, pool=pool, parts=parts
     )
-    n_inside, k_total = int(kept.ids.size), int(local.shape[0])
-    if n_inside >= min(int(min_kept), k_total):
-        return Pruned(ids=kept.ids, fallback=False, compliant=n_inside), kept
-    counts = outside_counts_at_pose(area, local, x, y, yaw, arcs, pool=pool, parts=parts)
-    ids = fewest_outside(counts, min_kept)
-    served = place_kept(local, ids, (x, y, yaw), place, cloud=cloud, pool=pool, parts=parts)
-    return Pruned(ids=ids, fallback=True, compliant=n_inside), served
+    pruned = _served(area, local, x, y, yaw, arcs, min_kept, kept.ids, pool, parts)
+    if not pruned.fallback:
+        return pruned, kept
+    ids = pruned.ids
+    return pruned, place_kept(local, ids, (x, y, yaw), place, cloud=cloud, pool=pool, parts=parts)
