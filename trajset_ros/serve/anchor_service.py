@@ -43,6 +43,12 @@ from trajset_ros.core.array_types import NDArrayFloat32
 from trajset_ros.core.constants import SCENE_UNKNOWN
 from trajset_ros.core.parallel import kernel_pool
 from trajset_ros.dac.exact import ExactDrivableArea
+from trajset_ros.dac.modes import (
+    DAC_MODE_FALLBACK,
+    DAC_MODE_MARGIN,
+    DAC_MODE_OFF,
+    DAC_MODE_STRICT,
+)
 from trajset_ros.dac.placement import place_set
 from trajset_ros.dac.pose_kernel import arc_lengths, place_kept
 from trajset_ros.dac.prune import prune_place
@@ -260,6 +266,7 @@ class AnchorService:
         frame_id = self.settings.map_frame if to_map else query.track_id
         dac: float | None = None
         fallback = False
+        mode = DAC_MODE_OFF
         pose = (query.x, query.y, query.yaw)
         pool, parts = self.pool, self.settings.kernel_threads
         if state.area is None:
@@ -284,6 +291,10 @@ class AnchorService:
                 return self._rejected(query, REJECT_NO_COMPLIANT_ANCHOR, t0, map_id)
             fallback = pruned.fallback
             dac = float(pruned.compliant) / float(k_total)
+            margin = self.settings.dac_margin_m > 0.0
+            mode = (
+                DAC_MODE_FALLBACK if fallback else (DAC_MODE_MARGIN if margin else DAC_MODE_STRICT)
+            )
         return AnchorResult(
             track_id=query.track_id,
             stamp_ns=query.stamp_ns,
@@ -303,6 +314,7 @@ class AnchorService:
             seconds=time.perf_counter() - t0,
             cluster=cluster,
             dac_fallback=fallback,
+            dac_mode=mode,
             xy=kept.xy,
             cloud=kept.cloud,
         )

@@ -38,6 +38,8 @@ class AnchorResult:
             None: DAC off or rejected).
         dac_fallback: fewer than ``dac_min_kept`` anchors lay inside, and the served ones
             are those with the fewest points outside (``trajset_ros.dac.prune``).
+        dac_mode: the case of the pruning rule that applied (one of
+            ``trajset_ros.dac.modes.DAC_MODES``; "" when rejected).
         scene: the classifier's result (None when rejected before classification).
         map_id: the map the answer used.
         seconds: processing time of :meth:`AnchorService.answer`.
@@ -68,6 +70,7 @@ class AnchorResult:
     seconds: float
     cluster: str = ""
     dac_fallback: bool = False
+    dac_mode: str = ""
     xy: array.array[float] = field(default_factory=lambda: array.array("f"))
     cloud: array.array[int] | None = None
 
