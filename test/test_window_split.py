@@ -15,8 +15,11 @@ from trajset_ros.av2.sensor_windows import enumerate_windows
 from trajset_ros.av2.window_split import (
     PART_REPORTING,
     PART_TUNING,
+    STRATUM_MOVING,
+    STRATUM_STANDING,
     focal_displacement,
     split_tracks,
+    track_strata,
 )
 
 
@@ -63,3 +66,26 @@ def test_split_conversion_keeps_tracks_apart(
             assert float(np.hypot(*future)) >= 5.0 - 1e-6  # the written window moves
         assert tracks[part] <= set(doc["tracks"][part])
     assert not tracks[PART_TUNING] & tracks[PART_REPORTING]
+
+
+def test_stratified_split_deals_each_stratum_into_both_parts() -> None:
+    moving = [f"m-{i}" for i in range(7)]
+    standing = [f"s-{i}" for i in range(5)]
+    strata = {t: "moving" for t in moving} | {t: "standing" for t in standing}
+    split = split_tracks(moving + standing, seed=0, strata=strata)
+    for group in (moving, standing):
+        n_tuning = sum(t in split.tuning for t in group)
+        assert n_tuning == (len(group) + 1) // 2  # each stratum halved on its own
+        assert len(group) - n_tuning > 0
+    # one stratum: the unstratified deal, unchanged
+    assert split_tracks(moving, 0, {t: "moving" for t in moving}) == split_tracks(moving, 0)
+
+
+def test_fixture_strata_hold_standing_and_moving_tracks(log: SensorLog) -> None:
+    windows = enumerate_windows(log, 5)
+    strata = track_strata(log, windows)
+    assert set(strata) == {w.track_id for w in windows}
+    assert set(strata.values()) == {STRATUM_MOVING, STRATUM_STANDING}
+    split = split_tracks(strata, 0, strata)
+    for part in (split.tuning, split.reporting):
+        assert {strata[t] for t in part} == {STRATUM_MOVING, STRATUM_STANDING}

@@ -18,7 +18,14 @@ from trajset_ros.av2.parquet import WRITER_ARROW, WRITER_AV2, write_scenario_par
 from trajset_ros.av2.scenarios import MAP_PREFIX, SCENARIO_PREFIX, ScenarioFiles, window_meta_path
 from trajset_ros.av2.sensor_log import SensorLog, load_sensor_log
 from trajset_ros.av2.sensor_windows import Window, enumerate_windows, window_region, window_rows
-from trajset_ros.av2.window_split import PARTS, SPLIT_FILE, select_windows, split_tracks
+from trajset_ros.av2.window_split import (
+    MOVING_DISPLACEMENT_M,
+    PARTS,
+    SPLIT_FILE,
+    select_windows,
+    split_tracks,
+    track_strata,
+)
 from trajset_ros.core.atomic_io import atomic_write_bytes, write_json_atomic
 
 
@@ -177,7 +184,8 @@ def convert_sensor_log(
     if split_seed is None:
         n = sum(1 for _ in iter_convert(log, root, todo, map_radius_m))
     else:
-        split = split_tracks((w.track_id for w in todo), split_seed)
+        strata = track_strata(log, todo)
+        split = split_tracks((w.track_id for w in todo), split_seed, strata)
         n = 0
         for part in PARTS:
             mine = [w for w in todo if split.part_of(w.track_id) == part]
@@ -189,6 +197,9 @@ def convert_sensor_log(
                 "log_id": log.log_id,
                 "seed": split.seed,
                 "by": "track_id",
+                "stratified_by": "median focal displacement of the track's windows >= "
+                f"{MOVING_DISPLACEMENT_M:g} m",
+                "strata": {t: strata[t] for t in sorted(strata)},
                 "stride": stride,
                 "min_displacement_m": float(min_displacement_m),
                 "tracks": {"tuning": list(split.tuning), "reporting": list(split.reporting)},
