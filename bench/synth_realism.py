@@ -32,7 +32,7 @@ from trajset_ros.av2.sensor_log import load_sensor_log
 from trajset_ros.av2.sensor_windows import enumerate_windows, window_rows
 from trajset_ros.av2.window_split import select_windows, split_tracks
 from trajset_ros.core.resources import fixtures_root
-from trajset_ros.evaluate.stats import SPEED_BIN_EDGES_MPS, speed_bin_labels
+from trajset_ros.sets.clusters import DEFAULT_SPEED_EDGES_MPS, ClusterScheme
 from trajset_ros.synth import generate_scene
 from trajset_ros.synth.realism import (
     DISPLACEMENT_COLUMN,
@@ -83,7 +83,7 @@ def synth_rows(scenes: int, seed: int) -> tuple[np.ndarray, list[dict[str, Any]]
 
 def bin_shares(rows: np.ndarray) -> list[float]:
     """Share of rows per speed bin at t=49."""
-    counts, _ = np.histogram(rows[:, 0], bins=np.asarray(SPEED_BIN_EDGES_MPS))
+    counts, _ = np.histogram(rows[:, 0], bins=np.array([0.0, *DEFAULT_SPEED_EDGES_MPS, np.inf]))
     return [round(float(c) / max(1, len(rows)), 3) for c in counts]
 
 
@@ -166,7 +166,7 @@ def main() -> None:
     log_dir = args.log or fixtures_root() / "sensor" / LOG_ID
     real = real_rows(log_dir)
     synth, metas = synth_rows(args.scenes, args.seed)
-    labels = speed_bin_labels()
+    labels = list(ClusterScheme().bin_labels)
     tun = compare(real["tuning"], synth)
     rep = compare(real["reporting"], synth)
     n_mov = {k: len(moving(v)) for k, v in real.items()}
@@ -187,7 +187,7 @@ def main() -> None:
     for k, v in shares.items():
         print(f"  {k:15s} {v}")
     enters = np.array([bool(m["enters_intersection"]) for m in metas])
-    bins = np.digitize(synth[:, 0], np.asarray(SPEED_BIN_EDGES_MPS)[1:-1])
+    bins = np.digitize(synth[:, 0], np.asarray(DEFAULT_SPEED_EDGES_MPS))
     per_bin = {
         lab: {
             "intersection": int((enters & (bins == b)).sum()),

@@ -51,7 +51,11 @@ def fixture_map(fixture_map_path: Path) -> VectorMap:
     return VectorMap.from_file(fixture_map_path)
 
 
-STRICT = {"dac_margin_m": 0.0, "dac_min_kept": 0}  # the paper's rule (SPEC section 4)
+STRICT = {
+    "dac_margin_m": 0.0,
+    "dac_min_kept": 0,
+    "dac_off_road_unpruned": False,
+}  # the paper's rule (SPEC section 4)
 
 
 def _service(manifest: Path, vector_map: VectorMap | None = None, **kw: object) -> AnchorService:

@@ -48,6 +48,7 @@ def test_replay_fixture_bag_into_node_gives_intersection_and_drivable_anchors(
             Parameter("manifest_path", value=str(manifest)),
             Parameter("dac.margin_m", value=0.0),  # the strict rule, checked below
             Parameter("dac.min_kept", value=0),
+            Parameter("dac.off_road_unpruned", value=False),
         ],
     )
     ros.add(node)

@@ -258,7 +258,11 @@ def test_dac_matches_exact_polygons_and_the_node(built: Path, data_root: Path) -
         # with the paper's strict rule (no margin; ``dac`` is the compliant share either way).
         service = AnchorService(
             dict.fromkeys(SCENE_TYPES, s),
-            ServiceSettings(raster_resolution_m=cfg.dac_resolution_m, dac_margin_m=0.0),
+            ServiceSettings(
+                raster_resolution_m=cfg.dac_resolution_m,
+                dac_margin_m=0.0,
+                dac_off_road_unpruned=False,
+            ),
         )
         node_vals, polygon_vals = [], []
         for r in sample:

@@ -19,9 +19,10 @@ from trajset_ros.evaluate.methods import METHODS, MethodSetsError
 from trajset_ros.evaluate.run import EvalConfig, EvaluationRefusedError, evaluate_scenes
 from trajset_ros.evaluate.scenes import av2_scene_refs
 from trajset_ros.evaluate.scoring import equal_count_rows
-from trajset_ros.evaluate.stats import bootstrap_means, speed_bin
+from trajset_ros.evaluate.stats import bootstrap_means
 from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.sets.artifacts import load_manifest
+from trajset_ros.sets.clusters import ClusterScheme
 from trajset_ros.sets.provenance import BuildScenes
 from trajset_ros.testing.sets import write_builder_named_sets
 
@@ -48,7 +49,9 @@ def test_served_score_equals_brute_force_in_the_map_frame(
     out_of_sample: Path, fixture_scenario_dir: Path
 ) -> None:
     refs = av2_scene_refs([fixture_scenario_dir])
-    strict = ServiceSettings(dac_margin_m=0.0, dac_min_kept=0)  # the paper's rule
+    strict = ServiceSettings(  # the paper's rule
+        dac_margin_m=0.0, dac_min_kept=0, dac_off_road_unpruned=False
+    )
     res = evaluate_scenes(EvalConfig(manifest=out_of_sample, settings=strict, progress=False), refs)
     assert res.provenance["status"] == "out_of_sample" and not res.skipped
     (rec,) = res.records
@@ -162,13 +165,14 @@ def test_bootstrap_interval_and_helpers() -> None:
     assert hi[0] - lo[0] == pytest.approx(2 * 1.96 / np.sqrt(400), rel=0.25)
     again = bootstrap_means(x, np.ones_like(x), seed=1)
     assert np.array_equal(again[1], lo) and np.array_equal(again[2], hi)
-    assert [speed_bin(s) for s in (0.0, 0.99, 1.0, 7.0, 15.0, 40.0)] == [
-        "0-1",
-        "0-1",
-        "1-5",
-        "5-10",
-        "15+",
-        "15+",
+    bins = ClusterScheme().speed_bin
+    assert [bins(s) for s in (0.0, 0.99, 1.0, 7.0, 15.0, 40.0)] == [
+        "v00-01",
+        "v00-01",
+        "v01-05",
+        "v05-10",
+        "v15-up",
+        "v15-up",
     ]
     rows = equal_count_rows(0, "abc", 100, 10)
     assert np.array_equal(rows, equal_count_rows(0, "abc", 100, 10)) and len(set(rows)) == 10

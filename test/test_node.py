@@ -52,7 +52,11 @@ from trajset_ros.testing.off_road import off_road_pose
 from trajset_ros.testing.sets import write_fixture_sets
 
 SPEED = 1.85  # twist of every track state sent
-STRICT_DAC: dict[str, Any] = {"dac.margin_m": 0.0, "dac.min_kept": 0}  # the paper's rule
+STRICT_DAC: dict[str, Any] = {  # the paper's rule
+    "dac.margin_m": 0.0,
+    "dac.min_kept": 0,
+    "dac.off_road_unpruned": False,
+}
 
 
 @pytest.fixture(scope="module")

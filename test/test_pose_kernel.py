@@ -26,7 +26,7 @@ from trajset_ros.dac.pose_kernel import (
     kept_at_pose,
     place_kept,
 )
-from trajset_ros.dac.prune import prune, prune_place
+from trajset_ros.dac.prune import PruneRule, prune, prune_place
 from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.serve.query import TrackQuery
 from trajset_ros.serve.settings import ServiceSettings
@@ -111,8 +111,9 @@ def test_prune_place_equals_prune_then_place_kept_with_and_without_fallback(
     fallbacks = 0
     for pose in _poses():
         for min_kept in (0, 100, 1400, 5000):
-            want = prune(grown, local, *pose, None, min_kept)
-            got, kept = prune_place(grown, local, *pose, None, min_kept, cloud=True)
+            rule = PruneRule(min_kept, margin_m=1.0)
+            want = prune(grown, local, *pose, None, rule)
+            got, kept = prune_place(grown, local, *pose, None, rule, cloud=True)
             assert (got.fallback, got.compliant) == (want.fallback, want.compliant)
             assert got.ids.tolist() == want.ids.tolist() == kept.ids.tolist()
             _check(kept, local, want.ids, pose, True)

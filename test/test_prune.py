@@ -1,4 +1,5 @@
-"""Tolerant pruning (SPEC section 4): the margin, the outside counts, the min_kept fallback."""
+"""The node's pruning rule (SPEC section 4): where the agent stands, the margin, the own region,
+the outside counts, the min_kept fallback, and the ``dac_mode`` of each case."""
 
 from __future__ import annotations
 
@@ -14,12 +15,20 @@ from trajset_ros.cli.main import main
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.margin import QUAD_SEGMENTS, area_with_margin, grown_rings
+from trajset_ros.dac.modes import (
+    DAC_MODE_FALLBACK,
+    DAC_MODE_MARGIN,
+    DAC_MODE_OFF_ROAD_UNPRUNED,
+    DAC_MODE_OWN_REGION,
+    DAC_MODE_STRICT,
+)
+from trajset_ros.dac.placement import place_set
 from trajset_ros.dac.pose_kernel import (
     arc_lengths,
     dac_mask_exact_at_pose,
     outside_counts_at_pose,
 )
-from trajset_ros.dac.prune import fewest_outside, prune
+from trajset_ros.dac.prune import PruneRule, PruneRuleError, fewest_outside, prune, set_reach
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.dac.reference import fewest_outside_reference, outside_counts_per_point
 from trajset_ros.serve.anchor_service import AnchorService
@@ -130,15 +139,15 @@ def test_prune_serves_the_survivors_or_the_fallback(fixture_map: VectorMap) -> N
     x, y, yaw, _ = POSES[0]
     mask = dac_mask_exact_at_pose(area, local, x, y, yaw)
     n_in = int(mask.sum())
-    strict = prune(area, local, x, y, yaw, None, 0)
+    strict = prune(area, local, x, y, yaw, None, PruneRule(0))
     assert not strict.fallback and strict.ids.tolist() == np.flatnonzero(mask).tolist()
-    assert prune(area, local, x, y, yaw, None, n_in).fallback is False
-    more = prune(area, local, x, y, yaw, None, n_in + 7)
+    assert prune(area, local, x, y, yaw, None, PruneRule(n_in)).fallback is False
+    more = prune(area, local, x, y, yaw, None, PruneRule(n_in + 7))
     counts = outside_counts_per_point(area, local, x, y, yaw)
     assert more.fallback and more.compliant == n_in
     assert more.ids.tolist() == fewest_outside_reference(counts, n_in + 7)
     assert set(np.flatnonzero(mask)) <= set(more.ids.tolist())
-    assert prune(area, local, x, y, yaw, None, 10**5).ids.size == len(local)
+    assert prune(area, local, x, y, yaw, None, PruneRule(10**5)).ids.size == len(local)
 
 
 def test_a_track_just_off_the_drivable_area_gets_min_kept_anchors_flagged(
@@ -147,7 +156,7 @@ def test_a_track_just_off_the_drivable_area_gets_min_kept_anchors_flagged(
     x, y, yaw = off_road_pose(fixture_map, 4.0)
 
     def answer(margin: float, min_kept: int) -> tuple[AnchorService, AnchorResult]:
-        s = ServiceSettings(dac_margin_m=margin, dac_min_kept=min_kept)
+        s = ServiceSettings(dac_margin_m=margin, dac_min_kept=min_kept, dac_off_road_unpruned=False)
         svc = AnchorService.from_manifest(manifest, s)
         svc.install_map(svc.build_map_state(fixture_map))
         q = TrackQuery(track_id="off", frame_id="map", stamp_ns=7, x=x, y=y, yaw=yaw, speed=3.0)
@@ -190,3 +199,68 @@ def test_evaluate_refuses_a_bad_pruning_flag_with_one_line(
     assert main([*args, flag, value]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and flag in err[0] and "Traceback" not in err[0]
+
+
+def test_an_agent_off_the_area_is_served_every_anchor(fixture_map: VectorMap) -> None:
+    area = ExactDrivableArea.from_map(fixture_map, 0.1)
+    local = generate_futures(300, seed=4).astype(np.float32)
+    x, y, yaw = off_road_pose(fixture_map, 4.0)
+    mask = dac_mask_exact_at_pose(area, local, x, y, yaw)
+    rule = PruneRule(min_kept=100, off_road_unpruned=True)
+    got = prune(area, local, x, y, yaw, None, rule)
+    assert got.dac_mode == DAC_MODE_OFF_ROAD_UNPRUNED and not got.fallback
+    assert got.ids.tolist() == list(range(len(local)))
+    assert got.compliant == int(mask.sum()) < len(local)  # the DAC share stays the set's own
+    # the same agent without step 1: the fallback pushes it onto the road
+    old = prune(area, local, x, y, yaw, None, PruneRule(min_kept=100))
+    assert old.dac_mode == DAC_MODE_FALLBACK and old.ids.size == 100
+    # an agent on the area is pruned as before
+    px, py, pyaw, _ = POSES[0]
+    on = prune(area, local, px, py, pyaw, None, rule)
+    want = prune(area, local, px, py, pyaw, None, PruneRule(min_kept=100))
+    assert on.ids.tolist() == want.ids.tolist() and on.dac_mode == want.dac_mode
+
+
+def test_own_region_keeps_the_anchors_that_stay_near_the_agent(fixture_map: VectorMap) -> None:
+    area = ExactDrivableArea.from_map(fixture_map, 0.1)
+    local = generate_futures(400, seed=6).astype(np.float32)
+    reach = set_reach(local)
+    np.testing.assert_allclose(reach, np.linalg.norm(local, axis=2).max(axis=1), rtol=1e-6)
+    x, y, yaw = off_road_pose(fixture_map, 1.0)  # just off the edge, pruned (no step 1)
+    mask = dac_mask_exact_at_pose(area, local, x, y, yaw)
+    for radius in (3.0, 8.0):
+        got = prune(area, local, x, y, yaw, None, PruneRule(own_radius_m=radius), reach)
+        want = np.flatnonzero(mask | (reach <= radius))  # the plain rule
+        assert got.ids.tolist() == want.tolist()
+        assert got.dac_mode == DAC_MODE_OWN_REGION and got.compliant == int(mask.sum())
+        again = prune(area, local, x, y, yaw, None, PruneRule(own_radius_m=radius))
+        assert again.ids.tolist() == got.ids.tolist()  # reach computed when not given
+
+
+def test_dac_mode_names_the_case_and_the_rule_refuses_bad_fields(fixture_map: VectorMap) -> None:
+    local = generate_futures(200, seed=8).astype(np.float32)
+    x, y, yaw, _ = POSES[0]
+    strict = ExactDrivableArea.from_map(fixture_map, 0.1)
+    grown = area_with_margin(fixture_map.drivable_areas, 0.1, 1.0)
+    assert prune(strict, local, x, y, yaw, None, PruneRule()).dac_mode == DAC_MODE_STRICT
+    margin = prune(grown, local, x, y, yaw, None, PruneRule(margin_m=1.0))
+    assert margin.dac_mode == DAC_MODE_MARGIN
+    with pytest.raises(PruneRuleError, match=r"^own_radius_m:"):
+        PruneRule(own_radius_m=-1.0)
+    with pytest.raises(PruneRuleError, match=r"^min_kept:"):
+        PruneRule(min_kept=-1)
+    with pytest.raises(ServiceSettingsError, match=r"^dac_own_radius_m:"):
+        ServiceSettings(dac_own_radius_m=math.nan)
+
+
+def test_the_service_serves_an_off_road_agent_every_anchor_by_default(
+    manifest: Path, fixture_map: VectorMap
+) -> None:
+    x, y, yaw = off_road_pose(fixture_map, 4.0)
+    svc = AnchorService.from_manifest(manifest, ServiceSettings())
+    svc.install_map(svc.build_map_state(fixture_map))
+    q = TrackQuery(track_id="parked", frame_id="map", stamp_ns=7, x=x, y=y, yaw=yaw, speed=0.0)
+    r = svc.answer(q)
+    assert r.valid and r.dac_mode == DAC_MODE_OFF_ROAD_UNPRUNED and not r.dac_fallback
+    assert r.k_kept == r.k_total and r.anchors.shape == (r.k_total, 60, 2)
+    np.testing.assert_array_equal(r.anchors, place_set(r.local_set, x, y, yaw))

@@ -23,10 +23,23 @@ from trajset_ros.evaluate.methods import METHODS
 from trajset_ros.evaluate.run import PROVENANCE_OUT, EvalResult
 from trajset_ros.evaluate.scoring import NOT_AVAILABLE
 from trajset_ros.evaluate.stats import (
+    GROUP_DAC_MODE,
+    GROUP_DRIVABLE,
+    GROUP_MOVING,
     GROUP_OVERALL,
+    GROUP_SCENE_TYPE,
+    GROUP_SPEED,
     MISS_THRESHOLDS_M,
     GroupRow,
-    speed_bin,
+    stratum_labels,
+)
+
+STRATUM_TITLES: Final[tuple[tuple[str, str], ...]] = (
+    (GROUP_MOVING, "By motion (moving: the true future covers at least 5 m)"),
+    (GROUP_DRIVABLE, "By where the agent stands at t=49 (on / off the strict drivable area)"),
+    (GROUP_SCENE_TYPE, "By scene type"),
+    (GROUP_SPEED, "By speed at t=49 (the manifest's speed bins, m/s)"),
+    (GROUP_DAC_MODE, "By the pruning case of the served answer (dac_mode)"),
 )
 
 MD_NAME: Final[str] = "evaluate.md"
@@ -56,7 +69,16 @@ def _ci(row: GroupRow, name: str, pct: bool = False) -> str:
 def format_table(rows: Sequence[GroupRow], names: dict[str, str] | None = None) -> str:
     """A Markdown table of one group's rows: every method, every metric with its 95% CI."""
     misses = [f"miss@{d:g}m % [CI]" for d in MISS_THRESHOLDS_M]
-    head = ["method", "n", "empty", "kept", "minADE m [95% CI]", "minFDE m [95% CI]", *misses]
+    head = [
+        "method",
+        "n",
+        "tracks",
+        "empty",
+        "kept",
+        "minADE m [95% CI]",
+        "minFDE m [95% CI]",
+        *misses,
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = [
@@ -64,6 +86,7 @@ def format_table(rows: Sequence[GroupRow], names: dict[str, str] | None = None) 
             if names is None or r.method not in names
             else f"{r.method} ({names[r.method]})",
             str(r.n),
+            str(r.n_units),
             str(r.n_empty),
             _fmt(r.k_mean, 1),
             _ci(r, "min_ade"),
@@ -115,14 +138,16 @@ def format_markdown(result: EvalResult, manifest: str, extra: dict[str, Any] | N
         )
         + f"; provenance: {provenance_label(result)}.",
         "",
-        "Means with seeded bootstrap 95% intervals; miss = minFDE above the threshold or no "
-        "anchor served; minADE/minFDE over the scenes with at least one anchor.",
+        "Means with seeded 95% intervals from a bootstrap over tracks (a sensor log's track, "
+        "or an AV2 scenario: windows of one track overlap in time); `tracks` counts them. "
+        "miss = minFDE above the threshold or no anchor served; minADE/minFDE over the "
+        "scenes with at least one anchor.",
         "",
         "## Overall",
         "",
         format_table(overall_rows(result)),
     ]
-    for kind, title in (("scene_type", "By scene type"), ("speed_bin", "By speed at t=49 (m/s)")):
+    for kind, title in STRATUM_TITLES:
         groups = list(dict.fromkeys(r.group for r in result.rows if r.group_kind == kind))
         if not groups:
             continue
@@ -155,14 +180,20 @@ def scene_rows(result: EvalResult) -> list[dict[str, Any]]:
     """One CSV row per scored scene: its group keys and each method's k, minADE, minFDE."""
     out: list[dict[str, Any]] = []
     label = provenance_label(result)
-    for r in result.records:
+    strata = stratum_labels(result.records, result.scheme)
+    for i, r in enumerate(result.records):
         row: dict[str, Any] = {
             "scenario_id": r.scenario_id,
             "log_id": r.log_id or "",
             "source": r.source,
+            "unit": r.unit,
             "scene_type": r.scene_type,
-            "speed_bin": speed_bin(r.speed),
+            "speed_bin": strata[GROUP_SPEED][i],
             "speed_mps": round(r.speed, 4),
+            "moving": strata[GROUP_MOVING][i],
+            "displacement_m": round(r.displacement_m, 4),
+            "drivable": strata[GROUP_DRIVABLE][i],
+            "dac_mode": r.dac_mode,
             "set_name": r.set_name,
             "oracle_cluster": r.oracle_cluster,
             "future_compliant": int(r.future_compliant),

@@ -25,6 +25,7 @@ from trajset_ros.evaluate.scoring import TIMED_PARTS, SceneRecord, ScoreSpec, sc
 from trajset_ros.evaluate.stats import GroupRow, summarize
 from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.sets.artifacts import Manifest, load_manifest
+from trajset_ros.sets.clusters import ClusterScheme
 from trajset_ros.sets.provenance import ProvenanceError, load_build_scenes
 
 PROVENANCE_OUT: Final[str] = "out_of_sample"
@@ -77,6 +78,7 @@ class EvalResult:
         k_served: the served set size K per scene type.
         scenes_total: scenes named by the inputs.
         seconds: wall time of the run and summed time per part.
+        scheme: the manifest's cluster scheme (its speed bins stratify the outputs).
     """
 
     records: list[SceneRecord]
@@ -88,6 +90,7 @@ class EvalResult:
     k_served: dict[str, int]
     scenes_total: int
     seconds: dict[str, float]
+    scheme: ClusterScheme = field(default_factory=ClusterScheme)
 
     @property
     def in_sample(self) -> bool:
@@ -242,7 +245,7 @@ def evaluate_scenes(
             else:
                 skipped[o[0]] = skipped.get(o[0], 0) + 1
                 examples.setdefault(o[0], o[1])
-    rows = summarize(records, cfg.seed)
+    rows = summarize(records, cfg.seed, manifest.scheme)
     parts["wall"] = time.perf_counter() - t0
     return EvalResult(
         records=records,
@@ -254,6 +257,7 @@ def evaluate_scenes(
         k_served={t: s.size for t, s in sets.served.items()},
         scenes_total=len(unique),
         seconds=parts,
+        scheme=manifest.scheme,
     )
 
 

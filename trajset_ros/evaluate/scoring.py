@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trajset_ros.classify.ground_truth import future_enters_intersection
-from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat64
+from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat32, NDArrayFloat64
 from trajset_ros.core.constants import (
     NUM_FUTURE_STEPS,
     SAMPLE_RATE_HZ,
@@ -35,8 +35,9 @@ from trajset_ros.core.constants import (
     SCENE_NON_INTERSECTION,
 )
 from trajset_ros.core.geometry import to_actor_frame
+from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.pose_kernel import arc_lengths
-from trajset_ros.dac.prune import prune
+from trajset_ros.dac.prune import prune, set_reach
 from trajset_ros.evaluate.methods import (
     ALL_SCENES,
     CONSTANT_VELOCITY,
@@ -106,6 +107,12 @@ class SceneRecord:
         seconds: time per part of :data:`TIMED_PARTS`.
         anchor_ids: the served (kept) anchor ids, when asked for.
         in_sample: why the scene overlaps the build (None: out of sample).
+        unit: the bootstrap unit: ``<log id>/<track id>`` for a sensor-log window (windows
+            of one track overlap in time), else the scenario id.
+        displacement_m: ``||f_109 - p_49||``, the distance the true future covers.
+        on_drivable: whether the t=49 position lies in the strict drivable area.
+        dac_mode: the case of the pruning rule that applied to the served answer
+            (``trajset_ros.dac.modes``).
     """
 
     scenario_id: str
@@ -122,6 +129,10 @@ class SceneRecord:
     seconds: dict[str, float]
     anchor_ids: NDArrayUInt32 | None = None
     in_sample: str | None = None
+    unit: str = ""
+    displacement_m: float = math.nan
+    on_drivable: bool = True
+    dac_mode: str = ""
 
 
 def equal_count_rows(
@@ -169,8 +180,9 @@ class Scorer:
         self.spec = spec
         self.sets: MethodSets = method_sets(load_manifest(spec.manifest))
         self.service = AnchorService(self.sets.served, spec.settings, self.sets.scheme)
-        self._arcs: dict[str, npt.NDArray[np.float32]] = {}
+        self._arcs: dict[str, tuple[NDArrayFloat32, NDArrayFloat32]] = {}  # arcs, reach
         self._states: dict[str, MapState] = {}  # map_key -> built state (a few, LRU)
+        self._strict: dict[str, ExactDrivableArea | None] = {}  # map_key -> strict area
 
     def map_state(self, scene: EvalScene) -> MapState:
         """The built map state of a scene's map (cached by content when ``map_cache``)."""
@@ -185,9 +197,21 @@ class Scorer:
                 self._states.pop(next(iter(self._states)))
         return state
 
-    def _arc(self, s: TrajectorySet) -> npt.NDArray[np.float32]:
+    def strict_area(self, scene: EvalScene, state: MapState) -> ExactDrivableArea | None:
+        """The strict drivable area of a scene's map (the state's own when it has no margin)."""
+        if state.dac_margin_m == 0.0 or state.area is None:
+            return state.area
+        key = scene.map_key
+        if key and key in self._strict:
+            return self._strict[key]
+        area = ExactDrivableArea.from_map(scene.vector_map, self.spec.settings.raster_resolution_m)
+        if self.spec.map_cache and key:
+            self._strict = {key: area}  # one: scenes of one map come together
+        return area
+
+    def _arc(self, s: TrajectorySet) -> tuple[NDArrayFloat32, NDArrayFloat32]:
         if s.name not in self._arcs:
-            self._arcs[s.name] = arc_lengths(s.trajectories)
+            self._arcs[s.name] = (arc_lengths(s.trajectories), set_reach(s.trajectories))
         return self._arcs[s.name]
 
     def answer(self, scene: EvalScene, state: MapState) -> AnchorResult:
@@ -208,14 +232,15 @@ class Scorer:
     def _kept(self, state: MapState, s: TrajectorySet, scene: EvalScene) -> NDArrayBool:
         if state.area is None:
             return np.ones(s.size, dtype=bool)
-        pruned = prune(  # pruned the same way as the served set (margin, min_kept)
+        pruned = prune(  # pruned by the served set's rule
             state.area,
             s.trajectories,
             float(scene.position[0]),
             float(scene.position[1]),
             float(scene.yaw),
-            self._arc(s),
-            self.spec.settings.dac_min_kept,
+            self._arc(s)[0],
+            self.spec.settings.prune_rule,
+            self._arc(s)[1],
         )
         mask = np.zeros(s.size, dtype=bool)
         mask[pruned.ids] = True
@@ -297,6 +322,8 @@ class Scorer:
         compliant = (
             bool(state.area.contains(scene.future).all()) if state.area is not None else True
         )
+        strict = self.strict_area(scene, state)
+        on_drivable = bool(strict.contains(scene.position[None, :])[0]) if strict else True
         t3 = time.perf_counter()
         return SceneRecord(
             scenario_id=scene.scenario_id,
@@ -317,6 +344,10 @@ class Scorer:
                 "scoring": t3 - t2,
             },
             anchor_ids=res.anchor_ids.copy() if self.spec.keep_ids else None,
+            unit=f"{scene.log_id}/{scene.track_id}" if scene.log_id else scene.scenario_id,
+            displacement_m=float(np.hypot(*(scene.future[-1] - scene.position))),
+            on_drivable=on_drivable,
+            dac_mode=res.dac_mode,
         )
 
 

@@ -1,7 +1,12 @@
-"""Groups of scored scenes and their means with seeded bootstrap 95% confidence intervals.
+"""Strata of scored scenes and their means with seeded track-bootstrap 95% intervals.
 
-Groups: ``overall``, each ``scene_type`` (the serving core's), each ``speed_bin`` (speed at
-t=49, bins :data:`SPEED_BIN_EDGES_MPS`). Per group and method:
+Strata (SPEC section 9): ``overall``; ``moving`` (``moving`` when the true future covers at
+least :data:`~trajset_ros.av2.window_split.MOVING_DISPLACEMENT_M`, else ``standing``);
+``drivable`` (``on`` / ``off``: the agent's t=49 position inside the strict drivable area);
+each ``scene_type`` (the serving core's); each ``speed_bin`` (speed at t=49, the bins of the
+manifest's cluster scheme: ``ClusterScheme.speed_bin``; a ``paper`` manifest, which has none,
+is reported in the default bins); each ``dac_mode`` that applied to the served answer. Per
+stratum and method:
 
 - ``n``: scenes scored; ``n_empty``: scenes where the method served no anchor;
 - ``k_mean``: mean kept count;
@@ -9,9 +14,12 @@ t=49, bins :data:`SPEED_BIN_EDGES_MPS`). Per group and method:
 - ``miss_<d>m``: share of scenes with minFDE_K > d, an empty answer counting as a miss;
 - ``future_compliant``: share of scenes whose true future lies in the drivable area.
 
-Intervals are the 2.5 and 97.5 percentiles of :data:`BOOTSTRAP_RESAMPLES` resamples of the
-group's scenes with replacement (percentile bootstrap), one resample set shared by every method
-and metric of the group (paired), drawn from a seed derived from the run's seed and the group.
+Intervals: windows of one track overlap in time, so the bootstrap resamples *units* (a sensor
+log's track, ``SceneRecord.unit``; an AV2 scenario is its own unit), never windows: the
+2.5 and 97.5 percentiles of :data:`BOOTSTRAP_RESAMPLES` resamples of the stratum's units with
+replacement, each mean the ratio of the resampled units' sums (a cluster bootstrap). One
+resample set is shared by every method and metric of a stratum (paired), drawn from a seed
+derived from the run's seed and the stratum.
 """
 
 from __future__ import annotations
@@ -25,22 +33,37 @@ from typing import Any, Final
 import numpy as np
 import numpy.typing as npt
 
+from trajset_ros.av2.window_split import MOVING_DISPLACEMENT_M
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import SCENE_TYPES
+from trajset_ros.dac.modes import DAC_MODES
 from trajset_ros.evaluate.methods import METHODS
 from trajset_ros.evaluate.scoring import NOT_AVAILABLE, SceneRecord
-from trajset_ros.sets.clusters import DEFAULT_SPEED_EDGES_MPS
+from trajset_ros.sets.clusters import ClusterScheme
 
-# The state clusters' default bins (one home: trajset_ros.sets.clusters).
-SPEED_BIN_EDGES_MPS: Final[tuple[float, ...]] = (0.0, *DEFAULT_SPEED_EDGES_MPS, math.inf)
 MISS_THRESHOLDS_M: Final[tuple[float, ...]] = (1.0, 2.0, 4.0)
 BOOTSTRAP_RESAMPLES: Final[int] = 1000
 CONFIDENCE: Final[float] = 0.95
 _BLOCK_ELEMENTS: Final[int] = 4_000_000  # resample indices drawn per block (memory bound)
 
 GROUP_OVERALL: Final[str] = "overall"
+GROUP_MOVING: Final[str] = "moving"
+GROUP_DRIVABLE: Final[str] = "drivable"
 GROUP_SCENE_TYPE: Final[str] = "scene_type"
 GROUP_SPEED: Final[str] = "speed_bin"
+GROUP_DAC_MODE: Final[str] = "dac_mode"
+GROUP_KINDS: Final[tuple[str, ...]] = (
+    GROUP_OVERALL,
+    GROUP_MOVING,
+    GROUP_DRIVABLE,
+    GROUP_SCENE_TYPE,
+    GROUP_SPEED,
+    GROUP_DAC_MODE,
+)
+MOVING: Final[str] = "moving"
+STANDING: Final[str] = "standing"
+ON_DRIVABLE: Final[str] = "on"
+OFF_DRIVABLE: Final[str] = "off"
 METRICS: Final[tuple[str, ...]] = (
     "min_ade",
     "min_fde",
@@ -48,19 +71,36 @@ METRICS: Final[tuple[str, ...]] = (
 )
 
 
-def speed_bin_labels() -> list[str]:
-    """Labels of the speed bins, e.g. ``0-1``, ``15+`` (m/s)."""
-    e = SPEED_BIN_EDGES_MPS
-    return [
-        f"{e[i]:g}-{e[i + 1]:g}" if math.isfinite(e[i + 1]) else f"{e[i]:g}+"
-        for i in range(len(e) - 1)
-    ]
+def report_scheme(scheme: ClusterScheme) -> ClusterScheme:
+    """The scheme whose speed bins the strata use: the manifest's, or the default bins."""
+    return scheme if scheme.speed_edges_mps else ClusterScheme()
 
 
-def speed_bin(speed: float) -> str:
-    """The label of the bin holding ``speed`` (lower edge inclusive)."""
-    i = int(np.searchsorted(np.asarray(SPEED_BIN_EDGES_MPS), speed, side="right")) - 1
-    return speed_bin_labels()[min(max(i, 0), len(SPEED_BIN_EDGES_MPS) - 2)]
+def stratum_labels(records: Sequence[SceneRecord], scheme: ClusterScheme) -> dict[str, list[str]]:
+    """Each record's label per stratum kind (``overall`` included), in record order."""
+    bins = report_scheme(scheme)
+    return {
+        GROUP_OVERALL: [GROUP_OVERALL] * len(records),
+        GROUP_MOVING: [
+            MOVING if r.displacement_m >= MOVING_DISPLACEMENT_M else STANDING for r in records
+        ],
+        GROUP_DRIVABLE: [ON_DRIVABLE if r.on_drivable else OFF_DRIVABLE for r in records],
+        GROUP_SCENE_TYPE: [r.scene_type for r in records],
+        GROUP_SPEED: [bins.speed_bin(r.speed) or "nan" for r in records],
+        GROUP_DAC_MODE: [r.dac_mode for r in records],
+    }
+
+
+def label_order(kind: str, scheme: ClusterScheme) -> tuple[str, ...]:
+    """The labels of a stratum kind in report order."""
+    return {
+        GROUP_OVERALL: (GROUP_OVERALL,),
+        GROUP_MOVING: (MOVING, STANDING),
+        GROUP_DRIVABLE: (ON_DRIVABLE, OFF_DRIVABLE),
+        GROUP_SCENE_TYPE: SCENE_TYPES,
+        GROUP_SPEED: (*report_scheme(scheme).bin_labels, "nan"),
+        GROUP_DAC_MODE: DAC_MODES,
+    }[kind]
 
 
 @dataclass(frozen=True)
@@ -77,10 +117,11 @@ class GroupRow:
     """One method in one group.
 
     Attributes:
-        group_kind: ``overall``, ``scene_type`` or ``speed_bin``.
+        group_kind: one of :data:`GROUP_KINDS`.
         group: the group's label.
         method: the method.
         n: scenes scored where the method had a set.
+        n_units: bootstrap units (tracks or scenarios) among the stratum's scenes.
         n_empty: scenes where it served nothing.
         k_mean: mean kept count.
         future_compliant: share of the group's scenes with a compliant true future.
@@ -91,6 +132,7 @@ class GroupRow:
     group: str
     method: str
     n: int
+    n_units: int
     n_empty: int
     k_mean: float
     future_compliant: float
@@ -103,6 +145,7 @@ class GroupRow:
             "group": self.group,
             "method": self.method,
             "n": self.n,
+            "n_units": self.n_units,
             "n_empty": self.n_empty,
             "k_mean": self.k_mean,
             "future_compliant": self.future_compliant,
@@ -114,14 +157,16 @@ class GroupRow:
 
 @dataclass(frozen=True)
 class ScoreArrays:
-    """The records as arrays: (N, M) per metric, M = len(METHODS)."""
+    """The records as arrays: (N, M) per metric, M = len(METHODS).
+
+    ``unit`` (N,) is the index of each record's bootstrap unit.
+    """
 
     k: npt.NDArray[np.int64]
     min_ade: NDArrayFloat64
     min_fde: NDArrayFloat64
-    speed: NDArrayFloat64
-    scene_type: npt.NDArray[np.str_]
     compliant: npt.NDArray[np.bool_]
+    unit: npt.NDArray[np.intp]
 
     @classmethod
     def of(cls, records: Sequence[SceneRecord]) -> ScoreArrays:
@@ -131,9 +176,10 @@ class ScoreArrays:
             k=np.array([r.k for r in records], dtype=np.int64).reshape(-1, m),
             min_ade=np.array([r.min_ade for r in records], dtype=np.float64).reshape(-1, m),
             min_fde=np.array([r.min_fde for r in records], dtype=np.float64).reshape(-1, m),
-            speed=np.array([r.speed for r in records], dtype=np.float64),
-            scene_type=np.array([r.scene_type for r in records], dtype=np.str_),
             compliant=np.array([r.future_compliant for r in records], dtype=bool),
+            unit=np.unique([r.unit for r in records], return_inverse=True)[1].astype(np.intp)
+            if records
+            else np.zeros(0, np.intp),
         )
 
 
@@ -200,7 +246,13 @@ def group_rows(
         cols_c.append(has.astype(float))
     sums = np.concatenate(cols_s, axis=1)
     counts = np.concatenate(cols_c, axis=1)
-    mean, lo, hi = bootstrap_means(sums, counts, _seed(seed, f"{kind}/{label}"))
+    # Sum the scenes of each unit (track): the bootstrap resamples units, not windows.
+    units, inverse = np.unique(arrays.unit[rows], return_inverse=True)
+    unit_sums = np.zeros((len(units), sums.shape[1]))
+    unit_counts = np.zeros_like(unit_sums)
+    np.add.at(unit_sums, inverse, sums)
+    np.add.at(unit_counts, inverse, counts)
+    mean, lo, hi = bootstrap_means(unit_sums, unit_counts, _seed(seed, f"{kind}/{label}"))
     m = len(METHODS)
     compliant = float(arrays.compliant[rows].mean()) if len(rows) else math.nan
     out: list[GroupRow] = []
@@ -212,6 +264,7 @@ def group_rows(
                 group=label,
                 method=method,
                 n=n_has,
+                n_units=len(units),
                 n_empty=int((has[:, j] & ~nonempty[:, j]).sum()),
                 k_mean=float(k[has[:, j], j].mean()) if n_has else math.nan,
                 future_compliant=compliant,
@@ -226,18 +279,23 @@ def group_rows(
     return out
 
 
-def summarize(records: Sequence[SceneRecord], seed: int = 0) -> list[GroupRow]:
-    """Every group's rows: overall, per scene type, per speed bin (empty groups left out)."""
+def summarize(
+    records: Sequence[SceneRecord], seed: int = 0, scheme: ClusterScheme | None = None
+) -> list[GroupRow]:
+    """Every stratum's rows, in :data:`GROUP_KINDS` order (empty strata left out).
+
+    Args:
+        records: the scored scenes.
+        seed: the run's seed.
+        scheme: the manifest's cluster scheme (its speed bins; None: the default bins).
+    """
+    scheme = ClusterScheme() if scheme is None else scheme
     arrays = ScoreArrays.of(records)
-    n = len(records)
-    out = group_rows(arrays, np.arange(n), GROUP_OVERALL, GROUP_OVERALL, seed)
-    for t in SCENE_TYPES:
-        rows = np.flatnonzero(arrays.scene_type == t)
-        if len(rows):
-            out.extend(group_rows(arrays, rows, GROUP_SCENE_TYPE, t, seed))
-    bins = np.array([speed_bin(s) for s in arrays.speed], dtype=np.str_)
-    for label in speed_bin_labels():
-        rows = np.flatnonzero(bins == label)
-        if len(rows):
-            out.extend(group_rows(arrays, rows, GROUP_SPEED, label, seed))
+    labels = {k: np.array(v, dtype=np.str_) for k, v in stratum_labels(records, scheme).items()}
+    out: list[GroupRow] = []
+    for kind in GROUP_KINDS:
+        for label in label_order(kind, scheme):
+            rows = np.flatnonzero(labels[kind] == label)
+            if len(rows):
+                out.extend(group_rows(arrays, rows, kind, label, seed))
     return out

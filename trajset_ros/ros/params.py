@@ -28,6 +28,7 @@ from rclpy.node import Node
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.dac.margin import MAX_MARGIN_M
+from trajset_ros.dac.prune import MAX_OWN_RADIUS_M
 from trajset_ros.serve.settings import (
     MAX_DAC_MIN_KEPT,
     MAX_KERNEL_THREADS,
@@ -244,6 +245,22 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "fewer anchors inside: serve this many with the fewest points outside, flagged "
         "dac_fallback (0: strict; no anchor inside is then an invalid answer)",
         int_range=(0, MAX_DAC_MIN_KEPT),
+    ),
+    ParamSpec(
+        "dac.off_road_unpruned",
+        GROUP_SERVICE,
+        "dac_off_road_unpruned",
+        _SERVICE.dac_off_road_unpruned,
+        "an agent whose pose lies off the (grown) drivable area is served every anchor, "
+        "dac_mode off_road_unpruned (false: pruned like any other)",
+    ),
+    ParamSpec(
+        "dac.own_radius_m",
+        GROUP_SERVICE,
+        "dac_own_radius_m",
+        _SERVICE.dac_own_radius_m,
+        "an anchor that stays within this distance of the agent's pose is kept (m; 0: off)",
+        float_range=(0.0, MAX_OWN_RADIUS_M),
     ),
     ParamSpec(
         "output_frame",

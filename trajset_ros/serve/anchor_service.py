@@ -43,15 +43,10 @@ from trajset_ros.core.array_types import NDArrayFloat32
 from trajset_ros.core.constants import SCENE_UNKNOWN
 from trajset_ros.core.parallel import kernel_pool
 from trajset_ros.dac.exact import ExactDrivableArea
-from trajset_ros.dac.modes import (
-    DAC_MODE_FALLBACK,
-    DAC_MODE_MARGIN,
-    DAC_MODE_OFF,
-    DAC_MODE_STRICT,
-)
+from trajset_ros.dac.modes import DAC_MODE_OFF
 from trajset_ros.dac.placement import place_set
 from trajset_ros.dac.pose_kernel import arc_lengths, place_kept
-from trajset_ros.dac.prune import prune_place
+from trajset_ros.dac.prune import PruneRule, prune_place, set_reach
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.serve.causes import (
     REJECT_NAN_POSE,
@@ -100,6 +95,10 @@ class AnchorService:
         self.arcs: dict[str, NDArrayFloat32] = {
             t: arc_lengths(s.trajectories) for t, s in self.sets.items()
         }
+        # Each anchor's largest distance from the pose, for the rule's own region.
+        self.reach: dict[str, NDArrayFloat32] = {
+            t: set_reach(s.trajectories) for t, s in self.sets.items()
+        }
         self.settings = settings
         # Helper threads of the split kernel passes (None with kernel_threads 1).
         self.pool: ThreadPoolExecutor | None = kernel_pool(settings.kernel_threads)
@@ -128,7 +127,9 @@ class AnchorService:
             [square], DrivableAreaRaster.from_polygons([square], 1.0)
         )
         local = self.sets[SCENE_UNKNOWN].trajectories[:2]
-        prune_place(area, local, 0.0, 0.0, 0.0, self.arcs[SCENE_UNKNOWN][:2], 1, cloud=True)
+        prune_place(
+            area, local, 0.0, 0.0, 0.0, self.arcs[SCENE_UNKNOWN][:2], PruneRule(1), cloud=True
+        )
         place_set(local, 0.0, 0.0, 0.0)
 
     @property
@@ -281,7 +282,8 @@ class AnchorService:
                 query.y,
                 query.yaw,
                 self.arcs[key],
-                self.settings.dac_min_kept,
+                self.settings.prune_rule,
+                self.reach[key],
                 place=to_map,
                 cloud=cloud,
                 pool=pool,
@@ -291,10 +293,7 @@ class AnchorService:
                 return self._rejected(query, REJECT_NO_COMPLIANT_ANCHOR, t0, map_id)
             fallback = pruned.fallback
             dac = float(pruned.compliant) / float(k_total)
-            margin = self.settings.dac_margin_m > 0.0
-            mode = (
-                DAC_MODE_FALLBACK if fallback else (DAC_MODE_MARGIN if margin else DAC_MODE_STRICT)
-            )
+            mode = pruned.dac_mode
         return AnchorResult(
             track_id=query.track_id,
             stamp_ns=query.stamp_ns,

@@ -9,6 +9,7 @@ from typing import Final
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.dac.margin import MAX_MARGIN_M
+from trajset_ros.dac.prune import MAX_OWN_RADIUS_M, PruneRule
 
 OUTPUT_FRAME_MAP: Final[str] = "map"
 OUTPUT_FRAME_ACTOR: Final[str] = "actor"
@@ -21,6 +22,10 @@ MAX_DAC_MIN_KEPT: Final[int] = 100_000
 DEFAULT_DAC_MARGIN_M: Final[float] = 2.0
 """Chosen on the tuning windows by ``bench/prune_tuning.py`` (docs/pruning.md)."""
 DEFAULT_DAC_MIN_KEPT: Final[int] = 100
+"""Chosen on the tuning windows by ``bench/prune_tuning.py`` (docs/pruning.md)."""
+DEFAULT_DAC_OFF_ROAD_UNPRUNED: Final[bool] = True
+"""Chosen on the tuning windows by ``bench/prune_tuning.py`` (docs/pruning.md)."""
+DEFAULT_DAC_OWN_RADIUS_M: Final[float] = 0.0
 """Chosen on the tuning windows by ``bench/prune_tuning.py`` (docs/pruning.md)."""
 
 
@@ -40,6 +45,10 @@ class ServiceSettings:
         dac_min_kept: when fewer anchors survive, serve the ``dac_min_kept`` with the fewest
             points outside, flagged as a fallback (0: strict; an answer with no surviving
             anchor is then invalid; ``trajset_ros.dac.prune``).
+        dac_off_road_unpruned: serve every anchor to an agent whose pose lies outside the
+            (grown) drivable area: it is never pruned as if it stood on it.
+        dac_own_radius_m: an anchor that stays within this distance of the agent's pose is
+            kept whatever the area (0: off).
         raster_resolution_m: cell size of the drivable-area raster.
         output_frame: ``map`` (anchors placed at the pose) or ``actor`` (anchors as stored;
             the DAC check still uses the placed set).
@@ -52,6 +61,8 @@ class ServiceSettings:
     dac_enabled: bool = True
     dac_margin_m: float = DEFAULT_DAC_MARGIN_M
     dac_min_kept: int = DEFAULT_DAC_MIN_KEPT
+    dac_off_road_unpruned: bool = DEFAULT_DAC_OFF_ROAD_UNPRUNED
+    dac_own_radius_m: float = DEFAULT_DAC_OWN_RADIUS_M
     raster_resolution_m: float = 0.1
     output_frame: str = OUTPUT_FRAME_MAP
     map_frame: str = DEFAULT_MAP_FRAME
@@ -82,9 +93,24 @@ class ServiceSettings:
             raise ServiceSettingsError(
                 f"dac_min_kept: expected 0..{MAX_DAC_MIN_KEPT}, got {self.dac_min_kept}"
             )
+        own = self.dac_own_radius_m
+        if not (math.isfinite(own) and 0.0 <= own <= MAX_OWN_RADIUS_M):
+            raise ServiceSettingsError(
+                f"dac_own_radius_m: expected a value in [0, {MAX_OWN_RADIUS_M:g}] m, got {own}"
+            )
         if not self.map_frame.strip():
             raise ServiceSettingsError("map_frame: must not be empty")
         if not 1 <= self.kernel_threads <= MAX_KERNEL_THREADS:
             raise ServiceSettingsError(
                 f"kernel_threads: expected 1..{MAX_KERNEL_THREADS}, got {self.kernel_threads}"
             )
+
+    @property
+    def prune_rule(self) -> PruneRule:
+        """The pruning rule these settings name (``trajset_ros.dac.prune``)."""
+        return PruneRule(
+            min_kept=self.dac_min_kept,
+            off_road_unpruned=self.dac_off_road_unpruned,
+            own_radius_m=self.dac_own_radius_m,
+            margin_m=self.dac_margin_m,
+        )
