@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import time
+from collections import OrderedDict
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,11 +32,10 @@ from trajset_ros.av2.scenarios import (
     ScenarioError,
     find_scenarios,
     load_focal_track,
-    load_map,
     source_log_id,
 )
 from trajset_ros.av2.scenarios import scenario_files as av2_scenario_files
-from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.av2.vector_map import MapFormatError, VectorMap, map_id_from_path
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import CURRENT_STEP, NUM_FUTURE_STEPS, NUM_OBSERVED_STEPS
 from trajset_ros.core.errors import TrajsetError
@@ -43,6 +43,8 @@ from trajset_ros.core.errors import TrajsetError
 KIND_AV2: Final[str] = "av2"
 KIND_BAG: Final[str] = "bag"
 
+PARSED_MAPS_KEPT: Final[int] = 2
+"""Parsed maps a process keeps (by content), for the windows of one log that follow."""
 SKIP_NO_FUTURE: Final[str] = "no_future"
 SKIP_BAD_BAG: Final[str] = "bad_bag"
 SKIP_REJECTED_PREFIX: Final[str] = "rejected_"  # + the service's reject cause (e.g. off_map)
@@ -147,6 +149,32 @@ def check_future(future: NDArrayFloat64, source: str) -> NDArrayFloat64:
     return fut
 
 
+_MAPS: OrderedDict[str, VectorMap] = OrderedDict()  # sha256 of the file -> parsed map (LRU)
+
+
+def _parsed_map(path: Path) -> tuple[VectorMap, str]:
+    """A map file parsed once per process and content (windows of one log share their map).
+
+    Returns:
+        The map (the same object for the same bytes: its lane graph and ground-truth area
+        caches hit) and the sha256 of its bytes.
+
+    Raises:
+        OSError: an unreadable file.
+        MapFormatError: a malformed map (names file and field).
+    """
+    data = path.read_bytes()
+    key = hashlib.sha256(data).hexdigest()
+    if key in _MAPS:
+        _MAPS.move_to_end(key)
+        return _MAPS[key], key
+    vector_map = VectorMap.from_json(data, source=str(path), map_id=map_id_from_path(path))
+    _MAPS[key] = vector_map
+    while len(_MAPS) > PARSED_MAPS_KEPT:
+        _MAPS.popitem(last=False)
+    return vector_map, key
+
+
 def load_av2_scene(ref: SceneRef) -> EvalScene:
     """Load one AV2 scenario (av2-layout parquet and map) as an :class:`EvalScene`.
 
@@ -175,9 +203,8 @@ def load_av2_scene(ref: SceneRef) -> EvalScene:
             SKIP_MISSING_MAP, f"{ref.path}: no map file beside it ({files.map_path.name})"
         )
     try:
-        vector_map = load_map(files)
-        map_key = hashlib.sha256(files.map_path.read_bytes()).hexdigest()
-    except (MapFormatError, ScenarioError, OSError) as exc:
+        vector_map, map_key = _parsed_map(files.map_path)
+    except (MapFormatError, OSError) as exc:
         raise SceneSkipError(SKIP_BAD_MAP, str(exc)) from None
     return EvalScene(
         scenario_id=ref.scenario_id,
