@@ -14,7 +14,9 @@ served set worse than a random subset of the same size):
    miss@2m at most the unpruned rate + :data:`MAX_MISS_EXCESS`;
 2. in every speed bin and every on / off drivable stratum with at least :data:`MIN_STRATUM`
    windows, served is at least as good as ``equal_count`` on minADE and miss@2m;
-3. no answer is empty or invalid.
+3. no answer is empty or invalid;
+4. ``dac.min_kept`` >= 1: an agent on the map whose every anchor leaves the area still gets a
+   flagged fallback, never an invalid answer (the tuning windows may hold no such agent).
 
 Among admissible rules the default is the one that prunes the most (the lowest mean kept
 count: pruning exists to remove anchors the agent cannot follow); ties -> the lower miss@2m,
@@ -134,6 +136,8 @@ def failures(p: dict[str, Any]) -> list[str]:
             out.append(f"{key} miss > equal_count")
     if s["empty"] or p["skipped"]:
         out.append("empty or invalid answers")
+    if p["rule"]["dac_min_kept"] < 1:
+        out.append("min_kept 0 (invalid when no anchor survives)")
     return out
 
 
@@ -239,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
             f"Admissible: served minADE <= {MAX_ADE_RATIO:g}x unpruned and miss@2m <= unpruned "
             f"+ {100 * MAX_MISS_EXCESS:g} pt overall; served at least as good as `equal_count` "
             f"on both in every speed bin and on / off drivable stratum of >= {MIN_STRATUM} "
-            "windows; no empty or invalid answer. Chosen: the admissible rule that prunes the "
+            "windows; no empty or invalid answer; `dac.min_kept` >= 1. Chosen: the admissible rule that prunes the "
             "most (lowest mean kept), ties -> lower miss, lower minADE, no own region, smaller "
             "margin. "
             + (

@@ -21,7 +21,7 @@
     dac:
       enabled: true
       raster_resolution_m: 0.1      # (0, 5]
-      margin_m: 2.0                 # [0, 10]: a point this close to the drivable area is inside
+      margin_m: 1.0                 # [0, 10]: a point this close to the drivable area is inside
       min_kept: 100                 # fewer inside: the 100 least off-road, dac_fallback; 0: strict
       off_road_unpruned: true       # agent off the drivable area: every anchor, never pruned
       own_radius_m: 0.0             # [0, 50]: anchors staying this close to the agent are kept

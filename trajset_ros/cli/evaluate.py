@@ -11,7 +11,12 @@ from trajset_ros.cli.classifier_args import add_classifier_args, classifier_sett
 from trajset_ros.core.pool import default_workers
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
 from trajset_ros.evaluate.scenes import SceneRef, av2_scene_refs
-from trajset_ros.serve.settings import DEFAULT_DAC_MARGIN_M, DEFAULT_DAC_MIN_KEPT
+from trajset_ros.serve.settings import (
+    DEFAULT_DAC_MARGIN_M,
+    DEFAULT_DAC_MIN_KEPT,
+    DEFAULT_DAC_OFF_ROAD_UNPRUNED,
+    DEFAULT_DAC_OWN_RADIUS_M,
+)
 
 BAG_SUFFIX = ".mcap"
 
@@ -60,6 +65,21 @@ def register(subparsers: Any) -> None:
         default=DEFAULT_DAC_MIN_KEPT,
         metavar="N",
         help=f"dac.min_kept of the serving core (default: the node's, {DEFAULT_DAC_MIN_KEPT})",
+    )
+    p.add_argument(
+        "--dac-off-road",
+        choices=("unpruned", "pruned"),
+        default="unpruned" if DEFAULT_DAC_OFF_ROAD_UNPRUNED else "pruned",
+        help="an agent off the drivable area is served every anchor (unpruned) or pruned like "
+        "any other (dac.off_road_unpruned; default: the node's)",
+    )
+    p.add_argument(
+        "--dac-own-radius",
+        type=float,
+        default=DEFAULT_DAC_OWN_RADIUS_M,
+        metavar="M",
+        help="dac.own_radius_m of the serving core: anchors that stay this close to the agent "
+        f"are kept (default: the node's, {DEFAULT_DAC_OWN_RADIUS_M:g})",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_classifier_args(p)
@@ -110,12 +130,15 @@ def run_evaluate(args: argparse.Namespace) -> int:
             raster_resolution_m=args.dac_resolution,
             dac_margin_m=args.dac_margin,
             dac_min_kept=args.dac_min_kept,
+            dac_off_road_unpruned=args.dac_off_road == "unpruned",
+            dac_own_radius_m=args.dac_own_radius,
         )
     except ServiceSettingsError as exc:
         flag = {
             "raster_resolution_m": "--dac-resolution",
             "dac_margin_m": "--dac-margin",
             "dac_min_kept": "--dac-min-kept",
+            "dac_own_radius_m": "--dac-own-radius",
         }
         field, _, rest = str(exc).partition(":")
         raise ValueError(f"{flag.get(field, field)}:{rest}") from None

@@ -19,7 +19,7 @@ MAX_RASTER_RESOLUTION_M: Final[float] = 5.0
 
 MAX_KERNEL_THREADS: Final[int] = 16
 MAX_DAC_MIN_KEPT: Final[int] = 100_000
-DEFAULT_DAC_MARGIN_M: Final[float] = 2.0
+DEFAULT_DAC_MARGIN_M: Final[float] = 1.0
 """Chosen on the tuning windows by ``bench/prune_tuning.py`` (docs/pruning.md)."""
 DEFAULT_DAC_MIN_KEPT: Final[int] = 100
 """Chosen on the tuning windows by ``bench/prune_tuning.py`` (docs/pruning.md)."""
