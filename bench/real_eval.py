@@ -444,7 +444,7 @@ def every_figures(out: Path, seed: int) -> dict[str, Any]:
             if metric == "miss_2m":
                 a = (~(np.nan_to_num(a, nan=np.inf) <= MISS_M)).astype(float)
                 b = (~(np.nan_to_num(b, nan=np.inf) <= MISS_M)).astype(float)
-            for name, sel in (("every", np.ones(len(rows), bool)), ("moving", moving)):
+            for name, sel in (("all", np.ones(len(rows), bool)), ("moving", moving)):
                 if sel.any():
                     gains[f"{metric}_vs_{base}_{name}"] = list(
                         gain_interval(units[sel], a[sel], b[sel], seed)
@@ -478,7 +478,7 @@ def every_report(fig: dict[str, Any], part: str, scenes: int) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for g in groups:
-        if g["method"] not in EVERY_METHODS:
+        if g["method"] not in EVERY_METHODS or not g["n"]:
             continue
         lines.append(
             f"| {g['group_kind']}={g['group']} | {g['method']} | {g['n']} | {g['n_units']} | "
@@ -501,7 +501,7 @@ def every_report(fig: dict[str, Any], part: str, scenes: int) -> str:
         f"- empty served answers: {c['served_empty']}; skipped windows: {c['skipped'] or 0}",
     ]
     for base in ("all_scenes", "equal_count", "constant_velocity"):
-        for name in ("moving", "every"):
+        for name in ("moving", "all"):
             ga = gains.get(f"min_ade_vs_{base}_{name}")
             gm = gains.get(f"miss_2m_vs_{base}_{name}")
             if ga is None or gm is None:
