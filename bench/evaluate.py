@@ -9,6 +9,11 @@ the replicas would otherwise share one): the full evaluation (load map, build ma
 answer, score every method, summarize with bootstrap, write no files) with 1 and with
 ``--workers`` processes.
 
+The same full evaluation also runs on every window of the real fixture sensor log at stride 5
+(``trajset av2 from-sensor-log --stride 5``: real tracks on the whole log map, the windows
+``trajset evaluate`` is judged on), with the map caches on as ``trajset evaluate`` runs them
+(windows of one log share one parsed map and one built map state per worker).
+
 Figures: scenes/s, the per-scene time of each part (map load, map state, answer - the serving
 core alone, the same-run baseline - and scoring of the baselines), the projection for 25,000
 scenes, and peak RSS at N/4, N/2 and N scenes (flat: the records are a few floats per scene).
@@ -56,7 +61,18 @@ def _replicated(root: Path, n: int) -> Path:
     return root
 
 
-def one_run(manifest: str, data: str, n: int, workers: int) -> dict[str, Any]:
+def _windows(root: Path) -> Path:
+    from trajset_ros.av2.sensor_convert import convert_sensor_log
+    from trajset_ros.core.resources import fixtures_root
+
+    log_dir = next(p for p in sorted((fixtures_root() / "sensor").iterdir()) if p.is_dir())
+    convert_sensor_log(log_dir, root, stride=5)
+    return root
+
+
+def one_run(
+    manifest: str, data: str, n: int, workers: int, map_cache: bool = False
+) -> dict[str, Any]:
     """Evaluate the first ``n`` scenes of ``data`` in this process; figures as a dict."""
     from trajset_ros.evaluate.run import EvalConfig, evaluate_scenes
     from trajset_ros.evaluate.scenes import av2_scene_refs
@@ -64,7 +80,8 @@ def one_run(manifest: str, data: str, n: int, workers: int) -> dict[str, Any]:
     refs = av2_scene_refs([data])[:n]
     t0 = time.perf_counter()
     res = evaluate_scenes(
-        EvalConfig(manifest=Path(manifest), workers=workers, progress=False, map_cache=False), refs
+        EvalConfig(manifest=Path(manifest), workers=workers, progress=False, map_cache=map_cache),
+        refs,
     )
     wall = time.perf_counter() - t0
     scored = max(1, len(res.records))
@@ -84,9 +101,12 @@ def one_run(manifest: str, data: str, n: int, workers: int) -> dict[str, Any]:
     }
 
 
-def _run(manifest: Path, data: Path, n: int, workers: int) -> dict[str, Any]:
+def _run(
+    manifest: Path, data: Path, n: int, workers: int, map_cache: bool = False
+) -> dict[str, Any]:
+    one = [str(manifest), str(data), str(n), str(workers), str(int(map_cache))]
     out = subprocess.run(
-        [sys.executable, __file__, "--one", str(manifest), str(data), str(n), str(workers)],
+        [sys.executable, __file__, "--one", *one],
         check=True,
         capture_output=True,
         text=True,
@@ -101,11 +121,11 @@ def main() -> None:
     ap.add_argument("--scenes", type=int, default=400)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--data", type=Path, default=None, help="an AV2 root to evaluate instead")
-    ap.add_argument("--one", nargs=4, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--one", nargs=5, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one is not None:
-        m, d, n, w = args.one
-        print(json.dumps(one_run(m, d, int(n), int(w))))
+        m, d, n, w, c = args.one
+        print(json.dumps(one_run(m, d, int(n), int(w), bool(int(c)))))
         return
     with tempfile.TemporaryDirectory() as tmp:
         manifest = _sets(Path(tmp) / "sets")
@@ -114,6 +134,9 @@ def main() -> None:
         _run(manifest, data, min(n, 8), 1)  # warm the numba cache
         single = _run(manifest, data, max(1, n // 4), 1)
         runs = {q: _run(manifest, data, max(1, n * q // 4), args.workers) for q in (1, 2, 4)}
+        windows = _windows(Path(tmp) / "windows")
+        log_one = _run(manifest, windows, 10**6, 1, map_cache=True)
+        log_runs = _run(manifest, windows, 10**6, args.workers, map_cache=True)
     full = runs[4]
     rate = full["scenes_per_s"]
     projected = PROJECTED_SCENES / rate if rate > 0 else float("inf")
@@ -128,6 +151,12 @@ def main() -> None:
         + "  (answer = the serving core alone, the node's work)"
     )
     print(f"projected {PROJECTED_SCENES} scenes: {projected / 60:.1f} min (target <= 10)")
+    print(
+        f"sensor-log windows ({log_runs['scenes']}, stride 5, whole log map, map caches on): "
+        f"1 worker {log_one['scenes_per_s']:.1f} windows/s, {args.workers} workers "
+        f"{log_runs['scenes_per_s']:.1f} windows/s (target >= 50); per window (ms): "
+        + ", ".join(f"{k} {v:.2f}" for k, v in log_runs["ms_per_scene"].items())
+    )
     print(
         "peak RSS vs scenes: "
         + ", ".join(f"{r['scenes']}: {r['peak_rss_mb']:.0f} MB" for r in runs.values())
@@ -145,6 +174,10 @@ def main() -> None:
                 "peak_rss_mb_by_scenes": {
                     str(r["scenes"]): r["peak_rss_mb"] for r in runs.values()
                 },
+                "sensor_log_windows": log_runs["scenes"],
+                "sensor_log_windows_per_s": log_runs["scenes_per_s"],
+                "sensor_log_windows_per_s_1_worker": log_one["scenes_per_s"],
+                "sensor_log_ms_per_window": log_runs["ms_per_scene"],
                 "cores": os.cpu_count(),
             }
         )
