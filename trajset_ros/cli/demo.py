@@ -44,7 +44,14 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--scenes", type=positive_int, default=3000, help="synthetic scenes (default 3000)"
     )
-    p.add_argument("--sizes", type=positive_int, nargs="+", default=[250, 500, 1000])
+    p.add_argument(
+        "--sizes",
+        type=positive_int,
+        nargs="+",
+        default=[100, 250],
+        help="set sizes (default 100 250: at K=250 the speed clusters of 3,000 scenes hold "
+        "sets of their own)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=positive_int, default=2)
     p.add_argument("--dac-scenes", type=positive_int, default=100)

@@ -121,7 +121,7 @@ class GroupRow:
         group: the group's label.
         method: the method.
         n: scenes scored where the method had a set.
-        n_units: bootstrap units (tracks or scenarios) among the stratum's scenes.
+        n_units: bootstrap units (tracks or scenarios) among those scenes.
         n_empty: scenes where it served nothing.
         k_mean: mean kept count.
         future_compliant: share of the group's scenes with a compliant true future.
@@ -258,13 +258,14 @@ def group_rows(
     out: list[GroupRow] = []
     for j, method in enumerate(METHODS):
         n_has = int(has[:, j].sum())
+        n_units = len(np.unique(arrays.unit[rows][has[:, j]]))
         out.append(
             GroupRow(
                 group_kind=kind,
                 group=label,
                 method=method,
                 n=n_has,
-                n_units=len(units),
+                n_units=n_units,
                 n_empty=int((has[:, j] & ~nonempty[:, j]).sum()),
                 k_mean=float(k[has[:, j], j].mean()) if n_has else math.nan,
                 future_compliant=compliant,

@@ -45,7 +45,7 @@ class DemoConfig:
 
     out: Path
     scenes: int = 3000
-    sizes: tuple[int, ...] = (250, 500, 1000)
+    sizes: tuple[int, ...] = (100, 250)
     seed: int = 0
     workers: int = 2
     fixtures: Path = field(default_factory=fixtures_root)
