@@ -13,7 +13,13 @@ from test_report import ALL, INT, NI, build, rec
 
 from trajset_ros.report import paper_tables as pt
 from trajset_ros.report.fidelity import fidelity_rows, fidelity_table
-from trajset_ros.report.protocol import holdout_summary, protocol_summary, protocol_table
+from trajset_ros.report.protocol import (
+    broken_pairings,
+    holdout_summary,
+    pairing_summary,
+    protocol_summary,
+    protocol_table,
+)
 from trajset_ros.report.records import BuildRecords, record_from_set
 from trajset_ros.report.tables import table1, table2, table_threshold
 from trajset_ros.sets.artifacts import load_set, save_set
@@ -60,9 +66,7 @@ def test_degenerate_sets_are_marked_in_the_tables() -> None:
     md = table1(b).markdown()
     assert "0.000†" in md and "0.300 |" in md
     row = next(r for r in table1(b).csv_rows if r[2] == 1000)
-    assert row[-1] == "K=1000 > 0.5 of its pool (= its queries) (1500); " + (
-        "1500 queries < 2K (2000)"
-    )
+    assert row[-1] == "K=1000 > 0.5 of its pool (= its queries) (1500)"
 
 
 def test_held_out_column_beside_the_in_sample_one() -> None:
@@ -71,14 +75,46 @@ def test_held_out_column_beside_the_in_sample_one() -> None:
         rec(NI, "metric", 1000, 0.35, 0.6, holdout=0.50),
     )
     t1 = table1(with_split)
-    assert t1.header[2:4] == ["LB. minADE in-sample (↓)", "LB. minADE held-out (↓)"]
+    assert t1.header[2:] == [
+        "LB. minADE in-sample (↓)",
+        "LB. minADE held-out (↓)",
+        "DAC all scenes (↑)",
+    ]
     assert "| 0.400 | 0.550 |" in t1.markdown()
+    assert t1.notes[0].startswith("Sets sampled from T_full's in-sample scenes (the held-out")
     t2 = table2(with_split)
     assert "Non-Intersection Set: LB. minADE held-out (↓)" in t2.header
+    assert "Non-Intersection Set: LB. minADE w/ T_full in-sample (↓)" in t2.header
     assert "| 0.350 | 0.500 |" in t2.markdown()
     without = table1(build(rec(ALL, "metric", 1000, 0.40, 0.6)))
-    assert "LB. minADE held-out (↓)" not in without.header
+    assert without.header[2:] == ["LB. minADE in-sample (↓)", "DAC in-sample (↑)"]
     assert "No held-out split in this build: in-sample only." in without.notes
+    assert without.notes[0].startswith("Sets sampled from T_full (all kept scenes)")
+    t4 = table_threshold(with_split, 0.2, "table4")
+    assert t4.header[2:] == [
+        "Thresholded Set's LB. minADE in-sample (↓)",
+        "LB. minADE w/ T_full in-sample (↓)",
+        "DAC all scenes (↑)",
+        "RIDS (LB. minADE) in-sample (↓)",
+        "RIDS (DAC) all scenes (↑)",
+    ]
+
+
+def test_every_table_labels_every_displacement_and_dac_column() -> None:
+    b = build(
+        *[
+            rec(c, m, 1000, 0.4, 0.6, holdout=0.5)
+            for c in (ALL, NI, INT)
+            for m in ("metric", "random")
+        ],
+        *[rec(c, "rids", 1000, 0.4, 0.6, tau=0.2, holdout=0.5) for c in (ALL, NI, INT)],
+        *[rec(c, "random-threshold", 1000, 0.4, 0.6, tau=0.2, holdout=0.5) for c in (ALL, NI, INT)],
+    )
+    for t in (table1(b), table2(b), table_threshold(b, 0.2, "table4"), fidelity_table(b)):
+        for h in t.header:
+            if "LB. minADE" in h or "DAC" in h:
+                assert re.search(r"in-sample|held-out|all scenes", h), (t.name, h)
+    assert {r[3] for r in fidelity_table(b).rows} <= {"in-sample", "all scenes", "set size"}
 
 
 def test_protocol_one_seed_best_of_n_and_not_recorded() -> None:
@@ -102,7 +138,32 @@ def test_protocol_one_seed_best_of_n_and_not_recorded() -> None:
         "does); LB.minADE spread across seeds 1.9-2.5% (mean 2.2%) over 2 sets."
     )
     t = protocol_table(b)
-    assert t.rows[0][:3] == ["all-random-k1000", "6", "17"] and t.rows[0][4] == "2.5%"
+    assert t.rows[0][:4] == ["all-random-k1000", "6", "17", "this set"]
+    assert t.rows[0][5] == "2.5%"
+    shared = build(rec(ALL, "random", 1000, 0.7, protocol={**p6, "chosen_on": "random"}))
+    assert "seeds per cluster and size, chosen on Ran-Samp and shared" in protocol_summary(shared)
+
+
+def test_broken_pairings_name_the_sets_drawn_from_another_seed() -> None:
+    paired = build(
+        rec(NI, "random", 100, 0.7, seed=5),
+        rec(NI, "random-threshold", 100, 0.7, tau=0.2, seed=5),
+        rec(NI, "rids", 100, 0.7, tau=0.2, seed=5),
+        rec(NI, "metric", 100, 0.5, seed=9),
+    )
+    assert broken_pairings(paired) == (1, [])
+    assert pairing_summary(paired).endswith(
+        "; 0 broken (a set drawn with another seed than its Ran-Samp set)."
+    )
+    broken = build(
+        *paired.records,
+        rec(INT, "random", 100, 0.7, seed=1),
+        rec(INT, "rids", 100, 0.7, tau=0.2, seed=2),
+    )
+    assert broken_pairings(broken) == (
+        2,
+        ["intersection-rids-tau0.2-k100: seed 2, its Ran-Samp set's (intersection 100) 1"],
+    )
 
 
 def test_holdout_summary() -> None:
@@ -166,8 +227,33 @@ def test_fidelity_rows_put_the_paper_beside_the_build() -> None:
     # Only cells with a counterpart: no random set, no Ran-Samp cells.
     assert not any(r[1].startswith("Ran-Samp 1k") for r in rows)
     md = fidelity_table(b).markdown()
-    assert "| Table 1 | Metric Driven 1k | LB. minADE | 0.633 | 0.600 | -0.033 |" in md
-    assert "| Table 4 | 1k | After Threshold | 854 | 860 | +6 |" in md
+    # no pool recorded: no K/N, no comparability
+    assert (
+        "| Table 1 | Metric Driven 1k | LB. minADE | in-sample | 0.633 | 0.0050 | 0.600 | — "
+        "| -0.033 |" in md
+    )
+    assert "| Table 4 | 1k | After Threshold | set size | 854 | 0.0050 | 860 | — | +6 |" in md
+
+
+def test_fidelity_states_k_n_on_both_sides_and_reads_not_comparable() -> None:
+    b = BuildRecords(
+        [
+            rec(ALL, "metric", 1000, 0.10, 0.50, pool=3200),  # K/N 0.31 vs 0.005: 62x
+            rec(ALL, "random", 1000, 0.70, 0.60, pool=150_000),  # 0.0067 vs 0.005: comparable
+            rec(NI, "metric", 1000, 0.40, 0.60, pool=2000),
+        ],
+        info={"dataset": {"scene_counts": {"clusters": {ALL: 4000, NI: 3000}}}},
+    )
+    rows = {(r[0], r[1], r[2]): r for r in fidelity_table(b).rows}
+    m = rows[("Table 1", "Metric Driven 1k", "LB. minADE")]
+    assert m[3:8] == ["in-sample", "0.633", "0.0050", "0.100", "0.312"]
+    assert m[8] == "not comparable (K/N 62x apart; -0.533)"
+    assert rows[("Table 1", "Ran-Samp 1k", "LB. minADE")][8] == "-0.071"
+    # DAC is not read off the pool: its difference stands
+    assert rows[("Table 1", "Metric Driven 1k", "DAC")][8] == "-0.025"
+    # a cluster's paper pool is estimated from this build's share (3000 / 4000 of 199,489)
+    ni = rows[("Table 2", "Metric Driven 1k", "Non-Intersection Set: LB. minADE")]
+    assert ni[5] == f"~{1000 / (pt.PAPER_TFULL_SCENES * 0.75):.4f}"
 
 
 def _latex_numbers(text: str, label: str) -> list[float]:

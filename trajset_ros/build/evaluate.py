@@ -66,6 +66,7 @@ class MetricTask:
 def _metrics_doc(m: SetMetrics) -> dict[str, float]:
     return {
         "lb_min_ade": float(m.lb_min_ade),
+        "lb_min_ade_se": float(m.lb_min_ade_se),
         "lb_min_fde": float(m.lb_min_fde),
         "miss_rate": float(m.miss_rate),
         "num_queries": int(m.num_queries),
@@ -255,7 +256,7 @@ def _lb_metrics(
     missing: list[tuple[str, str, str]] = []
     for job in jobs:
         doc = read_checked_json(cache_file(*job))
-        if isinstance(doc, dict):
+        if isinstance(doc, dict) and "lb_min_ade_se" in doc:  # older caches lack the SE
             lb[job] = doc
         else:
             missing.append(job)

@@ -4,9 +4,11 @@ The clusters are M_0 ``non_intersection``, M_1 ``intersection``, ``all`` (T_full
 ``state`` scheme, each scene type x speed bin (``trajset_ros.sets.clusters``). A set
 is sampled from its cluster's in-sample pool (:mod:`.pools`) and cached as its indices into
 that pool (or the reason it could not be built), so a killed stage resumes at the first set
-it had not finished. A random-family set is drawn with each of ``--random-seeds`` seeds and
-the draw with the lowest LB.minADE on the pool is kept (the paper's Ran-Samp protocol: "we
-report the lowest value, as it exhibits a variance of +-2%").
+it had not finished. With ``--random-seeds N`` the Ran-Samp set of each (cluster, size) is
+drawn with each of N seeds and the seed of lowest LB.minADE on the pool is kept (the paper's
+Ran-Samp protocol: "we report the lowest value, as it exhibits a variance of +-2%"); the
+thresholded and RIDS sets of that (cluster, size) are drawn with the same seed, so each is the
+Ran-Samp set it is tabulated against, thinned or refilled (:func:`ransamp_seed`).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from trajset_ros.build.cache import (
 from trajset_ros.build.config import BuildConfig
 from trajset_ros.build.progress import StageTimes, progress_bar
 from trajset_ros.build.specs import RANDOM_FAMILY, SetSpec, sampler_params, set_seeds, set_specs
+from trajset_ros.core.array_types import NDArrayFloat
 from trajset_ros.core.pool import TaskRunner
 from trajset_ros.sets.metrics import set_metrics
 from trajset_ros.sets.registry import sample
@@ -43,7 +46,7 @@ class SampleTask:
         spec: the set.
         pool_path: the cluster's in-sample pool ``.npy``.
         seeds: the seeds to draw with (:func:`~trajset_ros.build.specs.set_seeds`); with more
-            than one, the draw of lowest LB.minADE on the pool is kept.
+            than one, the seed of the Ran-Samp draw of lowest LB.minADE (:func:`ransamp_seed`).
         params: the sampler's extra options.
     """
 
@@ -68,27 +71,51 @@ def sample_task(task: SampleTask) -> dict[str, Any]:
     kwargs = dict(task.params)
     if spec.tau is not None:
         kwargs["tau"] = spec.tau
-    draws = []
-    for seed in task.seeds:
-        try:
-            draws.append(sample(spec.sampler, pool, spec.size, seed, **kwargs))
-        except ValueError as exc:
-            return {"error": f"{spec.sampler}: {exc}"}
-    protocol: dict[str, Any] = {"random_seeds": len(draws)}
-    best = 0
-    if len(draws) > 1:
-        ades = [float(set_metrics(pool[np.sort(d.indices)], pool).lb_min_ade) for d in draws]
-        best = int(np.argmin(ades))  # the first of equal values: deterministic
-        low, high = min(ades), max(ades)
-        protocol.update(
-            chosen_seed=int(task.seeds[best]),
-            lb_min_ade_by_seed=ades,
-            spread_pct=100.0 * (high - low) / low if low > 0.0 else None,
-        )
-    res = draws[best]
+    seed = task.seeds[0]
+    protocol: dict[str, Any] = {"random_seeds": len(task.seeds)}
+    if len(task.seeds) > 1:
+        seed, protocol = ransamp_seed(pool, spec.size, task.seeds)
+    try:
+        res = sample(spec.sampler, pool, spec.size, seed, **kwargs)
+    except ValueError as exc:
+        return {"error": f"{spec.sampler}: {exc}"}
     info = {k: _jsonable(v) for k, v in dict(res.info).items()}
     info["protocol"] = protocol
     return {"indices": np.asarray(res.indices, dtype=np.int64), "info": info}
+
+
+def ransamp_seed(
+    pool: NDArrayFloat, size: int, seeds: tuple[int, ...]
+) -> tuple[int, dict[str, Any]]:
+    """The seed of a (cluster, size)'s Ran-Samp draw of lowest LB.minADE on its pool.
+
+    One choice per (cluster, size), made on Ran-Samp (``random``) and shared by its
+    ``random-threshold`` and ``rids`` sets: the paper picks the best seed for Ran-Samp, and
+    Tables 1, 3 and 4 tabulate the thresholded and RIDS sets against that Ran-Samp set.
+
+    Args:
+        pool: (N, T, 2) the cluster's in-sample pool.
+        size: the nominal size k.
+        seeds: the seeds drawn (:func:`~trajset_ros.build.specs.set_seeds`), more than one.
+
+    Returns:
+        The chosen seed and the protocol recorded in the set's metadata: ``random_seeds``,
+        ``chosen_seed``, ``chosen_on`` (``random``), the Ran-Samp draws' ``lb_min_ade_by_seed``
+        and their ``spread_pct``.
+    """
+    ades = [
+        float(set_metrics(pool[np.sort(sample("random", pool, size, s).indices)], pool).lb_min_ade)
+        for s in seeds
+    ]
+    best = int(np.argmin(ades))  # the first of equal values: deterministic
+    low, high = min(ades), max(ades)
+    return int(seeds[best]), {
+        "random_seeds": len(seeds),
+        "chosen_seed": int(seeds[best]),
+        "chosen_on": "random",
+        "lb_min_ade_by_seed": ades,
+        "spread_pct": 100.0 * (high - low) / low if low > 0.0 else None,
+    }
 
 
 def _jsonable(v: Any) -> Any:
@@ -113,6 +140,8 @@ def sample_stage(cfg: BuildConfig, cache: Path, scan_key: str) -> Path:
         cfg.covernet_eps_m,
         float(cfg.holdout_share),
         int(cfg.random_seeds),
+        # best-of-N seeds: one choice per (cluster, size) made on Ran-Samp (issue 26)
+        *(["seed-choice: ransamp"] if cfg.random_seeds > 1 else []),
         # the paper scheme keeps its key (its pools are the scan's T_full files)
         *([list(cfg.clusters.speed_edges_mps)] if cfg.clusters.speed_edges_mps else []),
     )

@@ -91,8 +91,9 @@ def register(subparsers: Any) -> None:
         default=DEFAULT_RANDOM_SEEDS,
         metavar="N",
         help=(
-            "draws per random/random-threshold/rids set; the one of lowest in-sample "
-            f"LB.minADE is kept, as in the paper (default {DEFAULT_RANDOM_SEEDS})"
+            "Ran-Samp draws per cluster and size; the seed of lowest in-sample LB.minADE is "
+            "kept, as in the paper, and shared by its random-threshold and rids sets "
+            f"(default {DEFAULT_RANDOM_SEEDS})"
         ),
     )
     p.add_argument(

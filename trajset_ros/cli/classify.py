@@ -97,7 +97,13 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_plot(scenarios: list[ScenarioFiles], settings: ClassifierSettings, out: Path) -> int:
     """Draw each scenario (Figure 2); one line per file written or scenario not drawn."""
-    from trajset_ros.report.figure2 import PlotError, plot_scenario
+    from trajset_ros.report.figure2 import (
+        SCENES_PER_FIGURE,
+        PlotError,
+        draw_figure2,
+        page_paths,
+        scene_drawing,
+    )
 
     if not scenarios:
         print("trajset classify --plot: no scenario found under the PATHs given", file=sys.stderr)
@@ -106,18 +112,23 @@ def _run_plot(scenarios: list[ScenarioFiles], settings: ClassifierSettings, out:
         print(f"trajset classify --plot: {out}: expected a .png file name", file=sys.stderr)
         return 2
     failed = 0
+    scenes = []
     for files in scenarios:
-        path = out if len(scenarios) == 1 else out.with_name(f"{out.stem}_{files.scenario_id}.png")
         try:
-            written, result = plot_scenario(files, settings, path)
+            scenes.append(scene_drawing(files, settings))
         except PlotError as e:
             print(f"trajset classify --plot: {e}", file=sys.stderr)
             failed += 1
-            continue
+    # Several scenes in one figure, one row each, SCENES_PER_FIGURE to a page.
+    for i, path in enumerate(page_paths(out, len(scenes)) if scenes else []):
+        page = scenes[i * SCENES_PER_FIGURE : (i + 1) * SCENES_PER_FIGURE]
+        try:
+            written = draw_figure2(page, path)
         except OSError as e:
             print(f"trajset classify --plot: {path}: cannot write: {e.strerror}", file=sys.stderr)
             return 1
-        print(f"{files.scenario_id}  scene={result.scene_type}  plot={written}")
+        for scene in page:
+            print(f"{scene.scenario_id}  scene={scene.result.scene_type}  plot={written}")
     return 1 if failed else 0
 
 

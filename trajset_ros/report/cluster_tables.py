@@ -16,9 +16,16 @@ from typing import Any
 
 from trajset_ros.core.constants import CLUSTER_ALL
 from trajset_ros.report.degenerate import degenerate_reason
-from trajset_ros.report.records import BuildRecords, dac_of, holdout_lb_of, lb_of
-from trajset_ros.report.table_base import Table, fmt, fmt_dac, size_label
-from trajset_ros.report.tables import HELD_OUT_NOTE, lb_cell, size_cell
+from trajset_ros.report.records import IN_SAMPLE, BuildRecords, dac_of, holdout_lb_of, lb_of
+from trajset_ros.report.table_base import Table, fmt_dac, size_label
+from trajset_ros.report.tables import (
+    HELD_OUT_NOTE,
+    dac_header,
+    lb_cell,
+    lb_header,
+    lb_splits,
+    size_cell,
+)
 from trajset_ros.sets.registry import method_title
 
 
@@ -33,9 +40,10 @@ def table2_clusters(b: BuildRecords) -> Table | None:
     if not scheme.speed_clusters:
         return None
     held_out = b.has_holdout()
-    header = ["Cluster", "Speed (m/s)", "Method", "Set Size", "LB. minADE in-sample (↓)"]
-    header += ["LB. minADE held-out (↓)"] if held_out else []
-    header += ["LB. minADE w/ scene-type set (↓)", "LB. minADE w/ T_full (↓)", "DAC (↑)"]
+    splits = lb_splits(b)
+    header = ["Cluster", "Speed (m/s)", "Method", "Set Size", *(lb_header(s) for s in splits)]
+    header += [lb_header(IN_SAMPLE, "LB. minADE w/ scene-type set")]
+    header += [lb_header(IN_SAMPLE, "LB. minADE w/ T_full"), dac_header(b)]
     csv_header = [
         "cluster",
         "parent",
@@ -69,7 +77,7 @@ def table2_clusters(b: BuildRecords) -> Table | None:
                     continue
                 t_full = b.get(CLUSTER_ALL, sampler, k, tau)
                 cells = [c, speed_label(low, high), method_title(sampler, tau), size_cell(k, r)]
-                cells += [lb_cell(r)] + ([fmt(holdout_lb_of(r))] if held_out else [])
+                cells += [lb_cell(r, split=s) for s in splits]
                 cells += [lb_cell(p, c), lb_cell(t_full, c), fmt_dac(dac_of(r))]
                 rows.append(cells)
                 d = dac_of(r)

@@ -12,6 +12,9 @@ from typing import Final
 
 from trajset_ros.core.constants import CLUSTER_INTERSECTION, CLUSTER_NON_INTERSECTION
 
+# The paper's pool: "199,489 training samples or scenes" (Experiments); its clusters' sizes
+# are not given.
+PAPER_TFULL_SCENES: Final[int] = 199_489
 # The nominal sizes of every table (1k ... 5k).
 PAPER_SIZES: Final[tuple[int, ...]] = (1000, 1500, 2000, 2500, 3000, 4000, 5000)
 

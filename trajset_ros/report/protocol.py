@@ -1,17 +1,65 @@
-"""The Ran-Samp seed protocol a build used, and its held-out split, in the report's words.
+"""The Ran-Samp seed protocol a build used, its pairings and its held-out split, in words.
 
 The paper (Experiments, "Evaluation of sets on T_full") reports the lowest of several random
 draws: "we report the lowest value, as it exhibits a variance of ±2%". A build records per set
-``protocol = {"random_seeds": N, "chosen_seed", "lb_min_ade_by_seed", "spread_pct"}``; a build
-without it drew one seed. The held-out split is the manifest's ``info.build.holdout``.
+``protocol = {"random_seeds": N, "chosen_seed", "chosen_on", "lb_min_ade_by_seed",
+"spread_pct"}`` and its ``seed``; a build without it drew one seed. The seed is chosen on
+Ran-Samp and shared by the thresholded and RIDS sets of the same cluster and size, so the
+tables' pairings hold (:func:`broken_pairings` lists those that do not: builds before issue
+26 chose per set). The held-out split is the manifest's ``info.build.holdout``.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Final
 
 from trajset_ros.report.records import BuildRecords
-from trajset_ros.report.table_base import Table
+from trajset_ros.report.table_base import Table, size_label
+
+# The samplers whose sets of one cluster and size are drawn from one Ran-Samp draw.
+PAIRED_SAMPLERS: Final[tuple[str, ...]] = ("random", "random-threshold", "rids")
+
+
+def broken_pairings(b: BuildRecords) -> tuple[int, list[str]]:
+    """The (cluster, size) pairings of Ran-Samp with its thresholded and RIDS sets.
+
+    Returns:
+        The number of (cluster, size) with Ran-Samp and at least one of the two built, and
+        one line per set drawn with another seed than its Ran-Samp set (``name: seed S, its
+        Ran-Samp set's seed R``); a set without a recorded seed counts as broken.
+    """
+    checked = 0
+    broken: list[str] = []
+    for c in b.clusters():
+        for k in b.sizes():
+            rnd = b.get(c, "random", k)
+            others = [r for r in b.records if r.cluster == c and r.requested_size == k]
+            others = [r for r in others if r.sampler in PAIRED_SAMPLERS[1:]]
+            if rnd is None or not others:
+                continue
+            checked += 1
+            for r in others:
+                if rnd.seed is None or r.seed != rnd.seed:
+                    broken.append(
+                        f"{r.name}: seed {r.seed}, its Ran-Samp set's ({c} {size_label(k)}) "
+                        f"{rnd.seed}"
+                    )
+    return checked, broken
+
+
+def pairing_summary(b: BuildRecords) -> str:
+    """One line: how many Ran-Samp pairings hold (every thresholded / RIDS set on its seed)."""
+    checked, broken = broken_pairings(b)
+    if not checked:
+        return "Pairings: no Ran-Samp set with a thresholded or RIDS set of its size."
+    head = (
+        f"Pairings: {checked} (cluster, size) with Ran-Samp and its thresholded / RIDS sets; "
+        f"{len(broken)} broken (a set drawn with another seed than its Ran-Samp set)"
+    )
+    return head + (
+        ": " + "; ".join(broken[:5]) + (" ..." if len(broken) > 5 else "") if broken else "."
+    )
+
 
 PAPER_PROTOCOL = "the paper reports the lowest LB.minADE of several seeds (variance ±2%)"
 
@@ -35,8 +83,14 @@ def protocol_summary(b: BuildRecords) -> str:
         else ""
     )
     n_text = "/".join(str(n) for n in ns)
+    shared = all(r.protocol.get("chosen_on") == "random" for r in seeded if len(r.protocol) > 1)
+    how = (
+        "per cluster and size, chosen on Ran-Samp and shared by its thresholded and RIDS sets"
+        if shared
+        else "per set"
+    )
     return (
-        f"Ran-Samp protocol: best of {n_text} seeds per set (lowest in-sample LB.minADE, as "
+        f"Ran-Samp protocol: best of {n_text} seeds {how} (lowest in-sample LB.minADE, as "
         f"the paper does){spread}."
     )
 
@@ -56,14 +110,17 @@ def holdout_summary(b: BuildRecords) -> str:
     return (
         f"Held-out split: {pct} of each cluster's scenes (seed {h.get('seed', '—')}), kept "
         f"out of sampling; held-out scenes: {held}. Tables 1 and 2 show its LB.minADE beside "
-        "the paper's in-sample column."
+        "the paper's in-sample column, and the claims are decided on it (the in-sample "
+        "verdict beside)."
     )
 
 
 def protocol_table(b: BuildRecords) -> Table:
     """Each set drawn with more than one seed: its seeds' LB.minADE and the one kept."""
-    header = ["Set", "Seeds", "Chosen seed", "LB. minADE by seed", "Spread"]
-    csv_header = ["name", "random_seeds", "chosen_seed", "lb_min_ade_by_seed", "spread_pct"]
+    header = ["Set", "Seeds", "Chosen seed", "Chosen on", "LB. minADE in-sample by seed"]
+    header += ["Spread"]
+    csv_header = ["name", "random_seeds", "chosen_seed", "chosen_on", "lb_min_ade_by_seed"]
+    csv_header += ["spread_pct"]
     rows: list[list[str]] = []
     crows: list[list[Any]] = []
     for r in b.records:
@@ -77,11 +134,21 @@ def protocol_table(b: BuildRecords) -> Table:
                 r.name,
                 str(p.get("random_seeds")),
                 str(p.get("chosen_seed", "—")),
+                str(p.get("chosen_on", "this set")),
                 ", ".join(f"{v:.3f}" for v in by_seed) or "—",
                 "—" if spread is None else f"{float(spread):.1f}%",
             ]
         )
-        crows.append([r.name, p.get("random_seeds"), p.get("chosen_seed"), by_seed, spread])
+        crows.append(
+            [
+                r.name,
+                p.get("random_seeds"),
+                p.get("chosen_seed"),
+                p.get("chosen_on"),
+                by_seed,
+                spread,
+            ]
+        )
     return Table(
         "protocol",
         "Ran-Samp seeds per set",
@@ -89,5 +156,5 @@ def protocol_table(b: BuildRecords) -> Table:
         rows,
         csv_header,
         crows,
-        [protocol_summary(b)],
+        [protocol_summary(b), pairing_summary(b)],
     )

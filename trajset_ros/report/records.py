@@ -2,7 +2,9 @@
 
 Every set file is verified against its checksum by :func:`trajset_ros.sets.artifacts.load_set`;
 the report shows what the artifacts hold, nothing recomputed. The ``*_of`` functions
-are the one way the report reads a displacement metric or a DAC off a (possibly missing) set.
+are the one way the report reads a displacement metric or a DAC off a (possibly missing) set,
+and a :class:`Split` (:data:`IN_SAMPLE`, :data:`HELD_OUT`) names the queries a displacement
+figure was read on: a table's label and a claim's verdict come from the split that read it.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ class SetRecord:
             ``lb_min_ade_by_seed``, ``spread_pct``); empty when not recorded (one seed).
         holdout: query cluster -> the metrics of :attr:`lb` on the held-out split (empty:
             the build kept no scenes out).
+        seed: the seed the set was drawn with (the metadata's ``seed``; None: not recorded).
     """
 
     name: str
@@ -62,6 +65,7 @@ class SetRecord:
     pool_size: int | None = None
     protocol: dict[str, Any] = field(default_factory=dict)
     holdout: dict[str, dict[str, float]] = field(default_factory=dict)
+    seed: int | None = None
 
     @property
     def method(self) -> MethodKey:
@@ -91,29 +95,69 @@ class SetRecord:
         return None if n is None else int(n)
 
 
-def holdout_lb_of(r: SetRecord | None, queries: str | None = None) -> float | None:
-    """LB.minADE of a set on a cluster's held-out queries (None: not built or no split)."""
-    if r is None:
-        return None
-    m = r.holdout.get(queries or r.cluster)
-    return None if m is None else float(m["lb_min_ade"])
+@dataclass(frozen=True)
+class Split:
+    """The queries a displacement figure is read on, and the label it carries.
+
+    Attributes:
+        name: the label (``in-sample``: the queries the set was sampled from, the paper's
+            figure; ``held-out``: the build's held-out split, kept out of sampling).
+        field: the :class:`SetRecord` field holding its figures (``lb`` or ``holdout``).
+    """
+
+    name: str
+    field: str
+
+    def metrics(self, r: SetRecord) -> dict[str, dict[str, float]]:
+        """The set's figures on this split: query cluster -> metrics."""
+        out: dict[str, dict[str, float]] = getattr(r, self.field)
+        return out
+
+    def label(self, title: str) -> str:
+        """A column title with the split's name: ``LB. minADE in-sample``."""
+        return f"{title} {self.name}"
 
 
-def lb_of(r: SetRecord | None, queries: str | None = None, key: str = "lb_min_ade") -> float | None:
+IN_SAMPLE: Final[Split] = Split("in-sample", "lb")
+HELD_OUT: Final[Split] = Split("held-out", "holdout")
+
+
+def lb_of(
+    r: SetRecord | None,
+    queries: str | None = None,
+    key: str = "lb_min_ade",
+    split: Split = IN_SAMPLE,
+) -> float | None:
     """A displacement metric of a set on a cluster's queries.
 
     Args:
         r: the set, or None (not built).
         queries: the query cluster; None: the set's own cluster.
-        key: ``lb_min_ade``, ``lb_min_fde`` or ``miss_rate``.
+        key: ``lb_min_ade``, ``lb_min_ade_se``, ``lb_min_fde`` or ``miss_rate``.
+        split: :data:`IN_SAMPLE` (the paper's figure) or :data:`HELD_OUT`.
 
     Returns:
-        The value, or None when the set or its evaluation on those queries is missing.
+        The value, or None when the set, its evaluation on those queries or the key (an SE
+        of an older build) is missing.
     """
     if r is None:
         return None
-    m = r.lb.get(queries or r.cluster)
-    return None if m is None else float(m[key])
+    m = split.metrics(r).get(queries or r.cluster)
+    return None if m is None or key not in m else float(m[key])
+
+
+def dac_label(held_out: bool) -> str:
+    """The label of a build's DAC figures.
+
+    The builder draws a cluster's DAC sample from all its kept scenes
+    (``build.evaluate.dac_sample``): with a held-out split, in-sample and held-out scenes.
+    """
+    return "all scenes" if held_out else IN_SAMPLE.name
+
+
+def holdout_lb_of(r: SetRecord | None, queries: str | None = None) -> float | None:
+    """LB.minADE of a set on a cluster's held-out queries (None: not built or no split)."""
+    return lb_of(r, queries, split=HELD_OUT)
 
 
 def dac_of(r: SetRecord | None, scenes: str | None = None) -> tuple[float, float] | None:
@@ -171,6 +215,7 @@ def record_from_set(s: TrajectorySet) -> SetRecord:
         pool_size=_pool_size(meta),
         protocol=dict(protocol) if isinstance(protocol, dict) else {},
         holdout={k: dict(v) for k, v in (metrics.get("holdout") or {}).items()},
+        seed=None if meta.get("seed") is None else int(meta["seed"]),
     )
 
 

@@ -30,10 +30,14 @@ from trajset_ros.core.constants import (
 )
 from trajset_ros.report.degenerate import DEGENERATE_MARK, degenerate_reason, is_degenerate
 from trajset_ros.report.records import (
+    HELD_OUT,
     IDENTITY_COLUMNS,
+    IN_SAMPLE,
     BuildRecords,
     MethodKey,
     SetRecord,
+    Split,
+    dac_label,
     dac_mean_of,
     dac_of,
     holdout_lb_of,
@@ -71,8 +75,25 @@ CLUSTER_SHORT: Final[dict[str, str]] = {
 }
 HELD_OUT_NOTE: Final[str] = (
     "LB. minADE in-sample: the paper's figure, on the very queries the set was sampled from. "
-    "Held-out: on the seeded held-out split of the cluster's scenes, kept out of sampling."
+    "Held-out: on the seeded held-out split of the cluster's scenes, kept out of sampling. "
+    "DAC all scenes: the seeded DAC sample of the cluster's kept scenes, in-sample and "
+    "held-out alike (the set is not fit to their maps)."
 )
+
+
+def lb_splits(b: BuildRecords) -> list[Split]:
+    """The splits a build's displacement figures were read on: in-sample, held-out if kept."""
+    return [IN_SAMPLE, HELD_OUT] if b.has_holdout() else [IN_SAMPLE]
+
+
+def lb_header(split: Split, title: str = "LB. minADE") -> str:
+    """A displacement column's title, labelled with its split: ``LB. minADE in-sample (↓)``."""
+    return f"{split.label(title)} (↓)"
+
+
+def dac_header(b: BuildRecords, title: str = "DAC") -> str:
+    """A DAC column's title, labelled with the scenes it was read on: ``DAC all scenes (↑)``."""
+    return f"{title} {dac_label(b.has_holdout())} (↑)"
 
 
 def size_cell(k: int, r: SetRecord | None) -> str:
@@ -81,17 +102,17 @@ def size_cell(k: int, r: SetRecord | None) -> str:
     return label if r is None or r.size == k else f"{label} (actual {r.size})"
 
 
-def lb_cell(r: SetRecord | None, queries: str | None = None) -> str:
-    """LB.minADE of a set (on ``queries``), marked when the set is degenerate."""
-    return fmt(lb_of(r, queries)) + (DEGENERATE_MARK if is_degenerate(r) else "")
+def lb_cell(r: SetRecord | None, queries: str | None = None, split: Split = IN_SAMPLE) -> str:
+    """LB.minADE of a set (on ``queries``); an in-sample one marked when the set is degenerate."""
+    mark = DEGENERATE_MARK if split == IN_SAMPLE and is_degenerate(r) else ""
+    return fmt(lb_of(r, queries, split=split)) + mark
 
 
 def table1(b: BuildRecords) -> Table:
     """Table 1: sets from T_full on T_full (metric vs Ran-Samp with the thresholded set)."""
     held_out = b.has_holdout()
-    header = ["Method", "Set Size", "LB. minADE in-sample (↓)"]
-    header += ["LB. minADE held-out (↓)"] if held_out else []
-    header += ["DAC (↑)"]
+    splits = lb_splits(b)
+    header = ["Method", "Set Size", *(lb_header(s) for s in splits), dac_header(b)]
     csv_header = ["method", "tau", "set_size", "size", "pool_size", "lb_min_ade"]
     csv_header += ["holdout_lb_min_ade", "dac", "dac_se", "degenerate"]
     rows: list[list[str]] = []
@@ -102,15 +123,15 @@ def table1(b: BuildRecords) -> Table:
 
     def block(title: str, recs: Sequence[Row]) -> None:
         for i, (k, r, paren) in enumerate(recs):
-            label, lb, dac = size_cell(k, r), lb_cell(r), fmt(dac_mean_of(r))
-            ho = fmt(holdout_lb_of(r))
+            label, dac = size_cell(k, r), fmt(dac_mean_of(r))
+            lbs = [lb_cell(r, split=s) for s in splits]
             if paren is not None:
                 label += f" *({paren.size})*"
-                lb += f" *({lb_cell(paren)})*"
-                ho += f" *({fmt(holdout_lb_of(paren))})*"
+                lbs = [
+                    f"{x} *({lb_cell(paren, split=s)})*" for x, s in zip(lbs, splits, strict=True)
+                ]
                 dac += f" *({fmt(dac_mean_of(paren))})*"
-            cells = [f"**{title}**" if i == len(recs) // 2 else "", label, lb]
-            rows.append([*cells, *([ho] if held_out else []), dac])
+            rows.append([f"**{title}**" if i == len(recs) // 2 else "", label, *lbs, dac])
 
     for sampler in TABLE1_PLAIN_SAMPLERS:
         recs: list[Row] = [(k, b.get(CLUSTER_ALL, sampler, k), None) for k in sizes]
@@ -150,7 +171,13 @@ def table1(b: BuildRecords) -> Table:
             ]
         )
     notes = [
-        "Sets sampled from T_full (all kept scenes), evaluated on T_full. In italics: the "
+        (
+            "Sets sampled from T_full's in-sample scenes (the held-out split kept out), "
+            "evaluated on T_full."
+            if held_out
+            else "Sets sampled from T_full (all kept scenes), evaluated on T_full."
+        )
+        + " In italics: the "
         "Ran-Samp set after the threshold, with its size, as in the paper's Table 1. "
         "(actual N): the set holds N anchors, not the nominal size.",
         HELD_OUT_NOTE if held_out else "No held-out split in this build: in-sample only.",
@@ -184,9 +211,8 @@ def table2(b: BuildRecords) -> Table:
     header = ["Method", "Set Size"]
     for c in clusters:
         t = CLUSTER_TITLES[c]
-        header += [f"{t}: LB. minADE in-sample (↓)"]
-        header += [f"{t}: LB. minADE held-out (↓)"] if held_out else []
-        header += [f"{t}: LB. minADE w/ T_full (↓)", f"{t}: DAC (↑)"]
+        header += [f"{t}: {lb_header(s)}" for s in lb_splits(b)]
+        header += [f"{t}: {lb_header(IN_SAMPLE, 'LB. minADE w/ T_full')}", f"{t}: {dac_header(b)}"]
     csv_header = [
         "method",
         "tau",
@@ -221,8 +247,7 @@ def table2(b: BuildRecords) -> Table:
             t_full = b.get(CLUSTER_ALL, sampler, k, tau)
             cells = [_table2_size(k, recs)]
             for c, r in zip(clusters, recs, strict=True):
-                cells += [lb_cell(r)]
-                cells += [fmt(holdout_lb_of(r))] if held_out else []
+                cells += [lb_cell(r, split=s) for s in lb_splits(b)]
                 cells += [lb_cell(t_full, c), fmt_dac(dac_of(r))]
                 if r is not None:
                     d = dac_of(r)
@@ -274,11 +299,11 @@ def table_threshold(b: BuildRecords, tau: float, name: str, cluster: str = CLUST
     header = [
         "Set size",
         "After Threshold",
-        "Thresholded Set's LB. minADE (↓)",
-        "LB. minADE w/ T_full (↓)",
-        "DAC (↑)",
-        "RIDS (LB. minADE) (↓)",
-        "RIDS (DAC) (↑)",
+        lb_header(IN_SAMPLE, "Thresholded Set's LB. minADE"),
+        lb_header(IN_SAMPLE, "LB. minADE w/ T_full"),
+        dac_header(b),
+        lb_header(IN_SAMPLE, "RIDS (LB. minADE)"),
+        dac_header(b, "RIDS (DAC)"),
     ]
     csv_header = [
         "set_size",
@@ -337,7 +362,8 @@ def table_threshold(b: BuildRecords, tau: float, name: str, cluster: str = CLUST
         f"Sets from {CLUSTER_TITLES[cluster]}. After Threshold: anchors left of the random set "
         f"of the nominal size once one of every pair closer than {tau:g} m (ADE) is dropped. "
         "LB. minADE w/ T_full: the plain random set of the nominal size. RIDS refills the "
-        f"thresholded set to the nominal size. {DEGENERATE_MARK}: a degenerate set."
+        f"thresholded set to the nominal size. {DEGENERATE_MARK}: a degenerate set.",
+        HELD_OUT_NOTE if b.has_holdout() else "No held-out split in this build: in-sample only.",
     ]
     return Table(
         name,

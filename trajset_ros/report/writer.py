@@ -16,7 +16,12 @@ from trajset_ros.report.cluster_tables import table2_clusters
 from trajset_ros.report.degenerate import degenerate_table
 from trajset_ros.report.fidelity import fidelity_table
 from trajset_ros.report.figures import figure_dac_vs_size, figure_lb_vs_size, figure_served_sets
-from trajset_ros.report.protocol import holdout_summary, protocol_summary, protocol_table
+from trajset_ros.report.protocol import (
+    holdout_summary,
+    pairing_summary,
+    protocol_summary,
+    protocol_table,
+)
 from trajset_ros.report.records import BuildRecords, load_build
 from trajset_ros.report.table_base import Table
 from trajset_ros.report.tables import metrics_table, table1, table2, table_threshold
@@ -99,6 +104,7 @@ def write_report(sets_dir: Path | str, out: Path | str) -> list[Path]:
         f"Served: {b.serve} ({b.info.get('serve_policy', '')})",
         "",
         f"- {protocol_summary(b)}",
+        f"- {pairing_summary(b)}",
         f"- {holdout_summary(b)}",
         "",
     ]

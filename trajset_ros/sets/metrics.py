@@ -35,6 +35,8 @@ class SetMetrics:
         num_queries: number of queries.
         set_size: number of set members.
         miss_threshold_m: the miss threshold used.
+        lb_min_ade_se: standard error of ``lb_min_ade`` (sample std of the queries' min ADE /
+            sqrt(Q); 0 for one query): the report's noise rule (claims within 2 SE are tied).
     """
 
     lb_min_ade: float
@@ -43,6 +45,7 @@ class SetMetrics:
     num_queries: int
     set_size: int
     miss_threshold_m: float = MISS_THRESHOLD_M
+    lb_min_ade_se: float = 0.0
 
     @classmethod
     def from_minima(
@@ -70,6 +73,9 @@ class SetMetrics:
             num_queries=len(min_ade),
             set_size=set_size,
             miss_threshold_m=float(miss_threshold_m),
+            lb_min_ade_se=float(min_ade.std(ddof=1) / np.sqrt(len(min_ade)))
+            if len(min_ade) > 1
+            else 0.0,
         )
 
     def to_dict(self) -> dict[str, float | int]:
