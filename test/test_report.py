@@ -3,6 +3,8 @@ to decide and not tested, on held-out figures with the in-sample verdict beside.
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -424,3 +426,34 @@ def test_intersection_sets_score_worse_on_lb_for_both_methods() -> None:
 def test_every_claim_is_untested_on_an_empty_build(check: cl.ClaimCheck) -> None:
     assert check(build()).verdict == cl.NOT_TESTED
     assert check(build(), HELD_OUT).verdict == cl.NOT_TESTED
+
+
+PAPER = Path("/work/shared/paper")
+
+
+def _live_and_commented() -> tuple[str, str]:
+    """The paper's live text and its commented-out (``%``) lines, LaTeX markup dropped."""
+    text = next(PAPER.glob("*.txt")).read_text()
+
+    def plain(s: str) -> str:
+        s = re.sub(r"\\(?:textit|textbf|cref|ref|textcolor\{\w+\})\{([^}]*)\}", r"\1", s)
+        s = s.replace("\\%", "%").replace("$", "").replace("\\", "")
+        return re.sub(r"\s+", " ", s)
+
+    live = [ln for ln in text.splitlines() if not ln.lstrip().startswith("%")]
+    dead = [ln.lstrip()[1:] for ln in text.splitlines() if ln.lstrip().startswith("%")]
+    return plain("\n".join(live)), plain("\n".join(dead))
+
+
+@pytest.mark.skipif(not PAPER.is_dir(), reason="the paper's LaTeX is not on this machine")
+def test_claims_quote_only_the_papers_live_text() -> None:
+    live, dead = _live_and_commented()
+    assert "outperforms metric-driven sampling in terms of trajectory admissibility" in dead
+    b = build()
+    quoted = 0
+    for check in cl.CLAIM_CHECKS:
+        for quote in re.findall(r'"([^"]+)"', check(b).reference):
+            for part in quote.split(" ... "):
+                assert part in live, (check.__name__, part)
+                quoted += 1
+    assert quoted >= 12

@@ -66,7 +66,7 @@ PAPER_PROTOCOL = "the paper reports the lowest LB.minADE of several seeds (varia
 
 def protocol_summary(b: BuildRecords) -> str:
     """One line: the seed protocol of the build's seeded sets (one seed, or best of N)."""
-    seeded = [r for r in b.records if r.protocol]
+    seeded = [r for r in b.records if r.protocol and r.sampler in PAIRED_SAMPLERS]
     if not seeded:
         return (
             "Ran-Samp protocol: one seed per set (no protocol recorded: a build without "
