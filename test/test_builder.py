@@ -34,8 +34,7 @@ from trajset_ros.build.scan import load_index
 from trajset_ros.classify.settings import ClassifierSettings, ClassifierSettingsError
 from trajset_ros.cli import main as cli
 from trajset_ros.core.constants import CLUSTER_ALL, SCENE_UNKNOWN
-from trajset_ros.report.claims import CLAIM_CHECKS, UNDECIDED, claims
-from trajset_ros.report.degenerate import is_degenerate
+from trajset_ros.report.claims import CLAIM_CHECKS, claims
 from trajset_ros.report.records import load_build
 from trajset_ros.report.tables import size_label
 from trajset_ros.report.writer import write_report
@@ -568,21 +567,33 @@ def test_claims_are_decided_from_the_numbers(built: Path, report_dir: Path) -> N
     b = load_build(built)
     cs = claims(b)
     assert len(cs) == len(CLAIM_CHECKS)
-    assert {c.verdict for c in cs} <= {"held", "not held", "not tested", UNDECIDED}
-    # Claim 2 recomputed here: metric vs random LB.minADE over every non-degenerate
-    # (cluster, size).
-    pairs = []
+    assert b.has_holdout() and all(c.held_out is not None for c in cs)
+    # metric vs random LB.minADE recomputed here, on the held-out figures the claim is
+    # decided on: every (cluster, size), beyond 2 SE of the difference (verdicts.NOISE_SE).
+    outcomes = []
     for c in ("non_intersection", "intersection", "all"):
         for k in b.sizes():
             rm, rr = b.get(c, "metric", k), b.get(c, "random", k)
-            if rm and rr and not is_degenerate(rm) and not is_degenerate(rr):
-                pairs.append(rm.own_lb() < rr.own_lb())  # type: ignore[operator]
-    expected = UNDECIDED if not pairs else "held" if all(pairs) else "not held"
-    assert cs[1].verdict == expected
-    assert f"{sum(pairs)}/{len(pairs)}" in cs[1].numbers
+            if rm and rr:
+                m, r = rm.holdout[c], rr.holdout[c]
+                band = 2 * math.hypot(m["lb_min_ade_se"], r["lb_min_ade_se"])
+                gap = r["lb_min_ade"] - m["lb_min_ade"]
+                outcomes.append("pass" if gap > band else "fail" if gap < -band else "tie")
+    (c,) = [c for c in cs if c.in_sample.claim.startswith("metric-driven sets beat Ran-Samp")]
+    expected = (
+        "too few to decide"
+        if len(outcomes) < 4
+        else "not held"
+        if "fail" in outcomes
+        else "tied"
+        if "tie" in outcomes
+        else "held"
+    )
+    assert c.decided.verdict == expected and c.decided.split == "held-out"
+    assert f"{outcomes.count('pass')}/{len(outcomes)}" in c.decided.numbers
     text = (report_dir / "claims.md").read_text()
     for c in cs:
-        assert c.claim in text
+        assert c.decided.claim in text and c.in_sample.verdict in text
 
 
 def test_size_label() -> None:

@@ -4,8 +4,9 @@
 source lane, goal lanes, ground-truth label, reason). ``trajset classify --eval ROOT`` prints a
 confusion matrix and the agreement of every setting, and the share of unknown tags.
 ``trajset classify PATH --plot OUT.png`` also draws each scenario as the paper's Figure 2
-(drivable area, lane graph, candidate, source and goal lanes, tag); with several scenarios,
-one file each, ``OUT_<scenario_id>.png``.
+(four panels a scene: drivable regions, lane nodes and the source node, reachable lanes and
+the tag, the scene with the actors' tracks; past green, future red); several scenarios are
+rows of one figure, four a page (``OUT.png``, ``OUT_2.png``, ...).
 """
 
 from __future__ import annotations
@@ -54,7 +55,8 @@ def register(subparsers: Any) -> None:
         "--plot",
         type=Path,
         metavar="OUT.png",
-        help="draw each scenario as the paper's Figure 2 (several: OUT_<scenario_id>.png)",
+        help="draw the scenarios as the paper's Figure 2, a row of four panels each, four rows "
+        "a page (OUT.png, OUT_2.png, ...)",
     )
     add_classifier_args(p)
     p.set_defaults(func=run)
