@@ -94,6 +94,10 @@ def test_set_metrics_match_reference() -> None:
     assert 0.0 < got.miss_rate < 1.0
     assert metrics.lb_min_ade(tset, queries) == pytest.approx(ref.lb_min_ade, abs=1e-9)
     assert got.to_dict()["set_size"] == 200
+    # the report's noise rule: the SE of LB.minADE over the queries
+    min_ade, _ = metrics.query_minima(tset, queries)
+    assert got.lb_min_ade_se == pytest.approx(np.std(min_ade, ddof=1) / np.sqrt(len(queries)))
+    assert 0.0 < got.lb_min_ade_se < got.lb_min_ade
     # The set evaluated on itself: every query finds itself.
     assert metrics.lb_min_ade(tset, tset) == 0.0
 

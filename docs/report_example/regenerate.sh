@@ -18,7 +18,7 @@ mkdir -p "$WORK" "$DOCS"
 
 for n in 3000 15000; do
   data="$WORK/synth$n" sets="$WORK/sets$n" rep="$WORK/report$n"
-  [ -d "$data" ] || $PY -m trajset_ros.cli synth "$data" --scenes "$n" --seed 0 --workers 2
+  [ -d "$data" ] || $PY -m trajset_ros.cli synth "$data" --scenes "$n" --seed 0 --workers 2 --writer fast
   # shellcheck disable=SC2086
   nice -n 5 $PY -m trajset_ros.cli build "$data" --out "$sets" --workers 2 \
     --samplers $SAMPLERS --clusters paper ${SIZES:+--sizes $SIZES} --no-progress
@@ -29,7 +29,7 @@ for n in 3000 15000; do
   done
 done
 data="$WORK/synth4000" sets="$WORK/sets4000" rep="$WORK/report4000"
-[ -d "$data" ] || $PY -m trajset_ros.cli synth "$data" --scenes 4000 --seed 0 --workers 2
+[ -d "$data" ] || $PY -m trajset_ros.cli synth "$data" --scenes 4000 --seed 0 --workers 2 --writer fast
 # shellcheck disable=SC2086
 nice -n 5 $PY -m trajset_ros.cli build "$data" --out "$sets" --workers 2 --samplers $SAMPLERS \
   --clusters paper --sizes 250 500 1000 --random-seeds 3 --no-progress

@@ -2,7 +2,7 @@
 
 - each scene type's served set in the actor frame (the paper's Figure 1);
 - DAC (mean ± SE) against set size per method and cluster (the paper's Figure 3);
-- LB.minADE against set size per method and cluster.
+- LB.minADE (in-sample, ± its SE) against set size per method and cluster.
 """
 
 from __future__ import annotations
@@ -16,7 +16,14 @@ import numpy as np
 
 from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.core.constants import SCENE_TYPES
-from trajset_ros.report.records import BuildRecords, SetRecord, dac_of, lb_of
+from trajset_ros.report.records import (
+    IN_SAMPLE,
+    BuildRecords,
+    SetRecord,
+    dac_label,
+    dac_of,
+    lb_of,
+)
 from trajset_ros.report.table_base import CLUSTER_TITLES
 from trajset_ros.sets.registry import method_title
 
@@ -100,14 +107,16 @@ def _figure_vs_size(
 
 def figure_dac_vs_size(b: BuildRecords, path: Path) -> Path:
     """DAC (mean ± SE) against set size per method and cluster (the paper's Figure 3)."""
-    return _figure_vs_size(b, path, dac_of, "DAC (↑)", "DAC against set size")
+    label = f"DAC {dac_label(b.has_holdout())} (↑)"
+    return _figure_vs_size(b, path, dac_of, label, "DAC against set size")
 
 
 def figure_lb_vs_size(b: BuildRecords, path: Path) -> Path:
     """LB.minADE against set size per method and cluster."""
 
     def v(r: SetRecord) -> tuple[float, float] | None:
-        x = lb_of(r)
-        return None if x is None else (x, 0.0)
+        x = lb_of(r, split=IN_SAMPLE)
+        return None if x is None else (x, lb_of(r, key="lb_min_ade_se", split=IN_SAMPLE) or 0.0)
 
-    return _figure_vs_size(b, path, v, "LB. minADE (m, ↓)", "LB. minADE against set size")
+    label = f"{IN_SAMPLE.label('LB. minADE')} (m, ↓)"
+    return _figure_vs_size(b, path, v, label, "LB. minADE against set size")
