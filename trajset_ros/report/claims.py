@@ -432,7 +432,8 @@ def threshold_thins_random_and_raises_dac(b: BuildRecords, split: Split = IN_SAM
             rnd = b.get(CLUSTER_ALL, "random", k)
             if rt is None or rnd is None:
                 continue
-            shares.append(Comparison(0.0, None, (rt, rnd), 1.0 - rt.size / rnd.size, False, True))
+            share = 1.0 - rt.size / rnd.size  # decided on the mean below, not per size
+            shares.append(Comparison(0.0, None, (rt, rnd), share, reads_lb=False, ties_pass=True))
             dacs += _some([_dac_above(rt, rnd)])
             lbs += _some([_lb_below(rt, rnd, split, ties_pass=True)])
     d_share, d_dac, d_lb = decide(shares, split), decide(dacs, split), decide(lbs, split)
