@@ -77,7 +77,7 @@ HELD_OUT_NOTE: Final[str] = (
     "LB. minADE in-sample: the paper's figure, on the very queries the set was sampled from. "
     "Held-out: on the seeded held-out split of the cluster's scenes, kept out of sampling. "
     "DAC all scenes: the seeded DAC sample of the cluster's kept scenes, in-sample and "
-    "held-out alike (the set is not fit to their maps)."
+    "held-out alike (the builder does not split it)."
 )
 
 
