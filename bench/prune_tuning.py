@@ -243,9 +243,9 @@ def main(argv: list[str] | None = None) -> int:
             f"Admissible: served minADE <= {MAX_ADE_RATIO:g}x unpruned and miss@2m <= unpruned "
             f"+ {100 * MAX_MISS_EXCESS:g} pt overall; served at least as good as `equal_count` "
             f"on both in every speed bin and on / off drivable stratum of >= {MIN_STRATUM} "
-            "windows; no empty or invalid answer; `dac.min_kept` >= 1. Chosen: the admissible rule that prunes the "
-            "most (lowest mean kept), ties -> lower miss, lower minADE, no own region, smaller "
-            "margin. "
+            "windows; no empty or invalid answer; `dac.min_kept` >= 1. Chosen: the admissible "
+            "rule that prunes the most (lowest mean kept), ties -> lower miss, lower minADE, no "
+            "own region, smaller margin. "
             + (
                 f"Chosen: `{_label(chosen['rule'])}` (off road | margin | min_kept | own radius)."
                 if chosen is not None
