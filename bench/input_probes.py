@@ -29,11 +29,17 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 FIXTURES = Path(os.environ.get("TRAJSET_AV2_FIXTURES", REPO.parent / "shared" / "fixtures" / "av2"))
 TIMEOUT_S = 180.0
+TIME = "/usr/bin/time"
+
+
+MEMORY_CAP_BYTES = 6 * 2**30
+"""Address-space cap of every probed process (RLIMIT_AS), so that a bomb the code under test
+does not refuse cannot exhaust the shared machine; such a run ends in a MemoryError."""
 
 
 @dataclass
 class Outcome:
-    """What one probe saw."""
+    """What one probe saw (``peak_mb`` and ``wall_s`` of the probed process; 0 when unmeasured)."""
 
     probe: str
     exit_code: int | None
@@ -43,6 +49,8 @@ class Outcome:
     data_lost: bool
     ok: bool
     note: str = ""
+    peak_mb: float = 0.0
+    wall_s: float = 0.0
 
 
 def _env(pythonpath: str) -> dict[str, str]:
@@ -53,37 +61,85 @@ def _env(pythonpath: str) -> dict[str, str]:
     return env
 
 
+class Run(subprocess.CompletedProcess[str]):
+    """A finished ``trajset`` process with its peak resident memory and wall time."""
+
+    peak_mb: float = 0.0
+    wall_s: float = 0.0
+
+
 def _trajset(
     args: list[str], env: dict[str, str], preexec: Callable[[], None] | None = None
-) -> subprocess.CompletedProcess[str]:
-    try:
-        return subprocess.run(
-            [sys.executable, "-m", "trajset_ros.cli", *args],
+) -> Run:
+    """Run ``trajset ARGS`` under ``/usr/bin/time`` (peak RSS of that process alone: a child
+    forked from this bench would count the bench's pages until its exec), address space capped.
+    """
+
+    def setup() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (MEMORY_CAP_BYTES, MEMORY_CAP_BYTES))
+        if preexec is not None:
+            preexec()
+
+    with (
+        tempfile.TemporaryFile("w+") as out,
+        tempfile.TemporaryFile("w+") as err,
+        tempfile.NamedTemporaryFile("w+") as peak,
+    ):
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(
+            [TIME, "-f", "%M", "-o", peak.name, sys.executable, "-m", "trajset_ros.cli", *args],
             env=env,
-            capture_output=True,
+            stdout=out,
+            stderr=err,
             text=True,
-            timeout=TIMEOUT_S,
-            preexec_fn=preexec,
+            preexec_fn=setup,
             cwd=tempfile.gettempdir(),
         )
-    except subprocess.TimeoutExpired as exc:
-        return subprocess.CompletedProcess(args, -999, str(exc.stdout or ""), "timeout")
+        deadline = t0 + TIMEOUT_S
+        while True:
+            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                break
+            if time.perf_counter() > deadline:
+                proc.kill()
+                pid, status, usage = os.wait4(proc.pid, 0)
+                status = -999 << 8
+                break
+            time.sleep(0.01)
+        wall = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status) if status != -999 << 8 else -999
+        out.seek(0)
+        err.seek(0)
+        run = Run(args, proc.returncode, out.read(), err.read() or "")
+        if proc.returncode == -999:
+            run.stderr += "\ntimeout"
+        peak.seek(0)
+        kb = [ln for ln in peak.read().split() if ln.isdigit()]
+    run.peak_mb = int(kb[-1]) / 1024.0 if kb else usage.ru_maxrss / 1024.0
+    run.wall_s = wall
+    return run
 
 
 def _judge(
     name: str,
     proc: subprocess.CompletedProcess[str],
-    want_exit: int,
+    want_exit: int | tuple[int, ...],
     needle: str,
     lost: bool = False,
     note: str = "",
 ) -> Outcome:
+    """``want_exit`` one code or several; the needle is looked for on stderr (and stdout)."""
     err = proc.stderr.strip()
     lines = [ln for ln in err.splitlines() if ln.strip() and "[WARN]" not in ln]
     tb = "Traceback (most recent call last)" in err
-    named = needle in err
-    ok = proc.returncode == want_exit and not tb and named and not lost
-    return Outcome(name, proc.returncode, tb, len(lines), named, lost, ok, note)
+    named = needle in err or needle in proc.stdout
+    wanted = want_exit if isinstance(want_exit, tuple) else (want_exit,)
+    ok = proc.returncode in wanted and not tb and named and not lost
+    if not ok:
+        note = f"{note}; stderr: {lines[-1][:160] if lines else ''}"
+    peak = float(getattr(proc, "peak_mb", 0.0))
+    wall = float(getattr(proc, "wall_s", 0.0))
+    return Outcome(name, proc.returncode, tb, len(lines), named, lost, ok, note, peak, wall)
 
 
 def _scene_bag(work: Path, env: dict[str, str]) -> Path:
@@ -181,7 +237,109 @@ def _usage(name: str, args: list[str], needle: str) -> Callable[[Path, dict[str,
     return probe
 
 
+BOMB_MB = 1024
+"""The MCAP bomb's message (MiB; issue 27: a 123 kB file holding one 1 GB message)."""
+BOMB_ROWS = 20_000_000
+"""The parquet bomb's rows (issue 27: a 1.6 MB parquet with 20M rows)."""
+BOMB_PEAK_MB = 300.0
+BOMB_WALL_S = 1.0
+
+
+def _mcap_bomb(work: Path) -> Path:
+    sys.path.insert(0, str(REPO))
+    from trajset_ros.testing.bombs import write_mcap_bomb
+
+    return write_mcap_bomb(work / "bomb.mcap", BOMB_MB * 2**20)
+
+
+def _parquet_bomb(work: Path) -> Path:
+    sys.path.insert(0, str(REPO))
+    from trajset_ros.testing.bombs import write_parquet_bomb
+
+    source = next((FIXTURES / "forecasting").glob("*/scenario_*.parquet"))
+    write_parquet_bomb(work / "bomb_root" / source.parent.name, source, BOMB_ROWS)
+    return work / "bomb_root"
+
+
+def _fixture_manifest(work: Path) -> Path:
+    sys.path.insert(0, str(REPO))
+    from trajset_ros.sets.provenance import BuildScenes
+    from trajset_ros.testing.sets import write_builder_named_sets
+
+    pairs = [("intersection", "random"), ("non_intersection", "random"), ("all", "random")]
+    return write_builder_named_sets(work / "sets", pairs, 50, "random", BuildScenes.of(["none"]))
+
+
+def _bomb(name: str, make: str, args: list[str]) -> Callable[[Path, dict[str, str]], Outcome]:
+    """A bomb probe: refused (exit 2, the file named) within 1 s and 300 MB peak RSS."""
+
+    def probe(work: Path, env: dict[str, str]) -> Outcome:
+        target = _mcap_bomb(work) if make == "mcap" else _parquet_bomb(work)
+        size_kb = sum(p.stat().st_size for p in [target, *target.rglob("*")] if p.is_file()) / 1e3
+        filled = [
+            a.replace("{target}", str(target))
+            .replace("{work}", str(work))
+            .replace("{manifest}", str(_fixture_manifest(work)) if "{manifest}" in a else a)
+            for a in args
+        ]
+        proc = _trajset(filled, env)
+        # A dataset scan skips the file with its reason (exit 0, or 1 for from-av2's failed
+        # scenario) instead of stopping: refused means the budget line names the file.
+        out = _judge(name, proc, (0, 1, 2), "budget", note=f"input {size_kb:.0f} kB")
+        base = _startup_s(env)
+        fast = out.peak_mb <= BOMB_PEAK_MB and out.wall_s - base <= BOMB_WALL_S
+        out.ok = out.ok and fast
+        out.note += f"; startup {base:.2f} s; refused within 1 s and 300 MB: {fast}"
+        return out
+
+    return probe
+
+
+_STARTUP: list[float] = []
+
+
+def _startup_s(env: dict[str, str]) -> float:
+    """Wall time of ``trajset bag info`` on a small valid bag: the interpreter and imports."""
+    if not _STARTUP:
+        with tempfile.TemporaryDirectory() as tmp:
+            sys.path.insert(0, str(REPO))
+            from trajset_ros.testing.bombs import write_mcap_bomb
+
+            small = write_mcap_bomb(Path(tmp) / "small.mcap", 1000)
+            _STARTUP.append(
+                min(_trajset(["bag", "info", str(small)], env).wall_s for _ in range(2))
+            )
+    return _STARTUP[0]
+
+
+BOMBS: dict[str, Callable[[Path, dict[str, str]], Outcome]] = {
+    "mcap_bomb_info": _bomb("bag info MCAP-BOMB", "mcap", ["bag", "info", "{target}"]),
+    "mcap_bomb_verify": _bomb(
+        "bag info --verify MCAP-BOMB", "mcap", ["bag", "info", "--verify", "{target}"]
+    ),
+    "mcap_bomb_play": _bomb(
+        "bag play MCAP-BOMB --topics /small",
+        "mcap",
+        ["bag", "play", "{target}", "--topics", "/small", "--rate", "0"],
+    ),
+    "mcap_bomb_evaluate": _bomb(
+        "evaluate MCAP-BOMB",
+        "mcap",
+        ["evaluate", "{target}", "--manifest", "{manifest}", "--out", "{work}/ev"],
+    ),
+    "parquet_bomb_info": _bomb("av2 info PARQUET-BOMB", "parquet", ["av2", "info", "{target}"]),
+    "parquet_bomb_classify": _bomb(
+        "classify PARQUET-BOMB", "parquet", ["classify", "{target}", "--jobs", "1"]
+    ),
+    "parquet_bomb_from_av2": _bomb(
+        "bag from-av2 PARQUET-BOMB",
+        "parquet",
+        ["bag", "from-av2", "{target}", "--out", "{work}/bags", "--jobs", "1"],
+    ),
+}
+
 PROBES: dict[str, Callable[[Path, dict[str, str]], Outcome]] = {
+    **BOMBS,
     "record_out_dir": probe_record_out_dir,
     "record_sigkill": probe_record_sigkill,
     "play_bad_remap": probe_play_bad_remap,
@@ -238,6 +396,7 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"{o.probe:<44} exit {o.exit_code!s:>4}  traceback {o.traceback!s:<5}"
                 f"  lines {o.stderr_lines:>3}  named {o.named!s:<5}  lost {o.data_lost!s:<5}"
+                f"  peak {o.peak_mb:7.1f} MB  wall {o.wall_s:6.2f} s"
                 f"  {'OK' if o.ok else 'FAIL'}  {o.note}",
                 flush=True,
             )

@@ -399,8 +399,33 @@ def test_scene_bag_without_map_is_refused(fixture_bag: Path, tmp_path: Path, cap
     )
     with pytest.raises(BagError, match=r"nomap\.mcap: scene bag has no map"):
         check_playable(open_bag(path))
+    # info describes any recording (issue 24): one of the node's inputs, without a map, is a
+    # recording, not a broken scene; it says the summary was all it read.
+    assert cli_main(["bag", "info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "Kind:        recording" in out and "summary only: chunks not read" in out
+    assert TOPIC_FOCAL in out
+    # A scene bag (it has /av2/scenario) without its map is still refused.
+    scen = [d for _, _, d in bag.messages([TOPIC_SCENARIO])]
+    path = _write_custom_bag(
+        tmp_path / "scene_nomap.mcap",
+        [
+            (TopicSpec(TOPIC_SCENARIO, "std_msgs/msg/String", (LATCHED_QOS,)), None, scen),
+            (TopicSpec(TOPIC_FOCAL, "nav_msgs/msg/Odometry"), None, focal),
+        ],
+    )
     assert cli_main(["bag", "info", str(path)]) == 2
     assert "has no map" in capsys.readouterr().err
+
+
+def test_info_of_a_scene_bag_names_its_scene(fixture_bag: Path, capsys: Any) -> None:
+    assert cli_main(["bag", "info", str(fixture_bag), "--json"]) == 0
+    desc = json.loads(capsys.readouterr().out)
+    assert desc["kind"] == "scene" and desc["verified"] is False
+    assert desc["scene"]["scenario_id"] == fixture_bag.stem
+    assert desc["scene"]["focal_track_id"]
+    assert cli_main(["bag", "info", str(fixture_bag), "--verify"]) == 0
+    assert "every chunk read, CRCs and message counts checked" in capsys.readouterr().out
 
 
 def test_failed_write_leaves_nothing_behind(tmp_path: Path) -> None:

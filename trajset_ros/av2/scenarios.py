@@ -21,6 +21,7 @@ import numpy.typing as npt
 from trajset_ros.av2.focal import FocalTrack
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.budget import over_budget
 from trajset_ros.core.errors import TrajsetError
 
 SCENARIO_GLOB: Final[str] = "**/scenario_*.parquet"
@@ -166,6 +167,7 @@ def read_scenario_table(parquet_path: Path | str, columns: Sequence[str] | None 
     p = Path(parquet_path)
     try:
         pf = pq.ParquetFile(p)
+        check_parquet_budget(p, pf.metadata)
         if columns is not None:
             names = set(pf.schema_arrow.names)
             missing = [c for c in columns if c not in names]
@@ -175,8 +177,30 @@ def read_scenario_table(parquet_path: Path | str, columns: Sequence[str] | None 
         return pf.read(columns=None if columns is None else list(columns), use_threads=False)
     except FileNotFoundError as exc:
         raise ScenarioError(f"{p}: scenario file not found") from exc
+    except PermissionError as exc:
+        raise ScenarioError(f"{p}: cannot read the scenario file: permission denied") from exc
     except (pa.ArrowException, OSError) as exc:
         raise ScenarioError(f"{p}: unreadable parquet file: {exc}") from exc
+
+
+def check_parquet_budget(path: Path, metadata: Any) -> None:
+    """Refuse a parquet file whose footer declares more rows or bytes than the budget.
+
+    Args:
+        path: the file (for the message).
+        metadata: its ``pyarrow.parquet.FileMetaData`` (read from the footer, no data).
+
+    Raises:
+        ScenarioError: naming the file, the declared size and the limit.
+    """
+    problem = over_budget("parquet_rows", int(metadata.num_rows), "the table declares")
+    if problem is None:
+        size = sum(
+            int(metadata.row_group(i).total_byte_size) for i in range(metadata.num_row_groups)
+        )
+        problem = over_budget("parquet_bytes", size, "the table's row groups hold (uncompressed)")
+    if problem is not None:
+        raise ScenarioError(f"{path}: {problem}")
 
 
 def read_scenario_columns(

@@ -19,6 +19,8 @@ import hashlib
 import itertools
 import json
 import math
+import os
+import stat
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +30,7 @@ import numpy as np
 import orjson
 
 from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.budget import over_budget
 from trajset_ros.core.errors import TrajsetError
 
 LANE_TYPES: Final[frozenset[str]] = frozenset({"VEHICLE", "BIKE", "BUS"})
@@ -126,9 +129,16 @@ class VectorMap:
         """
         p = Path(path)
         try:
-            data = p.read_bytes()
+            with p.open("rb") as fh:
+                st = os.fstat(fh.fileno())
+                if not stat.S_ISREG(st.st_mode):
+                    raise MapFormatError(f"{p}: not a regular file")
+                problem = over_budget("map_json", st.st_size, "the map file holds")
+                if problem is not None:
+                    raise MapFormatError(f"{p}: {problem}")
+                data = fh.read()
         except OSError as exc:
-            raise MapFormatError(f"{p}: cannot read map file: {exc}") from exc
+            raise MapFormatError(f"{p}: cannot read map file: {exc.strerror or exc}") from exc
         return cls.from_json(data, source=str(p), map_id=map_id_from_path(p))
 
     @classmethod
@@ -148,6 +158,9 @@ class VectorMap:
         Raises:
             MapFormatError: bad JSON, a repeated key, or anything :meth:`from_dict` refuses.
         """
+        problem = over_budget("map_json", len(data), "the map JSON holds")
+        if problem is not None:
+            raise MapFormatError(f"{source}: {problem}")
         try:
             raw_bytes = data.encode() if isinstance(data, str) else bytes(data)
         except (UnicodeError, TypeError, ValueError) as exc:

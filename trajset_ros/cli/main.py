@@ -21,6 +21,8 @@ import sys
 from collections.abc import Sequence
 from typing import Final, NoReturn
 
+from trajset_ros.core.budget import current_budget, set_budget
+
 COMMAND_MODULES: Final[tuple[str, ...]] = (
     "trajset_ros.cli.av2",
     "trajset_ros.cli.build",
@@ -31,6 +33,7 @@ COMMAND_MODULES: Final[tuple[str, ...]] = (
     "trajset_ros.cli.evaluate",
 )
 ROS_ARGS_FLAG: Final[str] = "--ros-args"
+BUDGET_FLAG: Final[str] = "--budget"
 _USAGE_ERRNOS: Final[frozenset[int]] = frozenset(
     {
         errno.ENOENT,
@@ -69,6 +72,34 @@ def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
     return own, ros
 
 
+def split_budget_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """Take every ``--budget KIND=SIZE`` (or ``--budget=KIND=SIZE``) off the command line.
+
+    ``--budget`` is accepted anywhere (before or after the sub-command), so that any command
+    reading files can raise a limit of :mod:`trajset_ros.core.budget`.
+
+    Returns:
+        The other arguments, and the budget items in order.
+
+    Raises:
+        ValueError: ``--budget`` without a value.
+    """
+    rest: list[str] = []
+    items: list[str] = []
+    it = iter(argv)
+    for item in it:
+        if item == BUDGET_FLAG:
+            value = next(it, None)
+            if value is None:
+                raise ValueError(f"{BUDGET_FLAG}: expected KIND=SIZE")
+            items.append(value)
+        elif item.startswith(BUDGET_FLAG + "="):
+            items.append(item[len(BUDGET_FLAG) + 1 :])
+        else:
+            rest.append(item)
+    return rest, items
+
+
 def describe_os_error(exc: OSError) -> str:
     """One line naming the path(s) and the fault of an OSError (no ``[Errno N]`` noise)."""
     what = exc.strerror or str(exc)
@@ -91,6 +122,14 @@ def build_parser() -> argparse.ArgumentParser:
         prog="trajset",
         description="Scene-specific anchor trajectory sets for motion forecasting (AV2, ROS 2).",
     )
+    parser.add_argument(
+        BUDGET_FLAG,
+        action="append",
+        metavar="KIND=SIZE",
+        help="raise (or lower) an input limit for this run, anywhere on the line, e.g. "
+        "--budget mcap_chunk=1G --budget parquet_rows=50000000 "
+        "(kinds and defaults: docs/limits.md)",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
@@ -108,6 +147,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
+    try:
+        own, budget_items = split_budget_args(own)
+        if budget_items:
+            set_budget(current_budget().with_items(budget_items))
+    except ValueError as exc:
+        parser.error(str(exc))
     args = parser.parse_args(own)
     func = getattr(args, "func", None)
     if func is None:

@@ -28,6 +28,7 @@ import numpy as np
 
 from trajset_ros.core.array_types import NDArrayFloat32
 from trajset_ros.core.atomic_io import atomic_write_bytes, write_json_atomic
+from trajset_ros.core.budget import Budget, over_budget
 from trajset_ros.core.constants import NUM_FUTURE_STEPS
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.sets.clusters import ClusterScheme, ClusterSchemeError
@@ -37,9 +38,9 @@ MANIFEST_NAME: Final[str] = "manifest.json"
 SET_SUFFIX: Final[str] = ".npz"
 # Bounds checked before anything is read: a malformed or hostile file is refused, not loaded.
 MAX_SET_SIZE: Final[int] = 200_000  # anchors (96 MB of float32)
-MAX_SET_FILE_BYTES: Final[int] = 1 << 30
+MAX_SET_FILE_BYTES: Final[int] = Budget().set_file  # the default; the budget in force rules
 MAX_METADATA_CHARS: Final[int] = 1 << 22
-MAX_MANIFEST_BYTES: Final[int] = 1 << 26
+MAX_MANIFEST_BYTES: Final[int] = Budget().manifest  # the default; the budget in force rules
 
 
 class ArtifactError(TrajsetError):
@@ -191,7 +192,7 @@ def load_set(path: Path | str) -> TrajectorySet:
         ArtifactError: anything else (the message names the file and the field).
     """
     p = Path(path)
-    _require_regular_file(p, MAX_SET_FILE_BYTES)
+    _require_regular_file(p, "set_file")
     try:
         with zipfile.ZipFile(p) as zf:
             meta_text = _read_member(p, zf, "metadata", None, MAX_METADATA_CHARS)
@@ -225,16 +226,17 @@ def load_set(path: Path | str) -> TrajectorySet:
     return TrajectorySet(name=p.stem, trajectories=traj, metadata=meta)
 
 
-def _require_regular_file(p: Path, max_bytes: int) -> None:
-    """Refuse a path that is not a regular file (a FIFO would block) or is too large."""
+def _require_regular_file(p: Path, kind: str) -> None:
+    """Refuse a path that is not a regular file (a FIFO would block) or beyond the budget."""
     try:
         st = os.stat(p)
     except OSError as exc:
         raise ArtifactError(f"{p}: cannot read: {exc.strerror or exc}") from None
     if not stat.S_ISREG(st.st_mode):
         raise ArtifactError(f"{p}: not a regular file")
-    if st.st_size > max_bytes:
-        raise ArtifactError(f"{p}: {st.st_size} bytes, more than the limit of {max_bytes}")
+    problem = over_budget(kind, st.st_size, "the file holds")
+    if problem is not None:
+        raise ArtifactError(f"{p}: {problem}")
 
 
 def _read_member(
@@ -357,7 +359,7 @@ def load_manifest(path: Path | str) -> Manifest:
     p = Path(path)
     if p.is_dir():
         p = p / MANIFEST_NAME
-    _require_regular_file(p, MAX_MANIFEST_BYTES)
+    _require_regular_file(p, "manifest")
     try:
         doc = json.loads(p.read_bytes())
     except (OSError, ValueError, RecursionError, MemoryError) as exc:

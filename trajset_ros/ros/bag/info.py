@@ -4,7 +4,11 @@ Also the checks shared with the player: a scene bag (one with ``/av2/focal_track
 its map, and every selected topic's type must be importable with an installed definition whose
 RIHS01 hash matches the one recorded. ``info`` lists a topic whose type is not installed (a
 ``ros2 bag record -a`` bag carries ``/events/write_split``) and says so, rather than refusing the
-bag. It reads the summary only (statistics, schemas, channels); ``verify`` reads every chunk.
+bag. It reads the summary only (statistics, schemas, channels) and says so; ``verify`` reads
+every chunk. Any MCAP recording is described: a scene bag (one with ``/av2/map`` or
+``/av2/scenario``, as ``bag from-av2`` writes) gets its scene summary and must carry its map; any
+other recording (e.g. of the node's inputs and outputs, ``/av2/focal_track`` among them) gets
+the topic summary alone.
 """
 
 from __future__ import annotations
@@ -17,7 +21,17 @@ from typing import Any
 from trajset_ros.ros.bag.errors import BagError
 from trajset_ros.ros.bag.msg_defs import split_type_name, type_hash
 from trajset_ros.ros.bag.reader import BagContents, open_bag
-from trajset_ros.ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
+from trajset_ros.ros.bag.scene_topics import (
+    CUSTOM_FOCAL_TRACK_ID,
+    CUSTOM_LOG_ID,
+    CUSTOM_SCENARIO_ID,
+    TOPIC_FOCAL,
+    TOPIC_MAP,
+    TOPIC_SCENARIO,
+)
+
+SUMMARY_ONLY_NOTE = "summary only: chunks not read, CRCs not checked (--verify reads every chunk)"
+VERIFIED_NOTE = "every chunk read, CRCs and message counts checked"
 
 
 def message_class(type_name: str, where: str) -> Any:
@@ -86,10 +100,33 @@ def check_playable(
             raise BagError(problem)
 
 
-def describe(bag: BagContents) -> dict[str, Any]:
-    """JSON-ready description of a bag."""
+def is_scene_bag(bag: BagContents) -> bool:
+    """Whether a bag is an AV2 scene as ``bag from-av2`` writes it (a map or scenario topic)."""
+    return TOPIC_MAP in bag.topics or TOPIC_SCENARIO in bag.topics
+
+
+def scene_summary(bag: BagContents) -> dict[str, str] | None:
+    """The scene a scene bag holds (from its rosbag2 ``custom_data``), else None."""
+    if not is_scene_bag(bag):
+        return None
+    info = bag.metadata.get("rosbag2_bagfile_information", bag.metadata)
+    custom = info.get("custom_data") if isinstance(info, dict) else None
+    custom = custom if isinstance(custom, dict) else {}
+    keys = (
+        ("scenario_id", CUSTOM_SCENARIO_ID),
+        ("focal_track_id", CUSTOM_FOCAL_TRACK_ID),
+        ("log_id", CUSTOM_LOG_ID),
+    )
+    return {name: str(custom[key]) for name, key in keys if key in custom}
+
+
+def describe(bag: BagContents, verified: bool = False) -> dict[str, Any]:
+    """JSON-ready description of a bag (``verified``: every chunk was read)."""
     return {
         "path": str(bag.path),
+        "kind": "scene" if is_scene_bag(bag) else "recording",
+        "scene": scene_summary(bag),
+        "verified": verified,
         "library": bag.library,
         "messages": bag.message_count,
         "start_ns": bag.start_ns,
@@ -114,6 +151,12 @@ def format_info(desc: dict[str, Any]) -> str:
     """Human-readable ``describe`` output, in the spirit of ``ros2 bag info``."""
     lines = [
         f"Files:       {desc['path']}",
+        f"Kind:        {desc.get('kind', 'recording')}",
+    ]
+    for key, value in (desc.get("scene") or {}).items():
+        lines.append(f"  {key + ':':<13}{value}")
+    lines += [
+        f"Checked:     {VERIFIED_NOTE if desc.get('verified') else SUMMARY_ONLY_NOTE}",
         f"Library:     {desc['library']}",
         f"Duration:    {desc['duration_s']:.3f} s",
         f"Start:       {desc['start_ns']} ns",
@@ -134,12 +177,14 @@ def format_info(desc: dict[str, Any]) -> str:
 def bag_info(path: Path | str, verify: bool = False) -> dict[str, Any]:
     """Open (the summary; with ``verify`` every chunk CRC and the counts too) and describe.
 
-    A scene bag without its map is refused; a topic whose type is not installed is listed
-    with ``playable: false``.
+    A scene bag (:func:`is_scene_bag`) without its map is refused; any other recording is
+    described by its topics; a topic whose type is not installed is listed with
+    ``playable: false``.
 
     Raises:
         BagError: naming the file and the fault.
     """
     bag = open_bag(path, verify=verify)
-    check_scene_map(bag)
-    return describe(bag)
+    if is_scene_bag(bag):
+        check_scene_map(bag)
+    return describe(bag, verified=verify)

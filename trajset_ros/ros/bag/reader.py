@@ -2,7 +2,10 @@
 
 Reading validates the file (magic, footer, summary, chunk CRCs, schema encoding, known message
 types) and raises :class:`~trajset_ros.ros.bag.errors.BagError` naming the file and what is
-wrong. No rclpy here: messages come out as CDR bytes.
+wrong. Opening refuses a chunk whose declared decompressed length exceeds the budget (from the
+chunk indexes, before any chunk is read); messages are read through
+:mod:`trajset_ros.ros.bag.chunks`, which checks every chunk and message again before it is
+decompressed. No rclpy here: messages come out as CDR bytes.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from typing import Any, Final
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Schema
 
+from trajset_ros.ros.bag.chunks import check_chunk_indexes, iter_messages, record_size_limit
 from trajset_ros.ros.bag.errors import BagError
 from trajset_ros.ros.bag.metadata import (
     METADATA_KEY,
@@ -87,13 +91,19 @@ class BagContents:
         """
         try:
             with self.path.open("rb") as fh:
-                reader = SeekingReader(fh, validate_crcs=True)
-                for _, channel, message in reader.iter_messages(
-                    topics=list(topics) if topics is not None else None, log_time_order=True
-                ):
+                reader = SeekingReader(
+                    fh, validate_crcs=True, record_size_limit=record_size_limit()
+                )
+                summary = reader.get_summary()
+                selected = set(topics) if topics is not None else None
+                for channel, message in iter_messages(fh, self.path, summary, selected):
                     yield channel.topic, message.log_time, message.data
         except BagError:
             raise
+        except OSError as exc:
+            raise BagError(
+                f"{self.path}: cannot read the bag file: {exc.strerror or exc}"
+            ) from None
         except Exception as exc:  # McapError, zstd, struct, EOF ...
             raise _corrupt(self.path, "corrupt MCAP data", exc) from None
 
@@ -153,9 +163,14 @@ def open_bag(path: Path | str, verify: bool = True) -> BagContents:
             if fh.read(8) != MAGIC:
                 raise BagError(f"{file}: truncated or corrupt MCAP file (no end magic)")
             fh.seek(0)
-            reader = SeekingReader(fh, validate_crcs=True)
+            reader = SeekingReader(fh, validate_crcs=True, record_size_limit=record_size_limit())
             header = reader.get_header()
             summary = reader.get_summary()
+            if summary is None:  # iter_metadata would read (and decompress) the whole file
+                raise BagError(
+                    f"{file}: MCAP file has no summary section (truncated or unfinished)"
+                )
+            check_chunk_indexes(file, summary)
             metadata: dict[str, Any] = {}
             for rec in reader.iter_metadata():
                 if rec.name == METADATA_NAME and METADATA_KEY in rec.metadata:
@@ -164,12 +179,12 @@ def open_bag(path: Path | str, verify: bool = True) -> BagContents:
                         metadata = doc
     except BagError:
         raise
+    except OSError as exc:  # not the file's content: permission, I/O error, a folder ...
+        raise BagError(f"{file}: cannot read the bag file: {exc.strerror or exc}") from None
     except Exception as exc:  # the mcap library raises many kinds on a bad file
         raise _corrupt(file, "truncated or corrupt MCAP file", exc) from None
     if header.profile != PROFILE:
         raise BagError(f"{file}: MCAP profile is {header.profile!r}, not {PROFILE!r}")
-    if summary is None:
-        raise BagError(f"{file}: MCAP file has no summary section (truncated or unfinished)")
     if summary.statistics is None:
         raise BagError(f"{file}: MCAP file has no statistics record")
     topics = _topics_of(
