@@ -8,7 +8,11 @@ submitted to the background builder (``serve.map_builder.MapBuilder``):
    is beyond ``MAX_MAP_RASTER_BYTES``, so it must be refused at once, the old map answering;
 2. ``built``: the same lanes with the largest square within the bound (``--built-side-m``),
    built in the background and installed while the old map answers;
-3. ``superseded``: three distinct maps submitted in a row: only the last is installed.
+3. ``superseded``: three distinct maps submitted in a row: only the last is installed;
+4. ``star`` and ``squares`` (issue 27): a 2,000-spike star in an 880 m box and 500
+   overlapping 800 m squares, which pass the raster bound: refused by the map cost bound
+   (or, on a checkout without it, built while the old map answers). ``--skip-costly`` leaves
+   them out; ``--only-costly`` runs the baseline and these two alone.
 
 Figures per phase: answers, answer latency p50/p99/max and the longest gap between two
 answers (the stall), peak memory over the process's resident size before the phase (sampled
@@ -43,6 +47,18 @@ from trajset_ros.testing.fixture_map import POSES  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from serve_probes import _hostile_maps, _rss_mb, fixture_service  # noqa: E402
+
+
+def _own_hostile_maps() -> Any:
+    """``testing/hostile_maps.py`` of this bench's checkout (a before-checkout lacks the star)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "trajset_ros/testing/hostile_maps.py"
+    spec = importlib.util.spec_from_file_location("own_hostile_maps", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 class Sampler:
@@ -154,6 +170,8 @@ def main() -> None:
     ap.add_argument("--baseline-s", type=float, default=3.0)
     ap.add_argument("--sync", action="store_true", help="a thread running load_map_json")
     ap.add_argument("--skip-built", action="store_true")
+    ap.add_argument("--skip-costly", action="store_true", help="leave out star and squares")
+    ap.add_argument("--only-costly", action="store_true", help="baseline, star, squares only")
     args = ap.parse_args()
     sync = args.sync
     try:
@@ -171,12 +189,18 @@ def main() -> None:
     except ImportError:
         figures["bound_mb"] = None
     figures["baseline"] = answer_while(svc, lambda: False, args.baseline_s)
-    figures["refused"] = run_phase(svc, [hm.square_map_json(vm, args.side_m)], sync, 0.5)
-    if not args.skip_built:
-        figures["built"] = run_phase(svc, [hm.square_map_json(vm, args.built_side_m)], sync, 0.5)
-    many = [hm.square_map_json(vm, 300.0 + 10 * k) for k in range(3)]
-    figures["superseded"] = run_phase(svc, many, sync, 0.5)
-    for name in ("baseline", "refused", "built", "superseded"):
+    if not args.only_costly:
+        figures["refused"] = run_phase(svc, [hm.square_map_json(vm, args.side_m)], sync, 0.5)
+        if not args.skip_built:
+            side = args.built_side_m
+            figures["built"] = run_phase(svc, [hm.square_map_json(vm, side)], sync, 0.5)
+        many = [hm.square_map_json(vm, 300.0 + 10 * k) for k in range(3)]
+        figures["superseded"] = run_phase(svc, many, sync, 0.5)
+    if not args.skip_costly:
+        own = _own_hostile_maps()  # this checkout's generators, whatever the path holds
+        figures["star"] = run_phase(svc, [own.star_map_json(vm)], sync, 0.5)
+        figures["squares"] = run_phase(svc, [own.overlapping_squares_map_json(vm)], sync, 0.5)
+    for name in ("baseline", "refused", "built", "superseded", "star", "squares"):
         if name in figures:
             print(f"{name:10s} " + ", ".join(f"{k} {v}" for k, v in figures[name].items()))
     print(json.dumps(figures))

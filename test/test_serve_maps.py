@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import resource
 import time
 import weakref
 from pathlib import Path
@@ -27,6 +28,8 @@ from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
 from trajset_ros.testing.hostile_maps import (
     fixture_doc,
+    overlapping_squares_map_json,
+    star_map_json,
     many_lanes_map_json,
     mutated_map_json,
     square_map_json,
@@ -63,6 +66,24 @@ def test_a_2km_drivable_square_is_refused_at_once_by_the_memory_bound(
     err = _refused(service, square_map_json(fixture_map, 2000.0))
     assert time.perf_counter() - t0 < 1.0  # refused before anything is rasterized
     assert err.cause == MAP_REJECT_TOO_LARGE and "256 MiB" in str(err)
+    assert service.answer(TrackQuery("a", "map", 1, *FOCAL_XY, FOCAL_YAW)).valid
+
+
+@pytest.mark.parametrize("which", ["star", "squares"])
+def test_costly_polygons_are_refused_before_any_raster_work(
+    service: AnchorService, fixture_map: VectorMap, which: str
+) -> None:
+    """Issue 27: a 2,000-spike star (880 m box) and 500 overlapping 800 m squares pass the
+    raster bound; the map cost bound refuses them from their vertices, the old map answering."""
+    data = (
+        star_map_json(fixture_map) if which == "star" else overlapping_squares_map_json(fixture_map)
+    )
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    t0 = time.perf_counter()
+    err = _refused(service, data)
+    assert time.perf_counter() - t0 < 1.0
+    assert (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024 < 50  # MiB
+    assert err.cause == MAP_REJECT_TOO_LARGE and "map cost bound" in str(err)
     assert service.answer(TrackQuery("a", "map", 1, *FOCAL_XY, FOCAL_YAW)).valid
 
 

@@ -24,6 +24,7 @@ from trajset_ros.av2.focal import (
     SkipReason,
     check_focal,
 )
+from trajset_ros.av2.map_cost import SCAN_RESOLUTION_M, map_cost_problem
 from trajset_ros.av2.map_limits import PROBLEM_NO_DRIVABLE_AREA, map_problem
 from trajset_ros.av2.scenarios import (
     NoFocalTrackError,
@@ -116,6 +117,9 @@ def read_scenario(
                 SKIP_NO_DRIVABLE_AREA if problem.kind == PROBLEM_NO_DRIVABLE_AREA else SKIP_BAD_MAP
             )
             return ScenarioRecord(files, focal, None, reason, problem.message)
+        cost = map_cost_problem(vmap, SCAN_RESOLUTION_M)  # bounded work in every later stage
+        if cost is not None:
+            return ScenarioRecord(files, focal, None, SKIP_BAD_MAP, cost)
     return ScenarioRecord(files, focal, vmap, None)
 
 

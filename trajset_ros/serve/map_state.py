@@ -10,7 +10,11 @@ when:
 - it breaks the limits of :mod:`trajset_ros.av2.map_limits` (no usable drivable area, a far
   point or too large an extent: the rule the builder's scan shares);
 - its drivable-area raster would take more than :data:`MAX_MAP_RASTER_BYTES` to build
-  (cause ``map_too_large``; checked before anything is allocated).
+  (cause ``map_too_large``; checked before anything is allocated);
+- its build would break the map cost bound of :mod:`trajset_ros.av2.map_cost` (lanes, lane
+  points, drivable-area vertices, cells searched for boundary cells, boundary pairs, union
+  tests; cause ``map_too_large``), counted from the vertices before any union or raster work.
+  Together with the raster bound this bounds the build's peak memory (``docs/limits.md``).
 
 The lane graph is built here for the state alone, not through the shared cache of
 ``classify.lane_graph``, so the service holds at most the graphs of the maps it holds.
@@ -25,6 +29,7 @@ from typing import Final
 
 import orjson
 
+from trajset_ros.av2.map_cost import map_cost_problem
 from trajset_ros.av2.map_limits import map_bounds, map_problem
 from trajset_ros.av2.vector_map import MapFormatError, VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph
@@ -129,13 +134,16 @@ def parse_map_json(data: bytes | str, source: str = "<map message>") -> VectorMa
         raise _unexpected(source, "parsing", exc) from exc
 
 
-def check_map(vector_map: VectorMap, dac_enabled: bool, resolution_m: float) -> NDArrayFloat64:
+def check_map(
+    vector_map: VectorMap, dac_enabled: bool, resolution_m: float, margin_m: float = 0.0
+) -> NDArrayFloat64:
     """Check a parsed map against the limits of the module docstring.
 
     Args:
         vector_map: the parsed map.
         dac_enabled: whether its drivable area will be rasterized (the memory bound applies).
         resolution_m: the raster's cell size.
+        margin_m: the margin the drivable area will be grown by.
 
     Returns:
         (4,) the map's bounds (:func:`map_bounds`).
@@ -158,6 +166,9 @@ def check_map(vector_map: VectorMap, dac_enabled: bool, resolution_m: float) -> 
                 f"(use a coarser raster_resolution_m or a smaller map crop)",
                 MAP_REJECT_TOO_LARGE,
             )
+    cost = map_cost_problem(vector_map, resolution_m, margin_m, dac_enabled)
+    if cost is not None:
+        raise MapRejectedError(cost, MAP_REJECT_TOO_LARGE)
     return bounds
 
 
@@ -191,7 +202,7 @@ def build_map_state(
             raise BuildSuperseded
 
     try:
-        bounds = check_map(vector_map, dac_enabled, resolution_m)
+        bounds = check_map(vector_map, dac_enabled, resolution_m, margin_m)
         stage()
         graph = LaneGraph.from_map(vector_map)
         stage()

@@ -44,6 +44,58 @@ def square_map_json(vector_map: VectorMap, side_m: float) -> bytes:
     return orjson.dumps(doc)
 
 
+def _lanes_centre(vector_map: VectorMap) -> tuple[float, float]:
+    pts = np.vstack([ln.centerline for ln in vector_map.lanes.values()])
+    cx, cy = ((pts.min(axis=0) + pts.max(axis=0)) / 2.0).tolist()
+    return float(cx), float(cy)
+
+
+def _with_areas(vector_map: VectorMap, rings: list[np.ndarray]) -> bytes:
+    doc = fixture_doc(vector_map)
+    doc["drivable_areas"] = {
+        str(k + 1): {
+            "area_boundary": [{"x": float(x), "y": float(y), "z": 0.0} for x, y in ring],
+            "id": k + 1,
+        }
+        for k, ring in enumerate(rings)
+    }
+    return orjson.dumps(doc)
+
+
+def star_map_json(vector_map: VectorMap, spikes: int = 2000, box_m: float = 880.0) -> bytes:
+    """The map's lanes with one star-shaped drivable area: ``spikes`` spikes in a ``box_m`` box.
+
+    Issue 27's map: 2,000 spikes from an inner radius of 1 m to ``box_m / 2`` (a 304 kB JSON):
+    its raster passes the memory check, but its long slanted edges cost the boundary-cell
+    search hours of cells and GBs of index.
+    """
+    cx, cy = _lanes_centre(vector_map)
+    angles = np.arange(2 * spikes) * (np.pi / spikes)
+    radius = np.where(np.arange(2 * spikes) % 2 == 0, box_m / 2.0, 1.0)
+    ring = np.column_stack([cx + radius * np.cos(angles), cy + radius * np.sin(angles)])
+    return _with_areas(vector_map, [np.round(ring, 2)])
+
+
+def overlapping_squares_map_json(
+    vector_map: VectorMap, count: int = 500, side_m: float = 800.0, spread_m: float = 100.0
+) -> bytes:
+    """The map's lanes with ``count`` overlapping drivable squares of ``side_m``.
+
+    Issue 27's map: 500 squares of 800 m (a 192 kB JSON), their centres spread over
+    ``spread_m``: every boundary cell lies in every square's box.
+    """
+    cx, cy = _lanes_centre(vector_map)
+    rng = np.random.default_rng(27)
+    h = side_m / 2.0
+    rings = []
+    for ox, oy in rng.uniform(-spread_m / 2, spread_m / 2, size=(count, 2)):
+        x, y = cx + ox, cy + oy
+        rings.append(
+            np.round(np.array([(x - h, y - h), (x + h, y - h), (x + h, y + h), (x - h, y + h)]), 2)
+        )
+    return _with_areas(vector_map, rings)
+
+
 def many_lanes_map_json(vector_map: VectorMap, copies: int, tag: int) -> bytes:
     """A distinct map of ``copies`` copies of the fixture's lanes, ids offset per copy.
 
