@@ -181,6 +181,93 @@ def probe_record_sigkill(work: Path, env: dict[str, str]) -> Outcome:
     return Outcome("record SIGKILL temp", again.returncode, False, 0, True, False, ok, note)
 
 
+_PUBLISHER = """
+import sys, time, rclpy
+from std_msgs.msg import String
+rclpy.init()
+node = rclpy.create_node("kill_probe_pub")
+pub = node.create_publisher(String, "/kill_probe", 10)
+deadline = time.monotonic() + 60
+while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+    time.sleep(0.05)
+print("matched", flush=True)
+t0 = time.monotonic()
+for k in range(int(sys.argv[1])):
+    time.sleep(max(0.0, t0 + 0.1 * k - time.monotonic()))
+    pub.publish(String(data=f"m{k}"))
+    print(k, time.monotonic(), flush=True)
+time.sleep(1.0)
+"""
+KILL_AFTER_S = 10.0
+FLUSH_INTERVAL_S = 1.0
+
+
+def probe_record_kill_keeps_data(work: Path, env: dict[str, str]) -> Outcome:
+    """``kill -9`` of ``bag record`` after 10 s of 10 Hz input: what ``rosbags`` reads back.
+
+    Lost = messages published more than the flush interval (1 s) before the kill that the
+    kept file does not hold. The next ``bag record`` of the same ``--out`` keeps the killed
+    run's file as ``<stem>.interrupted-<pid>.mcap`` (before: a 0-byte temp file, removed).
+    """
+    from rosbags.highlevel import AnyReader
+
+    out = work / "kill.mcap"
+    rec = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "trajset_ros.cli",
+            "bag",
+            "record",
+            "/kill_probe",
+            "--out",
+            str(out),
+        ],
+        env=env,
+        stderr=subprocess.DEVNULL,
+        cwd=tempfile.gettempdir(),  # not this checkout: -m would find its package first
+    )
+    pub = subprocess.Popen(
+        [sys.executable, "-c", _PUBLISHER, str(int(KILL_AFTER_S * 10) + 20)],
+        env=env,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert pub.stdout is not None
+    sent: list[tuple[str, float]] = []
+    t_first = t_kill = None
+    for line in pub.stdout:
+        parts = line.split()
+        if parts[0] == "matched":
+            continue
+        sent.append((f"m{parts[0]}", float(parts[1])))
+        t_first = t_first or float(parts[1])
+        if float(parts[1]) - t_first >= KILL_AFTER_S:
+            rec.send_signal(signal.SIGKILL)
+            t_kill = time.monotonic()
+            break
+    rec.wait()
+    pub.kill()
+    pub.wait()
+    again = _trajset(["bag", "record", "/nothing", "--out", str(out), "--duration", "0.5"], env)
+    kept = sorted(work.glob("kill.interrupted-*.mcap"))
+    got: list[str] = []
+    if kept:
+        with AnyReader([kept[0]]) as reader:
+            got = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages()]
+    old = [m for m, t in sent if t_kill is not None and t < t_kill - FLUSH_INTERVAL_S]
+    missing = [m for m in old if m not in set(got)]
+    lost = bool(missing)
+    note = (
+        f"sent {len(sent)} in {KILL_AFTER_S:g} s, older than {FLUSH_INTERVAL_S:g} s: {len(old)}, "
+        f"read back by rosbags: {len(got)}, lost of those: {len(missing)}"
+    )
+    ok = not lost and again.returncode == 0
+    return Outcome(
+        "record kill -9 after 10 s at 10 Hz", again.returncode, False, 0, True, lost, ok, note
+    )
+
+
 def probe_play_bad_remap(work: Path, env: dict[str, str]) -> Outcome:
     bag = _scene_bag(work, env)
     proc = _trajset(["bag", "play", str(bag), "--rate", "0", "--remap", "/av2/map:=bad//name"], env)
@@ -342,6 +429,7 @@ PROBES: dict[str, Callable[[Path, dict[str, str]], Outcome]] = {
     **BOMBS,
     "record_out_dir": probe_record_out_dir,
     "record_sigkill": probe_record_sigkill,
+    "record_kill_keeps_data": probe_record_kill_keeps_data,
     "play_bad_remap": probe_play_bad_remap,
     "record_bad_topic": probe_record_bad_topic,
     "efbig": probe_efbig,

@@ -221,3 +221,94 @@ def test_play_starts_without_reading_the_whole_bag(
         player.play()  # found when the reader reaches the chunk, as a BagError
     with pytest.raises(BagError, match=r"late_damage\.mcap"):
         BagPlayer(ros.node("bag_test_verify"), [bad], topics=[TOPIC_FOCAL], verify=True)
+
+
+def test_sigkilled_recording_keeps_everything_older_than_the_flush_interval(
+    ros: RosHarness, tmp_path: Path
+) -> None:
+    """Issue 27: `kill -9` of `bag record` at 10 Hz input; rosbags reads back every message
+    older than the flush interval (the next writer keeps the file under a visible name)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from std_msgs.msg import String
+
+    from trajset_ros.ros.bag.writer import clear_stale_temp_files
+
+    topic, interval = "/kill_probe", 0.5
+    node = ros.node("kill_probe_pub")
+    pub = node.create_publisher(String, topic, 10)
+    sent: list[tuple[int, float]] = []
+
+    def tick() -> None:
+        sent.append((len(sent), time.monotonic()))
+        pub.publish(String(data=f"m{len(sent) - 1}"))
+
+    out = tmp_path / "kill.mcap"
+    repo = str(Path(__file__).resolve().parents[1])
+    rec = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "trajset_ros.cli",
+            "bag",
+            "record",
+            topic,
+            "--out",
+            str(out),
+            "--flush-interval",
+            str(interval),
+        ],
+        env={**os.environ, "PYTHONPATH": repo},
+    )
+    try:
+        assert ros.wait_for(lambda: pub.get_subscription_count() > 0, timeout=30.0)
+        node.create_timer(0.1, tick)
+        assert ros.wait_for(lambda: len(sent) >= 30, timeout=10.0)
+        t_kill = time.monotonic()
+        rec.send_signal(signal.SIGKILL)
+    finally:
+        rec.kill()
+        rec.wait()
+    (kept,) = clear_stale_temp_files(tmp_path, out.name)
+    assert kept.name == f"kill.interrupted-{rec.pid}.mcap"
+    with AnyReader([kept]) as reader:
+        got = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages()]
+    old = [f"m{k}" for k, t in sent if t < t_kill - interval - 0.2]  # 0.2 s: timer slack
+    assert len(old) >= 20
+    assert got[: len(old)] == old  # nothing older than the interval is lost, in order
+
+
+def test_record_with_sim_time_stamps_with_the_ros_clock(ros: RosHarness, tmp_path: Path) -> None:
+    """Issue 24: `bag record --use-sim-time` stamps with /clock, not the wall clock."""
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+
+    from trajset_ros.ros.bag.play import CLOCK_QOS
+
+    src = ros.node("sim_src")
+    clock_pub = src.create_publisher(Clock, "/clock", CLOCK_QOS)
+    pub = src.create_publisher(String, "/sim_probe", 10)
+    rec_node = ros.node("sim_rec", parameter_overrides=[Parameter("use_sim_time", value=True)])
+    out = tmp_path / "sim.mcap"
+    recorder = BagRecorder(rec_node, ["/sim_probe"], out, use_sim_time=True)
+    assert recorder.wait_for_topics(5.0)
+    assert ros.wait_for(lambda: pub.get_subscription_count() > 0)
+    sim_ns = 42_000_000_000
+    clock = Clock()
+    clock.clock.sec = 42
+
+    def clock_seen() -> bool:
+        clock_pub.publish(clock)
+        return int(rec_node.get_clock().now().nanoseconds) == sim_ns
+
+    assert ros.wait_for(clock_seen, timeout=5.0)
+    pub.publish(String(data="x"))
+    assert ros.wait_for(lambda: recorder.counts["/sim_probe"] == 1)
+    recorder.stop()
+    with AnyReader([out]) as reader:
+        stamps = [t for _, t, _ in reader.messages()]
+    assert stamps == [sim_ns]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import resource
 import signal
+import stat
 import subprocess
 import sys
 import time
@@ -185,3 +186,37 @@ def test_sigkilled_record_leaves_no_temp_file_after_the_next_run(tmp_path: Path)
     proc = _run("bag", "record", "/nothing", "--out", str(out), "--duration", "0.5")
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.mcap"]
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo"])
+def test_record_never_replaces_anything_but_a_regular_file(
+    tmp_path: Path, capsys: Any, kind: str
+) -> None:
+    """Issue 27: `--overwrite --out /dev/full` replaced the device node, a FIFO too."""
+    if kind == "device":
+        out = Path("/dev/full")
+        before = os.stat(out)
+    else:
+        out = tmp_path / "pipe.mcap"
+        os.mkfifo(out)
+        before = os.stat(out)
+    assert cli_main(["bag", "record", "/t", "--out", str(out), "--overwrite"]) == 2
+    line = _one_error_line(capsys, str(out))
+    assert ("a device" if kind == "device" else "a FIFO") in line
+    after = os.stat(out)
+    assert (after.st_mode, after.st_ino, after.st_rdev) == (
+        before.st_mode,
+        before.st_ino,
+        before.st_rdev,
+    )
+    # The writer checks again at the final rename: a destination that became a FIFO while
+    # recording is not replaced; the finished recording is kept beside it.
+    dest = tmp_path / "late.mcap"
+    w = BagWriter(dest, keep_finished=True)
+    w.add_topic(TopicSpec("/s", "std_msgs/msg/String"))
+    w.write("/s", 1, b"\x00\x01\x00\x00\x01\x00\x00\x00\x00")
+    os.mkfifo(dest)
+    with pytest.raises(OSError, match="kept as"):
+        w.close()
+    assert w.kept is not None and w.kept.is_file()
+    assert stat.S_ISFIFO(os.stat(dest).st_mode)

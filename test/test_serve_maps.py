@@ -28,11 +28,11 @@ from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
 from trajset_ros.testing.hostile_maps import (
     fixture_doc,
-    overlapping_squares_map_json,
-    star_map_json,
     many_lanes_map_json,
     mutated_map_json,
+    overlapping_squares_map_json,
     square_map_json,
+    star_map_json,
 )
 from trajset_ros.testing.sets import write_fixture_sets
 

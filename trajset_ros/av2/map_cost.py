@@ -87,9 +87,10 @@ class MapCost:
 
 
 def _arc_edges(e: NDArrayFloat, ring_of: NDArrayInt, n_rings: int) -> int:
-    """Edges the arcs of rings grown by a margin add: each ring's convex turning in quarter
-    circles of :data:`MARGIN_QUAD_SEGMENTS` segments, plus two per vertex and eight per ring
-    (the buffer's rounding).
+    """Edges the arcs of rings grown by a margin add.
+
+    Each ring's convex turning in quarter circles of :data:`MARGIN_QUAD_SEGMENTS` segments,
+    plus two per vertex and eight per ring (the buffer's rounding).
 
     Args:
         e: (E, 2) edge vectors of all rings, ring after ring.
@@ -105,7 +106,7 @@ def _arc_edges(e: NDArrayFloat, ring_of: NDArrayInt, n_rings: int) -> int:
     total = np.bincount(ring_of, weights=turn, minlength=n_rings)
     sign = np.where(total[ring_of] >= 0.0, 1.0, -1.0)
     convex = float(np.sum(np.maximum(0.0, sign * turn)))
-    return int(math.ceil(convex / (math.pi / 2) * MARGIN_QUAD_SEGMENTS)) + 2 * len(e) + 8 * n_rings
+    return math.ceil(convex / (math.pi / 2) * MARGIN_QUAD_SEGMENTS) + 2 * len(e) + 8 * n_rings
 
 
 def _edge_bounds(
@@ -132,7 +133,7 @@ def _edge_bounds(
         box += arc_edges * (step + 2 * rad + 2) ** 2
         entries += arc_edges * 3.0 * (step + 2 * rad + 2)
         vertices += arc_edges
-    return vertices, int(math.ceil(box)), int(math.ceil(entries))
+    return vertices, math.ceil(box), math.ceil(entries)
 
 
 def map_cost(vector_map: VectorMap, resolution_m: float, margin_m: float = 0.0) -> MapCost:
@@ -156,7 +157,7 @@ def map_cost(vector_map: VectorMap, resolution_m: float, margin_m: float = 0.0) 
     if rings:
         pts = np.vstack([np.asarray(r, dtype=np.float64)[:, :2] for r in rings])
         size = (pts.max(axis=0) - pts.min(axis=0) + 2 * margin_m) / resolution_m + 2
-        cells = min(entries, int(math.ceil(float(size[0]) * float(size[1]))))
+        cells = min(entries, math.ceil(float(size[0]) * float(size[1])))
     return MapCost(
         lanes=len(vector_map.lanes),
         lane_points=lane_points,

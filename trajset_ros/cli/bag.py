@@ -17,7 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from trajset_ros.cli.argtypes import non_negative_float, positive_float, positive_int
-from trajset_ros.ros.bag.writer import COMPRESSIONS
+from trajset_ros.ros.bag.flushing import DEFAULT_FLUSH_INTERVAL_S
+from trajset_ros.ros.bag.writer import COMPRESSIONS, refuse_non_regular
 from trajset_ros.ros.env import use_user_dds
 
 DEFAULT_CLOCK_HZ = 40.0
@@ -96,6 +97,19 @@ def register(subparsers: Any) -> None:
     p.add_argument("--duration", type=positive_float, default=None, help="stop after S seconds")
     p.add_argument("--max-messages", type=positive_int, default=None, help="stop after N messages")
     p.add_argument("--compression", choices=tuple(COMPRESSIONS), default="zstd")
+    p.add_argument(
+        "--flush-interval",
+        type=positive_float,
+        default=DEFAULT_FLUSH_INTERVAL_S,
+        metavar="S",
+        help="write the file as it goes, at most S seconds apart (a kill loses at most S s; "
+        f"default {DEFAULT_FLUSH_INTERVAL_S:g})",
+    )
+    p.add_argument(
+        "--use-sim-time",
+        action="store_true",
+        help="stamp messages with the ROS clock (/clock), as ros2 bag record --use-sim-time",
+    )
     p.set_defaults(func=cmd_record, takes_ros_args=True)
 
     p = sub.add_parser("info", help="validate a bag and list its topics, types and counts")
@@ -168,10 +182,15 @@ def check_record_out(out: Path, overwrite: bool) -> None:
     """Refuse an ``--out`` that cannot take the recording, before recording starts.
 
     Raises:
-        ValueError: a folder, or an existing file without ``overwrite``.
+        ValueError: a folder, anything but a regular file (a device, a FIFO: never replaced,
+            even with ``overwrite``), or an existing file without ``overwrite``.
     """
     if out.is_dir():
         raise ValueError(f"--out {out}: is a folder; give the .mcap file to write")
+    try:
+        refuse_non_regular(out)
+    except OSError as exc:
+        raise ValueError(f"--out {out}: {exc.strerror}") from None
     if out.exists() and not overwrite:
         raise ValueError(f"--out {out}: exists (pass --overwrite to replace it)")
     if out.parent.exists() and not out.parent.is_dir():
@@ -226,13 +245,17 @@ def cmd_record(args: argparse.Namespace) -> int:
     use_user_dds()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
 
     from trajset_ros.ros.bag.record import BagRecorder
 
     check_record_out(args.out, args.overwrite)
     _init_rclpy(args)
+    overrides = [Parameter("use_sim_time", value=True)] if args.use_sim_time else []  # type: ignore[no-untyped-call]
     node = rclpy.create_node(
-        "trajset_bag_recorder", automatically_declare_parameters_from_overrides=True
+        "trajset_bag_recorder",
+        automatically_declare_parameters_from_overrides=True,
+        parameter_overrides=overrides,
     )
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -240,7 +263,14 @@ def cmd_record(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
-        recorder = BagRecorder(node, args.topics, args.out, compression=args.compression)
+        recorder = BagRecorder(
+            node,
+            args.topics,
+            args.out,
+            compression=args.compression,
+            flush_interval_s=args.flush_interval,
+            use_sim_time=args.use_sim_time,
+        )
     except BaseException:
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()  # type: ignore[no-untyped-call]
@@ -257,6 +287,13 @@ def cmd_record(args: argparse.Namespace) -> int:
                 break
             if args.max_messages is not None and sum(recorder.counts.values()) >= args.max_messages:
                 break
+            if recorder.flush_error is not None:
+                break
+        if recorder.flush_error is not None:  # a full disk: keep what was written, say so
+            err = recorder.flush_error
+            partial = recorder.keep_partial()
+            where = f"; the recording so far is kept as {partial}" if partial else ""
+            raise OSError(err.errno, f"{err.strerror or err}{where}", err.filename)
         path = recorder.stop()
         report = {
             "path": str(path),

@@ -6,8 +6,11 @@ local only when every publisher offers it (rosbag2's ``adapt_request_to_offers``
 every publisher and still gets latched messages. Messages are stored as received CDR bytes
 (raw subscriptions), log time = receive time, publish time = the sender's source timestamp.
 Topics not yet in the graph are looked for again every 100 ms. The file is written under a
-temporary name and renamed into place by :meth:`BagRecorder.stop`; a finished recording whose
-rename fails is kept under a visible name (:attr:`BagRecorder.kept`), never deleted.
+temporary name as it goes (:mod:`trajset_ros.ros.bag.flushing`: a valid MCAP after every flush,
+at most ``flush_interval_s`` apart), so a killed recorder loses only its last interval; it is
+renamed into place by :meth:`BagRecorder.stop`; a finished recording whose rename fails is kept
+under a visible name (:attr:`BagRecorder.kept`), never deleted. With ``use_sim_time`` the log
+time is the node's ROS clock (``/clock``) at reception, as ``ros2 bag record --use-sim-time``.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 
+from trajset_ros.ros.bag.flushing import DEFAULT_FLUSH_INTERVAL_S
 from trajset_ros.ros.bag.info import message_class
 from trajset_ros.ros.bag.metadata import INFINITE_NSEC, INFINITE_SEC, QosProfile, TopicSpec
 from trajset_ros.ros.bag.msg_defs import normalize_type_name
@@ -66,7 +70,10 @@ class BagRecorder:
         topics: topic names to record.
         out: destination ``.mcap`` file (or bag folder with ``bag_dir``).
         compression: chunk compression.
-        bag_dir: write a rosbag2 bag folder.
+        bag_dir: write a rosbag2 bag folder (written at the end, not as it goes).
+        flush_interval_s: longest time a received message stays in memory only.
+        use_sim_time: stamp log times with the node's ROS clock (it must have
+            ``use_sim_time`` set; ``/clock`` drives it) instead of the reception time.
     """
 
     def __init__(
@@ -76,20 +83,31 @@ class BagRecorder:
         out: Path | str,
         compression: str = "zstd",
         bag_dir: bool = False,
+        flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
+        use_sim_time: bool = False,
     ) -> None:
         if not topics:
             raise ValueError("bag record: no topic given")
         self.node = node
+        self.use_sim_time = use_sim_time
         self.wanted = [resolve_topic(node, t, "topic") for t in topics]
-        self.writer = BagWriter(out, compression=compression, bag_dir=bag_dir, keep_finished=True)
+        self.writer = BagWriter(
+            out,
+            compression=compression,
+            bag_dir=bag_dir,
+            keep_finished=True,
+            flush_interval_s=flush_interval_s,
+        )
         self._lock = threading.Lock()
         self._subs: dict[str, Subscription] = {}
         self._counts: dict[str, int] = {}
         self.errors: dict[str, str] = {}
         """Topics that cannot be recorded (type not installed), with the reason."""
         self._closed = False
+        self.flush_error: OSError | None = None
+        """Why the file stopped growing (a full disk), if it did; the recording stops."""
         self._discover()
-        self._timer = node.create_timer(0.1, self._discover)
+        self._timer = node.create_timer(0.1, self._tick)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -101,6 +119,16 @@ class BagRecorder:
     def missing(self) -> list[str]:
         """Requested topics not (yet) in the graph."""
         return [t for t in self.wanted if t not in self._subs and t not in self.errors]
+
+    def _tick(self) -> None:
+        self._discover()
+        with self._lock:
+            if self._closed or self.flush_error is not None:
+                return
+            try:
+                self.writer.flush_if_due()
+            except OSError as exc:  # never raise in a timer callback: stop and report
+                self.flush_error = exc
 
     def _discover(self) -> None:
         if self._closed or not self.missing:
@@ -145,10 +173,16 @@ class BagRecorder:
         def callback(data: bytes, info: Any) -> None:
             recv = _info_time(info, "received_timestamp")
             src = _info_time(info, "source_timestamp")
+            if self.use_sim_time:
+                recv = src = int(self.node.get_clock().now().nanoseconds)
             with self._lock:
-                if self._closed:
+                if self._closed or self.flush_error is not None:
                     return
-                self.writer.write(topic, recv, data, src or recv)
+                try:
+                    self.writer.write(topic, recv, data, src or recv)
+                except OSError as exc:
+                    self.flush_error = exc
+                    return
                 self._counts[topic] += 1
 
         return callback
@@ -175,6 +209,12 @@ class BagRecorder:
     def kept(self) -> Path | None:
         """Where the finished recording was kept when its final rename failed (else None)."""
         return self.writer.kept
+
+    def keep_partial(self) -> Path | None:
+        """Stop, and keep what was flushed under a visible name (see ``BagWriter``)."""
+        with self._lock:
+            self._closed = True
+        return self.writer.keep_partial()
 
     def abort(self) -> None:
         """Stop and leave no unfinished file behind (a finished, kept one stays)."""

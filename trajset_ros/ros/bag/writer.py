@@ -26,16 +26,21 @@ import errno
 import io
 import os
 import re
+import stat
 import tempfile
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Final
 
+from mcap.records import Chunk, Message
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from trajset_ros.core.atomic_io import publish_mode
 from trajset_ros.ros.bag.errors import BagError
+from trajset_ros.ros.bag.flushing import FlushingMcapWriter
 from trajset_ros.ros.bag.metadata import (
     LIBRARY,
     METADATA_KEY,
@@ -79,8 +84,9 @@ def clear_stale_temp_files(folder: Path, file_name: str) -> list[Path]:
     """Tidy the temporary files that killed writers of ``folder/file_name`` left behind.
 
     Only this module's own names (``.<file_name>.<pid>.<random>.tmp``) whose process is gone are
-    touched: an empty one is removed; one with data (a recording cut short) is renamed to the
-    visible ``<stem>.interrupted-<pid><suffix>`` and kept.
+    touched: one that holds no message (empty, or a recording killed before its first flush of
+    a message) is removed; one with messages (a recording cut short: a valid MCAP up to its
+    last flush) is renamed to the visible ``<stem>.interrupted-<pid><suffix>`` and kept.
 
     Returns:
         The kept (renamed) files.
@@ -95,7 +101,7 @@ def clear_stale_temp_files(folder: Path, file_name: str) -> list[Path]:
         if m is None or m["name"] != file_name or _pid_alive(int(m["pid"])) or not tmp.is_file():
             continue
         with contextlib.suppress(OSError):
-            if tmp.stat().st_size == 0:
+            if not _holds_messages(tmp):
                 tmp.unlink()
                 continue
             name = Path(file_name)
@@ -104,6 +110,52 @@ def clear_stale_temp_files(folder: Path, file_name: str) -> list[Path]:
                 os.replace(tmp, dest)
                 kept.append(dest)
     return kept
+
+
+def refuse_non_regular(path: Path) -> None:
+    """Raise unless ``path`` is absent or a regular file (or a link to one).
+
+    A writer replaces nothing else (a device such as ``/dev/full``, a FIFO, a socket),
+    ``--overwrite`` or not.
+
+    Raises:
+        OSError: ``EEXIST`` naming the path and what it is.
+    """
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return
+    except OSError:
+        return  # a dangling link or no permission: the rename itself will say
+    if stat.S_ISREG(st.st_mode):
+        return
+    kind = (
+        "a folder"
+        if stat.S_ISDIR(st.st_mode)
+        else "a FIFO"
+        if stat.S_ISFIFO(st.st_mode)
+        else "a device"
+        if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+        else "not a regular file"
+    )
+    raise OSError(errno.EEXIST, f"is {kind}; only a regular file is ever replaced", str(path))
+
+
+def _holds_messages(path: Path) -> bool:
+    """Whether an MCAP file (or what is left of one) holds a chunk or a message record.
+
+    An unreadable or damaged file counts as holding messages (it is kept, never removed).
+    """
+    try:
+        if path.stat().st_size == 0:
+            return False
+        with path.open("rb") as fh:
+            for record in StreamReader(fh, emit_chunks=True).records:
+                if isinstance(record, (Chunk, Message)):
+                    return True
+    except Exception:  # a truncated or foreign file: keep it
+        return True
+    return False
 
 
 def glob_escape(text: str) -> str:
@@ -145,6 +197,10 @@ class BagWriter:
 
         keep_finished: when the final rename of a finished file fails, keep the file under a
             visible name (:attr:`kept`) instead of removing it (a recording cannot be redone).
+        flush_interval_s: write the file as it goes (:mod:`trajset_ros.ros.bag.flushing`): a
+            valid MCAP after every flush, at most this many seconds apart when
+            :meth:`flush_if_due` is called often (the recorder); None: the mcap library's
+            writer (a file complete only at close). A lone file only.
 
     Raises:
         BagError: an unknown compression, or ``path`` is an existing folder (a lone file).
@@ -161,6 +217,7 @@ class BagWriter:
         in_memory: bool = False,
         fsync: bool = True,
         keep_finished: bool = False,
+        flush_interval_s: float | None = None,
     ) -> None:
         if compression not in COMPRESSIONS:
             raise BagError(f"{path}: unknown compression {compression!r} (none, lz4, zstd)")
@@ -200,13 +257,24 @@ class BagWriter:
             self._fh = self._buffer
         else:
             self._fh = self._open_temp_file()
-        self._writer = Writer(
-            self._fh,
-            chunk_size=chunk_size,
-            compression=COMPRESSIONS[compression],
-            enable_crcs=True,
-        )
-        self._writer.start(profile=PROFILE, library=LIBRARY)
+        self.flush_interval_s = flush_interval_s
+        self._writer: Writer | FlushingMcapWriter
+        if flush_interval_s is not None and not in_memory and not bag_dir:
+            self._writer = FlushingMcapWriter(
+                self._fh.fileno(), chunk_size=chunk_size, compression=COMPRESSIONS[compression]
+            )
+        else:
+            self._writer = Writer(
+                self._fh,
+                chunk_size=chunk_size,
+                compression=COMPRESSIONS[compression],
+                enable_crcs=True,
+            )
+        try:
+            self._writer.start(profile=PROFILE, library=LIBRARY)
+        except OSError as exc:
+            self.abort()
+            raise _named(exc, self.path) from None
 
     def __enter__(self) -> BagWriter:
         return self
@@ -270,6 +338,26 @@ class BagWriter:
         if self._end is None or log_time_ns > self._end:
             self._end = log_time_ns
 
+    def flush_if_due(self) -> bool:
+        """Write what is pending when the flush interval has passed (a flushing writer only).
+
+        Returns:
+            Whether a flush was made.
+
+        Raises:
+            OSError: the file cannot grow (names the file).
+        """
+        w = self._writer
+        if not isinstance(w, FlushingMcapWriter) or self._closed or self.flush_interval_s is None:
+            return False
+        if time.monotonic() - w.last_flush < self.flush_interval_s:
+            return False
+        try:
+            w.flush()
+        except OSError as exc:
+            raise _named(exc, self.path) from None
+        return True
+
     def close(self) -> Path:
         """Finish the file and move it into place; returns the destination.
 
@@ -290,7 +378,7 @@ class BagWriter:
         self._closed = True
         try:
             self._writer.add_metadata(METADATA_NAME, {METADATA_KEY: serialized_metadata(info)})
-            self._writer.finish()  # type: ignore[no-untyped-call]
+            self._writer.finish()
         except OSError as exc:
             self.abort()
             raise _named(exc, self.path) from None
@@ -307,6 +395,7 @@ class BagWriter:
             publish_mode(self._tmp_file)
             finished = True
             if self._tmp_dir is None:
+                refuse_non_regular(self.path)
                 os.replace(self._tmp_file, self.path)
             else:
                 os.replace(self._tmp_file, self._tmp_dir / self.file_name)
@@ -340,6 +429,32 @@ class BagWriter:
             os.replace(self._tmp_file, dest)
         except OSError:
             return self._tmp_file
+        return dest
+
+    def keep_partial(self) -> Path | None:
+        """Stop writing; keep the file so far as ``<stem>.interrupted-<pid>.mcap``.
+
+        A flushing writer's file is a valid MCAP up to its last flush; it is kept beside the
+        destination.
+
+        Returns:
+            The kept file, or None (not a flushing writer, or nothing could be kept: then the
+            temporary file is removed as by :meth:`abort`).
+        """
+        if not isinstance(self._writer, FlushingMcapWriter) or self._tmp_file is None:
+            self.abort()
+            return None
+        self._closed = True
+        with contextlib.suppress(OSError):
+            self._fh.close()
+        name = Path(self.file_name)
+        dest = self.path.parent / f"{name.stem}.interrupted-{os.getpid()}{name.suffix}"
+        try:
+            publish_mode(self._tmp_file)
+            os.replace(self._tmp_file, dest)
+        except OSError:
+            return self._tmp_file
+        self.kept = dest
         return dest
 
     def abort(self) -> None:
