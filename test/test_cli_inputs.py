@@ -220,3 +220,22 @@ def test_record_never_replaces_anything_but_a_regular_file(
         w.close()
     assert w.kept is not None and w.kept.is_file()
     assert stat.S_ISFIFO(os.stat(dest).st_mode)
+
+
+def test_build_os_errors_say_run_again_only_where_it_helps(
+    tmp_path: Path, fixture_scenario_dir: Path, capsys: Any
+) -> None:
+    import errno
+
+    from trajset_ros.cli.build import describe_build_os_error
+
+    full = describe_build_os_error(OSError(errno.ENOSPC, "No space left on device", "/o/x"))
+    assert full.startswith("/o/x: No space left on device; free some space and run again")
+    big = describe_build_os_error(OSError(errno.EFBIG, "File too large", "/o/x"))
+    assert "raise the file-size limit and run again" in big
+    denied = describe_build_os_error(OSError(errno.EACCES, "Permission denied", "/o/x"))
+    assert denied == "/o/x: Permission denied"
+    # A real build into a folder it may not write: one line, exit 2, no resume hint.
+    assert cli_main(["build", str(fixture_scenario_dir), "--out", "/proc/trajset_x"]) == 2
+    line = _one_error_line(capsys, "/proc/trajset_x")
+    assert "run again" not in line

@@ -4,8 +4,12 @@ Each stage keeps its results in ``<stage>/<key>/``, the key a hash of everything
 depends on (:func:`stage_dir`); folders of other keys (an older configuration) are removed.
 Every cached file carries the sha256 of its content, recorded when it was written
 (:func:`save_checked_npz`, :func:`write_checked_json`, :func:`file_record`); a file that is
-missing, unreadable or whose content no longer matches reads as None and is recomputed: the
-cache is only a cache. A cache written by another :data:`CACHE_VERSION` is dropped as a whole.
+missing, unreadable or whose content no longer matches reads as None and is recomputed, with
+one log line naming it (a missing file is recomputed silently): the cache is only a cache. Only
+regular files are read or replaced (:func:`cache_file`): anything else in a cache file's place
+(a FIFO would block the reader forever, a folder would fail every write) is removed from the
+cache folder, which the builder owns, with one line naming the path, and recomputed. A cache
+written by another :data:`CACHE_VERSION` is dropped as a whole.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import hashlib
 import json
 import os
 import shutil
+import stat
 import zipfile
 from pathlib import Path
 from typing import Any, Final
@@ -38,12 +43,79 @@ CHECKSUM_KEY: Final[str] = "_sha256"
 HASH_CHUNK: Final[int] = 1 << 20
 
 
-def read_json(path: Path) -> Any:
-    """A cached JSON document, or None when missing or unreadable."""
+def _kind(mode: int) -> str:
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO"
+    if stat.S_ISLNK(mode):
+        return "a symbolic link"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file"
+
+
+def cache_file(path: Path) -> bool:
+    """Whether ``path`` is a regular file to read; anything else there is removed (module doc).
+
+    Returns:
+        True for a regular file; False when missing, or when something else was there (then it
+        is gone, with one log line naming it, and the caller recomputes).
+    """
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return False
+    except OSError as exc:
+        log(f"{path}: cached file unreadable ({exc.strerror or exc}): recomputed")
+        return False
+    if stat.S_ISREG(st.st_mode):
+        return True
+    kind = _kind(st.st_mode)
+    try:
+        if stat.S_ISDIR(st.st_mode):
+            shutil.rmtree(path)
+        else:
+            path.unlink()
+    except OSError as exc:
+        raise BuildError(
+            f"{path}: {kind} in place of a cached file, and it cannot be removed "
+            f"({exc.strerror or exc}); remove it and run again"
+        ) from None
+    log(f"{path}: {kind} in place of a cached file: removed, recomputed")
+    return False
+
+
+def read_json(path: Path, cached: bool = True) -> Any:
+    """A JSON document, or None when missing or unreadable (never blocks on a FIFO).
+
+    Args:
+        path: the file.
+        cached: a file of the cache (:func:`cache_file`: a damaged or foreign one is logged
+            and recomputed); False for a file of the output folder, where anything but a
+            regular file is refused with a :class:`BuildError` naming it.
+    """
+    if cached:
+        if not cache_file(path):
+            return None
+    else:
+        try:
+            mode = os.lstat(path).st_mode
+        except OSError:
+            return None
+        if not stat.S_ISREG(mode):
+            raise BuildError(f"{path}: {_kind(mode)}, not a regular file: remove it or move it")
     try:
         return json.loads(path.read_text())
-    except (OSError, ValueError):
+    except (OSError, ValueError) as exc:
+        if cached:
+            log(f"{path}: cached file unreadable ({_why(exc)}): recomputed")
         return None
+
+
+def _why(exc: BaseException) -> str:
+    text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    return f"{type(exc).__name__}: {text}"[:160]
 
 
 def _arrays_sha256(arrays: dict[str, Any]) -> str:
@@ -62,10 +134,13 @@ def save_checked_npz(path: Path, **arrays: Any) -> None:
 
 def load_npz(path: Path) -> dict[str, Any] | None:
     """A cached npz as a dict, or None when missing, unreadable or not matching its checksum."""
+    if not cache_file(path):
+        return None
     try:
         with np.load(path, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError, EOFError, KeyError, AttributeError, zipfile.BadZipFile):
+    except (OSError, ValueError, EOFError, KeyError, AttributeError, zipfile.BadZipFile) as exc:
+        log(f"{path}: cached file unreadable ({_why(exc)}): recomputed")
         return None
     recorded = arrays.pop(CHECKSUM_KEY, None)
     if recorded is None or str(recorded) != _arrays_sha256(arrays):
@@ -82,7 +157,10 @@ def write_checked_json(path: Path, doc: Any) -> None:
 def read_checked_json(path: Path) -> Any:
     """A document of :func:`write_checked_json`, or None (missing, unreadable, tampered)."""
     wrapped = read_json(path)
+    if wrapped is None:
+        return None
     if not isinstance(wrapped, dict) or "doc" not in wrapped:
+        log(f"{path}: cached file is not a checked document: recomputed")
         return None
     if wrapped.get("sha256") != _doc_sha256(wrapped["doc"]):
         log(f"{path}: cached file does not match its checksum: recomputed")
@@ -120,6 +198,9 @@ def bad_files(folder: Path, record: Any) -> list[str]:
     for name, want in sorted(record.items()):
         p = folder / name
         try:
+            if not cache_file(p):
+                bad.append(f"{name} (missing or not a regular file)")
+                continue
             size = p.stat().st_size
             if not isinstance(want, dict) or size != want.get("size"):
                 bad.append(f"{name} (size {size}, recorded {want.get('size')})")
@@ -170,6 +251,8 @@ def cached_pool(path: str) -> NDArrayFloat32:
     Raises:
         BuildError: the file is gone or unreadable (the message names it).
     """
+    if not cache_file(Path(path)):
+        raise BuildError(f"{path}: cached pool missing or not a regular file; run again")
     try:
         st = os.stat(path)
     except OSError as exc:

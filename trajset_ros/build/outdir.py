@@ -109,7 +109,7 @@ class WrittenFiles:
     def __init__(self, out: Path) -> None:
         self.out = out
         self.path = out / LEDGER_NAME
-        doc = read_json(self.path)
+        doc = read_json(self.path, cached=False)
         files = doc.get("files") if isinstance(doc, dict) else None
         self._files: set[str] = {f for f in files or () if plain_file_name(f)}
         self._files |= _manifest_files(out)
@@ -146,7 +146,7 @@ class WrittenFiles:
 
 def _manifest_files(out: Path) -> set[str]:
     """Set files listed by the folder's manifest, when a build wrote it (``info.build``)."""
-    doc = read_json(out / MANIFEST_NAME)
+    doc = read_json(out / MANIFEST_NAME, cached=False)
     if not isinstance(doc, dict) or not isinstance(doc.get("sets"), dict):
         return set()
     info = doc.get("info")
@@ -208,7 +208,7 @@ def check_output_folder(
     problems: list[str] = []
     manifest = out / MANIFEST_NAME
     if manifest.exists():
-        doc = read_json(manifest)
+        doc = read_json(manifest, cached=False)
         version = doc.get("format_version") if isinstance(doc, dict) else UNREADABLE
         if version is UNREADABLE:
             problems.append(f"{MANIFEST_NAME}: not a readable manifest")

@@ -26,6 +26,7 @@ from trajset_ros.build.cache import (
     write_checked_json,
 )
 from trajset_ros.build.config import BuildConfig
+from trajset_ros.build.progress import log
 from trajset_ros.build.scan import SceneIndex, cluster_rows
 from trajset_ros.build.specs import derive_seed
 from trajset_ros.core.array_types import NDArrayBool, NDArrayInt
@@ -116,9 +117,10 @@ def split_pools(
             names.append(holdout[c].name)
         parts[c] = (source, rows[~out_of_sample], rows[out_of_sample])
     record = read_checked_json(stage / POOLS_RECORD)
-    if names and (
-        not isinstance(record, dict) or set(record) != set(names) or bad_files(stage, record)
-    ):
+    bad = bad_files(stage, record) if isinstance(record, dict) and set(record) == set(names) else []
+    if bad:
+        log(f"stage sample: cached pools in {stage} damaged ({'; '.join(bad)}): recomputed")
+    if names and (not isinstance(record, dict) or set(record) != set(names) or bad):
         for c, (source, keep, hold) in parts.items():
             futures = np.asarray(cached_pool(str(source)))
             save_npy_atomic(sample[c], futures[keep])

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 from trajset_ros.build.builder import build, format_summary
 from trajset_ros.build.config import (
@@ -19,6 +20,7 @@ from trajset_ros.build.config import (
 )
 from trajset_ros.build.outdir import OutputBusyError
 from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
+from trajset_ros.cli.main import describe_os_error
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
 from trajset_ros.sets.clusters import (
     DEFAULT_SCHEME,
@@ -164,14 +166,34 @@ def run_build(args: argparse.Namespace) -> int:
     except OutputBusyError as exc:
         print(f"trajset build: error: {exc}", file=sys.stderr)
         return 1
-    except OSError as exc:  # e.g. a full disk: nothing half-written is left as good
-        print(
-            f"trajset build: error: {exc}; finished stages are cached, run again to resume",
-            file=sys.stderr,
-        )
-        return 1
+    except OSError as exc:  # nothing half-written is left as good
+        print(f"trajset build: error: {describe_build_os_error(exc)}", file=sys.stderr)
+        return 1 if exc.errno in _RESUMABLE_ERRNOS else 2
     print(format_summary(result))
     return 0
+
+
+_RESUMABLE_ERRNOS: Final[frozenset[int]] = frozenset(
+    {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EINTR}
+)
+"""OSError numbers a rerun can get past once the cause is gone (space, a file-size limit)."""
+
+
+def describe_build_os_error(exc: OSError) -> str:
+    """One honest line: what failed, and a resume hint only where a rerun can help.
+
+    A full disk or a file-size limit: finished stages are cached, so free space (raise the
+    limit) and run again. A permission, an ``--out`` that is a file, a read-only file system:
+    a rerun meets the same fault, so the line names the path and no hint.
+    """
+    what = describe_os_error(exc)
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return f"{what}; free some space and run again: finished stages are cached"
+    if exc.errno == errno.EFBIG:
+        return f"{what}; raise the file-size limit and run again: finished stages are cached"
+    if exc.errno in _RESUMABLE_ERRNOS:
+        return f"{what}; finished stages are cached, run again to resume"
+    return what
 
 
 def run_report(args: argparse.Namespace) -> int:
