@@ -183,6 +183,32 @@ def read_scenario_table(parquet_path: Path | str, columns: Sequence[str] | None 
         raise ScenarioError(f"{p}: unreadable parquet file: {exc}") from exc
 
 
+def table_scenario_ids(parquet_path: Path | str) -> frozenset[str]:
+    """The scenario ids a scenario table holds in its own ``scenario_id`` column.
+
+    They survive a copy under another file name, so provenance is checked on them (SPEC 9).
+
+    Raises:
+        ScenarioError: an unreadable table or no ``scenario_id`` column.
+    """
+    import pyarrow.compute as pc
+
+    table = read_scenario_table(parquet_path, ["scenario_id"])
+    values = pc.unique(table.column("scenario_id")).to_pylist()
+    return frozenset(str(v) for v in values if v is not None)
+
+
+def scenario_ids_of(parquet_path: Path | str, name_id: str) -> frozenset[str]:
+    """``name_id`` and the ids the table holds (:func:`table_scenario_ids`).
+
+    An unreadable table adds none: the scene is skipped as unreadable where it is loaded.
+    """
+    try:
+        return frozenset({name_id}) | table_scenario_ids(parquet_path)
+    except ScenarioError:
+        return frozenset({name_id})
+
+
 def check_parquet_budget(path: Path, metadata: Any) -> None:
     """Refuse a parquet file whose footer declares more rows or bytes than the budget.
 

@@ -17,15 +17,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
 
+from trajset_ros.av2.scenarios import scenario_ids_of
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.core.pool import TaskRunner
 from trajset_ros.evaluate.methods import method_sets
-from trajset_ros.evaluate.scenes import SceneRef, SceneSkipError
+from trajset_ros.evaluate.scenes import KIND_AV2, SceneRef, SceneSkipError
 from trajset_ros.evaluate.scoring import TIMED_PARTS, SceneRecord, ScoreSpec, scorer_for
 from trajset_ros.evaluate.stats import GroupRow, summarize
 from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.sets.artifacts import Manifest, load_manifest
-from trajset_ros.sets.provenance import ProvenanceError, load_build_scenes
+from trajset_ros.sets.provenance import ProvenanceError, compare_settings, load_build_scenes
 
 PROVENANCE_OUT: Final[str] = "out_of_sample"
 PROVENANCE_IN: Final[str] = "in_sample"
@@ -123,7 +124,12 @@ def check_provenance(
         return {"status": PROVENANCE_UNKNOWN, "reason": str(exc), "overlapping": None}, {}
     overlap: dict[str, str] = {}
     for ref in refs:
-        why = used.overlap(ref.scenario_id, ref.log_id)
+        ids = (
+            scenario_ids_of(ref.path, ref.scenario_id)
+            if ref.kind == KIND_AV2
+            else {ref.scenario_id}
+        )
+        why = used.overlap_ids(ids, ref.log_id)  # ids read from the data, not only the name
         if why is not None:
             overlap[ref.scenario_id] = why
     by = {w: sum(1 for v in overlap.values() if v == w) for w in ("scenario_id", "log_id")}
@@ -209,6 +215,18 @@ def evaluate_scenes(
     manifest = load_manifest(cfg.manifest)
     sets = method_sets(manifest)  # refuses missing sets before any scene is read
     provenance, overlap = check_provenance(manifest, unique, cfg.allow_in_sample)
+    used = cfg.settings
+    dac = {"enabled": used.dac_enabled, "resolution_m": used.raster_resolution_m}
+    dac |= {"margin_m": used.dac_margin_m, "min_kept": used.dac_min_kept}
+    provenance["settings"] = compare_settings(
+        manifest.info.get("build"), used.classifier.to_dict(), dac
+    )
+    if provenance["settings"]["differences"]:
+        print(
+            f"trajset evaluate: warning: settings differ from the build's ({manifest.root}): "
+            + "; ".join(provenance["settings"]["differences"]),
+            file=sys.stderr,
+        )
     spec = ScoreSpec(
         manifest=str(manifest.root / "manifest.json"),
         settings=cfg.settings,

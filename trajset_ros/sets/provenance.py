@@ -3,14 +3,19 @@
 A build writes ``scenes_used.json`` beside its manifest (the scenario id of every kept scene
 and the sensor log of every converted window, since windows of one log overlap in time), and
 the manifest names it with its sha256 under ``info.build.scenes``. ``trajset evaluate`` loads
-it and refuses scenes that overlap, by scenario id or by log.
+it and refuses scenes that overlap, by scenario id or by log. The ids are read from the data,
+not from file names (:meth:`BuildScenes.overlap_ids`: the parquet's own ``scenario_id``
+column, a bag's ``custom_data``), so a build scene copied under a new name is still in sample.
+
+:func:`compare_settings` records the classifier and DAC settings an evaluation used beside the
+build's (``info.build`` of the manifest) and lists every field that differs.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -48,11 +53,50 @@ class BuildScenes:
 
     def overlap(self, scenario_id: str, log_id: str | None) -> str | None:
         """Why a scene is in sample: :data:`OVERLAP_SCENARIO`, :data:`OVERLAP_LOG`, or None."""
-        if scenario_id in self.scenario_ids:
+        return self.overlap_ids((scenario_id,), log_id)
+
+    def overlap_ids(self, scenario_ids: Iterable[str], log_id: str | None) -> str | None:
+        """:meth:`overlap` for a scene known by several ids (its name's, its content's)."""
+        if not self.scenario_ids.isdisjoint(scenario_ids):
             return OVERLAP_SCENARIO
         if log_id is not None and log_id in self.log_ids:
             return OVERLAP_LOG
         return None
+
+
+def compare_settings(
+    build_info: Any, classifier: Mapping[str, Any], dac: Mapping[str, Any]
+) -> dict[str, Any]:
+    """The settings an evaluation used, the build's, and the fields that differ.
+
+    Args:
+        build_info: the manifest's ``info.build`` (``classifier``: the build's classifier
+            fields; ``dac_resolution_m``: its DAC raster).
+        classifier: the evaluation's classifier fields (``ClassifierSettings.to_dict()``).
+        dac: the evaluation's DAC settings (``resolution_m``, ``margin_m``, ``min_kept``, ...).
+
+    Returns:
+        ``{"classifier": ..., "dac": ..., "build": {...}, "differences": [...]}``; each
+        difference reads ``classifier.search_radius_m 50 (build 30)``. Fields the build did
+        not record (the DAC margin: the builder's DAC is strict) are not compared.
+    """
+    build: Mapping[str, Any] = build_info if isinstance(build_info, Mapping) else {}
+    recorded = build.get("classifier")
+    built_cls: Mapping[str, Any] = recorded if isinstance(recorded, Mapping) else {}
+    differences = [
+        f"classifier.{k} {v!r} (build {built_cls[k]!r})"
+        for k, v in sorted(classifier.items())
+        if k in built_cls and built_cls[k] != v
+    ]
+    built_res = build.get("dac_resolution_m")
+    if built_res is not None and "resolution_m" in dac and float(built_res) != dac["resolution_m"]:
+        differences.append(f"dac.resolution_m {dac['resolution_m']!r} (build {built_res!r})")
+    return {
+        "classifier": dict(classifier),
+        "dac": dict(dac),
+        "build": {"classifier": dict(built_cls), "dac_resolution_m": built_res},
+        "differences": differences,
+    }
 
 
 def write_build_scenes(root: Path, scenes: BuildScenes) -> dict[str, Any]:

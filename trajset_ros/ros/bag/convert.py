@@ -77,6 +77,8 @@ class SceneData:
         focal_velocities: (F, 2) map frame, m/s.
         agent_steps: (R,) timestep of each other-track row (observed steps only).
         agents: (R,) :data:`AGENT_DTYPE` rows, sorted by step then track index.
+        table_scenario_id: the id the table's own ``scenario_id`` column holds (it survives a
+            renamed copy; recorded in ``custom_data`` for provenance), else the file name's.
     """
 
     scenario_id: str
@@ -95,6 +97,7 @@ class SceneData:
     agents: npt.NDArray[Any]
     map_id: str | None = None
     slice_id: str | None = None
+    table_scenario_id: str = ""
 
     def scenario_json(self) -> dict[str, Any]:
         """The ``/av2/scenario`` document."""
@@ -170,6 +173,7 @@ def read_scene(files: ScenarioFiles) -> SceneData:
     map_id = cols.get("map_id")
     slice_id = cols.get("slice_id")
     return SceneData(
+        table_scenario_id=focal.scenario_id or files.scenario_id,
         scenario_id=files.scenario_id,
         city_name=focal.city_name,
         focal_track_id=focal.track_id,
@@ -317,7 +321,7 @@ def convert_scene(
     custom = {
         CUSTOM_SOURCE_PARQUET: files.parquet_path.name,
         CUSTOM_SOURCE_MAP: files.map_path.name,
-        CUSTOM_SCENARIO_ID: scene.scenario_id,
+        CUSTOM_SCENARIO_ID: scene.table_scenario_id or scene.scenario_id,
         CUSTOM_FOCAL_TRACK_ID: scene.focal_track_id,
     }
     try:
