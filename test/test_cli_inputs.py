@@ -48,6 +48,12 @@ def _one_error_line(capsys: Any, needle: str) -> str:
         (["av2", "from-sensor-log", "log", "out", "--limit", "-1"], "--limit"),
         (["av2", "from-sensor-log", "log", "out", "--stride", "0"], "--stride"),
         (["demo", "--fixtures", "/no/such/fixture"], "/no/such/fixture"),
+        (["classify", "x", "--limit", "-1"], "--limit"),
+        (["classify", "x", "--limit", "0"], "--limit"),
+        (["classify", "x", "--jobs", "0"], "--jobs"),
+        (["classify", "x", "--min-displacement", "nan"], "--min-displacement"),
+        (["classify", "x", "--min-displacement", "-1"], "--min-displacement"),
+        (["--budget", "nope=1", "classify", "x"], "--budget"),
         (["build", "x", "--out", "o", "--ros-args", "-r", "a:=b"], "--ros-args"),
     ],
 )

@@ -10,6 +10,7 @@ with it). Dataset scans and their skip policy are in :mod:`trajset_ros.av2.scan`
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -120,8 +121,46 @@ def scenario_files(parquet_path: Path | str) -> ScenarioFiles:
     return ScenarioFiles(scenario_id=scenario_id, parquet_path=p, map_path=map_path)
 
 
+def scenario_paths(root: Path) -> tuple[list[Path], list[str]]:
+    """Every ``scenario_*.parquet`` under ``root``, following symlinked folders, sorted.
+
+    AV2 splits are often assembled from symlinked scene folders, so links are followed; a
+    folder reached twice (a link loop, two links to one scene) is searched once.
+
+    Returns:
+        The files found, and the folders that could not be read (``path: why``).
+    """
+    found: list[Path] = []
+    unreadable: list[str] = []
+    seen: set[tuple[int, int]] = set()
+
+    def onerror(exc: OSError) -> None:
+        unreadable.append(f"{exc.filename}: {exc.strerror or exc}")
+
+    for folder, subfolders, files in os.walk(root, onerror=onerror, followlinks=True):
+        try:
+            st = os.stat(folder)
+        except OSError as exc:
+            onerror(exc)
+            subfolders[:] = []
+            continue
+        if (st.st_dev, st.st_ino) in seen:
+            subfolders[:] = []
+            continue
+        seen.add((st.st_dev, st.st_ino))
+        subfolders.sort()
+        found.extend(
+            Path(folder) / f
+            for f in files
+            if f.startswith(SCENARIO_PREFIX) and f.endswith(".parquet")
+        )
+    return sorted(found), unreadable
+
+
 def find_scenarios(root: Path | str) -> list[ScenarioFiles]:
-    """All scenarios under a dataset root (glob ``**/scenario_*.parquet``), sorted by path.
+    """All scenarios under a dataset root (``**/scenario_*.parquet``), sorted by path.
+
+    Symlinked folders are followed (:func:`scenario_paths`).
 
     Args:
         root: a dataset root, one scenario folder, or one ``scenario_*.parquet`` file.
@@ -130,7 +169,8 @@ def find_scenarios(root: Path | str) -> list[ScenarioFiles]:
         The scenarios found (at least one).
 
     Raises:
-        ScenarioError: the path does not exist or holds no scenario.
+        ScenarioError: the path does not exist, holds no scenario, or cannot be read (the
+            message names the folder and why, not "no scenario").
     """
     r = Path(root)
     if r.is_file() and r.name.startswith(SCENARIO_PREFIX) and r.suffix == ".parquet":
@@ -139,7 +179,10 @@ def find_scenarios(root: Path | str) -> list[ScenarioFiles]:
         raise ScenarioError(f"{r}: no such file or directory")
     if not r.is_dir():
         raise ScenarioError(f"{r}: not a scenario_*.parquet file or a folder of scenarios")
-    found = [scenario_files(p) for p in sorted(r.glob(SCENARIO_GLOB))]
+    paths, unreadable = scenario_paths(r)
+    found = [scenario_files(p) for p in paths]
+    if not found and unreadable:
+        raise ScenarioError(f"{unreadable[0]} (cannot read the folder; no AV2 scenario found)")
     if not found:
         raise ScenarioError(
             f"{r}: no AV2 scenarios found (expected {SCENARIO_GLOB} files, each with a "

@@ -27,6 +27,7 @@ from trajset_ros.classify.evaluation import (
     scenarios_from_paths,
 )
 from trajset_ros.classify.settings import ClassifierSettings
+from trajset_ros.cli.argtypes import non_negative_float, positive_int
 from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
 
 
@@ -44,12 +45,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--settings", help="--eval: comma-separated presets (default: all)")
     p.add_argument(
         "--min-displacement",
-        type=float,
+        type=non_negative_float,
         metavar="M",
         help="--eval: also report scenes whose focal track moves >= M metres over the future",
     )
-    p.add_argument("--limit", type=int, help="use only the first N scenarios (sorted by path)")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument(
+        "--limit", type=positive_int, help="use only the first N scenarios (sorted by path)"
+    )
+    p.add_argument("--jobs", type=positive_int, default=1, help="worker processes (default 1)")
     p.add_argument(
         "--plot",
         type=Path,

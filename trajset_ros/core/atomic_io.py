@@ -18,12 +18,14 @@ from typing import Any
 import numpy as np
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
+def atomic_write_bytes(path: Path, data: bytes, fsync: bool = True) -> None:
     """Write ``data`` to ``path`` atomically: temp file in the same folder, fsync, rename.
 
     Args:
         path: destination (its folder is created).
         data: the bytes.
+        fsync: flush to disk before the rename (durable against power loss); without it the
+            write is still atomic against a killed process (bulk data that can be remade).
     """
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -31,7 +33,8 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
-            os.fsync(fh.fileno())
+            if fsync:
+                os.fsync(fh.fileno())
         publish_mode(Path(tmp))
         os.replace(tmp, path)
     except BaseException:

@@ -93,7 +93,7 @@ def yaw_from_quaternion(qx: float, qy: float, qz: float, qw: float) -> float:
     if not all(math.isfinite(v) for v in q):
         return math.nan
     peak = max(abs(v) for v in q)
-    if peak == 0.0:
+    if 2.0 * peak < MIN_QUATERNION_NORM:  # norm <= 2 * peak: too short (zero, denormal)
         return math.nan
     exponent = math.frexp(peak)[1]
     qx, qy, qz, qw = (math.ldexp(v, -exponent) for v in q)

@@ -16,6 +16,7 @@ from typing import Any, Final
 import orjson
 
 from trajset_ros.av2.parquet import WRITER_AV2, WRITER_FAST, write_scenario_parquet
+from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.core.pool import TaskRunner
 from trajset_ros.synth.scene import SyntheticScene, generate_scene
 
@@ -61,8 +62,10 @@ def write_scene(scene: SyntheticScene, out_root: Path, writer: str = "av2") -> W
     mp = d / f"log_map_archive_{sid}.json"
     meta_p = d / f"synth_meta_{sid}.json"
     write_scenario_parquet(pq, scene.rows(), writer)
-    mp.write_bytes(orjson.dumps(scene.vector_map.to_json_dict()))
-    meta_p.write_bytes(orjson.dumps(scene.meta, option=orjson.OPT_INDENT_2 | orjson.OPT_SORT_KEYS))
+    # Atomic (a killed synth leaves no 0-byte map); no fsync: synthetic data can be remade.
+    atomic_write_bytes(mp, orjson.dumps(scene.vector_map.to_json_dict()), fsync=False)
+    meta = orjson.dumps(scene.meta, option=orjson.OPT_INDENT_2 | orjson.OPT_SORT_KEYS)
+    atomic_write_bytes(meta_p, meta, fsync=False)
     return WrittenScene(d, pq, mp, meta_p, scene.meta)
 
 
