@@ -32,7 +32,7 @@ def _run(targets: dict[str, Any], name: str) -> Any:
     return run_target(name, strategy, check, EXAMPLES, seed=16)
 
 
-@pytest.mark.parametrize("name", ["map_json", "load_map_json", "mcap"])
+@pytest.mark.parametrize("name", ["map_json", "load_map_json", "mcap", "renamed_copy"])
 def test_no_undocumented_exception_and_no_wrong_valid(targets: dict[str, Any], name: str) -> None:
     report = _run(targets, name)
     assert report.cases == EXAMPLES

@@ -141,6 +141,8 @@ def _apply_map_mutation(draw: Callable[..., Any], doc: dict[str, Any], case: Cas
                 "mark_type",
                 "valid_id_change",
                 "extra_field",
+                "star",
+                "squares",
             )
         )
     )
@@ -197,6 +199,33 @@ def _apply_map_mutation(draw: Callable[..., Any], doc: dict[str, Any], case: Cas
         new = draw(st.integers(1_000, 2**62))
         lane["id"] = new
         lanes[str(new)] = lanes.pop(key)
+    elif kind == "star":  # a valid but costly drivable area (issue 27): built or refused
+        spikes, box = draw(st.integers(3, 3000)), draw(st.floats(10.0, 1000.0))
+        ang = np.arange(2 * spikes) * (np.pi / spikes)
+        rad = np.where(np.arange(2 * spikes) % 2 == 0, box / 2.0, 1.0)
+        doc["drivable_areas"]["0"]["area_boundary"] = [
+            {"x": round(float(r * np.cos(a)), 2), "y": round(float(r * np.sin(a)), 2), "z": 0.0}
+            for a, r in zip(ang, rad, strict=True)
+        ]
+    elif kind == "squares":  # many overlapping drivable squares (issue 27)
+        count, half = draw(st.integers(2, 600)), draw(st.floats(5.0, 450.0))
+        offsets = np.random.default_rng(draw(st.integers(0, 2**32 - 1))).uniform(
+            -20, 20, (count, 2)
+        )
+        doc["drivable_areas"] = {
+            str(k + 1): {
+                "id": k + 1,
+                "area_boundary": [
+                    {
+                        "x": round(float(ox + sx * half), 2),
+                        "y": round(float(oy + sy * half), 2),
+                        "z": 0.0,
+                    }
+                    for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))
+                ],
+            }
+            for k, (ox, oy) in enumerate(offsets)
+        }
     else:  # unknown extra fields are allowed
         lane[draw(st.text(min_size=1, max_size=8))] = draw(st.sampled_from(WEIRD_SCALARS))
 
@@ -364,6 +393,8 @@ _QUAT: Final[st.SearchStrategy[float]] = st.one_of(
     st.floats(-1.0, 1.0),
     st.floats(allow_nan=True, allow_infinity=True),
     st.sampled_from((0.0, 1e-300, 1e200, -1e200, 1e308)),
+    st.sampled_from((5e-324, -5e-324, 2.2e-308, 1e-310, 4.9e-7)),  # denormals (issue 27)
+    st.floats(-1e-300, 1e-300, allow_subnormal=True),
 )
 
 
@@ -474,10 +505,17 @@ def check_answer(service: AnchorService) -> Callable[[Case], Verdict]:
 
 
 @st.composite
-def mcap_cases(draw: Callable[..., Any], valid: bytes) -> Case:
-    """A damaged copy of a valid bag: flips, truncation, splices, zeroed or repeated runs."""
-    data = bytearray(valid)
-    case = Case(data=b"", must_refuse=True)
+def mcap_cases(draw: Callable[..., Any], valid: bytes, bombs: tuple[bytes, ...] = ()) -> Case:
+    """A damaged copy of a valid bag: flips, truncation, splices, zeroed or repeated runs.
+
+    Or (issue 27) a compression bomb of ``bombs``, damaged or not (every one must be refused).
+    """
+    use_bomb = bool(bombs) and draw(st.integers(0, 4)) == 0
+    data = bytearray(draw(st.sampled_from(bombs)) if use_bomb else valid)
+    case = Case(data=b"", must_refuse=True, mutations=["bomb"] if use_bomb else [])
+    if use_bomb and draw(st.booleans()):
+        case.data = bytes(data)
+        return case
     for _ in range(draw(st.integers(1, 3))):
         kind = draw(st.sampled_from(("flip", "truncate", "splice", "zero", "repeat", "garbage")))
         case.mutations.append(kind)
@@ -499,8 +537,61 @@ def mcap_cases(draw: Callable[..., Any], valid: bytes) -> Case:
         else:
             data = bytearray(draw(st.binary(max_size=256)))
     case.data = bytes(data)
-    case.must_refuse = case.data != valid
+    case.must_refuse = use_bomb or case.data != valid
     return case
+
+
+# --- renamed copies of a build scene (provenance by content) ---------------------------------
+
+_NAME_CHARS: Final[str] = "abcdefghijklmnopqrstuvwxyz0123456789-_."
+
+
+@st.composite
+def renamed_copy_cases(draw: Callable[..., Any]) -> Case:
+    """A new scenario id for a copy of a build scene, and whether the copy is damaged."""
+    new_id = draw(
+        st.text(_NAME_CHARS, min_size=1, max_size=40).filter(lambda s: s not in {".", ".."})
+    )
+    damage = draw(st.sampled_from(("none", "none", "none", "truncate", "garbage")))
+    return Case(data={"id": new_id, "damage": damage}, must_refuse=damage == "none")
+
+
+def check_renamed_copy(source: Path, folder: Path) -> Callable[[Case], Verdict]:
+    """A copy of ``source``'s scene under a new folder and file name is in sample by content.
+
+    ``must_refuse`` here means "must be found in sample": an intact copy must overlap the build
+    (:meth:`BuildScenes.overlap_ids` on the table's own ids); a damaged one may only raise
+    :class:`ScenarioError` when read.
+    """
+    from trajset_ros.av2.scenarios import ScenarioError, find_scenarios, scenario_ids_of
+    from trajset_ros.sets.provenance import BuildScenes
+
+    files = find_scenarios(source)[0]
+    data = files.parquet_path.read_bytes()
+    used = BuildScenes.of([files.scenario_id])
+
+    def check(case: Case) -> Verdict:
+        new_id, damage = case.data["id"], case.data["damage"]
+        scene = folder / "copy" / new_id
+        scene.mkdir(parents=True, exist_ok=True)
+        copy = scene / f"scenario_{new_id}.parquet"
+        body = data[: len(data) // 2] if damage == "truncate" else data
+        copy.write_bytes(b"garbage" if damage == "garbage" else body)
+        try:
+            (ref,) = [f for f in find_scenarios(scene) if f.parquet_path == copy]
+            ids = scenario_ids_of(ref.parquet_path, ref.scenario_id)
+            found = used.overlap_ids(ids, None) is not None
+        except ScenarioError:
+            return Verdict(OK)
+        except Exception as exc:  # what the fuzz counts
+            return Verdict(EXCEPTION, f"{type(exc).__name__}: {str(exc)[:160]} {case.data}")
+        finally:
+            copy.unlink(missing_ok=True)
+        if case.must_refuse and not found:
+            return Verdict(WRONG_VALID, f"a renamed copy {new_id!r} was taken out of sample")
+        return Verdict(OK)
+
+    return check
 
 
 @dataclass

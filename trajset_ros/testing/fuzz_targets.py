@@ -12,12 +12,14 @@ from pathlib import Path
 
 from hypothesis import strategies as st
 
+from trajset_ros.core.resources import fixtures_root
 from trajset_ros.ros.bag.errors import BagError
 from trajset_ros.ros.bag.metadata import LATCHED_QOS, TopicSpec
 from trajset_ros.ros.bag.reader import open_bag
 from trajset_ros.ros.bag.writer import BagWriter
 from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.serve.settings import ServiceSettings
+from trajset_ros.testing.bombs import write_mcap_bomb
 from trajset_ros.testing.fuzz import (
     EXCEPTION,
     OK,
@@ -27,11 +29,13 @@ from trajset_ros.testing.fuzz import (
     check_answer,
     check_load_map_json,
     check_manifest,
+    check_renamed_copy,
     check_vector_map,
     manifest_cases,
     map_json_cases,
     mcap_cases,
     odometry_cases,
+    renamed_copy_cases,
 )
 from trajset_ros.testing.sets import write_fixture_sets
 
@@ -70,7 +74,14 @@ def small_bag_bytes(folder: Path) -> bytes:
     return data
 
 
-TARGETS: tuple[str, ...] = ("map_json", "load_map_json", "manifest", "track_query", "mcap")
+TARGETS: tuple[str, ...] = (
+    "map_json",
+    "load_map_json",
+    "manifest",
+    "track_query",
+    "mcap",
+    "renamed_copy",
+)
 """Every fuzz target, in run order."""
 
 
@@ -83,7 +94,8 @@ def build_targets(
     - ``load_map_json``: :meth:`AnchorService.load_map_json` (its own service);
     - ``manifest``: ``load_manifest(folder).load_served()`` over the fixture sets;
     - ``track_query``: :meth:`AnchorService.answer` on a small map with DAC on;
-    - ``mcap``: :func:`open_bag` (verify) and every message.
+    - ``mcap``: :func:`open_bag` (verify) and every message, compression bombs among them;
+    - ``renamed_copy``: a build scene copied under a new name is in sample by content.
     """
     sets_dir = folder / "sets"
     sets_dir.mkdir()
@@ -102,5 +114,27 @@ def build_targets(
         "load_map_json": (map_json_cases(), check_load_map_json(loading)),
         "manifest": (manifest_cases(valid_manifest, folder), check_manifest(sets_dir)),
         "track_query": (odometry_cases(), check_answer(answering)),
-        "mcap": (mcap_cases(small_bag_bytes(bag_dir)), check_open_bag(bag_dir)),
+        "mcap": (
+            mcap_cases(small_bag_bytes(bag_dir), bomb_bytes(bag_dir)),
+            check_open_bag(bag_dir),
+        ),
+        "renamed_copy": (
+            renamed_copy_cases(),
+            check_renamed_copy(fixtures_root() / "forecasting", folder),
+        ),
     }
+
+
+def bomb_bytes(folder: Path) -> tuple[bytes, ...]:
+    """Compression bombs (:mod:`trajset_ros.testing.bombs`) of 80 MiB messages.
+
+    Beyond the 64 MiB budget, in zstd and lz4, honest or declaring 1000 bytes or 1 TiB.
+    """
+    out = []
+    for compression in ("zstd", "lz4"):
+        for declared in (None, 1000, 1 << 40):
+            path = folder / f"bomb_{compression}_{declared}.mcap"
+            write_mcap_bomb(path, 80 * 2**20, compression=compression, declared=declared)
+            out.append(path.read_bytes())
+            path.unlink()
+    return tuple(out)
