@@ -312,3 +312,41 @@ def test_record_with_sim_time_stamps_with_the_ros_clock(ros: RosHarness, tmp_pat
     with AnyReader([out]) as reader:
         stamps = [t for _, t, _ in reader.messages()]
     assert stamps == [sim_ns]
+
+
+def test_play_without_latch_delay_gets_the_first_state_answered(
+    ros: RosHarness, scene_bag: Path, tmp_path: Path
+) -> None:
+    """Issue 24: the first state after `bag play` was rejected `no_map` without --latch-delay.
+    The auto latch delay (None, the CLI's default) waits for the map's subscriber and its
+    acknowledgement, then lets the node build it: the first state is answered."""
+    from rclpy.parameter import Parameter
+
+    from trajset_ros.ros.client import NodeClient
+    from trajset_ros.ros.node import TrajsetNode
+    from trajset_ros.ros.topics import OUTPUT_SCENE
+    from trajset_ros.testing.sets import write_fixture_sets
+
+    manifest = write_fixture_sets(tmp_path / "sets")
+    node = TrajsetNode(
+        context=ros.context, parameter_overrides=[Parameter("manifest_path", value=str(manifest))]
+    )
+    ros.add(node)
+    client = NodeClient(ros.node("auto_latch_client"), outputs=(OUTPUT_SCENE,), inputs=False)
+    player = BagPlayer(
+        ros.node("auto_latch_player"),
+        [scene_bag],
+        rate=10.0,
+        topics=[TOPIC_MAP, TOPIC_FOCAL],
+        remap={
+            TOPIC_MAP: "/trajset_node/input/vector_map",
+            TOPIC_FOCAL: "/trajset_node/input/focal_track",
+        },
+        wait_for_subscribers=10.0,
+        latch_delay=None,
+    )
+    assert ros.wait_for(lambda: client.count(OUTPUT_SCENE) == 0)
+    stats = player.play()
+    assert stats.paused_s >= 0.5
+    scenes = client.wait_scenes(1, timeout=10.0)
+    assert scenes and scenes[0]["valid"], scenes[:1]

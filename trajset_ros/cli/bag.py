@@ -70,9 +70,10 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--latch-delay",
         type=non_negative_float,
-        default=0.0,
+        default=None,
         metavar="S",
-        help="pause S seconds after each bag's latched messages (let the node load the map)",
+        help="pause S seconds after each bag's latched messages (let the node load the map); "
+        "default: wait until they are acknowledged, then 0.5 s (0: no pause, as rosbag2)",
     )
     p.add_argument(
         "--clock",

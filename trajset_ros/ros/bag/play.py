@@ -41,6 +41,11 @@ MIN_STREAM_DEPTH: Final[int] = 1000
 """History depth offered at least for volatile topics: a reliable writer only redelivers what is
 still in its history, so a fast replay with the recorded depth (10) can overwrite messages a
 subscriber has not acknowledged yet. History plays no part in QoS compatibility."""
+AUTO_LATCH_DELAY_S: Final[float] = 0.5
+"""The pause after a bag's latched messages when ``latch_delay`` is None (auto): they are
+first acknowledged by every matched subscriber, then this long for a node to build the map
+(the fixture's takes about 0.1 s), so that the first state is answered, not ``no_map``."""
+LATCH_ACK_TIMEOUT_S: Final[float] = 2.0
 READ_AHEAD_MESSAGES: Final[int] = 4096
 """Messages the reader thread decompresses ahead of the player (bounds the memory used)."""
 CLOCK_TOPIC: Final[str] = "/clock"
@@ -165,7 +170,10 @@ class BagPlayer:
             a volatile topic to have a matched subscription (latched topics need no wait: a late
             subscriber still gets them). 0: do not wait.
         latch_delay: seconds to pause after each bag's leading latched messages (the map), so
-            that subscribers can digest them before the stream starts (0: no pause, as rosbag2).
+            that subscribers can digest them before the stream starts (0: no pause, as rosbag2;
+            None: auto, the latched messages acknowledged by every matched subscriber, then
+            :data:`AUTO_LATCH_DELAY_S`). ``wait_for_subscribers`` then waits for the latched
+            topics' subscribers too, so the map reaches the node before the first state.
         clock_hz: publish ``/clock`` at this rate while waiting (and before every message);
             None: no clock.
         verify: read every bag once (chunk CRCs, counts) before publishing anything.
@@ -185,13 +193,15 @@ class BagPlayer:
         topics: Sequence[str] | None = None,
         remap: Mapping[str, str] | None = None,
         wait_for_subscribers: float = 0.0,
-        latch_delay: float = 0.0,
+        latch_delay: float | None = 0.0,
         clock_hz: float | None = None,
         verify: bool = False,
     ) -> None:
         if not bags:
             raise BagError("bag play: no bag given")
         for name, value in (("rate", rate), ("latch_delay", latch_delay)):
+            if value is None:
+                continue
             if not value >= 0 or value == float("inf"):
                 raise BagError(f"bag play: {name} must be a finite number >= 0, got {value}")
         if clock_hz is not None and not 0 < clock_hz < float("inf"):
@@ -246,7 +256,9 @@ class BagPlayer:
         deadline = time.monotonic() + self.wait_for_subscribers
         while time.monotonic() < deadline and not self._stop.is_set():
             if all(
-                p.get_subscription_count() > 0 for p in self._publishers.values() if not _latched(p)
+                p.get_subscription_count() > 0
+                for p in self._publishers.values()
+                if self.latch_delay is None or not _latched(p)
             ):
                 return
             time.sleep(0.01)
@@ -292,7 +304,8 @@ class BagPlayer:
         wall0 = self._due
         if self._clock is not None:  # each bag's clock starts afresh (its own time line)
             self._clock_msg.clock.sec = self._clock_msg.clock.nanosec = 0
-        leading = self.latch_delay > 0
+        leading = self.latch_delay is None or self.latch_delay > 0
+        latched_sent: list[Publisher] = []
         for topic, t_ns, data in messages:
             if self._stop.is_set():
                 break
@@ -301,10 +314,19 @@ class BagPlayer:
             if leading and not _latched(pub):
                 leading = False
                 paused = time.monotonic()
-                if self._stop.wait(self.latch_delay):
+                delay = self.latch_delay
+                if delay is None:  # auto: delivered first, then time to build
+                    delay = AUTO_LATCH_DELAY_S if latched_sent else 0.0
+                    for p in latched_sent:
+                        if p.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
+                            p.wait_for_all_acked(Duration(seconds=LATCH_ACK_TIMEOUT_S))
+                if self._stop.wait(delay):
                     break
-                wall0 = max(wall0, paused) + self.latch_delay
-                stats.paused_s += self.latch_delay
+                waited = time.monotonic() - paused
+                wall0 = max(wall0, paused) + waited
+                stats.paused_s += waited
+            elif leading and pub not in latched_sent:
+                latched_sent.append(pub)
             if t_first is None:
                 t_first = t_ns
             t_last = t_ns
