@@ -17,7 +17,9 @@ import argparse
 import json
 import os
 import resource
+import shutil
 import signal
+import stat
 import subprocess
 import sys
 import tempfile
@@ -28,7 +30,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 FIXTURES = Path(os.environ.get("TRAJSET_AV2_FIXTURES", REPO.parent / "shared" / "fixtures" / "av2"))
-TIMEOUT_S = 180.0
+TIMEOUT_S = 120.0
 TIME = "/usr/bin/time"
 
 
@@ -268,6 +270,126 @@ def probe_record_kill_keeps_data(work: Path, env: dict[str, str]) -> Outcome:
     )
 
 
+def probe_record_device(work: Path, env: dict[str, str]) -> Outcome:
+    """``bag record --overwrite --out DEVICE`` (a copy of /dev/full's node): never replaced."""
+    dev = work / "full"
+    os.mknod(dev, stat.S_IFCHR | 0o666, os.makedev(1, 7))
+    args = ["bag", "record", "/nothing", "--out", str(dev), "--overwrite", "--duration", "1"]
+    proc = _trajset(args, env)
+    lost = not stat.S_ISCHR(os.lstat(dev).st_mode)
+    return _judge("record --overwrite --out DEVICE", proc, 2, str(dev), lost)
+
+
+def probe_record_fifo(work: Path, env: dict[str, str]) -> Outcome:
+    """``bag record --overwrite --out FIFO``: never replaced."""
+    fifo = work / "pipe.mcap"
+    os.mkfifo(fifo)
+    args = ["bag", "record", "/nothing", "--out", str(fifo), "--overwrite", "--duration", "1"]
+    proc = _trajset(args, env)
+    lost = not stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    return _judge("record --overwrite --out FIFO", proc, 2, str(fifo), lost)
+
+
+_BUILT: dict[str, Path] = {}
+
+
+def _built(work: Path, env: dict[str, str]) -> tuple[Path, Path]:
+    """A small synthetic dataset and a finished build of it (made once per run)."""
+    if "out" not in _BUILT:
+        base = work.parent / "_build_base"
+        data, out = base / "data", base / "sets"
+        _trajset(["synth", str(data), "--scenes", "12", "--seed", "3"], env)
+        _trajset(_build_args(data, out), env)
+        _BUILT.update(data=data, out=out)
+    return _BUILT["data"], _BUILT["out"]
+
+
+def _build_args(data: Path, out: Path) -> list[str]:
+    return [
+        "build",
+        str(data),
+        "--out",
+        str(out),
+        "--sizes",
+        "3",
+        "--samplers",
+        "random",
+        "--dac-scenes",
+        "2",
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
+
+
+def _cache_probe(name: str, replace: str) -> Callable[[Path, dict[str, str]], Outcome]:
+    """Something else in a cached file's place: one line naming it, the rerun recovers."""
+
+    def probe(work: Path, env: dict[str, str]) -> Outcome:
+        data, ref = _built(work, env)
+        out = work / "sets"
+        shutil.copytree(ref, out)
+        (stage,) = [p for p in (out / ".trajset_build" / "scan").iterdir() if p.is_dir()]
+        victim = stage / "counts.json"
+        victim.unlink()
+        if replace == "fifo":
+            os.mkfifo(victim)
+        else:
+            (victim / "inside").mkdir(parents=True)
+        first = _trajset(_build_args(data, out), env)
+        again = _trajset(_build_args(data, out), env)
+        hang = first.returncode == -999
+        ok = again.returncode == 0 and not hang and str(victim) in first.stderr
+        note = f"first run exit {first.returncode} (hang: {hang}), rerun exit {again.returncode}"
+        tb = "Traceback" in first.stderr + again.stderr
+        return Outcome(name, first.returncode, tb, 0, str(victim) in first.stderr, False, ok, note)
+
+    return probe
+
+
+def probe_evaluate_renamed_copy(work: Path, env: dict[str, str]) -> Outcome:
+    """A build scene copied under a new folder and file name: ``evaluate`` refuses it."""
+    src = next((FIXTURES / "forecasting").glob("*/scenario_*.parquet"))
+    sid = src.stem[len("scenario_") :]
+    scene = work / "data" / "renamed-0001"
+    scene.mkdir(parents=True)
+    shutil.copy(src, scene / "scenario_renamed-0001.parquet")
+    shutil.copy(src.parent / f"log_map_archive_{sid}.json", scene / "log_map_archive_x.json")
+    sys.path.insert(0, str(REPO))
+    from trajset_ros.sets.provenance import BuildScenes
+    from trajset_ros.testing.sets import write_builder_named_sets
+
+    pairs = [("intersection", "random"), ("non_intersection", "random"), ("all", "random")]
+    sets = write_builder_named_sets(work / "sets", pairs, 50, "random", BuildScenes.of([sid]))
+    args = ["evaluate", str(scene.parent), "--manifest", str(sets), "--out", str(work / "ev")]
+    proc = _trajset([*args, "--no-progress"], env)
+    wrong = proc.returncode == 0  # scored as out of sample
+    out = _judge("evaluate a renamed copy of a build scene", proc, 2, "overlap the build")
+    out.note += f"; scored out of sample: {wrong}"
+    return out
+
+
+def probe_symlinked_root(work: Path, env: dict[str, str]) -> Outcome:
+    """A dataset root whose scene folders are symlinks (and a loop): found, once."""
+    root = work / "split"
+    root.mkdir()
+    scene = next((FIXTURES / "forecasting").iterdir())
+    (root / "a").symlink_to(scene)
+    (root / "loop").symlink_to(root)
+    proc = _trajset(["av2", "info", str(root), "--json"], env)
+    try:
+        kept = json.loads(proc.stdout.strip().splitlines()[-1]).get("num_kept")
+    except (ValueError, IndexError):
+        kept = None
+    ok = proc.returncode == 0 and kept == 1
+    err = proc.stderr.strip().splitlines()
+    note = f"kept {kept}; {err[-1][:120] if err else ''}"
+    tb = "Traceback" in proc.stderr
+    return Outcome(
+        "av2 info on symlinked scene folders", proc.returncode, tb, 0, True, False, ok, note
+    )
+
+
 def probe_play_bad_remap(work: Path, env: dict[str, str]) -> Outcome:
     bag = _scene_bag(work, env)
     proc = _trajset(["bag", "play", str(bag), "--rate", "0", "--remap", "/av2/map:=bad//name"], env)
@@ -430,6 +552,12 @@ PROBES: dict[str, Callable[[Path, dict[str, str]], Outcome]] = {
     "record_out_dir": probe_record_out_dir,
     "record_sigkill": probe_record_sigkill,
     "record_kill_keeps_data": probe_record_kill_keeps_data,
+    "record_device": probe_record_device,
+    "record_fifo": probe_record_fifo,
+    "build_cache_fifo": _cache_probe("build with a FIFO in a cache file's place", "fifo"),
+    "build_cache_folder": _cache_probe("build with a folder in a cache file's place", "folder"),
+    "evaluate_renamed_copy": probe_evaluate_renamed_copy,
+    "symlinked_root": probe_symlinked_root,
     "play_bad_remap": probe_play_bad_remap,
     "record_bad_topic": probe_record_bad_topic,
     "efbig": probe_efbig,
@@ -458,6 +586,14 @@ PROBES: dict[str, Callable[[Path, dict[str, str]], Outcome]] = {
         ["av2", "from-sensor-log", str(FIXTURES / "sensor"), "{work}/s", "--limit", "-1"],
         "--limit",
     ),
+    **{
+        f"classify_{flag[2:]}_{v}": _usage(
+            f"classify {flag} {v}",
+            ["classify", str(FIXTURES / "forecasting"), flag, v],
+            flag,
+        )
+        for flag, v in (("--limit", "-1"), ("--jobs", "0"), ("--min-displacement", "nan"))
+    },
     "demo_fixtures": _usage(
         "demo --fixtures MISSING",
         ["demo", "--out", "{work}/demo", "--scenes", "20", "--sizes", "8", "--fixtures", "/nope"],

@@ -199,6 +199,8 @@ def _apply_map_mutation(draw: Callable[..., Any], doc: dict[str, Any], case: Cas
         new = draw(st.integers(1_000, 2**62))
         lane["id"] = new
         lanes[str(new)] = lanes.pop(key)
+    elif kind in ("star", "squares") and case.must_refuse:  # it could repair a bad area
+        case.mutations.append("skipped")
     elif kind == "star":  # a valid but costly drivable area (issue 27): built or refused
         spikes, box = draw(st.integers(3, 3000)), draw(st.floats(10.0, 1000.0))
         ang = np.arange(2 * spikes) * (np.pi / spikes)
