@@ -19,7 +19,6 @@ from typing import Final
 
 import lz4.frame  # type: ignore[import-untyped]
 import zstandard
-from mcap.data_stream import RecordBuilder
 from mcap.records import (
     Channel,
     Chunk,
@@ -27,12 +26,12 @@ from mcap.records import (
     DataEnd,
     Footer,
     Header,
-    McapRecord,
     MessageIndex,
     Schema,
     Statistics,
 )
 
+from trajset_ros.ros.bag.flushing import record_bytes
 from trajset_ros.ros.bag.metadata import LIBRARY, PROFILE, STREAM_QOS, dump_qos_profiles
 from trajset_ros.ros.bag.msg_defs import project_definition, type_hash
 from trajset_ros.ros.bag.reader import MAGIC
@@ -41,12 +40,6 @@ BOMB_TOPIC: Final[str] = "/bomb"
 SMALL_TOPIC: Final[str] = "/small"
 _PIECE: Final[int] = 1 << 20
 _STRING: Final[str] = "std_msgs/msg/String"
-
-
-def _record(rec: McapRecord) -> bytes:
-    b = RecordBuilder()
-    rec.write(b)
-    return bytes(b.end())  # type: ignore[no-untyped-call]
 
 
 def _message_head(channel_id: int, seq: int, t_ns: int, data_len: int) -> bytes:
@@ -116,12 +109,12 @@ def write_mcap_bomb(
     true_size = len(small_rec) + len(head) + message_bytes + 1
     size = true_size if declared is None else declared
     out = bytearray(MAGIC)
-    out += _record(Header(profile=PROFILE, library=LIBRARY))
-    out += _record(schema)
+    out += record_bytes(Header(profile=PROFILE, library=LIBRARY))
+    out += record_bytes(schema)
     for ch in channels:
-        out += _record(ch)
+        out += record_bytes(ch)
     chunk_start = len(out)
-    out += _record(
+    out += record_bytes(
         Chunk(
             compression=compression,
             data=data,
@@ -136,14 +129,14 @@ def write_mcap_bomb(
     offsets = {}
     for cid, (t, off) in ((1, (t0, 0)), (2, (t0 + 1, len(small_rec)))):
         offsets[cid] = len(out)
-        out += _record(MessageIndex(channel_id=cid, records=[(t, off)]))
+        out += record_bytes(MessageIndex(channel_id=cid, records=[(t, off)]))
     index_len = len(out) - index_start
-    out += _record(DataEnd(data_section_crc=0))
+    out += record_bytes(DataEnd(data_section_crc=0))
     summary_start = len(out)
-    out += _record(schema)
+    out += record_bytes(schema)
     for ch in channels:
-        out += _record(ch)
-    out += _record(
+        out += record_bytes(ch)
+    out += record_bytes(
         Statistics(
             attachment_count=0,
             channel_count=2,
@@ -156,7 +149,7 @@ def write_mcap_bomb(
             schema_count=1,
         )
     )
-    out += _record(
+    out += record_bytes(
         ChunkIndex(
             chunk_length=chunk_len,
             chunk_start_offset=chunk_start,
@@ -169,7 +162,7 @@ def write_mcap_bomb(
             uncompressed_size=size,
         )
     )
-    out += _record(Footer(summary_start=summary_start, summary_offset_start=0, summary_crc=0))
+    out += record_bytes(Footer(summary_start=summary_start, summary_offset_start=0, summary_crc=0))
     out += MAGIC
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(bytes(out))
