@@ -330,7 +330,9 @@ def _cache_probe(name: str, replace: str) -> Callable[[Path, dict[str, str]], Ou
         out = work / "sets"
         shutil.copytree(ref, out)
         (stage,) = [p for p in (out / ".trajset_build" / "scan").iterdir() if p.is_dir()]
-        victim = stage / "counts.json"
+        # done.json is read whole (a FIFO there blocked the reader); counts.json is checked
+        # against its recorded size first (a folder there failed every write)
+        victim = stage / ("done.json" if replace == "fifo" else "counts.json")
         victim.unlink()
         if replace == "fifo":
             os.mkfifo(victim)

@@ -121,3 +121,14 @@ def test_the_scan_skips_a_costly_map(
     (scene / files.map_path.name).write_bytes(star_map_json(vm))
     record = read_scenario(find_scenarios(scene)[0])
     assert record.skip_reason == SKIP_BAD_MAP and "map cost bound" in str(record.error)
+
+
+def test_a_margin_over_dense_vertices_is_refused(fixture_map_path: Path) -> None:
+    """GEOS's buffer of a ring whose vertices crowd within the margin does quadratic work
+    (a 1,000-vertex star meeting within 2 m: 5 s); real maps stay far below the bound."""
+    vm = VectorMap.from_file(fixture_map_path)
+    assert map_cost(vm, 0.1, 2.0).margin_vertex_pairs < 5_000
+    assert map_cost_problem(vm, 0.1, 2.0) is None
+    dense = VectorMap.from_json(star_map_json(vm, 500, 300.0), source="dense")
+    assert map_cost_problem(dense, 0.5, 0.0) is None  # no margin: no buffer, admitted
+    assert "pairs of vertices within twice the 2 m margin" in str(map_cost_problem(dense, 0.5, 2.0))

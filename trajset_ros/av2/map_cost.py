@@ -48,6 +48,10 @@ MAX_BOUNDARY_ENTRIES: Final[int] = 3_000_000
 """(cell, edge) pairs of the boundary index, about :data:`BYTES_PER_ENTRY` each while built."""
 MAX_UNION_TESTS: Final[int] = 30_000_000
 """(boundary cell, polygon) containment tests: the exact union at every boundary cell."""
+MAX_MARGIN_VERTEX_PAIRS: Final[int] = 50_000
+"""Pairs of one ring's vertices within about twice the margin of each other (with a margin):
+where the offset arcs of a buffer overlap, GEOS's buffer (``dac.margin``) does quadratic work
+(an 880-vertex star whose spikes meet within 2 m: 4 s). AV2 maps: 2k-10k."""
 BYTES_PER_ENTRY: Final[int] = 112
 """Peak bytes per boundary entry while the index is built (cell, edge, polygon ids, sort
 order and key as int64, the edge's four float64 coordinates, flags)."""
@@ -69,6 +73,8 @@ class MapCost:
         boundary_entries: (cell, edge) pairs within the search radius.
         boundary_cells: distinct boundary cells (at most the entries, at most the raster).
         union_tests: boundary cells x polygons, the exact containment tests.
+        margin_vertex_pairs: per ring, pairs of vertices within about twice the margin of
+            each other (0 without a margin): the overlap the buffer of each ring resolves.
     """
 
     lanes: int
@@ -79,6 +85,7 @@ class MapCost:
     boundary_entries: int
     boundary_cells: int
     union_tests: int
+    margin_vertex_pairs: int = 0
 
     @property
     def index_bytes(self) -> int:
@@ -136,6 +143,32 @@ def _edge_bounds(
     return vertices, math.ceil(box), math.ceil(entries)
 
 
+def _close_vertex_pairs(rings: Sequence[NDArrayFloat], margin_m: float) -> int:
+    """Per ring, the pairs of vertices in the same or neighbouring cells of side 2 * margin.
+
+    Every pair of vertices closer than 2 * margin is counted (an upper bound of the pairs of
+    overlapping offset arcs); the count is exact per cell, from the vertices alone.
+    """
+    cell = 2.0 * margin_m
+    total = 0
+    for ring in rings:
+        pts = np.asarray(ring, dtype=np.float64)[:, :2]
+        if len(pts) < 2:
+            continue
+        ij = np.floor((pts - pts.min(axis=0)) / cell).astype(np.int64)
+        width = int(ij[:, 0].max()) + 3
+        keys, counts = np.unique((ij[:, 1] + 1) * width + ij[:, 0] + 1, return_counts=True)
+        near = np.zeros(len(keys), dtype=np.int64)
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                other = keys + dy * width + dx
+                pos = np.searchsorted(keys, other)
+                hit = (pos < len(keys)) & (keys[np.minimum(pos, len(keys) - 1)] == other)
+                near[hit] += counts[pos[hit]]
+        total += int(np.sum(counts * near))
+    return total
+
+
 def map_cost(vector_map: VectorMap, resolution_m: float, margin_m: float = 0.0) -> MapCost:
     """Bound the work of building ``vector_map``'s lane graph and exact drivable area.
 
@@ -167,6 +200,7 @@ def map_cost(vector_map: VectorMap, resolution_m: float, margin_m: float = 0.0) 
         boundary_entries=entries,
         boundary_cells=cells,
         union_tests=cells * len(rings),
+        margin_vertex_pairs=_close_vertex_pairs(rings, margin_m) if margin_m > 0 else 0,
     )
 
 
@@ -192,6 +226,11 @@ def map_cost_problem(
             ("cells to search for boundary cells", cost.edge_scan_cells, MAX_EDGE_SCAN_CELLS),
             ("boundary (cell, edge) pairs", cost.boundary_entries, MAX_BOUNDARY_ENTRIES),
             ("(boundary cell, polygon) union tests", cost.union_tests, MAX_UNION_TESTS),
+            (
+                f"pairs of vertices within twice the {margin_m:g} m margin",
+                cost.margin_vertex_pairs,
+                MAX_MARGIN_VERTEX_PAIRS,
+            ),
         ]
     for what, value, limit in checks:
         if value > limit:
