@@ -23,6 +23,7 @@ from trajset_ros.testing.bombs import write_mcap_bomb
 from trajset_ros.testing.fuzz import (
     EXCEPTION,
     OK,
+    WRONG_VALID,
     Case,
     Verdict,
     base_map_doc,
@@ -54,6 +55,8 @@ def check_open_bag(folder: Path) -> Callable[[Case], Verdict]:
             return Verdict(OK)
         except Exception as exc:  # what the fuzz counts
             return Verdict(EXCEPTION, f"{type(exc).__name__}: {str(exc)[:160]} {case.mutations}")
+        if "bomb" in case.mutations:  # a compression bomb must never be read whole
+            return Verdict(WRONG_VALID, f"a compression bomb was read {case.mutations}")
         return Verdict(OK)  # a damaged byte a CRC does not cover (e.g. padding) may be harmless
 
     return check
