@@ -1,16 +1,18 @@
 """Hypothesis fuzz of hostile input over every target (issue 16): exceptions and wrong answers.
 
 Targets (:mod:`trajset_ros.testing.fuzz_targets`): map JSON through ``VectorMap.from_json`` and
-``AnchorService.load_map_json``, manifests through ``load_manifest(folder).load_served()``,
-Odometry-shaped track states through ``AnchorService.answer``, damaged MCAP bytes through
-``open_bag``. A case counts as an exception when it raises an error outside the target's
+``AnchorService.load_map_json`` (star and overlapping-squares drivable areas among them),
+manifests through ``load_manifest(folder).load_served()``, Odometry-shaped track states through
+``AnchorService.answer`` (denormal quaternions among them), damaged MCAP bytes and compression
+bombs through ``open_bag``, renamed copies of a build scene through the provenance check. A
+case counts as an exception when it raises an error outside the target's
 documented type, and as a wrong valid answer when it is accepted although it must be refused
 or a valid answer is wrong (:mod:`trajset_ros.testing.fuzz`).
 
     python bench/fuzz.py [--cases N] [--seed S] [--only TARGET ...]
 
-``--cases`` is the total over the targets (default 10,000), split evenly. Prints a line per
-target, then the JSON summary as the last line.
+``--cases`` is the total over the targets (default 10,000), split evenly (rounded up). Prints a
+line per target, then the JSON summary as the last line.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="+", choices=TARGETS, default=None)
     args = parser.parse_args(argv)
     names = args.only or list(TARGETS)
-    per_target = max(1, args.cases // len(names))
+    per_target = max(1, -(-args.cases // len(names)))  # at least --cases in all
     from trajset_ros.testing.fuzz import run_target
 
     folder = scratch_dir()
