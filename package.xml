@@ -38,7 +38,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <!-- pip only (no rosdep key; installed from requirements.txt / requirements-av2.txt):
-       pip: av2 orjson mcap mcap_ros2 rosbags pyarrow dask distributed -->
+       pip: av2 orjson mcap mcap_ros2 rosbags pyarrow dask distributed lz4 zstandard -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
