@@ -96,6 +96,7 @@ def _trajset(
             text=True,
             preexec_fn=setup,
             cwd=tempfile.gettempdir(),
+            start_new_session=True,  # a timeout ends the probed process, not only `time`
         )
         deadline = t0 + TIMEOUT_S
         while True:
@@ -103,7 +104,7 @@ def _trajset(
             if pid:
                 break
             if time.perf_counter() > deadline:
-                proc.kill()
+                os.killpg(proc.pid, signal.SIGKILL)
                 pid, status, usage = os.wait4(proc.pid, 0)
                 status = -999 << 8
                 break
