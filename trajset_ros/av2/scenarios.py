@@ -10,6 +10,7 @@ with it). Dataset scans and their skip policy are in :mod:`trajset_ros.av2.scan`
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +22,7 @@ import numpy.typing as npt
 from trajset_ros.av2.focal import FocalTrack
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.budget import over_budget
 from trajset_ros.core.errors import TrajsetError
 
 SCENARIO_GLOB: Final[str] = "**/scenario_*.parquet"
@@ -119,8 +121,46 @@ def scenario_files(parquet_path: Path | str) -> ScenarioFiles:
     return ScenarioFiles(scenario_id=scenario_id, parquet_path=p, map_path=map_path)
 
 
+def scenario_paths(root: Path) -> tuple[list[Path], list[str]]:
+    """Every ``scenario_*.parquet`` under ``root``, following symlinked folders, sorted.
+
+    AV2 splits are often assembled from symlinked scene folders, so links are followed; a
+    folder reached twice (a link loop, two links to one scene) is searched once.
+
+    Returns:
+        The files found, and the folders that could not be read (``path: why``).
+    """
+    found: list[Path] = []
+    unreadable: list[str] = []
+    seen: set[tuple[int, int]] = set()
+
+    def onerror(exc: OSError) -> None:
+        unreadable.append(f"{exc.filename}: {exc.strerror or exc}")
+
+    for folder, subfolders, files in os.walk(root, onerror=onerror, followlinks=True):
+        try:
+            st = os.stat(folder)
+        except OSError as exc:
+            onerror(exc)
+            subfolders[:] = []
+            continue
+        if (st.st_dev, st.st_ino) in seen:
+            subfolders[:] = []
+            continue
+        seen.add((st.st_dev, st.st_ino))
+        subfolders.sort()
+        found.extend(
+            Path(folder) / f
+            for f in files
+            if f.startswith(SCENARIO_PREFIX) and f.endswith(".parquet")
+        )
+    return sorted(found), unreadable
+
+
 def find_scenarios(root: Path | str) -> list[ScenarioFiles]:
-    """All scenarios under a dataset root (glob ``**/scenario_*.parquet``), sorted by path.
+    """All scenarios under a dataset root (``**/scenario_*.parquet``), sorted by path.
+
+    Symlinked folders are followed (:func:`scenario_paths`).
 
     Args:
         root: a dataset root, one scenario folder, or one ``scenario_*.parquet`` file.
@@ -129,7 +169,8 @@ def find_scenarios(root: Path | str) -> list[ScenarioFiles]:
         The scenarios found (at least one).
 
     Raises:
-        ScenarioError: the path does not exist or holds no scenario.
+        ScenarioError: the path does not exist, holds no scenario, or cannot be read (the
+            message names the folder and why, not "no scenario").
     """
     r = Path(root)
     if r.is_file() and r.name.startswith(SCENARIO_PREFIX) and r.suffix == ".parquet":
@@ -138,7 +179,10 @@ def find_scenarios(root: Path | str) -> list[ScenarioFiles]:
         raise ScenarioError(f"{r}: no such file or directory")
     if not r.is_dir():
         raise ScenarioError(f"{r}: not a scenario_*.parquet file or a folder of scenarios")
-    found = [scenario_files(p) for p in sorted(r.glob(SCENARIO_GLOB))]
+    paths, unreadable = scenario_paths(r)
+    found = [scenario_files(p) for p in paths]
+    if not found and unreadable:
+        raise ScenarioError(f"{unreadable[0]} (cannot read the folder; no AV2 scenario found)")
     if not found:
         raise ScenarioError(
             f"{r}: no AV2 scenarios found (expected {SCENARIO_GLOB} files, each with a "
@@ -166,6 +210,7 @@ def read_scenario_table(parquet_path: Path | str, columns: Sequence[str] | None 
     p = Path(parquet_path)
     try:
         pf = pq.ParquetFile(p)
+        check_parquet_budget(p, pf.metadata)
         if columns is not None:
             names = set(pf.schema_arrow.names)
             missing = [c for c in columns if c not in names]
@@ -175,8 +220,56 @@ def read_scenario_table(parquet_path: Path | str, columns: Sequence[str] | None 
         return pf.read(columns=None if columns is None else list(columns), use_threads=False)
     except FileNotFoundError as exc:
         raise ScenarioError(f"{p}: scenario file not found") from exc
+    except PermissionError as exc:
+        raise ScenarioError(f"{p}: cannot read the scenario file: permission denied") from exc
     except (pa.ArrowException, OSError) as exc:
         raise ScenarioError(f"{p}: unreadable parquet file: {exc}") from exc
+
+
+def table_scenario_ids(parquet_path: Path | str) -> frozenset[str]:
+    """The scenario ids a scenario table holds in its own ``scenario_id`` column.
+
+    They survive a copy under another file name, so provenance is checked on them (SPEC 9).
+
+    Raises:
+        ScenarioError: an unreadable table or no ``scenario_id`` column.
+    """
+    import pyarrow.compute as pc
+
+    table = read_scenario_table(parquet_path, ["scenario_id"])
+    values = pc.unique(table.column("scenario_id")).to_pylist()
+    return frozenset(str(v) for v in values if v is not None)
+
+
+def scenario_ids_of(parquet_path: Path | str, name_id: str) -> frozenset[str]:
+    """``name_id`` and the ids the table holds (:func:`table_scenario_ids`).
+
+    An unreadable table adds none: the scene is skipped as unreadable where it is loaded.
+    """
+    try:
+        return frozenset({name_id}) | table_scenario_ids(parquet_path)
+    except ScenarioError:
+        return frozenset({name_id})
+
+
+def check_parquet_budget(path: Path, metadata: Any) -> None:
+    """Refuse a parquet file whose footer declares more rows or bytes than the budget.
+
+    Args:
+        path: the file (for the message).
+        metadata: its ``pyarrow.parquet.FileMetaData`` (read from the footer, no data).
+
+    Raises:
+        ScenarioError: naming the file, the declared size and the limit.
+    """
+    problem = over_budget("parquet_rows", int(metadata.num_rows), "the table declares")
+    if problem is None:
+        size = sum(
+            int(metadata.row_group(i).total_byte_size) for i in range(metadata.num_row_groups)
+        )
+        problem = over_budget("parquet_bytes", size, "the table's row groups hold (uncompressed)")
+    if problem is not None:
+        raise ScenarioError(f"{path}: {problem}")
 
 
 def read_scenario_columns(
