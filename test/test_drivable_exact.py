@@ -21,7 +21,7 @@ from trajset_ros.dac.boundary import (
     STATE_OFF,
     STATE_ON,
 )
-from trajset_ros.dac.exact import ExactDrivableArea
+from trajset_ros.dac.exact import ExactDrivableArea, polygons_contain
 from trajset_ros.dac.pose_kernel import arc_lengths, dac_mask_exact_at_pose
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.dac.reference import dac_mask_exact_at_pose_per_point, dac_mask_shapely
@@ -206,3 +206,18 @@ def test_skipping_kernel_equals_the_shapely_reference(
         rows = clear.all(axis=1)  # anchors with no point on the boundary itself
         want = dac_mask_shapely(polys, placed)
         np.testing.assert_array_equal(got[rows], want[rows])
+
+
+def test_polygons_contain_is_the_exact_area_without_a_raster(fixture_map_path: Path) -> None:
+    vm = VectorMap.from_file(fixture_map_path)
+    area = ExactDrivableArea.from_map(vm, 0.1)
+    rng = np.random.default_rng(3)
+    b = np.concatenate(
+        [np.vstack(vm.drivable_areas)[:, :2].min(0), np.vstack(vm.drivable_areas)[:, :2].max(0)]
+    )
+    pts = rng.uniform(b[:2] - 5.0, b[2:] + 5.0, size=(20_000, 2))
+    pts = np.vstack([pts, _near_edges(area, 10_000, 0.05, seed=4)])  # where the raster is not
+    got = polygons_contain(vm.drivable_areas, pts)
+    np.testing.assert_array_equal(got, area.contains(pts))
+    assert 0 < got.sum() < len(got)
+    assert polygons_contain(vm.drivable_areas, pts[:3].reshape(3, 2)).shape == (3,)

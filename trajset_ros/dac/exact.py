@@ -291,6 +291,27 @@ def _contains_kernel(
     return out
 
 
+def polygons_contain(polygons: Sequence[NDArrayFloat], points: NDArrayFloat) -> NDArrayBool:
+    """The definition itself, without a raster: points in the union of the rings (shapely).
+
+    What :class:`ExactDrivableArea` decides, for a few points where building the raster is not
+    worth it (a test checks they agree). Each ring is a shapely ``Polygon``, as
+    :meth:`ExactDrivableArea.from_polygons` decides its boundary cells' reference points.
+
+    Args:
+        polygons: (P_i, 2) (or (P_i, 3)) drivable-area rings in the map frame.
+        points: (..., 2) map-frame points.
+
+    Returns:
+        (...) bool.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    out = np.zeros(pts.shape[0], dtype=bool)
+    for ring in polygons:
+        out |= shapely.contains_xy(shapely.Polygon(np.asarray(ring)[:, :2]), pts[:, 0], pts[:, 1])
+    return out.reshape(np.shape(points)[:-1])
+
+
 def dac(mask: NDArrayBool) -> float:
     """DAC = (|T'| - n) / |T'| of a compliance mask (the paper's DAC equation).
 

@@ -35,7 +35,7 @@ from trajset_ros.core.constants import (
     SCENE_NON_INTERSECTION,
 )
 from trajset_ros.core.geometry import to_actor_frame
-from trajset_ros.dac.exact import ExactDrivableArea
+from trajset_ros.dac.exact import polygons_contain
 from trajset_ros.dac.pose_kernel import arc_lengths
 from trajset_ros.dac.prune import prune, set_reach
 from trajset_ros.evaluate.methods import (
@@ -182,7 +182,6 @@ class Scorer:
         self.service = AnchorService(self.sets.served, spec.settings, self.sets.scheme)
         self._arcs: dict[str, tuple[NDArrayFloat32, NDArrayFloat32]] = {}  # arcs, reach
         self._states: dict[str, MapState] = {}  # map_key -> built state (a few, LRU)
-        self._strict: dict[str, ExactDrivableArea | None] = {}  # map_key -> strict area
 
     def map_state(self, scene: EvalScene) -> MapState:
         """The built map state of a scene's map (cached by content when ``map_cache``)."""
@@ -196,18 +195,6 @@ class Scorer:
             while len(self._states) > MAP_CACHE_SIZE:
                 self._states.pop(next(iter(self._states)))
         return state
-
-    def strict_area(self, scene: EvalScene, state: MapState) -> ExactDrivableArea | None:
-        """The strict drivable area of a scene's map (the state's own when it has no margin)."""
-        if state.dac_margin_m == 0.0 or state.area is None:
-            return state.area
-        key = scene.map_key
-        if key and key in self._strict:
-            return self._strict[key]
-        area = ExactDrivableArea.from_map(scene.vector_map, self.spec.settings.raster_resolution_m)
-        if self.spec.map_cache and key:
-            self._strict = {key: area}  # one: scenes of one map come together
-        return area
 
     def _arc(self, s: TrajectorySet) -> tuple[NDArrayFloat32, NDArrayFloat32]:
         if s.name not in self._arcs:
@@ -322,8 +309,7 @@ class Scorer:
         compliant = (
             bool(state.area.contains(scene.future).all()) if state.area is not None else True
         )
-        strict = self.strict_area(scene, state)
-        on_drivable = bool(strict.contains(scene.position[None, :])[0]) if strict else True
+        on_drivable = bool(polygons_contain(scene.vector_map.drivable_areas, scene.position))
         t3 = time.perf_counter()
         return SceneRecord(
             scenario_id=scene.scenario_id,
