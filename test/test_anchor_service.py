@@ -155,7 +155,7 @@ def test_actor_output_frame_returns_the_stored_anchors(
     svc = _service(manifest, fixture_map, output_frame="actor")
     r = svc.answer(_q(FOCAL_XY, FOCAL_YAW, track="t7"))
     served = svc.sets["intersection"]
-    assert r.frame_id == "t7"
+    assert r.frame_id == "t7/actor"
     np.testing.assert_array_equal(r.anchors, served.trajectories[r.anchor_ids])
     in_map = _service(manifest, fixture_map).answer(_q(FOCAL_XY, FOCAL_YAW))
     np.testing.assert_array_equal(r.anchor_ids, in_map.anchor_ids)  # DAC on the placed set

@@ -386,7 +386,7 @@ def test_actor_frame_and_no_markers(
     client.wait_scenes(1)
     assert ros.wait_for(lambda: client.count("anchor_cloud") == 1)
     cloud = client.got["anchor_cloud"][0]
-    assert cloud.header.frame_id == "t1"
+    assert cloud.header.frame_id == "t1/actor"
     xy, ids = cloud_to_arrays(cloud)
     served = load_manifest(manifest).load_served()["intersection"]
     np.testing.assert_array_equal(xy, served.trajectories[ids])
@@ -583,8 +583,8 @@ def test_lazy_outputs_are_built_only_while_subscribed(
     assert all(diag[f"output.{k}.active"] == "false" for k in lazy)
     client.subscribe(OUTPUT_MARKERS)
     client.subscribe("anchor_cloud")
-    assert ros.wait_for(lambda: node.pub_markers.get_subscription_count() > 0, 10.0)
-    assert ros.wait_for(lambda: node.pub_cloud.get_subscription_count() > 0, 10.0)
+    assert ros.wait_for(lambda: node.pubs["markers"].get_subscription_count() > 0, 10.0)
+    assert ros.wait_for(lambda: node.pubs["anchor_cloud"].get_subscription_count() > 0, 10.0)
     assert client.request(odometry_msg("138951", 2_000, *FOCAL_XY, FOCAL_YAW))
     assert ros.wait_for(lambda: client.count("markers") == 1 and client.count("anchor_cloud") == 1)
     assert node.counters.markers_published == 1

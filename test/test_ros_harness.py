@@ -118,21 +118,75 @@ def test_entry_points_keep_the_users_dds_environment(monkeypatch: pytest.MonkeyP
     }
     monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE")
     monkeypatch.delenv("ROS_DOMAIN_ID")
-    got = use_user_dds()  # only an unset range defaults; no domain is picked
-    assert got["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and got["ROS_DOMAIN_ID"] is None
+    got = use_user_dds()  # nothing defaulted, no domain picked: rcl's defaults apply
+    assert got["ROS_AUTOMATIC_DISCOVERY_RANGE"] is None and got["ROS_DOMAIN_ID"] is None
     assert os.environ["ROS_STATIC_PEERS"] == "192.168.1.7"
 
 
-def test_node_entry_point_does_not_pick_a_domain(tmp_path: Path) -> None:
-    code = (
-        "import os, sys; import trajset_ros.ros.env as e; "
-        "e.use_user_dds(); print(os.environ.get('ROS_DOMAIN_ID'), "
-        "os.environ.get('ROS_STATIC_PEERS'), os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'])"
+_DDS_KEYS = (
+    "ROS_AUTOMATIC_DISCOVERY_RANGE",
+    "ROS_DOMAIN_ID",
+    "ROS_STATIC_PEERS",
+    "FASTRTPS_DEFAULT_PROFILES_FILE",
+    "FASTDDS_DEFAULT_PROFILES_FILE",
+)
+
+
+def _env_handed_to_rclpy(monkeypatch: pytest.MonkeyPatch) -> dict[str, str | None]:
+    """Run the ``trajset_node`` entry point with the node replaced: the env rclpy would get.
+
+    Nothing starts DDS here (the node's ``main`` is replaced before rclpy.init could run).
+    """
+    import trajset_ros.node as entry
+    import trajset_ros.ros.node as ros_node
+
+    seen: dict[str, str | None] = {}
+
+    def fake_main(args: object = None) -> int:
+        seen.update({k: os.environ.get(k) for k in _DDS_KEYS})
+        return 0
+
+    monkeypatch.setattr(ros_node, "main", fake_main)
+    assert entry.main([]) == 0
+    return seen
+
+
+def test_node_entry_point_leaves_an_unset_discovery_range_unset(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    for key in _DDS_KEYS:
+        monkeypatch.delenv(key, raising=False)
+    monkeypatch.delenv("TRAJSET_DDS_PROFILE", raising=False)
+    assert _env_handed_to_rclpy(monkeypatch) == dict.fromkeys(_DDS_KEYS)
+
+
+def test_node_entry_point_keeps_the_users_values(monkeypatch: pytest.MonkeyPatch) -> None:
+    given = {
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
+        "ROS_DOMAIN_ID": "42",
+        "ROS_STATIC_PEERS": "10.0.0.2",
+        "FASTRTPS_DEFAULT_PROFILES_FILE": "/opt/site/fastdds.xml",
+    }
+    for key in _DDS_KEYS:
+        monkeypatch.delenv(key, raising=False)
+    for key, value in given.items():
+        monkeypatch.setenv(key, value)
+    monkeypatch.setenv("TRAJSET_DDS_PROFILE", "1")  # asked for, but the user's file wins
+    assert _env_handed_to_rclpy(monkeypatch) == {**dict.fromkeys(_DDS_KEYS), **given}
+
+
+def test_the_package_profile_only_when_asked_for(monkeypatch: pytest.MonkeyPatch) -> None:
+    for key in _DDS_KEYS:
+        monkeypatch.delenv(key, raising=False)
+    monkeypatch.setenv("TRAJSET_DDS_PROFILE", "0")
+    assert _env_handed_to_rclpy(monkeypatch)["FASTDDS_DEFAULT_PROFILES_FILE"] is None
+    monkeypatch.setenv("TRAJSET_DDS_PROFILE", "1")
+    seen = _env_handed_to_rclpy(monkeypatch)
+    profile = str(config_path(DDS_PROFILE_NAME))
+    assert (
+        seen["FASTDDS_DEFAULT_PROFILES_FILE"] == seen["FASTRTPS_DEFAULT_PROFILES_FILE"] == profile
     )
-    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
-    env.update(ROS_STATIC_PEERS="10.0.0.2", ROS_AUTOMATIC_DISCOVERY_RANGE="")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
-    assert out.stdout.split() == ["None", "10.0.0.2", "LOCALHOST"], out.stderr
+    assert seen["ROS_AUTOMATIC_DISCOVERY_RANGE"] is None
 
 
 def test_test_domains_are_reserved_by_the_domain_coordinator() -> None:

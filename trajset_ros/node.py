@@ -1,8 +1,8 @@
 """Entry point of ``trajset_node`` (also ``python -m trajset_ros.node``).
 
-Sets the process environment first (the user's DDS environment, only an unset discovery range
-defaulted to LOCALHOST, and the DDS profile; single-threaded BLAS), then imports and runs the
-node of :mod:`trajset_ros.ros.node`. Nothing happens at import time.
+Sets the process environment first (the user's DDS environment left as it is, the package's
+DDS profile only with ``TRAJSET_DDS_PROFILE=1``; single-threaded BLAS), then imports and runs
+the node of :mod:`trajset_ros.ros.node`. Nothing happens at import time.
 """
 
 from __future__ import annotations

@@ -5,11 +5,17 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(nav_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AnchorSet.msg"
+  "msg/AnchorSelection.msg"
+  "msg/ServedSet.msg"
+  "msg/ServedSets.msg"
   "srv/GetAnchorSet.srv"
-  DEPENDENCIES std_msgs nav_msgs
+  "srv/GetAnchorSelection.srv"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs
 )
 
 # The PyPI ros-jazzy-* wheels export their *__rosidl_generator_py targets with the include

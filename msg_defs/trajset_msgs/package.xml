@@ -3,14 +3,16 @@
 <package format="3">
   <name>trajset_msgs</name>
   <version>0.1.0</version>
-  <description>Messages and services of trajset_ros: AnchorSet (one served anchor set) and GetAnchorSet.</description>
+  <description>Messages and services of trajset_ros: AnchorSet (one served anchor set), AnchorSelection (its compact form), ServedSets/ServedSet (the served sets) and the services GetAnchorSet and GetAnchorSelection.</description>
   <maintainer email="trajset@example.com">trajset_ros developers</maintainer>
   <license>MIT</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
+  <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
+  <depend>geometry_msgs</depend>
   <depend>nav_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>

@@ -56,6 +56,13 @@ from trajset_ros.core.constants import (
     SCENE_NON_INTERSECTION,
 )
 from trajset_ros.dac.pose_kernel import CLOUD_POINT_STEP, place_kept
+from trajset_ros.ros.selection_msgs import (
+    XY_UNIT,
+    dac_share,
+    ids_buffer,
+    scene_type_id,
+    step_period,
+)
 from trajset_ros.serve.result import AnchorResult
 
 CLOUD_FIELDS: Final[tuple[tuple[str, int, int], ...]] = (
@@ -219,18 +226,22 @@ def anchor_set_msg(result: AnchorResult, header: Header) -> AnchorSet:
     """
     msg = AnchorSet(check_fields=True)  # setters keep our buffers
     msg.header = header
+    msg.valid = bool(result.valid)
+    msg.reason = result.reason or ""
     msg.track_id = result.track_id
     msg.scene_type = result.scene_type
+    msg.scene_type_id = scene_type_id(result.scene_type)
     msg.cluster = result.cluster if result.valid else ""
     msg.set_name = result.set_name or ""
     msg.k_total = result.k_total
-    ids = array.array("I")
-    ids.frombytes(np.ascontiguousarray(result.anchor_ids, dtype=np.uint32).view(np.uint8).data)
-    msg.anchor_ids = ids
+    msg.anchor_ids = ids_buffer(result)
     msg.num_steps = NUM_FUTURE_STEPS
+    msg.step_period = step_period()
+    msg.xy_unit = XY_UNIT
     msg.xy = result.xy
-    msg.dac = float(result.dac) if result.dac is not None else (1.0 if result.valid else 0.0)
+    msg.dac = dac_share(result)
     msg.dac_fallback = bool(result.dac_fallback)
+    msg.dac_mode = result.dac_mode
     return msg
 
 
@@ -366,6 +377,7 @@ def scene_msg(result: AnchorResult, latency_s: float) -> String:
         "k_kept": result.k_kept,
         "dac": result.dac,
         "dac_fallback": result.dac_fallback,
+        "dac_mode": result.dac_mode,
         "latency_ms": latency_s * 1e3,
         "frame_id": result.frame_id if result.valid else None,
         "map_id": result.map_id,

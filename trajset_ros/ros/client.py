@@ -3,11 +3,12 @@
 The one harness the node tests, the node benchmarks and the demo drive a node with. It
 publishes the map with the map QoS and track states as ``nav_msgs/Odometry``
 (:mod:`trajset_ros.ros.track_msgs`), subscribes to the outputs (and ``/diagnostics`` if asked)
-and records, per output, the first arrival time of each input stamp (``anchor_set``, ``scene``
-and ``anchor_cloud`` carry the stamp; the others are matched to the stamp
-:meth:`NodeClient.request` is waiting for), and calls the ``~/get_anchor_set`` service
-(:meth:`NodeClient.call`). The node builds its lazy outputs only while subscribed, so a client
-subscribes to what it reads. Options serve the benchmarks: outputs taken serialized (``raw``,
+and records, per output, the first arrival time of each input stamp (``anchor_selection``,
+``anchor_set``, ``scene`` and ``anchor_cloud`` carry the stamp; the others are matched to the
+stamp :meth:`NodeClient.request` is waiting for), and calls the ``~/get_anchor_set`` and
+``~/get_anchor_selection`` services (:meth:`NodeClient.call`,
+:meth:`NodeClient.call_selection`). The node builds its lazy outputs only while subscribed, so a
+client subscribes to what it reads. Options serve the benchmarks: outputs taken serialized (``raw``,
 as a C++ consumer or RViz would take them, no Python message object), and messages kept or
 only timed (``keep``).
 """
@@ -40,8 +41,11 @@ from trajset_ros.ros.topics import (
     OUTPUT_ANCHOR_SET,
     OUTPUT_CLOUD,
     OUTPUT_SCENE,
+    OUTPUT_SELECTION,
     OUTPUT_TYPES,
     OUTPUTS,
+    SELECTION_SERVICE_TYPE,
+    SERVICE_GET_ANCHOR_SELECTION,
     SERVICE_GET_ANCHOR_SET,
     SERVICE_TYPE,
     TOPIC_DIAGNOSTICS,
@@ -119,11 +123,16 @@ class NodeClient:
         self._scenes: dict[tuple[str, int], dict[str, Any]] = {}
         self._awaited: int | None = None
         self._answered = threading.Event()
-        # request() waits for the scene when subscribed, else for the anchor set.
-        self._answer_key = OUTPUT_SCENE if OUTPUT_SCENE in outputs else OUTPUT_ANCHOR_SET
+        # request() waits for the scene when subscribed, else the anchor set, else the selection.
+        self._answer_key = next(
+            (k for k in (OUTPUT_SCENE, OUTPUT_ANCHOR_SET) if k in outputs), OUTPUT_SELECTION
+        )
         for key in outputs:
             self.subscribe(key)
         self.srv_client = node.create_client(SERVICE_TYPE, absolute(target, SERVICE_GET_ANCHOR_SET))
+        self.srv_selection = node.create_client(
+            SELECTION_SERVICE_TYPE, absolute(target, SERVICE_GET_ANCHOR_SELECTION)
+        )
         if diagnostics:
             node.create_subscription(
                 DIAGNOSTICS_TYPE, TOPIC_DIAGNOSTICS, self._callback(DIAGNOSTICS), depth
@@ -150,7 +159,7 @@ class NodeClient:
     def _stamp(self, key: str, msg: Any) -> int | None:
         if key == OUTPUT_SCENE:
             return scene_stamp_ns(msg)
-        if key in (OUTPUT_CLOUD, OUTPUT_ANCHOR_SET):
+        if key in (OUTPUT_CLOUD, OUTPUT_ANCHOR_SET, OUTPUT_SELECTION):
             if isinstance(msg, bytes):
                 sec, nanosec = _CDR_STAMP.unpack_from(msg, 4)
                 return int(sec) * 1_000_000_000 + int(nanosec)
@@ -279,13 +288,18 @@ class NodeClient:
         Raises:
             TimeoutError: no response within ``timeout``.
         """
-        future = self.srv_client.call_async(SERVICE_TYPE.Request(track=msg))
-        done = threading.Event()
-        future.add_done_callback(lambda _: done.set())  # type: ignore[no-untyped-call]
-        if not done.wait(timeout):
-            self.srv_client.remove_pending_request(future)
-            raise TimeoutError(f"no {SERVICE_GET_ANCHOR_SET} response within {timeout} s")
-        return future.result()  # type: ignore[no-untyped-call]
+        return _call(self.srv_client, SERVICE_TYPE.Request(track=msg), timeout)
+
+    def call_selection(self, msg: Odometry, timeout: float = 5.0) -> Any:
+        """Ask ``~/get_anchor_selection`` for the compact answer to one track state.
+
+        Returns:
+            The ``GetAnchorSelection`` response.
+
+        Raises:
+            TimeoutError: no response within ``timeout``.
+        """
+        return _call(self.srv_selection, SELECTION_SERVICE_TYPE.Request(track=msg), timeout)
 
     def request(self, msg: Odometry, timeout: float = 5.0) -> bool:
         """Closed loop: publish one track state, wait for its answer; False when it is missed.
@@ -298,6 +312,16 @@ class NodeClient:
             self._answered.clear()
         self.publish(msg)
         return self._answered.wait(timeout)
+
+
+def _call(client: Any, request: Any, timeout: float) -> Any:
+    future = client.call_async(request)
+    done = threading.Event()
+    future.add_done_callback(lambda _: done.set())
+    if not done.wait(timeout):
+        client.remove_pending_request(future)
+        raise TimeoutError(f"no {client.srv_name} response within {timeout} s")
+    return future.result()
 
 
 def node_command(*params: str, args: Sequence[str] = ()) -> list[str]:

@@ -14,7 +14,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 from trajset_ros.core.array_types import NDArrayFloat64
-from trajset_ros.core.constants import SCENE_TYPES
+from trajset_ros.dac.modes import DAC_MODES
 from trajset_ros.ros.topics import LAZY_OUTPUTS, OUTPUTS
 from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.serve.causes import MAP_REJECT_CAUSES, REJECT_CAUSES
@@ -92,6 +92,13 @@ class NodeCounters:
         rejected: rejected track states per cause (the service's causes and ``internal_error``).
         maps_received: map messages received.
         maps_rejected: refused map messages per cause.
+        last_map_rejected: the cause of the last map submission when it was refused (None
+            when the last one was installed, or none came yet): the status is WARN (a map still
+            in force) or ERROR (none) until a good map is installed.
+        dac_modes: valid answers per ``dac_mode`` (``trajset_ros.dac.modes.DAC_MODES``).
+        lost: track states DDS reported lost before the node saw them (the subscription's
+            message-lost event, ``total_count``).
+        sets_published: ``~/output/sets`` messages published (one per manifest in force).
     """
 
     latency: LatencyWindow
@@ -107,10 +114,18 @@ class NodeCounters:
     )
     maps_received: int = 0
     maps_rejected: dict[str, int] = field(default_factory=lambda: _zeros(MAP_REJECT_CAUSES))
+    last_map_rejected: str | None = None
+    dac_modes: dict[str, int] = field(default_factory=lambda: _zeros(DAC_MODES))
+    lost: int = 0
+    sets_published: int = 0
 
     def reject(self, cause: str) -> None:
         """Count one rejected track state."""
         self.rejected[cause] = self.rejected.get(cause, 0) + 1
+
+    def answered_mode(self, mode: str) -> None:
+        """Count one valid answer under its ``dac_mode``."""
+        self.dac_modes[mode] = self.dac_modes.get(mode, 0) + 1
 
     def status(
         self,
@@ -130,7 +145,8 @@ class NodeCounters:
             subscribers: subscriptions per output now (an output is active while > 0).
 
         Returns:
-            WARN until a map is loaded, then OK.
+            ERROR while no map is in force and the last map was refused, WARN until a map is
+            loaded or while the map in force was kept because the last one was refused, else OK.
         """
         state = service.map_state
         values: list[tuple[str, str]] = [
@@ -141,9 +157,8 @@ class NodeCounters:
         ]
         values += [(f"maps_rejected.{c}", str(n)) for c, n in self.maps_rejected.items()]
         values.append(("sets_loaded", str(len({s.name for s in service.sets.values()}))))
-        values += [
-            (f"set.{t}", f"{service.sets[t].name} (K={service.sets[t].size})") for t in SCENE_TYPES
-        ]
+        values += [(f"set.{key}", f"{s.name} (K={s.size})") for key, s in service.sets.items()]
+        values.append(("sets_published", str(self.sets_published)))
         c = dropped if dropped is not None else TrackQueueCounts(0, 0, 0, 0, 0)
         values += [
             ("dropped", str(c.dropped)),
@@ -162,14 +177,23 @@ class NodeCounters:
         values.append(("answered.direct", str(self.answered_direct)))
         values.append(("answered.queued", str(self.answered_queued)))
         values.append(("markers_published", str(self.markers_published)))
+        values += [(f"dac_mode.{m}", str(n)) for m, n in self.dac_modes.items()]
+        values.append(("lost", str(self.lost)))
         values.append(("rejected", str(sum(self.rejected.values()))))
         values += [(f"rejected.{c}", str(n)) for c, n in self.rejected.items()]
         values.append(("latency_samples", str(self.latency.filled)))
         values += [
             (f"latency_{k}_ms", f"{v:.3f}") for k, v in self.latency.percentiles_ms().items()
         ]
-        if state is None:
+        refused = self.last_map_rejected
+        if state is None and refused is not None:
+            level = DiagnosticStatus.ERROR
+            message = f"map refused ({refused}) and no map in force: track states are not answered"
+        elif state is None:
             level, message = DiagnosticStatus.WARN, "no map yet: track states are not answered"
+        elif refused is not None:
+            level = DiagnosticStatus.WARN
+            message = f"last map refused ({refused}): answering on map {state.map_id}"
         elif sum(self.rejected.values()):
             level, message = DiagnosticStatus.OK, "answering (some inputs rejected)"
         else:

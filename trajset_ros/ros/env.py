@@ -2,19 +2,19 @@
 
 Two policies, one function each:
 
-- :func:`use_user_dds`: the production entry points (``trajset_node``, ``trajset bag
-  play/record``). They behave like any ROS 2 tool: ``ROS_DOMAIN_ID``, ``ROS_STATIC_PEERS`` and
-  ``ROS_AUTOMATIC_DISCOVERY_RANGE`` are taken as the user's environment gives them; only an
-  unset (or empty) discovery range defaults to ``LOCALHOST``. No domain id is ever picked.
+- :func:`use_user_dds`: the production entry points (``trajset_node``, ``trajset bag``).
+  They behave like any ROS 2 tool: ``ROS_DOMAIN_ID``, ``ROS_STATIC_PEERS``,
+  ``ROS_AUTOMATIC_DISCOVERY_RANGE`` and the Fast DDS profile variables are left exactly as the
+  user's environment gives them (unset: rcl's and Fast DDS's own defaults). The package's
+  profile is used only when asked for: ``TRAJSET_DDS_PROFILE=1`` (and no profile file named).
 - :func:`ensure_local_dds`: tests, benchmarks and the demo. Discovery is pinned to
   ``LOCALHOST``, ``ROS_STATIC_PEERS`` is removed, and the domain is the one the environment
   names or else one reserved for this process by ``domain_coordinator`` (a port held until
   the process exits), so concurrent runs on one host do not see each other. Child processes
-  inherit the variables, so a test's node process joins the test's domain.
-
-Both point Fast DDS at the package's profile (``config/fastdds_profiles.xml``: a 10 ms writer
-heartbeat, so a fragment lost under load is repaired in about 10 ms, not 3 s) unless the
-environment already names a profile file.
+  inherit the variables, so a test's node process joins the test's domain. They also point
+  Fast DDS at the package's profile (``config/fastdds_profiles.xml``: a 10 ms writer
+  heartbeat, so a fragment lost under load is repaired in about 10 ms, not 3 s) unless the
+  environment already names a profile file.
 """
 
 from __future__ import annotations
@@ -30,6 +30,9 @@ DISCOVERY_RANGE_ENV: Final[str] = "ROS_AUTOMATIC_DISCOVERY_RANGE"
 DOMAIN_ENV: Final[str] = "ROS_DOMAIN_ID"
 STATIC_PEERS_ENV: Final[str] = "ROS_STATIC_PEERS"
 DDS_PROFILE_NAME: Final[str] = "fastdds_profiles.xml"
+USE_PROFILE_ENV: Final[str] = "TRAJSET_DDS_PROFILE"
+"""Set to ``1`` (or ``true``/``yes``/``on``) to have an entry point use the package's profile."""
+_TRUE: Final[frozenset[str]] = frozenset({"1", "true", "yes", "on"})
 # Fast DDS 2.x reads the first, 3.x the second.
 DDS_PROFILE_ENV: Final[tuple[str, str]] = (
     "FASTRTPS_DEFAULT_PROFILES_FILE",
@@ -41,14 +44,16 @@ _RESERVATION: contextlib.ExitStack | None = None
 
 
 def use_user_dds() -> dict[str, str | None]:
-    """The DDS environment of a production entry point: the user's, discovery range defaulted.
+    """The DDS environment of a production entry point: the user's, untouched.
+
+    Nothing is set or removed, except that ``TRAJSET_DDS_PROFILE=1`` points Fast DDS at the
+    package's profile when no profile file is named (:func:`ensure_dds_profile`).
 
     Returns:
-        The discovery range, domain id and static peers in force (None: unset).
+        The discovery range, domain id and static peers in force (None: unset, rcl's default).
     """
-    if not os.environ.get(DISCOVERY_RANGE_ENV):
-        os.environ[DISCOVERY_RANGE_ENV] = LOCALHOST
-    ensure_dds_profile()
+    if os.environ.get(USE_PROFILE_ENV, "").strip().lower() in _TRUE:
+        ensure_dds_profile()
     return {k: os.environ.get(k) for k in (DISCOVERY_RANGE_ENV, DOMAIN_ENV, STATIC_PEERS_ENV)}
 
 

@@ -7,13 +7,14 @@ topic, ``child_frame_id`` names the track). Each state enters the input queue
 answer is in progress the subscription callback answers it at once (the direct path), otherwise
 the answering thread takes the waiting states in turn. An answer: the scene is classified on the
 cached lane graph (Algorithm 1), the set served for the scene type is placed at the track's pose
-and pruned for driving-area compliance, and the outputs are published: ``~/output/anchor_set``
-(``trajset_msgs/AnchorSet``, always; an empty set with ``k_total`` 0 for a rejected input),
-then, each only while it has a subscriber, ``~/output/anchor_ids``, ``~/output/anchors``,
-``~/output/anchor_cloud``, ``~/output/markers`` and ``~/output/scene`` (JSON, ``"valid": false``
-and the reason for a rejected input). The service ``~/get_anchor_set``
-(``trajset_msgs/GetAnchorSet``) gives the same answer on request. ``/diagnostics`` is published
-about once per second.
+and pruned for driving-area compliance, and the outputs are published
+(:mod:`trajset_ros.ros.outputs`): ``~/output/anchor_selection`` (``trajset_msgs/AnchorSelection``,
+compact, always; ``valid`` false and the reason for a rejected input), then, each only while it
+has a subscriber, ``~/output/anchor_set``, ``~/output/anchor_ids``, ``~/output/anchors``,
+``~/output/anchor_cloud``, ``~/output/markers`` and ``~/output/scene`` (JSON). The served sets
+are on the latched ``~/output/sets``. The services ``~/get_anchor_set`` and
+``~/get_anchor_selection`` give the same answer on request. DDS's lost track states are counted
+(the subscription's message-lost event). ``/diagnostics`` is published about once per second.
 
 This is the rclpy shell: parameters are declared up front (:mod:`trajset_ros.ros.params`), the
 callbacks convert messages and call :class:`trajset_ros.serve.anchor_service.AnchorService`.
@@ -29,12 +30,12 @@ import time
 from collections.abc import Sequence
 from typing import Any, Final
 
-import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import NameValidationException
 from rclpy.executors import (
     ExternalShutdownException,
@@ -44,39 +45,25 @@ from rclpy.executors import (
 from rclpy.node import Node
 from std_msgs.msg import ColorRGBA, Header, String
 
-from trajset_ros.core.constants import NUM_FUTURE_STEPS, SCENE_TYPES
+from trajset_ros.core.constants import SCENE_TYPES
 from trajset_ros.core.errors import TrajsetError
-from trajset_ros.ros.anchor_msgs import (
-    MARKER_NS_PREFIX,
-    MarkerArrayEncoder,
-    anchor_ids_buffer_msg,
-    anchor_set_msg,
-    anchors_buffer_msg,
-    cloud_buffer_msg,
-    line_list_points,
-    marker_color,
-    scene_msg,
-)
+from trajset_ros.ros.anchor_msgs import anchor_set_msg, line_list_points
 from trajset_ros.ros.diagnostics import REJECT_INTERNAL, LatencyWindow, NodeCounters
+from trajset_ros.ros.outputs import AnswerOutputs
 from trajset_ros.ros.params import ParameterError, declare_parameters, node_settings
-from trajset_ros.ros.qos import MAP_QOS, stream_qos, subscription_overrides, track_qos
+from trajset_ros.ros.qos import MAP_QOS, subscription_overrides, track_qos
+from trajset_ros.ros.selection_msgs import anchor_selection_msg
 from trajset_ros.ros.topics import (
     DIAGNOSTICS_TYPE,
     INPUT_MAP,
     INPUT_TRACK,
     NODE_NAME,
-    OUTPUT_ANCHOR_SET,
-    OUTPUT_ANCHORS,
     OUTPUT_CLOUD,
-    OUTPUT_IDS,
-    OUTPUT_MARKERS,
-    OUTPUT_SCENE,
-    OUTPUT_TYPES,
-    OUTPUTS,
+    SELECTION_SERVICE_TYPE,
+    SERVICE_GET_ANCHOR_SELECTION,
     SERVICE_GET_ANCHOR_SET,
     SERVICE_TYPE,
     TOPIC_DIAGNOSTICS,
-    output_topic,
     private,
 )
 from trajset_ros.ros.track_msgs import track_query
@@ -137,60 +124,23 @@ class TrajsetNode(Node):
             self.params: dict[str, Any] = declare_parameters(self)
             self.settings = node_settings(self.params)
             self.service = load_service(self.settings)
+            self.counters = NodeCounters(LatencyWindow(self.settings.latency_window))
+            self._create_endpoints()
         except BaseException:
             # A refused start destroys its rcl node here, not in a garbage collection later.
             Node.destroy_node(self)  # type: ignore[no-untyped-call]
             raise
-        self.counters = NodeCounters(LatencyWindow(self.settings.latency_window))
-        self._marker_encoder = MarkerArrayEncoder()
         self._logged_causes: set[str] = set()
         # One answer at a time: the answering thread and the service share the service.
         self._answer_lock = threading.Lock()
-
-        self.pubs: dict[str, Any] = {
-            key: self.create_publisher(
-                OUTPUT_TYPES[key],
-                private(output_topic(key)),
-                stream_qos(self.settings.output_depth),
-            )
-            for key in OUTPUTS
-        }
-        self.pub_anchor_set = self.pubs[OUTPUT_ANCHOR_SET]
-        self.pub_anchors = self.pubs[OUTPUT_ANCHORS]
-        self.pub_cloud = self.pubs[OUTPUT_CLOUD]
-        self.pub_ids = self.pubs[OUTPUT_IDS]
-        self.pub_scene = self.pubs[OUTPUT_SCENE]
-        self.pub_markers = self.pubs[OUTPUT_MARKERS]
-        self.pub_diag = self.create_publisher(
-            DIAGNOSTICS_TYPE, TOPIC_DIAGNOSTICS, DIAGNOSTICS_DEPTH
-        )
-        self.srv = self.create_service(
-            SERVICE_TYPE, private(SERVICE_GET_ANCHOR_SET), self._on_request
-        )
-        # The map is built in its own callback group: with a multi-threaded executor, the
-        # subscriptions keep being served while a new one is built, then one swap. The
-        # answering thread keeps answering on the old map meanwhile in any case.
-        self._map_group = MutuallyExclusiveCallbackGroup()  # type: ignore[no-untyped-call]
-        self.sub_map = self.create_subscription(
-            String,
-            private(INPUT_MAP),
-            self._on_map,
-            MAP_QOS,
-            callback_group=self._map_group,
-            qos_overriding_options=subscription_overrides(),
+        self.outputs.publish_sets(
+            self.service.sets, self.settings.manifest_path, self.get_clock().now().to_msg()
         )
         self.inbox: LatestPerTrack[tuple[Odometry, float]] = LatestPerTrack(
             max_tracks=self.settings.input_depth
         )
         # Maps are parsed and built on the builder's thread while the map in force answers.
         self.map_builder = MapBuilder(self.service, on_done=self._on_map_built)
-        self.sub_track = self.create_subscription(
-            Odometry,
-            private(INPUT_TRACK),
-            self._on_track,
-            track_qos(self.settings.input_depth),
-            qos_overriding_options=subscription_overrides(),
-        )
         self.diag_timer = self.create_timer(
             self.settings.diagnostics_period_s, self.publish_diagnostics
         )
@@ -210,11 +160,54 @@ class TrajsetNode(Node):
             f"{self.sub_map.topic_name}"
         )
 
+    def _create_endpoints(self) -> None:
+        """Publishers, services and subscriptions (a refused QoS override: ParameterError)."""
+        try:
+            self.outputs = AnswerOutputs(
+                self, self.settings.output_depth, self.counters, self.service.settings.map_frame
+            )
+            self.outputs.markers_enabled = self.settings.markers_enabled
+            self.outputs.max_marker_anchors = self.settings.max_marker_anchors
+            # The map is built in its own callback group: with a multi-threaded executor, the
+            # subscriptions keep being served while a new one is built, then one swap.
+            self._map_group = MutuallyExclusiveCallbackGroup()  # type: ignore[no-untyped-call]
+            self.sub_map = self.create_subscription(
+                String,
+                private(INPUT_MAP),
+                self._on_map,
+                MAP_QOS,
+                callback_group=self._map_group,
+                qos_overriding_options=subscription_overrides(),
+            )
+            self.sub_track = self.create_subscription(
+                Odometry,
+                private(INPUT_TRACK),
+                self._on_track,
+                track_qos(self.settings.input_depth),
+                qos_overriding_options=subscription_overrides(),
+                event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_lost),
+            )
+        except (TrajsetError, RCLError, NameValidationException):
+            raise
+        except Exception as exc:  # rclpy refusing a qos_overrides.* value
+            raise ParameterError(f"qos_overrides: {type(exc).__name__}: {exc}") from exc
+        self.pub_diag = self.create_publisher(
+            DIAGNOSTICS_TYPE, TOPIC_DIAGNOSTICS, DIAGNOSTICS_DEPTH
+        )
+        self.srv = self.create_service(
+            SERVICE_TYPE, private(SERVICE_GET_ANCHOR_SET), self._on_request
+        )
+        self.srv_selection = self.create_service(
+            SELECTION_SERVICE_TYPE, private(SERVICE_GET_ANCHOR_SELECTION), self._on_selection
+        )
+
     def _warm_up(self, t_start: float) -> None:
         try:
             self.service.warm_up()
             local = self.service.sets[SCENE_TYPES[0]].trajectories[:1]
-            self._marker_encoder.encode(Header(), "", ColorRGBA(), line_list_points(local, 1))
+            self.outputs.marker_encoder.encode(
+                Header(), "", ColorRGBA(), line_list_points(local, 1)
+            )
         except Exception as exc:  # a failed warm-up only costs the first answer time
             self._log().warning(f"kernel warm-up failed: {exc!r}")
         self.warm_seconds = time.perf_counter() - t_start
@@ -243,7 +236,17 @@ class TrajsetNode(Node):
 
     def subscribers(self) -> dict[str, int]:
         """Subscriptions per output now (the lazy outputs are built while > 0)."""
-        return {k: int(pub.get_subscription_count()) for k, pub in self.pubs.items()}
+        return self.outputs.subscribers()
+
+    @property
+    def pubs(self) -> dict[str, Any]:
+        """The per-answer output publishers (``AnswerOutputs.pubs``)."""
+        return self.outputs.pubs
+
+    def _on_lost(self, info: Any) -> None:
+        """The track subscription's message-lost event: DDS lost states before we saw them."""
+        self.counters.lost = int(info.total_count)
+        self._log_once("lost", "track states were lost in DDS before the node could take them")
 
     # ----------------------------------------------------------------------------- callbacks
     def _on_map(self, msg: String) -> None:
@@ -256,10 +259,12 @@ class TrajsetNode(Node):
         if outcome.error is not None:
             exc = outcome.error
             self.counters.maps_rejected[exc.cause] += 1
+            self.counters.last_map_rejected = exc.cause
             kept = self.service.map_state
             keep = f"keeping map {kept.map_id}" if kept is not None else "no map yet"
             self._log_once(f"map:{exc.cause}", f"map refused ({keep}): {exc}")
         elif outcome.state is not None:
+            self.counters.last_map_rejected = None
             state = outcome.state
             vm = state.vector_map
             self._log().info(
@@ -348,46 +353,9 @@ class TrajsetNode(Node):
         subs = self.subscribers()
         cloud = subs[OUTPUT_CLOUD] > 0  # the kernel writes the cloud's points in its pass
         result = self.service.answer(track_query(msg), cloud=cloud)
-        header = Header(stamp=msg.header.stamp, frame_id=result.frame_id)
-        published = self.counters.published
         if not result.valid:
             self._rejected(result)
-            self.pub_anchor_set.publish(anchor_set_msg(result, header))
-            published[OUTPUT_ANCHOR_SET] += 1
-            if subs[OUTPUT_SCENE]:
-                self.pub_scene.publish(scene_msg(result, time.perf_counter() - t0))
-                published[OUTPUT_SCENE] += 1
-            return
-        xy, points, m = result.xy, result.cloud, result.k_kept
-        anchor_set = anchor_set_msg(result, header)
-        self.pub_anchor_set.publish(anchor_set)
-        published[OUTPUT_ANCHOR_SET] += 1
-        if subs[OUTPUT_IDS]:  # the lazy outputs reuse the AnchorSet's buffers
-            self.pub_ids.publish(anchor_ids_buffer_msg(anchor_set.anchor_ids))
-            published[OUTPUT_IDS] += 1
-        if subs[OUTPUT_ANCHORS]:
-            self.pub_anchors.publish(anchors_buffer_msg(xy, m))
-            published[OUTPUT_ANCHORS] += 1
-        if points is not None:
-            self.pub_cloud.publish(cloud_buffer_msg(header, m, points))
-            published[OUTPUT_CLOUD] += 1
-        if self.settings.markers_enabled and subs[OUTPUT_MARKERS]:
-            kept = np.frombuffer(xy, dtype=np.float32).reshape(-1, NUM_FUTURE_STEPS, 2)
-            self.pub_markers.publish(
-                self._marker_encoder.encode(
-                    header,
-                    MARKER_NS_PREFIX + result.track_id,
-                    marker_color(result.scene_type),
-                    line_list_points(kept, self.settings.max_marker_anchors),
-                )
-            )
-            published[OUTPUT_MARKERS] += 1
-            self.counters.markers_published += 1
-        self.counters.answered += 1
-        if subs[OUTPUT_SCENE]:
-            self.pub_scene.publish(scene_msg(result, time.perf_counter() - t0))
-            published[OUTPUT_SCENE] += 1
-        self.counters.latency.add(time.perf_counter() - t0)
+        self.outputs.publish(result, msg.header.stamp, subs, t0)
 
     def _on_request(self, request: Any, response: Any) -> Any:
         """``~/get_anchor_set``: the answer to one track state (``valid`` False: rejected)."""
@@ -405,6 +373,23 @@ class TrajsetNode(Node):
             response.valid = False
             response.reason = REJECT_INTERNAL
         if not response.valid:
+            self.counters.service_rejected += 1
+        return response
+
+    def _on_selection(self, request: Any, response: Any) -> Any:
+        """``~/get_anchor_selection``: the compact answer to one track state."""
+        self.counters.service_requests += 1
+        track = request.track
+        try:
+            with self._answer_lock:
+                result = self.service.answer(track_query(track))
+            header = Header(stamp=track.header.stamp, frame_id=self.service.settings.map_frame)
+            response.selection = anchor_selection_msg(result, header, self.outputs.digests)
+        except Exception as exc:  # never crash on input; nothing presented as valid
+            self._log_once(REJECT_INTERNAL, f"could not answer a request: {exc!r}")
+            response.selection.valid = False
+            response.selection.reason = REJECT_INTERNAL
+        if not response.selection.valid:
             self.counters.service_rejected += 1
         return response
 

@@ -8,11 +8,13 @@
   best-effort subscription matches a reliable publisher and a best-effort one
   (``SensorDataQoS``) alike, while a reliable subscription never matches a best-effort
   publisher. On one host nothing is lost in transport either way.
-- The outputs are reliable and volatile.
+- The outputs are reliable and volatile; ``~/output/sets`` (the served sets) is latched like
+  the map.
 
-Both subscriptions take :data:`SUBSCRIPTION_OVERRIDES`: parameters
-``qos_overrides.<topic>.subscription.{history,depth,reliability,durability}`` (in the params
-file) replace these defaults.
+Every subscription and publisher takes the QoS overriding options: parameters
+``qos_overrides.<topic>.{subscription,publisher}.{history,depth,reliability,durability}``
+(in the params file) replace these defaults. A value rclpy refuses (``reliability: bogus``)
+is refused as a ``ParameterError`` naming the parameter (the node exits 2, one line).
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ from trajset_ros.ros.bag.play import to_rclpy_qos
 
 MAP_QOS: Final[QoSProfile] = to_rclpy_qos((LATCHED_QOS,))
 """``~/input/vector_map``: reliable, transient local, keep last 1."""
+SETS_QOS: Final[QoSProfile] = to_rclpy_qos((LATCHED_QOS,))
+"""``~/output/sets``: latched as the map (reliable, transient local, keep last 1)."""
 
 OVERRIDABLE_POLICIES: Final[tuple[QoSPolicyKind, ...]] = (
     QoSPolicyKind.HISTORY,
@@ -49,6 +53,11 @@ def subscription_overrides() -> QoSOverridingOptions:
     The policies of :data:`OVERRIDABLE_POLICIES` become read-only ``qos_overrides.*``
     parameters.
     """
+    return QoSOverridingOptions(policy_kinds=OVERRIDABLE_POLICIES)
+
+
+def publisher_overrides() -> QoSOverridingOptions:
+    """The QoS overriding options of every publisher (the same policies as subscriptions)."""
     return QoSOverridingOptions(policy_kinds=OVERRIDABLE_POLICIES)
 
 

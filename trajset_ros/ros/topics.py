@@ -1,8 +1,10 @@
 """The node's topic and service contract: names (relative to the node) and types (SPEC section 6).
 
 The node, :mod:`trajset_ros.ros.client` and the benchmarks name topics from here; the QoS of
-each topic is in :mod:`trajset_ros.ros.qos`. ``anchor_set`` is the primary output; the others
-(:data:`LAZY_OUTPUTS`) are built and published only while they have a subscriber.
+each topic is in :mod:`trajset_ros.ros.qos`. ``anchor_selection`` (compact) is always
+published; the others (:data:`LAZY_OUTPUTS`, ``anchor_set`` among them) are built and published
+only while they have a subscriber. ``sets`` (the served sets, latched) is published once per
+manifest.
 """
 
 from __future__ import annotations
@@ -12,20 +14,23 @@ from typing import Any, Final
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float32MultiArray, String, UInt32MultiArray
-from trajset_msgs.msg import AnchorSet
-from trajset_msgs.srv import GetAnchorSet
+from trajset_msgs.msg import AnchorSelection, AnchorSet, ServedSets
+from trajset_msgs.srv import GetAnchorSelection, GetAnchorSet
 from visualization_msgs.msg import MarkerArray
 
 NODE_NAME: Final[str] = "trajset_node"
 INPUT_MAP: Final[str] = "input/vector_map"
 INPUT_TRACK: Final[str] = "input/focal_track"
 OUTPUT_ANCHOR_SET: Final[str] = "anchor_set"
+OUTPUT_SELECTION: Final[str] = "anchor_selection"
+OUTPUT_SETS: Final[str] = "sets"
 OUTPUT_ANCHORS: Final[str] = "anchors"
 OUTPUT_CLOUD: Final[str] = "anchor_cloud"
 OUTPUT_IDS: Final[str] = "anchor_ids"
 OUTPUT_MARKERS: Final[str] = "markers"
 OUTPUT_SCENE: Final[str] = "scene"
 OUTPUTS: Final[tuple[str, ...]] = (
+    OUTPUT_SELECTION,
     OUTPUT_ANCHOR_SET,
     OUTPUT_ANCHORS,
     OUTPUT_CLOUD,
@@ -33,10 +38,11 @@ OUTPUTS: Final[tuple[str, ...]] = (
     OUTPUT_MARKERS,
     OUTPUT_SCENE,
 )
-"""The outputs, under ``~/output/``."""
-LAZY_OUTPUTS: Final[tuple[str, ...]] = tuple(k for k in OUTPUTS if k != OUTPUT_ANCHOR_SET)
-"""The outputs built and published only while subscribed (``anchor_set`` always is)."""
+"""The per-answer outputs, under ``~/output/``."""
+LAZY_OUTPUTS: Final[tuple[str, ...]] = tuple(k for k in OUTPUTS if k != OUTPUT_SELECTION)
+"""The outputs built and published only while subscribed (``anchor_selection`` always is)."""
 OUTPUT_TYPES: Final[dict[str, Any]] = {
+    OUTPUT_SELECTION: AnchorSelection,
     OUTPUT_ANCHOR_SET: AnchorSet,
     OUTPUT_ANCHORS: Float32MultiArray,
     OUTPUT_CLOUD: PointCloud2,
@@ -44,8 +50,11 @@ OUTPUT_TYPES: Final[dict[str, Any]] = {
     OUTPUT_MARKERS: MarkerArray,
     OUTPUT_SCENE: String,
 }
+SETS_TYPE: Final[Any] = ServedSets
 SERVICE_GET_ANCHOR_SET: Final[str] = "get_anchor_set"
 SERVICE_TYPE: Final[Any] = GetAnchorSet
+SERVICE_GET_ANCHOR_SELECTION: Final[str] = "get_anchor_selection"
+SELECTION_SERVICE_TYPE: Final[Any] = GetAnchorSelection
 TOPIC_DIAGNOSTICS: Final[str] = "/diagnostics"
 DIAGNOSTICS_TYPE: Final[Any] = DiagnosticArray
 

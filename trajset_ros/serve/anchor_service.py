@@ -61,7 +61,12 @@ from trajset_ros.serve.causes import (
     REJECT_WRONG_FRAME,
 )
 from trajset_ros.serve.map_state import MapState, build_map_state, parse_map_json
-from trajset_ros.serve.query import TrackQuery, shown_track_id, track_id_problem
+from trajset_ros.serve.query import (
+    TrackQuery,
+    actor_frame_id,
+    shown_track_id,
+    track_id_problem,
+)
 from trajset_ros.serve.result import AnchorResult, empty_anchors
 from trajset_ros.serve.settings import (
     OUTPUT_FRAME_MAP,
@@ -263,7 +268,7 @@ class AnchorService:
         local = served.trajectories
         k_total = int(local.shape[0])
         to_map = self.settings.output_frame == OUTPUT_FRAME_MAP
-        frame_id = self.settings.map_frame if to_map else query.track_id
+        frame_id = self.settings.map_frame if to_map else actor_frame_id(query.track_id)
         dac: float | None = None
         fallback = False
         mode = DAC_MODE_OFF

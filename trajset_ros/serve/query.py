@@ -17,6 +17,13 @@ from trajset_ros.serve.causes import REJECT_BAD_TRACK_ID, REJECT_NO_TRACK_ID
 
 TRACK_ID_MAX_CHARS: Final[int] = 256
 """Longest track id answered; a longer one is rejected (``bad_track_id``)."""
+ACTOR_FRAME_SUFFIX: Final[str] = "/actor"
+"""The actor frame of track ``T`` is ``T/actor`` (output_frame ``actor``), not the bare id."""
+
+
+def actor_frame_id(track_id: str) -> str:
+    """The frame id of a track's actor frame: ``<track_id>/actor``."""
+    return f"{track_id}{ACTOR_FRAME_SUFFIX}"
 
 
 def track_id_problem(track_id: str) -> str | None:

@@ -33,7 +33,7 @@ class AnchorResult:
         local_set: (K, 60, 2) float32 the served set in the actor frame (not a copy).
         pose: (x, y, yaw) the set is placed at.
         placed: whether the output frame is the map (anchors placed at ``pose``).
-        frame_id: the output frame: the map frame, or the track id for ``actor``.
+        frame_id: the output frame: the map frame, or ``<track id>/actor`` for ``actor``.
         dac: share of the placed set inside the drivable area (M / K unless a fallback;
             None: DAC off or rejected).
         dac_fallback: fewer than ``dac_min_kept`` anchors lay inside, and the served ones
