@@ -31,7 +31,7 @@
       max_anchors: 50               # the set's first (kept) anchors drawn, >= 1
     diagnostics_period_s: 1.0       # > 0
     latency_window: 2000            # answers covered by the latency percentiles, >= 10
-    input_depth: 100                # queue depth of ~/input/focal_track, >= 1
+    input_depth: 1000               # DDS history of ~/input/focal_track, tracks waiting, >= 1
     executor_threads: 1             # 1: lowest latency; >= 2: a new map builds while answering
     kernel_threads: 2               # [1, 16]: the DAC pass and the cloud filling split over this many threads
     output_depth: 10                # queue depth of the outputs, >= 1

@@ -287,8 +287,9 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "input_depth",
         GROUP_NODE,
         "input_depth",
-        100,
-        "queue depth of ~/input/focal_track (several tracks share it)",
+        1000,
+        "DDS history depth of ~/input/focal_track and the most tracks waiting in the input "
+        "queue (a burst beyond it while an answer runs is replaced in DDS unseen)",
         int_range=(1, 100_000),
     ),
     ParamSpec(
