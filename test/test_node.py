@@ -417,7 +417,8 @@ def test_config_file_declares_exactly_the_node_parameters(ros: RosHarness, manif
     for name, value in params.items():
         assert node.get_parameter(name).value == value
         assert node.describe_parameter(name).description
-        assert node.describe_parameter(name).read_only
+        live = next(s.live for s in PARAMS if s.name == name)
+        assert node.describe_parameter(name).read_only is not live
 
 
 def test_config_file_defaults_equal_the_code_defaults() -> None:
@@ -471,6 +472,7 @@ def test_qos_of_both_subscriptions_can_be_overridden_from_a_params_file(
 ) -> None:
     params = tmp_path / "qos.yaml"
     track, vmap = "/trajset_node/input/focal_track", "/trajset_node/input/vector_map"
+    out = "/trajset_node/output/anchor_selection"
     doc = {
         "/**": {
             "ros__parameters": {
@@ -478,6 +480,7 @@ def test_qos_of_both_subscriptions_can_be_overridden_from_a_params_file(
                 "qos_overrides": {
                     track: {"subscription": {"reliability": "reliable", "depth": 3}},
                     vmap: {"subscription": {"durability": "volatile"}},
+                    out: {"publisher": {"reliability": "best_effort", "depth": 2}},
                 },
             }
         }
@@ -491,9 +494,27 @@ def test_qos_of_both_subscriptions_can_be_overridden_from_a_params_file(
         assert (got.reliability, got.depth) == (ReliabilityPolicy.RELIABLE, 3)
         assert node.sub_map.qos_profile.durability == DurabilityPolicy.VOLATILE
         assert node.sub_map.qos_profile.reliability == ReliabilityPolicy.RELIABLE  # kept
+        pub = node.pubs["anchor_selection"].qos_profile  # publishers take overrides too
+        assert (pub.reliability, pub.depth) == (ReliabilityPolicy.BEST_EFFORT, 2)
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def test_a_bad_qos_override_is_one_line_and_exit_2(manifest: Path, tmp_path: Path) -> None:
+    params = tmp_path / "bad_qos.yaml"
+    topic = "/trajset_node/output/anchor_set"
+    doc = {
+        "/**": {
+            "ros__parameters": {"qos_overrides": {topic: {"publisher": {"reliability": "bogus"}}}}
+        }
+    }
+    params.write_text(yaml.safe_dump(doc))
+    cmd = node_command(f"manifest_path:={manifest}", args=("--params-file", str(params)))
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert out.returncode == 2 and len(lines) == 1, out.stderr
+    assert "qos_overrides" in lines[0] and "bogus" in lines[0] and "Traceback" not in out.stderr
 
 
 def test_a_best_effort_sensor_data_publisher_is_answered(

@@ -99,6 +99,8 @@ class NodeCounters:
         lost: track states DDS reported lost before the node saw them (the subscription's
             message-lost event, ``total_count``).
         sets_published: ``~/output/sets`` messages published (one per manifest in force).
+        manifests_loaded: manifests put in force at runtime (``manifest_path`` set live).
+        manifests_rejected: of those, the ones whose sets could not be loaded (sets kept).
     """
 
     latency: LatencyWindow
@@ -118,6 +120,8 @@ class NodeCounters:
     dac_modes: dict[str, int] = field(default_factory=lambda: _zeros(DAC_MODES))
     lost: int = 0
     sets_published: int = 0
+    manifests_loaded: int = 0
+    manifests_rejected: int = 0
 
     def reject(self, cause: str) -> None:
         """Count one rejected track state."""
@@ -159,6 +163,8 @@ class NodeCounters:
         values.append(("sets_loaded", str(len({s.name for s in service.sets.values()}))))
         values += [(f"set.{key}", f"{s.name} (K={s.size})") for key, s in service.sets.items()]
         values.append(("sets_published", str(self.sets_published)))
+        values.append(("manifests_loaded", str(self.manifests_loaded)))
+        values.append(("manifests_rejected", str(self.manifests_rejected)))
         c = dropped if dropped is not None else TrackQueueCounts(0, 0, 0, 0, 0)
         values += [
             ("dropped", str(c.dropped)),

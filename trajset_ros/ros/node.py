@@ -49,6 +49,7 @@ from trajset_ros.core.constants import SCENE_TYPES
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.ros.anchor_msgs import anchor_set_msg, line_list_points
 from trajset_ros.ros.diagnostics import REJECT_INTERNAL, LatencyWindow, NodeCounters
+from trajset_ros.ros.live_params import LiveParameters
 from trajset_ros.ros.outputs import AnswerOutputs
 from trajset_ros.ros.params import ParameterError, declare_parameters, node_settings
 from trajset_ros.ros.qos import MAP_QOS, subscription_overrides, track_qos
@@ -68,6 +69,7 @@ from trajset_ros.ros.topics import (
 )
 from trajset_ros.ros.track_msgs import track_query
 from trajset_ros.serve.anchor_service import AnchorService
+from trajset_ros.serve.live import LiveService
 from trajset_ros.serve.map_builder import MapBuilder, MapBuildOutcome
 from trajset_ros.serve.query import track_id_problem
 from trajset_ros.serve.result import AnchorResult
@@ -120,6 +122,8 @@ class TrajsetNode(Node):
     def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
         t_start = time.perf_counter()
         super().__init__(node_name, **kwargs)
+        # One answer at a time: the answering thread and the services share the service.
+        self._answer_lock = threading.Lock()
         try:
             self.params: dict[str, Any] = declare_parameters(self)
             self.settings = node_settings(self.params)
@@ -131,16 +135,17 @@ class TrajsetNode(Node):
             Node.destroy_node(self)  # type: ignore[no-untyped-call]
             raise
         self._logged_causes: set[str] = set()
-        # One answer at a time: the answering thread and the service share the service.
-        self._answer_lock = threading.Lock()
         self.outputs.publish_sets(
             self.service.sets, self.settings.manifest_path, self.get_clock().now().to_msg()
         )
         self.inbox: LatestPerTrack[tuple[Odometry, float]] = LatestPerTrack(
             max_tracks=self.settings.input_depth
         )
-        # Maps are parsed and built on the builder's thread while the map in force answers.
-        self.map_builder = MapBuilder(self.service, on_done=self._on_map_built)
+        # Maps are parsed and built on the builder's thread while the map in force answers;
+        # live settings and manifests are swapped in between answers (serve.live).
+        self.live = LiveService(self.service, self._answer_lock)
+        self.map_builder = MapBuilder(self.live, on_done=self._on_map_built)
+        self.live_params = LiveParameters(self)
         self.diag_timer = self.create_timer(
             self.settings.diagnostics_period_s, self.publish_diagnostics
         )
@@ -190,7 +195,7 @@ class TrajsetNode(Node):
         except (TrajsetError, RCLError, NameValidationException):
             raise
         except Exception as exc:  # rclpy refusing a qos_overrides.* value
-            raise ParameterError(f"qos_overrides: {type(exc).__name__}: {exc}") from exc
+            raise ParameterError(f"qos_overrides (a params file entry): {exc}") from exc
         self.pub_diag = self.create_publisher(
             DIAGNOSTICS_TYPE, TOPIC_DIAGNOSTICS, DIAGNOSTICS_DEPTH
         )

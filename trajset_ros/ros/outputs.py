@@ -99,11 +99,15 @@ class AnswerOutputs:
         """Subscriptions per output now (the lazy outputs are built while > 0)."""
         return {k: int(pub.get_subscription_count()) for k, pub in self.pubs.items()}
 
+    def set_digests(self, sets: Mapping[str, TrajectorySet]) -> None:
+        """Keep the sha256 of the sets in force (the selections name them)."""
+        self.digests = set_digests(sets)
+
     def publish_sets(
         self, sets: Mapping[str, TrajectorySet], manifest_path: str, stamp: Time
     ) -> None:
         """Publish the served sets on the latched ``~/output/sets`` (and keep their digests)."""
-        self.digests = set_digests(sets)
+        self.set_digests(sets)
         self.pub_sets.publish(served_sets_msg(sets, manifest_path, stamp))
         self.counters.sets_published += 1
 

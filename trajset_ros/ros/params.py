@@ -1,7 +1,8 @@
 """The node's parameters: the declared table, their descriptors and the one validation layer.
 
-Every parameter is declared up front (read-only, typed, described, with a range where
-numeric). Each rule is checked once, by the settings object that owns the field:
+Every parameter is declared up front (typed, described, with a range where numeric; read-only
+unless marked ``live``: those are applied at runtime by :mod:`trajset_ros.ros.live_params`).
+Each rule is checked once, by the settings object that owns the field:
 classifier fields by :class:`~trajset_ros.classify.settings.ClassifierSettings`, service
 fields by :class:`~trajset_ros.serve.settings.ServiceSettings`, the node's own fields by
 :class:`NodeSettings`. This module declares, converts types (``< 0`` -> None for the unbounded
@@ -119,6 +120,8 @@ class ParamSpec:
         float_range: descriptor range of a double parameter.
         int_range: descriptor range of an integer parameter.
         none_below_zero: a value < 0 sets the field to None (an unbounded classifier bound).
+        live: settable while the node runs (``ros2 param set``; :mod:`trajset_ros.ros.live_params`);
+            else read-only (restart to change).
     """
 
     name: str
@@ -129,6 +132,7 @@ class ParamSpec:
     float_range: tuple[float, float] | None = None
     int_range: tuple[int, int] | None = None
     none_below_zero: bool = False
+    live: bool = False
 
     def setting(self, value: Any) -> Any:
         """The settings field value of a parameter value."""
@@ -152,6 +156,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "manifest_path",
         "",
         "manifest.json of a set folder, or the folder",
+        live=True,
     ),
     ParamSpec(
         "map_frame",
@@ -167,6 +172,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         _CLASSIFIER.search_radius_m,
         "candidate lanes: centerline within this distance of the position (m)",
         float_range=(0.0, 1000.0),
+        live=True,
     ),
     ParamSpec(
         "classifier.heading_threshold_deg",
@@ -175,6 +181,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         _CLASSIFIER.heading_threshold_deg,
         "candidate lanes: local direction within this angle of the heading (deg)",
         float_range=(0.0, 180.0),
+        live=True,
     ),
     ParamSpec(
         "classifier.max_goal_distance_m",
@@ -183,6 +190,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         _bound(_CLASSIFIER.max_goal_distance_m),
         "fixed cap on the goal search's travelled centerline length (m); < 0: no cap",
         none_below_zero=True,
+        live=True,
     ),
     ParamSpec(
         "classifier.dfs_roots",
@@ -190,6 +198,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "dfs_roots",
         _CLASSIFIER.dfs_roots,
         "DFS from the source lane only, or from every candidate (the paper's text)",
+        live=True,
     ),
     ParamSpec(
         "classifier.goal_horizon_s",
@@ -198,6 +207,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         _bound(_CLASSIFIER.goal_horizon_s),
         "goal search reach bound: speed * horizon + goal_margin_m (s); < 0: unbounded",
         none_below_zero=True,
+        live=True,
     ),
     ParamSpec(
         "classifier.goal_margin_m",
@@ -205,6 +215,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "goal_margin_m",
         _CLASSIFIER.goal_margin_m,
         "margin of the speed-dependent DFS bound (m)",
+        live=True,
     ),
     ParamSpec(
         "classifier.tag_rule",
@@ -212,6 +223,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "tag_rule",
         _CLASSIFIER.tag_rule,
         "tag 1 if any goal lane is an intersection lane, or if the first one is",
+        live=True,
     ),
     ParamSpec(
         "dac.enabled",
@@ -219,6 +231,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "dac_enabled",
         _SERVICE.dac_enabled,
         "prune anchors that leave the drivable area",
+        live=True,
     ),
     ParamSpec(
         "dac.raster_resolution_m",
@@ -227,6 +240,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         _SERVICE.raster_resolution_m,
         "cell size of the drivable-area raster (m)",
         float_range=(0.0, MAX_RASTER_RESOLUTION_M),
+        live=True,
     ),
     ParamSpec(
         "dac.margin_m",
@@ -235,6 +249,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         _SERVICE.dac_margin_m,
         "a point within this distance of the drivable area counts as inside (m; 0: strict)",
         float_range=(0.0, MAX_MARGIN_M),
+        live=True,
     ),
     ParamSpec(
         "dac.min_kept",
@@ -244,6 +259,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "fewer anchors inside: serve this many with the fewest points outside, flagged "
         "dac_fallback (0: strict; no anchor inside is then an invalid answer)",
         int_range=(0, MAX_DAC_MIN_KEPT),
+        live=True,
     ),
     ParamSpec(
         "output_frame",
@@ -251,6 +267,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "output_frame",
         _SERVICE.output_frame,
         "map: anchors placed at the track's pose; actor: anchors in the track's frame",
+        live=True,
     ),
     ParamSpec(
         "markers.enabled",
@@ -258,6 +275,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         "markers_enabled",
         True,
         "publish ~/output/markers (one LINE_LIST per answer; built only while subscribed)",
+        live=True,
     ),
     ParamSpec(
         "markers.max_anchors",
@@ -266,6 +284,7 @@ PARAMS: Final[tuple[ParamSpec, ...]] = (
         50,
         "cap on the anchors drawn in the markers (the set's first ones)",
         int_range=(1, 100_000),
+        live=True,
     ),
     ParamSpec(
         "diagnostics_period_s",
@@ -329,12 +348,12 @@ _PY_TO_PARAM_TYPE: Final[dict[type, int]] = {
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """The read-only descriptor of a parameter (type, description, range)."""
+    """The descriptor of a parameter (type, description, range; read-only unless live)."""
     d = ParameterDescriptor(
         name=spec.name,
         type=_PY_TO_PARAM_TYPE[type(spec.default)],
         description=spec.description,
-        read_only=True,
+        read_only=not spec.live,
     )
     if spec.float_range is not None:
         d.floating_point_range = [
@@ -347,7 +366,12 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     return d
 
 
-def _converted(spec: ParamSpec, value: Any) -> Any:
+def converted(spec: ParamSpec, value: Any) -> Any:
+    """A parameter value in its spec's Python type (an int for a double is widened).
+
+    Raises:
+        ParameterError: a value of another type.
+    """
     expected = type(spec.default)
     if expected is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
@@ -370,7 +394,7 @@ def declare_parameters(node: Node) -> dict[str, Any]:
             param = node.declare_parameter(spec.name, spec.default, descriptor(spec))
         except Exception as exc:  # wrong type or out of the descriptor's range
             raise ParameterError(f"parameter '{spec.name}': {exc}") from exc
-        values[spec.name] = _converted(spec, param.value)
+        values[spec.name] = converted(spec, param.value)
     return values
 
 
