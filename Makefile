@@ -11,7 +11,7 @@ MSGS_FILES := $(wildcard $(MSGS_SRC)/CMakeLists.txt $(MSGS_SRC)/package.xml $(MS
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: venv test lint typecheck pytest demo bench clean
+.PHONY: venv ament-index test lint typecheck pytest demo bench clean
 
 venv: $(STAMP)
 
@@ -32,8 +32,27 @@ $(STAMP): requirements.txt requirements-av2.txt requirements-dev.txt requirement
 	cmake --install $(MSGS_BUILD) > $(MSGS_BUILD)/install.log
 	$(BIN)/python -c "import trajset_msgs.msg, trajset_msgs.srv"
 	$(BIN)/pip install -q --no-deps --no-build-isolation -e .
+	$(MAKE) --no-print-directory ament-index
 	@! $(BIN)/pip show -q torch 2>/dev/null || (echo "torch must not be in the venv" && exit 1)
 	touch $(STAMP)
+
+# The venv prefix as an ament prefix (what colcon's install/ would hold), so that
+# ament_index_python.get_package_share_directory('trajset_ros') and launch_ros find the package:
+# the index entry, share/trajset_ros (package.xml, config and launch linked to the checkout, as
+# pip's editable install links the code), lib/trajset_ros/<executable>, and a .pth line that
+# appends the venv to AMENT_PREFIX_PATH in every interpreter of the venv.
+ament-index:
+	$(eval PURELIB := $(shell $(BIN)/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])"))
+	mkdir -p $(VENV)/share/ament_index/resource_index/packages $(VENV)/share/trajset_ros \
+		$(VENV)/lib/trajset_ros
+	cp resource/trajset_ros $(VENV)/share/ament_index/resource_index/packages/trajset_ros
+	ln -sfn $(abspath package.xml) $(VENV)/share/trajset_ros/package.xml
+	ln -sfn $(abspath config) $(VENV)/share/trajset_ros/config
+	ln -sfn $(abspath launch) $(VENV)/share/trajset_ros/launch
+	for exe in trajset_node trajset_lifecycle_node; do \
+		ln -sf ../../bin/$$exe $(VENV)/lib/trajset_ros/$$exe; done
+	printf '%s\n' "import os, sys; p = [e for e in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if e]; os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join(p + ([] if sys.prefix in p else [sys.prefix]))" \
+		> $(PURELIB)/trajset_ament_prefix.pth
 
 lint: venv
 	$(BIN)/ruff check .

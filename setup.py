@@ -30,6 +30,7 @@ setup(
         "console_scripts": [
             "trajset = trajset_ros.cli.main:main",
             "trajset_node = trajset_ros.node:main",
+            "trajset_lifecycle_node = trajset_ros.node:lifecycle_main",
         ],
     },
 )

@@ -193,7 +193,9 @@ def test_a_burst_of_601_best_effort_states_is_counted_in_full(
             keys = ("answered", "rejected", "dropped.superseded", "dropped.overflow", "lost")
             return sum(int(d[k]) for k in keys)
 
-        assert wait_until(lambda: counted() == 601, 20.0, poll=0.3), counted()
+        keys = ("answered", "rejected", "dropped.superseded", "dropped.overflow", "lost")
+        ok = wait_until(lambda: counted() == 601, 20.0, poll=0.3)
+        assert ok, {k: v for k, v in client.diagnostic_values().items() if k in keys}
         time.sleep(0.5)
         assert counted() == 601
     finally:

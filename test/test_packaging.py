@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import os
 import runpy
 import sys
 from pathlib import Path
@@ -30,6 +31,7 @@ PYTHON_KEYS = {
     "psutil": "python3-psutil",
     "pytest": "python3-pytest",
     "hypothesis": "python3-hypothesis",
+    "orjson": "python3-orjson",
     "PIL": "python3-pil",
     "setuptools": "python3-setuptools",
 }
@@ -66,9 +68,8 @@ def _third_party_imports(folder: Path, skip: tuple[str, ...] = ()) -> set[str]:
 @pytest.mark.parametrize(
     ("folder", "kinds"),
     [
-        # trajset_ros/testing/ holds the fixtures tests and benches share: test dependencies
+        # the installed package, trajset_ros/testing/ included (tests and benches share it)
         (REPO_ROOT / PACKAGE, ("exec_depend",)),
-        (REPO_ROOT / PACKAGE / "testing", ("exec_depend", "test_depend")),
         (REPO_ROOT / "launch", ("exec_depend",)),
         (REPO_ROOT / "test", ("exec_depend", "test_depend", "buildtool_depend")),
     ],
@@ -79,11 +80,25 @@ def test_package_xml_declares_every_import(folder: Path, kinds: tuple[str, ...])
     local = {p.stem for p in (REPO_ROOT / "test").glob("*.py")} | {"conftest"}
     missing = sorted(
         name
-        for name in _third_party_imports(folder, ("testing",) if folder.name == PACKAGE else ())
-        - local
+        for name in _third_party_imports(folder) - local
         if PYTHON_KEYS.get(name, name) not in declared
     )
     assert not missing, f"package.xml does not declare: {missing}"
+
+
+def test_package_xml_declares_nothing_unused_and_scopes_it() -> None:
+    """Every exec_depend is imported by the package or the launch file, every test_depend by
+    the tests; none is both."""
+    deps, _ = _package_xml()
+    keys = {v: k for k, v in PYTHON_KEYS.items()}
+    shipped = _third_party_imports(REPO_ROOT / PACKAGE) | _third_party_imports(REPO_ROOT / "launch")
+    tests = _third_party_imports(REPO_ROOT / "test") | shipped
+    runtime_only: set[str] = set()
+    unused = sorted(d for d in deps["exec_depend"] - runtime_only if keys.get(d, d) not in shipped)
+    assert not unused, f"exec_depend not imported by trajset_ros or launch/: {unused}"
+    stale = sorted(d for d in deps["test_depend"] if keys.get(d, d) not in tests)
+    assert not stale, f"test_depend not imported by the tests: {stale}"
+    assert not deps["test_depend"] & deps["exec_depend"] - {"ament_index_python"}
 
 
 def _setup_kwargs(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
@@ -124,3 +139,23 @@ def test_launch_file_parses_and_names_installed_paths(monkeypatch: pytest.Monkey
     assert "trajset_node" in scripts and kw["name"] == PACKAGE
     root = ElementTree.parse(REPO_ROOT / "package.xml").getroot()
     assert root.findtext("name") == PACKAGE
+
+
+def test_the_venv_prefix_holds_the_package_as_ros_tools_look_it_up() -> None:
+    """``make venv``: get_package_share_directory, the launch file's paths, lib/<pkg>/<exe>."""
+    from ament_index_python.packages import get_package_prefix, get_package_share_directory
+
+    share = Path(get_package_share_directory(PACKAGE))
+    assert (share / "package.xml").read_text() == (REPO_ROOT / "package.xml").read_text()
+    tree = ast.parse(LAUNCH.read_text())
+    config = next(
+        n
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "CONFIG" for t in n.targets)
+    )
+    parts = [a.value for a in ast.walk(config.value) if isinstance(a, ast.Constant)]
+    assert (share / Path(*parts)).is_file()  # the launch file's default params_file
+    assert (share / "launch" / LAUNCH.name).resolve() == LAUNCH.resolve()
+    for exe in ("trajset_node", "trajset_lifecycle_node"):  # what launch_ros' Node(...) runs
+        path = Path(get_package_prefix(PACKAGE)) / "lib" / PACKAGE / exe
+        assert path.is_file() and os.access(path, os.X_OK), path

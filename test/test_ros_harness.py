@@ -142,7 +142,7 @@ def _env_handed_to_rclpy(monkeypatch: pytest.MonkeyPatch) -> dict[str, str | Non
 
     seen: dict[str, str | None] = {}
 
-    def fake_main(args: object = None) -> int:
+    def fake_main(args: object = None, **kw: object) -> int:
         seen.update({k: os.environ.get(k) for k in _DDS_KEYS})
         return 0
 

@@ -12,11 +12,12 @@ import sys
 from collections.abc import Sequence
 
 
-def main(args: Sequence[str] | None = None) -> int:
+def main(args: Sequence[str] | None = None, lifecycle: bool = False) -> int:
     """Run ``trajset_node`` until shut down.
 
     Args:
         args: ROS command-line arguments (default ``sys.argv``).
+        lifecycle: run the lifecycle node (unconfigured until its manager configures it).
 
     Returns:
         Process exit code (2 on a refused parameter or manifest).
@@ -29,7 +30,12 @@ def main(args: Sequence[str] | None = None) -> int:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from trajset_ros.ros.node import main as run_node
 
-    return run_node(args)
+    return run_node(args, lifecycle=lifecycle)
+
+
+def lifecycle_main(args: Sequence[str] | None = None) -> int:
+    """Run ``trajset_lifecycle_node`` (the managed node) until shut down."""
+    return main(args, lifecycle=True)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,8 @@ from trajset_ros.serve.track_queue import TrackQueueCounts
 
 REJECT_INTERNAL: Final[str] = "internal_error"
 """An unexpected error while answering (a bug): counted, nothing published."""
+REJECT_INACTIVE: Final[str] = "inactive"
+"""A state that reached the lifecycle node while configured but not active: counted only."""
 
 
 class LatencyWindow:

@@ -27,7 +27,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, Final
 
 import rclpy
@@ -48,7 +48,12 @@ from std_msgs.msg import ColorRGBA, Header, String
 from trajset_ros.core.constants import SCENE_TYPES
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.ros.anchor_msgs import anchor_set_msg, line_list_points
-from trajset_ros.ros.diagnostics import REJECT_INTERNAL, LatencyWindow, NodeCounters
+from trajset_ros.ros.diagnostics import (
+    REJECT_INACTIVE,
+    REJECT_INTERNAL,
+    LatencyWindow,
+    NodeCounters,
+)
 from trajset_ros.ros.live_params import LiveParameters
 from trajset_ros.ros.outputs import AnswerOutputs
 from trajset_ros.ros.params import ParameterError, declare_parameters, node_settings
@@ -106,6 +111,10 @@ def load_service(settings: Any) -> AnchorService:
         ) from exc
 
 
+class _Inactive(Exception):  # noqa: N818 - control flow, not an error
+    """A service request while the (lifecycle) node is not active."""
+
+
 class TrajsetNode(Node):
     """The online node (see the module docstring and docs/node.md).
 
@@ -119,6 +128,10 @@ class TrajsetNode(Node):
         ArtifactError: the manifest or one of its served sets cannot be loaded.
     """
 
+    active: bool = True
+    """Whether track states are answered (the lifecycle node: only while active)."""
+    _up: bool = False
+
     def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
         t_start = time.perf_counter()
         super().__init__(node_name, **kwargs)
@@ -126,13 +139,27 @@ class TrajsetNode(Node):
         self._answer_lock = threading.Lock()
         try:
             self.params: dict[str, Any] = declare_parameters(self)
-            self.settings = node_settings(self.params)
-            self.service = load_service(self.settings)
-            self.counters = NodeCounters(LatencyWindow(self.settings.latency_window))
-            self._create_endpoints()
+            self._bring_up(t_start)
         except BaseException:
             # A refused start destroys its rcl node here, not in a garbage collection later.
             Node.destroy_node(self)  # type: ignore[no-untyped-call]
+            raise
+
+    def _bring_up(self, t_start: float) -> None:
+        """Settings, sets, endpoints and threads from the parameter values (``self.params``).
+
+        Raises:
+            ParameterError: a parameter value (or a QoS override) is refused.
+            ArtifactError: the manifest or one of its served sets cannot be loaded.
+        """
+        self.settings = node_settings(self.params)
+        self.service = load_service(self.settings)
+        self.counters = NodeCounters(LatencyWindow(self.settings.latency_window))
+        try:
+            self._create_endpoints()
+        except BaseException:
+            self._destroy_endpoints()
+            self.service.close()
             raise
         self._logged_causes: set[str] = set()
         self.outputs.publish_sets(
@@ -159,6 +186,7 @@ class TrajsetNode(Node):
             target=self._warm_up, args=(t_start,), name="trajset_warm_up", daemon=True
         )
         self._warm_thread.start()
+        self._up = True
         sets = ", ".join(f"{t}={s.name} (K={s.size})" for t, s in self.service.sets.items())
         self._log().info(
             f"ready in {self.startup_seconds * 1e3:.0f} ms: sets {sets}; waiting for a map on "
@@ -217,12 +245,40 @@ class TrajsetNode(Node):
             self._log().warning(f"kernel warm-up failed: {exc!r}")
         self.warm_seconds = time.perf_counter() - t_start
 
-    def destroy_node(self) -> None:
-        """Destroy the node and stop the answering and kernel helper threads."""
+    def _release(self) -> None:
+        """Stop the answering, map and kernel helper threads; destroy the endpoints."""
+        if not self._up:
+            return
+        self._up = False
+        self.remove_on_set_parameters_callback(self.live_params.on_set)
         self.inbox.close()
         self._worker.join(timeout=5.0)
         self.map_builder.close(timeout=5.0)
+        self.live_params.wait_loaded(timeout=5.0)
         self.service.close()
+        self._destroy_endpoints()
+
+    def _destroy_endpoints(self) -> None:
+        """Destroy what :meth:`_create_endpoints` made (so far), through the node's methods."""
+        destroy: dict[str, Callable[[Any], Any]] = {
+            "sub_track": self.destroy_subscription,
+            "sub_map": self.destroy_subscription,
+            "srv": self.destroy_service,
+            "srv_selection": self.destroy_service,
+            "pub_diag": self.destroy_publisher,
+            "diag_timer": self.destroy_timer,
+        }
+        for name, how in destroy.items():
+            entity = self.__dict__.pop(name, None)
+            if entity is not None:
+                how(entity)
+        outputs = self.__dict__.pop("outputs", None)
+        for pub in (*outputs.pubs.values(), outputs.pub_sets) if outputs is not None else ():
+            self.destroy_publisher(pub)
+
+    def destroy_node(self) -> None:
+        """Destroy the node and stop the answering and kernel helper threads."""
+        self._release()
         super().destroy_node()  # type: ignore[no-untyped-call]
 
     def wait_warm(self, timeout: float | None = None) -> bool:
@@ -355,6 +411,9 @@ class TrajsetNode(Node):
         )
 
     def _answer(self, msg: Odometry, t0: float) -> None:
+        if not self.active:  # the lifecycle node, configured but not active: counted only
+            self.counters.reject(REJECT_INACTIVE)
+            return
         subs = self.subscribers()
         cloud = subs[OUTPUT_CLOUD] > 0  # the kernel writes the cloud's points in its pass
         result = self.service.answer(track_query(msg), cloud=cloud)
@@ -362,17 +421,26 @@ class TrajsetNode(Node):
             self._rejected(result)
         self.outputs.publish(result, msg.header.stamp, subs, t0)
 
+    def _service_answer(self, track: Odometry) -> AnchorResult:
+        """The answer to a service request (:class:`_Inactive` while not active)."""
+        if not self.active:
+            raise _Inactive
+        return self.service.answer(track_query(track))
+
     def _on_request(self, request: Any, response: Any) -> Any:
         """``~/get_anchor_set``: the answer to one track state (``valid`` False: rejected)."""
         self.counters.service_requests += 1
         track = request.track
         try:
             with self._answer_lock:
-                result = self.service.answer(track_query(track))
+                result = self._service_answer(track)
             header = Header(stamp=track.header.stamp, frame_id=result.frame_id)
             response.anchor_set = anchor_set_msg(result, header)
             response.valid = result.valid
             response.reason = result.reason or ""
+        except _Inactive:
+            response.valid, response.reason = False, REJECT_INACTIVE
+            response.anchor_set.reason = REJECT_INACTIVE
         except Exception as exc:  # never crash on input; nothing presented as valid
             self._log_once(REJECT_INTERNAL, f"could not answer a request: {exc!r}")
             response.valid = False
@@ -387,9 +455,11 @@ class TrajsetNode(Node):
         track = request.track
         try:
             with self._answer_lock:
-                result = self.service.answer(track_query(track))
+                result = self._service_answer(track)
             header = Header(stamp=track.header.stamp, frame_id=self.service.settings.map_frame)
             response.selection = anchor_selection_msg(result, header, self.outputs.digests)
+        except _Inactive:
+            response.selection.valid, response.selection.reason = False, REJECT_INACTIVE
         except Exception as exc:  # never crash on input; nothing presented as valid
             self._log_once(REJECT_INTERNAL, f"could not answer a request: {exc!r}")
             response.selection.valid = False
@@ -415,11 +485,13 @@ class TrajsetNode(Node):
         self.pub_diag.publish(arr)
 
 
-def main(args: Sequence[str] | None = None) -> int:
+def main(args: Sequence[str] | None = None, lifecycle: bool = False) -> int:
     """Console script ``trajset_node``: run the node until interrupted.
 
     Args:
         args: command line (default ``sys.argv``), ROS arguments included.
+        lifecycle: run the lifecycle node (``trajset_ros.ros.lifecycle_node``): it waits
+            unconfigured for its lifecycle manager (``ros2 lifecycle set ... configure``).
 
     Returns:
         Exit code: 0, or 2 when the ROS arguments, a parameter or the manifest is refused
@@ -432,13 +504,13 @@ def main(args: Sequence[str] | None = None) -> int:
         return 2
     try:
         try:
-            node = TrajsetNode()
+            node = _lifecycle_node() if lifecycle else TrajsetNode()
         except (TrajsetError, RCLError, NameValidationException) as exc:
             # ParameterError, ArtifactError, a bad remapped name: one line, no traceback.
             text = _rcl_message(exc) if isinstance(exc, RCLError) else str(exc)
             rclpy.logging.get_logger(NODE_NAME).error(text)  # type: ignore[no-untyped-call]
             return 2
-        threads = node.settings.executor_threads
+        threads = int(node.get_parameter("executor_threads").value)
         executor: SingleThreadedExecutor | MultiThreadedExecutor = (
             SingleThreadedExecutor() if threads == 1 else MultiThreadedExecutor(num_threads=threads)
         )
@@ -454,6 +526,12 @@ def main(args: Sequence[str] | None = None) -> int:
         if rclpy.utilities.ok():
             rclpy.shutdown()
     return 0
+
+
+def _lifecycle_node() -> TrajsetNode:
+    from trajset_ros.ros.lifecycle_node import TrajsetLifecycleNode
+
+    return TrajsetLifecycleNode()
 
 
 def _rcl_message(exc: BaseException) -> str:

@@ -398,6 +398,15 @@ def declare_parameters(node: Node) -> dict[str, Any]:
     return values
 
 
+def read_parameters(node: Node) -> dict[str, Any]:
+    """The current values of the parameters :func:`declare_parameters` declared, type-checked.
+
+    Raises:
+        ParameterError: a value of the wrong type.
+    """
+    return {spec.name: converted(spec, node.get_parameter(spec.name).value) for spec in PARAMS}
+
+
 def _build(cls: Any, group: str, kwargs: dict[str, Any], values: Mapping[str, Any]) -> Any:
     try:
         return cls(**kwargs)
