@@ -5,9 +5,15 @@ default configuration (markers on, 50 anchors drawn). Track states cycle over th
 the map (intersection, non-intersection, unknown -> fallback set) and ten track ids, one in
 flight at a time (closed loop on ``~/output/anchor_set``).
 
-1. The node as its own process (``python -m trajset_ros.node``, as deployed), a sink process
-   subscribed to ``~/output/anchor_set`` only (the lazy outputs are not built): processing
-   p50 / p99 from the node's /diagnostics over the last ``--messages`` answers.
+0. The node as its own process (``python -m trajset_ros.node``, as deployed), a sink process
+   subscribed to the compact ``~/output/anchor_selection`` only (no other output is built):
+   processing p50 / p99 from the node's /diagnostics over the last ``--messages`` answers, the
+   ``~/get_anchor_selection`` round trip, and the selection's size (K = 5,000, every anchor
+   kept: the largest it can be; and at the benchmark's poses).
+1. The same node process, a sink subscribed to ``~/output/anchor_set`` only (the AnchorSet
+   built, the lazy outputs not): processing p50 / p99. With ``--old-src DIR`` (a checkout of an
+   earlier commit, e.g. ``git archive 63aa927 trajset_ros | tar -x -C DIR``) the same figure of
+   that code's node, in the same run: the same-run baseline of the AnchorSet-only path.
 2. The service round trip: ``~/get_anchor_set`` called from this process, request sent ->
    response received.
 3. Every output subscribed (a second sink process takes all of them, serialized, as a C++
@@ -59,6 +65,7 @@ from node_bench_common import (  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import PointCloud2, PointField  # noqa: E402
 from std_msgs.msg import (  # noqa: E402
     ColorRGBA,
@@ -83,8 +90,10 @@ from trajset_ros.ros.anchor_msgs import (  # noqa: E402
     line_list_points,
 )
 from trajset_ros.ros.client import NodeClient, stop_process, wait_matched  # noqa: E402
+from trajset_ros.ros.selection_msgs import anchor_selection_msg  # noqa: E402
 from trajset_ros.ros.topics import (  # noqa: E402
     OUTPUT_ANCHOR_SET,
+    OUTPUT_SELECTION,
     OUTPUTS,
 )
 from trajset_ros.ros.topics import OUTPUT_TYPES as TYPES  # noqa: E402
@@ -100,11 +109,9 @@ def odometry(i: int, frame: str = "map") -> Odometry:
     return odometry_msg(f"track{i % 10}", i + 1, x, y, yaw, vx=5.0, frame_id=frame)
 
 
-def driver(node: Node, target: str) -> NodeClient:
-    """A client of ``target`` waiting for each answer on ``~/output/anchor_set`` (serialized)."""
-    return NodeClient(
-        node, target, (OUTPUT_ANCHOR_SET,), raw=(OUTPUT_ANCHOR_SET,), keep=(), depth=100
-    )
+def driver(node: Node, target: str, output: str = OUTPUT_ANCHOR_SET) -> NodeClient:
+    """A client of ``target`` waiting for each answer on ``~/output/<output>`` (serialized)."""
+    return NodeClient(node, target, (output,), raw=(output,), keep=(), depth=100)
 
 
 def run(client: NodeClient, n: int, offset: int = 0, timeout: float = 5.0) -> tuple[list[int], int]:
@@ -218,11 +225,18 @@ class RelayNode(Node):
         t0 = time.perf_counter()
         i = msg.header.stamp.nanosec - 1
         pre = self.prebuilt[i % len(self.prebuilt)]
-        for k in ("anchor_set", "anchor_cloud"):
+        for k in ("anchor_selection", "anchor_set", "anchor_cloud"):
             pre[k].header.stamp = msg.header.stamp
         scene = dict(pre["scene_doc"])
         scene["stamp"] = {"sec": msg.header.stamp.sec, "nanosec": msg.header.stamp.nanosec}
-        for k in ("anchor_set", "anchor_ids", "anchors", "anchor_cloud", "markers"):
+        for k in (
+            "anchor_selection",
+            "anchor_set",
+            "anchor_ids",
+            "anchors",
+            "anchor_cloud",
+            "markers",
+        ):
             self.pubs[k].publish(pre[k])
         self.pubs["scene"].publish(String(data=orjson.dumps(scene).decode()))
         self.latency.append(time.perf_counter() - t0)
@@ -239,6 +253,7 @@ def prebuild(manifest: Path, vector_map: VectorMap, cap: int) -> list[dict[str, 
         out.append(
             {
                 "anchor_set": anchor_set_msg(r, Header(frame_id="map")),
+                "anchor_selection": anchor_selection_msg(r, Header(frame_id="map"), {}),
                 "anchors": anchors_msg(r.anchors),
                 "anchor_ids": anchor_ids_msg(r.anchor_ids),
                 "anchor_cloud": anchor_cloud_msg(r.anchors, r.anchor_ids, header),
@@ -325,8 +340,20 @@ class NodeProcess:
     NAME = "trajset_node_proc"
 
     def __init__(
-        self, ctx: Context, manifest: Path, window: int, cap: int, params: list[str]
+        self,
+        ctx: Context,
+        manifest: Path,
+        window: int,
+        cap: int,
+        params: list[str],
+        output: str = OUTPUT_ANCHOR_SET,
+        name: str = NAME,
+        src: str | None = None,
     ) -> None:
+        self.NAME = name
+        env = dict(os.environ)
+        if src is not None:  # another checkout's trajset_ros first on the path
+            env["PYTHONPATH"] = os.pathsep.join(p for p in (src, env.get("PYTHONPATH")) if p)
         cmd = [
             sys.executable,
             "-m",
@@ -344,9 +371,10 @@ class NodeProcess:
             f"markers.max_anchors:={cap}",
             *(a for kv in params for a in ("-p", kv)),
         ]
-        self.proc = subprocess.Popen(cmd, env=dict(os.environ))
-        self.node = rclpy.create_node("trajset_bench_proc_driver", context=ctx)
-        self.drv = driver(self.node, f"/{self.NAME}")
+        self.proc = subprocess.Popen(cmd, env=env)
+        self.node = rclpy.create_node(f"{name}_driver", context=ctx)
+        self.drv = driver(self.node, f"/{self.NAME}", output)
+        self.output = output
         self.diag: list[dict[str, str]] = []
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
         self.ex = spin_in_thread(ctx, self.node)
@@ -365,7 +393,7 @@ class NodeProcess:
 
     def latency(self, n: int) -> dict[str, Any]:
         """The node's processing percentiles over its last ``n`` answers (all reported)."""
-        total = self.drv.count(OUTPUT_ANCHOR_SET)
+        total = self.drv.count(self.output)
         self.wait(
             lambda: self.diag and int(self.diag[-1].get("answered", "0")) >= total,
             "diagnostics did not report every answer",
@@ -389,15 +417,67 @@ class NodeProcess:
         stop(self.proc)
 
 
-def service_round_trips(drv: NodeClient, n: int, offset: int) -> list[float]:
+def service_round_trips(
+    drv: NodeClient, n: int, offset: int, selection: bool = False
+) -> list[float]:
+    """Round trips of ``~/get_anchor_set`` (or ``~/get_anchor_selection``), seconds."""
     out = []
     for i in range(offset, offset + n):
         t0 = time.perf_counter()
-        resp = drv.call(odometry(i), timeout=10.0)
+        if selection:
+            resp = drv.call_selection(odometry(i), timeout=10.0).selection
+        else:
+            resp = drv.call(odometry(i), timeout=10.0)
         out.append(time.perf_counter() - t0)
         if not resp.valid:
             raise RuntimeError(f"service answer not valid: {resp.reason}")
     return out
+
+
+def selection_sizes(manifest: Path, vector_map: VectorMap) -> dict[str, Any]:
+    """Serialized AnchorSelection bytes: every anchor kept (DAC off), and at the poses."""
+    out: dict[str, Any] = {}
+    for label, settings in (("all_kept", ServiceSettings(dac_enabled=False)), ("poses", None)):
+        svc = AnchorService.from_manifest(manifest, settings or ServiceSettings())
+        svc.install_map(svc.build_map_state(vector_map))
+        sizes = {}
+        for i, (x, y, yaw, name) in enumerate(POSES):
+            r = svc.answer(TrackQuery(f"track{i}", "map", i + 1, x, y, yaw))
+            sel = anchor_selection_msg(r, Header(frame_id="map"), {"": "0" * 64})
+            sel.set_sha256 = "0" * 64  # as the node fills it
+            aset = anchor_set_msg(r, Header(frame_id="map"))
+            sizes[name] = {
+                "k_kept": r.k_kept,
+                "selection_bytes": len(serialize_message(sel)),
+                "anchor_set_bytes": len(serialize_message(aset)),
+            }
+        out[label] = sizes
+        svc.close()
+    return out
+
+
+def connect(node_proc: NodeProcess, target: str, output: str, map_text: str) -> None:
+    """Wait for the node process and the sink on ``output``, send the map, wait for it."""
+    drv = node_proc.drv
+    node_proc.wait(lambda: drv.pub_track is not None and drv.wait_connected(1.0), "no node")
+    node_proc.wait(
+        lambda: drv.node.count_subscribers(f"{target}/output/{output}") >= 2,
+        "sink did not subscribe",
+    )
+    drv.send_map(map_text)
+    node_proc.wait(
+        lambda: node_proc.diag and node_proc.diag[-1].get("map_loaded") == "true", "no map"
+    )
+    until_answered(drv, target)
+
+
+def measure(node_proc: NodeProcess, warm: int, n: int, offset: int = 0) -> dict[str, Any]:
+    """Warm-up then ``n`` closed-loop states; the node's processing percentiles over them."""
+    run(node_proc.drv, warm, offset=offset)
+    _, missed = run(node_proc.drv, n, offset=offset + warm)
+    figures = node_proc.latency(n)
+    figures["missed"] = missed
+    return figures
 
 
 def main() -> None:
@@ -415,6 +495,13 @@ def main() -> None:
         metavar="NAME:=VALUE",
         help="a node parameter over the defaults (repeatable, e.g. kernel_threads:=1)",
     )
+    ap.add_argument(
+        "--old-src",
+        default=None,
+        help="a checkout of an earlier commit (its trajset_ros folder's parent): its node's "
+        "anchor_set-only processing in the same run",
+    )
+    ap.add_argument("--skip-all-outputs", action="store_true", help="skip phases 3 and 4")
     ap.add_argument("--sink", nargs="*", help=argparse.SUPPRESS)
     ap.add_argument("--relay", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -442,25 +529,58 @@ def main() -> None:
     node_proc = NodeProcess(ctx, manifest, n, args.max_marker_anchors, args.param)
     target = f"/{NodeProcess.NAME}"
     try:
-        drv = node_proc.drv
+        # 0. the compact selection only: a sink process subscribed to anchor_selection only.
+        sel_node = NodeProcess(
+            ctx, manifest, n, args.max_marker_anchors, args.param, OUTPUT_SELECTION, "trajset_sel"
+        )
+        sel_sink = spawn("--sink", f"/trajset_sel={OUTPUT_SELECTION}")
+        try:
+            connect(sel_node, "/trajset_sel", OUTPUT_SELECTION, map_text)
+            sel = measure(sel_node, warm, n)
+            figures["processing_selection_only_ms"] = sel
+            print(f"node process, anchor_selection only: processing (ms): {sel}")
+            service_round_trips(sel_node.drv, 20, 10**6, selection=True)
+            rtt = service_round_trips(sel_node.drv, args.service_calls, 2 * 10**6, selection=True)
+            figures["selection_service_round_trip_ms"] = percentiles_ms(rtt)
+            print(
+                "service ~/get_anchor_selection round trip (ms): "
+                f"{figures['selection_service_round_trip_ms']}"
+            )
+        finally:
+            sel_node.close()
+            stop(sel_sink)
+        figures["selection_sizes"] = selection_sizes(manifest, vector_map)
+        print(f"selection sizes (bytes): {figures['selection_sizes']}")
+
         # 1. node process, a sink process subscribed to anchor_set only.
+        drv = node_proc.drv
         procs.append(spawn("--sink", f"{target}={OUTPUT_ANCHOR_SET}"))
-        node_proc.wait(lambda: drv.pub_track is not None and drv.wait_connected(1.0), "no node")
-        node_proc.wait(
-            lambda: drv.node.count_subscribers(f"{target}/output/{OUTPUT_ANCHOR_SET}") >= 2,
-            "sink did not subscribe",
-        )
-        drv.send_map(map_text)
-        node_proc.wait(
-            lambda: node_proc.diag and node_proc.diag[-1].get("map_loaded") == "true", "no map"
-        )
-        until_answered(drv, "node process")
-        run(drv, warm)
-        _, missed = run(drv, n, offset=warm)
-        figures["processing_anchor_set_only_ms"] = node_proc.latency(n)
-        figures["processing_anchor_set_only_ms"]["missed"] = missed
-        print(f"node process, anchor_set only: processing (ms): {node_proc.diag[-1:]!s:.0}", end="")
-        print(figures["processing_anchor_set_only_ms"])
+        connect(node_proc, target, OUTPUT_ANCHOR_SET, map_text)
+        figures["processing_anchor_set_only_ms"] = measure(node_proc, warm, n)
+        a_only = figures["processing_anchor_set_only_ms"]
+        print(f"node process, anchor_set only: processing (ms): {a_only}")
+        if args.old_src:  # the same-run baseline: the earlier checkout's node, same sink set-up
+            old = NodeProcess(
+                ctx,
+                manifest,
+                n,
+                args.max_marker_anchors,
+                args.param,
+                name="trajset_old",
+                src=args.old_src,
+            )
+            old_sink = spawn("--sink", f"/trajset_old={OUTPUT_ANCHOR_SET}")
+            try:
+                connect(old, "/trajset_old", OUTPUT_ANCHOR_SET, map_text)
+                figures["old_processing_anchor_set_only_ms"] = measure(old, warm, n)
+                figures["old_src"] = args.old_src
+                print(
+                    "old checkout's node, anchor_set only: processing (ms): "
+                    f"{figures['old_processing_anchor_set_only_ms']}"
+                )
+            finally:
+                old.close()
+                stop(old_sink)
 
         # 2. the service round trip.
         service_round_trips(drv, 20, 10**6)
@@ -469,6 +589,8 @@ def main() -> None:
         print(f"service ~/get_anchor_set round trip (ms): {figures['service_round_trip_ms']}")
 
         # 3. every output subscribed by a sink process, beside the relay floor of the same.
+        if args.skip_all_outputs:
+            raise _Done
         relay = spawn(
             "--relay", str(manifest), str(map_path), f"--messages={n}", stdout=subprocess.PIPE
         )
@@ -535,21 +657,40 @@ def main() -> None:
             p[3]: pre["k_kept"]
             for p, pre in zip(POSES, prebuild(manifest, vector_map, 1), strict=True)
         }
-        a_only = figures["processing_anchor_set_only_ms"]
-        figures["targets"] = {
-            "processing_p50_le_2ms": a_only["p50"] <= 2.0,
-            "processing_p99_le_5ms": a_only["p99"] <= 5.0,
-            "service_p50_le_5ms": figures["service_round_trip_ms"]["p50"] <= 5.0,
-            "all_outputs_p50_le_1_5x_floor": figures["all_outputs_p50_over_floor"] <= 1.5,
-        }
-        figures["note"] = "2 cores of a shared VM host: noisy; re-run for figures"
+    except _Done:
+        pass
     finally:
         node_proc.close()
         stop(*procs)
         for ex in EXECUTORS:
             ex.shutdown(timeout_sec=1.0)
         rclpy.shutdown(context=ctx)
+    figures["targets"] = targets(figures)
+    figures["note"] = "2 cores of a shared VM host: noisy; re-run for figures"
     print(json.dumps(figures))
+
+
+class _Done(Exception):  # noqa: N818 - control flow, not an error
+    """The phases asked for are done."""
+
+
+def targets(figures: dict[str, Any]) -> dict[str, bool]:
+    """The issue's targets (issue 24; the AnchorSet-only one against the same-run old node)."""
+    sel, sizes = figures["processing_selection_only_ms"], figures["selection_sizes"]
+    out = {
+        "selection_p50_le_1_5ms": sel["p50"] <= 1.5,
+        "selection_p99_le_4ms": sel["p99"] <= 4.0,
+        "selection_k5000_le_20kb": max(v["selection_bytes"] for v in sizes["all_kept"].values())
+        <= 20 * 1024,
+        "selection_service_p50_le_3ms": figures["selection_service_round_trip_ms"]["p50"] <= 3.0,
+    }
+    old = figures.get("old_processing_anchor_set_only_ms")
+    if old is not None:
+        new = figures["processing_anchor_set_only_ms"]
+        out["anchor_set_only_p50_no_worse_than_old"] = new["p50"] <= old["p50"] * 1.05
+    if "all_outputs_p50_over_floor" in figures:
+        out["all_outputs_p50_le_1_5x_floor"] = figures["all_outputs_p50_over_floor"] <= 1.5
+    return out
 
 
 if __name__ == "__main__":

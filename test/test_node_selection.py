@@ -182,9 +182,11 @@ def test_a_burst_of_601_best_effort_states_is_counted_in_full(
             absolute("/trajset_node", INPUT_TRACK),
             qos_profile_sensor_data,
         )
+        assert client.wait_connected(60.0)
         assert wait_until(lambda: burst.get_subscription_count() > 0, 30.0)
         client.send_map(fixture_map_path.read_text())
-        assert wait_until(lambda: client.diagnostic_values()["map_loaded"] == "true", 30.0)
+        loaded = lambda: client.diagnostic_values(10.0)["map_loaded"] == "true"  # noqa: E731
+        assert wait_until(loaded, 60.0, poll=0.2)
         for i in range(601):
             burst.publish(odometry_msg(f"t{i % 7}", i + 1, *FOCAL_XY, FOCAL_YAW, vx=SPEED))
 
@@ -222,3 +224,26 @@ def test_diagnostics_list_every_served_set_and_warn_after_a_refused_map(
     assert ros.wait_for(lambda: node.counters.last_map_rejected is not None, 10.0)
     client.diagnostic_values()
     assert status().level == status().WARN and "answering on map" in status().message
+
+
+@pytest.mark.parametrize("params", [{}, {"dac.margin_m": 0.0, "dac.min_kept": 4000}])
+def test_the_ids_only_answer_keeps_the_same_anchors(
+    manifest: Path, fixture_map_path: Path, params: dict[str, Any]
+) -> None:
+    """``answer(xy=False)`` (the selection alone) runs the same rule: the same ids, no xy."""
+    from trajset_ros.serve.settings import ServiceSettings
+
+    settings = ServiceSettings(
+        dac_margin_m=params.get("dac.margin_m", 2.0), dac_min_kept=params.get("dac.min_kept", 100)
+    )
+    svc = AnchorService.from_manifest(manifest, settings)
+    svc.load_map_json(fixture_map_path.read_text())
+    modes = set()
+    for xy, yaw in ((FOCAL_XY, FOCAL_YAW), (STRAIGHT_XY, STRAIGHT_YAW)):
+        query = track_query(odometry_msg("t", 1, *xy, yaw, vx=SPEED))
+        full, ids_only = svc.answer(query), svc.answer(query, xy=False)
+        assert ids_only.anchor_ids.tolist() == full.anchor_ids.tolist() and len(ids_only.xy) == 0
+        assert (ids_only.dac, ids_only.dac_mode) == (full.dac, full.dac_mode)
+        modes.add(full.dac_mode)
+    assert modes == ({"fallback"} if params else {"margin"})
+    svc.close()

@@ -416,7 +416,8 @@ class TrajsetNode(Node):
             return
         subs = self.subscribers()
         cloud = subs[OUTPUT_CLOUD] > 0  # the kernel writes the cloud's points in its pass
-        result = self.service.answer(track_query(msg), cloud=cloud)
+        xy = self.outputs.needs_xy(subs)  # the selection alone: the kept ids only
+        result = self.service.answer(track_query(msg), cloud=cloud, xy=xy)
         if not result.valid:
             self._rejected(result)
         self.outputs.publish(result, msg.header.stamp, subs, t0)

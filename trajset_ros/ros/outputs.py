@@ -95,6 +95,11 @@ class AnswerOutputs:
             qos_overriding_options=publisher_overrides(),
         )
 
+    def needs_xy(self, subs: Mapping[str, int]) -> bool:
+        """Whether an answer must write the kept anchors (an output that carries them)."""
+        markers = self.markers_enabled and subs[OUTPUT_MARKERS] > 0
+        return subs[OUTPUT_ANCHOR_SET] > 0 or subs[OUTPUT_ANCHORS] > 0 or markers
+
     def subscribers(self) -> dict[str, int]:
         """Subscriptions per output now (the lazy outputs are built while > 0)."""
         return {k: int(pub.get_subscription_count()) for k, pub in self.pubs.items()}

@@ -29,6 +29,7 @@ answering thread with ``serve.map_builder.MapBuilder``; the node's input queue i
 
 from __future__ import annotations
 
+import array
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -50,8 +51,8 @@ from trajset_ros.dac.modes import (
     DAC_MODE_STRICT,
 )
 from trajset_ros.dac.placement import place_set
-from trajset_ros.dac.pose_kernel import arc_lengths, place_kept
-from trajset_ros.dac.prune import prune_place
+from trajset_ros.dac.pose_kernel import KeptAnchors, arc_lengths, place_kept
+from trajset_ros.dac.prune import prune, prune_place
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.serve.causes import (
     REJECT_NAN_POSE,
@@ -241,12 +242,14 @@ class AnchorService:
             return REJECT_OFF_MAP
         return None
 
-    def answer(self, query: TrackQuery, cloud: bool = False) -> AnchorResult:
+    def answer(self, query: TrackQuery, cloud: bool = False, xy: bool = True) -> AnchorResult:
         """Anchors for one track state (never raises on bad input; see the module docstring).
 
         Args:
             query: the track state.
             cloud: also write the kept anchors' cloud points (``AnchorResult.cloud``).
+            xy: write the kept anchors (``AnchorResult.xy``); False: the kept ids only (the
+                same pruning rule, ``dac.prune.prune``), for the compact selection output.
 
         Returns:
             The result; ``valid`` False with a ``reason`` and no anchors for a rejected input.
@@ -275,23 +278,41 @@ class AnchorService:
         pose = (query.x, query.y, query.yaw)
         pool, parts = self.pool, self.settings.kernel_threads
         if state.area is None:
-            kept = place_kept(
-                local, np.arange(k_total), pose, to_map, cloud=cloud, pool=pool, parts=parts
+            kept = (
+                place_kept(
+                    local, np.arange(k_total), pose, to_map, cloud=cloud, pool=pool, parts=parts
+                )
+                if xy or cloud
+                else KeptAnchors(np.arange(k_total, dtype=np.uint32), array.array("f"), None)
             )
         else:  # one kernel pass: place, test (exact) and write the kept anchors' buffers
-            pruned, kept = prune_place(
-                state.area,
-                local,
-                query.x,
-                query.y,
-                query.yaw,
-                self.arcs[key],
-                self.settings.dac_min_kept,
-                place=to_map,
-                cloud=cloud,
-                pool=pool,
-                parts=parts,
-            )
+            if not (xy or cloud):  # the ids only: the pruning rule, no buffers written
+                pruned = prune(
+                    state.area,
+                    local,
+                    query.x,
+                    query.y,
+                    query.yaw,
+                    self.arcs[key],
+                    self.settings.dac_min_kept,
+                    pool=pool,
+                    parts=parts,
+                )
+                kept = KeptAnchors(pruned.ids, array.array("f"), None)
+            else:
+                pruned, kept = prune_place(
+                    state.area,
+                    local,
+                    query.x,
+                    query.y,
+                    query.yaw,
+                    self.arcs[key],
+                    self.settings.dac_min_kept,
+                    place=to_map,
+                    cloud=cloud,
+                    pool=pool,
+                    parts=parts,
+                )
             if pruned.ids.size == 0:  # min_kept 0 (strict): never valid with zero anchors
                 return self._rejected(query, REJECT_NO_COMPLIANT_ANCHOR, t0, map_id)
             fallback = pruned.fallback

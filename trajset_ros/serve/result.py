@@ -47,7 +47,7 @@ class AnchorResult:
             ``intersection_v05-10``; ``all`` for ``unknown``; "" when rejected).
         xy: the kept anchors in the output frame as one ``array.array('f')`` of M * 60 * 2
             floats (row-major anchor, step, x/y), the buffer the messages carry; empty when
-            rejected.
+            rejected or not asked for (``AnchorService.answer(..., xy=False)``).
         cloud: the kept anchors' cloud points, ``array.array('B')`` of M * 60 * 16 bytes (x, y,
             z = 0 float32, anchor id uint32), when asked for (else None).
     """
