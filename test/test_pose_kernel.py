@@ -20,13 +20,16 @@ from trajset_ros.dac.margin import area_with_margin
 from trajset_ros.dac.placement import place_set
 from trajset_ros.dac.pose_kernel import (
     CLOUD_POINT_STEP,
+    SKIP_SLACK_M,
     KeptAnchors,
     arc_lengths,
     dac_mask_exact_at_pose,
     kept_at_pose,
+    outside_counts_at_pose,
     place_kept,
 )
 from trajset_ros.dac.prune import prune, prune_place
+from trajset_ros.dac.reference import dac_mask_exact_at_pose_per_point, outside_counts_per_point
 from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.serve.query import TrackQuery
 from trajset_ros.serve.settings import ServiceSettings
@@ -145,3 +148,37 @@ def test_service_answers_carry_the_placed_kept_anchors(
         assert r.anchors.tobytes() == want.tobytes()
         assert len(r.cloud) == r.k_kept * 60 * CLOUD_POINT_STEP
         assert svc.answer(TrackQuery(f"t{i}", "map", 1, x, y, yaw)).cloud is None
+
+
+def _vouched_by_the_pose(area: ExactDrivableArea, local: np.ndarray, x: float, y: float) -> int:
+    """How many anchors the pose's own clearance keeps without a lookup (the kernel's rule)."""
+    r = area.raster
+    col, row = int((x - r.x0) / r.resolution_m), int((y - r.y0) / r.resolution_m)
+    v = int(area.skip_code[row, col])
+    vouch = (v - 2.0) * r.resolution_m - SKIP_SLACK_M
+    bound = np.hypot(local[:, 0, 0], local[:, 0, 1]) + arc_lengths(local)[:, -1]
+    return int(np.count_nonzero(bound < vouch)) if v > 1 else 0
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.2])  # 0.2: short anchors, most within the clearance
+def test_anchors_within_the_poses_clearance_are_decided_as_the_exact_rule_does(
+    fixture_map_path: Path, local: np.ndarray, scale: float
+) -> None:
+    """The pose's clearance vouches for whole anchors: masks and counts stay the reference's."""
+    vm = VectorMap.from_file(fixture_map_path)
+    short = (local * scale).astype(np.float32)
+    arcs = arc_lengths(short)
+    vouched = 0
+    for margin in (0.0, 2.0):
+        area = ExactDrivableArea.from_map(vm, 0.1)
+        if margin:
+            area = area_with_margin(vm.drivable_areas, 0.1, margin)
+        for x, y, yaw in _poses():
+            vouched += _vouched_by_the_pose(area, short, x, y)
+            mask = dac_mask_exact_at_pose(area, short, x, y, yaw, arcs)
+            assert (
+                mask.tolist() == dac_mask_exact_at_pose_per_point(area, short, x, y, yaw).tolist()
+            )
+            counts = outside_counts_at_pose(area, short, x, y, yaw, arcs)
+            assert counts.tolist() == outside_counts_per_point(area, short, x, y, yaw).tolist()
+    assert vouched > (1000 if scale < 1.0 else 0)  # the rule was exercised

@@ -10,8 +10,11 @@ the pose (``trajset_ros.dac.placement``, SPEC section 2) and, as asked:
   state in one byte (0 off-road, 1 boundary, v >= 2 drivable with D = v - 1), so a point p_t in
   a cell of clearance D vouches for every later point p_t' with
   ``arc(t') - arc(t) < (D - 1) * res`` (the chord never exceeds the arc, the chessboard distance
-  never the Euclidean one). The answer is unchanged: ``trajset_ros.dac.reference`` looks up every
-  point;
+  never the Euclidean one). The pose's own cell vouches the same way for whole anchors, looked up
+  once per pass: an anchor whose reach bound ``|p_0| + arc(T - 1)`` (actor frame: the largest
+  distance any of its points can have from the pose) is below ``(D_pose - 1) * res`` lies in
+  fully drivable cells and is kept without a lookup. The answer is unchanged:
+  ``trajset_ros.dac.reference`` looks up every point;
 - writes each kept anchor (every visited one when not testing) straight into flat output
   buffers: x, y float32 pairs (M x T x 2, row-major) in the map frame or the actor frame, and
   optionally the 16-byte cloud points (x, y, z = 0 float32, anchor id uint32).
@@ -105,10 +108,26 @@ def _pose_kernel(
     inv = 1.0 / res
     n_steps = local.shape[1]
     m = 0
+    # The pose's clearance: an anchor all of whose points lie within it is inside (no lookup).
+    vouch = -1.0
+    if test:
+        r0, c0 = point_cell(ox, oy, x0, y0, inv, h, w)
+        if r0 >= 0 and int(code[r0, c0]) > CODE_BOUNDARY:
+            vouch = (float(code[r0, c0]) - 2.0) * res - SKIP_SLACK_M
     for j in range(rows.shape[0]):
         i = rows[j]
         off = 0
-        if test:
+        if test and vouch > 0.0:
+            l0x = float(local[i, 0, 0])
+            l0y = float(local[i, 0, 1])
+            if math.sqrt(l0x * l0x + l0y * l0y) + float(arc[i, n_steps - 1]) < vouch:
+                counts[j] = 0
+                test_this = False
+            else:
+                test_this = True
+        else:
+            test_this = test
+        if test_this:
             # Stopping at the first off-road point: the final point first (most leavers fail
             # there), then from the first point on.
             first = not count_all
