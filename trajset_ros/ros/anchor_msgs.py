@@ -56,13 +56,7 @@ from trajset_ros.core.constants import (
     SCENE_NON_INTERSECTION,
 )
 from trajset_ros.dac.pose_kernel import CLOUD_POINT_STEP, place_kept
-from trajset_ros.ros.selection_msgs import (
-    XY_UNIT,
-    dac_share,
-    ids_buffer,
-    scene_type_id,
-    step_period,
-)
+from trajset_ros.ros.selection_msgs import XY_UNIT, fill_answer, step_period
 from trajset_ros.serve.result import AnchorResult
 
 CLOUD_FIELDS: Final[tuple[tuple[str, int, int], ...]] = (
@@ -224,24 +218,12 @@ def anchor_set_msg(result: AnchorResult, header: Header) -> AnchorSet:
     Returns:
         The message (its ``xy`` keeps the answer's ``xy`` buffer).
     """
-    msg = AnchorSet(check_fields=True)  # setters keep our buffers
-    msg.header = header
-    msg.valid = bool(result.valid)
-    msg.reason = result.reason or ""
-    msg.track_id = result.track_id
-    msg.scene_type = result.scene_type
-    msg.scene_type_id = scene_type_id(result.scene_type)
-    msg.cluster = result.cluster if result.valid else ""
-    msg.set_name = result.set_name or ""
-    msg.k_total = result.k_total
-    msg.anchor_ids = ids_buffer(result)
+    msg: AnchorSet = fill_answer(AnchorSet(check_fields=True), result, header)
     msg.num_steps = NUM_FUTURE_STEPS
     msg.step_period = step_period()
     msg.xy_unit = XY_UNIT
-    msg.xy = result.xy
-    msg.dac = dac_share(result)
+    msg.xy = result.xy  # kept, not copied (check_fields)
     msg.dac_fallback = bool(result.dac_fallback)
-    msg.dac_mode = result.dac_mode
     return msg
 
 

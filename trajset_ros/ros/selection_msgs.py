@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import array
 from collections.abc import Mapping
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -73,7 +73,27 @@ def anchor_selection_msg(
     Returns:
         The message (its ``anchor_ids`` is the answer's ids, one copy).
     """
-    msg = AnchorSelection(check_fields=True)  # setters keep our buffers
+    msg = fill_answer(AnchorSelection(check_fields=True), result, header)
+    msg.set_sha256 = digests.get(msg.set_name, "") if result.valid else ""
+    x, y, yaw = result.pose
+    msg.pose = Pose2D(x=float(x), y=float(y), theta=float(yaw))
+    msg.placed = bool(result.placed)
+    return msg
+
+
+def fill_answer(msg: Any, result: AnchorResult, header: Header) -> Any:
+    """Set the fields AnchorSet and AnchorSelection share from an answer; ``msg`` back.
+
+    Args:
+        msg: an ``AnchorSet`` or ``AnchorSelection`` made with ``check_fields=True`` (its
+            ``anchor_ids`` setter then keeps the buffer).
+        result: the service's answer.
+        header: the message's header.
+
+    Returns:
+        ``msg``: header, valid, reason, track id, scene type and id, cluster, set name, K,
+        kept ids, DAC share and mode.
+    """
     msg.header = header
     msg.valid = bool(result.valid)
     msg.reason = result.reason or ""
@@ -82,14 +102,10 @@ def anchor_selection_msg(
     msg.scene_type_id = scene_type_id(result.scene_type)
     msg.cluster = result.cluster if result.valid else ""
     msg.set_name = result.set_name or ""
-    msg.set_sha256 = digests.get(msg.set_name, "") if result.valid else ""
-    x, y, yaw = result.pose
-    msg.pose = Pose2D(x=float(x), y=float(y), theta=float(yaw))
     msg.k_total = result.k_total
     msg.anchor_ids = ids_buffer(result)
     msg.dac = dac_share(result)
     msg.dac_mode = result.dac_mode
-    msg.placed = bool(result.placed)
     return msg
 
 

@@ -286,32 +286,14 @@ class AnchorService:
                 else KeptAnchors(np.arange(k_total, dtype=np.uint32), array.array("f"), None)
             )
         else:  # one kernel pass: place, test (exact) and write the kept anchors' buffers
+            rule = (state.area, local, query.x, query.y, query.yaw, self.arcs[key])
+            min_kept = self.settings.dac_min_kept
             if not (xy or cloud):  # the ids only: the pruning rule, no buffers written
-                pruned = prune(
-                    state.area,
-                    local,
-                    query.x,
-                    query.y,
-                    query.yaw,
-                    self.arcs[key],
-                    self.settings.dac_min_kept,
-                    pool=pool,
-                    parts=parts,
-                )
+                pruned = prune(*rule, min_kept, pool=pool, parts=parts)
                 kept = KeptAnchors(pruned.ids, array.array("f"), None)
             else:
                 pruned, kept = prune_place(
-                    state.area,
-                    local,
-                    query.x,
-                    query.y,
-                    query.yaw,
-                    self.arcs[key],
-                    self.settings.dac_min_kept,
-                    place=to_map,
-                    cloud=cloud,
-                    pool=pool,
-                    parts=parts,
+                    *rule, min_kept, place=to_map, cloud=cloud, pool=pool, parts=parts
                 )
             if pruned.ids.size == 0:  # min_kept 0 (strict): never valid with zero anchors
                 return self._rejected(query, REJECT_NO_COMPLIANT_ANCHOR, t0, map_id)
