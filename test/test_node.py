@@ -224,11 +224,11 @@ def test_a_state_is_answered_in_its_callback_and_a_burst_during_it_latest_per_tr
     answer = node.service.answer
     slow = threading.Event()
 
-    def slow_answer(query: Any, cloud: bool = False) -> Any:  # the burst's first takes 0.5 s
+    def slow_answer(query: Any, **kw: Any) -> Any:  # the burst's first takes 0.5 s
         if not slow.is_set():
             slow.set()
             time.sleep(0.5)
-        return answer(query, cloud=cloud)
+        return answer(query, **kw)
 
     node.service.answer = slow_answer  # type: ignore[method-assign]
     for stamp in range(2, 8):  # a2..a7 arrive while a2 is being answered

@@ -47,7 +47,7 @@ from std_msgs.msg import ColorRGBA, Header, String
 
 from trajset_ros.core.constants import SCENE_TYPES
 from trajset_ros.core.errors import TrajsetError
-from trajset_ros.ros.anchor_msgs import anchor_set_msg, line_list_points
+from trajset_ros.ros.anchor_msgs import line_list_points
 from trajset_ros.ros.diagnostics import (
     REJECT_INACTIVE,
     REJECT_INTERNAL,
@@ -58,7 +58,13 @@ from trajset_ros.ros.live_params import LiveParameters
 from trajset_ros.ros.outputs import AnswerOutputs
 from trajset_ros.ros.params import ParameterError, declare_parameters, node_settings
 from trajset_ros.ros.qos import MAP_QOS, subscription_overrides, track_qos
-from trajset_ros.ros.selection_msgs import anchor_selection_msg
+from trajset_ros.ros.services import (
+    AnswerService,
+    fill_anchor_set,
+    fill_selection,
+    refuse_anchor_set,
+    refuse_selection,
+)
 from trajset_ros.ros.topics import (
     DIAGNOSTICS_TYPE,
     INPUT_MAP,
@@ -109,10 +115,6 @@ def load_service(settings: Any) -> AnchorService:
         raise ArtifactError(
             f"manifest_path '{path}': cannot load the manifest ({type(exc).__name__}: {exc})"
         ) from exc
-
-
-class _Inactive(Exception):  # noqa: N818 - control flow, not an error
-    """A service request while the (lifecycle) node is not active."""
 
 
 class TrajsetNode(Node):
@@ -227,11 +229,16 @@ class TrajsetNode(Node):
         self.pub_diag = self.create_publisher(
             DIAGNOSTICS_TYPE, TOPIC_DIAGNOSTICS, DIAGNOSTICS_DEPTH
         )
+        lock = self._answer_lock
         self.srv = self.create_service(
-            SERVICE_TYPE, private(SERVICE_GET_ANCHOR_SET), self._on_request
+            SERVICE_TYPE,
+            private(SERVICE_GET_ANCHOR_SET),
+            AnswerService(self, lock, fill_anchor_set, refuse_anchor_set),
         )
         self.srv_selection = self.create_service(
-            SELECTION_SERVICE_TYPE, private(SERVICE_GET_ANCHOR_SELECTION), self._on_selection
+            SELECTION_SERVICE_TYPE,
+            private(SERVICE_GET_ANCHOR_SELECTION),
+            AnswerService(self, lock, fill_selection, refuse_selection),
         )
 
     def _warm_up(self, t_start: float) -> None:
@@ -421,53 +428,6 @@ class TrajsetNode(Node):
         if not result.valid:
             self._rejected(result)
         self.outputs.publish(result, msg.header.stamp, subs, t0)
-
-    def _service_answer(self, track: Odometry) -> AnchorResult:
-        """The answer to a service request (:class:`_Inactive` while not active)."""
-        if not self.active:
-            raise _Inactive
-        return self.service.answer(track_query(track))
-
-    def _on_request(self, request: Any, response: Any) -> Any:
-        """``~/get_anchor_set``: the answer to one track state (``valid`` False: rejected)."""
-        self.counters.service_requests += 1
-        track = request.track
-        try:
-            with self._answer_lock:
-                result = self._service_answer(track)
-            header = Header(stamp=track.header.stamp, frame_id=result.frame_id)
-            response.anchor_set = anchor_set_msg(result, header)
-            response.valid = result.valid
-            response.reason = result.reason or ""
-        except _Inactive:
-            response.valid, response.reason = False, REJECT_INACTIVE
-            response.anchor_set.reason = REJECT_INACTIVE
-        except Exception as exc:  # never crash on input; nothing presented as valid
-            self._log_once(REJECT_INTERNAL, f"could not answer a request: {exc!r}")
-            response.valid = False
-            response.reason = REJECT_INTERNAL
-        if not response.valid:
-            self.counters.service_rejected += 1
-        return response
-
-    def _on_selection(self, request: Any, response: Any) -> Any:
-        """``~/get_anchor_selection``: the compact answer to one track state."""
-        self.counters.service_requests += 1
-        track = request.track
-        try:
-            with self._answer_lock:
-                result = self._service_answer(track)
-            header = Header(stamp=track.header.stamp, frame_id=self.service.settings.map_frame)
-            response.selection = anchor_selection_msg(result, header, self.outputs.digests)
-        except _Inactive:
-            response.selection.valid, response.selection.reason = False, REJECT_INACTIVE
-        except Exception as exc:  # never crash on input; nothing presented as valid
-            self._log_once(REJECT_INTERNAL, f"could not answer a request: {exc!r}")
-            response.selection.valid = False
-            response.selection.reason = REJECT_INTERNAL
-        if not response.selection.valid:
-            self.counters.service_rejected += 1
-        return response
 
     # ----------------------------------------------------------------------------- diagnostics
     def publish_diagnostics(self) -> None:
