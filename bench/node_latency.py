@@ -352,8 +352,9 @@ class NodeProcess:
     ) -> None:
         self.NAME = name
         env = dict(os.environ)
-        if src is not None:  # another checkout's trajset_ros first on the path
-            env["PYTHONPATH"] = os.pathsep.join(p for p in (src, env.get("PYTHONPATH")) if p)
+        # Another checkout's trajset_ros: started from that folder, ``-m`` imports it from there
+        # (the working directory comes first on the path, before the venv's editable install).
+        cwd = src if src is not None else None
         cmd = [
             sys.executable,
             "-m",
@@ -371,7 +372,7 @@ class NodeProcess:
             f"markers.max_anchors:={cap}",
             *(a for kv in params for a in ("-p", kv)),
         ]
-        self.proc = subprocess.Popen(cmd, env=env)
+        self.proc = subprocess.Popen(cmd, env=env, cwd=cwd)
         self.node = rclpy.create_node(f"{name}_driver", context=ctx)
         self.drv = driver(self.node, f"/{self.NAME}", output)
         self.output = output
@@ -498,8 +499,8 @@ def main() -> None:
     ap.add_argument(
         "--old-src",
         default=None,
-        help="a checkout of an earlier commit (its trajset_ros folder's parent): its node's "
-        "anchor_set-only processing in the same run",
+        help="a checkout of an earlier commit (the folder holding its trajset_ros/ and config/): "
+        "its node's anchor_set-only processing in the same run",
     )
     ap.add_argument("--skip-all-outputs", action="store_true", help="skip phases 3 and 4")
     ap.add_argument("--sink", nargs="*", help=argparse.SUPPRESS)
