@@ -223,10 +223,13 @@ def main() -> None:
             }
         )
         figures["target_no_missed"] = missed_scene == 0 and missed_cloud == 0
-        # Every missed answer is a state the node dropped and counted (latest per track wins).
-        figures["missed_all_counted"] = missed_scene == figures["node_dropped"]["dropped"]
-        # Missed and not counted by the node (a defect, never expected): lost.
-        figures["lost_uncounted"] = missed_scene - figures["node_dropped"]["dropped"]
+        # States DDS reported lost before the node took them (the message-lost event).
+        figures["node_lost"] = int(diag.get("lost", "0"))
+        counted = figures["node_dropped"]["dropped"] + figures["node_lost"]
+        # Every missed answer is a state the node dropped or DDS lost, counted either way.
+        figures["missed_all_counted"] = missed_scene == counted
+        # Missed and not counted by the node (a defect, never expected): lost uncounted.
+        figures["lost_uncounted"] = missed_scene - counted
         figures["target_rss_growth_lt_5pct"] = figures["rss_growth_pct"] < 5.0
         for k, v in figures.items():
             print(f"{k}: {v}")
