@@ -5,15 +5,16 @@ default configuration (markers on, 50 anchors drawn). Track states cycle over th
 the map (intersection, non-intersection, unknown -> fallback set) and ten track ids, one in
 flight at a time (closed loop on ``~/output/anchor_set``).
 
-0. The node as its own process (``python -m trajset_ros.node``, as deployed), a sink process
-   subscribed to the compact ``~/output/anchor_selection`` only (no other output is built):
-   processing p50 / p99 from the node's /diagnostics over the last ``--messages`` answers, the
+0-1. Node processes (``python -m trajset_ros.node``, as deployed), each with a sink process
+   subscribed to one output, measured in turns (``--rounds``, each ``--messages / rounds``
+   states), so the machine's load falls on all alike: the compact ``~/output/anchor_selection``
+   only (no other output is built, no anchor written), ``~/output/anchor_set`` only (the
+   AnchorSet built, the lazy outputs not) and, with ``--old-src DIR`` (a checkout of an earlier
+   commit, e.g. ``git archive 63aa927 trajset_ros config | tar -x -C DIR``), that code's node
+   with ``anchor_set`` only: the same-run baseline of the AnchorSet-only path. Processing
+   p50 / p99 from each node's /diagnostics over each turn (the median over the turns), the
    ``~/get_anchor_selection`` round trip, and the selection's size (K = 5,000, every anchor
    kept: the largest it can be; and at the benchmark's poses).
-1. The same node process, a sink subscribed to ``~/output/anchor_set`` only (the AnchorSet
-   built, the lazy outputs not): processing p50 / p99. With ``--old-src DIR`` (a checkout of an
-   earlier commit, e.g. ``git archive 63aa927 trajset_ros | tar -x -C DIR``) the same figure of
-   that code's node, in the same run: the same-run baseline of the AnchorSet-only path.
 2. The service round trip: ``~/get_anchor_set`` called from this process, request sent ->
    response received.
 3. Every output subscribed (a second sink process takes all of them, serialized, as a C++
@@ -457,6 +458,20 @@ def selection_sizes(manifest: Path, vector_map: VectorMap) -> dict[str, Any]:
     return out
 
 
+def _pooled(rounds: list[dict[str, Any]]) -> dict[str, Any]:
+    """One figure of several rounds: the median of their p50 / p90 / p99, the largest max."""
+    out: dict[str, Any] = {
+        k: round(float(np.median([r[k] for r in rounds])), 3) for k in ("p50", "p90", "p99")
+    }
+    out["max"] = max(r["max"] for r in rounds)
+    out["n"] = sum(r["n"] for r in rounds)
+    out["missed"] = sum(r["missed"] for r in rounds)
+    out["outputs_active"] = rounds[-1]["outputs_active"]
+    out["answered_direct"] = rounds[-1]["answered_direct"]
+    out["answered_queued"] = rounds[-1]["answered_queued"]
+    return out
+
+
 def connect(node_proc: NodeProcess, target: str, output: str, map_text: str) -> None:
     """Wait for the node process and the sink on ``output``, send the map, wait for it."""
     drv = node_proc.drv
@@ -502,6 +517,12 @@ def main() -> None:
         help="a checkout of an earlier commit (the folder holding its trajset_ros/ and config/): "
         "its node's anchor_set-only processing in the same run",
     )
+    ap.add_argument(
+        "--rounds",
+        type=int,
+        default=4,
+        help="turns of the phase 0-1 nodes (each --messages / rounds states per turn)",
+    )
     ap.add_argument("--skip-all-outputs", action="store_true", help="skip phases 3 and 4")
     ap.add_argument("--sink", nargs="*", help=argparse.SUPPRESS)
     ap.add_argument("--relay", nargs=2, help=argparse.SUPPRESS)
@@ -527,62 +548,71 @@ def main() -> None:
         "node_params": args.param,
     }
     procs: list[subprocess.Popen[str]] = []
-    node_proc = NodeProcess(ctx, manifest, n, args.max_marker_anchors, args.param)
+    rounds = max(1, args.rounds)
+    w = n // rounds  # each node's latency window: one round's answers
+    figures["rounds"], figures["messages_per_round"] = rounds, w
+    node_proc = NodeProcess(ctx, manifest, w, args.max_marker_anchors, args.param)
     target = f"/{NodeProcess.NAME}"
+    # 0-1. Three node processes, each with a sink process on one output, measured in turns
+    # (round r: selection only, AnchorSet only, the old checkout's AnchorSet only), so the
+    # machine's load falls on all three alike.
+    others: list[NodeProcess] = []
     try:
-        # 0. the compact selection only: a sink process subscribed to anchor_selection only.
         sel_node = NodeProcess(
-            ctx, manifest, n, args.max_marker_anchors, args.param, OUTPUT_SELECTION, "trajset_sel"
+            ctx, manifest, w, args.max_marker_anchors, args.param, OUTPUT_SELECTION, "trajset_sel"
         )
-        sel_sink = spawn("--sink", f"/trajset_sel={OUTPUT_SELECTION}")
-        try:
-            connect(sel_node, "/trajset_sel", OUTPUT_SELECTION, map_text)
-            sel = measure(sel_node, warm, n)
-            figures["processing_selection_only_ms"] = sel
-            print(f"node process, anchor_selection only: processing (ms): {sel}")
-            service_round_trips(sel_node.drv, 20, 10**6, selection=True)
-            rtt = service_round_trips(sel_node.drv, args.service_calls, 2 * 10**6, selection=True)
-            figures["selection_service_round_trip_ms"] = percentiles_ms(rtt)
-            print(
-                "service ~/get_anchor_selection round trip (ms): "
-                f"{figures['selection_service_round_trip_ms']}"
-            )
-        finally:
-            sel_node.close()
-            stop(sel_sink)
-        figures["selection_sizes"] = selection_sizes(manifest, vector_map)
-        print(f"selection sizes (bytes): {figures['selection_sizes']}")
-
-        # 1. node process, a sink process subscribed to anchor_set only.
-        drv = node_proc.drv
-        procs.append(spawn("--sink", f"{target}={OUTPUT_ANCHOR_SET}"))
-        connect(node_proc, target, OUTPUT_ANCHOR_SET, map_text)
-        figures["processing_anchor_set_only_ms"] = measure(node_proc, warm, n)
-        a_only = figures["processing_anchor_set_only_ms"]
-        print(f"node process, anchor_set only: processing (ms): {a_only}")
-        if args.old_src:  # the same-run baseline: the earlier checkout's node, same sink set-up
+        others.append(sel_node)
+        under_test: dict[str, tuple[NodeProcess, str, str]] = {
+            "processing_selection_only_ms": (sel_node, "/trajset_sel", OUTPUT_SELECTION),
+            "processing_anchor_set_only_ms": (node_proc, target, OUTPUT_ANCHOR_SET),
+        }
+        if args.old_src:  # the same-run baseline: the earlier checkout's node, same set-up
             old = NodeProcess(
                 ctx,
                 manifest,
-                n,
+                w,
                 args.max_marker_anchors,
                 args.param,
                 name="trajset_old",
                 src=args.old_src,
             )
-            old_sink = spawn("--sink", f"/trajset_old={OUTPUT_ANCHOR_SET}")
-            try:
-                connect(old, "/trajset_old", OUTPUT_ANCHOR_SET, map_text)
-                figures["old_processing_anchor_set_only_ms"] = measure(old, warm, n)
-                figures["old_src"] = args.old_src
-                print(
-                    "old checkout's node, anchor_set only: processing (ms): "
-                    f"{figures['old_processing_anchor_set_only_ms']}"
-                )
-            finally:
-                old.close()
-                stop(old_sink)
-
+            others.append(old)
+            under_test["old_processing_anchor_set_only_ms"] = (
+                old,
+                "/trajset_old",
+                OUTPUT_ANCHOR_SET,
+            )
+            figures["old_src"] = args.old_src
+        for proc, name, output in under_test.values():
+            procs.append(spawn("--sink", f"{name}={output}"))
+            connect(proc, name, output, map_text)
+        per_round: dict[str, list[dict[str, Any]]] = {k: [] for k in under_test}
+        for r in range(rounds):
+            for key, (proc, _, _) in under_test.items():
+                per_round[key].append(measure(proc, warm, w, offset=r * (warm + w)))
+        for key, got in per_round.items():
+            figures[key] = _pooled(got)
+            figures[key + "_rounds"] = [{k: g[k] for k in ("p50", "p99")} for g in got]
+            print(f"{key}: {figures[key]}")
+        # the selection service round trip, on the selection node
+        service_round_trips(sel_node.drv, 20, 10**6, selection=True)
+        rtt = service_round_trips(sel_node.drv, args.service_calls, 2 * 10**6, selection=True)
+        figures["selection_service_round_trip_ms"] = percentiles_ms(rtt)
+        print(
+            "service ~/get_anchor_selection round trip (ms): "
+            f"{figures['selection_service_round_trip_ms']}"
+        )
+    except BaseException:
+        node_proc.close()
+        stop(*procs)
+        raise
+    finally:
+        for other in others:
+            other.close()
+    figures["selection_sizes"] = selection_sizes(manifest, vector_map)
+    print(f"selection sizes (bytes): {figures['selection_sizes']}")
+    drv = node_proc.drv
+    try:
         # 2. the service round trip.
         service_round_trips(drv, 20, 10**6)
         rtt = service_round_trips(drv, args.service_calls, 2 * 10**6)
@@ -609,7 +639,7 @@ def main() -> None:
             lambda: node_proc.diag and node_proc.diag[-1].get("outputs_active") == every,
             "the node does not see every output subscribed",
         )
-        off = warm + n
+        off = 10 * (warm + n)  # stamps of their own (the rounds used 0 ..)
         run(drv, warm, offset=off)
         _, missed = run(drv, n, offset=off + warm)
         all_out = node_proc.latency(n)

@@ -238,7 +238,7 @@ class TrajsetNode(Node):
         self.srv_selection = self.create_service(
             SELECTION_SERVICE_TYPE,
             private(SERVICE_GET_ANCHOR_SELECTION),
-            AnswerService(self, lock, fill_selection, refuse_selection),
+            AnswerService(self, lock, fill_selection, refuse_selection, xy=False),
         )
 
     def _warm_up(self, t_start: float) -> None:

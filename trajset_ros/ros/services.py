@@ -30,6 +30,7 @@ class AnswerService:
         lock: the node's answer lock.
         fill: fills the response from an answer and the request's Odometry.
         refuse: marks the response not valid with a reason.
+        xy: the response carries the placed anchors (False: the kept ids only, none written).
     """
 
     def __init__(
@@ -38,8 +39,9 @@ class AnswerService:
         lock: Any,
         fill: Callable[[Any, AnchorResult, Odometry, Any], None],
         refuse: Callable[[Any, str], None],
+        xy: bool = True,
     ) -> None:
-        self.node, self.lock, self.fill, self.refuse = node, lock, fill, refuse
+        self.node, self.lock, self.fill, self.refuse, self.xy = node, lock, fill, refuse, xy
 
     def __call__(self, request: Any, response: Any) -> Any:
         """Answer one request (the rclpy service callback)."""
@@ -51,7 +53,7 @@ class AnswerService:
                 self.refuse(response, REJECT_INACTIVE)
             else:
                 with self.lock:
-                    result = node.service.answer(track_query(request.track))
+                    result = node.service.answer(track_query(request.track), xy=self.xy)
                 self.fill(node, result, request.track, response)
                 valid = result.valid
         except Exception as exc:  # never crash on input; nothing presented as valid
