@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from conftest import RosHarness
 from rclpy.parameter import Parameter
+from test_node_selection import start_node
 
 from trajset_ros.ros.client import NodeClient
 from trajset_ros.ros.node import TrajsetNode
@@ -31,20 +32,14 @@ def manifest(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def _start(
     ros: RosHarness, manifest: Path, map_path: Path, outputs: tuple[str, ...], **params: Any
 ) -> tuple[TrajsetNode, NodeClient]:
-    overrides = [Parameter("manifest_path", value=str(manifest))]
-    overrides += [Parameter(k, value=v) for k, v in {"diagnostics_period_s": 0.2, **params}.items()]
-    node = TrajsetNode(context=ros.context, parameter_overrides=overrides)
-    ros.add(node)
-    client = NodeClient(ros.node("live_client"), outputs=outputs, diagnostics=True)
-    assert client.wait_connected()
+    node, client = start_node(ros, manifest, outputs, **params)
     client.send_map(map_path.read_text())
     assert ros.wait_for(lambda: node.service.map_state is not None, 20.0)
     return node, client
 
 
 def _set(node: TrajsetNode, **values: Any) -> Any:
-    (result,) = [node.set_parameters_atomically([Parameter(k, value=v) for k, v in values.items()])]
-    return result
+    return node.set_parameters_atomically([Parameter(k, value=v) for k, v in values.items()])
 
 
 def test_bad_values_are_refused_with_a_reason_and_change_nothing(

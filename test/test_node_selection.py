@@ -48,9 +48,10 @@ def manifest(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_fixture_sets(tmp_path_factory.mktemp("selection_sets"))
 
 
-def _start(
+def start_node(
     ros: RosHarness, manifest: Path, outputs: tuple[str, ...], **params: Any
 ) -> tuple[TrajsetNode, NodeClient]:
+    """A TrajsetNode (parameter overrides, diagnostics at 5 Hz) and a client of ``outputs``."""
     overrides = [Parameter("manifest_path", value=str(manifest))]
     overrides += [Parameter(k, value=v) for k, v in {"diagnostics_period_s": 0.2, **params}.items()]
     node = TrajsetNode(context=ros.context, parameter_overrides=overrides)
@@ -68,7 +69,7 @@ def _with_map(ros: RosHarness, node: TrajsetNode, client: NodeClient, map_path: 
 def test_selection_and_anchor_set_agree_and_carry_the_services_dac_mode(
     ros: RosHarness, manifest: Path, fixture_map_path: Path
 ) -> None:
-    node, client = _start(ros, manifest, (OUTPUT_SELECTION, OUTPUT_ANCHOR_SET, OUTPUT_SCENE))
+    node, client = start_node(ros, manifest, (OUTPUT_SELECTION, OUTPUT_ANCHOR_SET, OUTPUT_SCENE))
     _with_map(ros, node, client, fixture_map_path)
     poses = [(FOCAL_XY, FOCAL_YAW), (STRAIGHT_XY, STRAIGHT_YAW)]
     for i, (xy, yaw) in enumerate(poses):
@@ -102,7 +103,7 @@ def test_selection_and_anchor_set_agree_and_carry_the_services_dac_mode(
 def test_a_rejected_state_gets_an_invalid_selection_with_its_reason(
     ros: RosHarness, manifest: Path
 ) -> None:
-    _, client = _start(ros, manifest, (OUTPUT_SELECTION,))
+    _, client = start_node(ros, manifest, (OUTPUT_SELECTION,))
     client.send_track("t", 5, *FOCAL_XY, FOCAL_YAW)  # no map yet
     assert ros.wait_for(lambda: client.count(OUTPUT_SELECTION) == 1)
     (sel,) = client.got[OUTPUT_SELECTION]
@@ -114,7 +115,7 @@ def test_a_rejected_state_gets_an_invalid_selection_with_its_reason(
 def test_latched_sets_list_every_served_set_and_rebuild_the_anchor_set(
     ros: RosHarness, manifest: Path, fixture_map_path: Path
 ) -> None:
-    node, client = _start(ros, manifest, (OUTPUT_SELECTION, OUTPUT_ANCHOR_SET))
+    node, client = start_node(ros, manifest, (OUTPUT_SELECTION, OUTPUT_ANCHOR_SET))
     _with_map(ros, node, client, fixture_map_path)
     late: list[ServedSets] = []  # a subscriber joining after the node published them
     ros.node("late_sets").create_subscription(
@@ -208,7 +209,7 @@ def test_diagnostics_list_every_served_set_and_warn_after_a_refused_map(
     ros: RosHarness, tmp_path: Path, fixture_map_path: Path
 ) -> None:
     state = write_state_fixture_sets(tmp_path / "state", ClusterScheme(), k=100)
-    node, client = _start(ros, state, (OUTPUT_SELECTION,))
+    node, client = start_node(ros, state, (OUTPUT_SELECTION,))
     diag = client.diagnostic_values()
     listed = {k.removeprefix("set."): v for k, v in diag.items() if k.startswith("set.")}
     assert set(listed) == set(node.service.sets) and len(listed) > 3  # speed clusters too
