@@ -32,6 +32,7 @@ from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.ros.anchor_msgs import anchors_from_msg
 from trajset_ros.ros.client import NodeClient, node_command
 from trajset_ros.ros.node import TrajsetNode
+from trajset_ros.ros.qos import MAP_QOS
 from trajset_ros.ros.params import GROUP_CLASSIFIER, PARAMS, ParameterError
 from trajset_ros.ros.reference import cloud_to_arrays
 from trajset_ros.ros.topics import OUTPUT_MARKERS, OUTPUTS
@@ -496,6 +497,8 @@ def test_qos_of_both_subscriptions_can_be_overridden_from_a_params_file(
         assert node.sub_map.qos_profile.reliability == ReliabilityPolicy.RELIABLE  # kept
         pub = node.pubs["anchor_selection"].qos_profile  # publishers take overrides too
         assert (pub.reliability, pub.depth) == (ReliabilityPolicy.BEST_EFFORT, 2)
+        # the overrides went to the node's own copies, not the shared profile constants
+        assert MAP_QOS.durability == DurabilityPolicy.TRANSIENT_LOCAL
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)

@@ -168,14 +168,16 @@ def test_selection_message_at_k5000_is_at_most_20_kb(
 
 
 def test_a_burst_of_601_best_effort_states_is_counted_in_full(
-    ros: RosHarness, manifest: Path, fixture_map_path: Path
+    ros: RosHarness, manifest: Path, fixture_map_path: Path, tmp_path: Path
 ) -> None:
     """The node in its own process; 601 states as fast as one publisher sends them."""
-    proc = subprocess.Popen(
-        node_command(f"manifest_path:={manifest}", "diagnostics_period_s:=0.2"),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    log = tmp_path / "node.log"
+    with log.open("w") as err:
+        proc = subprocess.Popen(
+            node_command(f"manifest_path:={manifest}", "diagnostics_period_s:=0.2"),
+            stdout=subprocess.DEVNULL,
+            stderr=err,
+        )
     try:
         client = NodeClient(ros.node("burst_client"), outputs=(), diagnostics=True)
         burst = ros.node("burst_publisher").create_publisher(
@@ -183,7 +185,7 @@ def test_a_burst_of_601_best_effort_states_is_counted_in_full(
             absolute("/trajset_node", INPUT_TRACK),
             qos_profile_sensor_data,
         )
-        assert client.wait_connected(60.0)
+        assert client.wait_connected(60.0), log.read_text()[-2000:]
         assert wait_until(lambda: burst.get_subscription_count() > 0, 30.0)
         client.send_map(fixture_map_path.read_text())
         loaded = lambda: client.diagnostic_values(10.0)["map_loaded"] == "true"  # noqa: E731

@@ -8,13 +8,13 @@ answer is in progress the subscription callback answers it at once (the direct p
 the answering thread takes the waiting states in turn. An answer: the scene is classified on the
 cached lane graph (Algorithm 1), the set served for the scene type is placed at the track's pose
 and pruned for driving-area compliance, and the outputs are published
-(:mod:`trajset_ros.ros.outputs`): ``~/output/anchor_selection`` (``trajset_msgs/AnchorSelection``,
-compact, always; ``valid`` false and the reason for a rejected input), then, each only while it
-has a subscriber, ``~/output/anchor_set``, ``~/output/anchor_ids``, ``~/output/anchors``,
-``~/output/anchor_cloud``, ``~/output/markers`` and ``~/output/scene`` (JSON). The served sets
-are on the latched ``~/output/sets``. The services ``~/get_anchor_set`` and
-``~/get_anchor_selection`` give the same answer on request. DDS's lost track states are counted
-(the subscription's message-lost event). ``/diagnostics`` is published about once per second.
+(:mod:`trajset_ros.ros.outputs`), each only while it has a subscriber:
+``~/output/anchor_selection`` (``trajset_msgs/AnchorSelection``, compact; ``valid`` false and
+the reason for a rejected input), ``~/output/anchor_set``, ``~/output/anchor_ids``,
+``~/output/anchors``, ``~/output/anchor_cloud``, ``~/output/markers`` and ``~/output/scene``.
+The served sets are on the latched ``~/output/sets``. The services ``~/get_anchor_set`` and
+``~/get_anchor_selection`` give the same answer on request. DDS's lost track states are
+counted (the subscription's message-lost event). ``/diagnostics`` comes about once a second.
 
 This is the rclpy shell: parameters are declared up front (:mod:`trajset_ros.ros.params`), the
 callbacks convert messages and call :class:`trajset_ros.serve.anchor_service.AnchorService`.
@@ -57,7 +57,7 @@ from trajset_ros.ros.diagnostics import (
 from trajset_ros.ros.live_params import LiveParameters
 from trajset_ros.ros.outputs import AnswerOutputs
 from trajset_ros.ros.params import ParameterError, declare_parameters, node_settings
-from trajset_ros.ros.qos import MAP_QOS, subscription_overrides, track_qos
+from trajset_ros.ros.qos import MAP_QOS, own_copy, subscription_overrides, track_qos
 from trajset_ros.ros.services import (
     AnswerService,
     fill_anchor_set,
@@ -210,7 +210,7 @@ class TrajsetNode(Node):
                 String,
                 private(INPUT_MAP),
                 self._on_map,
-                MAP_QOS,
+                own_copy(MAP_QOS),
                 callback_group=self._map_group,
                 qos_overriding_options=subscription_overrides(),
             )
@@ -268,12 +268,12 @@ class TrajsetNode(Node):
     def _destroy_endpoints(self) -> None:
         """Destroy what :meth:`_create_endpoints` made (so far), through the node's methods."""
         destroy: dict[str, Callable[[Any], Any]] = {
+            "diag_timer": self.destroy_timer,  # first: its callback publishes on pub_diag
             "sub_track": self.destroy_subscription,
             "sub_map": self.destroy_subscription,
             "srv": self.destroy_service,
             "srv_selection": self.destroy_service,
             "pub_diag": self.destroy_publisher,
-            "diag_timer": self.destroy_timer,
         }
         for name, how in destroy.items():
             entity = self.__dict__.pop(name, None)
@@ -431,7 +431,10 @@ class TrajsetNode(Node):
 
     # ----------------------------------------------------------------------------- diagnostics
     def publish_diagnostics(self) -> None:
-        """Publish one ``DiagnosticArray`` on ``/diagnostics``."""
+        """Publish one ``DiagnosticArray`` on ``/diagnostics`` (nothing once released)."""
+        outputs, pub = self.__dict__.get("outputs"), self.__dict__.get("pub_diag")
+        if not self._up or outputs is None or pub is None:  # a timer call racing a release
+            return
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [
@@ -440,10 +443,10 @@ class TrajsetNode(Node):
                 f"{self.get_name()}: anchor sets",
                 self.get_fully_qualified_name(),
                 dropped=self.inbox.counts,
-                subscribers=self.subscribers(),
+                subscribers=outputs.subscribers(),
             )
         ]
-        self.pub_diag.publish(arr)
+        pub.publish(arr)
 
 
 def main(args: Sequence[str] | None = None, lifecycle: bool = False) -> int:

@@ -2,10 +2,10 @@
 
 :class:`AnswerOutputs` owns the per-answer publishers (``~/output/<name>`` of
 :data:`~trajset_ros.ros.topics.OUTPUTS`, reliable volatile, overridable ``qos_overrides``) and
-the latched ``~/output/sets``. :meth:`AnswerOutputs.publish` sends one answer: the compact
-``anchor_selection`` always, then each lazy output only while it has a subscriber, in the order
-docs/node.md lists (``anchor_set``, ``anchor_ids``, ``anchors``, ``anchor_cloud``, ``markers``,
-``scene``). The node wires it; the messages are made by :mod:`trajset_ros.ros.anchor_msgs` and
+the latched ``~/output/sets``. :meth:`AnswerOutputs.publish` sends one answer: each output only
+while it has a subscriber, in the order docs/node.md lists (``anchor_selection``,
+``anchor_set``, ``anchor_ids``, ``anchors``, ``anchor_cloud``, ``markers``, ``scene``). The node
+wires it; the messages are made by :mod:`trajset_ros.ros.anchor_msgs` and
 :mod:`trajset_ros.ros.selection_msgs`.
 """
 
@@ -33,7 +33,7 @@ from trajset_ros.ros.anchor_msgs import (
     scene_msg,
 )
 from trajset_ros.ros.diagnostics import NodeCounters
-from trajset_ros.ros.qos import SETS_QOS, publisher_overrides, stream_qos
+from trajset_ros.ros.qos import SETS_QOS, own_copy, publisher_overrides, stream_qos
 from trajset_ros.ros.selection_msgs import (
     anchor_selection_msg,
     ids_buffer,
@@ -91,7 +91,7 @@ class AnswerOutputs:
         self.pub_sets = node.create_publisher(
             SETS_TYPE,
             private(output_topic(OUTPUT_SETS)),
-            SETS_QOS,
+            own_copy(SETS_QOS),
             qos_overriding_options=publisher_overrides(),
         )
 
@@ -133,7 +133,10 @@ class AnswerOutputs:
         """
         header = Header(stamp=stamp, frame_id=result.frame_id)
         selection_header = Header(stamp=stamp, frame_id=self.map_frame)
-        self._send(OUTPUT_SELECTION, anchor_selection_msg(result, selection_header, self.digests))
+        if subs[OUTPUT_SELECTION]:
+            self._send(
+                OUTPUT_SELECTION, anchor_selection_msg(result, selection_header, self.digests)
+            )
         anchor_set = anchor_set_msg(result, header) if subs[OUTPUT_ANCHOR_SET] else None
         if anchor_set is not None:
             self._send(OUTPUT_ANCHOR_SET, anchor_set)

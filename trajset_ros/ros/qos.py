@@ -19,6 +19,7 @@ is refused as a ``ParameterError`` naming the parameter (the node exits 2, one l
 
 from __future__ import annotations
 
+import copy
 from typing import Final
 
 from rclpy.qos import (
@@ -54,6 +55,16 @@ def subscription_overrides() -> QoSOverridingOptions:
     parameters.
     """
     return QoSOverridingOptions(policy_kinds=OVERRIDABLE_POLICIES)
+
+
+def own_copy(profile: QoSProfile) -> QoSProfile:
+    """A copy of a shared profile for one endpoint with QoS overrides.
+
+    rclpy applies ``qos_overrides.*`` to the profile object it is handed, in place: handing it
+    a module constant (:data:`MAP_QOS`) would carry one node's overrides into every later user
+    of the constant in the process.
+    """
+    return copy.copy(profile)
 
 
 def publisher_overrides() -> QoSOverridingOptions:

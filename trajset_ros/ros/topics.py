@@ -1,9 +1,9 @@
 """The node's topic and service contract: names (relative to the node) and types (SPEC section 6).
 
 The node, :mod:`trajset_ros.ros.client` and the benchmarks name topics from here; the QoS of
-each topic is in :mod:`trajset_ros.ros.qos`. ``anchor_selection`` (compact) is always
-published; the others (:data:`LAZY_OUTPUTS`, ``anchor_set`` among them) are built and published
-only while they have a subscriber. ``sets`` (the served sets, latched) is published once per
+each topic is in :mod:`trajset_ros.ros.qos`. Every per-answer output (:data:`LAZY_OUTPUTS`: the
+compact ``anchor_selection``, ``anchor_set`` and the others) is built and published only while
+it has a subscriber. ``sets`` (the served sets, latched) is published once per
 manifest.
 """
 
@@ -39,8 +39,8 @@ OUTPUTS: Final[tuple[str, ...]] = (
     OUTPUT_SCENE,
 )
 """The per-answer outputs, under ``~/output/``."""
-LAZY_OUTPUTS: Final[tuple[str, ...]] = tuple(k for k in OUTPUTS if k != OUTPUT_SELECTION)
-"""The outputs built and published only while subscribed (``anchor_selection`` always is)."""
+LAZY_OUTPUTS: Final[tuple[str, ...]] = OUTPUTS
+"""The outputs built and published only while subscribed: all of them."""
 OUTPUT_TYPES: Final[dict[str, Any]] = {
     OUTPUT_SELECTION: AnchorSelection,
     OUTPUT_ANCHOR_SET: AnchorSet,
