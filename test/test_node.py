@@ -32,8 +32,8 @@ from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.ros.anchor_msgs import anchors_from_msg
 from trajset_ros.ros.client import NodeClient, node_command
 from trajset_ros.ros.node import TrajsetNode
-from trajset_ros.ros.qos import MAP_QOS
 from trajset_ros.ros.params import GROUP_CLASSIFIER, PARAMS, ParameterError
+from trajset_ros.ros.qos import MAP_QOS
 from trajset_ros.ros.reference import cloud_to_arrays
 from trajset_ros.ros.topics import OUTPUT_MARKERS, OUTPUTS
 from trajset_ros.ros.track_msgs import odometry_msg
