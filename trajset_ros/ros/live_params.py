@@ -59,7 +59,10 @@ class LiveParameters:
                 values[name] = converted(_SPECS[name], value)
             settings = node_settings(values)
             if MANIFEST_PARAM in changed and values[MANIFEST_PARAM] != node.params[MANIFEST_PARAM]:
-                load_manifest(settings.manifest_path)  # refused now, with its reason
+                try:
+                    load_manifest(settings.manifest_path)  # refused now, with its reason
+                except TrajsetError as exc:
+                    raise TrajsetError(f"parameter '{MANIFEST_PARAM}': {exc}") from exc
             else:
                 changed.pop(MANIFEST_PARAM, None)
         except TrajsetError as exc:
