@@ -81,3 +81,12 @@ def test_anchor_set_is_recordable(tmp_path: Path) -> None:
 def test_unknown_type_names_its_search_path() -> None:
     with pytest.raises(MessageDefinitionError, match=r"no \.msg file for 'foo_msgs/msg/Bar'"):
         full_definition("foo_msgs/msg/Bar")
+
+
+def test_anchor_set_dac_mode_constants_are_the_rule_s_modes() -> None:
+    from trajset_msgs.msg import AnchorSet
+
+    from trajset_ros.dac import modes
+
+    names = [n for n in dir(modes) if n.startswith("DAC_MODE_")]
+    assert {getattr(AnchorSet, n) for n in names} == set(modes.DAC_MODES)

@@ -33,6 +33,7 @@ from trajset_ros.ros.anchor_msgs import anchors_from_msg
 from trajset_ros.ros.client import NodeClient, node_command
 from trajset_ros.ros.node import TrajsetNode
 from trajset_ros.ros.params import GROUP_CLASSIFIER, PARAMS, ParameterError
+from trajset_ros.ros.qos import MAP_QOS
 from trajset_ros.ros.reference import cloud_to_arrays
 from trajset_ros.ros.topics import OUTPUT_MARKERS, OUTPUTS
 from trajset_ros.ros.track_msgs import odometry_msg
@@ -228,11 +229,11 @@ def test_a_state_is_answered_in_its_callback_and_a_burst_during_it_latest_per_tr
     answer = node.service.answer
     slow = threading.Event()
 
-    def slow_answer(query: Any, cloud: bool = False) -> Any:  # the burst's first takes 0.5 s
+    def slow_answer(query: Any, **kw: Any) -> Any:  # the burst's first takes 0.5 s
         if not slow.is_set():
             slow.set()
             time.sleep(0.5)
-        return answer(query, cloud=cloud)
+        return answer(query, **kw)
 
     node.service.answer = slow_answer  # type: ignore[method-assign]
     for stamp in range(2, 8):  # a2..a7 arrive while a2 is being answered
@@ -390,7 +391,7 @@ def test_actor_frame_and_no_markers(
     client.wait_scenes(1)
     assert ros.wait_for(lambda: client.count("anchor_cloud") == 1)
     cloud = client.got["anchor_cloud"][0]
-    assert cloud.header.frame_id == "t1"
+    assert cloud.header.frame_id == "t1/actor"
     xy, ids = cloud_to_arrays(cloud)
     served = load_manifest(manifest).load_served()["intersection"]
     np.testing.assert_array_equal(xy, served.trajectories[ids])
@@ -421,7 +422,8 @@ def test_config_file_declares_exactly_the_node_parameters(ros: RosHarness, manif
     for name, value in params.items():
         assert node.get_parameter(name).value == value
         assert node.describe_parameter(name).description
-        assert node.describe_parameter(name).read_only
+        live = next(s.live for s in PARAMS if s.name == name)
+        assert node.describe_parameter(name).read_only is not live
 
 
 def test_config_file_defaults_equal_the_code_defaults() -> None:
@@ -475,6 +477,7 @@ def test_qos_of_both_subscriptions_can_be_overridden_from_a_params_file(
 ) -> None:
     params = tmp_path / "qos.yaml"
     track, vmap = "/trajset_node/input/focal_track", "/trajset_node/input/vector_map"
+    out = "/trajset_node/output/anchor_selection"
     doc = {
         "/**": {
             "ros__parameters": {
@@ -482,6 +485,7 @@ def test_qos_of_both_subscriptions_can_be_overridden_from_a_params_file(
                 "qos_overrides": {
                     track: {"subscription": {"reliability": "reliable", "depth": 3}},
                     vmap: {"subscription": {"durability": "volatile"}},
+                    out: {"publisher": {"reliability": "best_effort", "depth": 2}},
                 },
             }
         }
@@ -495,9 +499,29 @@ def test_qos_of_both_subscriptions_can_be_overridden_from_a_params_file(
         assert (got.reliability, got.depth) == (ReliabilityPolicy.RELIABLE, 3)
         assert node.sub_map.qos_profile.durability == DurabilityPolicy.VOLATILE
         assert node.sub_map.qos_profile.reliability == ReliabilityPolicy.RELIABLE  # kept
+        pub = node.pubs["anchor_selection"].qos_profile  # publishers take overrides too
+        assert (pub.reliability, pub.depth) == (ReliabilityPolicy.BEST_EFFORT, 2)
+        # the overrides went to the node's own copies, not the shared profile constants
+        assert MAP_QOS.durability == DurabilityPolicy.TRANSIENT_LOCAL
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def test_a_bad_qos_override_is_one_line_and_exit_2(manifest: Path, tmp_path: Path) -> None:
+    params = tmp_path / "bad_qos.yaml"
+    topic = "/trajset_node/output/anchor_set"
+    doc = {
+        "/**": {
+            "ros__parameters": {"qos_overrides": {topic: {"publisher": {"reliability": "bogus"}}}}
+        }
+    }
+    params.write_text(yaml.safe_dump(doc))
+    cmd = node_command(f"manifest_path:={manifest}", args=("--params-file", str(params)))
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert out.returncode == 2 and len(lines) == 1, out.stderr
+    assert "qos_overrides" in lines[0] and "bogus" in lines[0] and "Traceback" not in out.stderr
 
 
 def test_a_best_effort_sensor_data_publisher_is_answered(
@@ -587,8 +611,8 @@ def test_lazy_outputs_are_built_only_while_subscribed(
     assert all(diag[f"output.{k}.active"] == "false" for k in lazy)
     client.subscribe(OUTPUT_MARKERS)
     client.subscribe("anchor_cloud")
-    assert ros.wait_for(lambda: node.pub_markers.get_subscription_count() > 0, 10.0)
-    assert ros.wait_for(lambda: node.pub_cloud.get_subscription_count() > 0, 10.0)
+    assert ros.wait_for(lambda: node.pubs["markers"].get_subscription_count() > 0, 10.0)
+    assert ros.wait_for(lambda: node.pubs["anchor_cloud"].get_subscription_count() > 0, 10.0)
     assert client.request(odometry_msg("138951", 2_000, *FOCAL_XY, FOCAL_YAW))
     assert ros.wait_for(lambda: client.count("markers") == 1 and client.count("anchor_cloud") == 1)
     assert node.counters.markers_published == 1

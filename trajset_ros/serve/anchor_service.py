@@ -29,6 +29,7 @@ answering thread with ``serve.map_builder.MapBuilder``; the node's input queue i
 
 from __future__ import annotations
 
+import array
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -45,8 +46,8 @@ from trajset_ros.core.parallel import kernel_pool
 from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.modes import DAC_MODE_OFF
 from trajset_ros.dac.placement import place_set
-from trajset_ros.dac.pose_kernel import arc_lengths, place_kept
-from trajset_ros.dac.prune import PruneRule, prune_place, set_reach
+from trajset_ros.dac.pose_kernel import KeptAnchors, arc_lengths, place_kept
+from trajset_ros.dac.prune import PruneRule, prune, prune_place, set_reach
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.serve.causes import (
     REJECT_NAN_POSE,
@@ -56,7 +57,12 @@ from trajset_ros.serve.causes import (
     REJECT_WRONG_FRAME,
 )
 from trajset_ros.serve.map_state import MapState, build_map_state, parse_map_json
-from trajset_ros.serve.query import TrackQuery, shown_track_id, track_id_problem
+from trajset_ros.serve.query import (
+    TrackQuery,
+    actor_frame_id,
+    shown_track_id,
+    track_id_problem,
+)
 from trajset_ros.serve.result import AnchorResult, empty_anchors
 from trajset_ros.serve.settings import (
     OUTPUT_FRAME_MAP,
@@ -237,12 +243,14 @@ class AnchorService:
             return REJECT_OFF_MAP
         return None
 
-    def answer(self, query: TrackQuery, cloud: bool = False) -> AnchorResult:
+    def answer(self, query: TrackQuery, cloud: bool = False, xy: bool = True) -> AnchorResult:
         """Anchors for one track state (never raises on bad input; see the module docstring).
 
         Args:
             query: the track state.
             cloud: also write the kept anchors' cloud points (``AnchorResult.cloud``).
+            xy: write the kept anchors (``AnchorResult.xy``); False: the kept ids only (the
+                same pruning rule, ``dac.prune.prune``), for the compact selection output.
 
         Returns:
             The result; ``valid`` False with a ``reason`` and no anchors for a rejected input.
@@ -264,31 +272,30 @@ class AnchorService:
         local = served.trajectories
         k_total = int(local.shape[0])
         to_map = self.settings.output_frame == OUTPUT_FRAME_MAP
-        frame_id = self.settings.map_frame if to_map else query.track_id
+        frame_id = self.settings.map_frame if to_map else actor_frame_id(query.track_id)
         dac: float | None = None
         fallback = False
         mode = DAC_MODE_OFF
         pose = (query.x, query.y, query.yaw)
         pool, parts = self.pool, self.settings.kernel_threads
         if state.area is None:
-            kept = place_kept(
-                local, np.arange(k_total), pose, to_map, cloud=cloud, pool=pool, parts=parts
+            kept = (
+                place_kept(
+                    local, np.arange(k_total), pose, to_map, cloud=cloud, pool=pool, parts=parts
+                )
+                if xy or cloud
+                else KeptAnchors(np.arange(k_total, dtype=np.uint32), array.array("f"), None)
             )
         else:  # one kernel pass: place, test (exact) and write the kept anchors' buffers
-            pruned, kept = prune_place(
-                state.area,
-                local,
-                query.x,
-                query.y,
-                query.yaw,
-                self.arcs[key],
-                self.settings.prune_rule,
-                self.reach[key],
-                place=to_map,
-                cloud=cloud,
-                pool=pool,
-                parts=parts,
-            )
+            args = (state.area, local, query.x, query.y, query.yaw, self.arcs[key])
+            rule, reach = self.settings.prune_rule, self.reach[key]
+            if not (xy or cloud):  # the ids only: the pruning rule, no buffers written
+                pruned = prune(*args, rule, reach, pool=pool, parts=parts)
+                kept = KeptAnchors(pruned.ids, array.array("f"), None)
+            else:
+                pruned, kept = prune_place(
+                    *args, rule, reach, place=to_map, cloud=cloud, pool=pool, parts=parts
+                )
             if pruned.ids.size == 0:  # min_kept 0 (strict): never valid with zero anchors
                 return self._rejected(query, REJECT_NO_COMPLIANT_ANCHOR, t0, map_id)
             fallback = pruned.fallback

@@ -33,7 +33,7 @@ class AnchorResult:
         local_set: (K, 60, 2) float32 the served set in the actor frame (not a copy).
         pose: (x, y, yaw) the set is placed at.
         placed: whether the output frame is the map (anchors placed at ``pose``).
-        frame_id: the output frame: the map frame, or the track id for ``actor``.
+        frame_id: the output frame: the map frame, or ``<track id>/actor`` for ``actor``.
         dac: share of the placed set inside the drivable area (M / K unless a fallback;
             None: DAC off or rejected).
         dac_fallback: fewer than ``dac_min_kept`` anchors lay inside, and the served ones
@@ -47,7 +47,7 @@ class AnchorResult:
             ``intersection_v05-10``; ``all`` for ``unknown``; "" when rejected).
         xy: the kept anchors in the output frame as one ``array.array('f')`` of M * 60 * 2
             floats (row-major anchor, step, x/y), the buffer the messages carry; empty when
-            rejected.
+            rejected or not asked for (``AnchorService.answer(..., xy=False)``).
         cloud: the kept anchors' cloud points, ``array.array('B')`` of M * 60 * 16 bytes (x, y,
             z = 0 float32, anchor id uint32), when asked for (else None).
     """
