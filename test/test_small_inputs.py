@@ -58,3 +58,28 @@ def test_synthetic_scenes_are_written_atomically(tmp_path: Path) -> None:
     written = write_scene(generate_scene(1, 0), tmp_path)
     assert written.map_path.stat().st_size > 100
     assert not [p for p in written.scenario_dir.iterdir() if p.name.startswith(".")]  # no temp left
+
+
+@pytest.mark.parametrize(
+    ("sec", "nanosec", "ok"), [(5, 2**32 - 1, False), (5, 10**9, False), (5, 10**9 - 1, True)]
+)
+def test_a_stamp_whose_nanosec_is_no_time_is_refused(
+    sec: int, nanosec: int, ok: bool, fixture_map_path: Path, tmp_path: Path
+) -> None:
+    """nanosec 2**32 - 1 was accepted as a stamp 4.3 s later."""
+    from trajset_ros.av2.vector_map import VectorMap
+    from trajset_ros.ros.track_msgs import odometry_msg, track_query
+    from trajset_ros.serve.anchor_service import AnchorService
+    from trajset_ros.serve.causes import REJECT_BAD_STAMP
+    from trajset_ros.serve.settings import ServiceSettings
+    from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
+    from trajset_ros.testing.sets import write_fixture_sets
+
+    msg = odometry_msg("t", 0, FOCAL_XY[0], FOCAL_XY[1], FOCAL_YAW)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    query = track_query(msg)
+    assert (query.stamp_ns == sec * 10**9 + nanosec) is ok
+    svc = AnchorService.from_manifest(write_fixture_sets(tmp_path, 50), ServiceSettings())
+    svc.install_map(svc.build_map_state(VectorMap.from_file(fixture_map_path)))
+    res = svc.answer(query)
+    assert res.valid is ok and (ok or res.reason == REJECT_BAD_STAMP)

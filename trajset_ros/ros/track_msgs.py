@@ -20,8 +20,13 @@ NS_PER_S = 1_000_000_000
 
 
 def stamp_to_ns(stamp: Time) -> int:
-    """Nanoseconds of a ``builtin_interfaces/Time``."""
-    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+    """Nanoseconds of a ``builtin_interfaces/Time``; -1 for one that is no time.
+
+    ``nanosec`` must lie in [0, 1e9) and the time must not precede the epoch; else -1, which
+    the serving core refuses as ``bad_stamp`` (``serve.causes``).
+    """
+    ns = int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+    return ns if 0 <= int(stamp.nanosec) < NS_PER_S and ns >= 0 else -1
 
 
 def set_stamp(stamp: Time, stamp_ns: int) -> None:

@@ -50,6 +50,7 @@ from trajset_ros.dac.pose_kernel import KeptAnchors, arc_lengths, place_kept
 from trajset_ros.dac.prune import PruneRule, prune, prune_place, set_reach
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.serve.causes import (
+    REJECT_BAD_STAMP,
     REJECT_NAN_POSE,
     REJECT_NO_COMPLIANT_ANCHOR,
     REJECT_NO_MAP,
@@ -237,6 +238,8 @@ class AnchorService:
             return REJECT_WRONG_FRAME
         if not all(math.isfinite(v) for v in (query.x, query.y, query.yaw)):
             return REJECT_NAN_POSE
+        if query.stamp_ns < 0:
+            return REJECT_BAD_STAMP
         if state is None:
             return REJECT_NO_MAP
         if not state.contains_pose(query.x, query.y, self.settings.classifier.search_radius_m):

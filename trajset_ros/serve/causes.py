@@ -19,6 +19,8 @@ REJECT_BAD_TRACK_ID: Final[str] = "bad_track_id"
 """A track id longer than ``TRACK_ID_MAX_CHARS`` or with a non-printable character."""
 REJECT_WRONG_FRAME: Final[str] = "wrong_frame"
 REJECT_NAN_POSE: Final[str] = "nan_pose"
+REJECT_BAD_STAMP: Final[str] = "bad_stamp"
+"""The stamp is no time: ``nanosec`` of 1e9 or more, or before the epoch (``stamp_ns < 0``)."""
 REJECT_OFF_MAP: Final[str] = "off_map"
 REJECT_NO_COMPLIANT_ANCHOR: Final[str] = "no_compliant_anchor"
 """With ``dac.min_kept`` 0 (strict), no anchor of the placed set lies in the drivable area."""
@@ -28,6 +30,7 @@ REJECT_CAUSES: Final[tuple[str, ...]] = (
     REJECT_BAD_TRACK_ID,
     REJECT_WRONG_FRAME,
     REJECT_NAN_POSE,
+    REJECT_BAD_STAMP,
     REJECT_OFF_MAP,
     REJECT_NO_COMPLIANT_ANCHOR,
 )

@@ -59,7 +59,7 @@ class TrackQuery:
     Attributes:
         track_id: the track's id (``child_frame_id``).
         frame_id: the frame of the pose (``header.frame_id``).
-        stamp_ns: the input's stamp in nanoseconds.
+        stamp_ns: the input's stamp in nanoseconds (-1: no time, refused as ``bad_stamp``).
         x: position x in the map frame.
         y: position y in the map frame.
         yaw: heading in radians (NaN for an unusable orientation).
