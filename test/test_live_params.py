@@ -17,6 +17,7 @@ from test_node_selection import start_node
 from trajset_ros.ros.client import NodeClient
 from trajset_ros.ros.node import TrajsetNode
 from trajset_ros.ros.topics import OUTPUT_ANCHOR_SET, OUTPUT_SCENE, OUTPUT_SELECTION
+from trajset_ros.serve.settings import DEFAULT_DAC_MARGIN_M
 from trajset_ros.sets.artifacts import load_manifest
 from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
 from trajset_ros.testing.sets import write_fixture_sets
@@ -83,7 +84,7 @@ def test_a_map_shaping_value_rebuilds_the_map_and_comes_in_with_it(
 ) -> None:
     node, client = _start(ros, manifest, fixture_map_path, (OUTPUT_SCENE,))
     old = node.service.map_state
-    assert old is not None and old.dac_margin_m == 2.0
+    assert old is not None and old.dac_margin_m == DEFAULT_DAC_MARGIN_M > 0.0
     assert _set(node, **{"dac.margin_m": 0.0, "dac.min_kept": 0}).successful
     assert node.service.settings.dac_min_kept == 0  # not map-shaping: at once
     assert ros.wait_for(lambda: node.service.map_state is not old, 20.0)

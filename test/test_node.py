@@ -153,7 +153,8 @@ def test_fixture_scene_gives_intersection_and_only_drivable_anchors(
 def test_a_track_off_the_drivable_area_gets_a_flagged_fallback(
     ros: RosHarness, manifest: Path, fixture_map_path: Path, fixture_map: VectorMap
 ) -> None:
-    node, client = _start(ros, manifest, **{"dac.margin_m": 0.0, "dac.min_kept": 3})
+    off_road = {"dac.off_road_unpruned": False}  # pruned like any other: the fallback
+    node, client = _start(ros, manifest, **{"dac.margin_m": 0.0, "dac.min_kept": 3, **off_road})
     client.send_map(fixture_map_path.read_text())
     assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
     x, y, yaw = off_road_pose(fixture_map, 4.0)
@@ -165,6 +166,7 @@ def test_a_track_off_the_drivable_area_gets_a_flagged_fallback(
     off, on = scenes["curb"], scenes["road"]
     assert off["valid"] is True and off["dac_fallback"] is True and off["k_kept"] == 3
     assert msgs["curb"].dac_fallback is True and len(msgs["curb"].anchor_ids) == 3
+    assert msgs["curb"].dac_mode == "fallback" and msgs["road"].dac_mode == "strict"
     assert on["dac_fallback"] is False and msgs["road"].dac_fallback is False
 
 
