@@ -176,3 +176,17 @@ def test_bootstrap_interval_and_helpers() -> None:
     ]
     rows = equal_count_rows(0, "abc", 100, 10)
     assert np.array_equal(rows, equal_count_rows(0, "abc", 100, 10)) and len(set(rows)) == 10
+
+
+def test_an_over_budget_map_is_refused_before_it_is_read(
+    fixture_scenario_dir: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """evaluate reads a map as the map layer does: the size is checked on the file's stat."""
+    from trajset_ros.core.budget import ENV_VAR
+    from trajset_ros.evaluate.scenes import SKIP_BAD_MAP, SceneSkipError
+
+    monkeypatch.setenv(ENV_VAR, "map_json=10K")
+    (ref,) = av2_scene_refs([fixture_scenario_dir])
+    with pytest.raises(SceneSkipError, match="the map file holds") as err:
+        ref.load()
+    assert err.value.reason == SKIP_BAD_MAP

@@ -128,18 +128,7 @@ class VectorMap:
             MapFormatError: unreadable file, bad JSON, missing keys or NaN coordinates.
         """
         p = Path(path)
-        try:
-            with p.open("rb") as fh:
-                st = os.fstat(fh.fileno())
-                if not stat.S_ISREG(st.st_mode):
-                    raise MapFormatError(f"{p}: not a regular file")
-                problem = over_budget("map_json", st.st_size, "the map file holds")
-                if problem is not None:
-                    raise MapFormatError(f"{p}: {problem}")
-                data = fh.read()
-        except OSError as exc:
-            raise MapFormatError(f"{p}: cannot read map file: {exc.strerror or exc}") from exc
-        return cls.from_json(data, source=str(p), map_id=map_id_from_path(p))
+        return cls.from_json(read_map_bytes(p), source=str(p), map_id=map_id_from_path(p))
 
     @classmethod
     def from_json(
@@ -271,6 +260,27 @@ class VectorMap:
             for i, a in enumerate(self.drivable_areas)
         }
         return out
+
+
+def read_map_bytes(path: Path | str) -> bytes:
+    """The bytes of a map file: a regular file within the ``map_json`` budget, read once.
+
+    Raises:
+        MapFormatError: not a regular file (a FIFO would block), larger than the budget (checked
+            before reading), or unreadable; the message names the file.
+    """
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            st = os.fstat(fh.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise MapFormatError(f"{p}: not a regular file")
+            problem = over_budget("map_json", st.st_size, "the map file holds")
+            if problem is not None:
+                raise MapFormatError(f"{p}: {problem}")
+            return fh.read()
+    except OSError as exc:
+        raise MapFormatError(f"{p}: cannot read map file: {exc.strerror or exc}") from exc
 
 
 def map_id_from_path(path: Path) -> str:

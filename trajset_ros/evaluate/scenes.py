@@ -35,7 +35,12 @@ from trajset_ros.av2.scenarios import (
     source_log_id,
 )
 from trajset_ros.av2.scenarios import scenario_files as av2_scenario_files
-from trajset_ros.av2.vector_map import MapFormatError, VectorMap, map_id_from_path
+from trajset_ros.av2.vector_map import (
+    MapFormatError,
+    VectorMap,
+    map_id_from_path,
+    read_map_bytes,
+)
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import CURRENT_STEP, NUM_FUTURE_STEPS, NUM_OBSERVED_STEPS
 from trajset_ros.core.errors import TrajsetError
@@ -160,10 +165,10 @@ def _parsed_map(path: Path) -> tuple[VectorMap, str]:
         caches hit) and the sha256 of its bytes.
 
     Raises:
-        OSError: an unreadable file.
-        MapFormatError: a malformed map (names file and field).
+        MapFormatError: an unreadable, non-regular or over-budget file, or a malformed map
+            (names file and field).
     """
-    data = path.read_bytes()
+    data = read_map_bytes(path)
     key = hashlib.sha256(data).hexdigest()
     if key in _MAPS:
         _MAPS.move_to_end(key)
@@ -204,7 +209,7 @@ def load_av2_scene(ref: SceneRef) -> EvalScene:
         )
     try:
         vector_map, map_key = _parsed_map(files.map_path)
-    except (MapFormatError, OSError) as exc:
+    except MapFormatError as exc:
         raise SceneSkipError(SKIP_BAD_MAP, str(exc)) from None
     return EvalScene(
         scenario_id=ref.scenario_id,
