@@ -219,15 +219,16 @@ class Scorer:
     def _kept(self, state: MapState, s: TrajectorySet, scene: EvalScene) -> NDArrayBool:
         if state.area is None:
             return np.ones(s.size, dtype=bool)
+        arcs, reach = self._arc(s)
         pruned = prune(  # pruned by the served set's rule
             state.area,
             s.trajectories,
             float(scene.position[0]),
             float(scene.position[1]),
             float(scene.yaw),
-            self._arc(s)[0],
+            arcs,
             self.spec.settings.prune_rule,
-            self._arc(s)[1],
+            reach,
         )
         mask = np.zeros(s.size, dtype=bool)
         mask[pruned.ids] = True

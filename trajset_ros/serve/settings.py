@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Final
 
 from trajset_ros.classify.settings import ClassifierSettings
@@ -105,9 +106,9 @@ class ServiceSettings:
                 f"kernel_threads: expected 1..{MAX_KERNEL_THREADS}, got {self.kernel_threads}"
             )
 
-    @property
+    @cached_property
     def prune_rule(self) -> PruneRule:
-        """The pruning rule these settings name (``trajset_ros.dac.prune``)."""
+        """The pruning rule these settings name (``trajset_ros.dac.prune``), built once."""
         return PruneRule(
             min_kept=self.dac_min_kept,
             off_road_unpruned=self.dac_off_road_unpruned,
