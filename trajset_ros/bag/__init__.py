@@ -1,0 +1,1 @@
+"""rosbag2-compatible MCAP: definitions, writer/reader, conversion, play, record."""
