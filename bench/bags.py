@@ -153,7 +153,7 @@ def bench_replay(
     from std_msgs.msg import String
 
     from trajset_ros.ros.bag.play import BagPlayer
-    from trajset_ros.ros.bag.scene_topics import TOPIC_AGENTS, TOPIC_FOCAL, TOPIC_MAP
+    from trajset_ros.bag.scene_topics import TOPIC_AGENTS, TOPIC_FOCAL, TOPIC_MAP
 
     ctx = Context()
     rclpy.init(args=[], context=ctx)

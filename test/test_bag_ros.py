@@ -15,11 +15,11 @@ from rosbags.interfaces import QosDurability
 from std_msgs.msg import String
 
 from trajset_ros.ros.bag.convert import collect_scenarios, convert_scene
-from trajset_ros.ros.bag.errors import BagError
+from trajset_ros.bag.errors import BagError
 from trajset_ros.ros.bag.play import BagPlayer
-from trajset_ros.ros.bag.reader import open_bag
+from trajset_ros.bag.reader import open_bag
 from trajset_ros.ros.bag.record import BagRecorder
-from trajset_ros.ros.bag.scene_topics import TOPIC_AGENTS, TOPIC_FOCAL, TOPIC_MAP
+from trajset_ros.bag.scene_topics import TOPIC_AGENTS, TOPIC_FOCAL, TOPIC_MAP
 
 LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -236,7 +236,7 @@ def test_sigkilled_recording_keeps_everything_older_than_the_flush_interval(
 
     from std_msgs.msg import String
 
-    from trajset_ros.ros.bag.writer import clear_stale_temp_files
+    from trajset_ros.bag.writer import clear_stale_temp_files
 
     topic, interval = "/kill_probe", 0.5
     node = ros.node("kill_probe_pub")

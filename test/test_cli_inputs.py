@@ -19,8 +19,8 @@ from typing import Any
 import pytest
 
 from trajset_ros.cli.main import main as cli_main
-from trajset_ros.ros.bag.metadata import TopicSpec
-from trajset_ros.ros.bag.writer import BagWriter
+from trajset_ros.bag.metadata import TopicSpec
+from trajset_ros.bag.writer import BagWriter
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -111,13 +111,13 @@ def test_finished_file_is_kept_when_the_rename_fails(tmp_path: Path) -> None:
     assert (
         w.kept is not None and w.kept.is_file() and w.kept.name == f"rec.unsaved-{os.getpid()}.mcap"
     )
-    from trajset_ros.ros.bag.reader import open_bag
+    from trajset_ros.bag.reader import open_bag
 
     assert open_bag(w.kept).topics["/s"].count == 1
 
 
 def test_stale_temp_files_of_dead_writers_are_tidied(tmp_path: Path) -> None:
-    from trajset_ros.ros.bag.writer import clear_stale_temp_files
+    from trajset_ros.bag.writer import clear_stale_temp_files
 
     dead = subprocess.run(
         [sys.executable, "-c", "import os; print(os.getpid())"],

@@ -17,8 +17,8 @@ from trajset_ros.evaluate.methods import METHODS
 from trajset_ros.evaluate.run import EvalConfig, evaluate_scenes
 from trajset_ros.evaluate.scenes import av2_scene_refs
 from trajset_ros.ros.bag.convert import convert_scene, read_scene, scene_messages
-from trajset_ros.ros.bag.scene_topics import CUSTOM_SCENARIO_ID, TOPIC_FUTURE, TOPICS
-from trajset_ros.ros.bag.writer import BagWriter
+from trajset_ros.bag.scene_topics import CUSTOM_SCENARIO_ID, TOPIC_FUTURE, TOPICS
+from trajset_ros.bag.writer import BagWriter
 from trajset_ros.ros.evaluate_bags import bag_scene_refs
 from trajset_ros.sets.provenance import BuildScenes
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from trajset_ros.ros.bag.msg_defs import (
+from trajset_ros.bag.msg_defs import (
     PROJECT_TYPES,
     SEPARATOR,
     MessageDefinitionError,
@@ -59,10 +59,10 @@ def test_anchor_set_is_recordable(tmp_path: Path) -> None:
     from rosbags.highlevel import AnyReader
     from trajset_msgs.msg import AnchorSet  # type: ignore[import-not-found,unused-ignore]
 
-    from trajset_ros.ros.bag.info import check_playable
-    from trajset_ros.ros.bag.metadata import TopicSpec
-    from trajset_ros.ros.bag.reader import open_bag
-    from trajset_ros.ros.bag.writer import BagWriter
+    from trajset_ros.ros.bag.installed import check_playable
+    from trajset_ros.bag.metadata import TopicSpec
+    from trajset_ros.bag.reader import open_bag
+    from trajset_ros.bag.writer import BagWriter
 
     msg = AnchorSet()
     msg.track_id = "track-7"

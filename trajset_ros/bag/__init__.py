@@ -1,1 +1,1 @@
-"""rosbag2-compatible MCAP: definitions, writer/reader, conversion, play, record."""
+"""The ROS-free rosbag2 layer: MCAP writer and reader, metadata, message definitions, info."""

@@ -1,7 +1,7 @@
 """An MCAP writer whose file is a valid MCAP after every flush: recordings that survive a kill.
 
 :class:`FlushingMcapWriter` offers the part of ``mcap.writer.Writer`` that
-:class:`~trajset_ros.ros.bag.writer.BagWriter` uses. Messages collect in one chunk in memory;
+:class:`~trajset_ros.bag.writer.BagWriter` uses. Messages collect in one chunk in memory;
 :meth:`FlushingMcapWriter.flush` (called by the recorder at a bounded interval, and whenever
 the chunk reaches its size) appends the new schema and channel records, the compressed chunk
 and its message indexes, followed by a footer without summary (``summary_start`` 0) and the

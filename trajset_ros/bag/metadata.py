@@ -15,9 +15,9 @@ from typing import Any, Final
 
 import yaml
 
-from trajset_ros.ros.bag.errors import BagError
-from trajset_ros.ros.bag.msg_defs import MESSAGE_ENCODING, type_hash
-from trajset_ros.ros.bag.yaml_text import dump_yaml, load_yaml
+from trajset_ros.bag.errors import BagError
+from trajset_ros.bag.msg_defs import MESSAGE_ENCODING, type_hash
+from trajset_ros.bag.yaml_text import dump_yaml, load_yaml
 
 PROFILE: Final[str] = "ros2"
 """The MCAP header profile of a rosbag2 file."""

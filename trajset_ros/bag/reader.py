@@ -1,10 +1,10 @@
 """Open and validate a rosbag2 MCAP file; its topics, time span and messages (SPEC section 7).
 
 Reading validates the file (magic, footer, summary, chunk CRCs, schema encoding, known message
-types) and raises :class:`~trajset_ros.ros.bag.errors.BagError` naming the file and what is
+types) and raises :class:`~trajset_ros.bag.errors.BagError` naming the file and what is
 wrong. Opening refuses a chunk whose declared decompressed length exceeds the budget (from the
 chunk indexes, before any chunk is read); messages are read through
-:mod:`trajset_ros.ros.bag.chunks`, which checks every chunk and message again before it is
+:mod:`trajset_ros.bag.chunks`, which checks every chunk and message again before it is
 decompressed. No rclpy here: messages come out as CDR bytes.
 """
 
@@ -19,17 +19,17 @@ from typing import Any, Final
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Schema
 
-from trajset_ros.ros.bag.chunks import check_chunk_indexes, iter_messages, record_size_limit
-from trajset_ros.ros.bag.errors import BagError
-from trajset_ros.ros.bag.metadata import (
+from trajset_ros.bag.chunks import check_chunk_indexes, iter_messages, record_size_limit
+from trajset_ros.bag.errors import BagError
+from trajset_ros.bag.metadata import (
     METADATA_KEY,
     METADATA_NAME,
     PROFILE,
     QosProfile,
     parse_qos_profiles,
 )
-from trajset_ros.ros.bag.msg_defs import MESSAGE_ENCODING, SCHEMA_ENCODING, normalize_type_name
-from trajset_ros.ros.bag.yaml_text import load_yaml
+from trajset_ros.bag.msg_defs import MESSAGE_ENCODING, SCHEMA_ENCODING, normalize_type_name
+from trajset_ros.bag.yaml_text import load_yaml
 
 MAGIC: Final[bytes] = b"\x89MCAP0\r\n"
 _MIN_FILE_SIZE: Final[int] = 8 + 9 + 37  # magic, header record, footer record

@@ -33,7 +33,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from trajset_ros.ros.bag.metadata import LATCHED_QOS, STREAM_QOS, QosProfile, TopicSpec
+from trajset_ros.bag.metadata import LATCHED_QOS, STREAM_QOS, QosProfile, TopicSpec
 
 TOPIC_MAP: Final[str] = "/av2/map"
 TOPIC_SCENARIO: Final[str] = "/av2/scenario"

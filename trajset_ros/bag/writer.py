@@ -3,9 +3,9 @@
 Layout written, as rosbag2 Jazzy's ``rosbag2_storage_mcap`` writes it:
 
 - header profile ``ros2``; one schema per type, encoding ``ros2msg``, data the complete
-  message definition (:mod:`trajset_ros.ros.bag.msg_defs`);
+  message definition (:mod:`trajset_ros.bag.msg_defs`);
 - one channel per topic, message encoding ``cdr``, metadata ``offered_qos_profiles`` and
-  ``topic_type_hash`` (RIHS01) (:mod:`trajset_ros.ros.bag.metadata`);
+  ``topic_type_hash`` (RIHS01) (:mod:`trajset_ros.bag.metadata`);
 - messages with log time = publish time in nanoseconds and a per-channel sequence number;
 - a ``rosbag2`` metadata record (key ``serialized_metadata``: the bag's metadata YAML), chunked
   data with CRCs, message/chunk indexes, a statistics record and summary offsets.
@@ -39,9 +39,9 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from trajset_ros.core.atomic_io import publish_mode
-from trajset_ros.ros.bag.errors import BagError
-from trajset_ros.ros.bag.flushing import FlushingMcapWriter
-from trajset_ros.ros.bag.metadata import (
+from trajset_ros.bag.errors import BagError
+from trajset_ros.bag.flushing import FlushingMcapWriter
+from trajset_ros.bag.metadata import (
     LIBRARY,
     METADATA_KEY,
     METADATA_NAME,
@@ -52,7 +52,7 @@ from trajset_ros.ros.bag.metadata import (
     metadata_yaml,
     serialized_metadata,
 )
-from trajset_ros.ros.bag.msg_defs import (
+from trajset_ros.bag.msg_defs import (
     MESSAGE_ENCODING,
     SCHEMA_ENCODING,
     normalize_type_name,
@@ -197,7 +197,7 @@ class BagWriter:
 
         keep_finished: when the final rename of a finished file fails, keep the file under a
             visible name (:attr:`kept`) instead of removing it (a recording cannot be redone).
-        flush_interval_s: write the file as it goes (:mod:`trajset_ros.ros.bag.flushing`): a
+        flush_interval_s: write the file as it goes (:mod:`trajset_ros.bag.flushing`): a
             valid MCAP after every flush, at most this many seconds apart when
             :meth:`flush_if_due` is called often (the recorder); None: the mcap library's
             writer (a file complete only at close). A lone file only.

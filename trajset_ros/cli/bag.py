@@ -17,8 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from trajset_ros.cli.argtypes import non_negative_float, positive_float, positive_int
-from trajset_ros.ros.bag.flushing import DEFAULT_FLUSH_INTERVAL_S
-from trajset_ros.ros.bag.writer import COMPRESSIONS, refuse_non_regular
+from trajset_ros.bag.flushing import DEFAULT_FLUSH_INTERVAL_S
+from trajset_ros.bag.writer import COMPRESSIONS, refuse_non_regular
 from trajset_ros.ros.env import use_user_dds
 
 DEFAULT_CLOCK_HZ = 40.0
@@ -316,7 +316,8 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 def cmd_info(args: argparse.Namespace) -> int:
     """Validate and describe one bag."""
-    from trajset_ros.ros.bag.info import bag_info, format_info
+    from trajset_ros.bag.info import format_info
+    from trajset_ros.ros.bag.installed import bag_info
 
     desc = bag_info(args.bag, verify=args.verify)
     print(json.dumps(desc, indent=2) if args.json else format_info(desc))

@@ -131,7 +131,7 @@ def replay_through_node(
     ensure_local_dds()
     from trajset_ros.ros.anchor_msgs import anchors_from_msg
     from trajset_ros.ros.bag.play import BagPlayer
-    from trajset_ros.ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
+    from trajset_ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
     from trajset_ros.ros.client import in_process_node, wait_until
     from trajset_ros.ros.topics import (
         INPUT_MAP,

@@ -32,9 +32,9 @@ from trajset_ros.evaluate.scenes import (
     SceneSkipError,
     check_future,
 )
-from trajset_ros.ros.bag.errors import BagError
-from trajset_ros.ros.bag.reader import BagContents, open_bag
-from trajset_ros.ros.bag.scene_topics import (
+from trajset_ros.bag.errors import BagError
+from trajset_ros.bag.reader import BagContents, open_bag
+from trajset_ros.bag.scene_topics import (
     CUSTOM_LOG_ID,
     CUSTOM_SCENARIO_ID,
     TOPIC_FOCAL,

@@ -31,7 +31,7 @@ from rclpy.qos import (
 )
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
-from trajset_ros.ros.bag.metadata import LATCHED_QOS
+from trajset_ros.bag.metadata import LATCHED_QOS
 from trajset_ros.ros.bag.play import to_rclpy_qos
 
 MAP_QOS: Final[QoSProfile] = to_rclpy_qos((LATCHED_QOS,))

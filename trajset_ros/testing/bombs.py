@@ -31,10 +31,10 @@ from mcap.records import (
     Statistics,
 )
 
-from trajset_ros.ros.bag.flushing import record_bytes
-from trajset_ros.ros.bag.metadata import LIBRARY, PROFILE, STREAM_QOS, dump_qos_profiles
-from trajset_ros.ros.bag.msg_defs import project_definition, type_hash
-from trajset_ros.ros.bag.reader import MAGIC
+from trajset_ros.bag.flushing import record_bytes
+from trajset_ros.bag.metadata import LIBRARY, PROFILE, STREAM_QOS, dump_qos_profiles
+from trajset_ros.bag.msg_defs import project_definition, type_hash
+from trajset_ros.bag.reader import MAGIC
 
 BOMB_TOPIC: Final[str] = "/bomb"
 SMALL_TOPIC: Final[str] = "/small"

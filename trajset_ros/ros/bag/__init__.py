@@ -1,1 +1,1 @@
-"""rosbag2-compatible MCAP: definitions, writer/reader, conversion, play, record."""
+"""rosbag2 through rclpy: AV2 -> bag conversion, play, record, topic names, installed types."""

@@ -1,6 +1,6 @@
 """AV2 forecasting scenarios -> rosbag2 MCAP files, one per scenario (SPEC section 7).
 
-The topics and their content are those of :mod:`trajset_ros.ros.bag.scene_topics`. Log time =
+The topics and their content are those of :mod:`trajset_ros.bag.scene_topics`. Log time =
 header stamp = the scenario's timestamps (av2's ``linspace`` of start/end, rounded to integer
 nanoseconds). The scenario table is read with the data layer's pyarrow column reader
 (:func:`trajset_ros.av2.scenarios.read_scenario_columns`), never through av2's per-state
@@ -34,7 +34,7 @@ from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
 from trajset_ros.core.constants import NUM_OBSERVED_STEPS
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.core.pool import TaskRunner, default_workers
-from trajset_ros.ros.bag.scene_topics import (
+from trajset_ros.bag.scene_topics import (
     AGENT_DTYPE,
     CUSTOM_FOCAL_TRACK_ID,
     CUSTOM_LOG_ID,
@@ -51,7 +51,7 @@ from trajset_ros.ros.bag.scene_topics import (
     TOPIC_SCENARIO,
     TOPICS,
 )
-from trajset_ros.ros.bag.writer import BagWriter
+from trajset_ros.bag.writer import BagWriter
 
 
 class ConversionError(TrajsetError):

@@ -1,7 +1,7 @@
 """Topic names given by the user (``bag record`` topics, ``bag play --remap`` targets).
 
 rcl resolves and validates a name (``~``, substitutions, the node's namespace, ``--ros-args``
-remaps); a name it refuses becomes a :class:`~trajset_ros.ros.bag.errors.BagError` naming the
+remaps); a name it refuses becomes a :class:`~trajset_ros.bag.errors.BagError` naming the
 argument, instead of rcl's traceback.
 """
 
@@ -12,7 +12,7 @@ from typing import Final
 
 from rclpy.node import Node
 
-from trajset_ros.ros.bag.errors import BagError
+from trajset_ros.bag.errors import BagError
 
 _RCL_LOCATION: Final[re.Pattern[str]] = re.compile(r",? at /\S+:\d+")
 

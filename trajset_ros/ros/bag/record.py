@@ -6,7 +6,7 @@ local only when every publisher offers it (rosbag2's ``adapt_request_to_offers``
 every publisher and still gets latched messages. Messages are stored as received CDR bytes
 (raw subscriptions), log time = receive time, publish time = the sender's source timestamp.
 Topics not yet in the graph are looked for again every 100 ms. The file is written under a
-temporary name as it goes (:mod:`trajset_ros.ros.bag.flushing`: a valid MCAP after every flush,
+temporary name as it goes (:mod:`trajset_ros.bag.flushing`: a valid MCAP after every flush,
 at most ``flush_interval_s`` apart), so a killed recorder loses only its last interval; it is
 renamed into place by :meth:`BagRecorder.stop`; a finished recording whose rename fails is kept
 under a visible name (:attr:`BagRecorder.kept`), never deleted. With ``use_sim_time`` the log
@@ -25,12 +25,12 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 
-from trajset_ros.ros.bag.flushing import DEFAULT_FLUSH_INTERVAL_S
-from trajset_ros.ros.bag.info import message_class
-from trajset_ros.ros.bag.metadata import INFINITE_NSEC, INFINITE_SEC, QosProfile, TopicSpec
-from trajset_ros.ros.bag.msg_defs import normalize_type_name
+from trajset_ros.bag.flushing import DEFAULT_FLUSH_INTERVAL_S
+from trajset_ros.ros.bag.installed import message_class
+from trajset_ros.bag.metadata import INFINITE_NSEC, INFINITE_SEC, QosProfile, TopicSpec
+from trajset_ros.bag.msg_defs import normalize_type_name
 from trajset_ros.ros.bag.names import resolve_topic
-from trajset_ros.ros.bag.writer import BagWriter
+from trajset_ros.bag.writer import BagWriter
 
 RECORD_DEPTH: Final[int] = 1000
 """History depth the recorder's subscriptions ask for."""
