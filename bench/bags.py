@@ -152,8 +152,8 @@ def bench_replay(
     from sensor_msgs.msg import PointCloud2
     from std_msgs.msg import String
 
-    from trajset_ros.ros.bag.play import BagPlayer
     from trajset_ros.bag.scene_topics import TOPIC_AGENTS, TOPIC_FOCAL, TOPIC_MAP
+    from trajset_ros.ros.bag.play import BagPlayer
 
     ctx = Context()
     rclpy.init(args=[], context=ctx)

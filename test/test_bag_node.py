@@ -12,11 +12,11 @@ from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
 
 from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
 from trajset_ros.ros.anchor_msgs import anchors_from_msg
 from trajset_ros.ros.bag.convert import collect_scenarios, convert_scene
 from trajset_ros.ros.bag.play import BagPlayer
 from trajset_ros.ros.bag.record import BagRecorder
-from trajset_ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
 from trajset_ros.ros.client import NodeClient
 from trajset_ros.ros.node import TrajsetNode
 from trajset_ros.ros.topics import OUTPUT_ANCHORS, OUTPUT_SCENE

@@ -14,12 +14,12 @@ from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability
 from std_msgs.msg import String
 
-from trajset_ros.ros.bag.convert import collect_scenarios, convert_scene
 from trajset_ros.bag.errors import BagError
-from trajset_ros.ros.bag.play import BagPlayer
 from trajset_ros.bag.reader import open_bag
-from trajset_ros.ros.bag.record import BagRecorder
 from trajset_ros.bag.scene_topics import TOPIC_AGENTS, TOPIC_FOCAL, TOPIC_MAP
+from trajset_ros.ros.bag.convert import collect_scenarios, convert_scene
+from trajset_ros.ros.bag.play import BagPlayer
+from trajset_ros.ros.bag.record import BagRecorder
 
 LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL

@@ -11,15 +11,15 @@ import numpy as np
 import pytest
 from test_evaluate import write_sets
 
+from trajset_ros.apps.bag_scenes import bag_scene_refs
 from trajset_ros.av2.scenarios import find_scenarios
+from trajset_ros.bag.scene_topics import CUSTOM_SCENARIO_ID, TOPIC_FUTURE, TOPICS
+from trajset_ros.bag.writer import BagWriter
 from trajset_ros.cli.main import main
 from trajset_ros.evaluate.methods import METHODS
 from trajset_ros.evaluate.run import EvalConfig, evaluate_scenes
 from trajset_ros.evaluate.scenes import av2_scene_refs
 from trajset_ros.ros.bag.convert import convert_scene, read_scene, scene_messages
-from trajset_ros.bag.scene_topics import CUSTOM_SCENARIO_ID, TOPIC_FUTURE, TOPICS
-from trajset_ros.bag.writer import BagWriter
-from trajset_ros.ros.evaluate_bags import bag_scene_refs
 from trajset_ros.sets.provenance import BuildScenes
 
 

@@ -17,11 +17,7 @@ from mcap.writer import Writer
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability, QosReliability
 
-from trajset_ros.cli.main import main as cli_main
-from trajset_ros.core.geometry import wrap_angle, yaw_from_quaternion
-from trajset_ros.ros.bag.convert import collect_scenarios, convert_many, convert_scene
 from trajset_ros.bag.errors import BagError
-from trajset_ros.ros.bag.installed import bag_info, check_playable
 from trajset_ros.bag.metadata import (
     LATCHED_QOS,
     QosProfile,
@@ -39,6 +35,10 @@ from trajset_ros.bag.scene_topics import (
 )
 from trajset_ros.bag.writer import BagWriter
 from trajset_ros.bag.yaml_text import dump_yaml
+from trajset_ros.cli.main import main as cli_main
+from trajset_ros.core.geometry import wrap_angle, yaw_from_quaternion
+from trajset_ros.ros.bag.convert import collect_scenarios, convert_many, convert_scene
+from trajset_ros.ros.bag.installed import bag_info, check_playable
 
 NS = 1_000_000_000
 _PF_DTYPES = {1: "i1", 2: "u1", 3: "<i2", 4: "<u2", 5: "<i4", 6: "<u4", 7: "<f4", 8: "<f8"}

@@ -15,10 +15,10 @@ from rosbags.highlevel import AnyReader
 
 from trajset_ros.av2.scenarios import ScenarioError, find_scenarios, read_scenario_table
 from trajset_ros.av2.vector_map import MapFormatError, VectorMap
-from trajset_ros.cli.main import main as cli_main
-from trajset_ros.core.budget import ENV_VAR, Budget, BudgetError, current_budget, parse_size
 from trajset_ros.bag.errors import BagError
 from trajset_ros.bag.reader import open_bag
+from trajset_ros.cli.main import main as cli_main
+from trajset_ros.core.budget import ENV_VAR, Budget, BudgetError, current_budget, parse_size
 from trajset_ros.testing.bombs import BOMB_TOPIC, SMALL_TOPIC, write_mcap_bomb, write_parquet_bomb
 from trajset_ros.testing.fixture_map import fixture_map_path, fixtures_root
 

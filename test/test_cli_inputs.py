@@ -18,9 +18,9 @@ from typing import Any
 
 import pytest
 
-from trajset_ros.cli.main import main as cli_main
 from trajset_ros.bag.metadata import TopicSpec
 from trajset_ros.bag.writer import BagWriter
+from trajset_ros.cli.main import main as cli_main
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 

@@ -59,10 +59,10 @@ def test_anchor_set_is_recordable(tmp_path: Path) -> None:
     from rosbags.highlevel import AnyReader
     from trajset_msgs.msg import AnchorSet  # type: ignore[import-not-found,unused-ignore]
 
-    from trajset_ros.ros.bag.installed import check_playable
     from trajset_ros.bag.metadata import TopicSpec
     from trajset_ros.bag.reader import open_bag
     from trajset_ros.bag.writer import BagWriter
+    from trajset_ros.ros.bag.installed import check_playable
 
     msg = AnchorSet()
     msg.track_id = "track-7"

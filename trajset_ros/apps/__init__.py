@@ -1,1 +1,1 @@
-"""Programs that combine layers: the demo pipeline, bag scenes for evaluation, the replay evaluation."""
+"""Programs that combine layers: the demo pipeline, bag scenes, the replay evaluation."""

@@ -22,16 +22,6 @@ import orjson
 
 from trajset_ros.av2.focal import KEPT_OBJECT_TYPE
 from trajset_ros.av2.vector_map import MapFormatError, VectorMap
-from trajset_ros.core.geometry import yaw_from_quaternion
-from trajset_ros.evaluate.scenes import (
-    KIND_BAG,
-    SKIP_BAD_BAG,
-    SKIP_NO_FUTURE,
-    EvalScene,
-    SceneRef,
-    SceneSkipError,
-    check_future,
-)
 from trajset_ros.bag.errors import BagError
 from trajset_ros.bag.reader import BagContents, open_bag
 from trajset_ros.bag.scene_topics import (
@@ -41,6 +31,16 @@ from trajset_ros.bag.scene_topics import (
     TOPIC_FUTURE,
     TOPIC_MAP,
     TOPIC_SCENARIO,
+)
+from trajset_ros.core.geometry import yaw_from_quaternion
+from trajset_ros.evaluate.scenes import (
+    KIND_BAG,
+    SKIP_BAD_BAG,
+    SKIP_NO_FUTURE,
+    EvalScene,
+    SceneRef,
+    SceneSkipError,
+    check_future,
 )
 
 SKIP_NO_MAP: Final[str] = "missing_map"

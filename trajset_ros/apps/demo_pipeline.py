@@ -21,8 +21,22 @@ from typing import Any, Final
 
 import numpy as np
 
+from trajset_ros.av2.scenarios import find_scenarios, load_focal_track
+from trajset_ros.av2.sensor_convert import convert_sensor_log
+from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
+from trajset_ros.build.builder import build, format_summary
+from trajset_ros.build.config import BuildConfig
+from trajset_ros.core.atomic_io import atomic_write_bytes
+from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.core.resources import fixtures_root
+from trajset_ros.evaluate.demo import evaluate_for_demo
+from trajset_ros.report.scene_plot import plot_scene
+from trajset_ros.report.writer import write_report
+from trajset_ros.ros.bag.convert import collect_scenarios, convert_scene
 from trajset_ros.ros.env import ensure_local_dds
+from trajset_ros.sets.artifacts import load_manifest
+from trajset_ros.synth.dataset import generate_dataset
 
 NODE_NAME: Final[str] = "trajset_demo_node"
 REPLAY_TIMEOUT_S: Final[float] = 20.0
@@ -80,10 +94,6 @@ def prepare_data(cfg: DemoConfig) -> dict[str, Any]:
     The fixture sensor log is converted into forecasting-style windows beside it
     (:func:`eval_windows_dir`), never into the build root.
     """
-    from trajset_ros.av2.scenarios import find_scenarios
-    from trajset_ros.av2.sensor_convert import convert_sensor_log
-    from trajset_ros.synth.dataset import generate_dataset
-
     root = cfg.out / "data"
     synth_dir = root / "synth"
     have = len(list(synth_dir.glob("*/scenario_*.parquet"))) if synth_dir.exists() else 0
@@ -129,9 +139,10 @@ def replay_through_node(
         track states the node dropped (counted; the latest state per track wins).
     """
     ensure_local_dds()
+    # These modules import rclpy, which must come after the DDS environment is pinned
+    # (localhost discovery, the demo's own domain): the only lazy imports of the demo.
     from trajset_ros.ros.anchor_msgs import anchors_from_msg
     from trajset_ros.ros.bag.play import BagPlayer
-    from trajset_ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
     from trajset_ros.ros.client import in_process_node, wait_until
     from trajset_ros.ros.topics import (
         INPUT_MAP,
@@ -188,16 +199,6 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     Returns:
         The summary written to ``out/summary.json``.
     """
-    from trajset_ros.av2.scenarios import find_scenarios, load_focal_track
-    from trajset_ros.av2.vector_map import VectorMap
-    from trajset_ros.build.builder import build, format_summary
-    from trajset_ros.build.config import BuildConfig
-    from trajset_ros.core.geometry import to_map_frame
-    from trajset_ros.report.scene_plot import plot_scene
-    from trajset_ros.report.writer import write_report
-    from trajset_ros.ros.bag.convert import collect_scenarios, convert_scene
-    from trajset_ros.sets.artifacts import load_manifest
-
     t_start = time.perf_counter()
     cfg.out.mkdir(parents=True, exist_ok=True)
     data = prepare_data(cfg)
@@ -272,8 +273,6 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
                 )
             )
         )
-    from trajset_ros.evaluate.demo import evaluate_for_demo
-
     evaluation = evaluate_for_demo(
         manifest_path, eval_windows_dir(cfg), cfg.out / "evaluate", cfg.workers
     )
@@ -287,6 +286,7 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
         "pictures": pictures,
         "seconds": round(time.perf_counter() - t_start, 1),
     }
-    (cfg.out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    summary_text = json.dumps(summary, indent=2, default=str) + "\n"
+    atomic_write_bytes(cfg.out / "summary.json", summary_text.encode())
     _log(f"done in {summary['seconds']} s; summary in {cfg.out / 'summary.json'}")
     return summary

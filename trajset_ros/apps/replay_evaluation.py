@@ -19,6 +19,7 @@ from typing import Any, Final
 
 import numpy as np
 
+from trajset_ros.apps.bag_scenes import load_bag_inputs
 from trajset_ros.evaluate.run import EvalResult
 from trajset_ros.evaluate.scenes import SceneRef, SceneSkipError
 from trajset_ros.ros.env import ensure_local_dds
@@ -45,9 +46,9 @@ def compare_through_node(
         minADE / minFDE of its kept anchors, and the first differences.
     """
     ensure_local_dds()
+    # These import rclpy: only after the DDS environment is pinned (localhost, own domain).
     from trajset_ros.ros.anchor_msgs import anchors_from_msg
     from trajset_ros.ros.client import in_process_node
-    from trajset_ros.ros.evaluate_bags import load_bag_inputs
     from trajset_ros.ros.topics import OUTPUT_ANCHORS, OUTPUT_IDS, OUTPUT_SCENE
 
     by_id = {r.scenario_id: r for r in result.records}

@@ -28,8 +28,8 @@ from mcap.records import Channel, Chunk, ChunkIndex, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.summary import Summary
 
-from trajset_ros.core.budget import MIB, current_budget, over_budget
 from trajset_ros.bag.errors import BagError
+from trajset_ros.core.budget import MIB, current_budget, over_budget
 
 _RECORD_HEAD: Final[struct.Struct] = struct.Struct("<BQ")
 _CHUNK_SLACK: Final[int] = 1 * MIB

@@ -2,23 +2,22 @@
 
 Also the check shared with the player: a scene bag (one with ``/av2/focal_track``) must carry
 its map. Whether a topic's type is installed (importable, with the recorded RIHS01 hash) is the
-ROS side's question (``ros/bag/installed.py``), passed in as ``type_problem``. ``info`` lists a topic whose type is not installed (a
-``ros2 bag record -a`` bag carries ``/events/write_split``) and says so, rather than refusing the
-bag. It reads the summary only (statistics, schemas, channels) and says so; ``verify`` reads
-every chunk. Any MCAP recording is described: a scene bag (one with ``/av2/map`` or
-``/av2/scenario``, as ``bag from-av2`` writes) gets its scene summary and must carry its map; any
-other recording (e.g. of the node's inputs and outputs, ``/av2/focal_track`` among them) gets
-the topic summary alone.
+ROS side's question (``ros/bag/installed.py``), passed in as ``type_problem``. ``info`` lists a
+topic whose type is not installed (a ``ros2 bag record -a`` bag carries ``/events/write_split``)
+and says so, rather than refusing the bag. It reads the summary only (statistics, schemas,
+channels) and says so; ``verify`` reads every chunk. Any MCAP recording is described: a scene
+bag (one with ``/av2/map`` or ``/av2/scenario``, as ``bag from-av2`` writes) gets its scene
+summary and must carry its map; any other recording (e.g. of the node's inputs and outputs,
+``/av2/focal_track`` among them) gets the topic summary alone.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 from trajset_ros.bag.errors import BagError
-from trajset_ros.bag.reader import BagContents, open_bag
+from trajset_ros.bag.reader import BagContents
 from trajset_ros.bag.scene_topics import (
     CUSTOM_FOCAL_TRACK_ID,
     CUSTOM_LOG_ID,
@@ -68,9 +67,7 @@ TypeProblem = Callable[[BagContents, str], "str | None"]
 """Why a topic of a bag cannot be replayed, else None (``ros/bag/installed.type_problem``)."""
 
 
-def describe(
-    bag: BagContents, type_problem: TypeProblem, verified: bool = False
-) -> dict[str, Any]:
+def describe(bag: BagContents, type_problem: TypeProblem, verified: bool = False) -> dict[str, Any]:
     """JSON-ready description of a bag (``verified``: every chunk was read).
 
     Args:

@@ -38,7 +38,6 @@ from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from trajset_ros.core.atomic_io import publish_mode
 from trajset_ros.bag.errors import BagError
 from trajset_ros.bag.flushing import FlushingMcapWriter
 from trajset_ros.bag.metadata import (
@@ -59,6 +58,7 @@ from trajset_ros.bag.msg_defs import (
     project_definition,
     type_hash,
 )
+from trajset_ros.core.atomic_io import publish_mode
 
 COMPRESSIONS: Final[dict[str, CompressionType]] = {
     "none": CompressionType.NONE,

@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from trajset_ros.cli.argtypes import non_negative_float, positive_float, positive_int
 from trajset_ros.bag.flushing import DEFAULT_FLUSH_INTERVAL_S
 from trajset_ros.bag.writer import COMPRESSIONS, refuse_non_regular
+from trajset_ros.cli.argtypes import non_negative_float, positive_float, positive_int
 from trajset_ros.ros.env import use_user_dds
 
 DEFAULT_CLOCK_HZ = 40.0

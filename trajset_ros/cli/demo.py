@@ -1,4 +1,4 @@
-"""``trajset demo``: the main job on the embedded default (see :mod:`trajset_ros.ros.demo`)."""
+"""``trajset demo``: the main job on the embedded default (in `apps/demo_pipeline.py`)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from trajset_ros.cli.argtypes import existing_dir, positive_int
 
 
 def _run(args: argparse.Namespace) -> int:
+    from trajset_ros.apps.demo_pipeline import DemoConfig, run_demo
     from trajset_ros.core.resources import fixtures_root
-    from trajset_ros.ros.demo import DemoConfig, run_demo
 
     fixtures = args.fixtures or fixtures_root()
     summary = run_demo(

@@ -156,7 +156,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             )
     extra_skips: dict[str, list[str]] = {}
     if bags:
-        from trajset_ros.ros.evaluate_bags import bag_scene_refs
+        from trajset_ros.apps.bag_scenes import bag_scene_refs
 
         bag_refs, bad = bag_scene_refs(bags)
         refs.extend(bag_refs)
@@ -178,7 +178,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         result.scenes_total += len(messages)
     extra: dict[str, Any] | None = None
     if args.through_node:
-        from trajset_ros.ros.evaluate_node import compare_through_node
+        from trajset_ros.apps.replay_evaluation import compare_through_node
 
         extra = compare_through_node(cfg.manifest, result, refs)
     manifest = str(args.manifest)

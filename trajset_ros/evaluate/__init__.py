@@ -5,6 +5,6 @@ roots), :mod:`~trajset_ros.evaluate.methods` (the served set and the baselines),
 :mod:`~trajset_ros.evaluate.scoring` (one scene scored), :mod:`~trajset_ros.evaluate.stats`
 (groups and bootstrap intervals), :mod:`~trajset_ros.evaluate.outputs` (Markdown, CSV, JSON),
 :mod:`~trajset_ros.evaluate.figure` (PNG), :mod:`~trajset_ros.evaluate.run` (the refusal rule,
-the pool, the progress bar). ROS-free: bags are read by ``trajset_ros.ros.evaluate_bags`` and
-the live node is driven by ``trajset_ros.ros.evaluate_node``.
+the pool, the progress bar). ROS-free: bags are read by ``trajset_ros.apps.bag_scenes`` and
+the live node is driven by ``trajset_ros.apps.replay_evaluation``.
 """

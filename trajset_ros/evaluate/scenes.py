@@ -4,7 +4,7 @@ An :class:`EvalScene` is what scoring needs: the focal state at t=49 (what the n
 the true future t=50..109 in the map frame, and the map. A :class:`SceneRef` names a scene
 cheaply (path, scenario id, source log) so provenance is checked before anything is loaded,
 and carries the module-level function that loads it (a bag loader lives in the ROS shell,
-``trajset_ros.ros.evaluate_bags``), so workers of a process pool can load it themselves.
+``trajset_ros.apps.bag_scenes``), so workers of a process pool can load it themselves.
 A scene that cannot be scored raises :class:`SceneSkipError` with one of :data:`SKIP_REASONS`.
 """
 

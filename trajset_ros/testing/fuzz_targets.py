@@ -12,11 +12,11 @@ from pathlib import Path
 
 from hypothesis import strategies as st
 
-from trajset_ros.core.resources import fixtures_root
 from trajset_ros.bag.errors import BagError
 from trajset_ros.bag.metadata import LATCHED_QOS, TopicSpec
 from trajset_ros.bag.reader import open_bag
 from trajset_ros.bag.writer import BagWriter
+from trajset_ros.core.resources import fixtures_root
 from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.testing.bombs import write_mcap_bomb

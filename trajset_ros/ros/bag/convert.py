@@ -30,10 +30,6 @@ from trajset_ros.av2.scenarios import (
     scenario_timestamps_ns,
     source_log_id,
 )
-from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
-from trajset_ros.core.constants import NUM_OBSERVED_STEPS
-from trajset_ros.core.errors import TrajsetError
-from trajset_ros.core.pool import TaskRunner, default_workers
 from trajset_ros.bag.scene_topics import (
     AGENT_DTYPE,
     CUSTOM_FOCAL_TRACK_ID,
@@ -52,6 +48,10 @@ from trajset_ros.bag.scene_topics import (
     TOPICS,
 )
 from trajset_ros.bag.writer import BagWriter
+from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
+from trajset_ros.core.constants import NUM_OBSERVED_STEPS
+from trajset_ros.core.errors import TrajsetError
+from trajset_ros.core.pool import TaskRunner, default_workers
 
 
 class ConversionError(TrajsetError):

@@ -31,10 +31,10 @@ from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from trajset_ros.bag.errors import BagError
-from trajset_ros.ros.bag.installed import check_playable, message_class
 from trajset_ros.bag.metadata import QosProfile
-from trajset_ros.ros.bag.names import resolve_topic
 from trajset_ros.bag.reader import BagContents, open_bag
+from trajset_ros.ros.bag.installed import check_playable, message_class
+from trajset_ros.ros.bag.names import resolve_topic
 
 UNKNOWN_HISTORY_DEPTH: Final[int] = 100
 MIN_STREAM_DEPTH: Final[int] = 1000

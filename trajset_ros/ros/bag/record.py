@@ -26,11 +26,11 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 
 from trajset_ros.bag.flushing import DEFAULT_FLUSH_INTERVAL_S
-from trajset_ros.ros.bag.installed import message_class
 from trajset_ros.bag.metadata import INFINITE_NSEC, INFINITE_SEC, QosProfile, TopicSpec
 from trajset_ros.bag.msg_defs import normalize_type_name
-from trajset_ros.ros.bag.names import resolve_topic
 from trajset_ros.bag.writer import BagWriter
+from trajset_ros.ros.bag.installed import message_class
+from trajset_ros.ros.bag.names import resolve_topic
 
 RECORD_DEPTH: Final[int] = 1000
 """History depth the recorder's subscriptions ask for."""
