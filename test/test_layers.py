@@ -1,117 +1,94 @@
-"""The import layers of docs/architecture.md: each subpackage imports only the ones below it.
+"""The import layers of docs/architecture.md (``layer_rule.LAYERS``), checked on every import.
 
-Every ``import`` in every module counts, function-local ones included (parsed, not run).
+Every ``import`` in every module counts, function-local ones included, and so do
+``importlib.import_module`` / ``__import__`` calls (parsed, not run). The benches are held to
+the rule too (the library, never the command line), every ``trajset_ros`` module a bench or
+test names must exist, and the table in docs/architecture.md must be the rule's rendering.
 """
 
 from __future__ import annotations
 
-import ast
 from pathlib import Path
 
 import pytest
-
-PACKAGE = Path(__file__).resolve().parents[1] / "trajset_ros"
-
-# subpackage -> the subpackages it may import (itself always allowed). Keep in step with
-# docs/architecture.md ("Layers").
-ALLOWED: dict[str, frozenset[str]] = {
-    "core": frozenset(),
-    "av2": frozenset({"core"}),
-    "sets": frozenset({"core"}),
-    "dac": frozenset({"core", "av2"}),
-    "classify": frozenset({"core", "av2"}),
-    "synth": frozenset({"core", "av2", "classify"}),
-    "build": frozenset({"core", "av2", "classify", "sets", "dac"}),
-    "report": frozenset({"core", "av2", "classify", "sets", "dac"}),
-    "serve": frozenset({"core", "av2", "classify", "sets", "dac"}),
-    # fixtures shared by tests and benches: above everything but the command line
-    "testing": frozenset(
-        {"core", "av2", "classify", "sets", "dac", "synth", "serve", "evaluate", "ros"}
-    ),
-    "evaluate": frozenset({"core", "av2", "classify", "sets", "dac", "serve"}),
-    "ros": frozenset(
-        {
-            "core",
-            "av2",
-            "classify",
-            "sets",
-            "dac",
-            "synth",
-            "build",
-            "report",
-            "serve",
-            "evaluate",
-        }
-    ),
-    "cli": frozenset(
-        {
-            "core",
-            "av2",
-            "classify",
-            "sets",
-            "dac",
-            "synth",
-            "build",
-            "report",
-            "serve",
-            "ros",
-            "evaluate",
-        }
-    ),
-    "node": frozenset({"ros"}),  # the entry point trajset_ros/node.py
-}
-ROS_PACKAGES = frozenset(
-    {
-        "rclpy",
-        "std_msgs",
-        "nav_msgs",
-        "sensor_msgs",
-        "geometry_msgs",
-        "visualization_msgs",
-        "diagnostic_msgs",
-        "builtin_interfaces",
-        "rcl_interfaces",
-        "rosidl_runtime_py",
-        "trajset_msgs",
-    }
+from layer_rule import (
+    ALLOWED,
+    BENCH_MAY_IMPORT,
+    PACKAGE,
+    ROOT,
+    TABLE_BEGIN,
+    TABLE_END,
+    imports,
+    layer_of,
+    problems,
+    render_table,
 )
 
-
-def _layer(path: Path) -> str:
-    rel = path.relative_to(PACKAGE)
-    return rel.parts[0] if len(rel.parts) > 1 else rel.stem
-
-
-def _imports(path: Path) -> list[tuple[int, str]]:
-    tree = ast.parse(path.read_text(), filename=str(path))
-    out: list[tuple[int, str]] = []
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            out.extend((node.lineno, a.name) for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out.extend((node.lineno, f"{node.module}.{a.name}") for a in node.names)
-    return out
-
-
 MODULES = sorted(p for p in PACKAGE.rglob("*.py") if p.name != "__init__.py" or p.parent != PACKAGE)
+BENCHES = sorted((ROOT / "bench").glob("*.py"))
+TESTS = sorted((ROOT / "test").rglob("*.py"))
 
 
 def test_every_module_is_in_a_layer() -> None:
-    layers = {_layer(p) for p in MODULES}
+    layers = {layer_of(p) for p in MODULES}
     assert layers <= set(ALLOWED), sorted(layers - set(ALLOWED))
 
 
 @pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_module_respects_layers(path: Path) -> None:
-    layer = _layer(path)
-    allowed = ALLOWED[layer] | {layer}
-    bad = []
-    for line, name in _imports(path):
-        parts = name.split(".")
-        if parts[0] == "trajset_ros" and len(parts) >= 2 and parts[1] != "__version__":
-            target = parts[1]
-            if target not in allowed:
-                bad.append(f"line {line}: {name} ({layer} may import {sorted(allowed)})")
-        elif parts[0] in ROS_PACKAGES and layer not in ("ros", "cli"):
-            bad.append(f"line {line}: {name} (only ros/ and cli/ may import ROS)")
+    layer = layer_of(path)
+    bad = problems(layer, ALLOWED[layer], path)
     assert not bad, "\n".join(bad)
+
+
+@pytest.mark.parametrize("path", BENCHES, ids=lambda p: p.name)
+def test_bench_respects_layers(path: Path) -> None:
+    bad = [b for b in problems("bench", BENCH_MAY_IMPORT, path) if "ROS" not in b]
+    assert not bad, "\n".join(bad)
+
+
+def _exists(dotted: str) -> bool:
+    """``a.b.c`` is a module of the checkout, or ``a.b`` is and ``c`` a name in it."""
+    parts = dotted.split(".")
+    for n in (len(parts), len(parts) - 1):
+        base = ROOT.joinpath(*parts[:n])
+        if n >= 1 and (base.with_suffix(".py").is_file() or (base / "__init__.py").is_file()):
+            return True
+    return False
+
+
+@pytest.mark.parametrize("path", MODULES + BENCHES + TESTS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_named_modules_exist(path: Path) -> None:
+    """An import of a moved or deleted module fails here, not when the line first runs."""
+    missing = [
+        f"line {line}: {name}"
+        for line, name in imports(path)
+        if name.startswith("trajset_ros.") and name != "trajset_ros.__version__"
+        if not _exists(name)
+    ]
+    assert not missing, "\n".join(missing)
+
+
+def test_rule_catches_a_dynamic_and_an_ament_import(tmp_path: Path) -> None:
+    """The checker itself: importlib loads and the ament index are seen."""
+    mod = tmp_path / "m.py"
+    mod.write_text(
+        "import importlib\n"
+        "NAMES = ('trajset_ros.ros.node',)\n"
+        "def f(n):\n"
+        "    importlib.import_module('trajset_ros.cli.main')\n"
+        "    for m in NAMES:\n"
+        "        importlib.import_module(m)\n"
+        "    importlib.import_module(n)\n"
+        "    from ament_index_python.packages import get_package_prefix\n"
+    )
+    bad = problems("core", ALLOWED["core"], mod)
+    assert [b.split(":")[0] for b in bad] == ["line 4", "line 6", "line 7", "line 8"], bad
+    assert "trajset_ros.ros.node" in bad[1] and "computed" in bad[2], bad
+
+
+def test_architecture_table_is_the_rule() -> None:
+    page = (ROOT / "docs" / "architecture.md").read_text()
+    assert page.count(TABLE_BEGIN) == 1 and page.count(TABLE_END) == 1, "markers missing"
+    table = page.split(TABLE_BEGIN)[1].split(TABLE_END)[0].strip("\n") + "\n"
+    assert table == render_table(), "run: .venv/bin/python bench/layer_table.py"

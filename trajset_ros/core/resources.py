@@ -8,7 +8,6 @@ source checkout that holds this module (an editable install or ``PYTHONPATH``).
 
 from __future__ import annotations
 
-import contextlib
 import os
 import sys
 from pathlib import Path
@@ -19,22 +18,28 @@ FIXTURES_ENV: Final[str] = "TRAJSET_AV2_FIXTURES"
 SOURCE_ROOT: Final[Path] = Path(__file__).resolve().parents[2]
 
 
-def _candidates() -> list[Path]:
-    out: list[Path] = []
-    if os.environ.get("AMENT_PREFIX_PATH"):
-        try:
-            from ament_index_python.packages import (
-                PackageNotFoundError,
-                get_package_share_directory,
-            )
+def _ament_share_dirs() -> list[Path]:
+    """``<prefix>/share/trajset_ros`` of each ament prefix whose index registers the package.
 
-            with contextlib.suppress(PackageNotFoundError):
-                out.append(Path(get_package_share_directory(PACKAGE_NAME)))
-        except ImportError:
-            pass
-    out.append(Path(sys.prefix) / "share" / PACKAGE_NAME)
-    out.append(SOURCE_ROOT)
+    In ``AMENT_PREFIX_PATH`` order. The ament resource index is a file layout (a marker file
+    ``<prefix>/share/ament_index/resource_index/packages/<name>``); reading it directly keeps
+    the core free of ROS packages (``ament_index_python.get_package_share_directory`` reads
+    the same files).
+    """
+    out: list[Path] = []
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        marker = Path(prefix) / "share" / "ament_index" / "resource_index" / "packages"
+        if (marker / PACKAGE_NAME).is_file():
+            out.append(Path(prefix) / "share" / PACKAGE_NAME)
     return out
+
+
+def _candidates() -> list[Path]:
+    return [
+        *_ament_share_dirs()[:1],
+        Path(sys.prefix) / "share" / PACKAGE_NAME,
+        SOURCE_ROOT,
+    ]
 
 
 def share_dir(required: str = "package.xml") -> Path:
