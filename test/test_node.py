@@ -467,7 +467,7 @@ def test_topics_types_and_qos(ros: RosHarness, manifest: Path) -> None:
     assert all(types.get(topic) == [t] for topic, t in want.items()), types
     services = dict(node.get_service_names_and_types())
     assert services["/trajset_node/get_anchor_set"] == ["trajset_msgs/srv/GetAnchorSet"]
-    for pub in node.pubs.values():
+    for pub in node.outputs.pubs.values():
         out = pub.qos_profile
         assert (out.history, out.depth) == (HistoryPolicy.KEEP_LAST, 3)
         assert out.reliability == ReliabilityPolicy.RELIABLE
@@ -501,7 +501,7 @@ def test_qos_of_both_subscriptions_can_be_overridden_from_a_params_file(
         assert (got.reliability, got.depth) == (ReliabilityPolicy.RELIABLE, 3)
         assert node.sub_map.qos_profile.durability == DurabilityPolicy.VOLATILE
         assert node.sub_map.qos_profile.reliability == ReliabilityPolicy.RELIABLE  # kept
-        pub = node.pubs["anchor_selection"].qos_profile  # publishers take overrides too
+        pub = node.outputs.pubs["anchor_selection"].qos_profile  # publishers take overrides too
         assert (pub.reliability, pub.depth) == (ReliabilityPolicy.BEST_EFFORT, 2)
         # the overrides went to the node's own copies, not the shared profile constants
         assert MAP_QOS.durability == DurabilityPolicy.TRANSIENT_LOCAL
@@ -613,8 +613,10 @@ def test_lazy_outputs_are_built_only_while_subscribed(
     assert all(diag[f"output.{k}.active"] == "false" for k in lazy)
     client.subscribe(OUTPUT_MARKERS)
     client.subscribe("anchor_cloud")
-    assert ros.wait_for(lambda: node.pubs["markers"].get_subscription_count() > 0, 10.0)
-    assert ros.wait_for(lambda: node.pubs["anchor_cloud"].get_subscription_count() > 0, 10.0)
+    assert ros.wait_for(lambda: node.outputs.pubs["markers"].get_subscription_count() > 0, 10.0)
+    assert ros.wait_for(
+        lambda: node.outputs.pubs["anchor_cloud"].get_subscription_count() > 0, 10.0
+    )
     assert client.request(odometry_msg("138951", 2_000, *FOCAL_XY, FOCAL_YAW))
     assert ros.wait_for(lambda: client.count("markers") == 1 and client.count("anchor_cloud") == 1)
     assert node.counters.markers_published == 1

@@ -138,7 +138,7 @@ def _env_handed_to_rclpy(monkeypatch: pytest.MonkeyPatch) -> dict[str, str | Non
     Nothing starts DDS here (the node's ``main`` is replaced before rclpy.init could run).
     """
     import trajset_ros.node as entry
-    import trajset_ros.ros.node as ros_node
+    import trajset_ros.ros.node_process as ros_node
 
     seen: dict[str, str | None] = {}
 

@@ -28,7 +28,7 @@ def main(args: Sequence[str] | None = None, lifecycle: bool = False) -> int:
     # The node's numpy work is small arrays: BLAS worker threads would only spin on the cores
     # the DDS threads and the node's subscribers need (set before numpy loads OpenBLAS).
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from trajset_ros.ros.node import main as run_node
+    from trajset_ros.ros.node_process import main as run_node
 
     return run_node(args, lifecycle=lifecycle)
 

@@ -32,7 +32,7 @@ from trajset_ros.bag.scene_topics import (
     TOPIC_MAP,
     TOPIC_SCENARIO,
 )
-from trajset_ros.core.geometry import yaw_from_quaternion
+from trajset_ros.core.stamps import join_ns
 from trajset_ros.evaluate.scenes import (
     KIND_BAG,
     SKIP_BAD_BAG,
@@ -63,7 +63,7 @@ def _scenario_doc(bag: BagContents) -> dict[str, Any]:
 
 
 def _ns(stamp: Any) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    return join_ns(stamp.sec, stamp.nanosec)
 
 
 def _object_type(doc: dict[str, Any], track_id: str) -> str | None:
@@ -126,10 +126,15 @@ def load_bag_inputs(ref: SceneRef) -> tuple[EvalScene, Any, str]:
         SceneSkipError: a bag without ``/av2/focal_future`` (``no_future``) or ``/av2/map``
             (``missing_map``), an unusable map or focal state, a corrupt bag.
     """
+    # rclpy and the message modules only when a bag is read: importing this module (as
+    # ``trajset evaluate`` and the replay evaluation do) must not load rclpy before the DDS
+    # environment is pinned.
     from nav_msgs.msg import Odometry
     from nav_msgs.msg import Path as PathMsg
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import String
+
+    from trajset_ros.ros.track_msgs import track_state
 
     t0 = time.perf_counter()
     try:
@@ -163,13 +168,9 @@ def load_bag_inputs(ref: SceneRef) -> tuple[EvalScene, Any, str]:
     kind = _object_type(doc, odo.child_frame_id)
     if kind is not None and kind != KEPT_OBJECT_TYPE:
         raise SceneSkipError("not_vehicle", f"{ref.path}: focal track is a {kind}, not a vehicle")
-    pose, twist = odo.pose.pose, odo.twist.twist.linear
-    q = pose.orientation
-    yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
+    position, yaw, velocity = track_state(odo)
     if not math.isfinite(yaw):
         raise SceneSkipError("non_finite_state", f"{ref.path}: unusable orientation at t=49")
-    c, s = math.cos(yaw), math.sin(yaw)  # twist is in the body frame (nav_msgs/Odometry)
-    velocity = np.array([c * twist.x - s * twist.y, s * twist.x + c * twist.y])
     fut = np.array([[p.pose.position.x, p.pose.position.y] for p in future.poses], np.float64)
     try:
         vector_map = VectorMap.from_json(map_text or "", source=f"{ref.path}:{TOPIC_MAP}")
@@ -181,7 +182,7 @@ def load_bag_inputs(ref: SceneRef) -> tuple[EvalScene, Any, str]:
         source=ref.path,
         track_id=odo.child_frame_id,
         stamp_ns=_ns(odo.header.stamp),
-        position=np.array([pose.position.x, pose.position.y], dtype=np.float64),
+        position=position,
         yaw=yaw,
         velocity=velocity,
         future=check_future(fut.reshape(-1, 2), ref.path),

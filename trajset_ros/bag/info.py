@@ -26,6 +26,7 @@ from trajset_ros.bag.scene_topics import (
     TOPIC_MAP,
     TOPIC_SCENARIO,
 )
+from trajset_ros.core.stamps import ns_to_s
 
 SUMMARY_ONLY_NOTE = "summary only: chunks not read, CRCs not checked (--verify reads every chunk)"
 VERIFIED_NOTE = "every chunk read, CRCs and message counts checked"
@@ -85,7 +86,7 @@ def describe(bag: BagContents, type_problem: TypeProblem, verified: bool = False
         "messages": bag.message_count,
         "start_ns": bag.start_ns,
         "end_ns": bag.end_ns,
-        "duration_s": bag.duration_ns / 1e9,
+        "duration_s": ns_to_s(bag.duration_ns),
         "topics": [
             {
                 "name": t.name,

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import glob
 import io
 import os
 import re
@@ -58,7 +59,14 @@ from trajset_ros.bag.msg_defs import (
     project_definition,
     type_hash,
 )
-from trajset_ros.core.atomic_io import publish_mode
+from trajset_ros.core.atomic_io import (
+    move_into_place,
+    publish_mode,
+    rename,
+    replace_dir,
+    sync,
+    temp_file,
+)
 
 COMPRESSIONS: Final[dict[str, CompressionType]] = {
     "none": CompressionType.NONE,
@@ -93,7 +101,7 @@ def clear_stale_temp_files(folder: Path, file_name: str) -> list[Path]:
     """
     kept: list[Path] = []
     try:
-        candidates = list(folder.glob(f".{glob_escape(file_name)}.*.tmp"))
+        candidates = list(folder.glob(f".{glob.escape(file_name)}.*.tmp"))
     except OSError:
         return kept
     for tmp in candidates:
@@ -107,7 +115,7 @@ def clear_stale_temp_files(folder: Path, file_name: str) -> list[Path]:
             name = Path(file_name)
             dest = folder / f"{name.stem}.interrupted-{m['pid']}{name.suffix}"
             if not dest.exists():
-                os.replace(tmp, dest)
+                rename(tmp, dest)
                 kept.append(dest)
     return kept
 
@@ -156,11 +164,6 @@ def _holds_messages(path: Path) -> bool:
     except Exception:  # a truncated or foreign file: keep it
         return True
     return False
-
-
-def glob_escape(text: str) -> str:
-    """``text`` with glob's special characters quoted."""
-    return re.sub(r"([*?\[])", r"[\1]", text)
 
 
 def _named(exc: OSError, path: Path) -> OSError:
@@ -396,12 +399,12 @@ class BagWriter:
             finished = True
             if self._tmp_dir is None:
                 refuse_non_regular(self.path)
-                os.replace(self._tmp_file, self.path)
+                move_into_place(self._tmp_file, self.path)
             else:
-                os.replace(self._tmp_file, self._tmp_dir / self.file_name)
+                rename(self._tmp_file, self._tmp_dir / self.file_name)
                 (self._tmp_dir / "metadata.yaml").write_text(metadata_yaml(info), encoding="utf-8")
                 publish_mode(self._tmp_dir, is_dir=True)
-                _replace_dir(self._tmp_dir, self.path)
+                replace_dir(self._tmp_dir, self.path)
         except BaseException as exc:
             if finished and self.keep_finished and self._tmp_dir is None:
                 self.kept = self._keep_finished()
@@ -426,7 +429,7 @@ class BagWriter:
         try:
             if dest.exists():
                 return self._tmp_file
-            os.replace(self._tmp_file, dest)
+            rename(self._tmp_file, dest)
         except OSError:
             return self._tmp_file
         return dest
@@ -450,8 +453,7 @@ class BagWriter:
         name = Path(self.file_name)
         dest = self.path.parent / f"{name.stem}.interrupted-{os.getpid()}{name.suffix}"
         try:
-            publish_mode(self._tmp_file)
-            os.replace(self._tmp_file, dest)
+            move_into_place(self._tmp_file, dest)
         except OSError:
             return self._tmp_file
         self.kept = dest
@@ -470,18 +472,14 @@ class BagWriter:
     def _open_temp_file(self) -> IO[bytes]:
         """Create the hidden temporary file beside the destination (or in the temp folder)."""
         folder = self._tmp_dir if self._tmp_dir is not None else self.path.parent
-        prefix = f".{self.file_name}.{os.getpid()}."
         try:
-            fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=folder)
+            fh, self._tmp_file = temp_file(folder, self.file_name, tag=f"{os.getpid()}.")
         except OSError as exc:
             raise _named(exc, folder) from None
-        self._tmp_file = Path(tmp)
-        return os.fdopen(fd, "wb")
+        return fh
 
     def _sync(self, fh: IO[bytes]) -> None:
-        fh.flush()
-        if self.fsync:
-            os.fsync(fh.fileno())
+        sync(fh, self.fsync)
 
     def _cleanup(self) -> None:
         if self._tmp_file is not None:
@@ -490,17 +488,3 @@ class BagWriter:
             for p in self._tmp_dir.iterdir():
                 p.unlink(missing_ok=True)
             self._tmp_dir.rmdir()
-
-
-def _replace_dir(src: Path, dst: Path) -> None:
-    """Move folder ``src`` to ``dst``, replacing an existing bag folder there."""
-    if dst.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".old", dir=dst.parent))
-        old.rmdir()
-        os.replace(dst, old)
-        os.replace(src, dst)
-        for p in old.iterdir():
-            p.unlink()
-        old.rmdir()
-    else:
-        os.replace(src, dst)

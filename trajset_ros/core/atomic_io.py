@@ -13,9 +13,59 @@ import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
+
+
+def temp_file(folder: Path, name: str, tag: str = "") -> tuple[IO[bytes], Path]:
+    """A new hidden temporary file ``.<name>.<tag><random>.tmp`` in ``folder``, open to write.
+
+    The one way the package makes the temporary file of an atomic write; it becomes visible
+    only through :func:`move_into_place`.
+
+    Args:
+        folder: the destination's folder (the rename must not cross file systems).
+        name: the destination's file name.
+        tag: more of the name before the random part (e.g. ``"<pid>."``).
+
+    Returns:
+        The open binary file (mode 0600) and its path.
+    """
+    fd, tmp = tempfile.mkstemp(prefix=f".{name}.{tag}", suffix=".tmp", dir=folder)
+    return os.fdopen(fd, "wb"), Path(tmp)
+
+
+def sync(fh: IO[bytes], fsync: bool = True) -> None:
+    """Flush ``fh`` to the OS, and with ``fsync`` to the disk (durable against power loss)."""
+    fh.flush()
+    if fsync:
+        os.fsync(fh.fileno())
+
+
+def move_into_place(tmp: Path, path: Path, is_dir: bool = False) -> None:
+    """Give a finished temporary file (or folder) its plain-create mode; rename it to ``path``."""
+    publish_mode(tmp, is_dir=is_dir)
+    os.replace(tmp, path)
+
+
+def rename(src: Path, dst: Path) -> None:
+    """Rename ``src`` to ``dst`` in one step (replacing a file there), the mode unchanged."""
+    os.replace(src, dst)
+
+
+def replace_dir(src: Path, dst: Path) -> None:
+    """Move folder ``src`` to ``dst``, replacing an existing folder there (its files removed)."""
+    if not dst.exists():
+        os.replace(src, dst)
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".old", dir=dst.parent))
+    old.rmdir()
+    os.replace(dst, old)
+    os.replace(src, dst)
+    for p in old.iterdir():
+        p.unlink()
+    old.rmdir()
 
 
 def atomic_write_bytes(path: Path, data: bytes, fsync: bool = True) -> None:
@@ -28,17 +78,14 @@ def atomic_write_bytes(path: Path, data: bytes, fsync: bool = True) -> None:
             write is still atomic against a killed process (bulk data that can be remade).
     """
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fh, tmp = temp_file(path.parent, path.name)
     try:
-        with os.fdopen(fd, "wb") as fh:
+        with fh:
             fh.write(data)
-            fh.flush()
-            if fsync:
-                os.fsync(fh.fileno())
-        publish_mode(Path(tmp))
-        os.replace(tmp, path)
+            sync(fh, fsync)
+        move_into_place(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 

@@ -55,6 +55,7 @@ from trajset_ros.core.constants import (
     SCENE_INTERSECTION,
     SCENE_NON_INTERSECTION,
 )
+from trajset_ros.core.stamps import split_ns
 from trajset_ros.dac.pose_kernel import CLOUD_POINT_STEP, place_kept
 from trajset_ros.ros.selection_msgs import XY_UNIT, fill_answer, step_period
 from trajset_ros.serve.result import AnchorResult
@@ -346,7 +347,7 @@ def scene_msg(result: AnchorResult, latency_s: float) -> String:
         The message.
     """
     scene = result.scene
-    sec, nanosec = divmod(result.stamp_ns, 1_000_000_000)
+    sec, nanosec = split_ns(result.stamp_ns)
     doc = {
         "track_id": result.track_id,
         "stamp": {"sec": sec, "nanosec": nanosec},

@@ -32,6 +32,7 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from std_msgs.msg import String
 
+from trajset_ros.core.stamps import join_ns
 from trajset_ros.ros.qos import MAP_QOS
 from trajset_ros.ros.topics import (
     DIAGNOSTICS_TYPE,
@@ -76,7 +77,7 @@ def wait_matched(publisher: Publisher, n: int = 1, timeout: float = 15.0) -> boo
 
 def scene_stamp_ns(doc: dict[str, Any]) -> int:
     """The input stamp of a scene document, in nanoseconds."""
-    return int(doc["stamp"]["sec"]) * 1_000_000_000 + int(doc["stamp"]["nanosec"])
+    return join_ns(doc["stamp"]["sec"], doc["stamp"]["nanosec"])
 
 
 class NodeClient:
@@ -162,7 +163,7 @@ class NodeClient:
         if key in (OUTPUT_CLOUD, OUTPUT_ANCHOR_SET, OUTPUT_SELECTION):
             if isinstance(msg, bytes):
                 sec, nanosec = _CDR_STAMP.unpack_from(msg, 4)
-                return int(sec) * 1_000_000_000 + int(nanosec)
+                return join_ns(sec, nanosec)
             return stamp_to_ns(msg.header.stamp)
         return self._awaited
 

@@ -11,19 +11,21 @@ from dataclasses import dataclass, field
 from typing import Final
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from std_msgs.msg import Header
 
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.dac.modes import DAC_MODES
 from trajset_ros.ros.topics import LAZY_OUTPUTS, OUTPUTS
 from trajset_ros.serve.anchor_service import AnchorService
-from trajset_ros.serve.causes import MAP_REJECT_CAUSES, REJECT_CAUSES
+from trajset_ros.serve.answer_loop import AnswerCounts
+from trajset_ros.serve.causes import MAP_REJECT_CAUSES
+from trajset_ros.serve.map_builder import MapBuildOutcome
 from trajset_ros.serve.track_queue import TrackQueueCounts
 
-REJECT_INTERNAL: Final[str] = "internal_error"
-"""An unexpected error while answering (a bug): counted, nothing published."""
-REJECT_INACTIVE: Final[str] = "inactive"
-"""A state that reached the lifecycle node while configured but not active: counted only."""
+DIAGNOSTICS_DEPTH: Final[int] = 10
+"""History depth of the node's ``/diagnostics`` publisher."""
 
 
 class LatencyWindow:
@@ -78,20 +80,20 @@ def _zeros(causes: tuple[str, ...]) -> dict[str, int]:
     return dict.fromkeys(causes, 0)
 
 
-@dataclass
-class NodeCounters:
+@dataclass(kw_only=True)
+class NodeCounters(AnswerCounts):
     """The node's counts since start (written by its callbacks, read by the diagnostics timer).
+
+    The answer loop's own counts (``answered_direct``, ``answered_queued``, ``rejected``) are
+    :class:`~trajset_ros.serve.answer_loop.AnswerCounts`'.
 
     Attributes:
         latency: processing latencies of the recent answers (receipt to last publish).
         answered: track states answered with anchors.
-        answered_direct: track states answered in the subscription callback (valid or not).
-        answered_queued: track states answered by the answering thread (valid or not).
         markers_published: marker messages published.
         published: messages published per output.
         service_requests: ``~/get_anchor_set`` requests answered.
         service_rejected: of those, the rejected inputs (``valid`` False).
-        rejected: rejected track states per cause (the service's causes and ``internal_error``).
         maps_received: map messages received.
         maps_rejected: refused map messages per cause.
         last_map_rejected: the cause of the last map submission when it was refused (None
@@ -107,15 +109,10 @@ class NodeCounters:
 
     latency: LatencyWindow
     answered: int = 0
-    answered_direct: int = 0
-    answered_queued: int = 0
     markers_published: int = 0
     published: dict[str, int] = field(default_factory=lambda: _zeros(OUTPUTS))
     service_requests: int = 0
     service_rejected: int = 0
-    rejected: dict[str, int] = field(
-        default_factory=lambda: _zeros((*REJECT_CAUSES, REJECT_INTERNAL))
-    )
     maps_received: int = 0
     maps_rejected: dict[str, int] = field(default_factory=lambda: _zeros(MAP_REJECT_CAUSES))
     last_map_rejected: str | None = None
@@ -125,13 +122,50 @@ class NodeCounters:
     manifests_loaded: int = 0
     manifests_rejected: int = 0
 
-    def reject(self, cause: str) -> None:
-        """Count one rejected track state."""
-        self.rejected[cause] = self.rejected.get(cause, 0) + 1
+    def map_outcome(self, outcome: MapBuildOutcome, kept: str | None) -> tuple[bool, str]:
+        """Count how one map submission ended; (refused, the line to log).
+
+        Args:
+            outcome: the builder's outcome.
+            kept: the id of the map in force (None: no map yet).
+        """
+        if outcome.error is not None:
+            cause = outcome.error.cause
+            self.maps_rejected[cause] += 1
+            self.last_map_rejected = cause
+            keep = f"keeping map {kept}" if kept is not None else "no map yet"
+            return True, f"map refused ({keep}): {outcome.error}"
+        state = outcome.state
+        if state is None:  # superseded: nothing changed
+            return False, ""
+        self.last_map_rejected = None
+        vm = state.vector_map
+        return False, (
+            f"map {state.map_id}: {len(vm.lanes)} lanes, {len(vm.drivable_areas)} drivable "
+            f"areas, built in {state.build_seconds * 1e3:.0f} ms"
+        )
 
     def answered_mode(self, mode: str) -> None:
         """Count one valid answer under its ``dac_mode``."""
         self.dac_modes[mode] = self.dac_modes.get(mode, 0) + 1
+
+    def array(
+        self,
+        node: Node,
+        service: AnchorService,
+        dropped: TrackQueueCounts,
+        subscribers: Mapping[str, int],
+    ) -> DiagnosticArray:
+        """The ``/diagnostics`` message of ``node``: its one :meth:`status`, stamped now."""
+        status = self.status(
+            service,
+            f"{node.get_name()}: anchor sets",
+            node.get_fully_qualified_name(),
+            dropped=dropped,
+            subscribers=subscribers,
+        )
+        stamp = node.get_clock().now().to_msg()
+        return DiagnosticArray(header=Header(stamp=stamp), status=[status])
 
     def status(
         self,

@@ -23,13 +23,12 @@ import threading
 import time
 from typing import Any
 
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import NameValidationException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.ros.node import TrajsetNode
-from trajset_ros.ros.params import declare_parameters, read_parameters
+from trajset_ros.ros.params import RCLError, declare_parameters, read_parameters
 from trajset_ros.ros.topics import NODE_NAME
 
 

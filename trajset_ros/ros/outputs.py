@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from builtin_interfaces.msg import Time
 from rclpy.node import Node
-from std_msgs.msg import Header
+from std_msgs.msg import ColorRGBA, Header
 
 from trajset_ros.core.constants import NUM_FUTURE_STEPS
 from trajset_ros.ros.anchor_msgs import (
@@ -94,6 +94,10 @@ class AnswerOutputs:
             own_copy(SETS_QOS),
             qos_overriding_options=publisher_overrides(),
         )
+
+    def warm_up(self, trajectories: Any) -> None:
+        """Compile the marker encoder's kernel on one trajectory ``(1, 60, 2)``."""
+        self.marker_encoder.encode(Header(), "", ColorRGBA(), line_list_points(trajectories, 1))
 
     def needs_xy(self, subs: Mapping[str, int]) -> bool:
         """Whether an answer must write the kept anchors (an output that carries them)."""

@@ -31,6 +31,7 @@ from trajset_ros.core.constants import (
     SCENE_NON_INTERSECTION,
     SCENE_UNKNOWN,
 )
+from trajset_ros.core.stamps import NS_PER_S, split_ns
 from trajset_ros.serve.result import AnchorResult
 from trajset_ros.sets.artifacts import TrajectorySet
 
@@ -40,13 +41,13 @@ SCENE_TYPE_IDS: Final[dict[str, int]] = {
     SCENE_NON_INTERSECTION: AnchorSet.SCENE_NON_INTERSECTION,
 }
 """Scene type -> the ``SCENE_*`` id of AnchorSet and AnchorSelection (the same values)."""
-STEP_PERIOD_NS: Final[int] = round(1e9 / SAMPLE_RATE_HZ)
+STEP_PERIOD_NS: Final[int] = round(NS_PER_S / SAMPLE_RATE_HZ)
 XY_UNIT: Final[str] = AnchorSet.XY_UNIT
 
 
 def step_period() -> Duration:
     """The anchors' step period as a ``builtin_interfaces/Duration`` (0.1 s)."""
-    sec, nanosec = divmod(STEP_PERIOD_NS, 1_000_000_000)
+    sec, nanosec = split_ns(STEP_PERIOD_NS)
     return Duration(sec=sec, nanosec=nanosec)
 
 

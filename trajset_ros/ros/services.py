@@ -16,9 +16,16 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Header
 
 from trajset_ros.ros.anchor_msgs import anchor_set_msg
-from trajset_ros.ros.diagnostics import REJECT_INACTIVE, REJECT_INTERNAL
 from trajset_ros.ros.selection_msgs import anchor_selection_msg
+from trajset_ros.ros.topics import (
+    SELECTION_SERVICE_TYPE,
+    SERVICE_GET_ANCHOR_SELECTION,
+    SERVICE_GET_ANCHOR_SET,
+    SERVICE_TYPE,
+    private,
+)
 from trajset_ros.ros.track_msgs import track_query
+from trajset_ros.serve.answer_loop import REJECT_INACTIVE, REJECT_INTERNAL
 from trajset_ros.serve.result import AnchorResult
 
 
@@ -87,3 +94,18 @@ def fill_selection(node: Any, result: AnchorResult, track: Odometry, response: A
 def refuse_selection(response: Any, reason: str) -> None:
     """``GetAnchorSelection`` response not valid, with the reason."""
     response.selection.valid, response.selection.reason = False, reason
+
+
+def answer_services(node: Any, lock: Any) -> tuple[Any, Any]:
+    """Create ``~/get_anchor_set`` and ``~/get_anchor_selection`` on ``node`` (the lock shared)."""
+    anchor_set = node.create_service(
+        SERVICE_TYPE,
+        private(SERVICE_GET_ANCHOR_SET),
+        AnswerService(node, lock, fill_anchor_set, refuse_anchor_set),
+    )
+    selection = node.create_service(
+        SELECTION_SERVICE_TYPE,
+        private(SERVICE_GET_ANCHOR_SELECTION),
+        AnswerService(node, lock, fill_selection, refuse_selection, xy=False),
+    )
+    return anchor_set, selection

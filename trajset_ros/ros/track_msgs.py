@@ -1,22 +1,25 @@
 """Focal-track states as ``nav_msgs/Odometry``: built from a state, read into a query.
 
-:func:`odometry_msg` is the one way tests, benchmarks and the demo make a track state;
-:func:`track_query` is the one way the node reads one (SPEC section 6: ``header.frame_id`` the
-map frame, ``child_frame_id`` the track id, the pose, the twist for the speed).
+:func:`odometry_msg` is the one way the package makes a track state (tests, benchmarks, the
+demo, the AV2 -> bag converter with :func:`odometry_arrays`); :func:`track_query` is the one way
+the node reads one and :func:`track_state` the way a bag's state is read back (SPEC section 6:
+``header.frame_id`` the map frame, ``child_frame_id`` the track id, the pose, the twist in the
+body frame, as ``nav_msgs/Odometry`` defines it).
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 
+from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.geometry import quaternion_from_yaw, yaw_from_quaternion
+from trajset_ros.core.stamps import NS_PER_S, join_ns, split_ns
 from trajset_ros.serve.query import TrackQuery
 from trajset_ros.serve.settings import DEFAULT_MAP_FRAME
-
-NS_PER_S = 1_000_000_000
 
 
 def stamp_to_ns(stamp: Time) -> int:
@@ -25,13 +28,13 @@ def stamp_to_ns(stamp: Time) -> int:
     ``nanosec`` must lie in [0, 1e9) and the time must not precede the epoch; else -1, which
     the serving core refuses as ``bad_stamp`` (``serve.causes``).
     """
-    ns = int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+    ns = join_ns(stamp.sec, stamp.nanosec)
     return ns if 0 <= int(stamp.nanosec) < NS_PER_S and ns >= 0 else -1
 
 
 def set_stamp(stamp: Time, stamp_ns: int) -> None:
     """Write a nanosecond stamp into a ``builtin_interfaces/Time`` in place."""
-    stamp.sec, stamp.nanosec = divmod(int(stamp_ns), NS_PER_S)
+    stamp.sec, stamp.nanosec = split_ns(stamp_ns)
 
 
 def odometry_msg(
@@ -86,3 +89,37 @@ def track_query(msg: Odometry) -> TrackQuery:
         yaw=yaw_from_quaternion(q.x, q.y, q.z, q.w),
         speed=math.hypot(twist.x, twist.y),
     )
+
+
+def odometry_arrays(
+    headings: NDArrayFloat64, velocities: NDArrayFloat64
+) -> tuple[NDArrayFloat64, NDArrayFloat64, NDArrayFloat64]:
+    """The orientation and body-frame twist of many states at once (the converter's steps).
+
+    Args:
+        headings: (N,) yaw in radians.
+        velocities: (N, 2) velocity in the map frame (m/s).
+
+    Returns:
+        (N,) quaternion z, (N,) quaternion w (a rotation about z) and (N, 2) the twist in the
+        body frame (``child_frame_id``), for :func:`odometry_msg`'s ``orientation`` and
+        ``vx``, ``vy``.
+    """
+    half = 0.5 * headings
+    cos_h, sin_h = np.cos(headings), np.sin(headings)
+    v = velocities
+    body = np.stack([cos_h * v[:, 0] + sin_h * v[:, 1], -sin_h * v[:, 0] + cos_h * v[:, 1]], 1)
+    return np.sin(half), np.cos(half), body
+
+
+def track_state(msg: Odometry) -> tuple[NDArrayFloat64, float, NDArrayFloat64]:
+    """The position (2,), yaw (NaN when unusable) and map-frame velocity (2,) of a state.
+
+    The twist is in the body frame (``nav_msgs/Odometry``), rotated here by the yaw.
+    """
+    pose, twist = msg.pose.pose, msg.twist.twist.linear
+    q = pose.orientation
+    yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
+    c, s = math.cos(yaw), math.sin(yaw)
+    velocity = np.array([c * twist.x - s * twist.y, s * twist.x + c * twist.y])
+    return np.array([pose.position.x, pose.position.y], dtype=np.float64), yaw, velocity

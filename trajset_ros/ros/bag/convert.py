@@ -193,21 +193,18 @@ def read_scene(files: ScenarioFiles) -> SceneData:
     )
 
 
-def _stamp(msg_stamp: Any, ns: int) -> None:
-    msg_stamp.sec = int(ns // 1_000_000_000)
-    msg_stamp.nanosec = int(ns % 1_000_000_000)
-
-
 def scene_messages(scene: SceneData) -> list[tuple[str, int, bytes]]:
     """The scene's messages as (topic, log time ns, CDR bytes), in log-time order.
 
     CDR bytes come from ``rclpy.serialization.serialize_message``.
     """
     from geometry_msgs.msg import PoseStamped
-    from nav_msgs.msg import Odometry, Path
+    from nav_msgs.msg import Path
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import PointCloud2, PointField
     from std_msgs.msg import String
+
+    from trajset_ros.ros.track_msgs import odometry_arrays, odometry_msg, set_stamp
 
     ts = scene.timestamps_ns
     t0 = int(ts[0])
@@ -227,12 +224,7 @@ def scene_messages(scene: SceneData) -> list[tuple[str, int, bytes]]:
         if not name.startswith("_")
     ]
     focal_obs = scene.focal_steps < NUM_OBSERVED_STEPS
-    half = 0.5 * scene.focal_headings
-    qz, qw = np.sin(half), np.cos(half)
-    cos_h, sin_h = np.cos(scene.focal_headings), np.sin(scene.focal_headings)
-    v = scene.focal_velocities
-    v_body_x = cos_h * v[:, 0] + sin_h * v[:, 1]
-    v_body_y = -sin_h * v[:, 0] + cos_h * v[:, 1]
+    qz, qw, twist = odometry_arrays(scene.focal_headings, scene.focal_velocities)
     focal_at = {int(s): i for i, s in enumerate(scene.focal_steps) if focal_obs[i]}
     bounds = np.searchsorted(scene.agent_steps, np.arange(NUM_OBSERVED_STEPS + 1))
     agent_bytes = scene.agents.tobytes()
@@ -241,21 +233,21 @@ def scene_messages(scene: SceneData) -> list[tuple[str, int, bytes]]:
         t = int(ts[step])
         i = focal_at.get(step)
         if i is not None:
-            odo = Odometry()
-            _stamp(odo.header.stamp, t)
-            odo.header.frame_id = MAP_FRAME
-            odo.child_frame_id = scene.focal_track_id
-            pos = odo.pose.pose.position
-            pos.x = float(scene.focal_positions[i, 0])
-            pos.y = float(scene.focal_positions[i, 1])
-            odo.pose.pose.orientation.z = float(qz[i])
-            odo.pose.pose.orientation.w = float(qw[i])
-            odo.twist.twist.linear.x = float(v_body_x[i])
-            odo.twist.twist.linear.y = float(v_body_y[i])
+            odo = odometry_msg(
+                scene.focal_track_id,
+                t,
+                float(scene.focal_positions[i, 0]),
+                float(scene.focal_positions[i, 1]),
+                0.0,
+                vx=float(twist[i, 0]),
+                vy=float(twist[i, 1]),
+                frame_id=MAP_FRAME,
+                orientation=(0.0, 0.0, float(qz[i]), float(qw[i])),
+            )
             out.append((TOPIC_FOCAL, t, serialize_message(odo)))
         lo, hi = int(bounds[step]), int(bounds[step + 1])
         cloud = PointCloud2()
-        _stamp(cloud.header.stamp, t)
+        set_stamp(cloud.header.stamp, t)
         cloud.header.frame_id = MAP_FRAME
         cloud.height = 1
         cloud.width = hi - lo
@@ -270,12 +262,12 @@ def scene_messages(scene: SceneData) -> list[tuple[str, int, bytes]]:
     future = np.flatnonzero(scene.focal_steps >= NUM_OBSERVED_STEPS)
     stamp_ns: int = int(ts[min(NUM_OBSERVED_STEPS, len(ts)) - 1])
     path = Path()
-    _stamp(path.header.stamp, stamp_ns)
+    set_stamp(path.header.stamp, stamp_ns)
     path.header.frame_id = MAP_FRAME
     poses = []
     for j in future:
         ps = PoseStamped()
-        _stamp(ps.header.stamp, int(ts[scene.focal_steps[j]]))
+        set_stamp(ps.header.stamp, int(ts[scene.focal_steps[j]]))
         ps.header.frame_id = MAP_FRAME
         ps.pose.position.x = float(scene.focal_positions[j, 0])
         ps.pose.position.y = float(scene.focal_positions[j, 1])

@@ -33,6 +33,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from trajset_ros.bag.errors import BagError
 from trajset_ros.bag.metadata import QosProfile
 from trajset_ros.bag.reader import BagContents, open_bag
+from trajset_ros.core.stamps import join_ns, ns_to_s, s_to_ns, split_ns
 from trajset_ros.ros.bag.installed import check_playable, message_class
 from trajset_ros.ros.bag.names import resolve_topic
 
@@ -331,7 +332,7 @@ class BagPlayer:
                 t_first = t_ns
             t_last = t_ns
             if self.rate > 0:
-                self._due = wall0 + (t_ns - t_first) / 1e9 / self.rate
+                self._due = wall0 + ns_to_s(t_ns - t_first) / self.rate
                 if self._wait_until(self._due, t_ns):
                     break
             else:
@@ -341,7 +342,7 @@ class BagPlayer:
             pub.publish(data)
             stats.published[out] += 1
         if t_first is not None:
-            stats.bag_s += (t_last - t_first) / 1e9
+            stats.bag_s += ns_to_s(t_last - t_first)
 
     def _wait_until(self, due: float, t_ns: int) -> bool:
         """Sleep until ``due`` (publishing /clock meanwhile); True if stopped."""
@@ -353,15 +354,15 @@ class BagPlayer:
             if self._stop.wait(min(period, left)):
                 return True
             now_left = max(0.0, due - time.monotonic())
-            self._publish_clock(t_ns - int(now_left * self.rate * 1e9))
+            self._publish_clock(t_ns - s_to_ns(now_left * self.rate))
         return False
 
     def _publish_clock(self, t_ns: int) -> None:
         assert self._clock is not None
         stamp = self._clock_msg.clock
-        if t_ns < stamp.sec * 1_000_000_000 + stamp.nanosec:
+        if t_ns < join_ns(stamp.sec, stamp.nanosec):
             return  # never backwards within a bag
-        stamp.sec, stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
+        stamp.sec, stamp.nanosec = split_ns(t_ns)
         self._clock.publish(self._clock_msg)
 
 

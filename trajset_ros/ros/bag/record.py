@@ -29,6 +29,7 @@ from trajset_ros.bag.flushing import DEFAULT_FLUSH_INTERVAL_S
 from trajset_ros.bag.metadata import INFINITE_NSEC, INFINITE_SEC, QosProfile, TopicSpec
 from trajset_ros.bag.msg_defs import normalize_type_name
 from trajset_ros.bag.writer import BagWriter
+from trajset_ros.core.stamps import split_ns
 from trajset_ros.ros.bag.installed import message_class
 from trajset_ros.ros.bag.names import resolve_topic
 
@@ -40,7 +41,7 @@ def _time(d: Any) -> tuple[int, int]:
     ns = int(d.nanoseconds)
     if ns <= 0 or ns >= 2**63 - 1:
         return (INFINITE_SEC, INFINITE_NSEC) if ns != 0 else (0, 0)
-    return (ns // 1_000_000_000, ns % 1_000_000_000)
+    return split_ns(ns)
 
 
 def offered_profile(qos: QoSProfile) -> QosProfile:
