@@ -143,29 +143,23 @@ def bench_replay(
     input_depth: int = 2000,
     node_process: bool = True,
 ) -> dict[str, Any]:
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import PointCloud2
     from std_msgs.msg import String
 
     from trajset_ros.bag.scene_topics import TOPIC_AGENTS, TOPIC_FOCAL, TOPIC_MAP
     from trajset_ros.ros.bag.play import BagPlayer
+    from trajset_ros.ros.client import node_command
+    from trajset_ros.ros.harness import RosContext
 
-    ctx = Context()
-    rclpy.init(args=[], context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
+    ros = RosContext()
     counts = {"focal": 0, "agents": 0, "scene": 0, "valid": 0, "intersection": 0}
     last_answer = [0.0]
     lock = threading.Lock()
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    sink = rclpy.create_node("bench_bag_sink", context=ctx)
-    executor.add_node(sink)
-    extra: list[Any] = []
-    extra_executors: list[Any] = []
+    sink = ros.node("bench_bag_sink")
     remap: dict[str, str] = {}
     diag: list[tuple[float, dict[str, str]]] = []  # the node's /diagnostics values
 
@@ -192,10 +186,7 @@ def bench_replay(
     proc: subprocess.Popen[bytes] | None = None
     if through_node and node_process:  # trajset_node as a process of its own (as deployed)
         proc = subprocess.Popen(
-            [
-                *(sys.executable, "-m", "trajset_ros.node", "--ros-args"),
-                *("-p", f"manifest_path:={manifest}", "-p", f"input_depth:={input_depth}"),
-            ],
+            node_command(f"manifest_path:={manifest}", f"input_depth:={input_depth}"),
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
@@ -205,7 +196,7 @@ def bench_replay(
         from trajset_ros.ros.node import TrajsetNode
 
         node = TrajsetNode(
-            context=ctx,
+            context=ros.context,
             parameter_overrides=[
                 Parameter("manifest_path", value=str(manifest)),
                 # Deep enough for the whole replay: reliable delivery then loses nothing even
@@ -216,11 +207,7 @@ def bench_replay(
         # Its own executor, as main() runs it: in one MultiThreadedExecutor with the sink the
         # rclpy executor answers only ~7 track states/s (measured 2026-12-15; the node alone in
         # a MultiThreadedExecutor answers 1,000 in 2.8 s).
-        node_executor = SingleThreadedExecutor(context=ctx)
-        node_executor.add_node(node)
-        threading.Thread(target=node_executor.spin, daemon=True).start()
-        extra_executors.append(node_executor)
-        extra.append(node)
+        ros.spin_apart(node)
     if through_node:
         remap = {
             TOPIC_MAP: "/trajset_node/input/vector_map",
@@ -249,9 +236,7 @@ def bench_replay(
         sink.create_subscription(Odometry, TOPIC_FOCAL, bump("focal"), qos)
         sink.create_subscription(PointCloud2, TOPIC_AGENTS, bump("agents"), qos)
         topics = [TOPIC_MAP, TOPIC_FOCAL, TOPIC_AGENTS]
-    spin = threading.Thread(target=executor.spin, daemon=True)
-    spin.start()
-    player_node = rclpy.create_node("bench_bag_player", context=ctx)
+    player_node = ros.node("bench_bag_player")
     player = BagPlayer(
         player_node,
         bags,
@@ -313,12 +298,7 @@ def bench_replay(
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
-    executor.shutdown(timeout_sec=2.0)
-    for ex in extra_executors:
-        ex.shutdown(timeout_sec=2.0)
-    for n in (player_node, sink, *extra):
-        n.destroy_node()
-    rclpy.shutdown(context=ctx)
+    ros.close()
     label = ("node_process" if node_process else "node") if through_node else "relay"
     rate_label = "max" if rate <= 0 else f"{rate:g}x"
     print(

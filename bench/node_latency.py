@@ -64,7 +64,6 @@ from node_bench_common import (  # noqa: E402
     require_fixture_map,
 )
 from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import PointCloud2, PointField  # noqa: E402
@@ -90,7 +89,13 @@ from trajset_ros.ros.anchor_msgs import (  # noqa: E402
     anchors_msg,
     line_list_points,
 )
-from trajset_ros.ros.client import NodeClient, stop_process, wait_matched  # noqa: E402
+from trajset_ros.ros.client import (  # noqa: E402
+    NodeClient,
+    node_command,
+    stop_process,
+    wait_matched,
+)
+from trajset_ros.ros.harness import RosContext  # noqa: E402
 from trajset_ros.ros.selection_msgs import anchor_selection_msg  # noqa: E402
 from trajset_ros.ros.topics import (  # noqa: E402
     OUTPUT_ANCHOR_SET,
@@ -268,23 +273,10 @@ def prebuild(manifest: Path, vector_map: VectorMap, cap: int) -> list[dict[str, 
     return out
 
 
-EXECUTORS: list[SingleThreadedExecutor] = []
-
-
-def spin_in_thread(context: Context, *nodes: Node) -> SingleThreadedExecutor:
-    ex = SingleThreadedExecutor(context=context)
-    for n in nodes:
-        ex.add_node(n)
-    threading.Thread(target=ex.spin, daemon=True).start()
-    EXECUTORS.append(ex)  # shut down before the context
-    return ex
-
-
 def sink_main(specs: list[str]) -> None:
     """Subscriber process: takes the outputs of the nodes under test (``prefix=out1,out2``)."""
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("trajset_bench_sink", context=ctx)
+    ros = RosContext()
+    node = rclpy.create_node("trajset_bench_sink", context=ros.context)
 
     def ignore(_: Any) -> None:
         return None
@@ -293,20 +285,20 @@ def sink_main(specs: list[str]) -> None:
         prefix, _, keys = spec.partition("=")
         for k in keys.split(",") if keys else OUTPUTS:
             node.create_subscription(TYPES[k], f"{prefix}/output/{k}", ignore, 100, raw=True)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
+    ros.add(node)
     with contextlib.suppress(BaseException):  # killed by the parent
-        ex.spin()
+        threading.Event().wait()
 
 
 def relay_main(manifest: str, map_path: str, n: int, cap: int) -> None:
     """Relay process: answer odometry with prebuilt outputs; on SIGTERM print the last ``n``."""
-    ctx = Context()
-    rclpy.init(context=ctx)
-    relay = RelayNode(ctx, prebuild(Path(manifest), VectorMap.from_file(Path(map_path)), cap))
+    ros = RosContext()
+    relay = RelayNode(
+        ros.context, prebuild(Path(manifest), VectorMap.from_file(Path(map_path)), cap)
+    )
     stopped = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stopped.set())
-    spin_in_thread(ctx, relay)
+    ros.spin_apart(relay)
     relay.get_logger().info("relay ready")
     while not stopped.wait(0.1):
         pass
@@ -342,7 +334,7 @@ class NodeProcess:
 
     def __init__(
         self,
-        ctx: Context,
+        ros: RosContext,
         manifest: Path,
         window: int,
         cap: int,
@@ -356,30 +348,21 @@ class NodeProcess:
         # Another checkout's trajset_ros: started from that folder, ``-m`` imports it from there
         # (the working directory comes first on the path, before the venv's editable install).
         cwd = src if src is not None else None
-        cmd = [
-            sys.executable,
-            "-m",
-            "trajset_ros.node",
-            "--ros-args",
-            "-r",
-            f"__node:={self.NAME}",
-            "-p",
+        cmd = node_command(
             f"manifest_path:={manifest}",
-            "-p",
             f"latency_window:={window}",
-            "-p",
             "diagnostics_period_s:=0.25",
-            "-p",
             f"markers.max_anchors:={cap}",
-            *(a for kv in params for a in ("-p", kv)),
-        ]
+            *params,
+            args=("-r", f"__node:={self.NAME}"),
+        )
         self.proc = subprocess.Popen(cmd, env=env, cwd=cwd)
-        self.node = rclpy.create_node(f"{name}_driver", context=ctx)
+        self.node = rclpy.create_node(f"{name}_driver", context=ros.context)
         self.drv = driver(self.node, f"/{self.NAME}", output)
         self.output = output
         self.diag: list[dict[str, str]] = []
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
-        self.ex = spin_in_thread(ctx, self.node)
+        self.ex = ros.spin_apart(self.node)
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
@@ -540,8 +523,8 @@ def main() -> None:
     manifest = build_manifest(tmp, args.anchors)
     print(f"sets: 3 x {args.anchors} anchors in {tmp}; map {map_path.name}")
     n, warm = args.messages, args.warmup
-    ctx = Context()
-    rclpy.init(context=ctx)
+    ros = RosContext()
+    ctx = ros.context
     figures: dict[str, Any] = {
         "anchors_per_set": args.anchors,
         "cores": os.cpu_count(),
@@ -551,7 +534,7 @@ def main() -> None:
     rounds = max(1, args.rounds)
     w = n // rounds  # each node's latency window: one round's answers
     figures["rounds"], figures["messages_per_round"] = rounds, w
-    node_proc = NodeProcess(ctx, manifest, w, args.max_marker_anchors, args.param)
+    node_proc = NodeProcess(ros, manifest, w, args.max_marker_anchors, args.param)
     target = f"/{NodeProcess.NAME}"
     # 0-1. Three node processes, each with a sink process on one output, measured in turns
     # (round r: selection only, AnchorSet only, the old checkout's AnchorSet only), so the
@@ -559,7 +542,7 @@ def main() -> None:
     others: list[NodeProcess] = []
     try:
         sel_node = NodeProcess(
-            ctx, manifest, w, args.max_marker_anchors, args.param, OUTPUT_SELECTION, "trajset_sel"
+            ros, manifest, w, args.max_marker_anchors, args.param, OUTPUT_SELECTION, "trajset_sel"
         )
         others.append(sel_node)
         under_test: dict[str, tuple[NodeProcess, str, str]] = {
@@ -568,7 +551,7 @@ def main() -> None:
         }
         if args.old_src:  # the same-run baseline: the earlier checkout's node, same set-up
             old = NodeProcess(
-                ctx,
+                ros,
                 manifest,
                 w,
                 args.max_marker_anchors,
@@ -648,7 +631,7 @@ def main() -> None:
         print(f"node process, every output subscribed: processing (ms): {all_out}")
         floor_node = rclpy.create_node("trajset_bench_floor_driver", context=ctx)
         floor = driver(floor_node, "/trajset_floor")
-        spin_in_thread(ctx, floor_node)
+        ros.spin_apart(floor_node)
         wait_matched(floor.pub_track, 1, timeout=60.0)
         node_proc.wait(
             lambda: floor_node.count_publishers("/trajset_floor/output/anchor_set") >= 1,
@@ -669,10 +652,10 @@ def main() -> None:
         # 4. baseline in this process, the sink process subscribed.
         procs.append(spawn("--sink", "/trajset_baseline"))
         base = BaselineNode(ctx, manifest, vector_map, args.max_marker_anchors)
-        spin_in_thread(ctx, base)
+        ros.spin_apart(base)
         base_drv_node = rclpy.create_node("trajset_bench_driver_b", context=ctx)
         base_driver = NodeClient(base_drv_node, "/trajset_baseline", ("scene",), keep=(), depth=100)
-        spin_in_thread(ctx, base_drv_node)
+        ros.spin_apart(base_drv_node)
         wait_matched(base_driver.pub_track, 1)
         wait_matched(base.pubs["anchor_cloud"], 1, timeout=60.0)
         run(base_driver, 5)
@@ -693,9 +676,7 @@ def main() -> None:
     finally:
         node_proc.close()
         stop(*procs)
-        for ex in EXECUTORS:
-            ex.shutdown(timeout_sec=1.0)
-        rclpy.shutdown(context=ctx)
+        ros.close()
     figures["targets"] = targets(figures)
     figures["note"] = "2 cores of a shared VM host: noisy; re-run for figures"
     print(json.dumps(figures))

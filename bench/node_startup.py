@@ -30,12 +30,11 @@ from trajset_ros.ros.env import ensure_local_dds
 
 ensure_local_dds()
 
-import rclpy  # noqa: E402
 from node_bench_common import build_manifest, percentiles_ms  # noqa: E402
-from rclpy.context import Context  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from trajset_ros.ros.client import node_command  # noqa: E402
+from trajset_ros.ros.harness import RosContext  # noqa: E402
 from trajset_ros.ros.node import TrajsetNode  # noqa: E402
 from trajset_ros.sets.clusters import ClusterScheme  # noqa: E402
 from trajset_ros.testing.sets import write_state_fixture_sets  # noqa: E402
@@ -83,19 +82,17 @@ def in_process(manifest: Path, runs: int) -> tuple[list[float], list[float]]:
     """Seconds of ``TrajsetNode`` construction -> ready, and -> kernels warm, per run."""
     ready, warm = [], []
     for i in range(runs):
-        ctx = Context()
-        rclpy.init(context=ctx)
-        t0 = time.perf_counter()
-        node = TrajsetNode(
-            f"trajset_node_{i}",
-            context=ctx,
-            parameter_overrides=[Parameter("manifest_path", value=str(manifest))],
-        )
-        ready.append(time.perf_counter() - t0)
-        node.wait_warm()
-        warm.append(node.warm_seconds or 0.0)
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
+        with RosContext() as ros:  # the node is not spun: construction alone is timed
+            t0 = time.perf_counter()
+            node = TrajsetNode(
+                f"trajset_node_{i}",
+                context=ros.context,
+                parameter_overrides=[Parameter("manifest_path", value=str(manifest))],
+            )
+            ready.append(time.perf_counter() - t0)
+            node.wait_warm()
+            warm.append(node.warm_seconds or 0.0)
+            node.destroy_node()
     return ready, warm
 
 

@@ -23,7 +23,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -44,10 +43,10 @@ from node_bench_common import (  # noqa: E402
     require_fixture_map,
 )
 from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
 from trajset_ros.av2.vector_map import VectorMap  # noqa: E402
-from trajset_ros.ros.client import NodeClient, stop_process  # noqa: E402
+from trajset_ros.ros.client import NodeClient, node_command, stop_process  # noqa: E402
+from trajset_ros.ros.harness import RosContext  # noqa: E402
 from trajset_ros.ros.topics import OUTPUT_CLOUD, OUTPUT_SCENE  # noqa: E402
 
 TARGET = "/trajset_node"
@@ -109,25 +108,16 @@ def main() -> None:
     vector_map = VectorMap.from_file(map_path)
     tmp = Path(tempfile.mkdtemp(prefix="trajset_soak_"))
     manifest = build_manifest(tmp, args.anchors)
-    cmd = [
-        sys.executable,
-        "-m",
-        "trajset_ros.node",
-        "--ros-args",
-        "--params-file",
-        str(REPO_ROOT / "config" / "trajset_node.yaml"),
-        "-p",
+    cmd = node_command(
         f"manifest_path:={manifest}",
-        *(a for kv in args.param for a in ("-p", kv)),
-    ]
+        *args.param,
+        args=("--params-file", str(REPO_ROOT / "config" / "trajset_node.yaml")),
+    )
     node_proc = subprocess.Popen(cmd, env=dict(os.environ))
     ps = psutil.Process(node_proc.pid)
-    ctx = Context()
-    rclpy.init(context=ctx)
-    drv = driver(ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(drv.node)
-    threading.Thread(target=ex.spin, daemon=True).start()
+    ros = RosContext()
+    drv = driver(ros.context)
+    ros.add(drv.node)
     figures: dict[str, Any] = {"tracks": args.tracks, "rate_hz": args.rate_hz}
     try:
         deadline = time.monotonic() + 60.0
@@ -235,8 +225,7 @@ def main() -> None:
             print(f"{k}: {v}")
     finally:
         stop_process(node_proc)
-        ex.shutdown(timeout_sec=1.0)
-        rclpy.shutdown(context=ctx)
+        ros.close()
     print(json.dumps(figures))
 
 

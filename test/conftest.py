@@ -17,17 +17,12 @@ ensure_local_dds()
 assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
 assert os.environ["ROS_DOMAIN_ID"].isdigit()
 
-import threading  # noqa: E402
 from collections.abc import Iterator  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
-import rclpy  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
 
-from trajset_ros.ros.client import wait_until  # noqa: E402
+from trajset_ros.ros.harness import RosContext  # noqa: E402
 from trajset_ros.testing.fixture_map import (  # noqa: E402
     FORECASTING_SCENARIO_ID,
     SENSOR_LOG_ID,
@@ -37,74 +32,14 @@ from trajset_ros.testing.fixture_map import (  # noqa: E402
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
-class RosHarness:
-    """One isolated rclpy context with an executor spinning in a background thread.
-
-    Nodes made with :meth:`node` or handed to :meth:`add` are spun until the test ends, then
-    destroyed with the executor and the context, so tests do not leak into each other.
-    """
-
-    def __init__(self, context: Context) -> None:
-        self.context = context
-        self.executor = SingleThreadedExecutor(context=context)
-        self._nodes: list[Node] = []
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # context shut down while spinning
-                if not self.context.ok():
-                    return
-                raise
-
-    def node(self, name: str, **kwargs: object) -> Node:
-        """Create a node in this context and spin it."""
-        n = rclpy.create_node(name, context=self.context, **kwargs)  # type: ignore[arg-type]
-        return self.add(n)
-
-    def add(self, node: Node) -> Node:
-        """Spin a node made elsewhere (it must belong to this context)."""
-        self._nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    wait_for = staticmethod(wait_until)
-
-    def close(self) -> None:
-        """Stop spinning, destroy the nodes, shut the context down."""
-        for n in self._nodes:
-            self.executor.remove_node(n)
-            n.destroy_node()
-        self._nodes.clear()
-        self.executor.shutdown(timeout_sec=1.0)
-        if self.context.ok():
-            rclpy.shutdown(context=self.context)
-        self._thread.join(timeout=2.0)
+RosHarness = RosContext  # the name the tests annotate their ``ros`` fixture with
 
 
 @pytest.fixture
-def ros_context() -> Iterator[Context]:
-    """A fresh rclpy context, initialised for one test and shut down after it."""
-    ctx = Context()
-    rclpy.init(args=[], context=ctx)
-    try:
-        yield ctx
-    finally:
-        if ctx.ok():
-            rclpy.shutdown(context=ctx)
-
-
-@pytest.fixture
-def ros(ros_context: Context) -> Iterator[RosHarness]:
-    """A spinning executor in an isolated context (see :class:`RosHarness`)."""
-    harness = RosHarness(ros_context)
-    try:
+def ros() -> Iterator[RosContext]:
+    """A spinning executor in an isolated rclpy context (``ros/harness.RosContext``)."""
+    with RosContext() as harness:
         yield harness
-    finally:
-        harness.close()
 
 
 @pytest.fixture(scope="session")

@@ -283,9 +283,13 @@ def imports(path: Path) -> list[tuple[int, str]]:
     tree = ast.parse(path.read_text(), filename=str(path))
     consts = _constant_strings(tree)
     for loop in ast.walk(tree):  # ``for name in CONSTANT_NAMES: import_module(name)``
-        if isinstance(loop, ast.For) and isinstance(loop.target, ast.Name):
-            if isinstance(loop.iter, ast.Name) and loop.iter.id in consts:
-                consts[loop.target.id] = consts[loop.iter.id]
+        if (
+            isinstance(loop, ast.For)
+            and isinstance(loop.target, ast.Name)
+            and isinstance(loop.iter, ast.Name)
+            and loop.iter.id in consts
+        ):
+            consts[loop.target.id] = consts[loop.iter.id]
     out: list[tuple[int, str]] = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):

@@ -11,7 +11,7 @@ from typing import Any
 
 from conftest import REPO_ROOT
 
-from trajset_ros.ros.client import stop_process
+from trajset_ros.ros.client import node_command, stop_process
 from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
 from trajset_ros.testing.sets import write_fixture_sets
 
@@ -20,14 +20,7 @@ def _run_example(script: str, manifest: Path, map_path: Path) -> dict[str, Any]:
     """Run an example consumer against a node process; its JSON line (exit 0 asserted)."""
     env = dict(os.environ)  # the test's localhost domain, inherited by both processes
     node = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "trajset_ros.node",
-            "--ros-args",
-            "-p",
-            f"manifest_path:={manifest}",
-        ],
+        node_command(f"manifest_path:={manifest}"),
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,

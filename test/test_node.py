@@ -11,12 +11,9 @@ from typing import Any
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
 from conftest import REPO_ROOT, RosHarness
 from nav_msgs.msg import Odometry
-from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy,
@@ -31,6 +28,7 @@ from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.ros.anchor_msgs import anchors_from_msg
 from trajset_ros.ros.client import NodeClient, node_command
+from trajset_ros.ros.harness import RosContext
 from trajset_ros.ros.node import TrajsetNode
 from trajset_ros.ros.params import GROUP_CLASSIFIER, PARAMS, ParameterError
 from trajset_ros.ros.qos import MAP_QOS
@@ -292,40 +290,33 @@ def test_no_answer_ever_mixes_two_maps(
             Parameter("markers.enabled", value=False),
         ],
     )
-    executor = MultiThreadedExecutor(num_threads=2, context=ros.context)
-    executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
-    try:
-        client = _client(ros)
-        assert client.wait_connected()
-        original = fixture_map_path.read_text()
-        moved = shifted_map_json(fixture_map, 1000.0, -500.0)
-        client.send_map(original)
-        assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
-        n = 0
+    ros.spin_apart(node, threads=2)  # destroyed with the harness
+    client = _client(ros)
+    assert client.wait_connected()
+    original = fixture_map_path.read_text()
+    moved = shifted_map_json(fixture_map, 1000.0, -500.0)
+    client.send_map(original)
+    assert ros.wait_for(lambda: node.service.map_state is not None, 10.0)
+    n = 0
+    installed = node.map_builder.counts.installed
+    for i in range(6):
+        client.send_map(moved if i % 2 == 0 else original)
+        for _ in range(15):  # tracks stream while the map builds in the background
+            _send(client, "a", FOCAL_XY, FOCAL_YAW, n)
+            n += 1
+            time.sleep(0.004)
+        # then the map is installed before the next one comes, so both maps are in force
+        assert ros.wait_for(lambda n0=installed: node.map_builder.counts.installed > n0, 10.0)
         installed = node.map_builder.counts.installed
-        for i in range(6):
-            client.send_map(moved if i % 2 == 0 else original)
-            for _ in range(15):  # tracks stream while the map builds in the background
-                _send(client, "a", FOCAL_XY, FOCAL_YAW, n)
-                n += 1
-                time.sleep(0.004)
-            # then the map is installed before the next one comes, so both maps are in force
-            assert ros.wait_for(lambda n0=installed: node.map_builder.counts.installed > n0, 10.0)
-            installed = node.map_builder.counts.installed
-        assert ros.wait_for(lambda: client.count("scene") + _dropped(node) == n, 30.0)
-        scenes = client.scenes()
-        first = {s["map_id"] for s in scenes if s["valid"]}
-        assert len(first) == 1  # valid answers only ever from the original map
-        kept = {s["k_kept"] for s in scenes if s["valid"]}
-        assert len(kept) == 1
-        reasons = {s["reason"] for s in scenes if not s["valid"]}
-        assert reasons <= {"off_map"}
-        assert len({s["map_id"] for s in scenes}) == 2  # both maps were in force at times
-    finally:
-        executor.shutdown(timeout_sec=2.0)
-        node.destroy_node()
+    assert ros.wait_for(lambda: client.count("scene") + _dropped(node) == n, 30.0)
+    scenes = client.scenes()
+    first = {s["map_id"] for s in scenes if s["valid"]}
+    assert len(first) == 1  # valid answers only ever from the original map
+    kept = {s["k_kept"] for s in scenes if s["valid"]}
+    assert len(kept) == 1
+    reasons = {s["reason"] for s in scenes if not s["valid"]}
+    assert reasons <= {"off_map"}
+    assert len({s["map_id"] for s in scenes}) == 2  # both maps were in force at times
 
 
 def test_bad_inputs_leave_the_node_alive_counted_and_silent(
@@ -493,10 +484,8 @@ def test_qos_of_both_subscriptions_can_be_overridden_from_a_params_file(
         }
     }
     params.write_text(yaml.safe_dump(doc))
-    ctx = Context()
-    rclpy.init(args=["--ros-args", "--params-file", str(params)], context=ctx)
-    try:
-        node = TrajsetNode(context=ctx)
+    with RosContext(args=["--ros-args", "--params-file", str(params)]) as ros:
+        node = ros.add(TrajsetNode(context=ros.context))
         got = node.sub_track.qos_profile
         assert (got.reliability, got.depth) == (ReliabilityPolicy.RELIABLE, 3)
         assert node.sub_map.qos_profile.durability == DurabilityPolicy.VOLATILE
@@ -505,9 +494,6 @@ def test_qos_of_both_subscriptions_can_be_overridden_from_a_params_file(
         assert (pub.reliability, pub.depth) == (ReliabilityPolicy.BEST_EFFORT, 2)
         # the overrides went to the node's own copies, not the shared profile constants
         assert MAP_QOS.durability == DurabilityPolicy.TRANSIENT_LOCAL
-        node.destroy_node()
-    finally:
-        rclpy.shutdown(context=ctx)
 
 
 def test_a_bad_qos_override_is_one_line_and_exit_2(manifest: Path, tmp_path: Path) -> None:

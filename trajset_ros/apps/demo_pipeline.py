@@ -143,7 +143,8 @@ def replay_through_node(
     # (localhost discovery, the demo's own domain): the only lazy imports of the demo.
     from trajset_ros.ros.anchor_msgs import anchors_from_msg
     from trajset_ros.ros.bag.play import BagPlayer
-    from trajset_ros.ros.client import in_process_node, wait_until
+    from trajset_ros.ros.client import wait_until
+    from trajset_ros.ros.harness import in_process_node
     from trajset_ros.ros.topics import (
         INPUT_MAP,
         INPUT_TRACK,

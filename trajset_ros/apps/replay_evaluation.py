@@ -48,7 +48,7 @@ def compare_through_node(
     ensure_local_dds()
     # These import rclpy: only after the DDS environment is pinned (localhost, own domain).
     from trajset_ros.ros.anchor_msgs import anchors_from_msg
-    from trajset_ros.ros.client import in_process_node
+    from trajset_ros.ros.harness import in_process_node
     from trajset_ros.ros.topics import OUTPUT_ANCHORS, OUTPUT_IDS, OUTPUT_SCENE
 
     by_id = {r.scenario_id: r for r in result.records}

@@ -15,15 +15,12 @@ only timed (``keep``).
 
 from __future__ import annotations
 
-import contextlib
 import struct
 import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable, Collection, Iterator, Sequence
-from dataclasses import dataclass
-from pathlib import Path
+from collections.abc import Callable, Collection, Sequence
 from typing import Any, Final
 
 import orjson
@@ -349,80 +346,3 @@ def stop_process(proc: subprocess.Popen[Any], timeout: float = 10.0) -> None:
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()
-
-
-@dataclass(frozen=True)
-class NodeSession:
-    """A ``trajset_node`` and its client in one rclpy context of this process.
-
-    Attributes:
-        node: the trajset node (``ros.node.TrajsetNode``).
-        client: the client driving it.
-        extra: further nodes spun beside them (e.g. a bag player's), in the order asked for.
-    """
-
-    node: Any
-    client: NodeClient
-    extra: tuple[Node, ...]
-
-
-@contextlib.contextmanager
-def in_process_node(
-    manifest: Path,
-    node_name: str,
-    client_name: str,
-    outputs: Collection[str],
-    *,
-    depth: int = 50,
-    inputs: bool = True,
-    extra_nodes: Sequence[str] = (),
-) -> Iterator[NodeSession]:
-    """Start a ``trajset_node`` on ``manifest`` with a client, spun on a 2-thread executor.
-
-    The demo and ``trajset evaluate --through-node`` run the node this way. The rclpy
-    context is the session's own; everything is shut down on exit.
-
-    Args:
-        manifest: the manifest (the node's only parameter).
-        node_name: the node's name (its topics are ``/<node_name>/...``).
-        client_name: the client node's name.
-        outputs: the outputs the client subscribes to.
-        depth: the client's output queue depth.
-        inputs: whether the client publishes the map and track states.
-        extra_nodes: names of further plain nodes to spin in the same executor.
-
-    Yields:
-        The session.
-    """
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import MultiThreadedExecutor
-    from rclpy.parameter import Parameter
-
-    from trajset_ros.ros.node import TrajsetNode
-
-    ctx = Context()
-    rclpy.init(args=[], context=ctx)
-    executor = MultiThreadedExecutor(num_threads=2, context=ctx)
-    try:
-        node = TrajsetNode(
-            node_name,
-            context=ctx,
-            parameter_overrides=[Parameter("manifest_path", value=str(manifest))],  # type: ignore[no-untyped-call]
-        )
-        client = NodeClient(
-            rclpy.create_node(client_name, context=ctx),
-            f"/{node_name}",
-            outputs,
-            depth=depth,
-            inputs=inputs,
-        )
-        extra = tuple(rclpy.create_node(n, context=ctx) for n in extra_nodes)
-        for n in (node, client.node, *extra):
-            executor.add_node(n)
-        threading.Thread(target=executor.spin, daemon=True).start()
-        yield NodeSession(node, client, extra)
-    finally:
-        executor.shutdown(timeout_sec=2.0)
-        if ctx.ok():
-            rclpy.shutdown(context=ctx)
