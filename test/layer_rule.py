@@ -40,7 +40,8 @@ LAYERS: Final[tuple[Layer, ...]] = (
             "constants (steps, scene types, clusters, the scene-type <-> cluster map), "
             "geometry (actor frame, quaternion -> yaw), array aliases, input validation, "
             "the exception root `TrajsetError`, atomic writes, the process pool "
-            "`TaskRunner`, the thread split of row kernels, resource lookup"
+            "`TaskRunner`, the thread split of row kernels, stamps (`stamps.py`), resource lookup "
+            "(the ament index read as files)"
         ),
         (),
     ),
@@ -142,10 +143,11 @@ LAYERS: Final[tuple[Layer, ...]] = (
     Layer(
         "ros",
         (
-            "the ROS shell: the node, its parameters, diagnostics, QoS, topics, message "
-            "conversion (`track_msgs.py`: Odometry <-> track state, stamps), the one "
-            "client harness (`client.py`), and `ros/bag/` (AV2 -> bag conversion, play, "
-            "record, topic names, the installed-type checks)"
+            "the ROS shell: the node's wiring (`node.py`) and process (`node_process.py`), its "
+            "parameters, diagnostics, QoS, topics, message conversion (`track_msgs.py`: "
+            "Odometry <-> track state), the client (`client.py`), the one rclpy harness "
+            "(`harness.py`), and `ros/bag/` (AV2 -> bag conversion, play, record, topic "
+            "names, the installed-type checks)"
         ),
         ("core", "av2", "classify", "sets", "dac", "serve", "bag"),
     ),
