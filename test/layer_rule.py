@@ -33,6 +33,12 @@ class Layer:
     may_import: tuple[str, ...]
 
 
+BELOW_APPS: Final[tuple[str, ...]] = (
+    *("core", "av2", "classify", "sets", "dac", "synth"),
+    *("build", "report", "serve", "evaluate", "bag", "ros"),
+)
+"""Every library layer: what the programs of ``apps/`` may combine."""
+
 LAYERS: Final[tuple[Layer, ...]] = (
     Layer(
         "core",
@@ -159,20 +165,7 @@ LAYERS: Final[tuple[Layer, ...]] = (
             "evaluation through a live node (`replay_evaluation.py`, `trajset evaluate "
             "--through-node`)"
         ),
-        (
-            "core",
-            "av2",
-            "classify",
-            "sets",
-            "dac",
-            "synth",
-            "build",
-            "report",
-            "serve",
-            "evaluate",
-            "bag",
-            "ros",
-        ),
+        BELOW_APPS,
     ),
     Layer(
         "testing",
@@ -186,21 +179,7 @@ LAYERS: Final[tuple[Layer, ...]] = (
     Layer(
         "cli",
         ("the `trajset` command: one module per sub-command group"),
-        (
-            "core",
-            "av2",
-            "classify",
-            "sets",
-            "dac",
-            "synth",
-            "build",
-            "report",
-            "serve",
-            "evaluate",
-            "bag",
-            "ros",
-            "apps",
-        ),
+        (*BELOW_APPS, "apps"),
     ),
     Layer(
         "node",
