@@ -196,22 +196,23 @@ def read_scene(files: ScenarioFiles) -> SceneData:
 def scene_messages(scene: SceneData) -> list[tuple[str, int, bytes]]:
     """The scene's messages as (topic, log time ns, CDR bytes), in log-time order.
 
-    CDR bytes come from ``rclpy.serialization.serialize_message``.
+    CDR bytes come from ``rclpy.serialization.serialize_message``, their alignment padding
+    zeroed (``ros/bag/cdr.py``), so the same scene always gives the same bytes.
     """
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Path
-    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import PointCloud2, PointField
     from std_msgs.msg import String
 
+    from trajset_ros.ros.bag.cdr import serialize
     from trajset_ros.ros.track_msgs import odometry_arrays, odometry_msg, set_stamp
 
     ts = scene.timestamps_ns
     t0 = int(ts[0])
     out: list[tuple[str, int, bytes]] = []
-    out.append((TOPIC_MAP, t0, serialize_message(String(data=scene.map_json))))
+    out.append((TOPIC_MAP, t0, serialize(String(data=scene.map_json))))
     scen = orjson.dumps(scene.scenario_json()).decode("utf-8")
-    out.append((TOPIC_SCENARIO, t0, serialize_message(String(data=scen))))
+    out.append((TOPIC_SCENARIO, t0, serialize(String(data=scen))))
 
     fields = [
         PointField(
@@ -244,7 +245,7 @@ def scene_messages(scene: SceneData) -> list[tuple[str, int, bytes]]:
                 frame_id=MAP_FRAME,
                 orientation=(0.0, 0.0, float(qz[i]), float(qw[i])),
             )
-            out.append((TOPIC_FOCAL, t, serialize_message(odo)))
+            out.append((TOPIC_FOCAL, t, serialize(odo)))
         lo, hi = int(bounds[step]), int(bounds[step + 1])
         cloud = PointCloud2()
         set_stamp(cloud.header.stamp, t)
@@ -257,7 +258,7 @@ def scene_messages(scene: SceneData) -> list[tuple[str, int, bytes]]:
         cloud.row_step = item * (hi - lo)
         cloud.data = agent_bytes[lo * item : hi * item]
         cloud.is_dense = True
-        out.append((TOPIC_AGENTS, t, serialize_message(cloud)))
+        out.append((TOPIC_AGENTS, t, serialize(cloud)))
 
     future = np.flatnonzero(scene.focal_steps >= NUM_OBSERVED_STEPS)
     stamp_ns: int = int(ts[min(NUM_OBSERVED_STEPS, len(ts)) - 1])
@@ -275,7 +276,7 @@ def scene_messages(scene: SceneData) -> list[tuple[str, int, bytes]]:
         ps.pose.orientation.w = float(qw[j])
         poses.append(ps)
     path.poses = poses
-    out.append((TOPIC_FUTURE, stamp_ns, serialize_message(path)))
+    out.append((TOPIC_FUTURE, stamp_ns, serialize(path)))
     out.sort(key=lambda m: m[1])  # stable: map, scenario, then per step focal before agents
     return out
 
