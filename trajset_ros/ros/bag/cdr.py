@@ -18,9 +18,8 @@ from typing import Any, Final
 from rclpy.serialization import serialize_message
 from rosidl_parser.definition import (  # type: ignore[import-untyped]
     AbstractNestedType,
-    AbstractSequence,
     AbstractString,
-    AbstractWString,
+    Array,
     BasicType,
     NamespacedType,
 )
@@ -34,59 +33,109 @@ _SIZES: Final[dict[str, int]] = {
     **dict.fromkeys(("int64", "uint64", "double"), 8),
 }
 _U32: Final[struct.Struct] = struct.Struct("<I")
+_BASIC, _STRING, _MSG, _ARRAY, _SEQ = range(5)
+_Op = tuple[int, str, int, int]
+"""(kind, member, size: of a basic value or element, -1 string elements, 0 messages; length)"""
+_OPS: dict[type, list[_Op]] = {}
+_FIXED: dict[type, bool] = {}
+_PLANS: dict[tuple[type, int], tuple[list[tuple[int, int]], int]] = {}
+"""Per fixed-layout type (no string, no sequence inside) and start alignment (mod 8): its
+padding runs (relative) and size, so a pose or a stamp is laid out once per process."""
 
 
-class _Walk:
-    """The padding runs of one serialized message, found field by field."""
+def _element(kind: Any) -> tuple[int, int]:
+    """(op kind, size) of one element: a basic value's size, -1 for a string, 0 a message."""
+    if isinstance(kind, BasicType):
+        return _BASIC, _SIZES[kind.typename]
+    if isinstance(kind, AbstractString):
+        return _STRING, -1
+    if isinstance(kind, NamespacedType):
+        return _MSG, 0
+    raise TypeError(f"CDR layout: unsupported member type {kind!r}")  # wstring: none here
 
-    def __init__(self, data: bytes) -> None:
-        self.data = data
-        self.pos = ORIGIN
-        self.pads: list[tuple[int, int]] = []
 
-    def align(self, size: int) -> None:
-        pad = -(self.pos - ORIGIN) % size
-        if pad:
-            self.pads.append((self.pos, pad))
-            self.pos += pad
-
-    def count(self) -> int:
-        self.align(4)
-        (n,) = _U32.unpack_from(self.data, self.pos)
-        self.pos += 4
-        return int(n)
-
-    def message(self, msg: Any) -> None:
-        for name, kind in zip(msg.get_fields_and_field_types(), msg.SLOT_TYPES, strict=True):
-            self.value(getattr(msg, name), kind)
-
-    def value(self, value: Any, kind: Any) -> None:
-        if isinstance(kind, BasicType):
-            size = _SIZES[kind.typename]
-            self.align(size)
-            self.pos += size
-        elif isinstance(kind, AbstractString):
-            n = self.count()  # the length counts the NUL
-            self.pos += n
-        elif isinstance(kind, AbstractWString):
-            n = self.count()
-            self.pos += 4 * n
-        elif isinstance(kind, NamespacedType):
-            self.message(value)
-        elif isinstance(kind, AbstractNestedType):
-            n = len(value)
-            if isinstance(kind, AbstractSequence):
-                n = self.count()
-            inner = kind.value_type
-            if isinstance(inner, BasicType):
-                if n:
-                    self.align(_SIZES[inner.typename])
-                    self.pos += n * _SIZES[inner.typename]
+def _ops(msg: Any) -> list[_Op]:
+    """The members of ``msg``'s type as layout operations (compiled once per type)."""
+    cls = type(msg)
+    if cls not in _OPS:
+        ops: list[_Op] = []
+        for name, kind in zip(cls.get_fields_and_field_types(), cls.SLOT_TYPES, strict=True):
+            if isinstance(kind, Array):
+                ops.append((_ARRAY, name, _element(kind.value_type)[1], int(kind.size)))
+            elif isinstance(kind, AbstractNestedType):  # a bounded or unbounded sequence
+                ops.append((_SEQ, name, _element(kind.value_type)[1], 0))
             else:
-                for item in value:
-                    self.value(item, inner)
-        else:
-            raise TypeError(f"CDR layout: unsupported member type {kind!r}")
+                op, size = _element(kind)
+                ops.append((op, name, size, 0))
+        _OPS[cls] = ops
+    return _OPS[cls]
+
+
+def _fixed(msg: Any) -> bool:
+    """Whether a message's layout holds no string and no sequence (its size is its type's)."""
+    cls = type(msg)
+    if cls not in _FIXED:
+        _FIXED[cls] = all(
+            op == _BASIC
+            or (op == _ARRAY and size > 0)
+            or (op == _MSG and _fixed(getattr(msg, name)))
+            for op, name, size, _ in _ops(msg)
+        )
+    return _FIXED[cls]
+
+
+def _walk(msg: Any, data: bytes, pos: int, pads: list[tuple[int, int]]) -> int:
+    """Lay out ``msg`` from ``pos`` (padding runs appended to ``pads``); the end position."""
+    if _fixed(msg):
+        key = (type(msg), (pos - ORIGIN) % 8)
+        if key not in _PLANS:
+            sub: list[tuple[int, int]] = []
+            start = ORIGIN + key[1]
+            end = _walk_members(msg, data, start, sub)
+            _PLANS[key] = ([(at - start, n) for at, n in sub], end - start)
+        rel, size = _PLANS[key]
+        pads.extend((pos + at, n) for at, n in rel)
+        return pos + size
+    return _walk_members(msg, data, pos, pads)
+
+
+def _walk_members(msg: Any, data: bytes, pos: int, pads: list[tuple[int, int]]) -> int:
+    for op, name, size, length in _ops(msg):
+        if op == _BASIC:
+            if pad := -(pos - ORIGIN) % size:
+                pads.append((pos, pad))
+                pos += pad
+            pos += size
+        elif op == _MSG:
+            pos = _walk(getattr(msg, name), data, pos, pads)
+        else:  # a string, or an array / sequence of elements
+            if op == _ARRAY:
+                n = length
+            else:
+                if pad := -(pos - ORIGIN) % 4:
+                    pads.append((pos, pad))
+                    pos += pad
+                (n,) = _U32.unpack_from(data, pos)
+                pos += 4
+                if op == _STRING:
+                    pos += n  # the length counts the NUL
+                    continue
+            if size > 0:  # basic elements, packed after one alignment
+                if n and (pad := -(pos - ORIGIN) % size):
+                    pads.append((pos, pad))
+                    pos += pad
+                pos += n * size
+            elif size < 0:  # strings
+                for _ in range(n):
+                    if pad := -(pos - ORIGIN) % 4:
+                        pads.append((pos, pad))
+                        pos += pad
+                    (k,) = _U32.unpack_from(data, pos)
+                    pos += 4 + k
+            else:
+                for item in getattr(msg, name):
+                    pos = _walk(item, data, pos, pads)
+    return pos
 
 
 def padding(msg: Any, data: bytes) -> list[tuple[int, int]]:
@@ -95,14 +144,12 @@ def padding(msg: Any, data: bytes) -> list[tuple[int, int]]:
     Raises:
         ValueError: the walk does not end at the end of ``data`` (a layout not understood).
     """
-    walk = _Walk(data)
-    walk.message(msg)
-    tail = len(data) - walk.pos  # the serializer may pad the end to 4 bytes
+    pads: list[tuple[int, int]] = []
+    end = _walk(msg, data, ORIGIN, pads)
+    tail = len(data) - end  # the serializer may pad the end to 4 bytes
     if not 0 <= tail < 4:
-        raise ValueError(
-            f"CDR layout of {type(msg).__name__}: walked {walk.pos} of {len(data)} bytes"
-        )
-    return [*walk.pads, (walk.pos, tail)] if tail else walk.pads
+        raise ValueError(f"CDR layout of {type(msg).__name__}: walked {end} of {len(data)} bytes")
+    return [*pads, (end, tail)] if tail else pads
 
 
 def serialize(msg: Any) -> bytes:
