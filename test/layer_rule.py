@@ -208,7 +208,6 @@ ROS_PACKAGES: Final[frozenset[str]] = frozenset(
         "builtin_interfaces",
         "rcl_interfaces",
         "rosidl_runtime_py",
-        "rosidl_parser",
         "trajset_msgs",
         "launch",
         "launch_ros",

@@ -5,7 +5,7 @@ alignment puts before a 2-, 4- or 8-byte value without writing it: those bytes a
 the buffer held (heap leftovers: fragments of earlier strings). A bag converted twice from the
 same scene then differs in them, though every message decodes equal. :func:`serialize` keeps
 rclpy's bytes and zeroes exactly the padding, found by walking the message's type
-(``SLOT_TYPES``) along the XCDR1 layout (alignment relative to the end of the 4-byte
+(its member type strings) along the XCDR1 layout (alignment relative to the end of the 4-byte
 encapsulation header); :func:`padding` lists where it is (tests compare the result with rclpy's
 decoding).
 """
@@ -16,13 +16,6 @@ import struct
 from typing import Any, Final
 
 from rclpy.serialization import serialize_message
-from rosidl_parser.definition import (  # type: ignore[import-untyped]
-    AbstractNestedType,
-    AbstractString,
-    Array,
-    BasicType,
-    NamespacedType,
-)
 
 ORIGIN: Final[int] = 4
 """Alignment is counted from the end of the encapsulation header."""
@@ -43,27 +36,34 @@ _PLANS: dict[tuple[type, int], tuple[list[tuple[int, int]], int]] = {}
 padding runs (relative) and size, so a pose or a stamp is laid out once per process."""
 
 
-def _element(kind: Any) -> tuple[int, int]:
-    """(op kind, size) of one element: a basic value's size, -1 for a string, 0 a message."""
-    if isinstance(kind, BasicType):
-        return _BASIC, _SIZES[kind.typename]
-    if isinstance(kind, AbstractString):
+def _element(kind: str) -> tuple[int, int]:
+    """(op kind, size) of one element type: a basic value's size, -1 a string, 0 a message."""
+    if kind in _SIZES:
+        return _BASIC, _SIZES[kind]
+    if kind == "string" or kind.startswith("string<="):
         return _STRING, -1
-    if isinstance(kind, NamespacedType):
+    if "/" in kind:
         return _MSG, 0
     raise TypeError(f"CDR layout: unsupported member type {kind!r}")  # wstring: none here
 
 
 def _ops(msg: Any) -> list[_Op]:
-    """The members of ``msg``'s type as layout operations (compiled once per type)."""
+    """The members of ``msg``'s type as layout operations (compiled once per type).
+
+    The member types are rosidl's type strings (``get_fields_and_field_types``): ``uint32``,
+    ``string``, ``pkg/Type``, ``double[36]`` (an array), ``sequence<pkg/Type>`` or
+    ``sequence<uint8, 5>`` (a sequence).
+    """
     cls = type(msg)
     if cls not in _OPS:
         ops: list[_Op] = []
-        for name, kind in zip(cls.get_fields_and_field_types(), cls.SLOT_TYPES, strict=True):
-            if isinstance(kind, Array):
-                ops.append((_ARRAY, name, _element(kind.value_type)[1], int(kind.size)))
-            elif isinstance(kind, AbstractNestedType):  # a bounded or unbounded sequence
-                ops.append((_SEQ, name, _element(kind.value_type)[1], 0))
+        for name, kind in cls.get_fields_and_field_types().items():
+            if kind.startswith("sequence<"):
+                inner = kind[len("sequence<") : -1].split(",")[0].strip()
+                ops.append((_SEQ, name, _element(inner)[1], 0))
+            elif kind.endswith("]"):
+                inner, _, length = kind[:-1].partition("[")
+                ops.append((_ARRAY, name, _element(inner)[1], int(length)))
             else:
                 op, size = _element(kind)
                 ops.append((op, name, size, 0))
