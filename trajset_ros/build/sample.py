@@ -144,6 +144,8 @@ def sample_stage(cfg: BuildConfig, cache: Path, scan_key: str) -> Path:
         *(["seed-choice: ransamp"] if cfg.random_seeds > 1 else []),
         # the paper scheme keeps its key (its pools are the scan's T_full files)
         *([list(cfg.clusters.speed_edges_mps)] if cfg.clusters.speed_edges_mps else []),
+        # the maneuver scheme's pools also depend on the turn threshold (issue 23)
+        *([f"maneuver: {cfg.clusters.turn_deg}"] if cfg.clusters.by_maneuver else []),
     )
     return stage_dir(cache, "sample", key)
 

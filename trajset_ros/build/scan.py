@@ -51,11 +51,13 @@ from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.array_types import NDArrayFloat32, NDArrayFloat64, NDArrayInt
 from trajset_ros.core.atomic_io import atomic_write_bytes, save_npy_atomic, write_json_atomic
 from trajset_ros.core.constants import (
+    CLUSTER_ALL,
     CLUSTERS,
     NUM_FUTURE_STEPS,
     SCENE_TYPES,
 )
 from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.turns import future_turns
 from trajset_ros.sets.clusters import ClusterScheme
 
 STATUS_KEPT: Final[str] = "kept"
@@ -247,6 +249,8 @@ class SceneIndex:
         map_id: (N,) map id per scene.
         log_id: (N,) source sensor log per scene (None for AV2 scenarios).
         counts: found, kept, per scene type, skipped by reason.
+        turns: (N,) each future's turn (``trajset_ros.classify.maneuvers.future_turns``, the
+            ``maneuver`` scheme's pools), or None when not read.
     """
 
     scenario_id: list[str]
@@ -257,12 +261,13 @@ class SceneIndex:
     map_id: list[str]
     log_id: list[str | None]
     counts: dict[str, Any]
+    turns: NDArrayInt | None = None
 
     def rows_of(self, cluster: str, scheme: ClusterScheme | None = None) -> NDArrayInt:
         """Row indices (into T_full) of a cluster's scenes (a speed cluster needs its scheme)."""
         if scheme is None:
             return cluster_rows(self.scene_type, cluster)
-        return scheme.rows_of(cluster, self.scene_type, self.speed)
+        return scheme.rows_of(cluster, self.scene_type, self.speed, self.turns)
 
 
 def write_index(stage: Path, chunks: list[dict[str, Any]], found: int) -> list[str]:
@@ -329,6 +334,7 @@ def load_index(stage: Path) -> SceneIndex:
         map_id=[str(s) for s in col["map_id"][kept]],
         log_id=[str(s) if s else None for s in col["log_id"][kept]],
         counts=read_json(stage / "counts.json") or {},
+        turns=future_turns(np.load(stage / f"tfull_{CLUSTER_ALL}.npy", mmap_mode="r")),
     )
 
 

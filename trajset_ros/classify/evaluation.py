@@ -23,7 +23,7 @@ from trajset_ros.av2.scan import read_scenario
 from trajset_ros.av2.scenarios import ScenarioFiles
 from trajset_ros.classify.ground_truth import future_enters_intersection
 from trajset_ros.classify.lane_graph import get_lane_graph
-from trajset_ros.classify.scene_type import SceneResult, classify_scene
+from trajset_ros.classify.scene_type import REASONS, SceneResult, classify_scene
 from trajset_ros.classify.settings import SETTING_PRESETS, ClassifierSettings
 from trajset_ros.core.pool import TaskRunner
 
@@ -187,10 +187,14 @@ class Confusion:
     """
 
     counts: dict[tuple[int, int | None], int] = field(default_factory=dict)
+    reasons: dict[str, int] = field(default_factory=dict)
 
-    def add(self, truth: int, tag: int | None) -> None:
-        """Count one scene."""
+    def add(self, truth: int, tag: int | None, reason: str | None = None) -> None:
+        """Count one scene (an unknown tag also by its reason code, ``scene_type.REASONS``)."""
         self.counts[(truth, tag)] = self.counts.get((truth, tag), 0) + 1
+        if tag is None:
+            code = reason_code(reason)
+            self.reasons[code] = self.reasons.get(code, 0) + 1
 
     def get(self, truth: int, tag: int | None) -> int:
         """Count of scenes with this truth and tag."""
@@ -235,6 +239,7 @@ class Confusion:
             "agreement": _r(self.agreement),
             "agreement_classified": _r(self.agreement_classified),
             "unknown_share": _r(self.unknown_share),
+            "unknown_reasons": dict(sorted(self.reasons.items())),
         }
 
 
@@ -276,7 +281,7 @@ class EvalReport:
             self.synth_checked += 1
             self.synth_agree += int(rec.synth_label == rec.truth)
         for name, result in rec.results.items():
-            self.confusion.setdefault(name, Confusion()).add(rec.truth, result.tag)
+            self.confusion.setdefault(name, Confusion()).add(rec.truth, result.tag, result.reason)
 
     @property
     def num_evaluated(self) -> int:
@@ -323,6 +328,21 @@ class EvalReport:
             )
         return "\n".join(rows)
 
+    def reason_table(self) -> str:
+        """A Markdown table: the unknown tags of each setting by reason code."""
+        head = "| setting | unknown | " + " | ".join(f"`{c}`" for c in REASONS) + " |"
+        rows = [head, "|---|---:|" + "---:|" * len(REASONS)]
+        for name, c in self.confusion.items():
+            cells = [str(c.reasons.get(code, 0)) for code in REASONS]
+            rows.append(f"| {name} | {c.unknown} | " + " | ".join(cells) + " |")
+        return "\n".join(rows)
+
+
+def reason_code(reason: str | None) -> str:
+    """The code an unknown tag's reason starts with (``scene_type.REASONS``)."""
+    head = (reason or "").split(":", 1)[0].strip()
+    return head if head in REASONS else "other"
+
 
 def _pct(x: float) -> str:
     return "n/a" if math.isnan(x) else f"{100 * x:.1f}%"
@@ -332,6 +352,7 @@ def evaluate(
     records: Iterable[ScenarioClassification],
     settings: Mapping[str, ClassifierSettings],
     min_displacement_m: float | None = None,
+    below: bool = False,
 ) -> EvalReport:
     """Confusion matrices per setting over classified scenarios.
 
@@ -340,6 +361,8 @@ def evaluate(
         settings: the settings the records were classified with.
         min_displacement_m: count only scenes whose focal track moves at least this far
             between t=49 and t=109 (a reporting split, e.g. 2 m for "moving"); None: all.
+        below: count the other scenes instead, those moving less than ``min_displacement_m``
+            (the "standing" stratum).
 
     Returns:
         The report.
@@ -348,7 +371,8 @@ def evaluate(
     for name in settings:
         report.confusion[name] = Confusion()
     for rec in records:
-        if _moves(rec, min_displacement_m):
+        kept = min_displacement_m is None or rec.skip_reason is not None
+        if kept or _moves(rec, min_displacement_m) != below:
             report.add(rec)
     return report
 

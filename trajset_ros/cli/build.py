@@ -105,7 +105,8 @@ def register(subparsers: Any) -> None:
         help=(
             "speed: speed bin at t=49 alone, every scene type (default: it serves real windows "
             "best, docs/evaluate.md); state: scene type x speed bin; paper: the paper's two "
-            "clusters (M_0 non-intersection, M_1 intersection)"
+            "clusters (M_0 non-intersection, M_1 intersection); maneuver: speed bin x the turns "
+            "Algorithm 1's goal lanes allow (docs/classifier.md)"
         ),
     )
     p.add_argument(

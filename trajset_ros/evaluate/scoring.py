@@ -276,7 +276,7 @@ class Scorer:
             k[i], min_ade[i], min_fde[i] = value
 
         scheme = self.sets.scheme
-        key = scheme.serve_key(res.scene_type, scene.speed)  # the service's pick
+        key = scheme.serve_key(res.scene_type, scene.speed, res.maneuver)  # the service's pick
         served = self.sets.served[key]
         ea, ef = errors(served)
         kept = res.anchor_ids.astype(np.intp)
@@ -300,8 +300,10 @@ class Scorer:
         pruned(ALL_SCENES, self.sets.all_scenes[key])
         enters = future_enters_intersection(scene.vector_map, scene.future)
         true_type = SCENE_INTERSECTION if enters else SCENE_NON_INTERSECTION
-        oracle_cluster = scheme.cluster_of(true_type, scene.speed)
-        pruned(ORACLE_TAG, self.sets.oracle[scheme.serve_key(true_type, scene.speed)])
+        true_maneuver = scheme.future_maneuver(future_local)  # the maneuver key's oracle
+        oracle_cluster = scheme.cluster_of(true_type, scene.speed, true_maneuver)
+        oracle_key = scheme.serve_key(true_type, scene.speed, true_maneuver)
+        pruned(ORACLE_TAG, self.sets.oracle[oracle_key])
         cover = self.sets.covernet.get(key)
         if cover is not None:
             pruned(COVERNET, cover)

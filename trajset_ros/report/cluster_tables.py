@@ -67,7 +67,8 @@ def table2_clusters(b: BuildRecords) -> Table | None:
     rows: list[list[str]] = []
     crows: list[list[Any]] = []
     for c in scheme.speed_clusters:
-        parent, label = scheme.split(c)
+        label = scheme.split(c)[1]
+        parent = scheme.parent(c) or CLUSTER_ALL
         low, high = scheme.speed_range(label or "")
         for sampler, tau in b.methods():
             for k in b.sizes():

@@ -39,10 +39,12 @@ from pathlib import Path
 import numpy as np
 
 from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.classify.maneuvers import goal_lane_key
 from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.core.array_types import NDArrayFloat32
 from trajset_ros.core.constants import SCENE_UNKNOWN
 from trajset_ros.core.parallel import kernel_pool
+from trajset_ros.core.turns import KEY_ANY
 from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.modes import DAC_MODE_OFF
 from trajset_ros.dac.placement import place_set
@@ -269,8 +271,13 @@ class AnchorService:
         scene = classify_scene(
             state.lane_graph, position, query.yaw, self.settings.classifier, speed=speed
         )
-        cluster = self.scheme.cluster_of(scene.scene_type, query.speed)
-        key = self.scheme.serve_key(scene.scene_type, query.speed)
+        maneuver = (  # the turns the goal lanes allow, for a scheme split by them (issue 23)
+            goal_lane_key(state.lane_graph, scene, query.yaw, self.scheme.turn_deg)
+            if self.scheme.by_maneuver
+            else KEY_ANY
+        )
+        cluster = self.scheme.cluster_of(scene.scene_type, query.speed, maneuver)
+        key = self.scheme.serve_key(scene.scene_type, query.speed, maneuver)
         served = self.sets[key]
         local = served.trajectories
         k_total = int(local.shape[0])
@@ -322,6 +329,7 @@ class AnchorService:
             map_id=map_id,
             seconds=time.perf_counter() - t0,
             cluster=cluster,
+            maneuver=maneuver,
             dac_fallback=fallback,
             dac_mode=mode,
             xy=kept.xy,

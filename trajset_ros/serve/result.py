@@ -12,6 +12,7 @@ import numpy.typing as npt
 from trajset_ros.classify.scene_type import SceneResult
 from trajset_ros.core.array_types import NDArrayFloat32
 from trajset_ros.core.constants import NUM_FUTURE_STEPS
+from trajset_ros.core.turns import KEY_ANY
 from trajset_ros.dac.placement import place_set
 
 NDArrayUInt32 = npt.NDArray[np.uint32]
@@ -45,6 +46,8 @@ class AnchorResult:
         seconds: processing time of :meth:`AnchorService.answer`.
         cluster: the cluster picked for the scene (``ClusterScheme.cluster_of``, e.g.
             ``intersection_v05-10``; ``all`` for ``unknown``; "" when rejected).
+        maneuver: the turns the goal lanes allow (``classify.maneuvers.goal_lane_key``) under
+            a ``maneuver`` scheme, else ``slr`` (``core.turns.KEY_ANY``).
         xy: the kept anchors in the output frame as one ``array.array('f')`` of M * 60 * 2
             floats (row-major anchor, step, x/y), the buffer the messages carry; empty when
             rejected or not asked for (``AnchorService.answer(..., xy=False)``).
@@ -69,6 +72,7 @@ class AnchorResult:
     map_id: str | None
     seconds: float
     cluster: str = ""
+    maneuver: str = KEY_ANY
     dac_fallback: bool = False
     dac_mode: str = ""
     xy: array.array[float] = field(default_factory=lambda: array.array("f"))
