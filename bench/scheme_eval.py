@@ -83,7 +83,7 @@ def load(out: Path) -> dict[str, Any]:
         "scenario_id": [r["scenario_id"] for r in rows],
         "unit": np.array([r["unit"] for r in rows]),
         "moving": np.array([r["moving"] == "moving" for r in rows]),
-        "cluster": [r["set_name"].split("-", 1)[0] for r in rows],
+        "set_name": [r["set_name"] for r in rows],
         "oracle_cluster": [r["oracle_cluster"] for r in rows],
     }
     for m in ("served", "oracle_tag", "all_scenes"):
@@ -196,7 +196,9 @@ def figures(
         allows = [all(c in k for c in t) for k, t in zip(keys, true, strict=True)]
         row["key_allows_true_turn"] = float(np.mean(allows)) if allows else math.nan
         row["served_other_set"] = int(
-            sum(c != b for c, b, s in zip(cand["cluster"], base["cluster"], sel, strict=True) if s)
+            sum(
+                c != b for c, b, s in zip(cand["set_name"], base["set_name"], sel, strict=True) if s
+            )
         )
         fig[name] = row
     mv = fig["moving"]
