@@ -44,13 +44,17 @@ def goal_lane_key(
     """
     if not result.goal_lanes or not math.isfinite(heading):
         return KEY_ANY
-    lanes = np.fromiter((graph.index_of[g] for g in result.goal_lanes), dtype=np.int64)
+    index_of = graph.index_of
+    lanes = np.array([index_of[g] for g in result.goal_lanes], dtype=np.int64)
     ends = _last_segment(graph, lanes)
-    ok = ends >= 0
-    if not ok.any():
+    ends = ends[ends >= 0]
+    if not len(ends):
         return KEY_ANY
-    u = graph.seg_unit[ends[ok]]
-    turns = turn_of_angle(np.arctan2(u[:, 1], u[:, 0]) - heading, turn_deg)
+    u = graph.seg_unit[ends]
+    c, s = math.cos(heading), math.sin(heading)
+    # signed angle from the heading to each lane end: atan2(cross, dot), already in (-pi, pi]
+    delta = np.arctan2(c * u[:, 1] - s * u[:, 0], c * u[:, 0] + s * u[:, 1])
+    turns = turn_of_angle(delta, turn_deg)
     return key_of_turns(bool((turns == TURN_LEFT).any()), bool((turns == TURN_RIGHT).any()))
 
 

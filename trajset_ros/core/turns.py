@@ -48,7 +48,8 @@ def key_of_turns(left: bool, right: bool) -> str:
 
 def turn_of_angle(delta_rad: NDArrayFloat, turn_deg: float = DEFAULT_TURN_DEG) -> NDArrayInt:
     """Turn labels of signed heading changes (N,) in radians (wrapped to (-pi, pi])."""
-    d = np.angle(np.exp(1j * np.asarray(delta_rad, dtype=np.float64)))
+    d = np.asarray(delta_rad, dtype=np.float64)
+    d = np.arctan2(np.sin(d), np.cos(d))  # wrapped to (-pi, pi]
     t = math.radians(turn_deg)
     out = np.full(d.shape, TURN_STRAIGHT, dtype=np.int64)
     out[d > t] = TURN_LEFT
