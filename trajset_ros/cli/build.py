@@ -106,7 +106,7 @@ def register(subparsers: Any) -> None:
             "speed: speed bin at t=49 alone, every scene type (default: it serves real windows "
             "best, docs/evaluate.md); state: scene type x speed bin; paper: the paper's two "
             "clusters (M_0 non-intersection, M_1 intersection); maneuver: speed bin x the turns "
-            "Algorithm 1's goal lanes allow (docs/classifier.md)"
+            "Algorithm 1's goal lanes allow (docs/scene_keys.md)"
         ),
     )
     p.add_argument(
@@ -116,7 +116,7 @@ def register(subparsers: Any) -> None:
         default=list(DEFAULT_SPEED_EDGES_MPS),
         metavar="MPS",
         help=(
-            "inner speed bin edges of --clusters speed/state, m/s (default "
+            "inner speed bin edges of --clusters speed/state/maneuver, m/s (default "
             f"{' '.join(f'{e:g}' for e in DEFAULT_SPEED_EDGES_MPS)}: 0-1, 1-5, 5-10, 10-15, 15+)"
         ),
     )
