@@ -46,7 +46,8 @@ LAYERS: Final[tuple[Layer, ...]] = (
             "constants (steps, scene types, clusters, the scene-type <-> cluster map), "
             "geometry (actor frame, quaternion -> yaw), array aliases, input validation, "
             "the exception root `TrajsetError`, atomic writes, the process pool "
-            "`TaskRunner`, the thread split of row kernels, stamps (`stamps.py`), resource lookup "
+            "`TaskRunner`, the thread split of row kernels, stamps (`stamps.py`), turns and "
+            "maneuver keys (`turns.py`), resource lookup "
             "(the ament index read as files)"
         ),
         (),
@@ -87,7 +88,7 @@ LAYERS: Final[tuple[Layer, ...]] = (
         (
             "the lane graph (Algorithm 1 line 2), the classifier settings and presets "
             "(`settings.py`), Algorithm 1 (`scene_type.py`), the ground truth, the "
-            "classifier evaluation"
+            "classifier evaluation, the maneuver key of the goal lanes (`maneuvers.py`)"
         ),
         ("core", "av2"),
     ),
