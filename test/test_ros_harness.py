@@ -10,11 +10,13 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 import pytest
+import rclpy
 from conftest import RosHarness
 from std_msgs.msg import String
 
 from trajset_ros.core.resources import config_path
 from trajset_ros.ros.env import DDS_PROFILE_NAME, ensure_dds_profile
+from trajset_ros.ros.harness import RosContext
 
 TOPIC = "/trajset_test/harness_chatter"
 
@@ -39,6 +41,30 @@ def test_publisher_and_subscriber_exchange_a_message(ros: RosHarness) -> None:
 
     assert ros.wait_for(publish_until_heard, timeout=5.0)
     assert received[0] == "first test"
+
+
+def test_a_node_spun_apart_exchanges_messages_and_close_ends_everything() -> None:
+    """ros/harness.RosContext: a second executor thread, then nodes, executors, context gone."""
+    with RosContext() as ros:
+        received: list[str] = []
+        listener = rclpy.create_node("harness_apart_listener", context=ros.context)
+        listener.create_subscription(
+            String, TOPIC + "_apart", lambda m: received.append(m.data), 10
+        )
+        ros.spin_apart(listener)
+        pub = ros.node("harness_apart_talker").create_publisher(String, TOPIC + "_apart", 10)
+        assert ros.wait_for(lambda: pub.get_subscription_count() > 0)
+
+        def heard() -> bool:
+            pub.publish(String(data="apart"))
+            time.sleep(0.05)
+            return bool(received)
+
+        assert ros.wait_for(heard, timeout=5.0)
+        threads = list(ros._threads)
+    assert not ros.context.ok()
+    assert not any(t.is_alive() for t in threads)
+    assert ros._nodes == []  # every node destroyed with the harness
 
 
 def test_next_test_does_not_see_previous_messages(ros: RosHarness) -> None:
