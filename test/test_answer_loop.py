@@ -55,6 +55,15 @@ def _loop(rec: Recorder, **kw: object) -> AnswerLoop[State]:
     )
 
 
+def _held(loop: AnswerLoop[State], rec: Recorder, state: State) -> threading.Thread:
+    """Submit ``state`` on a thread of its own and hold it inside its (direct) answer."""
+    rec.hold.clear()
+    thread = threading.Thread(target=loop.submit, args=(state,), name="executor")
+    thread.start()
+    assert rec.inside.wait(5.0)
+    return thread
+
+
 def _wait(cond: object, timeout: float = 5.0) -> bool:
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -80,10 +89,7 @@ def test_an_isolated_state_is_answered_on_the_submitting_thread() -> None:
 def test_a_burst_during_an_answer_goes_to_the_worker_latest_per_track() -> None:
     rec = Recorder()
     loop = _loop(rec)
-    rec.hold.clear()
-    first = threading.Thread(target=loop.submit, args=(State("a", 1),), name="executor")
-    first.start()
-    assert rec.inside.wait(5.0)  # a1 is being answered on the "executor" thread
+    first = _held(loop, rec, State("a", 1))  # a1 is being answered on the "executor" thread
     for stamp in range(2, 7):  # a2..a6 and b7 arrive meanwhile
         loop.submit(State("a", stamp))
     loop.submit(State("b", 7))
@@ -148,10 +154,7 @@ def test_inactive_states_are_counted_not_published_and_errors_never_escape() -> 
 def test_refused_track_ids_share_one_place_in_the_queue() -> None:
     rec = Recorder()
     loop = _loop(rec)
-    rec.hold.clear()
-    first = threading.Thread(target=loop.submit, args=(State("ok", 0),))
-    first.start()
-    assert rec.inside.wait(5.0)
+    first = _held(loop, rec, State("ok", 0))
     for i, bad in enumerate(("", " ", "\t", "x" * 300, "y" * 300), start=1):
         loop.submit(State(bad, i))  # five different refused ids
     try:

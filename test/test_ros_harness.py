@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 from xml.etree import ElementTree
 
 import pytest
@@ -32,15 +33,20 @@ def test_publisher_and_subscriber_exchange_a_message(ros: RosHarness) -> None:
     sub_node.create_subscription(String, TOPIC, lambda m: received.append(m.data), 10)
     pub_node = ros.node("harness_talker")
     pub = pub_node.create_publisher(String, TOPIC, 10)
+    assert _heard(ros, pub, received, "first test")
+    assert received[0] == "first test"
+
+
+def _heard(ros: RosContext, pub: Any, received: list[str], text: str) -> bool:
+    """Publish ``text`` until it is received (after the subscription matched)."""
     assert ros.wait_for(lambda: pub.get_subscription_count() > 0)
 
     def publish_until_heard() -> bool:
-        pub.publish(String(data="first test"))
+        pub.publish(String(data=text))
         time.sleep(0.05)
         return bool(received)
 
-    assert ros.wait_for(publish_until_heard, timeout=5.0)
-    assert received[0] == "first test"
+    return ros.wait_for(publish_until_heard, timeout=5.0)
 
 
 def test_a_node_spun_apart_exchanges_messages_and_close_ends_everything() -> None:
@@ -53,14 +59,7 @@ def test_a_node_spun_apart_exchanges_messages_and_close_ends_everything() -> Non
         )
         ros.spin_apart(listener)
         pub = ros.node("harness_apart_talker").create_publisher(String, TOPIC + "_apart", 10)
-        assert ros.wait_for(lambda: pub.get_subscription_count() > 0)
-
-        def heard() -> bool:
-            pub.publish(String(data="apart"))
-            time.sleep(0.05)
-            return bool(received)
-
-        assert ros.wait_for(heard, timeout=5.0)
+        assert _heard(ros, pub, received, "apart")
         threads = list(ros._threads)
     assert not ros.context.ok()
     assert not any(t.is_alive() for t in threads)
