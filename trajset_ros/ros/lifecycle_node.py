@@ -28,7 +28,8 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.ros.node import TrajsetNode
-from trajset_ros.ros.params import RCLError, declare_parameters, read_parameters
+from trajset_ros.ros.params import declare_parameters, read_parameters
+from trajset_ros.ros.startup import RCLError
 from trajset_ros.ros.topics import NODE_NAME
 
 

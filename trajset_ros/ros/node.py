@@ -29,15 +29,10 @@ from trajset_ros.ros import topics
 from trajset_ros.ros.diagnostics import DIAGNOSTICS_DEPTH, LatencyWindow, NodeCounters
 from trajset_ros.ros.live_params import LiveParameters
 from trajset_ros.ros.outputs import AnswerOutputs
-from trajset_ros.ros.params import (
-    ParameterError,
-    RCLError,
-    declare_parameters,
-    load_service,
-    node_settings,
-)
+from trajset_ros.ros.params import ParameterError, declare_parameters, node_settings
 from trajset_ros.ros.qos import MAP_QOS, own_copy, subscription_overrides, track_qos
 from trajset_ros.ros.services import answer_services
+from trajset_ros.ros.startup import RCLError, load_service
 from trajset_ros.ros.track_msgs import track_query
 from trajset_ros.ros.waiting import waiting_messages
 from trajset_ros.serve.answer_loop import REJECT_INTERNAL, AnswerLoop, not_answered

@@ -19,7 +19,7 @@ from rclpy.executors import (
 
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.ros.node import TrajsetNode
-from trajset_ros.ros.params import RCLError
+from trajset_ros.ros.startup import RCLError
 from trajset_ros.ros.topics import NODE_NAME
 
 

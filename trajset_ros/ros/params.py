@@ -24,21 +24,18 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     ParameterType,
 )
-from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.dac.margin import MAX_MARGIN_M
 from trajset_ros.dac.prune import MAX_OWN_RADIUS_M
-from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.serve.settings import (
     MAX_DAC_MIN_KEPT,
     MAX_KERNEL_THREADS,
     MAX_RASTER_RESOLUTION_M,
     ServiceSettings,
 )
-from trajset_ros.sets.artifacts import ArtifactError
 
 GROUP_CLASSIFIER: Final[str] = "classifier"
 GROUP_SERVICE: Final[str] = "service"
@@ -458,36 +455,3 @@ def node_settings(values: Mapping[str, Any]) -> NodeSettings:
         NodeSettings, GROUP_NODE, {**groups[GROUP_NODE], "service": service}, values
     )
     return settings
-
-
-RCLError: Final[type[Exception]] = rclpy_implementation.RCLError
-"""rcl's own error (bad ROS arguments, a refused name or remapping). rclpy exports it nowhere
-public; this is the implementation singleton rclpy's own modules use (``rclpy.action``), not
-the private ``rclpy._rclpy_pybind11``."""
-
-# What loading a malformed manifest may raise besides ArtifactError (refused at start, exit 2).
-_MANIFEST_ERRORS: Final[tuple[type[BaseException], ...]] = (
-    OSError,
-    ValueError,
-    KeyError,
-    TypeError,
-    RecursionError,
-    MemoryError,
-)
-
-
-def load_service(settings: NodeSettings) -> AnchorService:
-    """The service of the node's settings: the manifest's served sets loaded.
-
-    Raises:
-        ArtifactError: the manifest or a set cannot be used (one line naming the path).
-    """
-    path = settings.manifest_path
-    try:
-        return AnchorService.from_manifest(path, settings.service)
-    except (ArtifactError, ParameterError):
-        raise
-    except _MANIFEST_ERRORS as exc:
-        raise ArtifactError(
-            f"manifest_path '{path}': cannot load the manifest ({type(exc).__name__}: {exc})"
-        ) from exc
