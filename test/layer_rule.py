@@ -8,6 +8,7 @@ checks the page holds exactly that table). Test-only: never shipped in the wheel
 from __future__ import annotations
 
 import ast
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
@@ -258,10 +259,15 @@ def _dynamic_target(call: ast.Call) -> ast.expr | None:
     return call.args[0] if is_import and call.args else None
 
 
+_FILE_RE: Final[re.Pattern[str]] = re.compile(r"^trajset_ros/((?:[a-z_]+/)*[a-z_]+)\.py$")
+"""A module named by its path (``trajset_ros/testing/hostile_maps.py``), as a string of its own:
+what ``importlib.util.spec_from_file_location`` loads."""
+
+
 def imports(path: Path) -> list[tuple[int, str]]:
-    """Every module a file imports, with its line: statements (function-local ones too) and
-    ``importlib.import_module`` / ``__import__`` calls. A call whose name is not a constant
-    (nor a module-level constant) comes back as ``<dynamic>``."""
+    """Every module a file imports, with its line: statements (function-local ones too),
+    ``importlib.import_module`` / ``__import__`` calls and module paths loaded by file. A call
+    whose name is not a constant (nor a module-level constant) comes back as ``<dynamic>``."""
     tree = ast.parse(path.read_text(), filename=str(path))
     consts = _constant_strings(tree)
     for loop in ast.walk(tree):  # ``for name in CONSTANT_NAMES: import_module(name)``
@@ -278,6 +284,12 @@ def imports(path: Path) -> list[tuple[int, str]]:
             out.extend((node.lineno, a.name) for a in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             out.extend((node.lineno, f"{node.module}.{a.name}") for a in node.names)
+        elif (
+            isinstance(node, ast.Constant)
+            and isinstance(node.value, str)
+            and (m := _FILE_RE.match(node.value))
+        ):
+            out.append((node.lineno, "trajset_ros." + m.group(1).replace("/", ".")))
         elif isinstance(node, ast.Call) and (arg := _dynamic_target(node)) is not None:
             if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
                 out.append((node.lineno, arg.value))

@@ -70,7 +70,7 @@ def test_named_modules_exist(path: Path) -> None:
 
 
 def test_rule_catches_a_dynamic_and_an_ament_import(tmp_path: Path) -> None:
-    """The checker itself: importlib loads and the ament index are seen."""
+    """The checker itself: importlib loads, file loads and the ament index are seen."""
     mod = tmp_path / "m.py"
     mod.write_text(
         "import importlib\n"
@@ -81,9 +81,11 @@ def test_rule_catches_a_dynamic_and_an_ament_import(tmp_path: Path) -> None:
         "        importlib.import_module(m)\n"
         "    importlib.import_module(n)\n"
         "    from ament_index_python.packages import get_package_prefix\n"
+        "    p = Path(__file__).parents[1] / 'trajset_ros/testing/hostile_maps.py'\n"
     )
     bad = problems("core", ALLOWED["core"], mod)
-    assert [b.split(":")[0] for b in bad] == ["line 4", "line 6", "line 7", "line 8"], bad
+    lines = ["line 4", "line 6", "line 7", "line 8", "line 9"]
+    assert [b.split(":")[0] for b in bad] == lines, bad
     assert "trajset_ros.ros.node" in bad[1] and "computed" in bad[2], bad
 
 
