@@ -4,10 +4,10 @@
 alignment puts before a 2-, 4- or 8-byte value without writing it: those bytes are whatever
 the buffer held (heap leftovers: fragments of earlier strings). A bag converted twice from the
 same scene then differs in them, though every message decodes equal. :func:`serialize` keeps
-rclpy's bytes and zeroes exactly the padding, found by walking the message's type
-(its member type strings) along the XCDR1 layout (alignment relative to the end of the 4-byte
-encapsulation header); :func:`padding` lists where it is (tests compare the result with rclpy's
-decoding).
+rclpy's bytes and zeroes exactly the padding, found by following the type's XCDR1 layout
+(built once per type from its member type strings, nested messages inlined; alignment counted
+from the end of the 4-byte encapsulation header) over the bytes; :func:`padding` lists where
+it is (tests compare the result with rclpy's decoding).
 """
 
 from __future__ import annotations
@@ -16,6 +16,8 @@ import struct
 from typing import Any, Final
 
 from rclpy.serialization import serialize_message
+
+from trajset_ros.ros.bag.installed import message_class
 
 ORIGIN: Final[int] = 4
 """Alignment is counted from the end of the encapsulation header."""
@@ -26,115 +28,105 @@ _SIZES: Final[dict[str, int]] = {
     **dict.fromkeys(("int64", "uint64", "double"), 8),
 }
 _U32: Final[struct.Struct] = struct.Struct("<I")
-_BASIC, _STRING, _MSG, _ARRAY, _SEQ = range(5)
-_Op = tuple[int, str, int, int]
-"""(kind, member, size: of a basic value or element, -1 string elements, 0 messages; length)"""
-_OPS: dict[type, list[_Op]] = {}
-_FIXED: dict[type, bool] = {}
-_PLANS: dict[tuple[type, int], tuple[list[tuple[int, int]], int]] = {}
-"""Per fixed-layout type (no string, no sequence inside) and start alignment (mod 8): its
-padding runs (relative) and size, so a pose or a stamp is laid out once per process."""
+
+# A type's layout, flattened once (nested messages inlined): (code, size or element layout, n).
+_FIXED, _STRING, _SEQ_BASIC, _SEQ_STRING, _SEQ_MSG, _ARRAY_STRING, _ARRAY_MSG = range(7)
+_Layout = tuple[tuple[int, Any, int], ...]
+_LAYOUTS: dict[str, _Layout] = {}
+_BY_CLASS: dict[type, _Layout] = {}
 
 
-def _element(kind: str) -> tuple[int, int]:
-    """(op kind, size) of one element type: a basic value's size, -1 a string, 0 a message."""
-    if kind in _SIZES:
-        return _BASIC, _SIZES[kind]
-    if kind == "string" or kind.startswith("string<="):
-        return _STRING, -1
-    if "/" in kind:
-        return _MSG, 0
-    raise TypeError(f"CDR layout: unsupported member type {kind!r}")  # wstring: none here
+def _type_class(type_name: str) -> Any:
+    """The message class of ``pkg/Type`` (a member type string)."""
+    return message_class(type_name, f"CDR layout of {type_name}")
 
 
-def _ops(msg: Any) -> list[_Op]:
-    """The members of ``msg``'s type as layout operations (compiled once per type).
+def _layout(type_name: str, cls: Any = None) -> _Layout:
+    """The flattened layout of a message type (``pkg/Type``), built once.
 
-    The member types are rosidl's type strings (``get_fields_and_field_types``): ``uint32``,
-    ``string``, ``pkg/Type``, ``double[36]`` (an array), ``sequence<pkg/Type>`` or
-    ``sequence<uint8, 5>`` (a sequence).
+    From rosidl's member type strings: ``uint32``, ``string``, ``pkg/Type``, ``double[36]``,
+    ``sequence<pkg/Type>``, ``sequence<uint8, 5>``.
     """
-    cls = type(msg)
-    if cls not in _OPS:
-        ops: list[_Op] = []
-        for name, kind in cls.get_fields_and_field_types().items():
-            if kind.startswith("sequence<"):
-                inner = kind[len("sequence<") : -1].split(",")[0].strip()
-                ops.append((_SEQ, name, _element(inner)[1], 0))
-            elif kind.endswith("]"):
-                inner, _, length = kind[:-1].partition("[")
-                ops.append((_ARRAY, name, _element(inner)[1], int(length)))
+    if type_name in _LAYOUTS:
+        return _LAYOUTS[type_name]
+    cls = cls if cls is not None else _type_class(type_name)
+    ops: list[tuple[int, Any, int]] = []
+
+    def fixed(size: int, n: int) -> None:  # runs of one size merge: one alignment, then n
+        if ops and ops[-1][0] == _FIXED and ops[-1][1] == size:
+            ops[-1] = (_FIXED, size, ops[-1][2] + n)
+        else:
+            ops.append((_FIXED, size, n))
+
+    for kind in cls.get_fields_and_field_types().values():
+        if kind.startswith("sequence<"):
+            inner = kind[len("sequence<") : -1].split(",")[0].strip()
+            if inner in _SIZES:
+                ops.append((_SEQ_BASIC, _SIZES[inner], 0))
+            elif _is_string(inner):
+                ops.append((_SEQ_STRING, 0, 0))
             else:
-                op, size = _element(kind)
-                ops.append((op, name, size, 0))
-        _OPS[cls] = ops
-    return _OPS[cls]
+                ops.append((_SEQ_MSG, _layout(inner), 0))
+        elif kind.endswith("]"):
+            inner, _, count = kind[:-1].partition("[")
+            if inner in _SIZES:
+                fixed(_SIZES[inner], int(count))
+            elif _is_string(inner):
+                ops.append((_ARRAY_STRING, 0, int(count)))
+            else:
+                ops.append((_ARRAY_MSG, _layout(inner), int(count)))
+        elif kind in _SIZES:
+            fixed(_SIZES[kind], 1)
+        elif _is_string(kind):
+            ops.append((_STRING, 0, 0))
+        elif "/" in kind:
+            for op in _layout(kind):  # a nested message: its members inline
+                if op[0] == _FIXED:
+                    fixed(op[1], op[2])
+                else:
+                    ops.append(op)
+        else:
+            raise TypeError(f"CDR layout of {type_name}: unsupported member type {kind!r}")
+    _LAYOUTS[type_name] = tuple(ops)
+    return _LAYOUTS[type_name]
 
 
-def _fixed(msg: Any) -> bool:
-    """Whether a message's layout holds no string and no sequence (its size is its type's)."""
-    cls = type(msg)
-    if cls not in _FIXED:
-        _FIXED[cls] = all(
-            op == _BASIC
-            or (op == _ARRAY and size > 0)
-            or (op == _MSG and _fixed(getattr(msg, name)))
-            for op, name, size, _ in _ops(msg)
-        )
-    return _FIXED[cls]
+def _is_string(kind: str) -> bool:
+    return kind == "string" or kind.startswith("string<=")
 
 
-def _walk(msg: Any, data: bytes, pos: int, pads: list[tuple[int, int]]) -> int:
-    """Lay out ``msg`` from ``pos`` (padding runs appended to ``pads``); the end position."""
-    if _fixed(msg):
-        key = (type(msg), (pos - ORIGIN) % 8)
-        if key not in _PLANS:
-            sub: list[tuple[int, int]] = []
-            start = ORIGIN + key[1]
-            end = _walk_members(msg, data, start, sub)
-            _PLANS[key] = ([(at - start, n) for at, n in sub], end - start)
-        rel, size = _PLANS[key]
-        pads.extend((pos + at, n) for at, n in rel)
-        return pos + size
-    return _walk_members(msg, data, pos, pads)
-
-
-def _walk_members(msg: Any, data: bytes, pos: int, pads: list[tuple[int, int]]) -> int:
-    for op, name, size, length in _ops(msg):
-        if op == _BASIC:
-            if pad := -(pos - ORIGIN) % size:
+def _walk(ops: _Layout, data: bytes, pos: int, pads: list[tuple[int, int]]) -> int:
+    """Follow a layout over ``data`` from ``pos`` (padding runs into ``pads``); the end."""
+    for code, arg, n in ops:
+        if code == _FIXED:
+            if pad := -(pos - ORIGIN) % arg:
                 pads.append((pos, pad))
                 pos += pad
-            pos += size
-        elif op == _MSG:
-            pos = _walk(getattr(msg, name), data, pos, pads)
-        else:  # a string, or an array / sequence of elements
-            if op == _ARRAY:
-                n = length
-            else:
+            pos += arg * n
+            continue
+        if code not in (_ARRAY_STRING, _ARRAY_MSG):  # a length first: a string or a sequence
+            if pad := -(pos - ORIGIN) % 4:
+                pads.append((pos, pad))
+                pos += pad
+            (n,) = _U32.unpack_from(data, pos)
+            pos += 4
+        if code == _STRING:
+            pos += n  # the length counts the NUL
+        elif code == _SEQ_BASIC:
+            if n and (pad := -(pos - ORIGIN) % arg):
+                pads.append((pos, pad))
+                pos += pad
+            pos += arg * n
+        elif code in (_SEQ_STRING, _ARRAY_STRING):
+            for _ in range(n):
                 if pad := -(pos - ORIGIN) % 4:
                     pads.append((pos, pad))
                     pos += pad
-                (n,) = _U32.unpack_from(data, pos)
-                pos += 4
-                if op == _STRING:
-                    pos += n  # the length counts the NUL
-                    continue
-            if size > 0:  # basic elements, packed after one alignment
-                if n and (pad := -(pos - ORIGIN) % size):
-                    pads.append((pos, pad))
-                    pos += pad
-                pos += n * size
-            elif size < 0:  # strings
-                for _ in range(n):
-                    if pad := -(pos - ORIGIN) % 4:
-                        pads.append((pos, pad))
-                        pos += pad
-                    (k,) = _U32.unpack_from(data, pos)
-                    pos += 4 + k
-            else:
-                for item in getattr(msg, name):
-                    pos = _walk(item, data, pos, pads)
+                (k,) = _U32.unpack_from(data, pos)
+                pos += 4 + k
+        else:  # messages
+            for _ in range(n):
+                pos = _walk(arg, data, pos, pads)
     return pos
 
 
@@ -144,8 +136,12 @@ def padding(msg: Any, data: bytes) -> list[tuple[int, int]]:
     Raises:
         ValueError: the walk does not end at the end of ``data`` (a layout not understood).
     """
+    cls = type(msg)
+    layout = _BY_CLASS.get(cls)
+    if layout is None:
+        layout = _BY_CLASS[cls] = _layout(f"{cls.__module__.split('.')[0]}/{cls.__name__}", cls)
     pads: list[tuple[int, int]] = []
-    end = _walk(msg, data, ORIGIN, pads)
+    end = _walk(layout, data, ORIGIN, pads)
     tail = len(data) - end  # the serializer may pad the end to 4 bytes
     if not 0 <= tail < 4:
         raise ValueError(f"CDR layout of {type(msg).__name__}: walked {end} of {len(data)} bytes")
@@ -157,7 +153,7 @@ def serialize(msg: Any) -> bytes:
     data = serialize_message(msg)
     pads = padding(msg, data)
     if not pads:
-        return bytes(data)
+        return data
     out = bytearray(data)
     for start, length in pads:
         out[start : start + length] = bytes(length)
