@@ -6,7 +6,11 @@ rounds, covernet coverage, and LB.minADE of every set over the whole pool (exact
 Data: trajset_ros.testing.motion_profiles.
 
 Usage: .venv/bin/python bench/samplers.py [--pool 200000] [--sizes 1000,...,5000]
-       [--samplers metric,random,...] [--no-metrics]
+       [--samplers metric,random,...] [--no-metrics] [--cases 20000:1000,200000:5000]
+
+``--cases N:K,...`` runs each sampler on a pool of N futures to size K (one pool per N): the
+k-means peer's speed target is ``--samplers kmeans,metric --cases 20000:1000,200000:5000``
+(200k -> 5000 within 2 minutes), ``metric`` being the same-run baseline.
 """
 
 from __future__ import annotations
@@ -54,13 +58,14 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--tau", type=float, default=0.2)
     ap.add_argument("--no-metrics", action="store_true")
+    ap.add_argument("--cases", default=None, help="N:K,... pool : set sizes")
     args = ap.parse_args()
-    sizes = [int(s) for s in args.sizes.split(",")]
+    if args.cases:
+        cases = [tuple(int(x) for x in c.split(":")) for c in args.cases.split(",")]
+    else:
+        cases = [(args.pool, int(s)) for s in args.sizes.split(",")]
     names = args.samplers.split(",")
 
-    t0 = time.perf_counter()
-    pool = generate_futures(args.pool, seed=args.seed)
-    print(f"data: {GENERATOR_NAME}: {len(pool)} futures in {time.perf_counter() - t0:.2f} s")
     print(f"cores: {os.cpu_count()}; note: timings on a shared machine are noisy")
     warm = generate_futures(3000, seed=99)
     for name in names:  # JIT warm-up (cached on disk after the first run)
@@ -68,44 +73,59 @@ def main() -> None:
     metrics.lb_min_ade(warm[:50], warm)
     mem = PeakRss()
     rows = []
-    for name in names:
-        for k in sizes:
-            mem.reset()
-            base_mb = mem.peak_mb
+    pool, pool_n = None, -1
+    for name, (n, k) in ((name, case) for case in cases for name in names):
+        if n != pool_n:  # one pool per case, shared by the samplers (the same-run baseline)
+            t0 = time.perf_counter()
+            pool, pool_n = generate_futures(n, seed=args.seed), n
+            print(f"data: {GENERATOR_NAME}: {n} futures in {time.perf_counter() - t0:.2f} s")
+        assert pool is not None
+        mem.reset()
+        base_mb = mem.peak_mb
+        t = time.perf_counter()
+        c = time.process_time()
+        res = registry.sample(name, pool, k, seed=args.seed, tau=args.tau)
+        secs = time.perf_counter() - t
+        cpu = time.process_time() - c
+        row = {
+            "sampler": name,
+            "pool": n,
+            "k": k,
+            "size": len(res.indices),
+            "seconds": round(secs, 3),
+            "cpu_seconds": round(cpu, 3),
+            "peak_rss_mb": round(mem.peak_mb, 1),
+            "peak_extra_mb": round(mem.peak_mb - base_mb, 1),
+        }
+        for key in (
+            "kept",
+            "rounds",
+            "drawn",
+            "covered_fraction",
+            "candidates_per_step",
+            "iterations",
+            "pca_dims",
+            "init_sample",
+        ):
+            if key in res.info:
+                row[key] = res.info[key]
+        if not args.no_metrics:
             t = time.perf_counter()
-            c = time.process_time()
-            res = registry.sample(name, pool, k, seed=args.seed, tau=args.tau)
-            secs = time.perf_counter() - t
-            cpu = time.process_time() - c
-            row = {
-                "sampler": name,
-                "k": k,
-                "size": len(res.indices),
-                "seconds": round(secs, 3),
-                "cpu_seconds": round(cpu, 3),
-                "peak_rss_mb": round(mem.peak_mb, 1),
-                "peak_extra_mb": round(mem.peak_mb - base_mb, 1),
-            }
-            for key in ("kept", "rounds", "drawn", "covered_fraction", "candidates_per_step"):
-                if key in res.info:
-                    row[key] = res.info[key]
-            if not args.no_metrics:
-                t = time.perf_counter()
-                row["lb_min_ade"] = round(metrics.lb_min_ade(pool[res.indices], pool), 4)
-                row["metric_eval_s"] = round(time.perf_counter() - t, 2)
-            rows.append(row)
-            print(json.dumps(row))
-    lb = {(r["sampler"], r["k"]): r.get("lb_min_ade") for r in rows}
+            row["lb_min_ade"] = round(metrics.lb_min_ade(pool[res.indices], pool), 4)
+            row["metric_eval_s"] = round(time.perf_counter() - t, 2)
+        rows.append(row)
+        print(json.dumps(row))
+    lb = {(r["sampler"], r["pool"], r["k"]): r.get("lb_min_ade") for r in rows}
     beats = None
     if not args.no_metrics and "metric" in names and "random" in names:
-        beats = all(lb[("metric", k)] < lb[("random", k)] for k in sizes)  # type: ignore[operator]
+        beats = all(lb[("metric", n, k)] < lb[("random", n, k)] for n, k in cases)  # type: ignore[operator]
         print(f"metric lower LB.minADE than random at every size: {beats}")
     print(
         json.dumps(
             {
                 "benchmark": "samplers",
                 "generator": GENERATOR_NAME,
-                "pool": len(pool),
+                "cases": [list(c) for c in cases],
                 "tau": args.tau,
                 "results": rows,
                 "metric_beats_random_at_every_size": beats,

@@ -31,6 +31,7 @@ COMMAND_MODULES: Final[tuple[str, ...]] = (
     "trajset_ros.cli.bag",
     "trajset_ros.cli.demo",
     "trajset_ros.cli.evaluate",
+    "trajset_ros.cli.choose",
 )
 ROS_ARGS_FLAG: Final[str] = "--ros-args"
 BUDGET_FLAG: Final[str] = "--budget"

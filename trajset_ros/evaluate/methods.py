@@ -5,13 +5,18 @@ method                    what it serves for a scene
 ========================= ==================================================================
 ``served``                the node's answer: the set of the scene's cluster (scene type x
                           speed bin of a ``state`` manifest), placed, DAC-pruned
-``all_scenes``            the T_full set of the same sampler and size, pruned the same way
+``all_scenes``            the T_full set of the builder's fixed-rank sampler at the same size
+                          (the one it served before any ``trajset choose``), pruned the same
+                          way
 ``unpruned``              the served set without DAC
 ``equal_count``           a seeded random subset of the unpruned served set, of the kept count
 ``oracle_tag``            the set served for the true future's scene type at the same speed
                           bin, pruned the same way
 ``covernet``              the epsilon-cover set of the served cluster and size, pruned (where
                           the manifest has one)
+``kmeans``                the k-means++ set (the MultiPath / MTR anchor peer) sampled from
+                          T_full at the served size, pruned the same way (where the manifest
+                          has one)
 ``constant_velocity``     one trajectory extrapolated from the t=49 velocity
 ========================= ==================================================================
 
@@ -36,6 +41,7 @@ UNPRUNED: Final[str] = "unpruned"
 EQUAL_COUNT: Final[str] = "equal_count"
 ORACLE_TAG: Final[str] = "oracle_tag"
 COVERNET: Final[str] = "covernet"
+KMEANS: Final[str] = "kmeans"
 CONSTANT_VELOCITY: Final[str] = "constant_velocity"
 METHODS: Final[tuple[str, ...]] = (
     SERVED,
@@ -44,9 +50,11 @@ METHODS: Final[tuple[str, ...]] = (
     EQUAL_COUNT,
     ORACLE_TAG,
     COVERNET,
+    KMEANS,
     CONSTANT_VELOCITY,
 )
 COVERNET_SAMPLER: Final[str] = "covernet"
+KMEANS_SAMPLER: Final[str] = "kmeans"
 
 
 class MethodSetsError(TrajsetError):
@@ -65,6 +73,7 @@ class MethodSets:
         oracle: serve key of a known scene type (``intersection``, ``non_intersection`` and
             their speed clusters) -> the set served for it.
         scheme: the manifest's cluster scheme.
+        kmeans: serve key -> the T_full k-means set of the served set's size (absent: none).
     """
 
     served: dict[str, TrajectorySet]
@@ -72,6 +81,7 @@ class MethodSets:
     covernet: dict[str, TrajectorySet]
     oracle: dict[str, TrajectorySet]
     scheme: ClusterScheme = field(default_factory=ClusterScheme.paper)
+    kmeans: dict[str, TrajectorySet] = field(default_factory=dict)
 
     def names(self) -> dict[str, dict[str, str]]:
         """Method -> serve key -> set name, for the outputs."""
@@ -79,6 +89,7 @@ class MethodSets:
             SERVED: {t: s.name for t, s in self.served.items()},
             ALL_SCENES: {t: s.name for t, s in self.all_scenes.items()},
             COVERNET: {t: s.name for t, s in self.covernet.items()},
+            KMEANS: {t: s.name for t, s in self.kmeans.items()},
             ORACLE_TAG: {c: s.name for c, s in self.oracle.items()},
         }
 
@@ -106,7 +117,14 @@ def sibling_name(name: str, cluster: str, to_cluster: str, sampler: str | None =
     return f"{to_cluster}-{rest}-k{size}"
 
 
-def _load(manifest: Manifest, name: str, cache: dict[str, TrajectorySet]) -> TrajectorySet:
+def load_listed_set(
+    manifest: Manifest, name: str, cache: dict[str, TrajectorySet]
+) -> TrajectorySet:
+    """A set the manifest lists, loaded once into ``cache`` and checked against its sha256.
+
+    Raises:
+        MethodSetsError: the file is missing or corrupt, or its sha256 differs.
+    """
     if name not in cache:
         entry = manifest.sets[name]
         path = manifest.root / str(entry.get("file", ""))
@@ -120,6 +138,16 @@ def _load(manifest: Manifest, name: str, cache: dict[str, TrajectorySet]) -> Tra
     return cache[name]
 
 
+def fixed_rank_serve(manifest: Manifest) -> dict[str, str]:
+    """Serve key -> the set the builder's fixed rank serves (kept by ``trajset choose``)."""
+    choice = manifest.info.get("serve_choice")
+    if isinstance(choice, dict) and isinstance(choice.get("fixed_rank_serve"), dict):
+        fixed = {str(k): str(v) for k, v in choice["fixed_rank_serve"].items()}
+        if all(v in manifest.sets for v in fixed.values()):
+            return fixed
+    return dict(manifest.serve)
+
+
 def method_sets(manifest: Manifest) -> MethodSets:
     """Resolve every method's sets in a manifest (each file loaded and verified once).
 
@@ -131,19 +159,25 @@ def method_sets(manifest: Manifest) -> MethodSets:
     served: dict[str, TrajectorySet] = {}
     all_scenes: dict[str, TrajectorySet] = {}
     covernet: dict[str, TrajectorySet] = {}
+    kmeans: dict[str, TrajectorySet] = {}
     scheme = manifest.scheme
+    fixed = fixed_rank_serve(manifest)
     for key in scheme.serve_keys:
         name = manifest.serve[key]
-        served[key] = _load(manifest, name, cache)
+        served[key] = load_listed_set(manifest, name, cache)
         cluster = str(manifest.sets[name].get("cluster"))
-        all_name = sibling_name(name, cluster, CLUSTER_ALL)
+        base = fixed.get(key, name)  # the all_scenes baseline does not move with a choice
+        all_name = sibling_name(base, str(manifest.sets[base].get("cluster")), CLUSTER_ALL)
         if all_name not in manifest.sets:
             raise MethodSetsError(
                 f"{where}: no T_full set {all_name!r} for the all_scenes baseline of {name!r}"
             )
-        all_scenes[key] = _load(manifest, all_name, cache)
+        all_scenes[key] = load_listed_set(manifest, all_name, cache)
         cover_name = sibling_name(name, cluster, cluster, COVERNET_SAMPLER)
         if cover_name in manifest.sets:
-            covernet[key] = _load(manifest, cover_name, cache)
+            covernet[key] = load_listed_set(manifest, cover_name, cache)
+        kmeans_name = sibling_name(name, cluster, CLUSTER_ALL, KMEANS_SAMPLER)
+        if kmeans_name in manifest.sets:
+            kmeans[key] = load_listed_set(manifest, kmeans_name, cache)
     oracle = {k: s for k, s in served.items() if k != SCENE_UNKNOWN}
-    return MethodSets(served, all_scenes, covernet, oracle, scheme)
+    return MethodSets(served, all_scenes, covernet, oracle, scheme, kmeans)

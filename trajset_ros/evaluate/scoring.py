@@ -43,6 +43,7 @@ from trajset_ros.evaluate.methods import (
     CONSTANT_VELOCITY,
     COVERNET,
     EQUAL_COUNT,
+    KMEANS,
     METHODS,
     ORACLE_TAG,
     SERVED,
@@ -216,7 +217,8 @@ class Scorer:
             )
         )
 
-    def _kept(self, state: MapState, s: TrajectorySet, scene: EvalScene) -> NDArrayBool:
+    def kept_mask(self, state: MapState, s: TrajectorySet, scene: EvalScene) -> NDArrayBool:
+        """(K,) the rows of ``s`` the node's pruning rule keeps at the scene's t=49 pose."""
         if state.area is None:
             return np.ones(s.size, dtype=bool)
         arcs, reach = self._arc(s)
@@ -293,7 +295,7 @@ class Scorer:
 
         def pruned(method: str, s: TrajectorySet) -> None:
             if s.name not in masks:
-                masks[s.name] = self._kept(state, s, scene)
+                masks[s.name] = self.kept_mask(state, s, scene)
             a, f = errors(s)
             put(method, _minima(a, f, masks[s.name]))
 
@@ -305,6 +307,9 @@ class Scorer:
         cover = self.sets.covernet.get(key)
         if cover is not None:
             pruned(COVERNET, cover)
+        peer = self.sets.kmeans.get(key)
+        if peer is not None:
+            pruned(KMEANS, peer)
         cv = constant_velocity(scene.position, scene.velocity)
         put(CONSTANT_VELOCITY, (1, float(ade(cv, scene.future)), float(fde(cv, scene.future))))
         compliant = (
@@ -338,15 +343,26 @@ class Scorer:
         )
 
 
-_SCORERS: dict[ScoreSpec, Scorer] = {}
+_SCORERS: dict[tuple[ScoreSpec, tuple[int, int, int]], Scorer] = {}
+
+
+def _manifest_stamp(path: str) -> tuple[int, int, int]:
+    """(inode, size, mtime ns) of the manifest: a rewritten one (``trajset choose``) is new."""
+    p = Path(path)
+    try:
+        st = (p / "manifest.json" if p.is_dir() else p).stat()
+    except OSError:
+        return (0, 0, 0)
+    return (st.st_ino, st.st_size, st.st_mtime_ns)
 
 
 def scorer_for(spec: ScoreSpec) -> Scorer:
-    """The process's :class:`Scorer` of ``spec`` (built on first use, then reused)."""
-    if spec not in _SCORERS:
+    """The process's :class:`Scorer` of ``spec`` (built once, reused while the manifest stays)."""
+    key = (spec, _manifest_stamp(spec.manifest))
+    if key not in _SCORERS:
         _SCORERS.clear()
-        _SCORERS[spec] = Scorer(spec)
-    return _SCORERS[spec]
+        _SCORERS[key] = Scorer(spec)
+    return _SCORERS[key]
 
 
 def manifest_label(path: str | Path) -> str:

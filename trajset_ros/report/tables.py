@@ -51,7 +51,7 @@ from trajset_ros.report.table_base import (
     fmt_dac,
     size_label,
 )
-from trajset_ros.sets.registry import method_title
+from trajset_ros.sets.registry import SAMPLER_SPECS, method_title
 
 # size_label and CLUSTER_TITLES are also read from here.
 __all__ = [
@@ -65,6 +65,18 @@ __all__ = [
 
 # Table 1 layout: these samplers get one block each, before the Ran-Samp and RIDS blocks.
 TABLE1_PLAIN_SAMPLERS: Final[tuple[str, ...]] = ("metric", "covernet")
+# The peer methods (not the paper's, e.g. ``kmeans``): one block each after the paper's rows.
+PEER_SAMPLERS: Final[tuple[str, ...]] = tuple(s.name for s in SAMPLER_SPECS if not s.paper)
+PEER_NOTE: Final[str] = (
+    "{titles}: a peer method, not the paper's (the k-means++ anchors of MultiPath / MTR, "
+    "docs/sets.md), added for comparison; the paper's rows are unchanged."
+)
+
+
+def peer_note(samplers: Sequence[str]) -> str:
+    """The note labelling the peer rows of a table (empty when it has none)."""
+    peers = [s for s in PEER_SAMPLERS if s in samplers]
+    return PEER_NOTE.format(titles=", ".join(method_title(s, None) for s in peers)) if peers else ""
 
 
 # Short cluster names for size cells (the paper's M_0 and M_1).
@@ -152,6 +164,12 @@ def table1(b: BuildRecords) -> Table:
         recs = [(k, b.get(CLUSTER_ALL, "rids", k, tau), None) for k in sizes]
         if any(r for _, r, _ in recs):
             block(method_title("rids", tau), recs)
+    peers = []
+    for sampler in PEER_SAMPLERS:
+        recs = [(k, b.get(CLUSTER_ALL, sampler, k), None) for k in sizes]
+        if any(r for _, r, _ in recs):
+            block(method_title(sampler, None), recs)
+            peers.append(sampler)
     for r in sorted(
         (r for r in b.records if r.cluster == CLUSTER_ALL), key=lambda r: (r.method, r.size)
     ):
@@ -183,6 +201,7 @@ def table1(b: BuildRecords) -> Table:
         HELD_OUT_NOTE if held_out else "No held-out split in this build: in-sample only.",
         f"{DEGENERATE_MARK}: a degenerate set (see the degenerate sets table).",
     ]
+    notes += [n for n in (peer_note(peers),) if n]
     return Table(
         "table1",
         "Table 1: sets from T_full (coverage-based vs random sampling)",
@@ -274,6 +293,7 @@ def table2(b: BuildRecords) -> Table:
         for i, cells in enumerate(block):
             rows.append([f"**{method_title(*m)}**" if i == len(block) // 2 else "", *cells])
     counts = b.info.get("dataset", {}).get("scene_counts", {}).get("clusters", {})
+    ks = b.sizes()
     ni = {c: n for c, n in counts.items() if c in CLUSTERS}  # speed clusters: table2_clusters
     notes = [
         "LB. minADE: the cluster's set on the cluster's own T_full (queries). LB. minADE w/ "
@@ -282,6 +302,7 @@ def table2(b: BuildRecords) -> Table:
         HELD_OUT_NOTE if held_out else "No held-out split in this build: in-sample only.",
         f"{DEGENERATE_MARK}: a degenerate set (see the degenerate sets table).",
         f"Scenes per cluster: {ni}" if ni else "",
+        peer_note([s for s, t in methods if any(b.get(c, s, k, t) for c in clusters for k in ks)]),
     ]
     return Table(
         "table2",

@@ -22,6 +22,7 @@ from trajset_ros.core.validation import (
     check_trajectories,
 )
 from trajset_ros.sets import samplers
+from trajset_ros.sets.kmeans import KMEANS_PARAMS, sample_kmeans
 from trajset_ros.sets.samplers import DEFAULT_TAU_M, SampleResult
 
 SamplerFn = Callable[[NDArrayFloat64, int, int, float, dict[str, Any]], SampleResult]
@@ -40,7 +41,9 @@ class SamplerSpec:
         params: the options it accepts besides tau.
         function: ``(pool (N, 60, 2) float64, k, seed, tau, params) -> SampleResult``.
         default_build: built by ``trajset build`` when no ``--samplers`` is given.
-        serve_rank: preference when choosing the set a cluster serves (lower first).
+        serve_rank: preference when choosing the set a cluster serves (lower first) without
+            tuning data (``trajset choose`` ranks on tuning windows instead).
+        paper: one of the paper's samplers (False: a peer method, labelled so in the report).
     """
 
     name: str
@@ -50,9 +53,10 @@ class SamplerSpec:
     function: SamplerFn
     default_build: bool
     serve_rank: int
+    paper: bool = True
 
 
-# Report order: the paper's Table 1 rows.
+# Report order: the paper's Table 1 rows, then the peer methods (not the paper's).
 SAMPLER_SPECS: Final[tuple[SamplerSpec, ...]] = (
     SamplerSpec(
         "metric",
@@ -83,6 +87,8 @@ SAMPLER_SPECS: Final[tuple[SamplerSpec, ...]] = (
         False,
         4,
     ),
+    # The MultiPath / MTR anchor peer (k-means++ on the futures): not one of the paper's.
+    SamplerSpec("kmeans", "k-means++ (peer)", False, KMEANS_PARAMS, sample_kmeans, True, 5, False),
 )
 SPECS_BY_NAME: Final[dict[str, SamplerSpec]] = {s.name: s for s in SAMPLER_SPECS}
 SAMPLERS: Final[tuple[str, ...]] = tuple(s.name for s in SAMPLER_SPECS)
@@ -135,7 +141,8 @@ def sample(
         **params: sampler options: ``rids``: ``allow_short`` (bool, default False);
             ``covernet``: ``eps`` (2.0), ``universe_size`` (20000); ``metric``:
             ``num_queries`` (10000), ``candidates_per_step`` (default from delta), ``delta``
-            (0.05).
+            (0.05); ``kmeans``: ``max_iter`` (25), ``tol`` (1e-4), ``init_sample`` (20000),
+            ``pca_variance`` (0.99999).
 
     Returns:
         The indices and an info dict.

@@ -1,0 +1,104 @@
+"""``trajset choose``: each cluster's served sampler chosen on tuning windows (docs/evaluate.md)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from trajset_ros.core.pool import default_workers
+
+
+def register(subparsers: Any) -> None:
+    """Add ``choose`` to the ``trajset`` command line."""
+    p = subparsers.add_parser(
+        "choose",
+        help="choose the set each cluster serves by its figures on tuning windows",
+        description=(
+            "Score every sampler's sets of the served size K on the tuning windows in DATA, "
+            "as `trajset evaluate` scores the served set (the node's classifier and pruning, "
+            "minADE_K and miss@2m), and serve per cluster the sampler ranked best there; the "
+            "manifest records the choice and its figures. Without this step the builder's "
+            "fixed rank serves."
+        ),
+    )
+    p.add_argument("data", nargs="+", type=Path, metavar="DATA", help="tuning AV2 roots or bags")
+    p.add_argument("--manifest", type=Path, required=True, metavar="SETS/manifest.json")
+    p.add_argument(
+        "--workers", type=int, default=1, help="worker processes (0: every core; default 1)"
+    )
+    p.add_argument(
+        "--min-windows",
+        type=int,
+        default=5,
+        metavar="N",
+        help="fewest tuning windows of a cluster to choose on (fewer: the fixed rank; default 5)",
+    )
+    p.add_argument(
+        "--allow-in-sample",
+        action="store_true",
+        help="choose on windows the build used (recorded as in-sample)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap over tracks")
+    p.add_argument("--dry-run", action="store_true", help="print the choice, keep the manifest")
+    p.set_defaults(func=run_choose)
+
+
+def record_set(record: dict[str, Any], key: str, label: str) -> str | None:
+    """The set a candidate label would serve for a key (from the record)."""
+    return record.get("candidate_sets", {}).get(label, {}).get(key)
+
+
+def format_choice(record: dict[str, Any]) -> str:
+    """A Markdown table of a choice: per serve key, each candidate's figures and the winner."""
+    lines = [
+        "| serve key | windows | tracks | candidate | minADE_K m | miss@2m % | rank sum | served |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for key, doc in record["by_key"].items():
+        if not doc["windows"]:
+            continue
+        for label, f in doc["figures"].items():
+            mark = "**served**" if doc["set"] == record_set(record, key, label) else ""
+            if label == doc.get("leader") and label != doc["winner"]:
+                mark = "leader, not on the evidence"
+            elif mark and doc["winner"] is None:
+                mark = "**served** (fixed rank)"
+            lines.append(
+                f"| {key} | {doc['windows']} | {doc['tracks']} | {label} | {f['min_ade']:.3f} | "
+                f"{100 * f['miss_2m']:.1f} | {f['rank_sum']} | {mark} |"
+            )
+    return "\n".join(lines)
+
+
+def run_choose(args: argparse.Namespace) -> int:
+    """Run ``trajset choose``."""
+    from trajset_ros.cli.evaluate import scene_refs
+    from trajset_ros.evaluate.choose import choose
+
+    if args.workers < 0:
+        raise ValueError(f"--workers: expected >= 0, got {args.workers}")
+    if args.min_windows < 1:
+        raise ValueError(f"--min-windows: expected >= 1, got {args.min_windows}")
+    refs, bags = scene_refs(list(args.data))
+    if bags:
+        from trajset_ros.ros.evaluate_bags import bag_scene_refs
+
+        bag_refs, _ = bag_scene_refs(bags)
+        refs.extend(bag_refs)
+    record = choose(
+        args.manifest,
+        refs,
+        workers=default_workers() if args.workers == 0 else args.workers,
+        min_windows=args.min_windows,
+        allow_in_sample=args.allow_in_sample,
+        write=not args.dry_run,
+        seed=args.seed,
+    )
+    print(format_choice(record))
+    for key, doc in record["by_key"].items():
+        print(f"trajset choose: {key}: {doc['set']}", file=sys.stderr)
+    if not args.dry_run:
+        print(f"trajset choose: wrote {args.manifest}", file=sys.stderr)
+    return 0
