@@ -33,6 +33,8 @@
   <exec_depend>python3-networkx</exec_depend>
   <exec_depend>python3-shapely</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <!-- the kmeans peer sampler (trajset_ros/sets/kmeans.py) -->
+  <exec_depend>python3-sklearn</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-pandas</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -14,9 +14,13 @@ the registry's default, the ``kmeans`` peer included):
 3. the check of the issue: served at least as good as ``kmeans`` on minADE and miss@2m, on
    moving windows and on every window, and the paired gains (track bootstrap).
 
+The ablation without the evidence rule (``trajset choose --no-evidence``) runs on a copy of the
+set folder (DIR/sets_speed_rank_only) and is reported beside.
+
 Usage: .venv/bin/python bench/choose_eval.py --work DIR [--doc docs/evaluate.md]
   (DIR holds ``data/`` and ``windows_every/`` as bench/real_eval.py makes them; the build goes
-  to DIR/sets_speed, the reporting evaluation to DIR/eval_chosen_reporting.)
+  to DIR/sets_speed (made when missing), the reporting evaluations to
+  DIR/eval_chosen_reporting and DIR/eval_rank_only_reporting.)
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import argparse
 import csv
 import json
 import os
+import shutil
 import sys
 from pathlib import Path
 from typing import Any, Final
@@ -52,26 +57,35 @@ STRATA: Final[tuple[tuple[str, str, str], ...]] = (
 )
 
 
-def prepare(work: Path, workers: int) -> tuple[Path, Path]:
-    """Build (if missing), choose on the tuning part (if not chosen), evaluate the reporting."""
+def prepare(work: Path, workers: int, evidence: bool) -> tuple[Path, Path]:
+    """Build (if missing), choose on the tuning part, evaluate the reporting part once.
+
+    ``evidence=False`` is the ablation: a copy of the set folder chosen with
+    ``--no-evidence`` (the leader served even inside the bootstrap noise).
+    """
     sets = work / f"sets_{EVERY_BUILD}"
     if not (sets / "manifest.json").exists():
         run(
             ["build", str(work / "data"), "--out", str(sets), "--sizes", str(K), "--seed", "0",
              "--workers", str(workers), "--clusters", EVERY_BUILD, "--no-progress"]
         )  # fmt: skip
-    doc = json.loads((sets / "manifest.json").read_text())
-    if "serve_choice" not in doc.get("info", {}):
-        run(
-            ["choose", str(work / "windows_every" / "tuning"), "--manifest", str(sets),
-             "--workers", str(workers)]
-        )  # fmt: skip
-    out = work / "eval_chosen_reporting"
-    if not (out / "evaluate_scenes.csv").exists():
-        run(
-            ["evaluate", str(work / "windows_every" / "reporting"), "--manifest", str(sets),
-             "--out", str(out), "--workers", str(workers), "--no-progress"]
-        )  # fmt: skip
+    flags: list[str] = []
+    if not evidence:
+        copy = work / f"sets_{EVERY_BUILD}_rank_only"
+        copy.mkdir(exist_ok=True)
+        for f in sets.iterdir():
+            if f.is_file():
+                shutil.copy2(f, copy / f.name)
+        sets, flags = copy, ["--no-evidence"]
+    run(
+        ["choose", str(work / "windows_every" / "tuning"), "--manifest", str(sets),
+         "--workers", str(workers), *flags]
+    )  # fmt: skip
+    out = work / ("eval_chosen_reporting" if evidence else "eval_rank_only_reporting")
+    run(
+        ["evaluate", str(work / "windows_every" / "reporting"), "--manifest", str(sets),
+         "--out", str(out), "--workers", str(workers), "--no-progress"]
+    )  # fmt: skip
     return sets, out
 
 
@@ -133,8 +147,8 @@ def _gain(g: list[float] | None) -> str:
     return f"{100 * g[0]:+.1f}% [{100 * g[1]:+.1f}, {100 * g[2]:+.1f}]"
 
 
-def report(fig: dict[str, Any]) -> str:
-    """The Markdown section."""
+def report(fig: dict[str, Any], ablation: dict[str, Any]) -> str:
+    """The Markdown section: the protocol's figures, then the ablation without step 4."""
     choice = fig["choice"]
     t = choice["tuning"]
     lines = [
@@ -196,6 +210,34 @@ def report(fig: dict[str, Any]) -> str:
                 f"{_ci(g, 'min_ade')} | {_ci(g, 'miss_2m', True)} |"
             )
     lines.append("")
+    lines += _checks(fig)
+    lines += [
+        "",
+        "**Ablation: without the evidence rule** (`trajset choose --no-evidence`, the leader "
+        "served; a copy of the set folder). The choice:",
+        "",
+        format_choice(ablation["choice"]),
+        "",
+        "Reporting part:",
+        "",
+        "| windows | method | n | tracks | kept | minADE_K m [95% CI] | miss@2m % [95% CI] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for kind, group, name in STRATA:
+        for method in ("served", "kmeans"):
+            g = ablation["rows"].get((kind, group, method))
+            if g is not None and g["n"]:
+                lines.append(
+                    f"| {name} | {method} | {g['n']} | {g['n_units']} | {g['k_mean']:.1f} | "
+                    f"{_ci(g, 'min_ade')} | {_ci(g, 'miss_2m', True)} |"
+                )
+    lines += ["", *_checks(ablation, ("kmeans",))]
+    return "\n".join(lines) + "\n"
+
+
+def _checks(fig: dict[str, Any], bases: tuple[str, ...] = BASELINES) -> list[str]:
+    """The issue's check per stratum and the paired gains against the baselines."""
+    lines: list[str] = []
     for _, _, name in STRATA:
         c = fig["checks"].get(name)
         if c is None:
@@ -206,14 +248,14 @@ def report(fig: dict[str, Any]) -> str:
             f"({'yes' if c['ade_ok'] else 'no'}) and miss@2m ({'yes' if c['miss_ok'] else 'no'})"
             f": {met}"
         )
-        for base in BASELINES:
+        for base in bases:
             ga = fig["gains"].get(f"min_ade_vs_{base}_{name}")
             gm = fig["gains"].get(f"miss_2m_vs_{base}_{name}")
             lines.append(
                 f"  - served vs `{base}`: minADE {_gain(ga)}, miss@2m {_gain(gm)} (paired, "
                 "1 - served / baseline, track bootstrap)"
             )
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def main() -> int:
@@ -231,13 +273,14 @@ def main() -> int:
                 f"{args.work / need}: missing; run bench/real_eval.py --windows every --work "
                 f"{args.work} first"
             )
-    sets, out = prepare(args.work, args.workers)
-    fig = figures(sets, out, args.seed)
-    text = report(fig)
+    ablation = figures(*prepare(args.work, args.workers, evidence=False), args.seed)
+    fig = figures(*prepare(args.work, args.workers, evidence=True), args.seed)
+    text = report(fig, ablation)
     print(text)
     if args.doc is not None:
         replace_section(args.doc, BEGIN, END, text)
     summary = {k: v for k, v in fig.items() if k in ("checks", "gains", "windows")}
+    summary["ablation_checks"] = ablation["checks"]
     print(json.dumps({"benchmark": "choose_eval", "k": K, **summary}))
     return 0
 

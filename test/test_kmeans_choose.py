@@ -182,3 +182,22 @@ def test_choose_cli_refuses_in_sample_windows_in_one_line(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "in-sample" in err[0]
     assert manifest.read_bytes() == before
+
+
+def test_the_leader_replaces_the_fixed_rank_only_on_evidence() -> None:
+    labels = ("rids-tau0.2", "kmeans")
+
+    def window(unit: str, fixed: float, lead: float) -> WindowScore:
+        return WindowScore(unit, unit, "a", np.array([fixed, lead]), np.array([1.0, 1.0]))
+
+    noisy = [window(f"t{i}", 0.5, 0.5 - d) for i, d in enumerate([0.1, -0.08, 0.05, -0.04])]
+    doc = rank_key(noisy, labels, 1, "rids-tau0.2")
+    assert doc["leader"] == "kmeans" and doc["winner"] is None
+    assert doc["evidence"]["lo_m"] < 0.0 < doc["evidence"]["min_ade_gain_m"]
+    assert rank_key(noisy, labels, 1, None)["winner"] == "kmeans"  # --no-evidence
+    clear = [window(f"t{i}", 0.5, 0.4 - 0.01 * i) for i in range(4)]
+    doc = rank_key(clear, labels, 1, "rids-tau0.2")
+    assert doc["winner"] == "kmeans" and doc["evidence"]["lo_m"] > 0.0
+    # a leader that misses more never replaces the fixed rank
+    worse = [WindowScore("t", "t", "a", np.array([0.5, 0.4]), np.array([1.0, 2.5]))] * 3
+    assert rank_key(worse, labels, 1, "rids-tau0.2")["winner"] is None

@@ -24,6 +24,7 @@ PYTHON_KEYS = {
     "networkx": "python3-networkx",
     "shapely": "python3-shapely",
     "scipy": "python3-scipy",
+    "sklearn": "python3-sklearn",
     "yaml": "python3-yaml",
     "pandas": "python3-pandas",
     "matplotlib": "python3-matplotlib",

@@ -41,6 +41,12 @@ def register(subparsers: Any) -> None:
         help="choose on windows the build used (recorded as in-sample)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap over tracks")
+    p.add_argument(
+        "--no-evidence",
+        action="store_true",
+        help="serve the leader even inside the bootstrap noise (ablation; default: the fixed "
+        "rank stays unless the leader's paired minADE gain is significant)",
+    )
     p.add_argument("--dry-run", action="store_true", help="print the choice, keep the manifest")
     p.set_defaults(func=run_choose)
 
@@ -95,6 +101,7 @@ def run_choose(args: argparse.Namespace) -> int:
         allow_in_sample=args.allow_in_sample,
         write=not args.dry_run,
         seed=args.seed,
+        evidence=not args.no_evidence,
     )
     print(format_choice(record))
     for key, doc in record["by_key"].items():

@@ -287,6 +287,7 @@ def choose(
     allow_in_sample: bool = False,
     write: bool = True,
     seed: int = 0,
+    evidence: bool = True,
 ) -> dict[str, Any]:
     """Choose the served set per serve key on tuning windows; rewrite the manifest.
 
@@ -299,6 +300,7 @@ def choose(
         allow_in_sample: go on when tuning windows overlap the build (marked).
         write: rewrite the manifest (False: only report).
         seed: seed of the bootstrap over tracks (step 4).
+        evidence: apply step 4 (False: the leader wins, the ablation of docs/evaluate.md).
 
     Returns:
         The ``serve_choice`` record written to the manifest's ``info``.
@@ -334,7 +336,7 @@ def choose(
     for key in manifest.scheme.serve_keys:
         fixed_label = _label(fixed[key], str(manifest.sets[fixed[key]].get("cluster")))
         mine = [s for s in scores if s.key == key]
-        doc = rank_key(mine, cands.labels, min_windows, fixed_label, seed)
+        doc = rank_key(mine, cands.labels, min_windows, fixed_label if evidence else None, seed)
         winner = doc["winner"]
         if winner is None:
             serve[key] = fixed[key]
@@ -359,6 +361,7 @@ def choose(
         "candidate_sets": cands.sets,
         "min_windows": int(min_windows),
         "seed": int(seed),
+        "evidence_rule": bool(evidence),
         "miss_threshold_m": MISS_THRESHOLD_M,
         "tuning": {
             "windows": len(scores),

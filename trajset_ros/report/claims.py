@@ -58,6 +58,7 @@ from trajset_ros.report.verdicts import (
     left_out_note,
     verdict_of,
 )
+from trajset_ros.sets.registry import SPECS_BY_NAME
 
 __all__ = [
     "CLAIM_CHECKS",
@@ -141,8 +142,17 @@ def _mean(values: list[float], digits: int = 3) -> str:
 
 
 def _size_methods(b: BuildRecords) -> list[MethodKey]:
-    """Methods whose sets have their nominal size (CoverNet's size is what eps gives)."""
-    return [m for m in b.methods() if m[0] != "covernet"]
+    """The paper's methods whose sets have their nominal size.
+
+    CoverNet's size is what eps gives; the peer methods (``kmeans``) are not in the paper's
+    claims (Tables 1-2 show them beside the paper's rows).
+    """
+    return [m for m in b.methods() if m[0] != "covernet" and not _is_peer(m[0])]
+
+
+def _is_peer(sampler: str) -> bool:
+    spec = SPECS_BY_NAME.get(sampler)
+    return spec is not None and not spec.paper
 
 
 def _rids_tau(b: BuildRecords) -> float | None:
