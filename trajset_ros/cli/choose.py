@@ -53,7 +53,8 @@ def register(subparsers: Any) -> None:
 
 def record_set(record: dict[str, Any], key: str, label: str) -> str | None:
     """The set a candidate label would serve for a key (from the record)."""
-    return record.get("candidate_sets", {}).get(label, {}).get(key)
+    name = record.get("candidate_sets", {}).get(label, {}).get(key)
+    return None if name is None else str(name)
 
 
 def format_choice(record: dict[str, Any]) -> str:

@@ -264,7 +264,8 @@ def rank_key(
         j0 = list(labels).index(str(fixed_label))
         ok = np.isfinite(a[:, lead]) & np.isfinite(a[:, j0])
         units = np.unique([s.unit for s in scores], return_inverse=True)[1]
-        sums = np.bincount(units[ok], (a[ok, j0] - a[ok, lead]), minlength=units.max() + 1)
+        diff = a[ok, j0] - a[ok, lead]
+        sums = np.bincount(units[ok], diff, minlength=units.max() + 1).astype(np.float64)
         counts = np.bincount(units[ok], minlength=units.max() + 1).astype(np.float64)
         mean, lo, hi = bootstrap_means(sums[:, None], counts[:, None], seed)
         doc["evidence"] = {
