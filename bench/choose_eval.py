@@ -34,9 +34,8 @@ import sys
 from pathlib import Path
 from typing import Any, Final
 
-import numpy as np
 from _doc_section import replace_section
-from real_eval import EVERY_BUILD, MISS_M, ROOT, K, _float, gain_interval, run
+from real_eval import EVERY_BUILD, ROOT, K, _ci_cell, _gain, run, served_gains
 
 from trajset_ros.cli.choose import format_choice
 
@@ -98,10 +97,11 @@ def figures(sets: Path, out: Path, seed: int) -> dict[str, Any]:
         if g["group_kind"] in ("overall", "moving")
     }
     scenes = list(csv.DictReader((out / "evaluate_scenes.csv").open()))
-    units = np.array([r["unit"] for r in scenes])
-    moving = np.array([r["moving"] == "moving" for r in scenes])
+    gains = {
+        (k[: -len("_all")] + "_every" if k.endswith("_all") else k): v
+        for k, v in served_gains(scenes, BASELINES, seed).items()
+    }
     checks: dict[str, Any] = {}
-    gains: dict[str, Any] = {}
     for kind, group, name in STRATA:
         s, km = rows.get((kind, group, "served")), rows.get((kind, group, "kmeans"))
         if s is None or km is None:
@@ -110,18 +110,6 @@ def figures(sets: Path, out: Path, seed: int) -> dict[str, Any]:
             "ade_ok": s["min_ade"] <= km["min_ade"] + 1e-9,
             "miss_ok": s["miss_2m"] <= km["miss_2m"] + 1e-12,
         }
-        sel = moving if name == "moving" else np.ones(len(scenes), bool)
-        for base in BASELINES:
-            for metric, col in (("min_ade", "min_ade"), ("miss_2m", "min_fde")):
-                a = np.array([_float(r[f"served_{col}"]) for r in scenes])
-                b = np.array([_float(r[f"{base}_{col}"]) for r in scenes])
-                if metric == "miss_2m":
-                    a = (~(np.nan_to_num(a, nan=np.inf) <= MISS_M)).astype(float)
-                    b = (~(np.nan_to_num(b, nan=np.inf) <= MISS_M)).astype(float)
-                if sel.any():
-                    gains[f"{metric}_vs_{base}_{name}"] = list(
-                        gain_interval(units[sel], a[sel], b[sel], seed)
-                    )
     manifest = json.loads((sets / "manifest.json").read_text())
     return {
         "rows": rows,
@@ -131,20 +119,6 @@ def figures(sets: Path, out: Path, seed: int) -> dict[str, Any]:
         "set_names": doc.get("set_names", {}),
         "windows": len(scenes),
     }
-
-
-def _ci(g: dict[str, Any] | None, name: str, pct: bool = False) -> str:
-    if g is None or g.get(name) is None:
-        return "-"
-    scale, d = (100.0, 1) if pct else (1.0, 3)
-    lo, hi = g[f"{name}_lo"] * scale, g[f"{name}_hi"] * scale
-    return f"{g[name] * scale:.{d}f} [{lo:.{d}f}, {hi:.{d}f}]"
-
-
-def _gain(g: list[float] | None) -> str:
-    if g is None:
-        return "-"
-    return f"{100 * g[0]:+.1f}% [{100 * g[1]:+.1f}, {100 * g[2]:+.1f}]"
 
 
 def report(fig: dict[str, Any], ablation: dict[str, Any]) -> str:
@@ -207,7 +181,7 @@ def report(fig: dict[str, Any], ablation: dict[str, Any]) -> str:
                 continue
             lines.append(
                 f"| {name} | {method} | {g['n']} | {g['n_units']} | {g['k_mean']:.1f} | "
-                f"{_ci(g, 'min_ade')} | {_ci(g, 'miss_2m', True)} |"
+                f"{_ci_cell(g, 'min_ade')} | {_ci_cell(g, 'miss_2m', True)} |"
             )
     lines.append("")
     lines += _checks(fig)
@@ -229,7 +203,7 @@ def report(fig: dict[str, Any], ablation: dict[str, Any]) -> str:
             if g is not None and g["n"]:
                 lines.append(
                     f"| {name} | {method} | {g['n']} | {g['n_units']} | {g['k_mean']:.1f} | "
-                    f"{_ci(g, 'min_ade')} | {_ci(g, 'miss_2m', True)} |"
+                    f"{_ci_cell(g, 'min_ade')} | {_ci_cell(g, 'miss_2m', True)} |"
                 )
     lines += ["", *_checks(ablation, ("kmeans",))]
     return "\n".join(lines) + "\n"
@@ -252,7 +226,8 @@ def _checks(fig: dict[str, Any], bases: tuple[str, ...] = BASELINES) -> list[str
             ga = fig["gains"].get(f"min_ade_vs_{base}_{name}")
             gm = fig["gains"].get(f"miss_2m_vs_{base}_{name}")
             lines.append(
-                f"  - served vs `{base}`: minADE {_gain(ga)}, miss@2m {_gain(gm)} (paired, "
+                f"  - served vs `{base}`: minADE {_gain(ga) if ga else '-'}, miss@2m "
+                f"{_gain(gm) if gm else '-'} (paired, "
                 "1 - served / baseline, track bootstrap)"
             )
     return lines

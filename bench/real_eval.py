@@ -434,10 +434,27 @@ def every_figures(out: Path, seed: int) -> dict[str, Any]:
         }
     checks["strata_vs_equal_count"] = strata
     rows = list(csv.DictReader((out / "evaluate_scenes.csv").open()))
+    gains = served_gains(rows, ("all_scenes", "equal_count", "constant_velocity"), seed)
+    return {"groups": groups, "checks": checks, "gains": gains, "scenes": len(rows)}
+
+
+def served_gains(
+    rows: list[dict[str, str]], bases: tuple[str, ...], seed: int
+) -> dict[str, list[float]]:
+    """Paired gains of ``served`` over each baseline, every window (``all``) and moving ones.
+
+    Args:
+        rows: ``trajset evaluate``'s ``evaluate_scenes.csv`` rows.
+        bases: the baseline methods.
+        seed: the bootstrap seed.
+
+    Returns:
+        ``<metric>_vs_<base>_<all|moving>`` -> (gain, lo, hi) of :func:`gain_interval`.
+    """
     moving = np.array([r["moving"] == "moving" for r in rows])
     units = np.array([r["unit"] for r in rows])
-    gains: dict[str, Any] = {}
-    for base in ("all_scenes", "equal_count", "constant_velocity"):
+    gains: dict[str, list[float]] = {}
+    for base in bases:
         for metric, col in (("min_ade", "min_ade"), ("miss_2m", "min_fde")):
             a = np.array([_float(r[f"served_{col}"]) for r in rows])
             b = np.array([_float(r[f"{base}_{col}"]) for r in rows])
@@ -449,7 +466,7 @@ def every_figures(out: Path, seed: int) -> dict[str, Any]:
                     gains[f"{metric}_vs_{base}_{name}"] = list(
                         gain_interval(units[sel], a[sel], b[sel], seed)
                     )
-    return {"groups": groups, "checks": checks, "gains": gains, "scenes": len(rows)}
+    return gains
 
 
 def _ci_cell(g: dict[str, Any] | None, name: str, pct: bool = False) -> str:

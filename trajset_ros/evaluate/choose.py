@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -39,7 +39,7 @@ from trajset_ros.core.errors import TrajsetError
 from trajset_ros.core.geometry import to_actor_frame
 from trajset_ros.core.pool import TaskRunner
 from trajset_ros.evaluate.methods import fixed_rank_serve, load_listed_set
-from trajset_ros.evaluate.run import check_provenance
+from trajset_ros.evaluate.run import check_provenance, scene_chunks
 from trajset_ros.evaluate.scenes import SKIP_REJECTED_PREFIX, SceneRef, SceneSkipError
 from trajset_ros.evaluate.scoring import ScoreSpec, scorer_for
 from trajset_ros.evaluate.stats import bootstrap_means
@@ -195,16 +195,8 @@ def _score_chunk(task: tuple[ChooseSpec, list[SceneRef]]) -> list[WindowScore | 
             if kept.any():
                 a_min[j] = float(np.asarray(ade(s.trajectories[kept], future)).min())
                 f_min[j] = float(np.asarray(fde(s.trajectories[kept], future)).min())
-        unit = f"{scene.log_id}/{scene.track_id}" if scene.log_id else scene.scenario_id
-        out.append(WindowScore(scene.scenario_id, unit, key, a_min, f_min))
+        out.append(WindowScore(scene.scenario_id, scene.unit, key, a_min, f_min))
     return out
-
-
-def _chunks(
-    spec: ChooseSpec, refs: Sequence[SceneRef]
-) -> Iterator[tuple[int, tuple[ChooseSpec, list[SceneRef]]]]:
-    for i in range(0, len(refs), CHUNK_WINDOWS):
-        yield i // CHUNK_WINDOWS, (spec, list(refs[i : i + CHUNK_WINDOWS]))
 
 
 def _ranks(values: np.ndarray) -> np.ndarray:
@@ -319,7 +311,7 @@ def choose(
     spec = ChooseSpec(str(manifest.root / MANIFEST_NAME), settings, table)
     slots: dict[int, list[WindowScore | tuple[str, str]]] = {}
     with TaskRunner(workers, preload=("trajset_ros.evaluate.choose",)) as runner:
-        for idx, outcome in runner.run(_score_chunk, _chunks(spec, unique)):
+        for idx, outcome in runner.run(_score_chunk, scene_chunks(spec, unique, CHUNK_WINDOWS)):
             slots[idx] = outcome
     scores: list[WindowScore] = []
     skipped: dict[str, int] = {}

@@ -15,7 +15,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Final
+from typing import Any, Final, TypeVar
 
 from trajset_ros.av2.scenarios import scenario_ids_of
 from trajset_ros.core.errors import TrajsetError
@@ -34,6 +34,7 @@ PROVENANCE_IN: Final[str] = "in_sample"
 PROVENANCE_UNKNOWN: Final[str] = "unknown"
 FIRST_IDS_SHOWN: Final[int] = 3
 CHUNK_SCENES: Final[int] = 4
+S = TypeVar("S")
 
 
 class EvaluationRefusedError(TrajsetError):
@@ -171,11 +172,12 @@ def _score_chunk(task: tuple[ScoreSpec, list[SceneRef]]) -> list[_Outcome]:
     return out
 
 
-def _chunks(
-    spec: ScoreSpec, refs: Sequence[SceneRef]
-) -> Iterator[tuple[int, tuple[ScoreSpec, list[SceneRef]]]]:
-    for i in range(0, len(refs), CHUNK_SCENES):
-        yield i // CHUNK_SCENES, (spec, list(refs[i : i + CHUNK_SCENES]))
+def scene_chunks(
+    spec: S, refs: Sequence[SceneRef], size: int = CHUNK_SCENES
+) -> Iterator[tuple[int, tuple[S, list[SceneRef]]]]:
+    """``(index, (spec, a few scenes))`` tasks for a worker pool, in input order."""
+    for i in range(0, len(refs), size):
+        yield i // size, (spec, list(refs[i : i + size]))
 
 
 def _progress(total: int, enabled: bool) -> Any:
@@ -241,7 +243,7 @@ def evaluate_scenes(
     slots: list[list[_Outcome] | None] = [None] * ((len(unique) + CHUNK_SCENES - 1) // CHUNK_SCENES)
     bar = _progress(len(unique), cfg.progress)
     with TaskRunner(cfg.workers, preload=("trajset_ros.evaluate.run",)) as runner:
-        for idx, outcomes in runner.run(_score_chunk, _chunks(spec, unique)):
+        for idx, outcomes in runner.run(_score_chunk, scene_chunks(spec, unique)):
             slots[idx] = outcomes
             if on_record is not None:
                 for o in outcomes:

@@ -117,6 +117,14 @@ class EvalScene:
         """Speed at t=49, m/s."""
         return float(np.hypot(self.velocity[0], self.velocity[1]))
 
+    @property
+    def unit(self) -> str:
+        """The bootstrap unit: ``<log id>/<track id>`` of a window, else the scenario id.
+
+        Windows of one track overlap in time, so they are resampled together.
+        """
+        return f"{self.log_id}/{self.track_id}" if self.log_id else self.scenario_id
+
 
 @dataclass(frozen=True)
 class SceneRef:

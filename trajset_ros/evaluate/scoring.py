@@ -336,7 +336,7 @@ class Scorer:
                 "scoring": t3 - t2,
             },
             anchor_ids=res.anchor_ids.copy() if self.spec.keep_ids else None,
-            unit=f"{scene.log_id}/{scene.track_id}" if scene.log_id else scene.scenario_id,
+            unit=scene.unit,
             displacement_m=float(np.hypot(*(scene.future[-1] - scene.position))),
             on_drivable=on_drivable,
             dac_mode=res.dac_mode,
