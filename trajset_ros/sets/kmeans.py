@@ -7,9 +7,10 @@ MTR's intention points) are k-means centroids of training futures. Route (docs/s
    principal components (PCA, centred) keeping the fewest that explain at least
    ``pca_variance`` of the variance (the futures are smooth: about 20 of 120 at 0.99999);
 2. k-means++ seeding (scikit-learn ``kmeans_plusplus``, greedy, seeded) on a seeded subsample
-   of ``init_sample`` pool members (the whole pool when it is smaller);
+   of ``init_sample`` pool members (the whole pool when it is smaller), in float32 (the
+   projected futures, metres: 1e-5 m resolution; float32 is several times faster here);
 3. Lloyd iterations on *all* N projected futures (scikit-learn ``KMeans``, ``algorithm="lloyd"``,
-   ``n_init=1``, at most ``max_iter`` iterations, relative tolerance ``tol``);
+   ``n_init=1``, at most ``max_iter`` iterations, relative tolerance ``tol``), in float32;
 4. the ADE-medoid of each cluster: the member nearest (ADE, av2's ``compute_ade``) to its
    centroid mapped back to 60 x 2 (ties: lowest pool index); an empty cluster takes the
    nearest not-yet-taken pool member. So every anchor is a real future, as the paper's sets.
@@ -117,7 +118,8 @@ def sample_kmeans(
         raise TrajectoryArrayError(f"pca_variance: must lie in (0, 1], got {variance}")
     n = len(trajs)
     rng = np.random.default_rng(seed)
-    scores, comps, share = _pca(trajs.reshape(n, -1), variance)
+    scores64, comps, share = _pca(trajs.reshape(n, -1), variance)
+    scores = np.ascontiguousarray(scores64, dtype=np.float32)
     m = min(n, max(init_sample, k))
     sub = np.sort(rng.choice(n, size=m, replace=False)) if m < n else np.arange(n)
     sk_seed = int(rng.integers(2**31 - 1))
@@ -131,9 +133,10 @@ def sample_kmeans(
         algorithm="lloyd",
         random_state=sk_seed,
         copy_x=False,
-    ).fit(np.ascontiguousarray(scores))
+    ).fit(scores)
     mean = trajs.reshape(n, -1).mean(axis=0)
-    centroids = (km.cluster_centers_ @ comps + mean).reshape(k, *trajs.shape[1:])
+    centers = np.asarray(km.cluster_centers_, dtype=np.float64)
+    centroids = (centers @ comps + mean).reshape(k, *trajs.shape[1:])
     labels = np.asarray(km.labels_, dtype=np.int64)
     indices, empty = _medoids(trajs, centroids, labels)
     info = {
@@ -147,6 +150,7 @@ def sample_kmeans(
         "pca_variance": variance,
         "pca_dims": int(comps.shape[0]),
         "pca_explained": share,
+        "dtype": "float32",
         "anchors": "ade_medoid",
         "empty_clusters": int(empty),
         "library": f"scikit-learn {sklearn.__version__}",
