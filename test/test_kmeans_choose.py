@@ -201,3 +201,23 @@ def test_the_leader_replaces_the_fixed_rank_only_on_evidence() -> None:
     # a leader that misses more never replaces the fixed rank
     worse = [WindowScore("t", "t", "a", np.array([0.5, 0.4]), np.array([1.0, 2.5]))] * 3
     assert rank_key(worse, labels, 1, "rids-tau0.2")["winner"] is None
+
+
+def test_centroid_anchors_come_with_their_medoids_and_reach_the_artifact(tmp_path: Path) -> None:
+    from trajset_ros.build.cache import save_checked_npz, set_trajectories
+
+    pool = generate_futures(2000, seed=6)
+    med = registry.sample("kmeans", pool, 40, seed=2)
+    cen = registry.sample("kmeans", pool, 40, seed=2, anchors="centroid")
+    assert med.trajectories is None and cen.trajectories is not None
+    assert cen.trajectories.shape == (40, 60, 2) and cen.info["anchors"] == "centroid"
+    assert np.array_equal(med.indices, cen.indices)  # the same clustering, its medoids
+    assert not np.allclose(cen.trajectories, pool[cen.indices])
+    with pytest.raises(ValueError, match="anchors"):
+        registry.sample("kmeans", pool, 40, seed=2, anchors="mean")
+    # the builder's cache: rows follow the sorted indices, as every set is written
+    path = tmp_path / "set.npz"
+    rows = np.arange(3 * 60 * 2, dtype=np.float32).reshape(3, 60, 2)
+    save_checked_npz(path, indices=np.array([5, 2, 9]), info=np.array("{}"), trajectories=rows)
+    got = set_trajectories(str(tmp_path / "unused.npy"), path)
+    assert np.array_equal(got, rows[[1, 0, 2]])

@@ -282,5 +282,13 @@ def sampled_set(path: Path) -> tuple[NDArrayInt, dict[str, Any]]:
 
 
 def set_trajectories(pool_path: str, indices_path: Path) -> NDArrayFloat32:
-    """(K, 60, 2) float32 trajectories of a sampled set, in T_full order (as written)."""
+    """(K, 60, 2) float32 trajectories of a sampled set, in T_full order (as written).
+
+    A set whose anchors are not pool members (``kmeans`` centroids) cached them beside their
+    nearest members' indices: they come in the order of those indices.
+    """
+    cached = load_npz(indices_path)
+    if cached is not None and "trajectories" in cached:
+        order = np.argsort(np.asarray(cached["indices"], dtype=np.int64), kind="stable")
+        return np.ascontiguousarray(np.asarray(cached["trajectories"], np.float32)[order])
     return np.ascontiguousarray(cached_pool(pool_path)[sampled_set(indices_path)[0]])

@@ -41,6 +41,8 @@ class BuildConfig:
         dac_scenes: scenes sampled per cluster for DAC.
         dac_resolution_m: drivable-area raster cell size (boundary cells are exact).
         covernet_eps_m: epsilon of the CoverNet cover.
+        kmeans_anchors: the ``kmeans`` sets' anchors: ``medoid`` (real futures, default) or
+            ``centroid`` (docs/sets.md).
         chunk_size: scenarios per scan task.
         classifier: Algorithm 1 settings (SPEC 3), as the node takes them.
         holdout_share: share of each scene type's scenes kept out of sampling (0 = the
@@ -66,6 +68,7 @@ class BuildConfig:
     dac_scenes: int = DEFAULT_DAC_SCENES
     dac_resolution_m: float = DEFAULT_RESOLUTION_M
     covernet_eps_m: float = DEFAULT_COVER_EPS_M
+    kmeans_anchors: str = "medoid"
     chunk_size: int = DEFAULT_CHUNK_SIZE
     classifier: ClassifierSettings = field(default_factory=ClassifierSettings)
     holdout_share: float = DEFAULT_HOLDOUT_SHARE
@@ -99,6 +102,10 @@ class BuildConfig:
             raise BuildError(f"--dac-scenes: 0 or more, got {self.dac_scenes}")
         if not _positive(self.dac_resolution_m):
             raise BuildError(f"--dac-resolution: a cell size > 0 m, got {self.dac_resolution_m}")
+        if self.kmeans_anchors not in ("medoid", "centroid"):
+            raise BuildError(
+                f"--kmeans-anchors: 'medoid' or 'centroid', got {self.kmeans_anchors!r}"
+            )
         if not _positive(self.covernet_eps_m):
             raise BuildError(f"--covernet-eps: an epsilon > 0 m, got {self.covernet_eps_m}")
         if self.chunk_size < 1:

@@ -81,7 +81,10 @@ def sample_task(task: SampleTask) -> dict[str, Any]:
         return {"error": f"{spec.sampler}: {exc}"}
     info = {k: _jsonable(v) for k, v in dict(res.info).items()}
     info["protocol"] = protocol
-    return {"indices": np.asarray(res.indices, dtype=np.int64), "info": info}
+    out = {"indices": np.asarray(res.indices, dtype=np.int64), "info": info}
+    if res.trajectories is not None:  # anchors that are not pool members (kmeans centroids)
+        out["trajectories"] = np.asarray(res.trajectories, dtype=np.float32)
+    return out
 
 
 def ransamp_seed(
@@ -144,6 +147,8 @@ def sample_stage(cfg: BuildConfig, cache: Path, scan_key: str) -> Path:
         *(["seed-choice: ransamp"] if cfg.random_seeds > 1 else []),
         # the paper scheme keeps its key (its pools are the scan's T_full files)
         *([list(cfg.clusters.speed_edges_mps)] if cfg.clusters.speed_edges_mps else []),
+        # kmeans anchors other than the default medoids (issue 28)
+        *([f"kmeans-anchors: {cfg.kmeans_anchors}"] if cfg.kmeans_anchors != "medoid" else []),
     )
     return stage_dir(cache, "sample", key)
 
@@ -195,7 +200,8 @@ def run_sample(
             skipped[spec.name] = res["error"]
         else:
             info = np.array(json.dumps(res["info"], sort_keys=True))
-            save_checked_npz(path, indices=res["indices"], info=info)
+            extra = {"trajectories": res["trajectories"]} if "trajectories" in res else {}
+            save_checked_npz(path, indices=res["indices"], info=info, **extra)
             sampled[spec.name] = spec
         bar.update(1)
     bar.close()

@@ -95,6 +95,9 @@ def set_specs(cfg: BuildConfig) -> list[SetSpec]:
 
 def sampler_params(cfg: BuildConfig, spec: SetSpec) -> dict[str, Any]:
     """Extra keyword arguments of ``registry.sample`` for a spec (only those it takes)."""
-    if "eps" in sampler_spec(spec.sampler).params:
+    params = sampler_spec(spec.sampler).params
+    if "eps" in params:
         return {"eps": float(cfg.covernet_eps_m)}
+    if "anchors" in params and cfg.kmeans_anchors != "medoid":
+        return {"anchors": cfg.kmeans_anchors}
     return {}

@@ -13,9 +13,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Final
 
-import numpy as np
-
-from trajset_ros.build.cache import cached_pool, sampled_set
+from trajset_ros.build.cache import sampled_set, set_trajectories
 from trajset_ros.build.config import BuildConfig, BuildError
 from trajset_ros.build.outdir import WrittenFiles
 from trajset_ros.build.pools import SplitPools
@@ -164,7 +162,7 @@ def run_write(
     for name, spec in sampled.items():
         path = sample_dir / f"{name}.npz"
         indices, info = sampled_set(path)
-        traj = np.asarray(cached_pool(str(pools.sample[spec.cluster]))[indices])
+        traj = set_trajectories(str(pools.sample[spec.cluster]), path)
         params: dict[str, Any] = {"requested_size": spec.size, **sampler_params(cfg, spec)}
         if spec.tau is not None:
             params["tau"] = spec.tau

@@ -75,6 +75,12 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--dac-resolution", type=float, default=DEFAULT_RESOLUTION_M, metavar="M")
     p.add_argument("--covernet-eps", type=float, default=DEFAULT_COVER_EPS_M, metavar="M")
+    p.add_argument(
+        "--kmeans-anchors",
+        choices=("medoid", "centroid"),
+        default="medoid",
+        help="kmeans sets: each cluster's ADE-medoid, a real future (default), or its centroid",
+    )
     p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, metavar="N")
     p.add_argument(
         "--holdout-share",
@@ -153,6 +159,7 @@ def run_build(args: argparse.Namespace) -> int:
         dac_scenes=args.dac_scenes,
         dac_resolution_m=args.dac_resolution,
         covernet_eps_m=args.covernet_eps,
+        kmeans_anchors=args.kmeans_anchors,
         chunk_size=args.chunk_size,
         classifier=classifier_settings(args),
         holdout_share=args.holdout_share,

@@ -13,7 +13,9 @@ MTR's intention points) are k-means centroids of training futures. Route (docs/s
    ``n_init=1``, at most ``max_iter`` iterations, relative tolerance ``tol``), in float32;
 4. the ADE-medoid of each cluster: the member nearest (ADE, av2's ``compute_ade``) to its
    centroid mapped back to 60 x 2 (ties: lowest pool index); an empty cluster takes the
-   nearest not-yet-taken pool member. So every anchor is a real future, as the paper's sets.
+   nearest not-yet-taken pool member. So every anchor is a real future, as the paper's sets
+   (the default, ``anchors="medoid"``); ``anchors="centroid"`` serves the centroids themselves
+   (MultiPath's anchors), the medoids then naming each one's nearest pool member.
 
 Same pool, k, seed and parameters give the same indices (scikit-learn's Lloyd with a fixed
 thread count; see docs/sets.md for the caveat across BLAS builds).
@@ -33,7 +35,11 @@ DEFAULT_KMEANS_ITERATIONS: Final[int] = 25
 DEFAULT_KMEANS_TOL: Final[float] = 1.0e-4
 DEFAULT_KMEANS_INIT_SAMPLE: Final[int] = 20_000
 DEFAULT_PCA_VARIANCE: Final[float] = 0.99999
-KMEANS_PARAMS: Final[frozenset[str]] = frozenset({"max_iter", "tol", "init_sample", "pca_variance"})
+ANCHOR_MEDOID: Final[str] = "medoid"
+ANCHOR_CENTROID: Final[str] = "centroid"
+KMEANS_PARAMS: Final[frozenset[str]] = frozenset(
+    {"max_iter", "tol", "init_sample", "pca_variance", "anchors"}
+)
 
 
 def _pca(flat: NDArrayFloat64, variance: float) -> tuple[NDArrayFloat64, NDArrayFloat64, float]:
@@ -99,10 +105,11 @@ def sample_kmeans(
         seed: seed of the subsample, the k-means++ seeding and Lloyd's empty-cluster handling.
         tau: unused (the registry passes it to every sampler).
         params: ``max_iter`` (25), ``tol`` (1e-4), ``init_sample`` (20000), ``pca_variance``
-            (0.99999).
+            (0.99999), ``anchors`` (``"medoid"``; ``"centroid"``).
 
     Returns:
-        ``SampleResult``: (k,) medoid indices in cluster order, and the run's facts.
+        ``SampleResult``: (k,) medoid indices in cluster order, the run's facts and, for
+        ``anchors="centroid"``, the (k, 60, 2) centroids.
     """
     import sklearn
     from sklearn.cluster import KMeans, kmeans_plusplus
@@ -116,6 +123,11 @@ def sample_kmeans(
     variance = float(params.get("pca_variance", DEFAULT_PCA_VARIANCE))
     if not 0.0 < variance <= 1.0:
         raise TrajectoryArrayError(f"pca_variance: must lie in (0, 1], got {variance}")
+    anchors = params.get("anchors", ANCHOR_MEDOID)
+    if anchors not in (ANCHOR_MEDOID, ANCHOR_CENTROID):
+        raise TrajectoryArrayError(
+            f"anchors: {anchors!r}; expected {ANCHOR_MEDOID!r} or {ANCHOR_CENTROID!r}"
+        )
     n = len(trajs)
     rng = np.random.default_rng(seed)
     scores64, comps, share = _pca(trajs.reshape(n, -1), variance)
@@ -151,8 +163,8 @@ def sample_kmeans(
         "pca_dims": int(comps.shape[0]),
         "pca_explained": share,
         "dtype": "float32",
-        "anchors": "ade_medoid",
+        "anchors": "ade_medoid" if anchors == ANCHOR_MEDOID else "centroid",
         "empty_clusters": int(empty),
         "library": f"scikit-learn {sklearn.__version__}",
     }
-    return SampleResult(indices, info)
+    return SampleResult(indices, info, centroids if anchors == ANCHOR_CENTROID else None)

@@ -142,7 +142,7 @@ def sample(
             ``covernet``: ``eps`` (2.0), ``universe_size`` (20000); ``metric``:
             ``num_queries`` (10000), ``candidates_per_step`` (default from delta), ``delta``
             (0.05); ``kmeans``: ``max_iter`` (25), ``tol`` (1e-4), ``init_sample`` (20000),
-            ``pca_variance`` (0.99999).
+            ``pca_variance`` (0.99999), ``anchors`` (``"medoid"``; ``"centroid"``).
 
     Returns:
         The indices and an info dict.
@@ -175,4 +175,4 @@ def sample(
         "seconds": round(time.perf_counter() - t0, 4),
         **res.info,
     }
-    return SampleResult(res.indices, info)
+    return SampleResult(res.indices, info, res.trajectories)

@@ -58,10 +58,14 @@ class SampleResult:
         indices: (k',) int64 indices into the pool, in the sampler's selection order.
         info: sampler facts for the artifact metadata (JSON-serializable): name, seed, tau,
             requested and returned size, counts, timings.
+        trajectories: (k', T, 2) anchors that are not pool members (``kmeans`` with
+            ``anchors="centroid"``), row i beside ``indices[i]``, its nearest pool member; None:
+            the set is ``pool[indices]``.
     """
 
     indices: NDArrayInt
     info: dict[str, Any] = field(default_factory=dict)
+    trajectories: NDArrayFloat64 | None = None
 
 
 def _random(trajs: NDArrayFloat64, k: int, seed: int) -> SampleResult:
