@@ -67,7 +67,8 @@ LAYERS: Final[tuple[Layer, ...]] = (
         "sets",
         (
             "LB.minADE / minFDE / miss rate, exact nearest search, de-duplication, the "
-            "five samplers, the sampler registry (`registry.py`: names, titles, tau, "
+            "five samplers and the `kmeans` peer (`kmeans.py`), the sampler registry "
+            "(`registry.py`: names, titles, tau, "
             "options, set sizes), set artifacts and the manifest, the cluster scheme "
             "(`clusters.py`: scene type x speed bin, parents, names), the record of the "
             "scenes a build used (`provenance.py`)"
@@ -135,7 +136,8 @@ LAYERS: Final[tuple[Layer, ...]] = (
         "evaluate",
         (
             "`trajset evaluate`: the served sets scored on scenes they never saw, with "
-            "the baselines of the same run (SPEC 9)"
+            "the baselines of the same run (SPEC 9); `trajset choose` (`choose.py`): the "
+            "served sampler per cluster chosen on tuning windows"
         ),
         ("core", "av2", "classify", "sets", "dac", "serve"),
     ),
