@@ -84,13 +84,11 @@ from trajset_ros.classify.scene_type import classify_scene  # noqa: E402
 from trajset_ros.core.geometry import to_map_frame, yaw_from_quaternion  # noqa: E402
 from trajset_ros.ros.anchor_msgs import (  # noqa: E402
     MarkerArrayEncoder,
-    anchor_cloud_msg,
-    anchor_ids_msg,
     anchor_set_msg,
-    anchors_msg,
     line_list_points,
 )
 from trajset_ros.ros.client import NodeClient, stop_process, wait_matched  # noqa: E402
+from trajset_ros.ros.reference import anchor_cloud_msg, anchor_ids_msg, anchors_msg  # noqa: E402
 from trajset_ros.ros.selection_msgs import anchor_selection_msg  # noqa: E402
 from trajset_ros.ros.topics import (  # noqa: E402
     OUTPUT_ANCHOR_SET,
@@ -393,8 +391,12 @@ class NodeProcess:
                 raise RuntimeError(what)
             time.sleep(0.05)
 
-    def latency(self, n: int) -> dict[str, Any]:
-        """The node's processing percentiles over its last ``n`` answers (all reported)."""
+    def latency(self) -> dict[str, Any]:
+        """The node's processing percentiles over its latency window (every answer reported).
+
+        The window is the node's ``latency_window`` parameter (set when it is started), not a
+        count chosen here.
+        """
         total = self.drv.count(self.output)
         self.wait(
             lambda: self.diag and int(self.diag[-1].get("answered", "0")) >= total,
@@ -491,7 +493,7 @@ def measure(node_proc: NodeProcess, warm: int, n: int, offset: int = 0) -> dict[
     """Warm-up then ``n`` closed-loop states; the node's processing percentiles over them."""
     run(node_proc.drv, warm, offset=offset)
     _, missed = run(node_proc.drv, n, offset=offset + warm)
-    figures = node_proc.latency(n)
+    figures = node_proc.latency()
     figures["missed"] = missed
     return figures
 
@@ -642,7 +644,7 @@ def main() -> None:
         off = 10 * (warm + n)  # stamps of their own (the rounds used 0 ..)
         run(drv, warm, offset=off)
         _, missed = run(drv, n, offset=off + warm)
-        all_out = node_proc.latency(n)
+        all_out = node_proc.latency()
         all_out["missed"] = missed
         figures["processing_all_outputs_ms"] = all_out
         print(f"node process, every output subscribed: processing (ms): {all_out}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import array
+from typing import Any
 
 import numpy as np
 from hypothesis import given, settings
@@ -12,18 +13,41 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Float32MultiArray, Header, UInt32MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
+from trajset_ros.dac.pose_kernel import place_kept
 from trajset_ros.ros.anchor_msgs import (
     MarkerArrayEncoder,
-    anchor_cloud_msg,
     anchor_ids_buffer_msg,
-    anchor_ids_msg,
+    anchors_buffer_msg,
     anchors_from_msg,
-    anchors_msg,
+    cloud_buffer_msg,
     line_list_points,
 )
-from trajset_ros.ros.reference import cloud_to_arrays, marker_array_reference, pack_cloud_reference
+from trajset_ros.ros.reference import (
+    anchor_cloud_msg,
+    anchor_ids_msg,
+    anchors_msg,
+    cloud_to_arrays,
+    marker_array_reference,
+    pack_cloud_reference,
+)
 
 ENCODER = MarkerArrayEncoder()
+
+
+def anchor_messages(
+    local_set: np.ndarray,
+    anchor_ids: np.ndarray,
+    pose: tuple[float, float, float],
+    placed: bool,
+    header: Header,
+    pool: Any = None,
+    parts: int = 1,
+) -> tuple[Float32MultiArray, PointCloud2]:
+    """What the node publishes: the buffers of the DAC kernel's one pass, wrapped."""
+    kept = place_kept(local_set, anchor_ids, pose, placed, cloud=True, pool=pool, parts=parts)
+    m = int(kept.ids.shape[0])
+    assert kept.cloud is not None
+    return anchors_buffer_msg(kept.xy, m), cloud_buffer_msg(header, m, kept.cloud)
 
 
 def _anchors(k: int, seed: int = 0) -> np.ndarray:
@@ -74,8 +98,11 @@ def test_anchor_ids_buffer_msg_keeps_the_buffer_it_is_given() -> None:
 def test_cloud_bytes_equal_numpy_reference(k: int, seed: int) -> None:
     a = _anchors(k, seed)
     ids = np.sort(np.random.default_rng(seed).choice(10_000, size=k, replace=False))
+    # the node's cloud, written by the DAC kernel's pass (kept in the actor frame: as they are)
+    every = np.arange(k, dtype=np.uint32)
+    _, node_cloud = anchor_messages(a, every, (0.0, 0.0, 0.0), False, _header())
+    assert bytes(node_cloud.data) == pack_cloud_reference(a, every)
     msg = anchor_cloud_msg(a, ids, _header())
-    assert bytes(msg.data) == pack_cloud_reference(a, ids)
     back = deserialize_message(serialize_message(msg), PointCloud2)
     assert (back.height, back.width, back.point_step, back.row_step) == (k, 60, 16, 960)
     assert [(f.name, f.offset, f.datatype, f.count) for f in back.fields] == [
@@ -117,8 +144,6 @@ def _rviz_xyz_transformer_accepts(msg: PointCloud2) -> bool:
 
 
 def test_cloud_has_the_fields_rviz_xyz_transformer_requires() -> None:
-    from trajset_ros.ros.anchor_msgs import anchor_messages
-
     a = _anchors(5)
     _, cloud = anchor_messages(a, np.arange(5), (10.0, -3.0, 0.4), True, _header())
     back = deserialize_message(serialize_message(cloud), PointCloud2)
@@ -140,7 +165,9 @@ def test_cloud_has_the_fields_rviz_xyz_transformer_requires() -> None:
 def test_cloud_rejects_mismatched_ids() -> None:
     import pytest
 
-    with pytest.raises(ValueError, match="anchor_ids"):
+    from trajset_ros.core.errors import TrajsetError
+
+    with pytest.raises(TrajsetError, match="anchor_ids"):
         anchor_cloud_msg(_anchors(3), np.arange(2), _header())
 
 
@@ -193,8 +220,6 @@ def test_fused_messages_equal_the_messages_of_the_placed_anchors(
     k: int, seed: int, x: float, y: float, yaw: float, placed: bool
 ) -> None:
     from trajset_ros.dac.placement import place_set
-    from trajset_ros.ros.anchor_msgs import anchor_messages
-
     local = (np.random.default_rng(seed).normal(size=(k, 60, 2)) * 20).astype(np.float32)
     ids = np.flatnonzero(np.random.default_rng(seed + 1).random(k) < 0.6).astype(np.uint32)
     want = place_set(local[ids], x, y, yaw) if placed else local[ids]
@@ -206,8 +231,6 @@ def test_fused_messages_equal_the_messages_of_the_placed_anchors(
 
 def test_split_filling_equals_one_pass() -> None:
     from trajset_ros.core.parallel import kernel_pool
-    from trajset_ros.ros.anchor_msgs import anchor_messages
-
     local = (np.random.default_rng(3).normal(size=(3000, 60, 2)) * 20).astype(np.float32)
     ids = np.flatnonzero(np.random.default_rng(4).random(3000) < 0.7).astype(np.uint32)
     pose = (12.5, -40.25, 0.7)
@@ -225,8 +248,7 @@ def test_split_filling_equals_one_pass() -> None:
 def test_anchor_set_msg_carries_the_answer_and_the_same_anchors() -> None:
     from trajset_msgs.msg import AnchorSet
 
-    from trajset_ros.dac.pose_kernel import place_kept
-    from trajset_ros.ros.anchor_msgs import anchor_messages, anchor_set_msg
+    from trajset_ros.ros.anchor_msgs import anchor_set_msg
     from trajset_ros.serve.result import AnchorResult
 
     local = _anchors(20, seed=5)

@@ -53,7 +53,6 @@ METADATA_COLUMNS: Final[tuple[str, ...]] = (
     "focal_track_id",
     "city",
 )
-OPTIONAL_COLUMNS: Final[tuple[str, ...]] = ("map_id", "slice_id")
 FOCAL_COLUMNS: Final[tuple[str, ...]] = (
     "track_id",
     "object_type",

@@ -39,8 +39,6 @@ def int_at_least(minimum: int) -> Callable[[str], int]:
 
 positive_int = int_at_least(1)
 """An integer >= 1 (counts of workers, scenes, messages)."""
-non_negative_int = int_at_least(0)
-"""An integer >= 0."""
 
 
 def non_negative_float(text: str) -> float:

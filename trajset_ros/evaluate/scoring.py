@@ -347,9 +347,3 @@ def scorer_for(spec: ScoreSpec) -> Scorer:
         _SCORERS.clear()
         _SCORERS[spec] = Scorer(spec)
     return _SCORERS[spec]
-
-
-def manifest_label(path: str | Path) -> str:
-    """The manifest file of a folder or path, as a string."""
-    p = Path(path)
-    return str(p / "manifest.json" if p.is_dir() else p)

@@ -79,16 +79,6 @@ def is_degenerate(r: SetRecord | None) -> bool:
     return r is not None and degenerate_reason(r) is not None
 
 
-def degenerate_sets(b: BuildRecords) -> dict[str, str]:
-    """Set name -> why it is degenerate, for every degenerate set of the build."""
-    out: dict[str, str] = {}
-    for r in b.records:
-        why = degenerate_reason(r)
-        if why is not None:
-            out[r.name] = why
-    return out
-
-
 def degenerate_table(b: BuildRecords) -> Table:
     """The degenerate sets of a build, one row each (empty when there are none)."""
     header = ["Set", "Cluster", "Method", "K (actual)", "Pool", "K/N", "Held-out / in-sample"]

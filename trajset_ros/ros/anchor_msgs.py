@@ -6,14 +6,16 @@ Messages are made with ``check_fields=True``: with rclpy's default (no field che
 - :func:`anchor_set_msg`: ``trajset_msgs/AnchorSet``, the primary output, around the answer's
   ``xy`` buffer (``AnchorResult.xy``: the kept anchors written by the DAC kernel's pass,
   ``trajset_ros.dac.pose_kernel``).
-- :func:`anchors_msg` / :func:`anchors_buffer_msg`: ``std_msgs/Float32MultiArray`` with layout
-  dims ``anchor`` (K kept), ``step`` (60), ``xy`` (2).
-- :func:`anchor_cloud_msg` / :func:`cloud_buffer_msg`: ``sensor_msgs/PointCloud2`` of height K
-  and width 60, fields ``x``, ``y``, ``z`` (float32, z = 0: RViz's XYZ transformer needs all
-  three) and ``anchor_id`` (uint32), 16-byte points packed by numba into the message buffer.
-- :func:`anchor_messages`: anchors and cloud of the kept anchors in one pass.
-- :func:`anchor_ids_msg` / :func:`anchor_ids_buffer_msg`: ``std_msgs/UInt32MultiArray`` of
-  each kept anchor's index in its set (the latter around the ``AnchorSet``'s own buffer).
+- :func:`anchors_buffer_msg`: ``std_msgs/Float32MultiArray`` around an answer's ``xy`` buffer,
+  layout dims ``anchor`` (K kept), ``step`` (60), ``xy`` (2).
+- :func:`cloud_buffer_msg`: ``sensor_msgs/PointCloud2`` of height K and width 60 around an
+  answer's ``cloud`` buffer, fields ``x``, ``y``, ``z`` (float32, z = 0: RViz's XYZ transformer
+  needs all three) and ``anchor_id`` (uint32), 16-byte points written by the DAC kernel's pass.
+- :func:`anchor_ids_buffer_msg`: ``std_msgs/UInt32MultiArray`` of each kept anchor's index in
+  its set, around the ``AnchorSet``'s own buffer.
+
+The plain encoders of (K, 60, 2) arrays that the tests and the pre-session bench baseline
+compare with are in ``trajset_ros.ros.reference``.
 - :func:`scene_msg`: ``std_msgs/String``, the answer's JSON document.
 - :class:`MarkerArrayEncoder`: ``visualization_msgs/MarkerArray`` with one ``LINE_LIST`` marker,
   produced as serialized CDR bytes (``Publisher.publish`` accepts them). A ``Marker``'s points
@@ -28,7 +30,6 @@ from __future__ import annotations
 
 import array
 import struct
-from concurrent.futures import Executor
 from typing import Any, Final
 
 import numpy as np
@@ -55,7 +56,7 @@ from trajset_ros.core.constants import (
     SCENE_INTERSECTION,
     SCENE_NON_INTERSECTION,
 )
-from trajset_ros.dac.pose_kernel import CLOUD_POINT_STEP, place_kept
+from trajset_ros.dac.pose_kernel import CLOUD_POINT_STEP
 from trajset_ros.ros.selection_msgs import XY_UNIT, fill_answer, step_period
 from trajset_ros.serve.result import AnchorResult
 
@@ -77,37 +78,8 @@ _CDR_LE_HEADER: Final[bytes] = b"\x00\x01"
 _CDR_ORIGIN: Final[int] = 4  # CDR alignment counts from the end of the encapsulation header
 
 
-def _check_anchors(anchors: NDArrayFloat32) -> NDArrayFloat32:
-    if anchors.ndim != 3 or anchors.shape[1:] != (NUM_FUTURE_STEPS, 2):
-        raise ValueError(f"anchors: expected shape (K, {NUM_FUTURE_STEPS}, 2), got {anchors.shape}")
-    return np.ascontiguousarray(anchors, dtype=np.float32)
-
-
-def anchors_msg(anchors: NDArrayFloat32) -> Float32MultiArray:
-    """The kept anchors as a ``Float32MultiArray`` (layout ``anchor`` x ``step`` x ``xy``).
-
-    Args:
-        anchors: (K, 60, 2) float32 anchors in the output frame (K may be 0).
-
-    Returns:
-        The message; ``data`` is row-major (anchor, step, xy), ``data_offset`` 0.
-    """
-    arr = _check_anchors(anchors)
-    k = int(arr.shape[0])
-    msg = Float32MultiArray(check_fields=True)  # setter keeps our buffer
-    msg.layout.dim = [
-        MultiArrayDimension(label="anchor", size=k, stride=k * NUM_FUTURE_STEPS * 2),
-        MultiArrayDimension(label="step", size=NUM_FUTURE_STEPS, stride=NUM_FUTURE_STEPS * 2),
-        MultiArrayDimension(label="xy", size=2, stride=2),
-    ]
-    data = array.array("f")
-    data.frombytes(arr.reshape(-1).view(np.uint8).data)
-    msg.data = data
-    return msg
-
-
 def anchors_from_msg(msg: Float32MultiArray) -> NDArrayFloat32:
-    """Inverse of :func:`anchors_msg` for consumers and tests: (K, 60, 2) float32.
+    """Inverse of :func:`anchors_buffer_msg` for consumers and tests: (K, 60, 2) float32.
 
     Raises:
         ValueError: a layout other than ``anchor`` x ``step`` x ``xy``.
@@ -117,21 +89,6 @@ def anchors_from_msg(msg: Float32MultiArray) -> NDArrayFloat32:
         raise ValueError(f"anchors: unexpected layout {dims}")
     flat = np.frombuffer(msg.data, dtype=np.float32)
     return flat.reshape(dims[0][1], NUM_FUTURE_STEPS, 2)
-
-
-def anchor_ids_msg(anchor_ids: Any) -> UInt32MultiArray:
-    """Each kept anchor's index in its set, as a ``UInt32MultiArray`` (dim ``anchor``).
-
-    Args:
-        anchor_ids: (K,) indices.
-
-    Returns:
-        The message.
-    """
-    ids = np.ascontiguousarray(anchor_ids, dtype=np.uint32).reshape(-1)
-    data = array.array("I")
-    data.frombytes(ids.view(np.uint8).data)
-    return anchor_ids_buffer_msg(data)
 
 
 def anchor_ids_buffer_msg(ids: array.array[int]) -> UInt32MultiArray:
@@ -148,45 +105,6 @@ def anchor_ids_buffer_msg(ids: array.array[int]) -> UInt32MultiArray:
     msg.layout.dim = [MultiArrayDimension(label="anchor", size=len(ids), stride=len(ids))]
     msg.data = ids
     return msg
-
-
-@njit(cache=True)
-def _pack_cloud(
-    anchors: Any, anchor_ids: Any, out_f32: Any, out_u32: Any
-) -> None:  # pragma: no cover
-    k, t = anchors.shape[0], anchors.shape[1]
-    for i in range(k):
-        aid = anchor_ids[i]
-        for j in range(t):
-            base = (i * t + j) * 4
-            out_f32[base] = anchors[i, j, 0]
-            out_f32[base + 1] = anchors[i, j, 1]
-            out_f32[base + 2] = 0.0
-            out_u32[base + 3] = aid
-
-
-def anchor_cloud_msg(anchors: NDArrayFloat32, anchor_ids: Any, header: Header) -> PointCloud2:
-    """The kept anchors as a ``PointCloud2``: one row per anchor, one column per future step.
-
-    Args:
-        anchors: (K, 60, 2) float32 anchors in the output frame.
-        anchor_ids: (K,) each anchor's index in its set (the ``anchor_id`` field).
-        header: the input's stamp and the output frame.
-
-    Returns:
-        The message (height K, width 60, point_step 16, little endian, dense).
-    """
-    arr = _check_anchors(anchors)
-    ids = np.ascontiguousarray(anchor_ids, dtype=np.uint32).reshape(-1)
-    if ids.shape[0] != arr.shape[0]:
-        raise ValueError(f"anchor_ids: {ids.shape[0]} ids for {arr.shape[0]} anchors")
-    k, t = int(arr.shape[0]), int(arr.shape[1])
-    nbytes = k * t * CLOUD_POINT_STEP
-    data = array.array("B", b"\x00") * nbytes
-    if nbytes:
-        buf = np.frombuffer(data, dtype=np.uint8)
-        _pack_cloud(arr, ids, buf.view(np.float32), buf.view(np.uint32))
-    return _cloud_shell(header, k, t, data)
 
 
 def anchors_buffer_msg(xy: array.array[float], m: int) -> Float32MultiArray:
@@ -225,38 +143,6 @@ def anchor_set_msg(result: AnchorResult, header: Header) -> AnchorSet:
     msg.xy = result.xy  # kept, not copied (check_fields)
     msg.dac_fallback = bool(result.dac_fallback)
     return msg
-
-
-def anchor_messages(
-    local_set: NDArrayFloat32,
-    anchor_ids: Any,
-    pose: tuple[float, float, float],
-    placed: bool,
-    header: Header,
-    pool: Executor | None = None,
-    parts: int = 1,
-) -> tuple[Float32MultiArray, PointCloud2]:
-    """``anchors`` and ``anchor_cloud`` of the kept anchors, placed straight into the buffers.
-
-    Equal to ``anchors_msg(a)`` and ``anchor_cloud_msg(a, ids, header)`` of the placed anchors
-    ``a`` (one ``trajset_ros.dac.pose_kernel.place_kept`` pass).
-
-    Args:
-        local_set: (K, 60, 2) float32 set in the actor frame.
-        anchor_ids: (M,) indices of the kept anchors in the set.
-        pose: (x, y, yaw) to place at.
-        placed: place at the pose (output frame ``map``) or keep the actor frame.
-        header: the cloud's header (input stamp, output frame).
-        pool: helper threads to split the anchors over, or None.
-        parts: number of chunks with a pool.
-
-    Returns:
-        (Float32MultiArray, PointCloud2).
-    """
-    kept = place_kept(local_set, anchor_ids, pose, placed, cloud=True, pool=pool, parts=parts)
-    m = int(kept.ids.shape[0])
-    cloud = kept.cloud if kept.cloud is not None else array.array("B")
-    return anchors_buffer_msg(kept.xy, m), cloud_buffer_msg(header, m, cloud)
 
 
 def _cloud_shell(header: Header, k: int, t: int, data: array.array[int]) -> PointCloud2:

@@ -82,7 +82,7 @@ def _greedy_kernel(
                     dy = my[j] - my[i]
                     if dx * dx + dy * dy < tau2:
                         d = _ade_bounded(
-                            trajs[i], trajs[j], segm[i], segm[j], starts, buf, tau, True
+                            trajs[i], trajs[j], segm[i], segm[j], starts, buf, tau
                         )
                         if d < tau:
                             dup = True
@@ -192,7 +192,7 @@ def _pairs_kernel(
             dy = my[j] - my[i]
             if dx * dx + dy * dy >= tau2:
                 continue
-            d = _ade_bounded(trajs[i], trajs[j], segm[i], segm[j], starts, buf, tau, True)
+            d = _ade_bounded(trajs[i], trajs[j], segm[i], segm[j], starts, buf, tau)
             if d < tau:
                 if fill:
                     out_a[offsets[i] + c] = i

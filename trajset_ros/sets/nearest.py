@@ -146,14 +146,13 @@ def _ade_bounded(
     starts: NDArrayInt,
     buf: NDArrayFloat64,
     bound: float,
-    strict: bool,
 ) -> float:
     """ADE of a and b, or +inf as soon as it provably exceeds ``bound``.
 
     ``sa``/``sb`` are the (S, 2) segment means. The abandon tests use a limit inflated by a
     relative 1e-12 so that rounding never abandons a pair at exactly ``bound``: the caller makes
-    the final comparison on the returned ADE (``< bound`` with ``strict`` for dedup, ``<=`` to
-    keep ties in the nearest search). ``strict`` only allows abandoning at equality.
+    the final comparison on the returned ADE (``< bound`` for dedup, ``<=`` to keep ties in the
+    nearest search).
     """
     nseg = starts.shape[0] - 1
     num_steps = a.shape[0]
@@ -220,7 +219,7 @@ def _nearest_kernel(
             dy = set_my[p] - qmy
             if dx * dx + dy * dy > best * best * _SLACK2:
                 continue
-            d = _ade_bounded(q, set_sorted[p], qs, set_segm[p], starts, buf, best, False)
+            d = _ade_bounded(q, set_sorted[p], qs, set_segm[p], starts, buf, best)
             if d < best or (d == best and order[p] < best_idx):
                 best = d
                 best_idx = order[p]

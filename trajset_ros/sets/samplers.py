@@ -301,7 +301,7 @@ def _gain_one(
                 dx = q_mx[q] - cmx
                 dy = q_my[q] - cmy
                 if dx * dx + dy * dy < cq * cq:
-                    d = _ade_bounded(q_trajs[q], c_traj, q_segm[q], c_segm, starts, buf, cq, True)
+                    d = _ade_bounded(q_trajs[q], c_traj, q_segm[q], c_segm, starts, buf, cq)
                     if d < cq:
                         gain += cq - d
                         if apply:

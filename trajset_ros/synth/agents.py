@@ -27,7 +27,6 @@ from trajset_ros.synth.motion import (
 )
 from trajset_ros.synth.network import RoadNetwork
 
-CATEGORY_TRACK_FRAGMENT: Final[int] = 0
 CATEGORY_UNSCORED: Final[int] = 1
 CATEGORY_SCORED: Final[int] = 2
 CATEGORY_FOCAL: Final[int] = 3
@@ -247,12 +246,6 @@ def _pedestrian(
     t0, t1 = _window(rng, category)
     st = states_from_motion(xy, tan, rng, pos_sigma=0.06, heading_sigma=0.08).window(t0, t1)
     return AgentTrack(track_id, "pedestrian", category, st)
-
-
-def heading_change(headings: NDArrayFloat64) -> float:
-    """Net heading change (rad) along a heading sequence (unwrapped)."""
-    u = np.unwrap(headings)
-    return float(u[-1] - u[0]) if len(u) else 0.0
 
 
 def clip_to_crop(track: AgentTrack, keep_pts: NDArrayFloat64, radius: float) -> AgentTrack | None:
