@@ -38,13 +38,13 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-orjson</exec_depend>
-  <!-- trajset_ros/testing/fuzz.py (installed with the package: the hostile-input strategies
-       that test/test_fuzz.py and bench/fuzz.py share) imports hypothesis at import time. -->
-  <exec_depend>python3-hypothesis</exec_depend>
   <!-- pip only (no rosdep key; installed from requirements.txt / requirements-av2.txt):
        pip: av2 mcap mcap_ros2 rosbags pyarrow dask distributed lz4 zstandard -->
 
   <test_depend>python3-pytest</test_depend>
+  <!-- test/support/fuzz.py (the hostile-input strategies test/test_fuzz.py and bench/fuzz.py
+       share; not in the wheel) -->
+  <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-psutil</test_depend>
   <test_depend>python3-pil</test_depend>
   <test_depend>lifecycle_msgs</test_depend>

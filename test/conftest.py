@@ -26,13 +26,13 @@ import rclpy  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-
-from trajset_ros.ros.client import wait_until  # noqa: E402
-from trajset_ros.testing.fixture_map import (  # noqa: E402
+from support.fixture_map import (  # noqa: E402
     FORECASTING_SCENARIO_ID,
     SENSOR_LOG_ID,
     fixtures_root,
 )
+
+from trajset_ros.ros.client import wait_until  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 

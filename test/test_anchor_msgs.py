@@ -220,6 +220,7 @@ def test_fused_messages_equal_the_messages_of_the_placed_anchors(
     k: int, seed: int, x: float, y: float, yaw: float, placed: bool
 ) -> None:
     from trajset_ros.dac.placement import place_set
+
     local = (np.random.default_rng(seed).normal(size=(k, 60, 2)) * 20).astype(np.float32)
     ids = np.flatnonzero(np.random.default_rng(seed + 1).random(k) < 0.6).astype(np.uint32)
     want = place_set(local[ids], x, y, yaw) if placed else local[ids]
@@ -231,6 +232,7 @@ def test_fused_messages_equal_the_messages_of_the_placed_anchors(
 
 def test_split_filling_equals_one_pass() -> None:
     from trajset_ros.core.parallel import kernel_pool
+
     local = (np.random.default_rng(3).normal(size=(3000, 60, 2)) * 20).astype(np.float32)
     ids = np.flatnonzero(np.random.default_rng(4).random(3000) < 0.7).astype(np.uint32)
     pose = (12.5, -40.25, 0.7)

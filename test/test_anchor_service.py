@@ -9,6 +9,18 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from support.fixture_map import (
+    AGAINST_XY,
+    AGAINST_YAW,
+    FOCAL_SPEED,
+    FOCAL_XY,
+    FOCAL_YAW,
+    STRAIGHT_XY,
+    STRAIGHT_YAW,
+    drivable_union,
+    exact_inside,
+)
+from support.sets import write_fixture_sets
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
@@ -27,18 +39,6 @@ from trajset_ros.serve.causes import (
 from trajset_ros.serve.query import TrackQuery
 from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.sets.artifacts import load_manifest
-from trajset_ros.testing.fixture_map import (
-    AGAINST_XY,
-    AGAINST_YAW,
-    FOCAL_SPEED,
-    FOCAL_XY,
-    FOCAL_YAW,
-    STRAIGHT_XY,
-    STRAIGHT_YAW,
-    drivable_union,
-    exact_inside,
-)
-from trajset_ros.testing.sets import write_fixture_sets
 
 
 @pytest.fixture(scope="module")

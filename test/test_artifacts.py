@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from trajset_ros.core.validation import TrajectoryArrayError
 from trajset_ros.sets.artifacts import (
     ArtifactError,
     load_manifest,
@@ -69,14 +70,18 @@ def test_corrupt_and_tampered_files_are_refused(tmp_path: Path) -> None:
 
 
 def test_bad_sets_are_refused_before_writing(tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(TrajectoryArrayError, match="expected 60 steps"):
         save_set(tmp_path / "x.npz", np.zeros((3, 59, 2)), {})
-    with pytest.raises(ValueError, match="empty"):
+    with pytest.raises(TrajectoryArrayError, match="shape"):
+        save_set(tmp_path / "x.npz", np.zeros((3, 60, 3)), {})
+    with pytest.raises(TrajectoryArrayError, match="empty"):
         save_set(tmp_path / "x.npz", np.zeros((0, 60, 2)), {})
     bad = _traj(3)
     bad[1, 4, 0] = np.nan
-    with pytest.raises(ValueError, match="NaN"):
+    with pytest.raises(TrajectoryArrayError, match="NaN"):
         save_set(tmp_path / "x.npz", bad, {})
+    with pytest.raises(TrajectoryArrayError, match="infinite"):  # beyond float32
+        save_set(tmp_path / "x.npz", _traj(2).astype(np.float64) * 1e300, {})
     assert not (tmp_path / "x.npz").exists()
 
 

@@ -10,6 +10,8 @@ import pytest
 from conftest import RosHarness
 from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
+from support.fixture_map import drivable_union, exact_inside
+from support.sets import write_fixture_sets
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.ros.anchor_msgs import anchors_from_msg
@@ -21,8 +23,6 @@ from trajset_ros.ros.client import NodeClient
 from trajset_ros.ros.node import TrajsetNode
 from trajset_ros.ros.topics import OUTPUT_ANCHORS, OUTPUT_SCENE
 from trajset_ros.sets.artifacts import load_manifest
-from trajset_ros.testing.fixture_map import drivable_union, exact_inside
-from trajset_ros.testing.sets import write_fixture_sets
 
 OUT = "/trajset_node/output"
 NODE_OUTPUTS = [

@@ -321,11 +321,11 @@ def test_play_without_latch_delay_gets_the_first_state_answered(
     The auto latch delay (None, the CLI's default) waits for the map's subscriber and its
     acknowledgement, then lets the node build it: the first state is answered."""
     from rclpy.parameter import Parameter
+    from support.sets import write_fixture_sets
 
     from trajset_ros.ros.client import NodeClient
     from trajset_ros.ros.node import TrajsetNode
     from trajset_ros.ros.topics import OUTPUT_SCENE
-    from trajset_ros.testing.sets import write_fixture_sets
 
     manifest = write_fixture_sets(tmp_path / "sets")
     node = TrajsetNode(

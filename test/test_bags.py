@@ -493,7 +493,7 @@ def test_partial_focal_track_and_av2_serializer_scene(tmp_path: Path) -> None:
     from av2.datasets.motion_forecasting.scenario_serialization import (
         load_argoverse_scenario_parquet,
     )
-    from av2_scenes import write_scenario
+    from support.av2_scenes import write_scenario
 
     parquet = write_scenario(tmp_path / "in" / "s", "partial", seed=4, focal_steps=range(10, 100))
     bag = convert_scene(collect_scenarios([parquet])[0], tmp_path / "out")

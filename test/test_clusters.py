@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 from std_msgs.msg import Header
+from support.fixture_map import FOCAL_XY, FOCAL_YAW, STRAIGHT_XY, STRAIGHT_YAW
+from support.sets import write_fixture_sets, write_state_fixture_sets
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.ros.anchor_msgs import anchor_set_msg, scene_msg
@@ -16,8 +18,6 @@ from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.sets.artifacts import ArtifactError, load_manifest
 from trajset_ros.sets.clusters import ClusterScheme, ClusterSchemeError, ancestors
-from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW, STRAIGHT_XY, STRAIGHT_YAW
-from trajset_ros.testing.sets import write_fixture_sets, write_state_fixture_sets
 
 STATE = ClusterScheme()
 

@@ -10,10 +10,10 @@ from pathlib import Path
 from typing import Any
 
 from conftest import REPO_ROOT
+from support.fixture_map import FOCAL_XY, FOCAL_YAW
+from support.sets import write_fixture_sets
 
 from trajset_ros.ros.client import stop_process
-from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
-from trajset_ros.testing.sets import write_fixture_sets
 
 
 def _run_example(script: str, manifest: Path, map_path: Path) -> dict[str, Any]:

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from support.motion_profiles import generate_futures
 
 from trajset_ros.core.validation import TrajectoryArrayError
 from trajset_ros.sets import dedup, metrics, reference, registry
 from trajset_ros.sets.samplers import SamplerError
-from trajset_ros.testing.motion_profiles import generate_futures
 
 
 @pytest.fixture(scope="module")

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.motion_profiles import generate_futures
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
@@ -13,7 +14,6 @@ from trajset_ros.dac import raster as da
 from trajset_ros.dac.exact import ExactDrivableArea, dac
 from trajset_ros.dac.pose_kernel import dac_mask_exact_at_pose
 from trajset_ros.dac.reference import dac_mask_shapely
-from trajset_ros.testing.motion_profiles import generate_futures
 
 FOCAL_XY = np.array([-421.92, 1445.48])
 FOCAL_HEADING = 1.4896

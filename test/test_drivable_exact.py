@@ -10,6 +10,8 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.ndimage import distance_transform_cdt
+from support.fixture_map import drivable_union
+from support.motion_profiles import generate_futures
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
@@ -25,8 +27,6 @@ from trajset_ros.dac.exact import ExactDrivableArea, polygons_contain
 from trajset_ros.dac.pose_kernel import arc_lengths, dac_mask_exact_at_pose
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.dac.reference import dac_mask_exact_at_pose_per_point, dac_mask_shapely
-from trajset_ros.testing.fixture_map import drivable_union
-from trajset_ros.testing.motion_profiles import generate_futures
 
 
 def _area(polygons: list[np.ndarray], res: float) -> ExactDrivableArea:

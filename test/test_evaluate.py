@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from support.sets import write_builder_named_sets
 
 from trajset_ros.av2.scenarios import find_scenarios, load_focal_track, load_map
 from trajset_ros.cli.main import main
@@ -24,7 +25,6 @@ from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.sets.artifacts import load_manifest
 from trajset_ros.sets.clusters import ClusterScheme
 from trajset_ros.sets.provenance import BuildScenes
-from trajset_ros.testing.sets import write_builder_named_sets
 
 K = 120
 SETS = (
@@ -182,8 +182,9 @@ def test_an_over_budget_map_is_refused_before_it_is_read(
     fixture_scenario_dir: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """evaluate reads a map as the map layer does: the size is checked on the file's stat."""
+    from trajset_ros.av2.focal import SKIP_BAD_MAP
     from trajset_ros.core.budget import ENV_VAR
-    from trajset_ros.evaluate.scenes import SKIP_BAD_MAP, SceneSkipError
+    from trajset_ros.evaluate.scenes import SceneSkipError
 
     monkeypatch.setenv(ENV_VAR, "map_json=10K")
     (ref,) = av2_scene_refs([fixture_scenario_dir])

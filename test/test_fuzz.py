@@ -11,9 +11,8 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
-
-from trajset_ros.testing.fuzz import run_target, scratch_dir
-from trajset_ros.testing.fuzz_targets import build_targets
+from support.fuzz import run_target, scratch_dir
+from support.fuzz_targets import build_targets
 
 EXAMPLES = 60
 

@@ -11,13 +11,13 @@ from conftest import RosHarness
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.parameter import Parameter
+from support.fixture_map import FOCAL_XY, FOCAL_YAW
+from support.sets import write_fixture_sets
 
 from trajset_ros.ros.client import NodeClient, wait_until
 from trajset_ros.ros.lifecycle_node import TrajsetLifecycleNode
 from trajset_ros.ros.topics import OUTPUT_SCENE, OUTPUT_SELECTION
 from trajset_ros.ros.track_msgs import odometry_msg
-from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
-from trajset_ros.testing.sets import write_fixture_sets
 
 NODE = "/trajset_node"
 

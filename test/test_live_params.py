@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 from conftest import RosHarness
 from rclpy.parameter import Parameter
+from support.fixture_map import FOCAL_XY, FOCAL_YAW
+from support.sets import write_fixture_sets
 from test_node_selection import start_node
 
 from trajset_ros.ros.client import NodeClient
@@ -19,8 +21,6 @@ from trajset_ros.ros.node import TrajsetNode
 from trajset_ros.ros.topics import OUTPUT_ANCHOR_SET, OUTPUT_SCENE, OUTPUT_SELECTION
 from trajset_ros.serve.settings import DEFAULT_DAC_MARGIN_M
 from trajset_ros.sets.artifacts import load_manifest
-from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
-from trajset_ros.testing.sets import write_fixture_sets
 
 SPEED = 1.85
 

@@ -11,6 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.hostile_maps import (
+    overlapping_squares_map_json,
+    square_map_json,
+    star_map_json,
+)
 
 from trajset_ros.av2.map_cost import (
     BOUNDARY_RADIUS_CELLS,
@@ -24,11 +29,6 @@ from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.dac.boundary import edge_cells
 from trajset_ros.dac.margin import QUAD_SEGMENTS, grown_rings
 from trajset_ros.dac.raster import DrivableAreaRaster
-from trajset_ros.testing.hostile_maps import (
-    overlapping_squares_map_json,
-    square_map_json,
-    star_map_json,
-)
 
 
 def _edges(rings: list[np.ndarray]) -> np.ndarray:

@@ -7,10 +7,10 @@ import pytest
 from av2.datasets.motion_forecasting.eval import metrics as av2_metrics
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from support.motion_profiles import generate_futures
 
 from trajset_ros.core.validation import TrajectoryArrayError
 from trajset_ros.sets import metrics, nearest, reference
-from trajset_ros.testing.motion_profiles import generate_futures
 
 
 def test_ade_fde_match_av2() -> None:

@@ -24,6 +24,19 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
+from support.fixture_map import (
+    AGAINST_XY,
+    AGAINST_YAW,
+    FOCAL_XY,
+    FOCAL_YAW,
+    STRAIGHT_XY,
+    STRAIGHT_YAW,
+    drivable_union,
+    exact_inside,
+    shifted_map_json,
+)
+from support.off_road import off_road_pose
+from support.sets import write_fixture_sets
 from visualization_msgs.msg import Marker
 
 from trajset_ros.av2.vector_map import VectorMap
@@ -38,19 +51,6 @@ from trajset_ros.ros.reference import cloud_to_arrays
 from trajset_ros.ros.topics import OUTPUT_MARKERS, OUTPUTS
 from trajset_ros.ros.track_msgs import odometry_msg
 from trajset_ros.sets.artifacts import ArtifactError, load_manifest
-from trajset_ros.testing.fixture_map import (
-    AGAINST_XY,
-    AGAINST_YAW,
-    FOCAL_XY,
-    FOCAL_YAW,
-    STRAIGHT_XY,
-    STRAIGHT_YAW,
-    drivable_union,
-    exact_inside,
-    shifted_map_json,
-)
-from trajset_ros.testing.off_road import off_road_pose
-from trajset_ros.testing.sets import write_fixture_sets
 
 SPEED = 1.85  # twist of every track state sent
 STRICT_DAC: dict[str, Any] = {  # the paper's rule

@@ -14,6 +14,8 @@ from conftest import REPO_ROOT, RosHarness
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.serialization import serialize_message
+from support.fixture_map import FOCAL_XY, FOCAL_YAW, STRAIGHT_XY, STRAIGHT_YAW
+from support.sets import write_fixture_sets, write_state_fixture_sets
 from trajset_msgs.msg import AnchorSelection, AnchorSet, ServedSets
 
 from trajset_ros.dac.modes import DAC_MODES
@@ -37,8 +39,6 @@ from trajset_ros.ros.track_msgs import odometry_msg, track_query
 from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.sets.artifacts import load_manifest
 from trajset_ros.sets.clusters import ClusterScheme
-from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW, STRAIGHT_XY, STRAIGHT_YAW
-from trajset_ros.testing.sets import write_fixture_sets, write_state_fixture_sets
 
 SPEED = 1.85
 

@@ -68,7 +68,7 @@ def _third_party_imports(folder: Path, skip: tuple[str, ...] = ()) -> set[str]:
 @pytest.mark.parametrize(
     ("folder", "kinds"),
     [
-        # the installed package, trajset_ros/testing/ included (tests and benches share it)
+        # the installed package, test/support/ included (tests and benches share it)
         (REPO_ROOT / PACKAGE, ("exec_depend",)),
         (REPO_ROOT / "launch", ("exec_depend",)),
         (REPO_ROOT / "test", ("exec_depend", "test_depend", "buildtool_depend")),
@@ -77,7 +77,7 @@ def _third_party_imports(folder: Path, skip: tuple[str, ...] = ()) -> set[str]:
 def test_package_xml_declares_every_import(folder: Path, kinds: tuple[str, ...]) -> None:
     deps, pip = _package_xml()
     declared = set().union(*(deps.get(k, set()) for k in kinds)) | pip
-    local = {p.stem for p in (REPO_ROOT / "test").glob("*.py")} | {"conftest"}
+    local = {p.stem for p in (REPO_ROOT / "test").glob("*.py")} | {"conftest", "support"}
     missing = sorted(
         name
         for name in _third_party_imports(folder) - local
@@ -99,6 +99,19 @@ def test_package_xml_declares_nothing_unused_and_scopes_it() -> None:
     stale = sorted(d for d in deps["test_depend"] if keys.get(d, d) not in tests)
     assert not stale, f"test_depend not imported by the tests: {stale}"
     assert not deps["test_depend"] & deps["exec_depend"] - {"ament_index_python"}
+
+
+def test_the_wheel_carries_no_test_code_and_no_dev_dependency(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Fixtures live in test/support/: setup.py's packages hold none, the package imports neither
+    them nor a dev-only dependency (hypothesis, pytest)."""
+    packages = _setup_kwargs(monkeypatch)["packages"]
+    assert packages and all(p == PACKAGE or p.startswith(PACKAGE + ".") for p in packages)
+    assert not [p for p in packages if "testing" in p.split(".") or "support" in p.split(".")]
+    shipped = _third_party_imports(REPO_ROOT / PACKAGE)
+    assert not shipped & {"hypothesis", "pytest", "support"}, sorted(shipped)
+    assert (REPO_ROOT / "test" / "support" / "fuzz.py").is_file()
 
 
 def _setup_kwargs(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:

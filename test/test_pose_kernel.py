@@ -12,6 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.fixture_map import POSES
+from support.motion_profiles import generate_futures
+from support.sets import write_fixture_sets
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.parallel import kernel_pool
@@ -33,9 +36,6 @@ from trajset_ros.dac.reference import dac_mask_exact_at_pose_per_point, outside_
 from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.serve.query import TrackQuery
 from trajset_ros.serve.settings import ServiceSettings
-from trajset_ros.testing.fixture_map import POSES
-from trajset_ros.testing.motion_profiles import generate_futures
-from trajset_ros.testing.sets import write_fixture_sets
 
 
 @pytest.fixture(scope="module")

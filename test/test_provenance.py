@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from support.sets import write_builder_named_sets
 
 from trajset_ros.av2.scenarios import (
     ScenarioError,
@@ -26,7 +27,6 @@ from trajset_ros.sets.provenance import (
     load_build_scenes,
     write_build_scenes,
 )
-from trajset_ros.testing.sets import write_builder_named_sets
 
 EVAL_SETS = (("intersection", "random"), ("non_intersection", "random"), ("all", "random"))
 

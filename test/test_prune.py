@@ -9,6 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
+from support.fixture_map import POSES, drivable_union, exact_inside
+from support.motion_profiles import generate_futures
+from support.off_road import off_road_pose
+from support.sets import write_fixture_sets
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.cli.main import main
@@ -36,10 +40,6 @@ from trajset_ros.serve.causes import REJECT_NO_COMPLIANT_ANCHOR
 from trajset_ros.serve.query import TrackQuery
 from trajset_ros.serve.result import AnchorResult
 from trajset_ros.serve.settings import ServiceSettings, ServiceSettingsError
-from trajset_ros.testing.fixture_map import POSES, drivable_union, exact_inside
-from trajset_ros.testing.motion_profiles import generate_futures
-from trajset_ros.testing.off_road import off_road_pose
-from trajset_ros.testing.sets import write_fixture_sets
 
 SQUARE = np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]])
 # A square with a 10 m cavity open through a 1 m slot: grown by 0.75 m, the slot closes and

@@ -5,9 +5,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from av2_scenes import write_scenario
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from support.av2_scenes import write_scenario
 
 from trajset_ros.av2.focal import (
     SKIP_BAD_MAP,

@@ -9,6 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.fixture_map import FOCAL_XY, FOCAL_YAW
+from support.hostile_maps import square_map_json
+from support.sets import write_fixture_sets
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import quaternion_from_yaw
@@ -23,9 +26,6 @@ from trajset_ros.serve.map_builder import MapBuilder
 from trajset_ros.serve.query import TRACK_ID_MAX_CHARS, TrackQuery
 from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.serve.track_queue import LatestPerTrack
-from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
-from trajset_ros.testing.hostile_maps import square_map_json
-from trajset_ros.testing.sets import write_fixture_sets
 
 
 @pytest.fixture(scope="module")

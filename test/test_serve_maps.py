@@ -11,6 +11,16 @@ from pathlib import Path
 import numpy as np
 import orjson
 import pytest
+from support.fixture_map import FOCAL_XY, FOCAL_YAW
+from support.hostile_maps import (
+    fixture_doc,
+    many_lanes_map_json,
+    mutated_map_json,
+    overlapping_squares_map_json,
+    square_map_json,
+    star_map_json,
+)
+from support.sets import write_fixture_sets
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.dac.boundary import CLEARANCE_CAP, STATE_ON, make_skip_code
@@ -25,16 +35,6 @@ from trajset_ros.serve.causes import (
 )
 from trajset_ros.serve.query import TrackQuery
 from trajset_ros.serve.settings import ServiceSettings
-from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
-from trajset_ros.testing.hostile_maps import (
-    fixture_doc,
-    many_lanes_map_json,
-    mutated_map_json,
-    overlapping_squares_map_json,
-    square_map_json,
-    star_map_json,
-)
-from trajset_ros.testing.sets import write_fixture_sets
 
 
 @pytest.fixture(scope="module")

@@ -67,13 +67,14 @@ def test_a_stamp_whose_nanosec_is_no_time_is_refused(
     sec: int, nanosec: int, ok: bool, fixture_map_path: Path, tmp_path: Path
 ) -> None:
     """nanosec 2**32 - 1 was accepted as a stamp 4.3 s later."""
+    from support.fixture_map import FOCAL_XY, FOCAL_YAW
+    from support.sets import write_fixture_sets
+
     from trajset_ros.av2.vector_map import VectorMap
     from trajset_ros.ros.track_msgs import odometry_msg, track_query
     from trajset_ros.serve.anchor_service import AnchorService
     from trajset_ros.serve.causes import REJECT_BAD_STAMP
     from trajset_ros.serve.settings import ServiceSettings
-    from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
-    from trajset_ros.testing.sets import write_fixture_sets
 
     msg = odometry_msg("t", 0, FOCAL_XY[0], FOCAL_XY[1], FOCAL_YAW)
     msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec

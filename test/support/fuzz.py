@@ -6,7 +6,7 @@ documented error), ``exception`` (an error type outside the documented ones) or 
 (accepted although it must be refused, or a valid answer that is wrong). The test suite runs a
 few examples per target (test/test_fuzz.py); bench/fuzz.py runs thousands and prints the counts.
 The MCAP target's check reads bags, so it lives in the ROS layer
-(:mod:`trajset_ros.testing.fuzz_targets`); its strategy is here.
+(:mod:`support.fuzz_targets`); its strategy is here.
 
 Cases are built from small valid inputs by one or more mutations; a mutation that makes the
 input invalid by the product's rules is marked ``must_refuse``.

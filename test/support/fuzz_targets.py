@@ -1,4 +1,4 @@
-"""The MCAP fuzz target's check and seed bag (see :mod:`trajset_ros.testing.fuzz`).
+"""The MCAP fuzz target's check and seed bag (see :mod:`support.fuzz`).
 
 Kept in the bag layer because it reads bags; the strategy of damaged bytes is in ``testing``.
 """
@@ -12,15 +12,8 @@ from pathlib import Path
 
 from hypothesis import strategies as st
 
-from trajset_ros.core.resources import fixtures_root
-from trajset_ros.ros.bag.errors import BagError
-from trajset_ros.ros.bag.metadata import LATCHED_QOS, TopicSpec
-from trajset_ros.ros.bag.reader import open_bag
-from trajset_ros.ros.bag.writer import BagWriter
-from trajset_ros.serve.anchor_service import AnchorService
-from trajset_ros.serve.settings import ServiceSettings
-from trajset_ros.testing.bombs import write_mcap_bomb
-from trajset_ros.testing.fuzz import (
+from support.bombs import write_mcap_bomb
+from support.fuzz import (
     EXCEPTION,
     OK,
     WRONG_VALID,
@@ -38,7 +31,14 @@ from trajset_ros.testing.fuzz import (
     odometry_cases,
     renamed_copy_cases,
 )
-from trajset_ros.testing.sets import write_fixture_sets
+from support.sets import write_fixture_sets
+from trajset_ros.core.resources import fixtures_root
+from trajset_ros.ros.bag.errors import BagError
+from trajset_ros.ros.bag.metadata import LATCHED_QOS, TopicSpec
+from trajset_ros.ros.bag.reader import open_bag
+from trajset_ros.ros.bag.writer import BagWriter
+from trajset_ros.serve.anchor_service import AnchorService
+from trajset_ros.serve.settings import ServiceSettings
 
 
 def check_open_bag(folder: Path) -> Callable[[Case], Verdict]:
@@ -129,7 +129,7 @@ def build_targets(
 
 
 def bomb_bytes(folder: Path) -> tuple[bytes, ...]:
-    """Compression bombs (:mod:`trajset_ros.testing.bombs`) of 80 MiB messages.
+    """Compression bombs (:mod:`support.bombs`) of 80 MiB messages.
 
     Beyond the 64 MiB budget, in zstd and lz4, honest or declaring 1000 bytes or 1 TiB.
     """

@@ -3,7 +3,7 @@
 :func:`write_fixture_sets` writes a two-cluster (``paper``) manifest without a cluster record;
 :func:`write_state_fixture_sets` one set per cluster of a ``state`` scheme, recorded.
 
-The sets are vehicle-like futures of :mod:`trajset_ros.testing.motion_profiles`.
+The sets are vehicle-like futures of :mod:`support.motion_profiles`.
 """
 
 from __future__ import annotations
@@ -12,11 +12,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Final
 
+from support.motion_profiles import generate_futures
 from trajset_ros.core.constants import CLUSTER_OF_SCENE_TYPE
 from trajset_ros.sets.artifacts import save_set, write_manifest
 from trajset_ros.sets.clusters import ClusterScheme
 from trajset_ros.sets.provenance import BuildScenes, write_build_scenes
-from trajset_ros.testing.motion_profiles import generate_futures
 
 CLUSTERS: Final[tuple[str, ...]] = ("intersection", "non_intersection", "all")
 SERVED_CLUSTER: Final[dict[str, str]] = {
