@@ -20,13 +20,14 @@ last line printed is one JSON object with every figure (medians in ms).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from _figures import print_figures
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -126,7 +127,7 @@ def main() -> None:
             f["one_pass_cloud"] / f["two_pass_cloud"], 2
         )
     svc.close()
-    print(json.dumps(figures))
+    print_figures(figures)
 
 
 if __name__ == "__main__":

@@ -26,6 +26,8 @@ The last line is one JSON object with the figures. Timings on a shared 2-core ma
 
 from __future__ import annotations
 
+from _figures import print_figures
+
 from trajset_ros.core.resources import fixtures_root
 from trajset_ros.ros.env import ensure_local_dds
 
@@ -43,6 +45,8 @@ import threading  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # test/support/
 
 REPO = Path(__file__).resolve().parents[1]
 FIXTURE = fixtures_root() / "forecasting"
@@ -116,8 +120,9 @@ def bench_convert(tmp: Path, n: int, baseline_n: int) -> dict[str, Any]:
 
 def make_manifest(root: Path, k: int = 1000) -> Path:
     """Sets of ``k`` vehicle-like futures per cluster (motion profiles) and their manifest."""
+    from support.motion_profiles import generate_futures
+
     from trajset_ros.sets.artifacts import save_set, write_manifest
-    from trajset_ros.testing.motion_profiles import generate_futures
 
     sets = {}
     for i, cluster in enumerate(("intersection", "non_intersection", "all")):
@@ -355,7 +360,7 @@ def main() -> int:
         if args.only != "replay":
             figures.update(conv)
         if args.only == "convert":
-            print(json.dumps(figures))
+            print_figures(figures)
             return 0
         bags = sorted((tmp / "out2").glob("*.mcap"))[: args.replay_bags]
         for rate in (args.rate, 0.0):
@@ -377,7 +382,7 @@ def main() -> int:
                             bags, rate, True, manifest=manifest, node_process=not in_process
                         )
                     )
-    print(json.dumps(figures))
+    print_figures(figures)
     return 0
 
 

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import os
 import subprocess
 import sys
@@ -34,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import psutil
+from _figures import print_figures
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -305,7 +305,7 @@ def main() -> int:
         "memory_build": memory,
         "peak_rss_target_mb": 2048,
     }
-    print(json.dumps(figures))
+    print_figures(figures)
     return 0
 
 

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import networkx as nx
 import numpy as np
-import orjson
 import shapely
+from _figures import print_figures
 
 from trajset_ros.av2.vector_map import VEHICLE_LANE_TYPES, VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph, clear_lane_graph_cache, get_lane_graph
@@ -162,7 +162,7 @@ def main() -> int:
         "target_per_s": 2000,
         "maps": results,
     }
-    print(orjson.dumps(summary).decode())
+    print_figures(summary)
     return 0
 
 

@@ -28,8 +28,8 @@ import time
 from pathlib import Path
 from typing import Any, Final
 
-import orjson
 from _doc_section import replace_section
+from _figures import print_figures
 
 from trajset_ros.classify.evaluation import (
     DEFAULT_EVAL_SETTINGS,
@@ -262,7 +262,7 @@ def main() -> int:
         },
         "results": results,
     }
-    print(orjson.dumps(summary).decode())
+    print_figures(summary)
     return 0
 
 

@@ -1,6 +1,6 @@
 """Benchmark: DAC mask of a 5,000 x 60 set on the real AV2 fixture map.
 
-The set (trajset_ros.testing.motion_profiles, actor frame) is placed at the fixture's focal pose
+The set (support.motion_profiles, actor frame) is placed at the fixture's focal pose
 (-421.92, 1445.48, heading 1.4896 rad) by the exact kernel (``dac.exact``, the node's and the
 builder's). Same-run baselines: the same kernel looking up every point (``dac.reference``),
 shapely ``contains_xy`` (exact, the reference), numpy indexing of the raster's cell centres, and
@@ -19,13 +19,14 @@ Usage: .venv/bin/python bench/dac.py [--set-size 5000] [--repeats 200] [--margin
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from _figures import print_figures
 
 from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
@@ -45,7 +46,9 @@ from trajset_ros.dac.reference import (
     outside_counts_per_point,
 )
 from trajset_ros.serve.settings import DEFAULT_DAC_MARGIN_M, DEFAULT_DAC_MIN_KEPT
-from trajset_ros.testing.motion_profiles import GENERATOR_NAME, generate_futures
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # test/support/
+from support.motion_profiles import GENERATOR_NAME, generate_futures
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = fixtures_root()
@@ -233,28 +236,26 @@ def main() -> None:
         f"exact pose kernel: median {skip_med:.3f} ms over {args.repeats}; "
         f"numpy raster {np_med:.2f} ms; shapely contains_xy {shp_med:.2f} ms"
     )
-    print(
-        json.dumps(
-            {
-                "benchmark": "dac",
-                "generator": GENERATOR_NAME,
-                "set_shape": list(local.shape),
-                "resolution_m": args.resolution,
-                "raster_shape": list(raster.grid.shape),
-                "raster_build_ms": round(build_med, 2),
-                "raster_first_build_ms": round(build_ms, 2),
-                "sensor_city_map": sensor_info,
-                "dac_exact": round(dac(exact), 5),
-                "dac_raster": round(dac(fast), 5),
-                "disagreement_fraction": disagree,
-                "baseline_numpy_raster_ms": round(np_med, 3),
-                "baseline_shapely_contains_xy_ms": round(shp_med, 3),
-                "baseline_av2": av2_info,
-                "exact_pose_kernel": exact_info,
-                "tolerant": tolerant,
-                "cores": os.cpu_count(),
-            }
-        )
+    print_figures(
+        {
+            "benchmark": "dac",
+            "generator": GENERATOR_NAME,
+            "set_shape": list(local.shape),
+            "resolution_m": args.resolution,
+            "raster_shape": list(raster.grid.shape),
+            "raster_build_ms": round(build_med, 2),
+            "raster_first_build_ms": round(build_ms, 2),
+            "sensor_city_map": sensor_info,
+            "dac_exact": round(dac(exact), 5),
+            "dac_raster": round(dac(fast), 5),
+            "disagreement_fraction": disagree,
+            "baseline_numpy_raster_ms": round(np_med, 3),
+            "baseline_shapely_contains_xy_ms": round(shp_med, 3),
+            "baseline_av2": av2_info,
+            "exact_pose_kernel": exact_info,
+            "tolerant": tolerant,
+            "cores": os.cpu_count(),
+        }
     )
 
 

@@ -24,7 +24,6 @@ Usage: .venv/bin/python bench/evaluate.py [--scenes 400] [--workers 2] [--data R
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import resource
 import subprocess
@@ -34,14 +33,19 @@ import time
 from pathlib import Path
 from typing import Any
 
+from _figures import last_line_figures, print_figures
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # test/support/
+
 ROOT = Path(__file__).resolve().parents[1]
 PROJECTED_SCENES = 25_000
 K = 1000
 
 
 def _sets(root: Path) -> Path:
+    from support.sets import write_builder_named_sets
+
     from trajset_ros.sets.provenance import BuildScenes
-    from trajset_ros.testing.sets import write_builder_named_sets
 
     pairs = [
         (c, s) for s in ("rids", "covernet") for c in ("intersection", "non_intersection", "all")
@@ -112,7 +116,7 @@ def _run(
         text=True,
         env={**os.environ, "PYTHONPATH": str(ROOT)},
     )
-    result: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
+    result: dict[str, Any] = last_line_figures(out.stdout)
     return result
 
 
@@ -125,7 +129,7 @@ def main() -> None:
     args = ap.parse_args()
     if args.one is not None:
         m, d, n, w, c = args.one
-        print(json.dumps(one_run(m, d, int(n), int(w), bool(int(c)))))
+        print_figures(one_run(m, d, int(n), int(w), bool(int(c))))
         return
     with tempfile.TemporaryDirectory() as tmp:
         manifest = _sets(Path(tmp) / "sets")
@@ -161,26 +165,22 @@ def main() -> None:
         "peak RSS vs scenes: "
         + ", ".join(f"{r['scenes']}: {r['peak_rss_mb']:.0f} MB" for r in runs.values())
     )
-    print(
-        json.dumps(
-            {
-                "bench": "evaluate",
-                "scenes": full["scenes"],
-                "workers": args.workers,
-                "scenes_per_s": rate,
-                "scenes_per_s_1_worker": single["scenes_per_s"],
-                "ms_per_scene": full["ms_per_scene"],
-                "projected_25k_minutes": round(projected / 60, 2),
-                "peak_rss_mb_by_scenes": {
-                    str(r["scenes"]): r["peak_rss_mb"] for r in runs.values()
-                },
-                "sensor_log_windows": log_runs["scenes"],
-                "sensor_log_windows_per_s": log_runs["scenes_per_s"],
-                "sensor_log_windows_per_s_1_worker": log_one["scenes_per_s"],
-                "sensor_log_ms_per_window": log_runs["ms_per_scene"],
-                "cores": os.cpu_count(),
-            }
-        )
+    print_figures(
+        {
+            "bench": "evaluate",
+            "scenes": full["scenes"],
+            "workers": args.workers,
+            "scenes_per_s": rate,
+            "scenes_per_s_1_worker": single["scenes_per_s"],
+            "ms_per_scene": full["ms_per_scene"],
+            "projected_25k_minutes": round(projected / 60, 2),
+            "peak_rss_mb_by_scenes": {str(r["scenes"]): r["peak_rss_mb"] for r in runs.values()},
+            "sensor_log_windows": log_runs["scenes"],
+            "sensor_log_windows_per_s": log_runs["scenes_per_s"],
+            "sensor_log_windows_per_s_1_worker": log_one["scenes_per_s"],
+            "sensor_log_ms_per_window": log_runs["ms_per_scene"],
+            "cores": os.cpu_count(),
+        }
     )
 
 

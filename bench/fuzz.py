@@ -1,13 +1,13 @@
 """Hypothesis fuzz of hostile input over every target (issue 16): exceptions and wrong answers.
 
-Targets (:mod:`trajset_ros.testing.fuzz_targets`): map JSON through ``VectorMap.from_json`` and
+Targets (:mod:`support.fuzz_targets`): map JSON through ``VectorMap.from_json`` and
 ``AnchorService.load_map_json`` (star and overlapping-squares drivable areas among them),
 manifests through ``load_manifest(folder).load_served()``, Odometry-shaped track states through
 ``AnchorService.answer`` (denormal quaternions among them), damaged MCAP bytes and compression
 bombs through ``open_bag``, renamed copies of a build scene through the provenance check. A
 case counts as an exception when it raises an error outside the target's
 documented type, and as a wrong valid answer when it is accepted although it must be refused
-or a valid answer is wrong (:mod:`trajset_ros.testing.fuzz`).
+or a valid answer is wrong (:mod:`support.fuzz`).
 
     python bench/fuzz.py [--cases N] [--seed S] [--only TARGET ...]
 
@@ -18,13 +18,16 @@ line per target, then the JSON summary as the last line.
 from __future__ import annotations
 
 import argparse
-import json
 import shutil
 import sys
 import time
+from pathlib import Path
 
-from trajset_ros.testing.fuzz import scratch_dir
-from trajset_ros.testing.fuzz_targets import TARGETS, build_targets
+from _figures import print_figures
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # test/support/
+from support.fuzz import scratch_dir
+from support.fuzz_targets import TARGETS, build_targets
 
 DEFAULT_CASES = 10_000
 
@@ -38,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     names = args.only or list(TARGETS)
     per_target = max(1, -(-args.cases // len(names)))  # at least --cases in all
-    from trajset_ros.testing.fuzz import run_target
+    from support.fuzz import run_target
 
     folder = scratch_dir()
     summary: dict[str, object] = {"seed": args.seed, "targets": {}}
@@ -66,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         summary |= {"cases": total, "exceptions": exceptions, "wrong_valid": wrong}
     finally:
         shutil.rmtree(folder, ignore_errors=True)
-    print(json.dumps(summary))
+    print_figures(summary)
     return 0
 
 

@@ -28,6 +28,8 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from _figures import print_figures
+
 REPO = Path(__file__).resolve().parents[1]
 FIXTURES = Path(os.environ.get("TRAJSET_AV2_FIXTURES", REPO.parent / "shared" / "fixtures" / "av2"))
 TIMEOUT_S = 120.0
@@ -358,9 +360,10 @@ def probe_evaluate_renamed_copy(work: Path, env: dict[str, str]) -> Outcome:
     scene.mkdir(parents=True)
     shutil.copy(src, scene / "scenario_renamed-0001.parquet")
     shutil.copy(src.parent / f"log_map_archive_{sid}.json", scene / "log_map_archive_x.json")
-    sys.path.insert(0, str(REPO))
+    sys.path.insert(0, str(REPO / "test"))  # test/support/
+    from support.sets import write_builder_named_sets
+
     from trajset_ros.sets.provenance import BuildScenes
-    from trajset_ros.testing.sets import write_builder_named_sets
 
     pairs = [("intersection", "random"), ("non_intersection", "random"), ("all", "random")]
     sets = write_builder_named_sets(work / "sets", pairs, 50, "random", BuildScenes.of([sid]))
@@ -458,15 +461,15 @@ BOMB_WALL_S = 1.0
 
 
 def _mcap_bomb(work: Path) -> Path:
-    sys.path.insert(0, str(REPO))
-    from trajset_ros.testing.bombs import write_mcap_bomb
+    sys.path.insert(0, str(REPO / "test"))  # test/support/
+    from support.bombs import write_mcap_bomb
 
     return write_mcap_bomb(work / "bomb.mcap", BOMB_MB * 2**20)
 
 
 def _parquet_bomb(work: Path) -> Path:
-    sys.path.insert(0, str(REPO))
-    from trajset_ros.testing.bombs import write_parquet_bomb
+    sys.path.insert(0, str(REPO / "test"))  # test/support/
+    from support.bombs import write_parquet_bomb
 
     source = next((FIXTURES / "forecasting").glob("*/scenario_*.parquet"))
     write_parquet_bomb(work / "bomb_root" / source.parent.name, source, BOMB_ROWS)
@@ -474,9 +477,10 @@ def _parquet_bomb(work: Path) -> Path:
 
 
 def _fixture_manifest(work: Path) -> Path:
-    sys.path.insert(0, str(REPO))
+    sys.path.insert(0, str(REPO / "test"))  # test/support/
+    from support.sets import write_builder_named_sets
+
     from trajset_ros.sets.provenance import BuildScenes
-    from trajset_ros.testing.sets import write_builder_named_sets
 
     pairs = [("intersection", "random"), ("non_intersection", "random"), ("all", "random")]
     return write_builder_named_sets(work / "sets", pairs, 50, "random", BuildScenes.of(["none"]))
@@ -514,8 +518,8 @@ def _startup_s(env: dict[str, str]) -> float:
     """Wall time of ``trajset bag info`` on a small valid bag: the interpreter and imports."""
     if not _STARTUP:
         with tempfile.TemporaryDirectory() as tmp:
-            sys.path.insert(0, str(REPO))
-            from trajset_ros.testing.bombs import write_mcap_bomb
+            sys.path.insert(0, str(REPO / "test"))  # test/support/
+            from support.bombs import write_mcap_bomb
 
             small = write_mcap_bomb(Path(tmp) / "small.mcap", 1000)
             _STARTUP.append(
@@ -635,7 +639,7 @@ def main(argv: list[str] | None = None) -> int:
         "data_lost": sum(o.data_lost for o in outcomes),
         "results": [asdict(o) for o in outcomes],
     }
-    print(json.dumps(summary))
+    print_figures(summary)
     return 0
 
 

@@ -2,7 +2,7 @@
 
 Same-run baselines: numba brute force (every pair, parallel) on a query subsample, and the
 plain-numpy reference on a smaller subsample, both extrapolated to the full query count.
-Data: trajset_ros.testing.motion_profiles (vehicle-like futures); the set is a seeded random
+Data: support.motion_profiles (vehicle-like futures); the set is a seeded random
 sample of the query pool (T' subset of T_full, as in the paper's LB.minADE).
 
 Usage: .venv/bin/python bench/lb_minade.py [--queries 200000] [--set-size 5000]
@@ -11,16 +11,20 @@ Usage: .venv/bin/python bench/lb_minade.py [--queries 200000] [--set-size 5000]
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import resource
+import sys
 import time
+from pathlib import Path
 
 import numba
 import numpy as np
+from _figures import print_figures
 
 from trajset_ros.sets import metrics, nearest, reference
-from trajset_ros.testing.motion_profiles import GENERATOR_NAME, generate_futures
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # test/support/
+from support.motion_profiles import GENERATOR_NAME, generate_futures
 
 
 def main() -> None:
@@ -98,29 +102,27 @@ def main() -> None:
     ratio = brute_full / fast_s
     print(f"speed-up over numba brute force: {ratio:.1f}x (target: <= 5 s)")
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(
-        json.dumps(
-            {
-                "benchmark": "lb_minade",
-                "generator": GENERATOR_NAME,
-                "queries": len(pool),
-                "set_size": len(tset),
-                "lb_min_ade_m": round(lb, 6),
-                "exact_search_s": round(fast_s, 3),
-                "exact_search_min_s": round(min(times), 3),
-                "exact_search_cpu_s": round(float(np.median(cpu)), 3),
-                "numba_bruteforce_subsample_queries": len(sub),
-                "numba_bruteforce_subsample_s": round(brute_s, 3),
-                "numba_bruteforce_extrapolated_s": round(brute_full, 2),
-                "numba_bruteforce_extrapolated_cpu_s": round(brute_cpu * len(pool) / len(sub), 2),
-                "numpy_reference_extrapolated_s": round(numpy_full, 1),
-                "speedup_vs_numba_bruteforce": round(ratio, 2),
-                "max_abs_diff_vs_bruteforce_m": max_diff,
-                "set_metrics_s": round(sm_s, 3),
-                "peak_rss_mb": round(peak_mb, 1),
-                "cores": os.cpu_count(),
-            }
-        )
+    print_figures(
+        {
+            "benchmark": "lb_minade",
+            "generator": GENERATOR_NAME,
+            "queries": len(pool),
+            "set_size": len(tset),
+            "lb_min_ade_m": round(lb, 6),
+            "exact_search_s": round(fast_s, 3),
+            "exact_search_min_s": round(min(times), 3),
+            "exact_search_cpu_s": round(float(np.median(cpu)), 3),
+            "numba_bruteforce_subsample_queries": len(sub),
+            "numba_bruteforce_subsample_s": round(brute_s, 3),
+            "numba_bruteforce_extrapolated_s": round(brute_full, 2),
+            "numba_bruteforce_extrapolated_cpu_s": round(brute_cpu * len(pool) / len(sub), 2),
+            "numpy_reference_extrapolated_s": round(numpy_full, 1),
+            "speedup_vs_numba_bruteforce": round(ratio, 2),
+            "max_abs_diff_vs_bruteforce_m": max_diff,
+            "set_metrics_s": round(sm_s, 3),
+            "peak_rss_mb": round(peak_mb, 1),
+            "cores": os.cpu_count(),
+        }
     )
 
 

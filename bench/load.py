@@ -12,7 +12,6 @@ synthetic scenes (``trajset synth``). The last line is one JSON object with the 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import tempfile
@@ -20,6 +19,8 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
+
+from _figures import print_figures
 
 from trajset_ros.core.resources import fixtures_root
 
@@ -120,7 +121,7 @@ def main() -> int:
             print(f"{name} ({len(items)} scenes):")
             for k, v in row.items():
                 print(f"  {k:<40} {v}")
-    print(json.dumps(results, sort_keys=True))
+    print_figures(results, sort_keys=True)
     return 0
 
 

@@ -25,7 +25,6 @@ node's map callback group did). Last line: one JSON object.
 from __future__ import annotations
 
 import argparse
-import json
 import resource
 import sys
 import threading
@@ -34,26 +33,31 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from _figures import print_figures
+
 from trajset_ros.ros.env import ensure_local_dds
 
 ensure_local_dds()
 
 import numpy as np  # noqa: E402
 
+from trajset_ros.core.summary import latency_summary_ms  # noqa: E402
 from trajset_ros.serve.anchor_service import AnchorService  # noqa: E402
 from trajset_ros.serve.causes import MapRejectedError  # noqa: E402
 from trajset_ros.serve.query import TrackQuery  # noqa: E402
-from trajset_ros.testing.fixture_map import POSES  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from serve_probes import _hostile_maps, _rss_mb, fixture_service  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # test/support/
+from support.fixture_map import POSES  # noqa: E402
 
 
 def _own_hostile_maps() -> Any:
     """``testing/hostile_maps.py`` of this bench's checkout (a before-checkout lacks the star)."""
     import importlib.util
 
-    path = Path(__file__).resolve().parents[1] / "trajset_ros/testing/hostile_maps.py"
+    path = Path(__file__).resolve().parents[1] / "test/support/hostile_maps.py"
     spec = importlib.util.spec_from_file_location("own_hostile_maps", path)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
@@ -98,15 +102,15 @@ def answer_while(svc: AnchorService, busy: Callable[[], bool], min_s: float) -> 
         maps.add(r.map_id)
         invalid += not r.valid
         i += 1
-    a = np.asarray(lat) * 1e3
+    summary = latency_summary_ms(lat)
     gaps = np.diff(np.asarray([t_start, *ends])) * 1e3
     return {
         "answers": len(lat),
         "invalid": invalid,
         "seconds": round(time.perf_counter() - t_start, 3),
-        "p50_ms": round(float(np.percentile(a, 50)), 3),
-        "p99_ms": round(float(np.percentile(a, 99)), 3),
-        "max_ms": round(float(a.max()), 3),
+        "p50_ms": round(summary["p50"], 3),
+        "p99_ms": round(summary["p99"], 3),
+        "max_ms": round(summary["max"], 3),
         "max_gap_ms": round(float(gaps.max()), 3),
         "maps_answered": len(maps),
     }
@@ -203,7 +207,7 @@ def main() -> None:
     for name in ("baseline", "refused", "built", "superseded", "star", "squares"):
         if name in figures:
             print(f"{name:10s} " + ", ".join(f"{k} {v}" for k, v in figures[name].items()))
-    print(json.dumps(figures))
+    print_figures(figures)
 
 
 if __name__ == "__main__":

@@ -6,8 +6,11 @@ import sys
 from pathlib import Path
 from typing import Final
 
-from trajset_ros.testing.fixture_map import POSES, fixture_map_path
-from trajset_ros.testing.sets import write_fixture_sets
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # test/support/
+from support.fixture_map import POSES, fixture_map_path
+from support.sets import write_fixture_sets
+
+from trajset_ros.core.summary import latency_summary_ms
 
 __all__ = ["POSES", "REPO_ROOT", "build_manifest", "percentiles_ms", "require_fixture_map"]
 
@@ -29,18 +32,11 @@ def build_manifest(root: Path, k: int, seed: int = 0) -> Path:
 
 
 def percentiles_ms(seconds: list[float]) -> dict[str, float]:
-    """p50 / p90 / p99 / max / mean in milliseconds."""
-    import numpy as np
-
-    a = np.asarray(seconds, dtype=np.float64) * 1e3
-    if a.size == 0:
+    """p50 / p90 / p99 / max (``core.summary.latency_summary_ms``) and mean, in milliseconds."""
+    summary = latency_summary_ms(seconds)
+    if not summary:
         return {}
-    p50, p90, p99 = np.percentile(a, [50, 90, 99])
-    return {
-        "p50": round(float(p50), 3),
-        "p90": round(float(p90), 3),
-        "p99": round(float(p99), 3),
-        "max": round(float(a.max()), 3),
-        "mean": round(float(a.mean()), 3),
-        "n": int(a.size),
-    }
+    out: dict[str, float] = {k: round(v, 3) for k, v in summary.items()}
+    out["mean"] = round(sum(seconds) * 1e3 / len(seconds), 3)
+    out["n"] = len(seconds)
+    return out

@@ -44,6 +44,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from _figures import print_figures
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from trajset_ros.ros.env import ensure_local_dds
@@ -700,7 +702,7 @@ def main() -> None:
         rclpy.shutdown(context=ctx)
     figures["targets"] = targets(figures)
     figures["note"] = "2 cores of a shared VM host: noisy; re-run for figures"
-    print(json.dumps(figures))
+    print_figures(figures)
 
 
 class _Done(Exception):  # noqa: N818 - control flow, not an error

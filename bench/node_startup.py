@@ -16,13 +16,14 @@ Run: ``.venv/bin/python bench/node_startup.py`` (``--runs``, ``--anchors``). Las
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from _figures import print_figures
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -38,7 +39,9 @@ from rclpy.parameter import Parameter  # noqa: E402
 from trajset_ros.ros.client import node_command  # noqa: E402
 from trajset_ros.ros.node import TrajsetNode  # noqa: E402
 from trajset_ros.sets.clusters import ClusterScheme  # noqa: E402
-from trajset_ros.testing.sets import write_state_fixture_sets  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # test/support/
+from support.sets import write_state_fixture_sets  # noqa: E402
 
 FLOOR_CODE = """
 import time, sys
@@ -129,7 +132,7 @@ def main() -> None:
     print(f"floor: spawn -> rclpy node up (ms): {figures['floor_process_rclpy_node_ms']}")
     figures["target_ready_le_1s"] = bool(max(ready) <= 1.0)  # the state manifest's
     figures["note"] = "2 shared cores, other jobs running: noisy"
-    print(json.dumps(figures))
+    print_figures(figures)
 
 
 if __name__ == "__main__":

@@ -28,6 +28,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from _figures import print_figures
+
 REPO = Path(__file__).resolve().parents[1]
 SIZES = ["--sizes", "4", "8", "--samplers", "random", "rids", "--taus", "0.2"]
 BUILD_OPTS = [*SIZES, "--dac-scenes", "3", "--workers", "1", "--no-progress", "--chunk-size", "8"]
@@ -548,15 +550,13 @@ def main() -> int:
         )
         for n in r["notes"]:
             print(f"  - {n}")
-    print(
-        json.dumps(
-            {
-                "bench": "probe_build",
-                "code": str(args.code),
-                "rows": rows,
-                "seconds": round(time.perf_counter() - t0, 1),
-            }
-        )
+    print_figures(
+        {
+            "bench": "probe_build",
+            "code": str(args.code),
+            "rows": rows,
+            "seconds": round(time.perf_counter() - t0, 1),
+        }
     )
     return 0
 

@@ -15,13 +15,13 @@ Usage: .venv/bin/python bench/prune_picture.py --manifest SETS/manifest.json --w
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _figures import print_figures
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -129,7 +129,7 @@ def main() -> int:
             f"minADE {f['min_ade_m']} m"
         )
     print(f"wrote {args.out}")
-    print(json.dumps(figures))
+    print_figures(figures)
     return 0
 
 

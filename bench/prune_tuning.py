@@ -33,13 +33,13 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import sys
 import time
 from pathlib import Path
 from typing import Any, Final
 
 from _doc_section import replace_section
+from _figures import print_figures
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -273,7 +273,7 @@ def main(argv: list[str] | None = None) -> int:
         "chosen": None if chosen is None else chosen["rule"],
         "points": points,
     }
-    print(json.dumps(figures))
+    print_figures(figures)
     return 0
 
 

@@ -40,6 +40,10 @@ from typing import Any, Final
 
 import numpy as np
 from _doc_section import replace_section
+from _figures import print_figures
+
+from trajset_ros.core.summary import percentile_interval
+from trajset_ros.evaluate.stats import CONFIDENCE
 
 ROOT: Final[Path] = Path(__file__).resolve().parents[1]
 K: Final[int] = 1000
@@ -267,7 +271,8 @@ def track_bootstrap(
         ok = np.isfinite(v)
         w = weights * ok
         means = (w * np.where(ok, v, 0.0)).sum(1) / np.maximum(w.sum(1), 1)
-        out[name] = (float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5)))
+        lo, hi = percentile_interval(means, CONFIDENCE)
+        out[name] = (float(lo), float(hi))
     return out
 
 
@@ -283,7 +288,8 @@ def gain_interval(
     point = 1.0 - a.mean() / b.mean() if b.mean() > 0 else math.nan
     if not np.isfinite(ga).any():
         return float(point), math.nan, math.nan
-    return float(point), float(np.nanpercentile(ga, 2.5)), float(np.nanpercentile(ga, 97.5))
+    lo, hi = percentile_interval(ga, CONFIDENCE)
+    return float(point), float(lo), float(hi)
 
 
 def figures(scenes: dict[str, dict[str, Any]], seed: int) -> dict[str, Any]:
@@ -551,7 +557,7 @@ def main() -> int:
             begin, end = BEGIN.format(part=args.part, tag=tag), END.format(part=args.part, tag=tag)
             replace_section(args.doc, begin, end, text)
         summary = {k: v for k, v in efig.items() if k != "groups"}
-        print(json.dumps({"part": args.part, "windows": "every", "k": K, **summary, **times}))
+        print_figures({"part": args.part, "windows": "every", "k": K, **summary, **times})
         return 0
     scenes: dict[str, dict[str, Any]] = {}
     for build in BUILDS:
@@ -563,7 +569,7 @@ def main() -> int:
     if args.doc is not None:
         begin, end = BEGIN.format(part=args.part, tag=""), END.format(part=args.part, tag="")
         replace_section(args.doc, begin, end, text)
-    print(json.dumps({"part": args.part, "k": K, "synthetic_scenes": args.scenes, **fig, **times}))
+    print_figures({"part": args.part, "k": K, "synthetic_scenes": args.scenes, **fig, **times})
     return 0
 
 

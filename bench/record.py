@@ -23,6 +23,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from _doc_section import replace_section
+from _figures import last_line_figures
+
+from trajset_ros.core.atomic_io import atomic_write_bytes, write_json_atomic
+
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO / "bench"
 STORE = REPO / "docs" / "bench"
@@ -81,10 +86,9 @@ def run_bench(name: str, extra: list[str]) -> dict[str, Any]:
     sys.stderr.write(proc.stderr[-4000:])
     if proc.returncode != 0:
         raise BenchFailedError(f"bench/record.py: {name} failed (exit {proc.returncode})")
-    lines = [ln for ln in proc.stdout.strip().splitlines() if ln.strip()]
     try:
-        figures = json.loads(lines[-1])
-    except (IndexError, ValueError) as exc:
+        figures = last_line_figures(proc.stdout)
+    except ValueError as exc:
         raise BenchFailedError(f"bench/record.py: {name}: last line is not JSON ({exc})") from None
     return {
         "bench": name,
@@ -117,8 +121,8 @@ def _fmt(v: Any) -> str:
 
 
 def render() -> str:
-    """The generated section of docs/benchmarks.md from docs/bench/*.json."""
-    parts = [BEGIN, "", "## Latest figures (generated)", ""]
+    """The generated section of docs/benchmarks.md (between the markers) from docs/bench/*.json."""
+    parts = ["", "## Latest figures (generated)", ""]
     parts.append(
         "Each table is one bench script's last-line JSON as stored in `docs/bench/<name>.json`"
         " by `bench/record.py` (figures and same-run baselines side by side)."
@@ -140,22 +144,20 @@ def render() -> str:
         rows: list[tuple[str, Any]] = []
         _flatten("", rec["figures"], rows)
         parts += [f"| {k} | {_fmt(v)} |" for k, v in rows]
-    parts += ["", END]
-    return "\n".join(parts) + "\n"
+    return "\n".join(parts) + "\n\n"
 
 
 def write_doc() -> None:
-    """Replace (or append) the generated section of docs/benchmarks.md."""
+    """Replace the generated section of docs/benchmarks.md (``_doc_section``, the one writer).
+
+    A page without the markers gets them after its title line first.
+    """
     text = DOC.read_text() if DOC.exists() else "# Benchmarks\n"
-    section = render()
-    if BEGIN in text and END in text:
-        head, rest = text.split(BEGIN, 1)
-        tail = rest.split(END, 1)[1].lstrip("\n")
-        text = head + section + ("\n" + tail if tail else "")
-    else:
+    if BEGIN not in text or END not in text:
         lines = text.splitlines(keepends=True)
-        text = "".join(lines[:1]) + "\n" + section + "\n" + "".join(lines[1:])
-    DOC.write_text(text)
+        text = "".join(lines[:1]) + f"\n{BEGIN}\n{END}\n\n" + "".join(lines[1:])
+        atomic_write_bytes(DOC, text.encode())
+    replace_section(DOC, BEGIN, END, render())
 
 
 def main() -> int:
@@ -190,7 +192,7 @@ def main() -> int:
             if args.tag:
                 rec["bench"] = f"{name} ({args.tag})"
             stem = f"{name}.{args.tag}" if args.tag else name
-            (STORE / f"{stem}.json").write_text(json.dumps(rec, indent=2, sort_keys=True) + "\n")
+            write_json_atomic(STORE / f"{stem}.json", rec)
             print(f"   {rec['seconds']} s", flush=True)
     write_doc()
     if not args.render_only and failed:

@@ -3,7 +3,7 @@
 Reports time and peak memory per sampler and size, the kept count of random-threshold, RIDS
 rounds, covernet coverage, and LB.minADE of every set over the whole pool (exact), so that
 ``metric`` can be checked against ``random`` at every size.
-Data: trajset_ros.testing.motion_profiles.
+Data: support.motion_profiles.
 
 Usage: .venv/bin/python bench/samplers.py [--pool 200000] [--sizes 1000,...,5000]
        [--samplers metric,random,...] [--no-metrics]
@@ -12,15 +12,19 @@ Usage: .venv/bin/python bench/samplers.py [--pool 200000] [--sizes 1000,...,5000
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import sys
 import threading
 import time
+from pathlib import Path
 
 import psutil
+from _figures import figures_line, print_figures
 
 from trajset_ros.sets import metrics, registry
-from trajset_ros.testing.motion_profiles import GENERATOR_NAME, generate_futures
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # test/support/
+from support.motion_profiles import GENERATOR_NAME, generate_futures
 
 
 class PeakRss:
@@ -94,25 +98,23 @@ def main() -> None:
                 row["lb_min_ade"] = round(metrics.lb_min_ade(pool[res.indices], pool), 4)
                 row["metric_eval_s"] = round(time.perf_counter() - t, 2)
             rows.append(row)
-            print(json.dumps(row))
+            print(f"row: {figures_line(row)}", flush=True)
     lb = {(r["sampler"], r["k"]): r.get("lb_min_ade") for r in rows}
     beats = None
     if not args.no_metrics and "metric" in names and "random" in names:
         beats = all(lb[("metric", k)] < lb[("random", k)] for k in sizes)  # type: ignore[operator]
         print(f"metric lower LB.minADE than random at every size: {beats}")
-    print(
-        json.dumps(
-            {
-                "benchmark": "samplers",
-                "generator": GENERATOR_NAME,
-                "pool": len(pool),
-                "tau": args.tau,
-                "results": rows,
-                "metric_beats_random_at_every_size": beats,
-                "baseline": "random (uniform draw) in the same run",
-                "cores": os.cpu_count(),
-            }
-        )
+    print_figures(
+        {
+            "benchmark": "samplers",
+            "generator": GENERATOR_NAME,
+            "pool": len(pool),
+            "tau": args.tau,
+            "results": rows,
+            "metric_beats_random_at_every_size": beats,
+            "baseline": "random (uniform draw) in the same run",
+            "cores": os.cpu_count(),
+        }
     )
 
 

@@ -26,7 +26,6 @@ import argparse
 import gc
 import importlib
 import importlib.util
-import json
 import math
 import sys
 import tempfile
@@ -34,6 +33,8 @@ import time
 from pathlib import Path
 from types import ModuleType
 from typing import Any
+
+from _figures import print_figures
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -49,16 +50,18 @@ from trajset_ros.serve.anchor_service import AnchorService  # noqa: E402
 from trajset_ros.serve.causes import MapRejectedError  # noqa: E402
 from trajset_ros.serve.query import TrackQuery  # noqa: E402
 from trajset_ros.serve.settings import ServiceSettings  # noqa: E402
-from trajset_ros.testing.fixture_map import POSES, fixture_map_path  # noqa: E402
-from trajset_ros.testing.sets import write_fixture_sets  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # test/support/
+from support.fixture_map import POSES, fixture_map_path  # noqa: E402
+from support.sets import write_fixture_sets  # noqa: E402
 
 
 def _hostile_maps() -> ModuleType:
-    """``trajset_ros.testing.hostile_maps``, from this bench's checkout if the path lacks it."""
+    """``support.hostile_maps``, from this bench's checkout if the path lacks it."""
     try:
-        return importlib.import_module("trajset_ros.testing.hostile_maps")
+        return importlib.import_module("support.hostile_maps")
     except ImportError:
-        path = Path(__file__).resolve().parents[1] / "trajset_ros/testing/hostile_maps.py"
+        path = Path(__file__).resolve().parents[1] / "test/support/hostile_maps.py"
         spec = importlib.util.spec_from_file_location("hostile_maps", path)
         assert spec is not None and spec.loader is not None
         mod = importlib.util.module_from_spec(spec)
@@ -250,7 +253,7 @@ def main() -> None:
             cells = ", ".join(f"{k} {v}" for k, v in row.items())
             print(f"{name:12s} {cells}")
     print(f"baseline: {figures['baseline_valid_poses']} fixture poses answered valid")
-    print(json.dumps(figures))
+    print_figures(figures)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,6 @@ NAME:=VALUE`` overrides a node parameter). Last line: JSON.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -27,6 +26,8 @@ import threading
 import time
 from pathlib import Path
 from typing import Any
+
+from _figures import print_figures
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -237,7 +238,7 @@ def main() -> None:
         stop_process(node_proc)
         ex.shutdown(timeout_sec=1.0)
         rclpy.shutdown(context=ctx)
-    print(json.dumps(figures))
+    print_figures(figures)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,6 @@ the rate a quiet machine reaches. The last line is one JSON object.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shutil
 import tempfile
@@ -20,7 +19,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _figures import print_figures
 
+from trajset_ros.core.summary import quantiles
 from trajset_ros.synth import generate_dataset
 
 
@@ -42,7 +43,7 @@ def _run(out: Path, scenes: int, seed: int, workers: int, writer: str) -> dict[s
         "mean_map_kb": round(float(map_sizes.mean()) / 1000.0, 1),
         "scenes_per_s": round(scenes / dt, 1),
         "mean_kb": round(float(sizes.mean()) / 1000.0, 1),
-        "p95_kb": round(float(np.percentile(sizes, 95)) / 1000.0, 1),
+        "p95_kb": round(float(quantiles(sizes, 95)) / 1000.0, 1),
         "enters_fraction": round(summary["enters_intersection"] / max(1, scenes), 3),
     }
 
@@ -89,18 +90,16 @@ def main() -> None:
             )
             print(f"cpu {writer:5s} {cpu[writer]}", flush=True)
     base = results.get("av2_w1")
-    print(
-        json.dumps(
-            {
-                "bench": "synth",
-                "scenes": args.scenes,
-                "cpus": len(os.sched_getaffinity(0)),
-                "load_avg_1m": round(os.getloadavg()[0], 2),
-                "results": results,
-                "cpu_per_scene": cpu,
-                "baseline": {"name": "av2_w1 (av2 serializer, 1 worker)", **(base or {})},
-            }
-        )
+    print_figures(
+        {
+            "bench": "synth",
+            "scenes": args.scenes,
+            "cpus": len(os.sched_getaffinity(0)),
+            "load_avg_1m": round(os.getloadavg()[0], 2),
+            "results": results,
+            "cpu_per_scene": cpu,
+            "baseline": {"name": "av2_w1 (av2 serializer, 1 worker)", **(base or {})},
+        }
     )
 
 

@@ -17,7 +17,6 @@ JSON object.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -26,12 +25,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _figures import print_figures
 from scipy.stats import ks_2samp
 
 from trajset_ros.av2.sensor_log import load_sensor_log
 from trajset_ros.av2.sensor_windows import enumerate_windows, window_rows
 from trajset_ros.av2.window_split import select_windows, split_tracks
 from trajset_ros.core.resources import fixtures_root
+from trajset_ros.core.summary import quantiles
 from trajset_ros.sets.clusters import DEFAULT_SPEED_EDGES_MPS, ClusterScheme
 from trajset_ros.synth import generate_scene
 from trajset_ros.synth.realism import (
@@ -95,8 +96,8 @@ def _ks_columns(
     for name, j in columns.items():
         ks = ks_2samp(real[:, j], synth[:, j])
         out[name] = {
-            "real_q": np.percentile(real[:, j], QUANTILES).round(2).tolist(),
-            "synth_q": np.percentile(synth[:, j], QUANTILES).round(2).tolist(),
+            "real_q": quantiles(real[:, j], QUANTILES).round(2).tolist(),
+            "synth_q": quantiles(synth[:, j], QUANTILES).round(2).tolist(),
             "ks": round(float(ks.statistic), 3),
             "p": round(float(ks.pvalue), 4),
         }
@@ -241,7 +242,7 @@ def main() -> None:
             "speed_bin_shares": bin_shares(brows),
             "map_extent": np.median(bext, axis=0).round(1).tolist(),
         }
-    print(json.dumps(result))
+    print_figures(result)
 
 
 if __name__ == "__main__":

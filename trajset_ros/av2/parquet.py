@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any, Final
 import numpy as np
 
 from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
+from trajset_ros.core.atomic_io import atomic_output
 from trajset_ros.core.constants import NUM_OBSERVED_STEPS
 
 if TYPE_CHECKING:
@@ -228,7 +229,10 @@ _WRITE: Final[dict[str, Callable[[Path, ScenarioRows], None]]] = {
 
 
 def write_scenario_parquet(path: Path, rows: ScenarioRows, writer: str = WRITER_FAST) -> None:
-    """Write a scenario table atomically (temp file beside it, then rename).
+    """Write a scenario table atomically (``core.atomic_io.atomic_output``: temp file, rename).
+
+    No fsync: scenario files are bulk data that can be remade (synthetic scenes, converted
+    sensor logs); the write is still atomic against a killed process.
 
     Args:
         path: the ``scenario_<id>.parquet`` to write.
@@ -241,10 +245,5 @@ def write_scenario_parquet(path: Path, rows: ScenarioRows, writer: str = WRITER_
     write = _WRITE.get(writer)
     if write is None:
         raise ValueError(f"unknown writer {writer!r}; expected one of {WRITERS}")
-    tmp = path.parent / f".{path.name}.tmp"
-    try:
+    with atomic_output(path, fsync=False) as tmp:
         write(tmp, rows)
-        tmp.replace(path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise

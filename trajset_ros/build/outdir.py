@@ -15,6 +15,7 @@ error naming the folder. Under the lock, the temp files a killed build left (the
 from __future__ import annotations
 
 import fcntl
+import glob
 import json
 import os
 import zipfile
@@ -166,7 +167,7 @@ def remove_stale_temp_files(out: Path, names: Iterable[str], cache: Path) -> int
     """
     removed = 0
     for name in sorted(set(names)):
-        for p in out.glob(f".{_glob_escape(name)}.*.tmp"):
+        for p in out.glob(f".{glob.escape(name)}.*.tmp"):
             if p.is_file():
                 p.unlink(missing_ok=True)
                 removed += 1
@@ -178,10 +179,6 @@ def remove_stale_temp_files(out: Path, names: Iterable[str], cache: Path) -> int
     if removed:
         log(f"{out}: removed {removed} temp file(s) left by a killed build")
     return removed
-
-
-def _glob_escape(name: str) -> str:
-    return "".join(f"[{c}]" if c in "*?[]" else c for c in name)
 
 
 def check_output_folder(

@@ -12,6 +12,8 @@ import io
 import json
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +41,39 @@ def atomic_write_bytes(path: Path, data: bytes, fsync: bool = True) -> None:
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@contextmanager
+def atomic_output(path: Path, fsync: bool = True) -> Iterator[Path]:
+    """A temp path beside ``path`` for a writer that needs a file name (parquet, av2's own).
+
+    On a clean exit the temp file is fsynced (with ``fsync``), given the plain-create mode and
+    renamed onto ``path``; on any error it is removed and ``path`` is left as it was.
+
+    Args:
+        path: destination (its folder is created).
+        fsync: as in :func:`atomic_write_bytes`.
+
+    Yields:
+        The temp path to write (it exists, empty; writers overwrite it).
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        if fsync:
+            fd = os.open(tmp, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        publish_mode(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
         raise
 
 

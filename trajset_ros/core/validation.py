@@ -8,10 +8,10 @@ rather than a numba type error or a silent NaN result.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
-from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.errors import TrajsetError
 
 
@@ -20,18 +20,25 @@ class TrajectoryArrayError(TrajsetError):
 
 
 def check_trajectories(
-    name: str, value: object, *, allow_empty: bool = False, num_steps: int | None = None
-) -> NDArrayFloat64:
-    """Validate an (N, T, 2) trajectory array and return it as C-contiguous float64.
+    name: str,
+    value: object,
+    *,
+    allow_empty: bool = False,
+    num_steps: int | None = None,
+    dtype: Any = np.float64,
+) -> Any:
+    """Validate an (N, T, 2) trajectory array and return it C-contiguous in ``dtype``.
 
     Args:
         name: the argument name, used in error messages.
         value: the array (anything ``np.asarray`` accepts).
         allow_empty: whether N = 0 is acceptable.
         num_steps: the required T, if any (for example the other operand's T).
+        dtype: the returned float type (float64; float32 for set artifacts); the finiteness
+            check is made after the conversion, so a value float32 cannot hold is refused.
 
     Returns:
-        (N, T, 2) float64, C-contiguous (a copy only when needed).
+        (N, T, 2) ``dtype`` array, C-contiguous (a copy only when needed).
 
     Raises:
         TrajectoryArrayError: wrong number of dimensions, last axis not 2, T = 0, wrong T,
@@ -53,7 +60,7 @@ def check_trajectories(
         )
     if arr.shape[0] == 0 and not allow_empty:
         raise TrajectoryArrayError(f"{name}: the set is empty (shape {arr.shape})")
-    out = np.ascontiguousarray(arr, dtype=np.float64)
+    out = np.ascontiguousarray(arr, dtype=dtype)
     if out.size and not np.isfinite(out).all():
         bad = int(np.flatnonzero(~np.isfinite(out).reshape(len(out), -1).all(axis=1))[0])
         raise TrajectoryArrayError(f"{name}: NaN or infinite coordinate in trajectory {bad}")

@@ -20,27 +20,11 @@ from typing import Final
 
 import numpy as np
 
-from trajset_ros.av2.focal import (
-    SKIP_BAD_MAP,
-    SKIP_BAD_SCENARIO,
-    SKIP_MISSING_MAP,
-    SKIP_NO_FOCAL,
-    check_focal,
-)
-from trajset_ros.av2.scenarios import (
-    NoFocalTrackError,
-    ScenarioError,
-    find_scenarios,
-    load_focal_track,
-    source_log_id,
-)
+from trajset_ros.av2.focal import SKIP_REASONS as SCAN_SKIP_REASONS
+from trajset_ros.av2.scan import read_scenario
+from trajset_ros.av2.scenarios import find_scenarios, source_log_id
 from trajset_ros.av2.scenarios import scenario_files as av2_scenario_files
-from trajset_ros.av2.vector_map import (
-    MapFormatError,
-    VectorMap,
-    map_id_from_path,
-    read_map_bytes,
-)
+from trajset_ros.av2.vector_map import VectorMap, map_id_from_path, read_map_bytes
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import CURRENT_STEP, NUM_FUTURE_STEPS, NUM_OBSERVED_STEPS
 from trajset_ros.core.errors import TrajsetError
@@ -53,18 +37,9 @@ PARSED_MAPS_KEPT: Final[int] = 2
 SKIP_NO_FUTURE: Final[str] = "no_future"
 SKIP_BAD_BAG: Final[str] = "bad_bag"
 SKIP_REJECTED_PREFIX: Final[str] = "rejected_"  # + the service's reject cause (e.g. off_map)
-SKIP_REASONS: Final[tuple[str, ...]] = (
-    SKIP_NO_FUTURE,
-    SKIP_MISSING_MAP,
-    SKIP_BAD_MAP,
-    SKIP_NO_FOCAL,
-    SKIP_BAD_SCENARIO,
-    SKIP_BAD_BAG,
-    "not_vehicle",
-    "missing_steps",
-    "non_finite_state",
-)
-"""Why a scene is not scored (plus ``rejected_<cause>``: the serving core refused its state)."""
+SKIP_REASONS: Final[tuple[str, ...]] = (SKIP_NO_FUTURE, *SCAN_SKIP_REASONS, SKIP_BAD_BAG)
+"""Why a scene is not scored: the dataset scan's reasons (``av2.focal.SKIP_REASONS``), a missing
+future, an unreadable bag (plus ``rejected_<cause>``: the serving core refused its state)."""
 
 
 class SceneSkipError(TrajsetError):
@@ -183,34 +158,29 @@ def _parsed_map(path: Path) -> tuple[VectorMap, str]:
 def load_av2_scene(ref: SceneRef) -> EvalScene:
     """Load one AV2 scenario (av2-layout parquet and map) as an :class:`EvalScene`.
 
+    The scan and skip policy is the dataset scan's (``av2.scan.read_scenario``): the reasons
+    and their order are the builder's, the map parsed once per process and content.
+
     Raises:
-        SceneSkipError: unreadable scenario or map, no focal track, no future, the paper's focal
-            filter (``not_vehicle``, ``non_finite_state``).
+        SceneSkipError: the scan's skip reason (unreadable scenario or map, no focal track, the
+            paper's focal filter, no drivable area), or ``no_future``.
     """
     t0 = time.perf_counter()
     files = av2_scenario_files(ref.path)
-    try:
-        track = load_focal_track(files)
-    except NoFocalTrackError as exc:
-        raise SceneSkipError(SKIP_NO_FOCAL, str(exc)) from None
-    except ScenarioError as exc:
-        raise SceneSkipError(SKIP_BAD_SCENARIO, str(exc)) from None
-    steps = set(track.timesteps.tolist())
-    if CURRENT_STEP not in steps:
-        raise SceneSkipError("missing_steps", f"{ref.path}: the focal track has no state at t=49")
-    if not steps.issuperset(range(NUM_OBSERVED_STEPS, NUM_OBSERVED_STEPS + NUM_FUTURE_STEPS)):
-        check_future(np.zeros((0, 2)), ref.path)
-    reason = check_focal(track)
-    if reason is not None:
-        raise SceneSkipError(reason, f"{ref.path}: focal track {track.track_id}: {reason}")
-    if not files.has_map:
+    keys: dict[Path, str] = {}
+
+    def parse(path: Path) -> VectorMap:
+        vector_map, keys[path] = _parsed_map(path)
+        return vector_map
+
+    record = read_scenario(files, map_loader=parse)
+    if record.skip_reason is not None:
+        track_id = "" if record.focal is None else f" focal track {record.focal.track_id}:"
         raise SceneSkipError(
-            SKIP_MISSING_MAP, f"{ref.path}: no map file beside it ({files.map_path.name})"
+            record.skip_reason, record.error or f"{ref.path}:{track_id} {record.skip_reason}"
         )
-    try:
-        vector_map, map_key = _parsed_map(files.map_path)
-    except MapFormatError as exc:
-        raise SceneSkipError(SKIP_BAD_MAP, str(exc)) from None
+    track, vector_map = record.focal, record.vector_map
+    assert track is not None and vector_map is not None  # a kept record carries both
     return EvalScene(
         scenario_id=ref.scenario_id,
         log_id=ref.log_id,
@@ -223,7 +193,7 @@ def load_av2_scene(ref: SceneRef) -> EvalScene:
         future=check_future(track.future_map(), ref.path),
         vector_map=vector_map,
         load_seconds=time.perf_counter() - t0,
-        map_key=map_key,
+        map_key=keys[files.map_path],
     )
 
 

@@ -20,12 +20,12 @@ import hashlib
 import math
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Final
 
 import numpy as np
 import numpy.typing as npt
 
+from trajset_ros.av2.focal import SKIP_BAD_MAP
 from trajset_ros.classify.ground_truth import future_enters_intersection
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat32, NDArrayFloat64
 from trajset_ros.core.constants import (
@@ -247,7 +247,7 @@ class Scorer:
         try:
             state = self.map_state(scene)
         except MapRejectedError as exc:
-            raise SceneSkipError("bad_map_file", str(exc)) from None
+            raise SceneSkipError(SKIP_BAD_MAP, str(exc)) from None
         t1 = time.perf_counter()
         res = self.answer(scene, state)
         t2 = time.perf_counter()

@@ -36,6 +36,7 @@ import numpy.typing as npt
 from trajset_ros.av2.window_split import MOVING_DISPLACEMENT_M
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import SCENE_TYPES
+from trajset_ros.core.summary import percentile_interval
 from trajset_ros.dac.modes import DAC_MODES
 from trajset_ros.evaluate.methods import METHODS
 from trajset_ros.evaluate.scoring import NOT_AVAILABLE, SceneRecord
@@ -221,13 +222,11 @@ def bootstrap_means(
         w = weights.reshape(hi - lo, n).astype(np.float64)
         with np.errstate(invalid="ignore", divide="ignore"):
             boot[lo:hi] = (w @ sums) / (w @ counts)
-    alpha = 100.0 * (1.0 - CONFIDENCE) / 2.0
     finite = np.isfinite(boot).any(axis=0)
     lo_b = np.full(c, math.nan)
     hi_b = np.full(c, math.nan)
     if finite.any():
-        q = np.nanpercentile(boot[:, finite], [alpha, 100.0 - alpha], axis=0)
-        lo_b[finite], hi_b[finite] = q[0], q[1]
+        lo_b[finite], hi_b[finite] = percentile_interval(boot[:, finite], CONFIDENCE, axis=0)
     return mean, np.asarray(lo_b, np.float64), np.asarray(hi_b, np.float64)
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.summary import latency_summary_ms
 from trajset_ros.dac.modes import DAC_MODES
 from trajset_ros.ros.topics import LAZY_OUTPUTS, OUTPUTS
 from trajset_ros.serve.anchor_service import AnchorService
@@ -62,16 +63,7 @@ class LatencyWindow:
 
     def percentiles_ms(self) -> dict[str, float]:
         """p50, p90, p99 and max of the window in milliseconds (empty when no sample)."""
-        filled = self._buf[: self.filled]
-        if filled.size == 0:
-            return {}
-        p50, p90, p99 = np.percentile(filled, [50.0, 90.0, 99.0]) * 1e3
-        return {
-            "p50": float(p50),
-            "p90": float(p90),
-            "p99": float(p99),
-            "max": float(filled.max() * 1e3),
-        }
+        return latency_summary_ms(self._buf[: self.filled])
 
 
 def _zeros(causes: tuple[str, ...]) -> dict[str, int]:

@@ -20,7 +20,13 @@ from typing import Any, Final
 import numpy as np
 import orjson
 
-from trajset_ros.av2.focal import KEPT_OBJECT_TYPE
+from trajset_ros.av2.focal import (
+    KEPT_OBJECT_TYPE,
+    SKIP_BAD_MAP,
+    SKIP_MISSING_STEPS,
+    SKIP_NON_FINITE,
+    SKIP_NOT_VEHICLE,
+)
 from trajset_ros.av2.vector_map import MapFormatError, VectorMap
 from trajset_ros.core.geometry import yaw_from_quaternion
 from trajset_ros.evaluate.scenes import (
@@ -159,22 +165,24 @@ def load_bag_inputs(ref: SceneRef) -> tuple[EvalScene, Any, str]:
         raise SceneSkipError(SKIP_BAD_BAG, f"{ref.path}: {exc}") from None
     odo = focal[-1]
     if _ns(odo.header.stamp) != _ns(future.header.stamp):  # the future is stamped at t=49
-        raise SceneSkipError("missing_steps", f"{ref.path}: {TOPIC_FOCAL} has no state at t=49")
+        raise SceneSkipError(SKIP_MISSING_STEPS, f"{ref.path}: {TOPIC_FOCAL} has no state at t=49")
     kind = _object_type(doc, odo.child_frame_id)
     if kind is not None and kind != KEPT_OBJECT_TYPE:
-        raise SceneSkipError("not_vehicle", f"{ref.path}: focal track is a {kind}, not a vehicle")
+        raise SceneSkipError(
+            SKIP_NOT_VEHICLE, f"{ref.path}: focal track is a {kind}, not a vehicle"
+        )
     pose, twist = odo.pose.pose, odo.twist.twist.linear
     q = pose.orientation
     yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
     if not math.isfinite(yaw):
-        raise SceneSkipError("non_finite_state", f"{ref.path}: unusable orientation at t=49")
+        raise SceneSkipError(SKIP_NON_FINITE, f"{ref.path}: unusable orientation at t=49")
     c, s = math.cos(yaw), math.sin(yaw)  # twist is in the body frame (nav_msgs/Odometry)
     velocity = np.array([c * twist.x - s * twist.y, s * twist.x + c * twist.y])
     fut = np.array([[p.pose.position.x, p.pose.position.y] for p in future.poses], np.float64)
     try:
         vector_map = VectorMap.from_json(map_text or "", source=f"{ref.path}:{TOPIC_MAP}")
     except MapFormatError as exc:
-        raise SceneSkipError("bad_map_file", str(exc)) from None
+        raise SceneSkipError(SKIP_BAD_MAP, str(exc)) from None
     scene = EvalScene(
         scenario_id=ref.scenario_id,
         log_id=ref.log_id,

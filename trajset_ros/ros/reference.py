@@ -81,7 +81,7 @@ def pack_cloud_reference(anchors: NDArrayFloat32, anchor_ids: Any) -> bytes:
 
 
 def cloud_to_arrays(msg: PointCloud2) -> tuple[NDArrayFloat32, Any]:
-    """Inverse of ``anchor_cloud_msg`` / ``cloud_buffer_msg``: ((K, 60, 2) float32 xy, (K,) uint32 ids)."""
+    """A cloud decoded: ((K, 60, 2) float32 xy, (K,) uint32 ids) (any ``~/output/anchor_cloud``)."""
     rec = np.frombuffer(msg.data, dtype=_CLOUD_DTYPE).reshape(msg.height, msg.width)
     xy = np.stack([rec["x"], rec["y"]], axis=-1)
     ids = rec["anchor_id"][:, 0].copy() if msg.height else np.zeros(0, np.uint32)

@@ -31,6 +31,7 @@ from trajset_ros.core.atomic_io import atomic_write_bytes, write_json_atomic
 from trajset_ros.core.budget import Budget, over_budget
 from trajset_ros.core.constants import NUM_FUTURE_STEPS
 from trajset_ros.core.errors import TrajsetError
+from trajset_ros.core.validation import check_trajectories
 from trajset_ros.sets.clusters import ClusterScheme, ClusterSchemeError
 
 FORMAT_VERSION: Final[int] = 1
@@ -125,7 +126,7 @@ def trajectories_sha256(trajectories: NDArrayFloat32) -> str:
 
 
 def validate_trajectories(trajectories: Any, name: str = "trajectories") -> NDArrayFloat32:
-    """Check and convert a set to (K, 60, 2) finite float32.
+    """Check and convert a set to (K, 60, 2) finite float32 (``core.validation``'s rule).
 
     Args:
         trajectories: array-like (K, 60, 2).
@@ -135,16 +136,11 @@ def validate_trajectories(trajectories: Any, name: str = "trajectories") -> NDAr
         The set as C-contiguous float32.
 
     Raises:
-        ValueError: wrong shape, empty, or non-finite values.
+        TrajectoryArrayError: not numeric, wrong shape, empty, or non-finite values.
     """
-    arr = np.asarray(trajectories)
-    if arr.ndim != 3 or arr.shape[1:] != (NUM_FUTURE_STEPS, 2):
-        raise ValueError(f"{name}: expected shape (K, {NUM_FUTURE_STEPS}, 2), got {arr.shape}")
-    if arr.shape[0] == 0:
-        raise ValueError(f"{name}: the set is empty")
-    out = np.ascontiguousarray(arr, dtype=np.float32)
-    if not np.isfinite(out).all():
-        raise ValueError(f"{name}: contains NaN or infinite values")
+    out: NDArrayFloat32 = check_trajectories(
+        name, trajectories, num_steps=NUM_FUTURE_STEPS, dtype=np.float32
+    )
     return out
 
 

@@ -81,9 +81,7 @@ def _greedy_kernel(
                     dx = mx[j] - mx[i]
                     dy = my[j] - my[i]
                     if dx * dx + dy * dy < tau2:
-                        d = _ade_bounded(
-                            trajs[i], trajs[j], segm[i], segm[j], starts, buf, tau
-                        )
+                        d = _ade_bounded(trajs[i], trajs[j], segm[i], segm[j], starts, buf, tau)
                         if d < tau:
                             dup = True
                             break

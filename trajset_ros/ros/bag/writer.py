@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import glob
 import io
 import os
 import re
@@ -93,7 +94,7 @@ def clear_stale_temp_files(folder: Path, file_name: str) -> list[Path]:
     """
     kept: list[Path] = []
     try:
-        candidates = list(folder.glob(f".{glob_escape(file_name)}.*.tmp"))
+        candidates = list(folder.glob(f".{glob.escape(file_name)}.*.tmp"))
     except OSError:
         return kept
     for tmp in candidates:
@@ -156,11 +157,6 @@ def _holds_messages(path: Path) -> bool:
     except Exception:  # a truncated or foreign file: keep it
         return True
     return False
-
-
-def glob_escape(text: str) -> str:
-    """``text`` with glob's special characters quoted."""
-    return re.sub(r"([*?\[])", r"[\1]", text)
 
 
 def _named(exc: OSError, path: Path) -> OSError:
