@@ -270,7 +270,7 @@ def test_degenerate_sizes_are_warned(data: Path, tmp_path: Path) -> None:
 
 
 def test_options_are_checked(data: Path, tmp_path: Path) -> None:
-    with pytest.raises(BuildError, match="--holdout-share"):
+    with pytest.raises(BuildError, match="holdout_share"):
         _config(data, tmp_path, holdout_share=1.0)
-    with pytest.raises(BuildError, match="--random-seeds"):
+    with pytest.raises(BuildError, match="random_seeds"):
         _config(data, tmp_path, random_seeds=0)

@@ -438,13 +438,13 @@ def test_set_file_of_other_version_is_refused(data_root: Path, tmp_path: Path) -
 
 
 def test_bad_options_are_refused(data_root: Path, tmp_path: Path) -> None:
-    with pytest.raises(BuildError, match="--sizes"):
+    with pytest.raises(BuildError, match="sizes"):
         build(_config(data_root, tmp_path / "a", sizes=(0,)))
-    with pytest.raises(BuildError, match="--samplers"):
+    with pytest.raises(BuildError, match="samplers"):
         build(_config(data_root, tmp_path / "a", samplers=("nope",)))
     with pytest.raises(BuildError, match="data root"):
         build(_config(tmp_path / "missing", tmp_path / "a"))
-    with pytest.raises(BuildError, match="--dac-resolution"):
+    with pytest.raises(BuildError, match="dac_resolution_m"):
         build(_config(data_root, tmp_path / "a", dac_resolution_m=0.0))
     with pytest.raises(BuildError, match="classifier"):
         build(_config(data_root, tmp_path / "a", classifier={"search_radius_m": 5.0}))
@@ -689,3 +689,33 @@ def test_state_build_keeps_the_paper_sets_and_tables(
             assert float(r["lb_min_ade"]) == pytest.approx(
                 meta["queries"][r["cluster"]]["lb_min_ade"]
             )
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "flag"),
+    [
+        ("sizes", (0,), "--sizes"),
+        ("samplers", ("nope",), "--samplers"),
+        ("taus", (-1.0,), "--taus"),
+        ("workers", 0, "--workers"),
+        ("dac_scenes", -1, "--dac-scenes"),
+        ("dac_resolution_m", 0.0, "--dac-resolution"),
+        ("covernet_eps_m", 0.0, "--covernet-eps"),
+        ("chunk_size", 0, "--chunk-size"),
+        ("holdout_share", 1.0, "--holdout-share"),
+        ("random_seeds", 0, "--random-seeds"),
+    ],
+)
+def test_the_config_names_the_field_and_the_cli_the_flag(
+    data_root: Path, tmp_path: Path, field: str, value: Any, flag: str
+) -> None:
+    """Lower layers name the field; ``trajset build`` restates it with its flag."""
+    from trajset_ros.build.config import BuildConfigError
+    from trajset_ros.cli.argtypes import flag_error
+    from trajset_ros.cli.build import BUILD_FLAGS
+
+    with pytest.raises(BuildConfigError) as info:
+        _config(data_root, tmp_path, **{field: value}).validate()
+    assert info.value.field == field and str(info.value).startswith(f"{field}: ")
+    assert "--" not in str(info.value)
+    assert str(flag_error(info.value, BUILD_FLAGS)).startswith(f"{flag}: ")

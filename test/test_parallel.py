@@ -65,5 +65,5 @@ def test_an_error_in_a_helper_chunk_reaches_the_caller() -> None:
 
 
 def test_bad_thread_count() -> None:
-    with pytest.raises(ValueError, match="kernel threads"):
+    with pytest.raises(ValueError, match="threads: expected >= 1"):
         kernel_pool(0)

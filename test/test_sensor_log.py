@@ -31,7 +31,7 @@ def test_fixture_log_window_counts(log: SensorLog) -> None:
     runs = [n for w in {w.track_id for w in windows} for _, n in log.tracks[w].runs() if n >= 110]
     for stride in (7, 10, 50):
         assert len(enumerate_windows(log, stride)) == sum(-(-(n - 109) // stride) for n in runs)
-    with pytest.raises(ValueError, match="stride must be >= 1"):
+    with pytest.raises(ValueError, match="stride: must be >= 1"):
         enumerate_windows(log, 0)
 
 
@@ -200,7 +200,7 @@ def test_map_crop_keeps_what_is_near_the_window(log: SensorLog, tmp_path: Path) 
         )
     assert 0 < len(crop.drivable_areas) <= len(full.drivable_areas)
     assert crop.dangling_successors()  # a crop leaves successors outside it, as AV2 maps do
-    with pytest.raises(ValueError, match="map radius must be > 0"):
+    with pytest.raises(ValueError, match="map_radius_m: must be > 0"):
         from trajset_ros.av2.sensor_convert import convert_sensor_log
 
         convert_sensor_log(log.log_dir, tmp_path / "x", map_radius_m=0.0)

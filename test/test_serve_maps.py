@@ -30,6 +30,7 @@ from trajset_ros.serve.causes import (
     MAP_REJECT_INVALID,
     MAP_REJECT_MALFORMED_JSON,
     MAP_REJECT_TOO_LARGE,
+    REJECT_CAUSES,
     REJECT_OFF_MAP,
     MapRejectedError,
 )
@@ -120,17 +121,40 @@ def test_a_zero_area_drivable_area_is_refused(
 def test_fuzzed_map_json_raises_only_map_rejected_error(
     service: AnchorService, fixture_map: VectorMap
 ) -> None:
+    """A corrupted map is refused (the fixture map stays in force and still answers at the focal
+    pose) or accepted (then it is the map in force, and the answer at the focal pose is valid
+    with finite anchors or a documented reject): both branches are taken."""
     doc = fixture_doc(fixture_map)
     rng = np.random.default_rng(16)
-    far = TrackQuery("a", "map", 1, 1e300, FOCAL_XY[1], 0.0)
-    for _ in range(60):  # bench/serve_probes.py runs thousands
-        data = mutated_map_json(doc, rng)
-        try:
-            service.load_map_json(data, source="/fuzz")
-        except MapRejectedError as exc:
-            assert exc.cause in MAP_REJECT_CAUSES
-            continue
-        assert not service.answer(far).valid
+    fixture_state = service.map_state
+    assert fixture_state is not None
+    on_map = TrackQuery("a", "map", 1, *FOCAL_XY, FOCAL_YAW)
+    assert service.answer(on_map).valid  # the query is on the fixture map
+    refused = accepted = 0
+    try:
+        for _ in range(60):  # bench/serve_probes.py runs thousands
+            data = mutated_map_json(doc, rng)
+            try:
+                state = service.load_map_json(data, source="/fuzz")
+            except MapRejectedError as exc:
+                assert exc.cause in MAP_REJECT_CAUSES
+                assert service.map_state is fixture_state
+                assert service.answer(on_map).valid
+                refused += 1
+                continue
+            accepted += 1
+            assert service.map_state is state
+            res = service.answer(on_map)
+            if res.valid:
+                got = np.frombuffer(res.xy, dtype=np.float32)
+                assert res.k_kept >= 1 and got.size == res.k_kept * 120
+                assert np.isfinite(got).all()
+            else:
+                assert res.reason in REJECT_CAUSES
+            service.install_map(fixture_state)
+    finally:
+        service.install_map(fixture_state)
+    assert refused > 0 and accepted > 0, (refused, accepted)
 
 
 def test_replaced_maps_are_not_kept_alive_by_the_lane_graph_cache(

@@ -13,6 +13,7 @@ import numpy as np
 
 from trajset_ros.core.array_types import NDArrayFloat32, NDArrayFloat64, NDArrayInt
 from trajset_ros.core.constants import CURRENT_STEP, NUM_OBSERVED_STEPS, NUM_TOTAL_STEPS
+from trajset_ros.core.errors import ArgumentError
 from trajset_ros.core.geometry import to_actor_frame, to_map_frame
 
 SkipReason: TypeAlias = str
@@ -71,17 +72,19 @@ class FocalTrack:
     def _row(self, timestep: int) -> int:
         idx = np.flatnonzero(self.timesteps == timestep)
         if len(idx) == 0:
-            raise ValueError(
+            raise ArgumentError(
+                "timestep",
                 f"scenario {self.scenario_id}: focal track {self.track_id} has no state at "
-                f"timestep {timestep}"
+                f"timestep {timestep}",
             )
         return int(idx[0])
 
     def _require_full(self) -> None:
         if not has_all_steps(self.timesteps):
-            raise ValueError(
+            raise ArgumentError(
+                "timesteps",
                 f"scenario {self.scenario_id}: focal track {self.track_id} has "
-                f"{len(self.timesteps)} of {NUM_TOTAL_STEPS} steps"
+                f"{len(self.timesteps)} of {NUM_TOTAL_STEPS} steps",
             )
 
     @property

@@ -22,6 +22,7 @@ import numpy as np
 from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
 from trajset_ros.core.atomic_io import atomic_output
 from trajset_ros.core.constants import NUM_OBSERVED_STEPS
+from trajset_ros.core.errors import ArgumentError
 
 if TYPE_CHECKING:
     from av2.datasets.motion_forecasting.data_schema import ArgoverseScenario
@@ -244,6 +245,6 @@ def write_scenario_parquet(path: Path, rows: ScenarioRows, writer: str = WRITER_
     """
     write = _WRITE.get(writer)
     if write is None:
-        raise ValueError(f"unknown writer {writer!r}; expected one of {WRITERS}")
+        raise ArgumentError("writer", f"unknown writer {writer!r}; expected one of {WRITERS}")
     with atomic_output(path, fsync=False) as tmp:
         write(tmp, rows)

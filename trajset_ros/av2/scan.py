@@ -34,6 +34,7 @@ from trajset_ros.av2.scenarios import (
     load_focal_track,
 )
 from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.core.errors import ArgumentError
 from trajset_ros.core.pool import TaskRunner
 
 SCAN_CHUNK: Final[int] = 256  # scenarios per task of a parallel scan
@@ -224,7 +225,7 @@ def summarize(
         ValueError: workers < 1.
     """
     if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
+        raise ArgumentError("workers", f"must be >= 1, got {workers}")
     found = find_scenarios(root)
     if workers == 1 or len(found) <= chunk_size:
         return _summarize_chunk((found, load_vector_map))

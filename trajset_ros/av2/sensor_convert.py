@@ -27,6 +27,7 @@ from trajset_ros.av2.window_split import (
     track_strata,
 )
 from trajset_ros.core.atomic_io import atomic_write_bytes, write_json_atomic
+from trajset_ros.core.errors import ArgumentError
 
 
 def write_window(
@@ -172,9 +173,9 @@ def convert_sensor_log(
         ValueError: a map radius or minimum displacement out of range.
     """
     if map_radius_m is not None and not map_radius_m > 0:
-        raise ValueError(f"map radius must be > 0, got {map_radius_m}")
+        raise ArgumentError("map_radius_m", f"must be > 0, got {map_radius_m}")
     if not min_displacement_m >= 0:
-        raise ValueError(f"minimum displacement must be >= 0, got {min_displacement_m}")
+        raise ArgumentError("min_displacement_m", f"must be >= 0, got {min_displacement_m}")
     log = load_sensor_log(log_dir)
     windows = enumerate_windows(log, stride)
     selected = select_windows(log, windows, min_displacement_m)

@@ -22,9 +22,10 @@ from trajset_ros.av2.parquet import (
     TrackRows,
     argoverse_scenario,
 )
-from trajset_ros.av2.sensor_log import FOCAL_OBJECT_TYPE, SensorLog
+from trajset_ros.av2.sensor_log import FOCAL_OBJECT_TYPE, SensorLog, SensorLogError
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import NUM_TOTAL_STEPS
+from trajset_ros.core.errors import ArgumentError
 
 if TYPE_CHECKING:
     from av2.datasets.motion_forecasting.data_schema import ArgoverseScenario
@@ -74,7 +75,7 @@ def enumerate_windows(log: SensorLog, stride: int = 1) -> list[Window]:
         ValueError: stride < 1.
     """
     if stride < 1:
-        raise ValueError(f"stride must be >= 1, got {stride}")
+        raise ArgumentError("stride", f"must be >= 1, got {stride}")
     out: list[Window] = []
     for tid in sorted(log.tracks):
         track = log.tracks[tid]
@@ -114,7 +115,7 @@ def window_rows(log: SensorLog, window: Window) -> ScenarioRows:
     f0, f1 = window.start_frame, window.start_frame + NUM_TOTAL_STEPS
     focal = log.tracks[window.track_id]
     if np.count_nonzero((focal.frames >= f0) & (focal.frames < f1)) != NUM_TOTAL_STEPS:
-        raise ValueError(
+        raise SensorLogError(
             f"{log.log_id}: track {window.track_id} does not cover frames {f0}..{f1 - 1}"
         )
     order = [focal] + [log.tracks[t] for t in sorted(log.tracks) if t != focal.track_id]

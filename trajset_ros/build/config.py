@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Final
 
 from trajset_ros.classify.settings import ClassifierSettings
-from trajset_ros.core.errors import TrajsetError
+from trajset_ros.core.errors import ArgumentError, TrajsetError
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
 from trajset_ros.sets.clusters import DEFAULT_SCHEME, ClusterScheme
 from trajset_ros.sets.registry import DEFAULT_SAMPLERS, SAMPLERS, SET_SIZES, TAU_SAMPLERS
@@ -24,6 +24,10 @@ DEFAULT_RANDOM_SEEDS: Final[int] = 1
 
 class BuildError(TrajsetError):
     """A build that cannot start or go on (bad output folder, no scenes, bad option)."""
+
+
+class BuildConfigError(ArgumentError, BuildError):
+    """A :class:`BuildConfig` field out of range; ``field`` names it (the CLI names its flag)."""
 
 
 @dataclass(frozen=True)
@@ -85,31 +89,34 @@ class BuildConfig:
             BuildError: an option out of range, an unknown sampler, a missing data root.
         """
         if not self.sizes or any(int(k) < 1 for k in self.sizes):
-            raise BuildError(f"--sizes: positive integers needed, got {list(self.sizes)}")
+            raise BuildConfigError("sizes", f"positive integers needed, got {list(self.sizes)}")
         bad = [s for s in self.samplers if s not in SAMPLERS]
         if bad or not self.samplers:
-            raise BuildError(f"--samplers: unknown {bad}; choose from {list(SAMPLERS)}")
+            raise BuildConfigError("samplers", f"unknown {bad}; choose from {list(SAMPLERS)}")
         if any(not _positive(t) for t in self.taus):
-            raise BuildError(f"--taus: positive thresholds needed, got {list(self.taus)}")
+            raise BuildConfigError("taus", f"positive thresholds needed, got {list(self.taus)}")
         if TAU_SAMPLERS & set(self.samplers) and not self.taus:
-            raise BuildError("--taus: random-threshold and rids need at least one threshold")
+            raise BuildConfigError("taus", "random-threshold and rids need at least one threshold")
         if self.workers < 1:
-            raise BuildError(f"--workers: at least 1, got {self.workers}")
+            raise BuildConfigError("workers", f"at least 1, got {self.workers}")
         if self.dac_scenes < 0:
-            raise BuildError(f"--dac-scenes: 0 or more, got {self.dac_scenes}")
+            raise BuildConfigError("dac_scenes", f"0 or more, got {self.dac_scenes}")
         if not _positive(self.dac_resolution_m):
-            raise BuildError(f"--dac-resolution: a cell size > 0 m, got {self.dac_resolution_m}")
+            raise BuildConfigError(
+                "dac_resolution_m", f"a cell size > 0 m, got {self.dac_resolution_m}"
+            )
         if not _positive(self.covernet_eps_m):
-            raise BuildError(f"--covernet-eps: an epsilon > 0 m, got {self.covernet_eps_m}")
+            eps = self.covernet_eps_m
+            raise BuildConfigError("covernet_eps_m", f"an epsilon > 0 m, got {eps}")
         if self.chunk_size < 1:
-            raise BuildError(f"--chunk-size: at least 1, got {self.chunk_size}")
+            raise BuildConfigError("chunk_size", f"at least 1, got {self.chunk_size}")
         share = self.holdout_share
         if not (isinstance(share, int | float) and math.isfinite(share) and 0.0 <= share < 1.0):
-            raise BuildError(f"--holdout-share: a share in [0, 1), got {share}")
+            raise BuildConfigError("holdout_share", f"a share in [0, 1), got {share}")
         if isinstance(self.random_seeds, bool) or not isinstance(self.random_seeds, int):
-            raise BuildError(f"--random-seeds: an integer, got {self.random_seeds!r}")
+            raise BuildConfigError("random_seeds", f"an integer, got {self.random_seeds!r}")
         if self.random_seeds < 1:
-            raise BuildError(f"--random-seeds: at least 1, got {self.random_seeds}")
+            raise BuildConfigError("random_seeds", f"at least 1, got {self.random_seeds}")
         if not isinstance(self.classifier, ClassifierSettings):
             raise BuildError(f"classifier: ClassifierSettings needed, got {self.classifier!r}")
         if not isinstance(self.clusters, ClusterScheme):

@@ -24,7 +24,11 @@ from trajset_ros.av2.scenarios import ScenarioFiles
 from trajset_ros.classify.ground_truth import future_enters_intersection
 from trajset_ros.classify.lane_graph import get_lane_graph
 from trajset_ros.classify.scene_type import SceneResult, classify_scene
-from trajset_ros.classify.settings import SETTING_PRESETS, ClassifierSettings
+from trajset_ros.classify.settings import (
+    SETTING_PRESETS,
+    ClassifierSettings,
+    ClassifierSettingsError,
+)
 from trajset_ros.core.pool import TaskRunner
 
 SYNTH_META_PREFIX: Final[str] = "synth_meta_"
@@ -369,7 +373,7 @@ def resolve_settings(names: Iterable[str]) -> dict[str, ClassifierSettings]:
     out: dict[str, ClassifierSettings] = {}
     for name in names:
         if name not in SETTING_PRESETS:
-            raise ValueError(
+            raise ClassifierSettingsError(
                 f"unknown classifier setting {name!r}; presets: {', '.join(SETTING_PRESETS)}"
             )
         out[name] = SETTING_PRESETS[name]

@@ -17,6 +17,7 @@ import shapely
 from trajset_ros.av2.vector_map import VEHICLE_LANE_TYPES, VectorMap
 from trajset_ros.classify.lane_graph import MapKeyedCache
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat
+from trajset_ros.core.errors import ArgumentError
 
 
 def _build_intersection_area(vector_map: VectorMap, lane_types: frozenset[str]) -> Any:
@@ -110,6 +111,6 @@ def future_enters_intersection(
     """
     xy = np.asarray(future_xy, dtype=np.float64)
     if xy.ndim != 2 or xy.shape[1] != 2:
-        raise ValueError(f"future_xy: expected a (T, 2) array, got shape {xy.shape}")
+        raise ArgumentError("future_xy", f"expected a (T, 2) array, got shape {xy.shape}")
     xy = xy[np.isfinite(xy).all(axis=1)]
     return bool(intersection_steps(vector_map, xy, lane_types).any())

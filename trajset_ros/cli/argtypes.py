@@ -9,8 +9,27 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
+
+from trajset_ros.core.errors import ArgumentError, TrajsetError
+
+
+class CommandLineError(TrajsetError):
+    """A flag whose value the command cannot use; the message names the flag."""
+
+
+def flag_error(exc: ArgumentError, flags: Mapping[str, str]) -> CommandLineError:
+    """A lower layer's field error restated with the flag the value came from.
+
+    Args:
+        exc: the error, naming a field (``workers: at least 1, got 0``).
+        flags: field -> flag (``{"workers": "--workers"}``); a field not listed keeps its name.
+
+    Returns:
+        The error naming the flag (``--workers: at least 1, got 0``).
+    """
+    return CommandLineError(f"{flags.get(exc.field, exc.field)}: {exc.problem}")
 
 
 def _number(text: str, kind: type[int] | type[float]) -> float:

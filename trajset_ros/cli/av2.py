@@ -9,7 +9,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from trajset_ros.av2.sensor_log import ANNOTATIONS_FILE
+from trajset_ros.av2.sensor_log import ANNOTATIONS_FILE, SensorLogError
 from trajset_ros.cli.argtypes import non_negative_float, positive_float, positive_int
 
 
@@ -101,7 +101,7 @@ def _log_dirs(path: Path) -> list[Path]:
         return [path]
     logs = sorted(p.parent for p in path.glob(f"*/{ANNOTATIONS_FILE}"))
     if not logs:
-        raise ValueError(f"{path}: no AV2 sensor log here (expected {ANNOTATIONS_FILE})")
+        raise SensorLogError(f"{path}: no AV2 sensor log here (expected {ANNOTATIONS_FILE})")
     return logs
 
 

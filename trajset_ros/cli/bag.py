@@ -16,7 +16,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from trajset_ros.cli.argtypes import non_negative_float, positive_float, positive_int
+from trajset_ros.cli.argtypes import (
+    CommandLineError,
+    non_negative_float,
+    positive_float,
+    positive_int,
+)
 from trajset_ros.ros.bag.flushing import DEFAULT_FLUSH_INTERVAL_S
 from trajset_ros.ros.bag.writer import COMPRESSIONS, refuse_non_regular
 from trajset_ros.ros.env import use_user_dds
@@ -163,7 +168,7 @@ def _parse_remap(items: list[str]) -> dict[str, str]:
     for item in items:
         src, sep, dst = item.partition(":=")
         if not sep or not src or not dst:
-            raise ValueError(f"--remap {item!r}: expected FROM:=TO")
+            raise CommandLineError(f"--remap {item!r}: expected FROM:=TO")
         out[src] = dst
     return out
 
@@ -176,7 +181,7 @@ def _init_rclpy(args: argparse.Namespace) -> None:
         rclpy.init(args=["trajset", *getattr(args, "ros_args", [])])
     except Exception as exc:  # rclpy's RCLError: "Couldn't parse remap rule ..."
         first = str(exc).split(", at ")[0]
-        raise ValueError(f"--ros-args {' '.join(args.ros_args[1:])!r}: {first}") from None
+        raise CommandLineError(f"--ros-args {' '.join(args.ros_args[1:])!r}: {first}") from None
 
 
 def check_record_out(out: Path, overwrite: bool) -> None:
@@ -187,15 +192,15 @@ def check_record_out(out: Path, overwrite: bool) -> None:
             even with ``overwrite``), or an existing file without ``overwrite``.
     """
     if out.is_dir():
-        raise ValueError(f"--out {out}: is a folder; give the .mcap file to write")
+        raise CommandLineError(f"--out {out}: is a folder; give the .mcap file to write")
     try:
         refuse_non_regular(out)
     except OSError as exc:
-        raise ValueError(f"--out {out}: {exc.strerror}") from None
+        raise CommandLineError(f"--out {out}: {exc.strerror}") from None
     if out.exists() and not overwrite:
-        raise ValueError(f"--out {out}: exists (pass --overwrite to replace it)")
+        raise CommandLineError(f"--out {out}: exists (pass --overwrite to replace it)")
     if out.parent.exists() and not out.parent.is_dir():
-        raise ValueError(f"--out {out}: {out.parent} is not a folder")
+        raise CommandLineError(f"--out {out}: {out.parent} is not a folder")
 
 
 def cmd_play(args: argparse.Namespace) -> int:

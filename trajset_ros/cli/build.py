@@ -17,8 +17,10 @@ from trajset_ros.build.config import (
     DEFAULT_RANDOM_SEEDS,
     DEFAULT_TAUS,
     BuildConfig,
+    BuildConfigError,
 )
 from trajset_ros.build.outdir import OutputBusyError
+from trajset_ros.cli.argtypes import flag_error
 from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
 from trajset_ros.cli.main import describe_os_error
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
@@ -140,6 +142,21 @@ def register(subparsers: Any) -> None:
     r.set_defaults(func=run_report)
 
 
+BUILD_FLAGS: Final[dict[str, str]] = {
+    "sizes": "--sizes",
+    "samplers": "--samplers",
+    "taus": "--taus",
+    "workers": "--workers",
+    "dac_scenes": "--dac-scenes",
+    "dac_resolution_m": "--dac-resolution",
+    "covernet_eps_m": "--covernet-eps",
+    "chunk_size": "--chunk-size",
+    "holdout_share": "--holdout-share",
+    "random_seeds": "--random-seeds",
+}
+"""``BuildConfig`` field -> the ``trajset build`` flag that sets it (for its errors)."""
+
+
 def run_build(args: argparse.Namespace) -> int:
     """Run ``trajset build``."""
     config = BuildConfig(
@@ -164,6 +181,8 @@ def run_build(args: argparse.Namespace) -> int:
     )
     try:
         result = build(config)
+    except BuildConfigError as exc:
+        raise flag_error(exc, BUILD_FLAGS) from None
     except OutputBusyError as exc:
         print(f"trajset build: error: {exc}", file=sys.stderr)
         return 1

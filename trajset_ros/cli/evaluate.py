@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from trajset_ros.cli.argtypes import CommandLineError
 from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
 from trajset_ros.core.pool import default_workers
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
@@ -123,7 +124,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from trajset_ros.serve.settings import ServiceSettings, ServiceSettingsError
 
     if args.workers < 0:
-        raise ValueError(f"--workers: expected >= 0, got {args.workers}")
+        raise CommandLineError(f"--workers: expected >= 0, got {args.workers}")
     try:
         settings = ServiceSettings(
             classifier=classifier_settings(args),
@@ -141,16 +142,16 @@ def run_evaluate(args: argparse.Namespace) -> int:
             "dac_own_radius_m": "--dac-own-radius",
         }
         field, _, rest = str(exc).partition(":")
-        raise ValueError(f"{flag.get(field, field)}:{rest}") from None
+        raise CommandLineError(f"{flag.get(field, field)}:{rest}") from None
     refs, bags = scene_refs(list(args.data))
     if args.through_node:
         if refs:
-            raise ValueError(
+            raise CommandLineError(
                 f"--through-node: replays bags only; {refs[0].path} is an AV2 scenario "
                 "(convert it with `trajset bag from-av2`)"
             )
         if settings != ServiceSettings(classifier=ClassifierSettings()):
-            raise ValueError(
+            raise CommandLineError(
                 "--through-node: the node runs its default settings; drop the classifier, "
                 "--dac-resolution, --dac-margin and --dac-min-kept flags to compare its answers"
             )

@@ -21,7 +21,7 @@ import sys
 from collections.abc import Sequence
 from typing import Final, NoReturn
 
-from trajset_ros.core.budget import current_budget, set_budget
+from trajset_ros.core.budget import BudgetError, current_budget, set_budget
 
 COMMAND_MODULES: Final[tuple[str, ...]] = (
     "trajset_ros.cli.av2",
@@ -91,7 +91,7 @@ def split_budget_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
         if item == BUDGET_FLAG:
             value = next(it, None)
             if value is None:
-                raise ValueError(f"{BUDGET_FLAG}: expected KIND=SIZE")
+                raise BudgetError(f"{BUDGET_FLAG}: expected KIND=SIZE")
             items.append(value)
         elif item.startswith(BUDGET_FLAG + "="):
             items.append(item[len(BUDGET_FLAG) + 1 :])

@@ -54,23 +54,29 @@ def run(args: argparse.Namespace) -> int:
     Returns:
         Exit code 0.
     """
+    from trajset_ros.cli.argtypes import CommandLineError, flag_error
+    from trajset_ros.core.errors import ArgumentError
     from trajset_ros.core.pool import default_workers
     from trajset_ros.synth.dataset import generate_dataset
 
     if args.seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+        raise CommandLineError(f"--seed must be >= 0, got {args.seed}")
     if args.start_index < 0:
-        raise ValueError(f"--start-index must be >= 0, got {args.start_index}")
+        raise CommandLineError(f"--start-index must be >= 0, got {args.start_index}")
     workers = default_workers() if args.workers == 0 else args.workers
     t0 = time.perf_counter()
-    summary = generate_dataset(
-        args.out,
-        args.scenes,
-        args.seed,
-        workers=workers,
-        start_index=args.start_index,
-        writer=args.writer,
-    )
+    try:
+        summary = generate_dataset(
+            args.out,
+            args.scenes,
+            args.seed,
+            workers=workers,
+            start_index=args.start_index,
+            writer=args.writer,
+        )
+    except ArgumentError as exc:
+        flags = {"num_scenes": "--scenes", "workers": "--workers", "writer": "--writer"}
+        raise flag_error(exc, flags) from None
     elapsed = time.perf_counter() - t0
     summary["seconds"] = round(elapsed, 3)
     summary["scenes_per_s"] = round(args.scenes / elapsed, 1) if elapsed > 0 else None

@@ -11,6 +11,8 @@ from collections.abc import Callable
 from concurrent.futures import Executor, ThreadPoolExecutor
 from typing import Final, TypeVar
 
+from trajset_ros.core.errors import ArgumentError
+
 T = TypeVar("T")
 
 MIN_ROWS_PER_CHUNK: Final[int] = 256  # below this a thread hand-off costs more than it saves
@@ -29,7 +31,7 @@ def kernel_pool(threads: int) -> ThreadPoolExecutor | None:
         ValueError: ``threads`` < 1.
     """
     if threads < 1:
-        raise ValueError(f"kernel threads: expected >= 1, got {threads}")
+        raise ArgumentError("threads", f"expected >= 1, got {threads}")
     if threads == 1:
         return None
     return ThreadPoolExecutor(max_workers=threads - 1, thread_name_prefix="trajset_kernel")

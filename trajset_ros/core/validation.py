@@ -8,15 +8,33 @@ rather than a numba type error or a silent NaN result.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
+from trajset_ros.core.array_types import NDArrayFloat32, NDArrayFloat64
 from trajset_ros.core.errors import TrajsetError
 
 
 class TrajectoryArrayError(TrajsetError):
     """A trajectory array or a set parameter that the set kernels cannot use."""
+
+
+@overload
+def check_trajectories(
+    name: str, value: object, *, allow_empty: bool = False, num_steps: int | None = None
+) -> NDArrayFloat64: ...
+
+
+@overload
+def check_trajectories(
+    name: str,
+    value: object,
+    *,
+    allow_empty: bool = False,
+    num_steps: int | None = None,
+    dtype: type[np.float32],
+) -> NDArrayFloat32: ...
 
 
 def check_trajectories(

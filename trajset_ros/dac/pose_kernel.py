@@ -39,6 +39,7 @@ import numpy.typing as npt
 
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat, NDArrayFloat32, NDArrayUInt8
 from trajset_ros.core.parallel import run_split
+from trajset_ros.core.validation import TrajectoryArrayError
 from trajset_ros.dac.boundary import CODE_BOUNDARY, CODE_OFF
 from trajset_ros.dac.exact import (
     BoundaryIndex,
@@ -325,7 +326,7 @@ def _test_run(
 def _checked_arcs(arr: NDArrayFloat, arc: NDArrayFloat32 | None) -> NDArrayFloat32:
     lengths = arc_lengths(arr) if arc is None else np.ascontiguousarray(arc, dtype=np.float32)
     if lengths.shape != arr.shape[:2]:
-        raise ValueError(f"arc: expected shape {arr.shape[:2]}, got {lengths.shape}")
+        raise TrajectoryArrayError(f"arc: expected shape {arr.shape[:2]}, got {lengths.shape}")
     return lengths
 
 
@@ -456,10 +457,10 @@ def place_kept(
     """
     arr = kernel_input(local_set)
     if arr.ndim != 3 or arr.shape[2] != 2:
-        raise ValueError(f"anchors: expected shape (K, T, 2), got {arr.shape}")
+        raise TrajectoryArrayError(f"anchors: expected shape (K, T, 2), got {arr.shape}")
     ids = np.ascontiguousarray(anchor_ids, dtype=np.int64).reshape(-1)
     if ids.size and (int(ids.max()) >= arr.shape[0] or int(ids.min()) < 0):
-        raise ValueError(f"anchor_ids: an index outside a set of {arr.shape[0]}")
+        raise TrajectoryArrayError(f"anchor_ids: an index outside a set of {arr.shape[0]}")
     _, kept = _run(
         None, arr, None, ids.astype(np.uint32), pose,
         place=placed, test=False, count_all=False, write=True, cloud=cloud,

@@ -56,6 +56,7 @@ from trajset_ros.core.constants import (
     SCENE_INTERSECTION,
     SCENE_NON_INTERSECTION,
 )
+from trajset_ros.core.errors import ArgumentError
 from trajset_ros.dac.pose_kernel import CLOUD_POINT_STEP
 from trajset_ros.ros.selection_msgs import XY_UNIT, fill_answer, step_period
 from trajset_ros.serve.result import AnchorResult
@@ -86,7 +87,7 @@ def anchors_from_msg(msg: Float32MultiArray) -> NDArrayFloat32:
     """
     dims = [(d.label, int(d.size)) for d in msg.layout.dim]
     if [d[0] for d in dims] != ["anchor", "step", "xy"] or dims[1][1] != NUM_FUTURE_STEPS:
-        raise ValueError(f"anchors: unexpected layout {dims}")
+        raise ArgumentError("anchors", f"unexpected layout {dims}")
     flat = np.frombuffer(msg.data, dtype=np.float32)
     return flat.reshape(dims[0][1], NUM_FUTURE_STEPS, 2)
 

@@ -14,6 +14,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.errors import ArgumentError
 from trajset_ros.core.summary import latency_summary_ms
 from trajset_ros.dac.modes import DAC_MODES
 from trajset_ros.ros.topics import LAZY_OUTPUTS, OUTPUTS
@@ -57,7 +58,7 @@ class LatencyWindow:
         """
         n = self._n - count
         if n < 0 or n > self._buf.size:
-            raise ValueError(f"latency window: {n} samples asked, {self._buf.size} held")
+            raise ArgumentError("count", f"{n} latencies asked, the window holds {self._buf.size}")
         idx = np.arange(count, self._n) % self._buf.size
         return self._buf[idx].copy()
 

@@ -42,6 +42,7 @@ from trajset_ros.av2.vector_map import VectorMap
 from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.core.array_types import NDArrayFloat32
 from trajset_ros.core.constants import SCENE_UNKNOWN
+from trajset_ros.core.errors import ArgumentError
 from trajset_ros.core.parallel import kernel_pool
 from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.modes import DAC_MODE_OFF
@@ -96,7 +97,7 @@ class AnchorService:
         self.scheme = ClusterScheme.paper() if scheme is None else scheme
         missing = [t for t in self.scheme.serve_keys if t not in sets]
         if missing:
-            raise ValueError(f"sets: no set for serve keys {missing}")
+            raise ArgumentError("sets", f"no set for serve keys {missing}")
         self.sets: dict[str, TrajectorySet] = {t: sets[t] for t in self.scheme.serve_keys}
         # Cumulative length along each anchor, for the DAC kernel's clearance skips.
         self.arcs: dict[str, NDArrayFloat32] = {

@@ -27,6 +27,8 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Final, Generic, TypeVar
 
+from trajset_ros.core.errors import ArgumentError
+
 T = TypeVar("T")
 
 DEFAULT_MAX_TRACKS: Final[int] = 1024
@@ -69,7 +71,7 @@ class LatestPerTrack(Generic[T]):
 
     def __init__(self, max_tracks: int = DEFAULT_MAX_TRACKS) -> None:
         if max_tracks < 1:
-            raise ValueError(f"max_tracks: expected >= 1, got {max_tracks}")
+            raise ArgumentError("max_tracks", f"expected >= 1, got {max_tracks}")
         self.max_tracks = max_tracks
         self._items: OrderedDict[str, T] = OrderedDict()
         self._cond = threading.Condition()

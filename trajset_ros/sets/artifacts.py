@@ -312,10 +312,10 @@ def write_manifest(
     keys = ClusterScheme.from_dict(dict(clusters) if clusters else None).serve_keys
     missing = [t for t in keys if t not in serve]
     if missing:
-        raise ValueError(f"serve: no set named for serve keys {missing}")
+        raise ArtifactError(f"serve: no set named for serve keys {missing}")
     unknown = sorted(set(serve.values()) - set(sets))
     if unknown:
-        raise ValueError(f"serve: sets {unknown} are not in 'sets'")
+        raise ArtifactError(f"serve: sets {unknown} are not in 'sets'")
     doc = {
         "format_version": FORMAT_VERSION,
         "sets": {

@@ -17,6 +17,7 @@ import orjson
 
 from trajset_ros.av2.parquet import WRITER_AV2, WRITER_FAST, write_scenario_parquet
 from trajset_ros.core.atomic_io import atomic_write_bytes
+from trajset_ros.core.errors import ArgumentError
 from trajset_ros.core.pool import TaskRunner
 from trajset_ros.synth.scene import SyntheticScene, generate_scene
 
@@ -54,7 +55,7 @@ def write_scene(scene: SyntheticScene, out_root: Path, writer: str = "av2") -> W
         ValueError: unknown writer.
     """
     if writer not in WRITERS:
-        raise ValueError(f"unknown writer {writer!r}; expected one of {WRITERS}")
+        raise ArgumentError("writer", f"unknown writer {writer!r}; expected one of {WRITERS}")
     sid = scene.scenario_id
     d = out_root / sid
     d.mkdir(parents=True, exist_ok=True)
@@ -96,11 +97,11 @@ def generate_dataset(
         Summary: counts per maneuver, map kind, placement and ground truth.
     """
     if num_scenes < 0:
-        raise ValueError(f"--scenes must be >= 0, got {num_scenes}")
+        raise ArgumentError("num_scenes", f"must be >= 0, got {num_scenes}")
     if workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
+        raise ArgumentError("workers", f"must be >= 1, got {workers}")
     if writer not in WRITERS:
-        raise ValueError(f"unknown writer {writer!r}; expected one of {WRITERS}")
+        raise ArgumentError("writer", f"unknown writer {writer!r}; expected one of {WRITERS}")
     out = Path(out_root)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(seed, start_index + i, str(out), writer) for i in range(num_scenes)]

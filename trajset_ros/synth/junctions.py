@@ -15,6 +15,7 @@ from typing import Final
 import numpy as np
 
 from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.errors import ArgumentError
 from trajset_ros.synth.network import (
     MAP_KINDS,
     TURN_LEFT,
@@ -128,7 +129,7 @@ def build_network(kind: str, rng: np.random.Generator, arm_length_m: float = 320
         The network, in city coordinates (a random placement within a few km of the origin).
     """
     if kind not in MAP_KINDS:
-        raise ValueError(f"unknown map kind {kind!r}; expected one of {MAP_KINDS}")
+        raise ArgumentError("kind", f"unknown map kind {kind!r}; expected one of {MAP_KINDS}")
     lanes: dict[int, LaneDraft] = {}
     ids = LaneIds(rng)
     origin = rng.uniform(-2500.0, 2500.0, size=2).round(1)

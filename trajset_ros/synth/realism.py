@@ -16,6 +16,7 @@ import numpy as np
 
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import CURRENT_STEP, NUM_TOTAL_STEPS
+from trajset_ros.core.errors import ArgumentError
 from trajset_ros.core.geometry import to_actor_frame, wrap_angle
 
 FEATURES: Final[tuple[str, ...]] = (
@@ -52,7 +53,7 @@ def focal_features(
         ValueError: arrays that do not hold 110 steps.
     """
     if len(positions) != NUM_TOTAL_STEPS or len(headings) != NUM_TOTAL_STEPS:
-        raise ValueError(f"focal track must have {NUM_TOTAL_STEPS} steps, got {len(positions)}")
+        raise ArgumentError("positions", f"expected {NUM_TOTAL_STEPS} steps, got {len(positions)}")
     p = np.asarray(positions, dtype=np.float64)[:, :2]
     now, end = p[CURRENT_STEP], p[NUM_TOTAL_STEPS - 1]
     h49 = float(headings[CURRENT_STEP])

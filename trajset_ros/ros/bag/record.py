@@ -25,6 +25,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 
+from trajset_ros.ros.bag.errors import BagError
 from trajset_ros.ros.bag.flushing import DEFAULT_FLUSH_INTERVAL_S
 from trajset_ros.ros.bag.info import message_class
 from trajset_ros.ros.bag.metadata import INFINITE_NSEC, INFINITE_SEC, QosProfile, TopicSpec
@@ -87,7 +88,7 @@ class BagRecorder:
         use_sim_time: bool = False,
     ) -> None:
         if not topics:
-            raise ValueError("bag record: no topic given")
+            raise BagError("bag record: no topic given")
         self.node = node
         self.use_sim_time = use_sim_time
         self.wanted = [resolve_topic(node, t, "topic") for t in topics]
