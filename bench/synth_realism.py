@@ -33,7 +33,7 @@ from trajset_ros.av2.sensor_windows import enumerate_windows, window_rows
 from trajset_ros.av2.window_split import select_windows, split_tracks
 from trajset_ros.core.resources import fixtures_root
 from trajset_ros.core.summary import quantiles
-from trajset_ros.sets.clusters import DEFAULT_SPEED_EDGES_MPS, ClusterScheme
+from trajset_ros.sets.clusters import ClusterScheme
 from trajset_ros.synth import generate_scene
 from trajset_ros.synth.realism import (
     DISPLACEMENT_COLUMN,
@@ -82,10 +82,16 @@ def synth_rows(scenes: int, seed: int) -> tuple[np.ndarray, list[dict[str, Any]]
     return np.asarray(rows), metas
 
 
+def speed_bins(rows: np.ndarray) -> list[str | None]:
+    """Each row's speed bin at t=49 (the default scheme's ``ClusterScheme.speed_bin``)."""
+    scheme = ClusterScheme()
+    return [scheme.speed_bin(float(v)) for v in rows[:, 0]]
+
+
 def bin_shares(rows: np.ndarray) -> list[float]:
     """Share of rows per speed bin at t=49."""
-    counts, _ = np.histogram(rows[:, 0], bins=np.array([0.0, *DEFAULT_SPEED_EDGES_MPS, np.inf]))
-    return [round(float(c) / max(1, len(rows)), 3) for c in counts]
+    bins = speed_bins(rows)
+    return [round(bins.count(b) / max(1, len(rows)), 3) for b in ClusterScheme().bin_labels]
 
 
 def _ks_columns(
@@ -188,13 +194,13 @@ def main() -> None:
     for k, v in shares.items():
         print(f"  {k:15s} {v}")
     enters = np.array([bool(m["enters_intersection"]) for m in metas])
-    bins = np.digitize(synth[:, 0], np.asarray(DEFAULT_SPEED_EDGES_MPS))
+    bins = np.asarray(speed_bins(synth), dtype=object)
     per_bin = {
         lab: {
-            "intersection": int((enters & (bins == b)).sum()),
-            "other": int((~enters & (bins == b)).sum()),
+            "intersection": int((enters & (bins == lab)).sum()),
+            "other": int((~enters & (bins == lab)).sum()),
         }
-        for b, lab in enumerate(labels)
+        for lab in labels
     }
     print(f"\nsynthetic scenes per speed bin (enters intersection / not): {per_bin}")
     maneuvers: dict[str, int] = {}

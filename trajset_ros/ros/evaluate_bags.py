@@ -23,6 +23,7 @@ import orjson
 from trajset_ros.av2.focal import (
     KEPT_OBJECT_TYPE,
     SKIP_BAD_MAP,
+    SKIP_MISSING_MAP,
     SKIP_MISSING_STEPS,
     SKIP_NON_FINITE,
     SKIP_NOT_VEHICLE,
@@ -49,7 +50,7 @@ from trajset_ros.ros.bag.scene_topics import (
     TOPIC_SCENARIO,
 )
 
-SKIP_NO_MAP: Final[str] = "missing_map"
+SKIP_NO_MAP: Final[str] = SKIP_MISSING_MAP
 
 
 def _custom(bag: BagContents) -> dict[str, str]:
