@@ -43,7 +43,7 @@ from trajset_ros.build.cache import open_cache  # noqa: E402
 from trajset_ros.build.config import BuildConfig  # noqa: E402
 from trajset_ros.build.scan import ScanTask, scan_chunk  # noqa: E402
 from trajset_ros.classify.settings import ClassifierSettings  # noqa: E402
-from trajset_ros.core.pool import TaskRunner  # noqa: E402
+from trajset_ros.core.process_pool import TaskRunner  # noqa: E402
 from trajset_ros.sets.clusters import (  # noqa: E402
     SCHEME_PAPER,
     SCHEME_SPEED,

@@ -231,7 +231,7 @@ def test_fused_messages_equal_the_messages_of_the_placed_anchors(
 
 
 def test_split_filling_equals_one_pass() -> None:
-    from trajset_ros.core.parallel import kernel_pool
+    from trajset_ros.core.kernel_threads import kernel_pool
 
     local = (np.random.default_rng(3).normal(size=(3000, 60, 2)) * 20).astype(np.float32)
     ids = np.flatnonzero(np.random.default_rng(4).random(3000) < 0.7).astype(np.uint32)

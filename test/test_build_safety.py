@@ -25,7 +25,7 @@ from trajset_ros.av2.scenarios import find_scenarios
 from trajset_ros.build.builder import build
 from trajset_ros.build.cache import CACHE_DIR_NAME
 from trajset_ros.build.config import BuildConfig, BuildError
-from trajset_ros.build.pools import degenerate_warnings
+from trajset_ros.build.sampling_pools import degenerate_warnings
 from trajset_ros.cli import main as cli
 from trajset_ros.sets.artifacts import load_manifest, load_set
 from trajset_ros.sets.clusters import ClusterScheme

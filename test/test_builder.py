@@ -35,8 +35,8 @@ from trajset_ros.classify.settings import ClassifierSettings, ClassifierSettings
 from trajset_ros.cli import main as cli
 from trajset_ros.core.constants import CLUSTER_ALL, SCENE_UNKNOWN
 from trajset_ros.report.claims import CLAIM_CHECKS, claims
+from trajset_ros.report.computed_tables import size_label
 from trajset_ros.report.records import load_build
-from trajset_ros.report.tables import size_label
 from trajset_ros.report.writer import write_report
 from trajset_ros.sets.artifacts import (
     MANIFEST_NAME,

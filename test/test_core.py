@@ -10,7 +10,7 @@ import pytest
 
 from trajset_ros.core.atomic_io import atomic_write_bytes, write_json_atomic
 from trajset_ros.core.errors import TrajsetError
-from trajset_ros.core.pool import PoolError, TaskRunner
+from trajset_ros.core.process_pool import PoolError, TaskRunner
 
 
 @pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])

@@ -17,7 +17,7 @@ from support.motion_profiles import generate_futures
 from support.sets import write_fixture_sets
 
 from trajset_ros.av2.vector_map import VectorMap
-from trajset_ros.core.parallel import kernel_pool
+from trajset_ros.core.kernel_threads import kernel_pool
 from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.margin import area_with_margin
 from trajset_ros.dac.placement import place_set

@@ -11,8 +11,8 @@ import pytest
 
 from trajset_ros.core.constants import CLUSTER_ALL, CLUSTER_INTERSECTION, CLUSTER_NON_INTERSECTION
 from trajset_ros.report import claims as cl
+from trajset_ros.report.computed_tables import table1
 from trajset_ros.report.records import HELD_OUT, BuildRecords, SetRecord, dac_of, lb_of
-from trajset_ros.report.tables import table1
 from trajset_ros.report.verdicts import MIN_COMPARISONS, Decision, combine
 from trajset_ros.sets.registry import SAMPLERS
 

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 from test_report import ALL, INT, NI, build, rec
 
-from trajset_ros.report import paper_tables as pt
+from trajset_ros.report import published_tables as pt
+from trajset_ros.report.computed_tables import table1, table2, table_threshold
 from trajset_ros.report.fidelity import fidelity_rows, fidelity_table
 from trajset_ros.report.protocol import (
     broken_pairings,
@@ -21,7 +22,6 @@ from trajset_ros.report.protocol import (
     protocol_table,
 )
 from trajset_ros.report.records import BuildRecords, record_from_set
-from trajset_ros.report.tables import table1, table2, table_threshold
 from trajset_ros.sets.artifacts import load_set, save_set
 
 PAPER = Path("/work/shared/paper")

@@ -35,7 +35,7 @@ from trajset_ros.av2.scenarios import (
 )
 from trajset_ros.av2.vector_map import MapFormatError, VectorMap
 from trajset_ros.core.errors import ArgumentError
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.process_pool import TaskRunner
 
 SCAN_CHUNK: Final[int] = 256  # scenarios per task of a parallel scan
 

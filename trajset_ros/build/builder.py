@@ -32,15 +32,15 @@ from trajset_ros.build.outdir import (
     check_output_folder,
     remove_stale_temp_files,
 )
-from trajset_ros.build.pools import degenerate_warnings, split_pools
 from trajset_ros.build.progress import StageTimes, log
 from trajset_ros.build.sample import run_sample, sample_stage
+from trajset_ros.build.sampling_pools import degenerate_warnings, split_pools
 from trajset_ros.build.scan import SceneIndex, run_scan
 from trajset_ros.build.specs import set_specs
 from trajset_ros.build.write import run_write
 from trajset_ros.core.atomic_io import write_json_atomic
 from trajset_ros.core.constants import CLUSTERS
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.process_pool import TaskRunner
 from trajset_ros.sets.artifacts import SET_SUFFIX, TrajectorySet
 
 R = TypeVar("R")

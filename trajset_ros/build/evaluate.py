@@ -31,14 +31,14 @@ from trajset_ros.build.cache import (
     write_checked_json,
 )
 from trajset_ros.build.config import BuildConfig
-from trajset_ros.build.pools import SplitPools
 from trajset_ros.build.progress import StageTimes, progress_bar
+from trajset_ros.build.sampling_pools import SplitPools
 from trajset_ros.build.scan import SceneIndex
 from trajset_ros.build.specs import SetSpec, derive_seed
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat64, NDArrayInt
 from trajset_ros.core.atomic_io import save_npy_atomic
 from trajset_ros.core.constants import CLUSTER_ALL, CLUSTERS
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.process_pool import TaskRunner
 from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.pose_kernel import arc_lengths, dac_mask_exact_at_pose
 from trajset_ros.sets.metrics import SetMetrics, query_minima, set_metrics

@@ -33,7 +33,7 @@ from trajset_ros.build.config import BuildConfig
 from trajset_ros.build.progress import StageTimes, progress_bar
 from trajset_ros.build.specs import RANDOM_FAMILY, SetSpec, sampler_params, set_seeds, set_specs
 from trajset_ros.core.array_types import NDArrayFloat
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.process_pool import TaskRunner
 from trajset_ros.sets.metrics import set_metrics
 from trajset_ros.sets.registry import sample
 

@@ -55,7 +55,7 @@ from trajset_ros.core.constants import (
     NUM_FUTURE_STEPS,
     SCENE_TYPES,
 )
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.process_pool import TaskRunner
 from trajset_ros.sets.clusters import ClusterScheme
 
 STATUS_KEPT: Final[str] = "kept"

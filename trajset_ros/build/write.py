@@ -18,8 +18,8 @@ import numpy as np
 from trajset_ros.build.cache import cached_pool, sampled_set
 from trajset_ros.build.config import BuildConfig, BuildError
 from trajset_ros.build.outdir import WrittenFiles
-from trajset_ros.build.pools import SplitPools
 from trajset_ros.build.progress import StageTimes, log, progress_bar
+from trajset_ros.build.sampling_pools import SplitPools
 from trajset_ros.build.scan import SceneIndex
 from trajset_ros.build.specs import SetSpec, sampler_params, set_seed
 from trajset_ros.core.constants import CLUSTER_ALL, CLUSTER_OF_SCENE_TYPE, CLUSTERS

@@ -29,7 +29,7 @@ from trajset_ros.classify.settings import (
     ClassifierSettings,
     ClassifierSettingsError,
 )
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.process_pool import TaskRunner
 
 SYNTH_META_PREFIX: Final[str] = "synth_meta_"
 """Synthetic scenes carry ``synth_meta_<id>.json`` beside the parquet (key

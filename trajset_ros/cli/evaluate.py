@@ -9,7 +9,7 @@ from typing import Any
 
 from trajset_ros.cli.argtypes import CommandLineError
 from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
-from trajset_ros.core.pool import default_workers
+from trajset_ros.core.process_pool import default_workers
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
 from trajset_ros.evaluate.scenes import SceneRef, av2_scene_refs
 from trajset_ros.serve.settings import (

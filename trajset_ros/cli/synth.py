@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from trajset_ros.cli.argtypes import CommandLineError, flag_error
     from trajset_ros.core.errors import ArgumentError
-    from trajset_ros.core.pool import default_workers
+    from trajset_ros.core.process_pool import default_workers
     from trajset_ros.synth.dataset import generate_dataset
 
     if args.seed < 0:

@@ -38,7 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat, NDArrayFloat32, NDArrayUInt8
-from trajset_ros.core.parallel import run_split
+from trajset_ros.core.kernel_threads import run_split
 from trajset_ros.core.validation import TrajectoryArrayError
 from trajset_ros.dac.boundary import CODE_BOUNDARY, CODE_OFF
 from trajset_ros.dac.exact import (
@@ -354,7 +354,7 @@ def dac_mask_exact_at_pose(
         yaw: pose heading in radians.
         arc: (K, T) :func:`arc_lengths` of the set (computed here when None; a caller that
             tests one set many times computes it once).
-        pool: helper threads to split the anchors over (``trajset_ros.core.parallel``), or None.
+        pool: helper threads to split the anchors over (``core.kernel_threads``), or None.
         parts: number of chunks with a pool (the calling thread runs the first).
 
     Returns:

@@ -19,7 +19,7 @@ from typing import Any, Final
 
 from trajset_ros.av2.scenarios import scenario_ids_of
 from trajset_ros.core.errors import TrajsetError
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.process_pool import TaskRunner
 from trajset_ros.evaluate.methods import method_sets
 from trajset_ros.evaluate.scenes import KIND_AV2, SceneRef, SceneSkipError
 from trajset_ros.evaluate.scoring import TIMED_PARTS, SceneRecord, ScoreSpec, scorer_for

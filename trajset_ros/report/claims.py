@@ -28,7 +28,7 @@ from trajset_ros.core.constants import (
     CLUSTER_NON_INTERSECTION,
 )
 from trajset_ros.report.degenerate import is_degenerate
-from trajset_ros.report.paper_tables import table1_removed_shares
+from trajset_ros.report.published_tables import table1_removed_shares
 from trajset_ros.report.records import (
     HELD_OUT,
     IN_SAMPLE,

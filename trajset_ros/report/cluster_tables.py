@@ -15,10 +15,7 @@ import math
 from typing import Any
 
 from trajset_ros.core.constants import CLUSTER_ALL
-from trajset_ros.report.degenerate import degenerate_reason
-from trajset_ros.report.records import IN_SAMPLE, BuildRecords, dac_of, holdout_lb_of, lb_of
-from trajset_ros.report.table_base import Table, fmt_dac, size_label
-from trajset_ros.report.tables import (
+from trajset_ros.report.computed_tables import (
     HELD_OUT_NOTE,
     dac_header,
     lb_cell,
@@ -26,6 +23,9 @@ from trajset_ros.report.tables import (
     lb_splits,
     size_cell,
 )
+from trajset_ros.report.degenerate import degenerate_reason
+from trajset_ros.report.records import IN_SAMPLE, BuildRecords, dac_of, holdout_lb_of, lb_of
+from trajset_ros.report.table_base import Table, fmt_dac, size_label
 from trajset_ros.sets.registry import method_title
 
 

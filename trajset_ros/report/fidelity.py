@@ -2,7 +2,7 @@
 
 One row per paper cell whose set this build holds (same cluster, method, tau and nominal
 size); cells the build lacks are left out. Paper values come from
-:mod:`trajset_ros.report.paper_tables`; measured values are read off the set records, never
+:mod:`trajset_ros.report.published_tables`; measured values are read off the set records, never
 recomputed. A measured value of a degenerate set carries the degenerate mark. Each row names
 the figure's split (the paper's figures are in-sample) and K/N on both sides: the paper's
 sets are k of its 199,489 scenes (a cluster's pool is not given: estimated from this build's
@@ -17,7 +17,7 @@ from typing import Any, Final
 
 from trajset_ros.core.constants import CLUSTER_ALL
 from trajset_ros.report.degenerate import DEGENERATE_MARK, is_degenerate
-from trajset_ros.report.paper_tables import (
+from trajset_ros.report.published_tables import (
     PAPER_SIZES,
     PAPER_TFULL_SCENES,
     TABLE1_METRIC,

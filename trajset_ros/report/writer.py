@@ -13,6 +13,7 @@ from typing import Final
 from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.report.claims import claims, claims_table
 from trajset_ros.report.cluster_tables import table2_clusters
+from trajset_ros.report.computed_tables import metrics_table, table1, table2, table_threshold
 from trajset_ros.report.degenerate import degenerate_table
 from trajset_ros.report.fidelity import fidelity_table
 from trajset_ros.report.figures import figure_dac_vs_size, figure_lb_vs_size, figure_served_sets
@@ -24,7 +25,6 @@ from trajset_ros.report.protocol import (
 )
 from trajset_ros.report.records import BuildRecords, load_build
 from trajset_ros.report.table_base import Table
-from trajset_ros.report.tables import metrics_table, table1, table2, table_threshold
 
 # The order of report.md: claims first, then the paper's tables, then the rest.
 REPORT_ORDER: Final[tuple[str, ...]] = (

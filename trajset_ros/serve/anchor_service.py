@@ -43,7 +43,7 @@ from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.core.array_types import NDArrayFloat32
 from trajset_ros.core.constants import SCENE_UNKNOWN
 from trajset_ros.core.errors import ArgumentError
-from trajset_ros.core.parallel import kernel_pool
+from trajset_ros.core.kernel_threads import kernel_pool
 from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.modes import DAC_MODE_OFF
 from trajset_ros.dac.placement import place_set

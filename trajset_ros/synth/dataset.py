@@ -18,7 +18,7 @@ import orjson
 from trajset_ros.av2.parquet import WRITER_AV2, WRITER_FAST, write_scenario_parquet
 from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.core.errors import ArgumentError
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.process_pool import TaskRunner
 from trajset_ros.synth.scene import SyntheticScene, generate_scene
 
 WRITERS: Final[tuple[str, ...]] = (WRITER_AV2, WRITER_FAST)

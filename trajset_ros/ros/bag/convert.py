@@ -5,7 +5,7 @@ header stamp = the scenario's timestamps (av2's ``linspace`` of start/end, round
 nanoseconds). The scenario table is read with the data layer's pyarrow column reader
 (:func:`trajset_ros.av2.scenarios.read_scenario_columns`), never through av2's per-state
 objects, and :func:`convert_many` runs scenarios on the package's process pool
-(:class:`trajset_ros.core.pool.TaskRunner`).
+(:class:`trajset_ros.core.process_pool.TaskRunner`).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from trajset_ros.av2.scenarios import (
 from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
 from trajset_ros.core.constants import NUM_OBSERVED_STEPS
 from trajset_ros.core.errors import TrajsetError
-from trajset_ros.core.pool import TaskRunner, default_workers
+from trajset_ros.core.process_pool import TaskRunner, default_workers
 from trajset_ros.ros.bag.scene_topics import (
     AGENT_DTYPE,
     CUSTOM_FOCAL_TRACK_ID,

@@ -6,7 +6,7 @@ import threading
 
 import pytest
 
-from trajset_ros.core.parallel import MIN_ROWS_PER_CHUNK, kernel_pool, run_split
+from trajset_ros.core.kernel_threads import MIN_ROWS_PER_CHUNK, kernel_pool, run_split
 
 
 def test_chunks_cover_the_rows_in_order_and_use_the_helpers() -> None:
