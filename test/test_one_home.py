@@ -94,13 +94,18 @@ def _is_protocol_print(call: ast.Call) -> bool:
 
 def test_the_bench_protocol_line_has_one_writer() -> None:
     """Bench scripts end with bench/_figures.print_figures; none hand-writes the JSON line."""
+    import importlib.util
     import sys
 
-    sys.path.insert(0, str(BENCH))
+    spec = importlib.util.spec_from_file_location("bench_record", BENCH / "record.py")
+    assert spec is not None and spec.loader is not None
+    record = importlib.util.module_from_spec(spec)
+    sys.path.insert(0, str(BENCH))  # record.py imports its bench/ helpers
     try:
-        from record import NOT_BENCHES, bench_names
+        spec.loader.exec_module(record)
     finally:
         sys.path.remove(str(BENCH))
+    NOT_BENCHES, bench_names = record.NOT_BENCHES, record.bench_names
     home = BENCH / "_figures.py"
     scripts = [BENCH / f"{n}.py" for n in bench_names()]
     assert len(scripts) >= 18 and "compare_builds" in NOT_BENCHES
