@@ -44,6 +44,8 @@ def test_budget_items_and_sizes() -> None:
     assert Budget().with_items(["mcap_chunk=1G"]).to_items() == f"mcap_chunk={2**30}"
     for bad in ("nope=1", "mcap_chunk", "mcap_chunk=-1", "mcap_chunk=0", "mcap_chunk=lots"):
         with pytest.raises(BudgetError, match="--budget"):
+            Budget().with_items([bad], "--budget")
+        with pytest.raises(BudgetError, match="^budget "):  # a lower layer names no flag
             Budget().with_items([bad])
 
 
@@ -52,7 +54,7 @@ def test_budget_from_environment(monkeypatch: Any) -> None:
     monkeypatch.setenv(ENV_VAR, "mcap_message=2M")
     assert current_budget().mcap_message == 2 * MIB
     monkeypatch.setenv(ENV_VAR, "bogus=1")
-    with pytest.raises(BudgetError, match="bogus"):
+    with pytest.raises(BudgetError, match="TRAJSET_BUDGET .bogus=1.: expected KIND=SIZE"):
         current_budget()
 
 

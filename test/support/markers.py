@@ -46,29 +46,16 @@ E2E_MODULES: Final[frozenset[str]] = frozenset(
 )
 """Test modules that drive the package's programs or build real sets (by measured time)."""
 ROS_FIXTURES: Final[frozenset[str]] = frozenset({"ros", "ros_context"})
-ROS_PACKAGES: Final[frozenset[str]] = frozenset(
-    {
-        "rclpy",
-        "std_msgs",
-        "nav_msgs",
-        "sensor_msgs",
-        "geometry_msgs",
-        "visualization_msgs",
-        "diagnostic_msgs",
-        "builtin_interfaces",
-        "rcl_interfaces",
-        "lifecycle_msgs",
-        "rosidl_runtime_py",
-        "trajset_msgs",
-        "launch",
-        "launch_ros",
-    }
-)
+EXTRA_ROS_PACKAGES: Final[frozenset[str]] = frozenset({"lifecycle_msgs", "launch", "launch_ros"})
+"""ROS packages tests import beyond the package's own (``test_layers.ROS_PACKAGES``)."""
 
 
 @functools.cache
 def imports_ros(path: Path) -> bool:
     """Whether a test module imports a ROS package or the ROS shell (any import, parsed)."""
+    from test_layers import ROS_PACKAGES  # the layer rule's list of ROS packages
+
+    ros = ROS_PACKAGES | EXTRA_ROS_PACKAGES
     for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
         names: list[str] = []
         if isinstance(node, ast.Import):
@@ -77,7 +64,7 @@ def imports_ros(path: Path) -> bool:
             names = [node.module]
         for name in names:
             parts = name.split(".")
-            if parts[0] in ROS_PACKAGES or parts[:2] in (
+            if parts[0] in ros or parts[:2] in (
                 ["trajset_ros", "ros"],
                 ["trajset_ros", "node"],
             ):

@@ -150,7 +150,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         own, budget_items = split_budget_args(own)
         if budget_items:
-            set_budget(current_budget().with_items(budget_items))
+            set_budget(current_budget().with_items(budget_items, BUDGET_FLAG))
     except ValueError as exc:
         parser.error(str(exc))
     args = parser.parse_args(own)

@@ -55,11 +55,14 @@ class Budget:
 
     @staticmethod
     def kinds() -> tuple[str, ...]:
-        """The kind names, as ``--budget`` takes them."""
+        """The kind names, as the budget items take them."""
         return tuple(f.name for f in dataclasses.fields(Budget))
 
-    def with_items(self, items: Iterable[str]) -> Budget:
+    def with_items(self, items: Iterable[str], source: str = "budget") -> Budget:
         """This budget with ``KIND=SIZE`` items applied (sizes: ``123``, ``64M``, ``2G``).
+
+        ``source`` names where the items came from in errors (``TRAJSET_BUDGET``; the command
+        line passes its flag, ``--budget``).
 
         Raises:
             BudgetError: an unknown kind or a size that is not a positive number.
@@ -71,10 +74,10 @@ class Budget:
                 kind = kind.strip().replace("-", "_")
                 if not sep or kind not in self.kinds():
                     raise BudgetError(
-                        f"--budget {part!r}: expected KIND=SIZE with KIND one of "
+                        f"{source} {part!r}: expected KIND=SIZE with KIND one of "
                         f"{', '.join(self.kinds())}"
                     )
-                changes[kind] = parse_size(size, f"--budget {part!r}")
+                changes[kind] = parse_size(size, f"{source} {part!r}")
         return dataclasses.replace(self, **changes)
 
     def to_items(self) -> str:
@@ -112,7 +115,7 @@ def current_budget() -> Budget:
     global _cache
     text = os.environ.get(ENV_VAR, "")
     if _cache is None or _cache[0] != text:
-        _cache = (text, Budget().with_items([text]) if text.strip() else Budget())
+        _cache = (text, Budget().with_items([text], ENV_VAR) if text.strip() else Budget())
     return _cache[1]
 
 

@@ -94,13 +94,13 @@ class TaskRunner:
                 from distributed import Client
             except ImportError as exc:
                 raise PoolError(
-                    "--scheduler needs the 'distributed' package (pip install dask distributed); "
-                    "without it the work runs on the local process pool (omit --scheduler)"
+                    f"scheduler {self.scheduler}: needs the 'distributed' package (pip install "
+                    "dask distributed); without a scheduler the work runs on the local process pool"
                 ) from exc
             try:
                 self._client = Client(self.scheduler, timeout=30)  # type: ignore[no-untyped-call]
             except OSError as exc:
-                raise PoolError(f"--scheduler {self.scheduler}: cannot connect: {exc}") from exc
+                raise PoolError(f"scheduler {self.scheduler}: cannot connect: {exc}") from exc
         elif self.workers > 1:
             import multiprocessing as mp
 
