@@ -45,7 +45,7 @@ def test_budget_items_and_sizes() -> None:
     for bad in ("nope=1", "mcap_chunk", "mcap_chunk=-1", "mcap_chunk=0", "mcap_chunk=lots"):
         with pytest.raises(BudgetError, match="--budget"):
             Budget().with_items([bad], "--budget")
-        with pytest.raises(BudgetError, match="^budget "):  # a lower layer names no flag
+        with pytest.raises(BudgetError, match=r"^budget "):  # a lower layer names no flag
             Budget().with_items([bad])
 
 
@@ -54,7 +54,7 @@ def test_budget_from_environment(monkeypatch: Any) -> None:
     monkeypatch.setenv(ENV_VAR, "mcap_message=2M")
     assert current_budget().mcap_message == 2 * MIB
     monkeypatch.setenv(ENV_VAR, "bogus=1")
-    with pytest.raises(BudgetError, match="TRAJSET_BUDGET .bogus=1.: expected KIND=SIZE"):
+    with pytest.raises(BudgetError, match=r"TRAJSET_BUDGET .bogus=1.: expected KIND=SIZE"):
         current_budget()
 
 
