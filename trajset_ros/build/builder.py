@@ -45,7 +45,7 @@ from trajset_ros.sets.artifacts import SET_SUFFIX, TrajectorySet
 
 R = TypeVar("R")
 
-# Modules the pool's fork server imports before it forks workers (see core.pool): those of
+# Modules the pool's fork server imports before it forks workers (see core.process_pool): those of
 # the stage workers (scan_chunk, sample_task, metric_task, dac_task) and what they call.
 POOL_PRELOAD: Final[tuple[str, ...]] = (
     "pyarrow.parquet",

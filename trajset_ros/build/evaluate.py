@@ -3,7 +3,7 @@
 LB.minADE / LB.minFDE / miss rate of each set on its cluster's in-sample queries, of each
 T_full set on every cluster's (the paper's "LB.minADE w/ T_full"), and of each scene-type set
 on its speed clusters' (the state report's "w/ scene-type set"); the same on the held-out
-queries (:mod:`.pools`, the out-of-sample column). DAC on a seeded sample of
+queries (:mod:`.sampling_pools`, the out-of-sample column). DAC on a seeded sample of
 each paper cluster's scenes (a speed cluster's sample: its scenes in its scene-type cluster's
 sample, so the state scheme adds no scene to rasterize): each set placed at the scene's focal
 pose and tested with the node's exact definition (``trajset_ros.dac.exact``: every point inside

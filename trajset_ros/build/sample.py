@@ -2,7 +2,7 @@
 
 The clusters are M_0 ``non_intersection``, M_1 ``intersection``, ``all`` (T_full) and, for the
 ``state`` scheme, each scene type x speed bin (``trajset_ros.sets.clusters``). A set
-is sampled from its cluster's in-sample pool (:mod:`.pools`) and cached as its indices into
+is sampled from its cluster's in-sample pool (:mod:`.sampling_pools`) and cached as its indices into
 that pool (or the reason it could not be built), so a killed stage resumes at the first set
 it had not finished. With ``--random-seeds N`` the Ran-Samp set of each (cluster, size) is
 drawn with each of N seeds and the seed of lowest LB.minADE on the pool is kept (the paper's
