@@ -29,8 +29,8 @@ from PIL import Image
 from trajset_ros.build.builder import build
 from trajset_ros.build.cache import CACHE_DIR_NAME
 from trajset_ros.build.config import BuildConfig, BuildError
-from trajset_ros.build.evaluate import dac_sample
 from trajset_ros.build.scan import load_index
+from trajset_ros.build.score_sets import dac_sample
 from trajset_ros.classify.settings import ClassifierSettings, ClassifierSettingsError
 from trajset_ros.cli import main as cli
 from trajset_ros.core.constants import CLUSTER_ALL, SCENE_UNKNOWN

@@ -6,7 +6,7 @@ when its inputs are unchanged:
 1. ``scan`` (:mod:`.scan`): every scenario checked, classified (Algorithm 1) and its focal
    future kept in the actor frame; output the scene index and T_full per cluster.
 2. ``sample`` (:mod:`.sample`): one set per sampler, size, threshold and cluster.
-3. ``evaluate`` (:mod:`.evaluate`): LB metrics and DAC of every set.
+3. ``evaluate`` (:mod:`.score_sets`): LB metrics and DAC of every set.
 4. ``write`` (:mod:`.write`): one ``.npz`` artifact per set and, last, ``manifest.json``.
 
 Everything that decides a result (the scene order, the seeds, the DAC scene sample) is derived
@@ -24,7 +24,6 @@ from typing import Any, Final, TypeVar
 
 from trajset_ros.build.cache import CACHE_DIR_NAME, open_cache
 from trajset_ros.build.config import BuildConfig
-from trajset_ros.build.evaluate import run_evaluate
 from trajset_ros.build.outdir import (
     FIXED_FILES,
     OutputLock,
@@ -36,6 +35,7 @@ from trajset_ros.build.progress import StageTimes, log
 from trajset_ros.build.sample import run_sample, sample_stage
 from trajset_ros.build.sampling_pools import degenerate_warnings, split_pools
 from trajset_ros.build.scan import SceneIndex, run_scan
+from trajset_ros.build.score_sets import run_evaluate
 from trajset_ros.build.specs import set_specs
 from trajset_ros.build.write import run_write
 from trajset_ros.core.atomic_io import write_json_atomic
@@ -51,7 +51,7 @@ POOL_PRELOAD: Final[tuple[str, ...]] = (
     "pyarrow.parquet",
     "trajset_ros.build.scan",
     "trajset_ros.build.sample",
-    "trajset_ros.build.evaluate",
+    "trajset_ros.build.score_sets",
     "trajset_ros.av2.scenarios",
     "trajset_ros.classify.scene_type",
     "trajset_ros.classify.lane_graph",

@@ -150,7 +150,7 @@ def dac_label(held_out: bool) -> str:
     """The label of a build's DAC figures.
 
     The builder draws a cluster's DAC sample from all its kept scenes
-    (``build.evaluate.dac_sample``): with a held-out split, in-sample and held-out scenes.
+    (``build.score_sets.dac_sample``): with a held-out split, in-sample and held-out scenes.
     """
     return "all scenes" if held_out else IN_SAMPLE.name
 

@@ -272,7 +272,7 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
                 )
             )
         )
-    from trajset_ros.evaluate.demo import evaluate_for_demo
+    from trajset_ros.evaluate.demo_step import evaluate_for_demo
 
     evaluation = evaluate_for_demo(
         manifest_path, eval_windows_dir(cfg), cfg.out / "evaluate", cfg.workers
