@@ -53,7 +53,10 @@ EXTRA_ROS_PACKAGES: Final[frozenset[str]] = frozenset({"lifecycle_msgs", "launch
 @functools.cache
 def imports_ros(path: Path) -> bool:
     """Whether a test module imports a ROS package or the ROS shell (any import, parsed)."""
-    from test_layers import ROS_PACKAGES  # the layer rule's list of ROS packages
+    try:  # the layer rule's list of ROS packages: test/layer_rule.py once part A's rule lands
+        from layer_rule import ROS_PACKAGES
+    except ImportError:
+        from test_layers import ROS_PACKAGES
 
     ros = ROS_PACKAGES | EXTRA_ROS_PACKAGES
     for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
