@@ -193,14 +193,14 @@ def test_skipping_kernel_equals_the_shapely_reference(
     rng = np.random.default_rng(seed)
     centre = np.vstack(polys).mean(axis=0)
     local = generate_futures(400, seed=seed) * rng.uniform(0.05, 0.4)
+    boundary = shapely.union_all([shapely.Polygon(p) for p in polys]).boundary
     for _ in range(3):
         x, y = centre + rng.normal(scale=3.0, size=2)
         yaw = float(rng.uniform(-math.pi, math.pi))
         got = dac_mask_exact_at_pose(area, local, x, y, yaw)
         placed = to_map_frame(local, np.array([x, y]), yaw)
-        union = shapely.union_all([shapely.Polygon(p) for p in polys])
         pts = placed.reshape(-1, 2)
-        clear = (shapely.distance(union.boundary, shapely.points(pts)) > 1e-9).reshape(
+        clear = (shapely.distance(boundary, shapely.points(pts)) > 1e-9).reshape(
             placed.shape[:2]
         )
         rows = clear.all(axis=1)  # anchors with no point on the boundary itself
