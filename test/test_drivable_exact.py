@@ -200,9 +200,7 @@ def test_skipping_kernel_equals_the_shapely_reference(
         got = dac_mask_exact_at_pose(area, local, x, y, yaw)
         placed = to_map_frame(local, np.array([x, y]), yaw)
         pts = placed.reshape(-1, 2)
-        clear = (shapely.distance(boundary, shapely.points(pts)) > 1e-9).reshape(
-            placed.shape[:2]
-        )
+        clear = (shapely.distance(boundary, shapely.points(pts)) > 1e-9).reshape(placed.shape[:2])
         rows = clear.all(axis=1)  # anchors with no point on the boundary itself
         want = dac_mask_shapely(polys, placed)
         np.testing.assert_array_equal(got[rows], want[rows])
