@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from trajset_ros.cli.argtypes import CommandLineError
+from trajset_ros.cli.argtypes import CommandLineError, flag_error
 from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
 from trajset_ros.core.process_pool import default_workers
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
@@ -135,14 +135,13 @@ def run_evaluate(args: argparse.Namespace) -> int:
             dac_own_radius_m=args.dac_own_radius,
         )
     except ServiceSettingsError as exc:
-        flag = {
+        flags = {
             "raster_resolution_m": "--dac-resolution",
             "dac_margin_m": "--dac-margin",
             "dac_min_kept": "--dac-min-kept",
             "dac_own_radius_m": "--dac-own-radius",
         }
-        field, _, rest = str(exc).partition(":")
-        raise CommandLineError(f"{flag.get(field, field)}:{rest}") from None
+        raise flag_error(exc, flags) from None
     refs, bags = scene_refs(list(args.data))
     if args.through_node:
         if refs:

@@ -8,7 +8,7 @@ from functools import cached_property
 from typing import Final
 
 from trajset_ros.classify.settings import ClassifierSettings
-from trajset_ros.core.errors import TrajsetError
+from trajset_ros.core.errors import ArgumentError
 from trajset_ros.dac.margin import MAX_MARGIN_M
 from trajset_ros.dac.prune import MAX_OWN_RADIUS_M, PruneRule
 
@@ -30,8 +30,8 @@ DEFAULT_DAC_OWN_RADIUS_M: Final[float] = 0.0
 """Chosen on the tuning windows by ``bench/prune_tuning.py`` (docs/pruning.md)."""
 
 
-class ServiceSettingsError(TrajsetError):
-    """Service settings out of range; the message starts with the field's name."""
+class ServiceSettingsError(ArgumentError):
+    """Service settings out of range; ``field`` names the field (the message starts with it)."""
 
 
 @dataclass(frozen=True)
@@ -77,33 +77,33 @@ class ServiceSettings:
         """
         if self.output_frame not in OUTPUT_FRAMES:
             raise ServiceSettingsError(
-                f"output_frame: expected one of {OUTPUT_FRAMES}, got {self.output_frame!r}"
+                "output_frame", f"expected one of {OUTPUT_FRAMES}, got {self.output_frame!r}"
             )
         res = self.raster_resolution_m
         if not (math.isfinite(res) and 0.0 < res <= MAX_RASTER_RESOLUTION_M):
             raise ServiceSettingsError(
-                f"raster_resolution_m: expected a value in (0, {MAX_RASTER_RESOLUTION_M:g}] m, "
-                f"got {res}"
+                "raster_resolution_m",
+                f"expected a value in (0, {MAX_RASTER_RESOLUTION_M:g}] m, got {res}",
             )
         margin = self.dac_margin_m
         if not (math.isfinite(margin) and 0.0 <= margin <= MAX_MARGIN_M):
             raise ServiceSettingsError(
-                f"dac_margin_m: expected a value in [0, {MAX_MARGIN_M:g}] m, got {margin}"
+                "dac_margin_m", f"expected a value in [0, {MAX_MARGIN_M:g}] m, got {margin}"
             )
         if not 0 <= self.dac_min_kept <= MAX_DAC_MIN_KEPT:
             raise ServiceSettingsError(
-                f"dac_min_kept: expected 0..{MAX_DAC_MIN_KEPT}, got {self.dac_min_kept}"
+                "dac_min_kept", f"expected 0..{MAX_DAC_MIN_KEPT}, got {self.dac_min_kept}"
             )
         own = self.dac_own_radius_m
         if not (math.isfinite(own) and 0.0 <= own <= MAX_OWN_RADIUS_M):
             raise ServiceSettingsError(
-                f"dac_own_radius_m: expected a value in [0, {MAX_OWN_RADIUS_M:g}] m, got {own}"
+                "dac_own_radius_m", f"expected a value in [0, {MAX_OWN_RADIUS_M:g}] m, got {own}"
             )
         if not self.map_frame.strip():
-            raise ServiceSettingsError("map_frame: must not be empty")
+            raise ServiceSettingsError("map_frame", "must not be empty")
         if not 1 <= self.kernel_threads <= MAX_KERNEL_THREADS:
             raise ServiceSettingsError(
-                f"kernel_threads: expected 1..{MAX_KERNEL_THREADS}, got {self.kernel_threads}"
+                "kernel_threads", f"expected 1..{MAX_KERNEL_THREADS}, got {self.kernel_threads}"
             )
 
     @cached_property
