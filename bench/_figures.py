@@ -7,15 +7,21 @@ Bench scripts end with :func:`print_figures` (figures and same-run baselines sid
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Mapping
+from pathlib import PurePath
 from typing import Any
 
 
 def _plain(value: Any) -> Any:
-    """numpy scalars and arrays as Python values (json.dumps' ``default``)."""
+    """numpy scalars and arrays, dataclasses and paths as JSON values (json.dumps' ``default``)."""
     if hasattr(value, "tolist"):
         return value.tolist()
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return dataclasses.asdict(value)
+    if isinstance(value, PurePath):
+        return str(value)
     raise TypeError(f"bench figures: {type(value).__name__} is not JSON serializable")
 
 
