@@ -6,7 +6,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
-from support.markers import E2E_MODULES, KINDS, imports_ros
+from support.markers import E2E_MODULES, KINDS, imports_ros, is_ros_package
 
 TEST_DIR = Path(__file__).resolve().parent
 
@@ -22,6 +22,12 @@ def test_every_e2e_module_exists() -> None:
     """A renamed or deleted module must leave the list (else its tests fall back to a guess)."""
     missing = sorted(m for m in E2E_MODULES if not (TEST_DIR / f"{m}.py").is_file())
     assert not missing, missing
+
+
+def test_ros_packages_are_known_by_name() -> None:
+    ros = ["rclpy", "std_msgs", "trajset_msgs", "rcl_interfaces", "launch_ros", "rosidl_runtime_py"]
+    assert all(map(is_ros_package, ros))
+    assert not any(map(is_ros_package, ["numpy", "mcap_ros2", "rosbags", "trajset_ros", "av2"]))
 
 
 def test_ros_modules_are_found_from_their_imports() -> None:

@@ -46,19 +46,21 @@ E2E_MODULES: Final[frozenset[str]] = frozenset(
 )
 """Test modules that drive the package's programs or build real sets (by measured time)."""
 ROS_FIXTURES: Final[frozenset[str]] = frozenset({"ros", "ros_context"})
-EXTRA_ROS_PACKAGES: Final[frozenset[str]] = frozenset({"lifecycle_msgs", "launch", "launch_ros"})
-"""ROS packages tests import beyond the package's own (``test_layers.ROS_PACKAGES``)."""
+
+
+def is_ros_package(name: str) -> bool:
+    """A ROS 2 package by its name: rclpy, an interface package (``*_msgs``, ``*_interfaces``),
+    rosidl, launch or ament tooling."""
+    return (
+        name == "rclpy"
+        or name.endswith(("_msgs", "_interfaces"))
+        or name.startswith(("rosidl_", "launch", "ament_"))
+    )
 
 
 @functools.cache
 def imports_ros(path: Path) -> bool:
     """Whether a test module imports a ROS package or the ROS shell (any import, parsed)."""
-    try:  # the layer rule's list of ROS packages: test/layer_rule.py once part A's rule lands
-        from layer_rule import ROS_PACKAGES
-    except ImportError:
-        from test_layers import ROS_PACKAGES
-
-    ros = ROS_PACKAGES | EXTRA_ROS_PACKAGES
     for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
         names: list[str] = []
         if isinstance(node, ast.Import):
@@ -67,7 +69,7 @@ def imports_ros(path: Path) -> bool:
             names = [node.module]
         for name in names:
             parts = name.split(".")
-            if parts[0] in ros or parts[:2] in (
+            if is_ros_package(parts[0]) or parts[:2] in (
                 ["trajset_ros", "ros"],
                 ["trajset_ros", "node"],
             ):
