@@ -41,7 +41,7 @@ def test_default_scheme_names_bins_and_parents() -> None:
     assert ClusterScheme.paper().cluster_of("intersection", 7.0) == "intersection"
     assert ClusterScheme.from_dict(STATE.to_dict()) == STATE
     for bad in [(5.0, 1.0), (0.0, 1.0), (math.inf,), (1.0, 1.0)]:
-        with pytest.raises(ClusterSchemeError, match="--speed-bins"):
+        with pytest.raises(ClusterSchemeError, match=r"^speed_edges_mps: "):
             ClusterScheme(bad)
 
 
@@ -144,3 +144,18 @@ def test_service_without_speed_serves_the_scene_type_and_paper_ignores_speed(
     paper.install_map(paper.build_map_state(fixture_map))
     r = paper.answer(track_query(odometry_msg("7", 1, *FOCAL_XY, FOCAL_YAW, vx=12.0)))
     assert r.cluster == "intersection" and r.set_name == paper.sets["intersection"].name
+
+
+def test_scheme_errors_name_the_field_and_the_cli_the_flag() -> None:
+    from trajset_ros.cli.argtypes import flag_error
+    from trajset_ros.cli.build import BUILD_FLAGS
+    from trajset_ros.sets.clusters import ClusterSchemeFieldError
+
+    for make, flag in [
+        (lambda: ClusterScheme((5.0, 1.0)), "--speed-bins"),
+        (lambda: ClusterScheme.named("nope"), "--clusters"),
+    ]:
+        with pytest.raises(ClusterSchemeFieldError) as info:
+            make()
+        assert "--" not in str(info.value)
+        assert str(flag_error(info.value, BUILD_FLAGS)).startswith(f"{flag}: ")

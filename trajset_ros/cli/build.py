@@ -29,6 +29,7 @@ from trajset_ros.sets.clusters import (
     DEFAULT_SPEED_EDGES_MPS,
     SCHEMES,
     ClusterScheme,
+    ClusterSchemeFieldError,
 )
 from trajset_ros.sets.registry import DEFAULT_SAMPLERS, SAMPLERS, SET_SIZES
 from trajset_ros.sets.samplers import DEFAULT_COVER_EPS_M
@@ -154,36 +155,39 @@ BUILD_FLAGS: Final[dict[str, str]] = {
     "chunk_size": "--chunk-size",
     "holdout_share": "--holdout-share",
     "random_seeds": "--random-seeds",
+    "scheme": "--clusters",
+    "speed_edges_mps": "--speed-bins",
 }
-"""``BuildConfig`` field -> the ``trajset build`` flag that sets it (for its errors)."""
+"""``BuildConfig`` / ``ClusterScheme`` field -> the ``trajset build`` flag that sets it."""
 
 
 def run_build(args: argparse.Namespace) -> int:
     """Run ``trajset build``."""
-    config = BuildConfig(
-        data_root=args.data_root,
-        out=args.out,
-        sizes=tuple(args.sizes),
-        samplers=tuple(dict.fromkeys(args.samplers)),
-        taus=tuple(dict.fromkeys(args.taus)),
-        seed=args.seed,
-        workers=args.workers,
-        dac_scenes=args.dac_scenes,
-        dac_resolution_m=args.dac_resolution,
-        covernet_eps_m=args.covernet_eps,
-        chunk_size=args.chunk_size,
-        classifier=classifier_settings(args),
-        holdout_share=args.holdout_share,
-        random_seeds=args.random_seeds,
-        clusters=ClusterScheme.named(args.clusters, tuple(args.speed_bins)),
-        scheduler=args.scheduler,
-        force=args.force,
-        progress=not args.no_progress,
-    )
+    try:
+        config = BuildConfig(
+            data_root=args.data_root,
+            out=args.out,
+            sizes=tuple(args.sizes),
+            samplers=tuple(dict.fromkeys(args.samplers)),
+            taus=tuple(dict.fromkeys(args.taus)),
+            seed=args.seed,
+            workers=args.workers,
+            dac_scenes=args.dac_scenes,
+            dac_resolution_m=args.dac_resolution,
+            covernet_eps_m=args.covernet_eps,
+            chunk_size=args.chunk_size,
+            classifier=classifier_settings(args),
+            holdout_share=args.holdout_share,
+            random_seeds=args.random_seeds,
+            clusters=ClusterScheme.named(args.clusters, tuple(args.speed_bins)),
+            scheduler=args.scheduler,
+            force=args.force,
+            progress=not args.no_progress,
+        )
+    except (BuildConfigError, ClusterSchemeFieldError) as exc:  # name the flag, not the field
+        raise flag_error(exc, BUILD_FLAGS) from None
     try:
         result = build(config)
-    except BuildConfigError as exc:
-        raise flag_error(exc, BUILD_FLAGS) from None
     except OutputBusyError as exc:
         print(f"trajset build: error: {exc}", file=sys.stderr)
         return 1

@@ -39,7 +39,7 @@ from trajset_ros.core.constants import (
     CLUSTERS,
     SCENE_TYPE_OF_CLUSTER,
 )
-from trajset_ros.core.errors import TrajsetError
+from trajset_ros.core.errors import ArgumentError, TrajsetError
 from trajset_ros.core.turns import (
     DEFAULT_TURN_DEG,
     KEY_ANY,
@@ -69,6 +69,10 @@ class ClusterSchemeError(TrajsetError):
     """Speed edges that do not make bins (not positive, finite and increasing)."""
 
 
+class ClusterSchemeFieldError(ArgumentError, ClusterSchemeError):
+    """A scheme field out of range; ``field`` names it (``trajset build`` names its flag)."""
+
+
 def _edge_label(edge: float) -> str:
     return f"{edge:02g}"
 
@@ -94,19 +98,20 @@ class ClusterScheme:
             isinstance(e, bool) or not isinstance(e, int | float) or not math.isfinite(e)
             for e in edges
         ):
-            raise ClusterSchemeError(
-                f"--speed-bins: at most {MAX_SPEED_BINS} finite edges (m/s) needed, got {edges}"
+            raise ClusterSchemeFieldError(
+                "speed_edges_mps",
+                f"at most {MAX_SPEED_BINS} finite edges (m/s) needed, got {edges}",
             )
         if any(e <= 0.0 for e in edges) or any(b <= a for a, b in itertools.pairwise(edges)):
-            raise ClusterSchemeError(
-                f"--speed-bins: edges > 0 m/s in increasing order needed, got {list(edges)}"
+            raise ClusterSchemeFieldError(
+                "speed_edges_mps", f"edges > 0 m/s in increasing order needed, got {list(edges)}"
             )
         object.__setattr__(self, "speed_edges_mps", tuple(float(e) for e in edges))
         if self.by_maneuver and (self.by_scene_type or not edges):
             raise ClusterSchemeError("maneuver clusters split the speed bins of T_full")
         t = self.turn_deg
         if isinstance(t, bool) or not isinstance(t, int | float) or not 0.0 < t < 90.0:
-            raise ClusterSchemeError(f"turn_deg: in (0, 90) degrees needed, got {t!r}")
+            raise ClusterSchemeFieldError("turn_deg", f"in (0, 90) degrees needed, got {t!r}")
 
     @classmethod
     def paper(cls) -> ClusterScheme:
@@ -119,7 +124,7 @@ class ClusterScheme:
         if name == SCHEME_PAPER:
             return cls.paper()
         if name not in SCHEMES:
-            raise ClusterSchemeError(f"--clusters: one of {list(SCHEMES)}, got {name!r}")
+            raise ClusterSchemeFieldError("scheme", f"one of {list(SCHEMES)}, got {name!r}")
         edges = DEFAULT_SPEED_EDGES_MPS if speed_edges_mps is None else speed_edges_mps
         return cls(edges, by_scene_type=name == SCHEME_STATE, by_maneuver=name == SCHEME_MANEUVER)
 
