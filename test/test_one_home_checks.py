@@ -7,6 +7,7 @@ and fails on a second home of a rule that can be recognised from the code alone.
 from __future__ import annotations
 
 import ast
+import functools
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -27,8 +28,14 @@ def _rel(path: Path) -> str:
     return str(path.relative_to(REPO))
 
 
+@functools.cache
+def _nodes(path: Path) -> tuple[ast.AST, ...]:
+    """Every node of a module (parsed once per run)."""
+    return tuple(ast.walk(ast.parse(path.read_text(), filename=str(path))))
+
+
 def _calls(path: Path) -> Iterator[ast.Call]:
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+    for node in _nodes(path):
         if isinstance(node, ast.Call):
             yield node
 
@@ -56,7 +63,7 @@ def test_no_bare_value_error_beside_the_trajset_error_tree() -> None:
     """Every error raised on purpose derives from TrajsetError (core/errors.py)."""
     bad = []
     for path in _modules(PACKAGE):
-        for node in ast.walk(ast.parse(path.read_text())):
+        for node in _nodes(path):
             if isinstance(node, ast.Raise) and node.exc is not None:
                 target = node.exc.func if isinstance(node.exc, ast.Call) else node.exc
                 if _dotted(target) == "ValueError":
@@ -187,12 +194,7 @@ def _unescaped_glob(call: ast.Call) -> bool:
 def test_glob_patterns_escape_their_names_with_glob_escape() -> None:
     bad = _offenders(_modules(PACKAGE), _unescaped_glob)
     assert not bad, bad
-    names = {
-        n.name
-        for p in _modules(PACKAGE)
-        for n in ast.walk(ast.parse(p.read_text()))
-        if isinstance(n, ast.FunctionDef)
-    }
+    names = {n.name for p in _modules(PACKAGE) for n in _nodes(p) if isinstance(n, ast.FunctionDef)}
     assert not [n for n in names if "glob_escape" in n]
 
 
@@ -207,7 +209,7 @@ def test_av2_skip_reasons_are_named_not_restated() -> None:
     for path in _modules(PACKAGE):
         if path in allowed:
             continue
-        for node in ast.walk(ast.parse(path.read_text())):
+        for node in _nodes(path):
             if isinstance(node, ast.Constant) and node.value in reasons:
                 bad.append(f"{_rel(path)}:{node.lineno}: {node.value!r}")
     assert not bad, bad
