@@ -704,6 +704,7 @@ def test_state_build_keeps_the_paper_sets_and_tables(
         ("chunk_size", 0, "--chunk-size"),
         ("holdout_share", 1.0, "--holdout-share"),
         ("random_seeds", 0, "--random-seeds"),
+        ("kmeans_anchors", "mean", "--kmeans-anchors"),
     ],
 )
 def test_the_config_names_the_field_and_the_cli_the_flag(
