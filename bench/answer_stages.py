@@ -34,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np
 from node_bench_common import POSES, build_manifest, require_fixture_map
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.dac.pose_kernel import place_kept
 from trajset_ros.dac.prune import prune, prune_place

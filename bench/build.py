@@ -119,7 +119,7 @@ def av2_baseline(root: Path, n: int) -> dict[str, float]:
     )
     from av2.map.map_api import ArgoverseStaticMap
 
-    from trajset_ros.av2.scenarios import find_scenarios
+    from trajset_ros.argoverse.scenarios import find_scenarios
 
     files = find_scenarios(root)[:n]
     t0 = time.perf_counter()
@@ -133,7 +133,7 @@ def av2_baseline(root: Path, n: int) -> dict[str, float]:
 
 def scan_one_core(root: Path, n: int) -> dict[str, float]:
     """Our stage-1 worker (``scan_chunk``) on the same n scenes as the baseline, one core."""
-    from trajset_ros.av2.scenarios import find_scenarios
+    from trajset_ros.argoverse.scenarios import find_scenarios
 
     items = tuple(find_scenarios(root)[:n])
     params = ClassifierSettings()

@@ -23,7 +23,7 @@ import numpy as np
 import shapely
 from _figures import print_figures
 
-from trajset_ros.av2.vector_map import VEHICLE_LANE_TYPES, VectorMap
+from trajset_ros.argoverse.vector_map import VEHICLE_LANE_TYPES, VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph, clear_lane_graph_cache, get_lane_graph
 from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.classify.settings import SETTING_PRESETS, ClassifierSettings

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from _figures import print_figures
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.core.resources import fixtures_root
 from trajset_ros.dac.exact import ExactDrivableArea, dac

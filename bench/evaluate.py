@@ -66,7 +66,7 @@ def _replicated(root: Path, n: int) -> Path:
 
 
 def _windows(root: Path) -> Path:
-    from trajset_ros.av2.sensor_convert import convert_sensor_log
+    from trajset_ros.argoverse.sensor_convert import convert_sensor_log
     from trajset_ros.core.resources import fixtures_root
 
     log_dir = next(p for p in sorted((fixtures_root() / "sensor").iterdir()) if p.is_dir())

@@ -54,12 +54,12 @@ def main() -> int:
     )
     from av2.map.map_api import ArgoverseStaticMap
 
-    from trajset_ros.av2.forecasting_map import forecasting_map_bytes
-    from trajset_ros.av2.scenarios import ScenarioFiles, find_scenarios, load_focal_track
-    from trajset_ros.av2.sensor_convert import write_window
-    from trajset_ros.av2.sensor_log import load_sensor_log
-    from trajset_ros.av2.sensor_windows import enumerate_windows
-    from trajset_ros.av2.vector_map import VectorMap
+    from trajset_ros.argoverse.forecasting_map import forecasting_map_bytes
+    from trajset_ros.argoverse.scenarios import ScenarioFiles, find_scenarios, load_focal_track
+    from trajset_ros.argoverse.sensor_convert import write_window
+    from trajset_ros.argoverse.sensor_log import load_sensor_log
+    from trajset_ros.argoverse.sensor_windows import enumerate_windows
+    from trajset_ros.argoverse.vector_map import VectorMap
 
     fixture = find_scenarios(FIXTURES / "forecasting")[0]
     log_dir = next((FIXTURES / "sensor").iterdir())

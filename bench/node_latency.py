@@ -80,7 +80,7 @@ from std_msgs.msg import (  # noqa: E402
 )
 from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 
-from trajset_ros.av2.vector_map import VectorMap  # noqa: E402
+from trajset_ros.argoverse.vector_map import VectorMap  # noqa: E402
 from trajset_ros.classify.lane_graph import get_lane_graph  # noqa: E402
 from trajset_ros.classify.scene_type import classify_scene  # noqa: E402
 from trajset_ros.core.geometry import to_map_frame, yaw_from_quaternion  # noqa: E402

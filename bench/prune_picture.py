@@ -56,7 +56,7 @@ def main() -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from trajset_ros.av2.scenarios import load_focal_track
+    from trajset_ros.argoverse.scenarios import load_focal_track
     from trajset_ros.core.atomic_io import atomic_write_bytes
     from trajset_ros.dac.modes import DAC_MODE_OFF_ROAD_UNPRUNED
     from trajset_ros.dac.placement import place_set

@@ -44,7 +44,7 @@ ensure_local_dds()
 
 import numpy as np  # noqa: E402
 
-from trajset_ros.av2.vector_map import VectorMap  # noqa: E402
+from trajset_ros.argoverse.vector_map import VectorMap  # noqa: E402
 from trajset_ros.ros.track_msgs import odometry_msg, track_query  # noqa: E402
 from trajset_ros.serve.anchor_service import AnchorService  # noqa: E402
 from trajset_ros.serve.causes import MapRejectedError  # noqa: E402

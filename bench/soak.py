@@ -47,7 +47,7 @@ from node_bench_common import (  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
-from trajset_ros.av2.vector_map import VectorMap  # noqa: E402
+from trajset_ros.argoverse.vector_map import VectorMap  # noqa: E402
 from trajset_ros.ros.client import NodeClient, stop_process  # noqa: E402
 from trajset_ros.ros.topics import OUTPUT_CLOUD, OUTPUT_SCENE  # noqa: E402
 

@@ -28,9 +28,9 @@ import numpy as np
 from _figures import print_figures
 from scipy.stats import ks_2samp
 
-from trajset_ros.av2.sensor_log import load_sensor_log
-from trajset_ros.av2.sensor_windows import enumerate_windows, window_rows
-from trajset_ros.av2.window_split import select_windows, split_tracks
+from trajset_ros.argoverse.sensor_log import load_sensor_log
+from trajset_ros.argoverse.sensor_windows import enumerate_windows, window_rows
+from trajset_ros.argoverse.window_split import select_windows, split_tracks
 from trajset_ros.core.resources import fixtures_root
 from trajset_ros.core.summary import quantiles
 from trajset_ros.sets.clusters import ClusterScheme

@@ -22,7 +22,7 @@ from support.fixture_map import (
 )
 from support.sets import write_fixture_sets
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.dac.placement import place_set
 from trajset_ros.serve.anchor_service import AnchorService

@@ -13,7 +13,7 @@ from rosbags.highlevel import AnyReader
 from support.fixture_map import drivable_union, exact_inside
 from support.sets import write_fixture_sets
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.ros.anchor_msgs import anchors_from_msg
 from trajset_ros.ros.bag.convert import collect_scenarios, convert_scene
 from trajset_ros.ros.bag.play import BagPlayer

@@ -15,8 +15,8 @@ from rosbags.highlevel import AnyReader
 from support.bombs import BOMB_TOPIC, SMALL_TOPIC, write_mcap_bomb, write_parquet_bomb
 from support.fixture_map import fixture_map_path, fixtures_root
 
-from trajset_ros.av2.scenarios import ScenarioError, find_scenarios, read_scenario_table
-from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.argoverse.scenarios import ScenarioError, find_scenarios, read_scenario_table
+from trajset_ros.argoverse.vector_map import MapFormatError, VectorMap
 from trajset_ros.cli.main import main as cli_main
 from trajset_ros.core.budget import ENV_VAR, Budget, BudgetError, current_budget, parse_size
 from trajset_ros.ros.bag.errors import BagError

@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from trajset_ros.av2.focal import SKIP_NO_DRIVABLE_AREA, SKIP_REASONS
-from trajset_ros.av2.scan import read_scenario
-from trajset_ros.av2.scenarios import find_scenarios
+from trajset_ros.argoverse.focal import SKIP_NO_DRIVABLE_AREA, SKIP_REASONS
+from trajset_ros.argoverse.scan import read_scenario
+from trajset_ros.argoverse.scenarios import find_scenarios
 from trajset_ros.build.builder import build
 from trajset_ros.build.cache import CACHE_DIR_NAME
 from trajset_ros.build.config import BuildConfig, BuildError

@@ -173,7 +173,7 @@ def test_tfull_matches_av2_loader(built: Path) -> None:
     """The cached T_full equals the focal futures read with av2's own loader."""
     import pyarrow.parquet as pq
 
-    from trajset_ros.av2.reference import load_focal_track_av2
+    from trajset_ros.argoverse.reference import load_focal_track_av2
     from trajset_ros.core.geometry import to_actor_frame
 
     scan = _cache_dir(built, "scan")
@@ -237,7 +237,7 @@ def test_dac_matches_exact_polygons_and_the_node(built: Path, data_root: Path) -
     from shapely.geometry import Polygon
     from shapely.ops import unary_union
 
-    from trajset_ros.av2.vector_map import VectorMap
+    from trajset_ros.argoverse.vector_map import VectorMap
     from trajset_ros.core.constants import SCENE_TYPES
     from trajset_ros.core.geometry import to_map_frame
     from trajset_ros.serve.anchor_service import AnchorService

@@ -142,8 +142,8 @@ def test_eval_real_sensor_windows(fixture_sensor_log: Path, tmp_path: Path) -> N
     """40 real windows from the fixture sensor log (maps cropped to 50 m, as AV2 local maps):
     every record is consistent, the ground truth matches an independent av2 reference, the
     matrix adds up."""
-    from trajset_ros.av2.scenarios import load_focal_track
-    from trajset_ros.av2.sensor_convert import convert_sensor_log
+    from trajset_ros.argoverse.scenarios import load_focal_track
+    from trajset_ros.argoverse.sensor_convert import convert_sensor_log
 
     summary = convert_sensor_log(
         fixture_sensor_log, tmp_path, stride=30, limit=40, map_radius_m=50.0
@@ -290,9 +290,9 @@ STANDING_WINDOW = ("912fa1d7-e3dc-4612-a86b-b6aa74919792", 45)
 def test_reach_bound_tag_is_independent_of_the_map_crop(
     fixture_sensor_log: Path, tmp_path: Path
 ) -> None:
-    from trajset_ros.av2.sensor_convert import write_window
-    from trajset_ros.av2.sensor_log import load_sensor_log
-    from trajset_ros.av2.sensor_windows import Window
+    from trajset_ros.argoverse.sensor_convert import write_window
+    from trajset_ros.argoverse.sensor_log import load_sensor_log
+    from trajset_ros.argoverse.sensor_windows import Window
 
     log = load_sensor_log(fixture_sensor_log)
     window = Window(*STANDING_WINDOW)

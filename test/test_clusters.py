@@ -11,7 +11,7 @@ from std_msgs.msg import Header
 from support.fixture_map import FOCAL_XY, FOCAL_YAW, STRAIGHT_XY, STRAIGHT_YAW
 from support.sets import write_fixture_sets, write_state_fixture_sets
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.ros.anchor_msgs import anchor_set_msg, scene_msg
 from trajset_ros.ros.track_msgs import odometry_msg, track_query
 from trajset_ros.serve.anchor_service import AnchorService

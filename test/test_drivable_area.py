@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from support.motion_profiles import generate_futures
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.dac import raster as da
 from trajset_ros.dac.exact import ExactDrivableArea, dac

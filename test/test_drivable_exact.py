@@ -13,7 +13,7 @@ from scipy.ndimage import distance_transform_cdt
 from support.fixture_map import drivable_union
 from support.motion_profiles import generate_futures
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.dac.boundary import (
     CLEARANCE_CAP,

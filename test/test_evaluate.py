@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from support.sets import write_builder_named_sets
 
-from trajset_ros.av2.scenarios import find_scenarios, load_focal_track, load_map
+from trajset_ros.argoverse.scenarios import find_scenarios, load_focal_track, load_map
 from trajset_ros.cli.main import main
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.dac.exact import ExactDrivableArea
@@ -182,7 +182,7 @@ def test_an_over_budget_map_is_refused_before_it_is_read(
     fixture_scenario_dir: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """evaluate reads a map as the map layer does: the size is checked on the file's stat."""
-    from trajset_ros.av2.focal import SKIP_BAD_MAP
+    from trajset_ros.argoverse.focal import SKIP_BAD_MAP
     from trajset_ros.core.budget import ENV_VAR
     from trajset_ros.evaluate.scenes import SceneSkipError
 

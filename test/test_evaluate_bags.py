@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from test_evaluate import write_sets
 
-from trajset_ros.av2.scenarios import find_scenarios
+from trajset_ros.argoverse.scenarios import find_scenarios
 from trajset_ros.cli.main import main
 from trajset_ros.evaluate.methods import METHODS
 from trajset_ros.evaluate.run import EvalConfig, evaluate_scenes

@@ -10,8 +10,8 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-from trajset_ros.av2.scenarios import find_scenarios
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.scenarios import find_scenarios
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.classify.lane_graph import get_lane_graph
 from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.classify.settings import SETTING_PRESETS

@@ -6,14 +6,14 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from trajset_ros.av2.focal import (
+from trajset_ros.argoverse.focal import (
     SKIP_MISSING_STEPS,
     SKIP_NON_FINITE,
     SKIP_NOT_VEHICLE,
     FocalTrack,
     check_focal,
 )
-from trajset_ros.av2.scenarios import find_scenarios, load_focal_track
+from trajset_ros.argoverse.scenarios import find_scenarios, load_focal_track
 
 
 def _fixture_focal(fixture_scenario_dir: Path) -> FocalTrack:

@@ -10,7 +10,7 @@ import pytest
 from support.motion_profiles import generate_futures
 from support.sets import write_builder_named_sets
 
-from trajset_ros.av2.scenarios import find_scenarios, load_focal_track
+from trajset_ros.argoverse.scenarios import find_scenarios, load_focal_track
 from trajset_ros.cli.main import main
 from trajset_ros.evaluate.choose import WindowScore, candidates, choose, rank_key
 from trajset_ros.evaluate.methods import METHODS

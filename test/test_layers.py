@@ -16,23 +16,23 @@ PACKAGE = Path(__file__).resolve().parents[1] / "trajset_ros"
 # docs/architecture.md ("Layers").
 ALLOWED: dict[str, frozenset[str]] = {
     "core": frozenset(),
-    "av2": frozenset({"core"}),
+    "argoverse": frozenset({"core"}),
     "sets": frozenset({"core"}),
-    "dac": frozenset({"core", "av2"}),
-    "classify": frozenset({"core", "av2"}),
-    "synth": frozenset({"core", "av2", "classify"}),
-    "build": frozenset({"core", "av2", "classify", "sets", "dac"}),
-    "report": frozenset({"core", "av2", "classify", "sets", "dac"}),
-    "serve": frozenset({"core", "av2", "classify", "sets", "dac"}),
+    "dac": frozenset({"core", "argoverse"}),
+    "classify": frozenset({"core", "argoverse"}),
+    "synth": frozenset({"core", "argoverse", "classify"}),
+    "build": frozenset({"core", "argoverse", "classify", "sets", "dac"}),
+    "report": frozenset({"core", "argoverse", "classify", "sets", "dac"}),
+    "serve": frozenset({"core", "argoverse", "classify", "sets", "dac"}),
     # fixtures shared by tests and benches: above everything but the command line
     "testing": frozenset(
-        {"core", "av2", "classify", "sets", "dac", "synth", "serve", "evaluate", "ros"}
+        {"core", "argoverse", "classify", "sets", "dac", "synth", "serve", "evaluate", "ros"}
     ),
-    "evaluate": frozenset({"core", "av2", "classify", "sets", "dac", "serve"}),
+    "evaluate": frozenset({"core", "argoverse", "classify", "sets", "dac", "serve"}),
     "ros": frozenset(
         {
             "core",
-            "av2",
+            "argoverse",
             "classify",
             "sets",
             "dac",
@@ -46,7 +46,7 @@ ALLOWED: dict[str, frozenset[str]] = {
     "cli": frozenset(
         {
             "core",
-            "av2",
+            "argoverse",
             "classify",
             "sets",
             "dac",

@@ -11,7 +11,7 @@ from support.fixture_map import FOCAL_XY, FOCAL_YAW
 from support.sets import write_state_fixture_sets
 from test_scene_type import lane_doc, make_map
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph
 from trajset_ros.classify.maneuvers import goal_lane_key
 from trajset_ros.classify.scene_type import classify_scene

@@ -1,6 +1,6 @@
 """The map cost bound (issue 27): its counts bound what the map build really does.
 
-Each bound of :func:`trajset_ros.av2.map_cost.map_cost` is compared with the kernel's own
+Each bound of :func:`trajset_ros.argoverse.map_cost.map_cost` is compared with the kernel's own
 count (``dac.boundary.edge_cells``, the grown rings of ``dac.margin``) on real and hostile
 maps, and the maps the issue names are refused by the scan as by the node.
 """
@@ -17,15 +17,15 @@ from support.hostile_maps import (
     star_map_json,
 )
 
-from trajset_ros.av2.map_cost import (
+from trajset_ros.argoverse.map_cost import (
     BOUNDARY_RADIUS_CELLS,
     MARGIN_QUAD_SEGMENTS,
     map_cost,
     map_cost_problem,
 )
-from trajset_ros.av2.scan import SKIP_BAD_MAP, read_scenario
-from trajset_ros.av2.scenarios import find_scenarios
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.scan import SKIP_BAD_MAP, read_scenario
+from trajset_ros.argoverse.scenarios import find_scenarios
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.dac.boundary import edge_cells
 from trajset_ros.dac.margin import QUAD_SEGMENTS, grown_rings
 from trajset_ros.dac.raster import DrivableAreaRaster

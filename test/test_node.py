@@ -39,7 +39,7 @@ from support.off_road import off_road_pose
 from support.sets import write_fixture_sets
 from visualization_msgs.msg import Marker
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.ros.anchor_msgs import anchors_from_msg

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from trajset_ros.av2.focal import SKIP_REASONS
+from trajset_ros.argoverse.focal import SKIP_REASONS
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = REPO / "trajset_ros"
@@ -199,11 +199,11 @@ def test_glob_patterns_escape_their_names_with_glob_escape() -> None:
 
 
 def test_av2_skip_reasons_are_named_not_restated() -> None:
-    """The scan's skip reasons are av2/focal.py's constants; no module restates their text."""
-    home = PACKAGE / "av2" / "focal.py"
+    """The scan's skip reasons are argoverse/focal.py's constants; no module restates their text."""
+    home = PACKAGE / "argoverse" / "focal.py"
     # map_limits' problem kind "no_drivable_area" is the map check's vocabulary (scan.py maps
     # it onto the skip reason), not a restated reason
-    allowed = {home, PACKAGE / "av2" / "map_limits.py"}
+    allowed = {home, PACKAGE / "argoverse" / "map_limits.py"}
     reasons = set(SKIP_REASONS)
     bad = []
     for path in _modules(PACKAGE):

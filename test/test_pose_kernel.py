@@ -16,7 +16,7 @@ from support.fixture_map import POSES
 from support.motion_profiles import generate_futures
 from support.sets import write_fixture_sets
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.kernel_threads import kernel_pool
 from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.margin import area_with_margin

@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 from support.sets import write_builder_named_sets
 
-from trajset_ros.av2.scenarios import (
+from trajset_ros.argoverse.scenarios import (
     ScenarioError,
     ScenarioFiles,
     find_scenarios,
@@ -68,8 +68,8 @@ def test_source_log_id_from_sidecar(tmp_path: Path) -> None:
 
 
 def test_sensor_log_windows_name_their_log(fixture_sensor_log: Path, tmp_path: Path) -> None:
-    from trajset_ros.av2.scenarios import find_scenarios
-    from trajset_ros.av2.sensor_convert import convert_sensor_log
+    from trajset_ros.argoverse.scenarios import find_scenarios
+    from trajset_ros.argoverse.sensor_convert import convert_sensor_log
 
     convert_sensor_log(fixture_sensor_log, tmp_path, stride=50, limit=3)
     found = find_scenarios(tmp_path)

@@ -14,7 +14,7 @@ from support.motion_profiles import generate_futures
 from support.off_road import off_road_pose
 from support.sets import write_fixture_sets
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.cli.main import main
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.dac.exact import ExactDrivableArea

@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trajset_ros.av2.sensor_convert import write_window
-from trajset_ros.av2.sensor_log import load_sensor_log
-from trajset_ros.av2.sensor_windows import enumerate_windows
-from trajset_ros.av2.window_split import focal_displacement
+from trajset_ros.argoverse.sensor_convert import write_window
+from trajset_ros.argoverse.sensor_log import load_sensor_log
+from trajset_ros.argoverse.sensor_windows import enumerate_windows
+from trajset_ros.argoverse.window_split import focal_displacement
 from trajset_ros.cli.main import main as trajset
 from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.modes import DAC_MODE_FALLBACK, DAC_MODE_OFF_ROAD_UNPRUNED

@@ -9,16 +9,16 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from support.av2_scenes import write_scenario
 
-from trajset_ros.av2.focal import (
+from trajset_ros.argoverse.focal import (
     SKIP_BAD_MAP,
     SKIP_BAD_SCENARIO,
     SKIP_MISSING_MAP,
     SKIP_MISSING_STEPS,
     SKIP_NOT_VEHICLE,
 )
-from trajset_ros.av2.reference import load_focal_track_av2, same_focal_track
-from trajset_ros.av2.scan import summarize
-from trajset_ros.av2.scenarios import (
+from trajset_ros.argoverse.reference import load_focal_track_av2, same_focal_track
+from trajset_ros.argoverse.scan import summarize
+from trajset_ros.argoverse.scenarios import (
     TRACK_COLUMNS,
     ScenarioError,
     find_scenarios,
@@ -27,7 +27,7 @@ from trajset_ros.av2.scenarios import (
     read_scenario_columns,
     scenario_timestamps_ns,
 )
-from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.argoverse.vector_map import MapFormatError, VectorMap
 
 
 def test_find_scenarios_on_fixture(av2_root: Path, fixture_map_path: Path) -> None:
@@ -222,7 +222,7 @@ def test_fast_and_av2_paths_agree_on_synthetic_scenes(tmp_path: Path) -> None:
 def test_fast_and_av2_paths_agree_property(
     tmp_path: Path, steps: set[int], obj: str, seed: int
 ) -> None:
-    from trajset_ros.av2.focal import check_focal
+    from trajset_ros.argoverse.focal import check_focal
 
     path = write_scenario(
         tmp_path / f"p{seed}", f"p{seed}", seed, obj, sorted(steps), num_others=2, with_map=False
@@ -238,8 +238,8 @@ def test_focal_id_without_rows_is_counted(tmp_path: Path) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from trajset_ros.av2.focal import SKIP_NO_FOCAL
-    from trajset_ros.av2.scenarios import NoFocalTrackError
+    from trajset_ros.argoverse.focal import SKIP_NO_FOCAL
+    from trajset_ros.argoverse.scenarios import NoFocalTrackError
 
     path = write_scenario(tmp_path / "s", "ghost", 0)
     table = pq.read_table(path)
@@ -253,7 +253,7 @@ def test_focal_id_without_rows_is_counted(tmp_path: Path) -> None:
 
 
 def test_scan_policy_checks_the_track_before_the_map(tmp_path: Path) -> None:
-    from trajset_ros.av2.scan import read_scenario
+    from trajset_ros.argoverse.scan import read_scenario
 
     write_scenario(tmp_path / "ped", "ped", 1, focal_type="pedestrian", with_map=False)
     write_scenario(tmp_path / "ok", "ok", 2)

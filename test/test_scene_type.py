@@ -13,7 +13,7 @@ import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from trajset_ros.av2.vector_map import VectorMap, points_to_json
+from trajset_ros.argoverse.vector_map import VectorMap, points_to_json
 from trajset_ros.classify.ground_truth import future_enters_intersection
 from trajset_ros.classify.lane_graph import LaneGraph, clear_lane_graph_cache, get_lane_graph
 from trajset_ros.classify.scene_type import (

@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trajset_ros.av2.focal import check_focal
-from trajset_ros.av2.forecasting_map import forecasting_map_bytes
-from trajset_ros.av2.reference import load_focal_track_av2, same_focal_track
-from trajset_ros.av2.scenarios import find_scenarios, load_focal_track
-from trajset_ros.av2.sensor_convert import write_window
-from trajset_ros.av2.sensor_log import SensorLog, SensorLogError, load_sensor_log
-from trajset_ros.av2.sensor_windows import Window, enumerate_windows, window_scenario
+from trajset_ros.argoverse.focal import check_focal
+from trajset_ros.argoverse.forecasting_map import forecasting_map_bytes
+from trajset_ros.argoverse.reference import load_focal_track_av2, same_focal_track
+from trajset_ros.argoverse.scenarios import find_scenarios, load_focal_track
+from trajset_ros.argoverse.sensor_convert import write_window
+from trajset_ros.argoverse.sensor_log import SensorLog, SensorLogError, load_sensor_log
+from trajset_ros.argoverse.sensor_windows import Window, enumerate_windows, window_scenario
 
 
 @pytest.fixture(scope="module")
@@ -180,9 +180,9 @@ def test_map_crop_keeps_what_is_near_the_window(log: SensorLog, tmp_path: Path) 
     import shapely
     from av2.map.map_api import ArgoverseStaticMap
 
-    from trajset_ros.av2.forecasting_map import ForecastingMap
-    from trajset_ros.av2.sensor_windows import window_region
-    from trajset_ros.av2.vector_map import VectorMap
+    from trajset_ros.argoverse.forecasting_map import ForecastingMap
+    from trajset_ros.argoverse.sensor_windows import window_region
+    from trajset_ros.argoverse.vector_map import VectorMap
 
     fmap = ForecastingMap.from_log(log)
     full = VectorMap.from_file(log.map_path)
@@ -201,6 +201,6 @@ def test_map_crop_keeps_what_is_near_the_window(log: SensorLog, tmp_path: Path) 
     assert 0 < len(crop.drivable_areas) <= len(full.drivable_areas)
     assert crop.dangling_successors()  # a crop leaves successors outside it, as AV2 maps do
     with pytest.raises(ValueError, match="map_radius_m: must be > 0"):
-        from trajset_ros.av2.sensor_convert import convert_sensor_log
+        from trajset_ros.argoverse.sensor_convert import convert_sensor_log
 
         convert_sensor_log(log.log_dir, tmp_path / "x", map_radius_m=0.0)

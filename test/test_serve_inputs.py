@@ -13,7 +13,7 @@ from support.fixture_map import FOCAL_XY, FOCAL_YAW
 from support.hostile_maps import square_map_json
 from support.sets import write_fixture_sets
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.geometry import quaternion_from_yaw
 from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.serve.causes import (

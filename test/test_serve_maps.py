@@ -22,7 +22,7 @@ from support.hostile_maps import (
 )
 from support.sets import write_fixture_sets
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.dac.boundary import CLEARANCE_CAP, STATE_ON, make_skip_code
 from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.serve.causes import (

@@ -10,8 +10,8 @@ from typing import Any
 
 import pytest
 
-from trajset_ros.av2 import scenarios as scenarios_mod
-from trajset_ros.av2.scenarios import ScenarioError, find_scenarios
+from trajset_ros.argoverse import scenarios as scenarios_mod
+from trajset_ros.argoverse.scenarios import ScenarioError, find_scenarios
 from trajset_ros.cli.main import main as cli_main
 from trajset_ros.core.geometry import yaw_from_quaternion
 from trajset_ros.synth.dataset import write_scene
@@ -70,7 +70,7 @@ def test_a_stamp_whose_nanosec_is_no_time_is_refused(
     from support.fixture_map import FOCAL_XY, FOCAL_YAW
     from support.sets import write_fixture_sets
 
-    from trajset_ros.av2.vector_map import VectorMap
+    from trajset_ros.argoverse.vector_map import VectorMap
     from trajset_ros.ros.track_msgs import odometry_msg, track_query
     from trajset_ros.serve.anchor_service import AnchorService
     from trajset_ros.serve.causes import REJECT_BAD_STAMP

@@ -14,7 +14,7 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.cli.main import main as cli_main
 from trajset_ros.synth import MANEUVERS as MANEUVERS_ALL
 from trajset_ros.synth import generate_dataset
@@ -340,7 +340,7 @@ def test_any_seed_and_index_give_a_valid_deterministic_scene(seed: int, index: i
 
 def test_sidecar_truth_equals_the_project_ground_truth_on_written_files(dataset: Path) -> None:
     """The data layer's fast reader + the classifier's ground truth agree with the sidecar."""
-    from trajset_ros.av2.scenarios import find_scenarios, load_focal_track, load_map
+    from trajset_ros.argoverse.scenarios import find_scenarios, load_focal_track, load_map
     from trajset_ros.classify.ground_truth import future_enters_intersection
 
     files = find_scenarios(dataset)

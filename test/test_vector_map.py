@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.argoverse.vector_map import MapFormatError, VectorMap
 
 
 def test_fixture_map_facts(fixture_map_path: Path) -> None:

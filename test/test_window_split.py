@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trajset_ros.av2.scenarios import find_scenarios, load_focal_track
-from trajset_ros.av2.sensor_convert import convert_sensor_log
-from trajset_ros.av2.sensor_log import SensorLog, load_sensor_log
-from trajset_ros.av2.sensor_windows import enumerate_windows
-from trajset_ros.av2.window_split import (
+from trajset_ros.argoverse.scenarios import find_scenarios, load_focal_track
+from trajset_ros.argoverse.sensor_convert import convert_sensor_log
+from trajset_ros.argoverse.sensor_log import SensorLog, load_sensor_log
+from trajset_ros.argoverse.sensor_windows import enumerate_windows
+from trajset_ros.argoverse.window_split import (
     PART_REPORTING,
     PART_TUNING,
     STRATUM_MOVING,

@@ -16,7 +16,7 @@ import numpy as np
 import orjson
 import shapely
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat
 from trajset_ros.core.constants import SCENE_INTERSECTION, SCENE_NON_INTERSECTION, SCENE_UNKNOWN
 from trajset_ros.core.resources import fixtures_root

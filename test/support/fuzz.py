@@ -29,7 +29,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import seed as hypothesis_seed
 from hypothesis import strategies as st
 
-from trajset_ros.av2.vector_map import MAX_ABS_COORDINATE, MapFormatError, VectorMap
+from trajset_ros.argoverse.vector_map import MAX_ABS_COORDINATE, MapFormatError, VectorMap
 from trajset_ros.core.constants import SCENE_TYPES
 from trajset_ros.core.geometry import yaw_from_quaternion
 from trajset_ros.serve.anchor_service import AnchorService
@@ -565,7 +565,7 @@ def check_renamed_copy(source: Path, folder: Path) -> Callable[[Case], Verdict]:
     (:meth:`BuildScenes.overlap_ids` on the table's own ids); a damaged one may only raise
     :class:`ScenarioError` when read.
     """
-    from trajset_ros.av2.scenarios import ScenarioError, find_scenarios, scenario_ids_of
+    from trajset_ros.argoverse.scenarios import ScenarioError, find_scenarios, scenario_ids_of
     from trajset_ros.sets.provenance import BuildScenes
 
     files = find_scenarios(source)[0]

@@ -16,7 +16,7 @@ from typing import Any, Final
 import numpy as np
 import orjson
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 
 HOSTILE_VALUES: Final[tuple[Any, ...]] = (
     None, True, False, "", " ", "x", "1.5", 1.5, -1, 0, 10**30, 1e308, -1e308, [], {}, [[1]],

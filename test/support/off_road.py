@@ -8,8 +8,8 @@ import numpy as np
 import shapely
 
 from support.fixture_map import drivable_union
-from trajset_ros.av2.map_limits import map_bounds
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.map_limits import map_bounds
+from trajset_ros.argoverse.vector_map import VectorMap
 
 EDGE_SAMPLES = 400
 INSET_M = 10.0  # keep the pose this far inside the map's extent (never ``off_map``)

@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 import orjson
 
-from trajset_ros.av2.sensor_log import SensorLog
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.sensor_log import SensorLog
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayFloat64
 
 

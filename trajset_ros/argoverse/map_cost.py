@@ -23,7 +23,7 @@ from typing import Final
 
 import numpy as np
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayFloat, NDArrayInt
 
 BOUNDARY_RADIUS_CELLS: Final[float] = 0.7072
@@ -33,7 +33,7 @@ MARGIN_QUAD_SEGMENTS: Final[int] = 8
 """Segments per quarter circle of a grown ring's arcs (``dac.margin.QUAD_SEGMENTS``)."""
 
 SCAN_RESOLUTION_M: Final[float] = 0.1
-"""Cell size the dataset scan (``av2.scan``) checks the bound at: the DAC default
+"""Cell size the dataset scan (``argoverse.scan``) checks the bound at: the DAC default
 (``dac.raster.DEFAULT_RESOLUTION_M``), so that no later stage (the builder's DAC, evaluation)
 meets a map the node would refuse at its default."""
 MAX_LANES: Final[int] = 20_000

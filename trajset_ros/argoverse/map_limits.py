@@ -1,11 +1,11 @@
 """What makes a parsed vector map usable: the one rule the builder and the node share.
 
-A map the parser accepts (:mod:`trajset_ros.av2.vector_map`) is usable when its drivable-area
+A map the parser accepts (:mod:`trajset_ros.argoverse.vector_map`) is usable when its drivable-area
 polygons enclose at least :data:`MIN_TOTAL_DRIVABLE_AREA_M2` (DAC needs a drivable area; an
 empty one would prune every anchor), and its points stay within :data:`MAX_MAP_COORD_M` of the
 city origin and :data:`MAX_MAP_EXTENT_M` of each other (a stray far point would stretch the
 extent, so that off-map poses look on the map). The builder skips a scene whose map is not
-usable (``trajset_ros.av2.scan``); the node refuses such a map (``trajset_ros.serve``).
+usable (``trajset_ros.argoverse.scan``); the node refuses such a map (``trajset_ros.serve``).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Final
 
 import numpy as np
 
-from trajset_ros.av2.vector_map import VectorMap, polygon_area
+from trajset_ros.argoverse.vector_map import VectorMap, polygon_area
 from trajset_ros.core.array_types import NDArrayFloat64
 
 MAX_MAP_COORD_M: Final[float] = 1e6

@@ -2,7 +2,7 @@
 
 :func:`load_focal_track_av2` reads a focal track through av2's
 ``load_argoverse_scenario_parquet`` (it builds an object per state: about 20x slower than
-:func:`trajset_ros.av2.scenarios.load_focal_track`, which tests check against it).
+:func:`trajset_ros.argoverse.scenarios.load_focal_track`, which tests check against it).
 """
 
 from __future__ import annotations
@@ -11,14 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
-from trajset_ros.av2.focal import FocalTrack
-from trajset_ros.av2.scenarios import NoFocalTrackError, ScenarioError, ScenarioFiles
+from trajset_ros.argoverse.focal import FocalTrack
+from trajset_ros.argoverse.scenarios import NoFocalTrackError, ScenarioError, ScenarioFiles
 
 
 def load_focal_track_av2(files: ScenarioFiles | Path | str) -> FocalTrack:
     """Read a scenario's focal track through av2's ``load_argoverse_scenario_parquet``.
 
-    The reference path for :func:`trajset_ros.av2.scenarios.load_focal_track`.
+    The reference path for :func:`trajset_ros.argoverse.scenarios.load_focal_track`.
 
     Args:
         files: the scenario, or its ``scenario_<id>.parquet`` path.

@@ -1,7 +1,7 @@
 """Dataset scans: the one scan and skip policy of AV2 scenarios, and its counts.
 
 :func:`read_scenario` decides, for one scenario, whether it is kept and why not (file-level
-and track-level skip reasons, :data:`~trajset_ros.av2.focal.SKIP_REASONS`); the builder, the
+and track-level skip reasons, :data:`~trajset_ros.argoverse.focal.SKIP_REASONS`); the builder, the
 classifier evaluation and ``trajset av2 info`` (:func:`summarize`) all use it, so a scenario is
 skipped for the same reason everywhere. A scan never stops at a bad file.
 """
@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
 
-from trajset_ros.av2.focal import (
+from trajset_ros.argoverse.focal import (
     SKIP_BAD_MAP,
     SKIP_BAD_SCENARIO,
     SKIP_MISSING_MAP,
@@ -24,16 +24,16 @@ from trajset_ros.av2.focal import (
     SkipReason,
     check_focal,
 )
-from trajset_ros.av2.map_cost import SCAN_RESOLUTION_M, map_cost_problem
-from trajset_ros.av2.map_limits import PROBLEM_NO_DRIVABLE_AREA, map_problem
-from trajset_ros.av2.scenarios import (
+from trajset_ros.argoverse.map_cost import SCAN_RESOLUTION_M, map_cost_problem
+from trajset_ros.argoverse.map_limits import PROBLEM_NO_DRIVABLE_AREA, map_problem
+from trajset_ros.argoverse.scenarios import (
     NoFocalTrackError,
     ScenarioError,
     ScenarioFiles,
     find_scenarios,
     load_focal_track,
 )
-from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.argoverse.vector_map import MapFormatError, VectorMap
 from trajset_ros.core.errors import ArgumentError
 from trajset_ros.core.process_pool import TaskRunner
 
@@ -76,7 +76,7 @@ def read_scenario(
 
     1. the scenario file is readable with every focal column (:data:`SKIP_BAD_SCENARIO`) and
        its ``focal_track_id`` has rows (:data:`SKIP_NO_FOCAL`);
-    2. the focal track passes the paper's filter, :func:`~trajset_ros.av2.focal.check_focal`
+    2. the focal track passes the paper's filter, :func:`~trajset_ros.argoverse.focal.check_focal`
        (:data:`SKIP_NOT_VEHICLE`, :data:`SKIP_MISSING_STEPS`, :data:`SKIP_NON_FINITE`);
     3. the map file exists (:data:`SKIP_MISSING_MAP`);
     4. with ``load_vector_map``, the map parses (:data:`SKIP_BAD_MAP`) and has a drivable
@@ -212,7 +212,7 @@ def summarize(
     """Scan every scenario under ``root`` and count types and skip reasons.
 
     Args:
-        root: dataset root (see :func:`~trajset_ros.av2.scenarios.find_scenarios`).
+        root: dataset root (see :func:`~trajset_ros.argoverse.scenarios.find_scenarios`).
         load_vector_map: also parse each map (catches bad maps; slower).
         workers: processes to scan with (1 scans in this process).
         chunk_size: scenarios per task of a parallel scan.

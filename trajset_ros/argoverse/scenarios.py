@@ -2,9 +2,9 @@
 
 :func:`find_scenarios` finds a dataset's scenario files; :func:`load_focal_track` reads a
 focal track fast (pyarrow reads only the columns it needs into numpy; tests check it against
-av2's own loader, :func:`trajset_ros.av2.reference.load_focal_track_av2`), and
+av2's own loader, :func:`trajset_ros.argoverse.reference.load_focal_track_av2`), and
 :func:`read_scenario_columns` is the shared column reader (the bag converter reads every track
-with it). Dataset scans and their skip policy are in :mod:`trajset_ros.av2.scan`.
+with it). Dataset scans and their skip policy are in :mod:`trajset_ros.argoverse.scan`.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from typing import Any, Final
 import numpy as np
 import numpy.typing as npt
 
-from trajset_ros.av2.focal import FocalTrack
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.focal import FocalTrack
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.budget import over_budget
 from trajset_ros.core.errors import TrajsetError
@@ -373,7 +373,7 @@ def load_focal_track(files: ScenarioFiles | Path | str) -> FocalTrack:
         files: the scenario, or its ``scenario_<id>.parquet`` path.
 
     Returns:
-        The focal track (not yet filtered: see :func:`trajset_ros.av2.focal.check_focal`).
+        The focal track (not yet filtered: see :func:`trajset_ros.argoverse.focal.check_focal`).
 
     Raises:
         ScenarioError: missing or corrupt file, missing column, no focal rows.

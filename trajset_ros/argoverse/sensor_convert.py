@@ -1,9 +1,9 @@
 """Converting a sensor log into AV2 forecasting scenarios, written in the dataset's layout.
 
-One folder per window (:mod:`trajset_ros.av2.sensor_windows`) with ``scenario_<id>.parquet``
-(av2's schema: from numpy with :data:`~trajset_ros.av2.parquet.WRITER_ARROW`, or through av2's
+One folder per window (:mod:`trajset_ros.argoverse.sensor_windows`) with ``scenario_<id>.parquet``
+(av2's schema: from numpy with :data:`~trajset_ros.argoverse.parquet.WRITER_ARROW`, or through av2's
 own serializer; tests check both load identically with av2's loader) and
-``log_map_archive_<id>.json`` (:mod:`trajset_ros.av2.forecasting_map`, whole or cropped), and
+``log_map_archive_<id>.json`` (:mod:`trajset_ros.argoverse.forecasting_map`, whole or cropped), and
 the ``window_meta_<id>.json`` sidecar naming the source log (train/test splits go by log).
 """
 
@@ -13,12 +13,22 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from trajset_ros.av2.forecasting_map import ForecastingMap, forecasting_map_bytes
-from trajset_ros.av2.parquet import WRITER_ARROW, WRITER_AV2, write_scenario_parquet
-from trajset_ros.av2.scenarios import MAP_PREFIX, SCENARIO_PREFIX, ScenarioFiles, window_meta_path
-from trajset_ros.av2.sensor_log import SensorLog, load_sensor_log
-from trajset_ros.av2.sensor_windows import Window, enumerate_windows, window_region, window_rows
-from trajset_ros.av2.window_split import (
+from trajset_ros.argoverse.forecasting_map import ForecastingMap, forecasting_map_bytes
+from trajset_ros.argoverse.parquet import WRITER_ARROW, WRITER_AV2, write_scenario_parquet
+from trajset_ros.argoverse.scenarios import (
+    MAP_PREFIX,
+    SCENARIO_PREFIX,
+    ScenarioFiles,
+    window_meta_path,
+)
+from trajset_ros.argoverse.sensor_log import SensorLog, load_sensor_log
+from trajset_ros.argoverse.sensor_windows import (
+    Window,
+    enumerate_windows,
+    window_region,
+    window_rows,
+)
+from trajset_ros.argoverse.window_split import (
     MOVING_DISPLACEMENT_M,
     PARTS,
     SPLIT_FILE,
@@ -42,7 +52,7 @@ def write_window(
     """Write one window as ``out_root/<id>/scenario_<id>.parquet`` + ``log_map_archive_<id>.json``.
 
     Both files are written atomically (temp file and rename). The table is written from numpy
-    columns (:data:`~trajset_ros.av2.parquet.WRITER_ARROW`, about 10x faster) or, with
+    columns (:data:`~trajset_ros.argoverse.parquet.WRITER_ARROW`, about 10x faster) or, with
     ``use_av2_serializer``, through av2's ``serialize_argoverse_scenario_parquet``.
 
     Args:
@@ -159,7 +169,7 @@ def convert_sensor_log(
         map_radius_m: crop each scenario's map to this radius around the window's focal and
             AV paths (None: the full log map).
         min_displacement_m: keep only windows whose focal track moves at least this far over
-            the 6 s future (``trajset_ros.av2.window_split.focal_displacement``).
+            the 6 s future (``trajset_ros.argoverse.window_split.focal_displacement``).
         split_seed: deal the tracks into a tuning and a reporting half with this seed
             (``split_tracks``) and write the windows into ``out/tuning/`` and
             ``out/reporting/``, with the split in ``out/split.json``; None: no split.

@@ -19,7 +19,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from trajset_ros.av2.scenarios import MAP_PREFIX
+from trajset_ros.argoverse.scenarios import MAP_PREFIX
 from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.core.geometry import yaw_from_rotations

@@ -17,12 +17,12 @@ from typing import TYPE_CHECKING, Final
 
 import numpy as np
 
-from trajset_ros.av2.parquet import (
+from trajset_ros.argoverse.parquet import (
     ScenarioRows,
     TrackRows,
     argoverse_scenario,
 )
-from trajset_ros.av2.sensor_log import FOCAL_OBJECT_TYPE, SensorLog, SensorLogError
+from trajset_ros.argoverse.sensor_log import FOCAL_OBJECT_TYPE, SensorLog, SensorLogError
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import NUM_TOTAL_STEPS
 from trajset_ros.core.errors import ArgumentError
@@ -99,7 +99,7 @@ def track_category(n_steps: int, object_type: str) -> int:
 
 
 def window_rows(log: SensorLog, window: Window) -> ScenarioRows:
-    """The window's scenario as arrays, ready for :mod:`trajset_ros.av2.parquet`.
+    """The window's scenario as arrays, ready for :mod:`trajset_ros.argoverse.parquet`.
 
     Args:
         log: the sensor log.

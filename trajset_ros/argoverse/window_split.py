@@ -18,8 +18,8 @@ from typing import Final
 
 import numpy as np
 
-from trajset_ros.av2.sensor_log import SensorLog
-from trajset_ros.av2.sensor_windows import Window
+from trajset_ros.argoverse.sensor_log import SensorLog
+from trajset_ros.argoverse.sensor_windows import Window
 from trajset_ros.core.constants import CURRENT_STEP, NUM_TOTAL_STEPS
 
 PART_TUNING: Final[str] = "tuning"

@@ -52,7 +52,7 @@ POOL_PRELOAD: Final[tuple[str, ...]] = (
     "trajset_ros.build.scan",
     "trajset_ros.build.sample",
     "trajset_ros.build.score_sets",
-    "trajset_ros.av2.scenarios",
+    "trajset_ros.argoverse.scenarios",
     "trajset_ros.classify.scene_type",
     "trajset_ros.classify.lane_graph",
     "trajset_ros.sets.samplers",

@@ -23,9 +23,9 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from trajset_ros.av2.focal import SKIP_BAD_SCENARIO
-from trajset_ros.av2.scan import read_scenario
-from trajset_ros.av2.scenarios import (
+from trajset_ros.argoverse.focal import SKIP_BAD_SCENARIO
+from trajset_ros.argoverse.scan import read_scenario
+from trajset_ros.argoverse.scenarios import (
     ScenarioError,
     ScenarioFiles,
     find_scenarios,
@@ -84,7 +84,7 @@ class ScannedScene:
     """What stage 1 keeps of one scenario.
 
     Attributes:
-        status: :data:`STATUS_KEPT`, a skip reason (``trajset_ros.av2.focal.SKIP_REASONS``)
+        status: :data:`STATUS_KEPT`, a skip reason (``trajset_ros.argoverse.focal.SKIP_REASONS``)
             or :data:`SCAN_ERROR` (an unexpected failure).
         error: the message behind a file-level skip or a scan error ("" otherwise).
         city: the scenario's city, once its focal track was read.
@@ -114,7 +114,7 @@ class ScannedScene:
 def scan_scene(files: ScenarioFiles, settings: ClassifierSettings) -> ScannedScene:
     """The builder's per-scene policy: read, check, classify, extract (never raises).
 
-    The skip policy is the AV2 layer's one (:func:`trajset_ros.av2.scan.read_scenario`: focal
+    The skip policy is the AV2 layer's one (:func:`trajset_ros.argoverse.scan.read_scenario`: focal
     track read and checked before the map is parsed, so a skipped track costs no map parse); a
     kept scene is classified (Algorithm 1) and its future taken in the actor frame (lines 3-4).
     Anything unexpected is counted as ``scan_error`` with its message.

@@ -20,7 +20,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.build.cache import (
     CACHE_VERSION,
     cached_pool,

@@ -19,8 +19,8 @@ from typing import Any, Final
 
 import orjson
 
-from trajset_ros.av2.scan import read_scenario
-from trajset_ros.av2.scenarios import ScenarioFiles
+from trajset_ros.argoverse.scan import read_scenario
+from trajset_ros.argoverse.scenarios import ScenarioFiles
 from trajset_ros.classify.ground_truth import future_enters_intersection
 from trajset_ros.classify.lane_graph import get_lane_graph
 from trajset_ros.classify.scene_type import REASONS, SceneResult, classify_scene
@@ -107,8 +107,8 @@ def classify_files(
     """Classify one scenario under each setting and compute its ground-truth label.
 
     Never raises on a bad scenario: what the scan policy
-    (:func:`~trajset_ros.av2.scan.read_scenario`) does not keep comes back with ``skip_reason``
-    set.
+    (:func:`~trajset_ros.argoverse.scan.read_scenario`) does not keep comes back with
+    ``skip_reason`` set.
 
     Args:
         files: the scenario's files.
@@ -160,7 +160,7 @@ def classify_many(
     """Classify scenarios in order, in ``jobs`` processes (1: in this process).
 
     Args:
-        scenarios: from :func:`~trajset_ros.av2.scenarios.find_scenarios`.
+        scenarios: from :func:`~trajset_ros.argoverse.scenarios.find_scenarios`.
         settings: setting name -> classifier settings.
         jobs: worker processes.
 
@@ -406,7 +406,7 @@ def resolve_settings(names: Iterable[str]) -> dict[str, ClassifierSettings]:
 
 def scenarios_from_paths(paths: Iterable[Path | str]) -> list[ScenarioFiles]:
     """Every scenario under each path (a root, a folder or a parquet), in order, no repeats."""
-    from trajset_ros.av2.scenarios import find_scenarios
+    from trajset_ros.argoverse.scenarios import find_scenarios
 
     seen: set[Path] = set()
     out: list[ScenarioFiles] = []

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from trajset_ros.av2.vector_map import VEHICLE_LANE_TYPES, VectorMap
+from trajset_ros.argoverse.vector_map import VEHICLE_LANE_TYPES, VectorMap
 from trajset_ros.classify.lane_graph import MapKeyedCache
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat
 from trajset_ros.core.errors import ArgumentError

@@ -23,7 +23,7 @@ from typing import Final, Generic, TypeVar
 import networkx as nx
 import numpy as np
 
-from trajset_ros.av2.vector_map import VEHICLE_LANE_TYPES, VectorMap
+from trajset_ros.argoverse.vector_map import VEHICLE_LANE_TYPES, VectorMap
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat64, NDArrayInt
 
 T = TypeVar("T")

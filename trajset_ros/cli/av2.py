@@ -9,7 +9,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from trajset_ros.av2.sensor_log import ANNOTATIONS_FILE, SensorLogError
+from trajset_ros.argoverse.sensor_log import ANNOTATIONS_FILE, SensorLogError
 from trajset_ros.cli.argtypes import non_negative_float, positive_float, positive_int
 
 
@@ -78,7 +78,7 @@ def register(subparsers: Any) -> None:
 
 def cmd_info(args: argparse.Namespace) -> int:
     """``trajset av2 info PATH``."""
-    from trajset_ros.av2.scan import summarize
+    from trajset_ros.argoverse.scan import summarize
 
     summary = summarize(args.path, load_vector_map=not args.no_map, workers=args.workers)
     doc = summary.to_dict()
@@ -107,9 +107,9 @@ def _log_dirs(path: Path) -> list[Path]:
 
 def cmd_from_sensor_log(args: argparse.Namespace) -> int:
     """``trajset av2 from-sensor-log LOG_DIR OUT --stride N``."""
-    from trajset_ros.av2.sensor_convert import convert_sensor_log
-    from trajset_ros.av2.sensor_log import load_sensor_log
-    from trajset_ros.av2.sensor_windows import enumerate_windows
+    from trajset_ros.argoverse.sensor_convert import convert_sensor_log
+    from trajset_ros.argoverse.sensor_log import load_sensor_log
+    from trajset_ros.argoverse.sensor_windows import enumerate_windows
 
     total = 0
     for log_dir in _log_dirs(args.log_dir):

@@ -18,7 +18,7 @@ from typing import Any
 
 import orjson
 
-from trajset_ros.av2.scenarios import ScenarioFiles
+from trajset_ros.argoverse.scenarios import ScenarioFiles
 from trajset_ros.classify.evaluation import (
     DEFAULT_EVAL_SETTINGS,
     ScenarioClassification,

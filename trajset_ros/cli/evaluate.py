@@ -93,7 +93,7 @@ def scene_refs(paths: list[Path]) -> tuple[list[SceneRef], list[Path]]:
     Raises:
         ScenarioError: a path that holds neither scenarios nor bags (names it).
     """
-    from trajset_ros.av2.scenarios import SCENARIO_GLOB, ScenarioError
+    from trajset_ros.argoverse.scenarios import SCENARIO_GLOB, ScenarioError
 
     refs: list[SceneRef] = []
     bags: list[Path] = []

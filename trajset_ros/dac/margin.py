@@ -21,7 +21,7 @@ from typing import Final
 import numpy as np
 import shapely
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayFloat, NDArrayFloat64
 from trajset_ros.core.validation import TrajectoryArrayError
 from trajset_ros.dac.exact import ExactDrivableArea

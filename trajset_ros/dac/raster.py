@@ -17,7 +17,7 @@ from typing import Final
 import numba as nb
 import numpy as np
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat, NDArrayFloat64, NDArrayUInt8
 from trajset_ros.core.validation import TrajectoryArrayError, check_positive
 

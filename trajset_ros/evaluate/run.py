@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final, TypeVar
 
-from trajset_ros.av2.scenarios import scenario_ids_of
+from trajset_ros.argoverse.scenarios import scenario_ids_of
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.core.process_pool import TaskRunner
 from trajset_ros.evaluate.methods import method_sets

@@ -20,11 +20,11 @@ from typing import Final
 
 import numpy as np
 
-from trajset_ros.av2.focal import SKIP_REASONS as SCAN_SKIP_REASONS
-from trajset_ros.av2.scan import read_scenario
-from trajset_ros.av2.scenarios import find_scenarios, source_log_id
-from trajset_ros.av2.scenarios import scenario_files as av2_scenario_files
-from trajset_ros.av2.vector_map import VectorMap, map_id_from_path, read_map_bytes
+from trajset_ros.argoverse.focal import SKIP_REASONS as SCAN_SKIP_REASONS
+from trajset_ros.argoverse.scan import read_scenario
+from trajset_ros.argoverse.scenarios import find_scenarios, source_log_id
+from trajset_ros.argoverse.scenarios import scenario_files as av2_scenario_files
+from trajset_ros.argoverse.vector_map import VectorMap, map_id_from_path, read_map_bytes
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import CURRENT_STEP, NUM_FUTURE_STEPS, NUM_OBSERVED_STEPS
 from trajset_ros.core.errors import TrajsetError
@@ -38,8 +38,9 @@ SKIP_NO_FUTURE: Final[str] = "no_future"
 SKIP_BAD_BAG: Final[str] = "bad_bag"
 SKIP_REJECTED_PREFIX: Final[str] = "rejected_"  # + the service's reject cause (e.g. off_map)
 SKIP_REASONS: Final[tuple[str, ...]] = (SKIP_NO_FUTURE, *SCAN_SKIP_REASONS, SKIP_BAD_BAG)
-"""Why a scene is not scored: the dataset scan's reasons (``av2.focal.SKIP_REASONS``), a missing
-future, an unreadable bag (plus ``rejected_<cause>``: the serving core refused its state)."""
+"""Why a scene is not scored: the dataset scan's reasons (``argoverse.focal.SKIP_REASONS``), a
+missing future, an unreadable bag (plus ``rejected_<cause>``: the serving core refused its
+state)."""
 
 
 class SceneSkipError(TrajsetError):
@@ -166,7 +167,7 @@ def _parsed_map(path: Path) -> tuple[VectorMap, str]:
 def load_av2_scene(ref: SceneRef) -> EvalScene:
     """Load one AV2 scenario (av2-layout parquet and map) as an :class:`EvalScene`.
 
-    The scan and skip policy is the dataset scan's (``av2.scan.read_scenario``): the reasons
+    The scan and skip policy is the dataset scan's (``argoverse.scan.read_scenario``): the reasons
     and their order are the builder's, the map parsed once per process and content.
 
     Raises:

@@ -26,7 +26,7 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from trajset_ros.av2.focal import SKIP_BAD_MAP
+from trajset_ros.argoverse.focal import SKIP_BAD_MAP
 from trajset_ros.classify.ground_truth import future_enters_intersection
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat32, NDArrayFloat64
 from trajset_ros.core.constants import (

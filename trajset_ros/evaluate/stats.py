@@ -1,7 +1,7 @@
 """Strata of scored scenes and their means with seeded track-bootstrap 95% intervals.
 
 Strata (SPEC section 9): ``overall``; ``moving`` (``moving`` when the true future covers at
-least :data:`~trajset_ros.av2.window_split.MOVING_DISPLACEMENT_M`, else ``standing``);
+least :data:`~trajset_ros.argoverse.window_split.MOVING_DISPLACEMENT_M`, else ``standing``);
 ``drivable`` (``on`` / ``off``: the agent's t=49 position inside the strict drivable area);
 each ``scene_type`` (the serving core's); each ``speed_bin`` (speed at t=49, the bins of the
 manifest's cluster scheme: ``ClusterScheme.speed_bin``; a ``paper`` manifest, which has none,
@@ -33,7 +33,7 @@ from typing import Any, Final
 import numpy as np
 import numpy.typing as npt
 
-from trajset_ros.av2.window_split import MOVING_DISPLACEMENT_M
+from trajset_ros.argoverse.window_split import MOVING_DISPLACEMENT_M
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.core.constants import SCENE_TYPES
 from trajset_ros.core.summary import percentile_interval

@@ -25,9 +25,9 @@ from typing import Any, Final
 
 import numpy as np
 
-from trajset_ros.av2.scan import read_scenario
-from trajset_ros.av2.scenarios import ScenarioFiles
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.scan import read_scenario
+from trajset_ros.argoverse.scenarios import ScenarioFiles
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph, get_lane_graph
 from trajset_ros.classify.scene_type import SceneResult, classify_scene
 from trajset_ros.classify.settings import ClassifierSettings

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat
 
 

@@ -80,8 +80,8 @@ def prepare_data(cfg: DemoConfig) -> dict[str, Any]:
     The fixture sensor log is converted into forecasting-style windows beside it
     (:func:`eval_windows_dir`), never into the build root.
     """
-    from trajset_ros.av2.scenarios import find_scenarios
-    from trajset_ros.av2.sensor_convert import convert_sensor_log
+    from trajset_ros.argoverse.scenarios import find_scenarios
+    from trajset_ros.argoverse.sensor_convert import convert_sensor_log
     from trajset_ros.synth.dataset import generate_dataset
 
     root = cfg.out / "data"
@@ -188,8 +188,8 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     Returns:
         The summary written to ``out/summary.json``.
     """
-    from trajset_ros.av2.scenarios import find_scenarios, load_focal_track
-    from trajset_ros.av2.vector_map import VectorMap
+    from trajset_ros.argoverse.scenarios import find_scenarios, load_focal_track
+    from trajset_ros.argoverse.vector_map import VectorMap
     from trajset_ros.build.builder import build, format_summary
     from trajset_ros.build.config import BuildConfig
     from trajset_ros.core.geometry import to_map_frame

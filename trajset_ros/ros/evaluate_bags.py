@@ -20,7 +20,7 @@ from typing import Any, Final
 import numpy as np
 import orjson
 
-from trajset_ros.av2.focal import (
+from trajset_ros.argoverse.focal import (
     KEPT_OBJECT_TYPE,
     SKIP_BAD_MAP,
     SKIP_MISSING_MAP,
@@ -28,7 +28,7 @@ from trajset_ros.av2.focal import (
     SKIP_NON_FINITE,
     SKIP_NOT_VEHICLE,
 )
-from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.argoverse.vector_map import MapFormatError, VectorMap
 from trajset_ros.core.geometry import yaw_from_quaternion
 from trajset_ros.evaluate.scenes import (
     KIND_BAG,

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.classify.maneuvers import goal_lane_key
 from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.core.array_types import NDArrayFloat32

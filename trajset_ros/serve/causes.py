@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Final
 
-from trajset_ros.av2.vector_map import MapFormatError
+from trajset_ros.argoverse.vector_map import MapFormatError
 
 # Why a track state is not answered with anchors.
 REJECT_NO_MAP: Final[str] = "no_map"

@@ -7,11 +7,11 @@ misses (a ``TypeError`` deep in a field, JSON nested too deeply, a failure while
 becomes a refusal naming it, so a hostile map can never take the node down. A map is refused
 when:
 
-- it breaks the limits of :mod:`trajset_ros.av2.map_limits` (no usable drivable area, a far
+- it breaks the limits of :mod:`trajset_ros.argoverse.map_limits` (no usable drivable area, a far
   point or too large an extent: the rule the builder's scan shares);
 - its drivable-area raster would take more than :data:`MAX_MAP_RASTER_BYTES` to build
   (cause ``map_too_large``; checked before anything is allocated);
-- its build would break the map cost bound of :mod:`trajset_ros.av2.map_cost` (lanes, lane
+- its build would break the map cost bound of :mod:`trajset_ros.argoverse.map_cost` (lanes, lane
   points, drivable-area vertices, cells searched for boundary cells, boundary pairs, union
   tests; cause ``map_too_large``), counted from the vertices before any union or raster work.
   Together with the raster bound this bounds the build's peak memory (``docs/limits.md``).
@@ -29,9 +29,9 @@ from typing import Final
 
 import orjson
 
-from trajset_ros.av2.map_cost import map_cost_problem
-from trajset_ros.av2.map_limits import map_bounds, map_problem
-from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.argoverse.map_cost import map_cost_problem
+from trajset_ros.argoverse.map_limits import map_bounds, map_problem
+from trajset_ros.argoverse.vector_map import MapFormatError, VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.dac.exact import ExactDrivableArea

@@ -1,7 +1,7 @@
 """Writing synthetic scenes in the AV2 dataset layout, one by one or as a dataset.
 
 Files per scenario, under ``OUT/<scenario_id>/``: ``scenario_<id>.parquet`` (av2's serializer,
-or the ``fast`` writer of :mod:`trajset_ros.av2.parquet`: the same bytes),
+or the ``fast`` writer of :mod:`trajset_ros.argoverse.parquet`: the same bytes),
 ``log_map_archive_<id>.json`` (``VectorMap.to_json_dict()``) and the sidecar
 ``synth_meta_<id>.json`` (maneuver, ground truth ``enters_intersection`` and scene facts).
 """
@@ -15,7 +15,7 @@ from typing import Any, Final
 
 import orjson
 
-from trajset_ros.av2.parquet import WRITER_AV2, WRITER_FAST, write_scenario_parquet
+from trajset_ros.argoverse.parquet import WRITER_AV2, WRITER_FAST, write_scenario_parquet
 from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.core.errors import ArgumentError
 from trajset_ros.core.process_pool import TaskRunner
@@ -40,7 +40,7 @@ def write_scene(scene: SyntheticScene, out_root: Path, writer: str = "av2") -> W
 
     The parquet file is written by av2's ``serialize_argoverse_scenario_parquet`` (``writer=
     "av2"``) or column-wise (``writer="fast"``: the same bytes, several times faster; both
-    :func:`~trajset_ros.av2.parquet.write_scenario_parquet`); the map by
+    :func:`~trajset_ros.argoverse.parquet.write_scenario_parquet`); the map by
     ``VectorMap.to_json_dict()`` (orjson, compact); the sidecar ``synth_meta_<id>.json``.
 
     Args:

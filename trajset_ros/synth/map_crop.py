@@ -13,7 +13,7 @@ from typing import Final
 import numpy as np
 import shapely
 
-from trajset_ros.av2.vector_map import LaneSegment
+from trajset_ros.argoverse.vector_map import LaneSegment
 from trajset_ros.core.array_types import NDArrayFloat64
 from trajset_ros.synth.network import LaneDraft, RoadNetwork
 from trajset_ros.synth.roads import thin_boundary

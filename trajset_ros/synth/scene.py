@@ -18,8 +18,8 @@ from typing import Any, Final
 
 import numpy as np
 
-from trajset_ros.av2.parquet import ScenarioRows, TrackRows
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.parquet import ScenarioRows, TrackRows
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.classify.ground_truth import intersection_steps
 from trajset_ros.core.constants import CURRENT_STEP, NUM_OBSERVED_STEPS, NUM_TOTAL_STEPS
 from trajset_ros.synth.agents import (
@@ -99,7 +99,7 @@ class SyntheticScene:
         return self.tracks[0]
 
     def rows(self) -> ScenarioRows:
-        """The scenario table to write (:mod:`trajset_ros.av2.parquet`)."""
+        """The scenario table to write (:mod:`trajset_ros.argoverse.parquet`)."""
         return ScenarioRows(
             scenario_id=self.scenario_id,
             timestamps_ns=self.start_timestamp_ns

@@ -3,7 +3,7 @@
 The topics and their content are those of :mod:`trajset_ros.ros.bag.scene_topics`. Log time =
 header stamp = the scenario's timestamps (av2's ``linspace`` of start/end, rounded to integer
 nanoseconds). The scenario table is read with the data layer's pyarrow column reader
-(:func:`trajset_ros.av2.scenarios.read_scenario_columns`), never through av2's per-state
+(:func:`trajset_ros.argoverse.scenarios.read_scenario_columns`), never through av2's per-state
 objects, and :func:`convert_many` runs scenarios on the package's process pool
 (:class:`trajset_ros.core.process_pool.TaskRunner`).
 """
@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 import orjson
 
-from trajset_ros.av2.scenarios import (
+from trajset_ros.argoverse.scenarios import (
     METADATA_COLUMNS,
     TRACK_COLUMNS,
     ScenarioError,
