@@ -20,7 +20,6 @@ last line printed is one JSON object with every figure (medians in ms).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 import time
@@ -28,12 +27,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from _figures import print_figures
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np
 from node_bench_common import POSES, build_manifest, require_fixture_map
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.classify.scene_type import classify_scene
 from trajset_ros.dac.pose_kernel import place_kept
 from trajset_ros.dac.prune import prune, prune_place
@@ -126,7 +127,7 @@ def main() -> None:
             f["one_pass_cloud"] / f["two_pass_cloud"], 2
         )
     svc.close()
-    print(json.dumps(figures))
+    print_figures(figures)
 
 
 if __name__ == "__main__":

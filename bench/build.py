@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import os
 import subprocess
 import sys
@@ -34,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import psutil
+from _figures import print_figures
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -43,7 +43,7 @@ from trajset_ros.build.cache import open_cache  # noqa: E402
 from trajset_ros.build.config import BuildConfig  # noqa: E402
 from trajset_ros.build.scan import ScanTask, scan_chunk  # noqa: E402
 from trajset_ros.classify.settings import ClassifierSettings  # noqa: E402
-from trajset_ros.core.pool import TaskRunner  # noqa: E402
+from trajset_ros.core.process_pool import TaskRunner  # noqa: E402
 from trajset_ros.sets.clusters import (  # noqa: E402
     SCHEME_PAPER,
     SCHEME_SPEED,
@@ -119,7 +119,7 @@ def av2_baseline(root: Path, n: int) -> dict[str, float]:
     )
     from av2.map.map_api import ArgoverseStaticMap
 
-    from trajset_ros.av2.scenarios import find_scenarios
+    from trajset_ros.argoverse.scenarios import find_scenarios
 
     files = find_scenarios(root)[:n]
     t0 = time.perf_counter()
@@ -133,7 +133,7 @@ def av2_baseline(root: Path, n: int) -> dict[str, float]:
 
 def scan_one_core(root: Path, n: int) -> dict[str, float]:
     """Our stage-1 worker (``scan_chunk``) on the same n scenes as the baseline, one core."""
-    from trajset_ros.av2.scenarios import find_scenarios
+    from trajset_ros.argoverse.scenarios import find_scenarios
 
     items = tuple(find_scenarios(root)[:n])
     params = ClassifierSettings()
@@ -305,7 +305,7 @@ def main() -> int:
         "memory_build": memory,
         "peak_rss_target_mb": 2048,
     }
-    print(json.dumps(figures))
+    print_figures(figures)
     return 0
 
 

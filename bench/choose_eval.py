@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any, Final
 
 from _doc_section import replace_section
+from _figures import print_figures
 from real_eval import EVERY_BUILD, ROOT, K, _ci_cell, _gain, run, served_gains
 
 from trajset_ros.evaluate.choice_table import format_choice
@@ -256,7 +257,7 @@ def main() -> int:
         replace_section(args.doc, BEGIN, END, text)
     summary = {k: v for k, v in fig.items() if k in ("checks", "gains", "windows")}
     summary["ablation_checks"] = ablation["checks"]
-    print(json.dumps({"benchmark": "choose_eval", "k": K, **summary}))
+    print_figures({"benchmark": "choose_eval", "k": K, **summary})
     return 0
 
 

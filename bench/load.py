@@ -12,7 +12,6 @@ synthetic scenes (``trajset synth``). The last line is one JSON object with the 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import tempfile
@@ -20,6 +19,8 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
+
+from _figures import print_figures
 
 from trajset_ros.core.resources import fixtures_root
 
@@ -53,12 +54,12 @@ def main() -> int:
     )
     from av2.map.map_api import ArgoverseStaticMap
 
-    from trajset_ros.av2.forecasting_map import forecasting_map_bytes
-    from trajset_ros.av2.scenarios import ScenarioFiles, find_scenarios, load_focal_track
-    from trajset_ros.av2.sensor_convert import write_window
-    from trajset_ros.av2.sensor_log import load_sensor_log
-    from trajset_ros.av2.sensor_windows import enumerate_windows
-    from trajset_ros.av2.vector_map import VectorMap
+    from trajset_ros.argoverse.forecasting_map import forecasting_map_bytes
+    from trajset_ros.argoverse.scenarios import ScenarioFiles, find_scenarios, load_focal_track
+    from trajset_ros.argoverse.sensor_convert import write_window
+    from trajset_ros.argoverse.sensor_log import load_sensor_log
+    from trajset_ros.argoverse.sensor_windows import enumerate_windows
+    from trajset_ros.argoverse.vector_map import VectorMap
 
     fixture = find_scenarios(FIXTURES / "forecasting")[0]
     log_dir = next((FIXTURES / "sensor").iterdir())
@@ -120,7 +121,7 @@ def main() -> int:
             print(f"{name} ({len(items)} scenes):")
             for k, v in row.items():
                 print(f"  {k:<40} {v}")
-    print(json.dumps(results, sort_keys=True))
+    print_figures(results, sort_keys=True)
     return 0
 
 

@@ -15,13 +15,13 @@ Usage: .venv/bin/python bench/prune_picture.py --manifest SETS/manifest.json --w
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _figures import print_figures
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -56,7 +56,7 @@ def main() -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from trajset_ros.av2.scenarios import load_focal_track
+    from trajset_ros.argoverse.scenarios import load_focal_track
     from trajset_ros.core.atomic_io import atomic_write_bytes
     from trajset_ros.dac.modes import DAC_MODE_OFF_ROAD_UNPRUNED
     from trajset_ros.dac.placement import place_set
@@ -129,7 +129,7 @@ def main() -> int:
             f"minADE {f['min_ade_m']} m"
         )
     print(f"wrote {args.out}")
-    print(json.dumps(figures))
+    print_figures(figures)
     return 0
 
 

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import os
 import sys
@@ -38,6 +37,7 @@ from typing import Any, Final
 
 import numpy as np
 from _doc_section import replace_section
+from _figures import print_figures
 from real_eval import MISS_M, K, gain_interval, run, track_bootstrap
 
 ROOT: Final[Path] = Path(__file__).resolve().parents[1]
@@ -354,7 +354,7 @@ def main() -> int:
     print(text)
     if args.doc is not None:
         replace_section(args.doc, BEGIN.format(part=args.part), END.format(part=args.part), text)
-    print(json.dumps({"part": args.part, "k": K, **fig}))
+    print_figures({"part": args.part, "k": K, **fig})
     return 0
 
 

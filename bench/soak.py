@@ -18,7 +18,6 @@ NAME:=VALUE`` overrides a node parameter). Last line: JSON.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -26,6 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 from typing import Any
+
+from _figures import print_figures
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -44,7 +45,7 @@ from node_bench_common import (  # noqa: E402
 )
 from rclpy.context import Context  # noqa: E402
 
-from trajset_ros.av2.vector_map import VectorMap  # noqa: E402
+from trajset_ros.argoverse.vector_map import VectorMap  # noqa: E402
 from trajset_ros.ros.client import NodeClient, node_command, stop_process  # noqa: E402
 from trajset_ros.ros.harness import RosContext  # noqa: E402
 from trajset_ros.ros.topics import OUTPUT_CLOUD, OUTPUT_SCENE  # noqa: E402
@@ -226,7 +227,7 @@ def main() -> None:
     finally:
         stop_process(node_proc)
         ros.close()
-    print(json.dumps(figures))
+    print_figures(figures)
 
 
 if __name__ == "__main__":

@@ -21,13 +21,13 @@ from collections.abc import Iterator  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
-
-from trajset_ros.ros.harness import RosContext  # noqa: E402
-from trajset_ros.testing.fixture_map import (  # noqa: E402
+from support.fixture_map import (  # noqa: E402
     FORECASTING_SCENARIO_ID,
     SENSOR_LOG_ID,
     fixtures_root,
 )
+
+from trajset_ros.ros.harness import RosContext  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 

@@ -35,7 +35,7 @@ class Layer:
 
 
 BELOW_APPS: Final[tuple[str, ...]] = (
-    *("core", "av2", "classify", "sets", "dac", "synth"),
+    *("core", "argoverse", "classify", "sets", "dac", "synth"),
     *("build", "report", "serve", "evaluate", "bag", "ros"),
 )
 """Every library layer: what the programs of ``apps/`` may combine."""
@@ -54,7 +54,7 @@ LAYERS: Final[tuple[Layer, ...]] = (
         (),
     ),
     Layer(
-        "av2",
+        "argoverse",
         (
             "the vector map (parse, validate), scenario files and columns, the focal "
             "track, the one scan and skip policy (`scan.read_scenario`), the parquet "
@@ -83,7 +83,7 @@ LAYERS: Final[tuple[Layer, ...]] = (
             "arithmetic (`placement.py`), the drivable area grown by a margin "
             "(`margin.py`), the pruning rule with its `min_kept` fallback (`prune.py`)"
         ),
-        ("core", "av2"),
+        ("core", "argoverse"),
     ),
     Layer(
         "classify",
@@ -92,7 +92,7 @@ LAYERS: Final[tuple[Layer, ...]] = (
             "(`settings.py`), Algorithm 1 (`scene_type.py`), the ground truth, the "
             "classifier evaluation, the maneuver key of the goal lanes (`maneuvers.py`)"
         ),
-        ("core", "av2"),
+        ("core", "argoverse"),
     ),
     Layer(
         "synth",
@@ -102,7 +102,7 @@ LAYERS: Final[tuple[Layer, ...]] = (
             "dataset writing, the realism features compared with real windows "
             "(`realism.py`)"
         ),
-        ("core", "av2", "classify"),
+        ("core", "argoverse", "classify"),
     ),
     Layer(
         "build",
@@ -111,7 +111,7 @@ LAYERS: Final[tuple[Layer, ...]] = (
             "and seeds, the stage cache, the four stages (scan, sample, evaluate, write) "
             "and the run"
         ),
-        ("core", "av2", "classify", "sets", "dac"),
+        ("core", "argoverse", "classify", "sets", "dac"),
     ),
     Layer(
         "report",
@@ -120,7 +120,7 @@ LAYERS: Final[tuple[Layer, ...]] = (
             "(`cluster_tables.py`), one function per claim, figures, the report writer, "
             "scene pictures"
         ),
-        ("core", "av2", "classify", "sets", "dac"),
+        ("core", "argoverse", "classify", "sets", "dac"),
     ),
     Layer(
         "serve",
@@ -130,7 +130,7 @@ LAYERS: Final[tuple[Layer, ...]] = (
             "(`answer_loop.py`: input queue, direct path, answering thread, their counts), "
             "live swaps, the map builder"
         ),
-        ("core", "av2", "classify", "sets", "dac"),
+        ("core", "argoverse", "classify", "sets", "dac"),
     ),
     Layer(
         "evaluate",
@@ -139,7 +139,7 @@ LAYERS: Final[tuple[Layer, ...]] = (
             "the baselines of the same run (SPEC 9); `trajset choose` (`choose.py`): the "
             "served sampler per cluster chosen on tuning windows"
         ),
-        ("core", "av2", "classify", "sets", "dac", "serve"),
+        ("core", "argoverse", "classify", "sets", "dac", "serve"),
     ),
     Layer(
         "bag",
@@ -159,7 +159,7 @@ LAYERS: Final[tuple[Layer, ...]] = (
             "(`harness.py`), and `ros/bag/` (AV2 -> bag conversion, play, record, topic "
             "names, the installed-type checks)"
         ),
-        ("core", "av2", "classify", "sets", "dac", "serve", "bag"),
+        ("core", "argoverse", "classify", "sets", "dac", "serve", "bag"),
     ),
     Layer(
         "apps",
@@ -170,15 +170,6 @@ LAYERS: Final[tuple[Layer, ...]] = (
             "--through-node`)"
         ),
         BELOW_APPS,
-    ),
-    Layer(
-        "testing",
-        (
-            "fixtures shared by tests and benchmarks (fixture poses, small real sets, "
-            "map-free futures, hostile maps, the fuzz strategies and targets); never "
-            "imported by the package itself"
-        ),
-        ("core", "av2", "classify", "sets", "dac", "synth", "serve", "evaluate", "bag", "ros"),
     ),
     Layer(
         "cli",
@@ -262,7 +253,7 @@ def _dynamic_target(call: ast.Call) -> ast.expr | None:
 
 
 _FILE_RE: Final[re.Pattern[str]] = re.compile(r"^trajset_ros/((?:[a-z_]+/)*[a-z_]+)\.py$")
-"""A module named by its path (``trajset_ros/testing/hostile_maps.py``), as a string of its own:
+"""A module named by its path (``trajset_ros/dac/reference.py``), as a string of its own:
 what ``importlib.util.spec_from_file_location`` loads."""
 
 

@@ -12,7 +12,7 @@ import pytest
 from test_evaluate import write_sets
 
 from trajset_ros.apps.bag_scenes import bag_scene_refs
-from trajset_ros.av2.scenarios import find_scenarios
+from trajset_ros.argoverse.scenarios import find_scenarios
 from trajset_ros.bag.scene_topics import CUSTOM_SCENARIO_ID, TOPIC_FUTURE, TOPICS
 from trajset_ros.bag.writer import BagWriter
 from trajset_ros.cli.main import main

@@ -12,15 +12,15 @@ from typing import Any
 
 import pytest
 from rosbags.highlevel import AnyReader
+from support.bombs import BOMB_TOPIC, SMALL_TOPIC, write_mcap_bomb, write_parquet_bomb
+from support.fixture_map import fixture_map_path, fixtures_root
 
-from trajset_ros.av2.scenarios import ScenarioError, find_scenarios, read_scenario_table
-from trajset_ros.av2.vector_map import MapFormatError, VectorMap
+from trajset_ros.argoverse.scenarios import ScenarioError, find_scenarios, read_scenario_table
+from trajset_ros.argoverse.vector_map import MapFormatError, VectorMap
 from trajset_ros.bag.errors import BagError
 from trajset_ros.bag.reader import open_bag
 from trajset_ros.cli.main import main as cli_main
 from trajset_ros.core.budget import ENV_VAR, Budget, BudgetError, current_budget, parse_size
-from trajset_ros.testing.bombs import BOMB_TOPIC, SMALL_TOPIC, write_mcap_bomb, write_parquet_bomb
-from trajset_ros.testing.fixture_map import fixture_map_path, fixtures_root
 
 MIB = 2**20
 
@@ -44,6 +44,8 @@ def test_budget_items_and_sizes() -> None:
     assert Budget().with_items(["mcap_chunk=1G"]).to_items() == f"mcap_chunk={2**30}"
     for bad in ("nope=1", "mcap_chunk", "mcap_chunk=-1", "mcap_chunk=0", "mcap_chunk=lots"):
         with pytest.raises(BudgetError, match="--budget"):
+            Budget().with_items([bad], "--budget")
+        with pytest.raises(BudgetError, match=r"^budget "):  # a lower layer names no flag
             Budget().with_items([bad])
 
 
@@ -52,7 +54,7 @@ def test_budget_from_environment(monkeypatch: Any) -> None:
     monkeypatch.setenv(ENV_VAR, "mcap_message=2M")
     assert current_budget().mcap_message == 2 * MIB
     monkeypatch.setenv(ENV_VAR, "bogus=1")
-    with pytest.raises(BudgetError, match="bogus"):
+    with pytest.raises(BudgetError, match=r"TRAJSET_BUDGET .bogus=1.: expected KIND=SIZE"):
         current_budget()
 
 

@@ -19,13 +19,13 @@ from typing import Any
 import numpy as np
 import pytest
 
-from trajset_ros.av2.focal import SKIP_NO_DRIVABLE_AREA, SKIP_REASONS
-from trajset_ros.av2.scan import read_scenario
-from trajset_ros.av2.scenarios import find_scenarios
+from trajset_ros.argoverse.focal import SKIP_NO_DRIVABLE_AREA, SKIP_REASONS
+from trajset_ros.argoverse.scan import read_scenario
+from trajset_ros.argoverse.scenarios import find_scenarios
 from trajset_ros.build.builder import build
 from trajset_ros.build.cache import CACHE_DIR_NAME
 from trajset_ros.build.config import BuildConfig, BuildError
-from trajset_ros.build.pools import degenerate_warnings
+from trajset_ros.build.sampling_pools import degenerate_warnings
 from trajset_ros.cli import main as cli
 from trajset_ros.sets.artifacts import load_manifest, load_set
 from trajset_ros.sets.clusters import ClusterScheme
@@ -270,7 +270,7 @@ def test_degenerate_sizes_are_warned(data: Path, tmp_path: Path) -> None:
 
 
 def test_options_are_checked(data: Path, tmp_path: Path) -> None:
-    with pytest.raises(BuildError, match="--holdout-share"):
+    with pytest.raises(BuildError, match="holdout_share"):
         _config(data, tmp_path, holdout_share=1.0)
-    with pytest.raises(BuildError, match="--random-seeds"):
+    with pytest.raises(BuildError, match="random_seeds"):
         _config(data, tmp_path, random_seeds=0)

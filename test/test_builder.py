@@ -29,14 +29,14 @@ from PIL import Image
 from trajset_ros.build.builder import build
 from trajset_ros.build.cache import CACHE_DIR_NAME
 from trajset_ros.build.config import BuildConfig, BuildError
-from trajset_ros.build.evaluate import dac_sample
 from trajset_ros.build.scan import load_index
+from trajset_ros.build.score_sets import dac_sample
 from trajset_ros.classify.settings import ClassifierSettings, ClassifierSettingsError
 from trajset_ros.cli import main as cli
 from trajset_ros.core.constants import CLUSTER_ALL, SCENE_UNKNOWN
 from trajset_ros.report.claims import CLAIM_CHECKS, claims
+from trajset_ros.report.computed_tables import size_label
 from trajset_ros.report.records import load_build
-from trajset_ros.report.tables import size_label
 from trajset_ros.report.writer import write_report
 from trajset_ros.sets.artifacts import (
     MANIFEST_NAME,
@@ -173,7 +173,7 @@ def test_tfull_matches_av2_loader(built: Path) -> None:
     """The cached T_full equals the focal futures read with av2's own loader."""
     import pyarrow.parquet as pq
 
-    from trajset_ros.av2.reference import load_focal_track_av2
+    from trajset_ros.argoverse.reference import load_focal_track_av2
     from trajset_ros.core.geometry import to_actor_frame
 
     scan = _cache_dir(built, "scan")
@@ -237,7 +237,7 @@ def test_dac_matches_exact_polygons_and_the_node(built: Path, data_root: Path) -
     from shapely.geometry import Polygon
     from shapely.ops import unary_union
 
-    from trajset_ros.av2.vector_map import VectorMap
+    from trajset_ros.argoverse.vector_map import VectorMap
     from trajset_ros.core.constants import SCENE_TYPES
     from trajset_ros.core.geometry import to_map_frame
     from trajset_ros.serve.anchor_service import AnchorService
@@ -438,13 +438,13 @@ def test_set_file_of_other_version_is_refused(data_root: Path, tmp_path: Path) -
 
 
 def test_bad_options_are_refused(data_root: Path, tmp_path: Path) -> None:
-    with pytest.raises(BuildError, match="--sizes"):
+    with pytest.raises(BuildError, match="sizes"):
         build(_config(data_root, tmp_path / "a", sizes=(0,)))
-    with pytest.raises(BuildError, match="--samplers"):
+    with pytest.raises(BuildError, match="samplers"):
         build(_config(data_root, tmp_path / "a", samplers=("nope",)))
     with pytest.raises(BuildError, match="data root"):
         build(_config(tmp_path / "missing", tmp_path / "a"))
-    with pytest.raises(BuildError, match="--dac-resolution"):
+    with pytest.raises(BuildError, match="dac_resolution_m"):
         build(_config(data_root, tmp_path / "a", dac_resolution_m=0.0))
     with pytest.raises(BuildError, match="classifier"):
         build(_config(data_root, tmp_path / "a", classifier={"search_radius_m": 5.0}))
@@ -689,3 +689,34 @@ def test_state_build_keeps_the_paper_sets_and_tables(
             assert float(r["lb_min_ade"]) == pytest.approx(
                 meta["queries"][r["cluster"]]["lb_min_ade"]
             )
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "flag"),
+    [
+        ("sizes", (0,), "--sizes"),
+        ("samplers", ("nope",), "--samplers"),
+        ("taus", (-1.0,), "--taus"),
+        ("workers", 0, "--workers"),
+        ("dac_scenes", -1, "--dac-scenes"),
+        ("dac_resolution_m", 0.0, "--dac-resolution"),
+        ("covernet_eps_m", 0.0, "--covernet-eps"),
+        ("chunk_size", 0, "--chunk-size"),
+        ("holdout_share", 1.0, "--holdout-share"),
+        ("random_seeds", 0, "--random-seeds"),
+        ("kmeans_anchors", "mean", "--kmeans-anchors"),
+    ],
+)
+def test_the_config_names_the_field_and_the_cli_the_flag(
+    data_root: Path, tmp_path: Path, field: str, value: Any, flag: str
+) -> None:
+    """Lower layers name the field; ``trajset build`` restates it with its flag."""
+    from trajset_ros.build.config import BuildConfigError
+    from trajset_ros.cli.argtypes import flag_error
+    from trajset_ros.cli.build import BUILD_FLAGS
+
+    with pytest.raises(BuildConfigError) as info:
+        _config(data_root, tmp_path, **{field: value}).validate()
+    assert info.value.field == field and str(info.value).startswith(f"{field}: ")
+    assert "--" not in str(info.value)
+    assert str(flag_error(info.value, BUILD_FLAGS)).startswith(f"{flag}: ")

@@ -10,8 +10,10 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.ndimage import distance_transform_cdt
+from support.fixture_map import drivable_union
+from support.motion_profiles import generate_futures
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.dac.boundary import (
     CLEARANCE_CAP,
@@ -25,8 +27,6 @@ from trajset_ros.dac.exact import ExactDrivableArea, polygons_contain
 from trajset_ros.dac.pose_kernel import arc_lengths, dac_mask_exact_at_pose
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.dac.reference import dac_mask_exact_at_pose_per_point, dac_mask_shapely
-from trajset_ros.testing.fixture_map import drivable_union
-from trajset_ros.testing.motion_profiles import generate_futures
 
 
 def _area(polygons: list[np.ndarray], res: float) -> ExactDrivableArea:
@@ -193,16 +193,14 @@ def test_skipping_kernel_equals_the_shapely_reference(
     rng = np.random.default_rng(seed)
     centre = np.vstack(polys).mean(axis=0)
     local = generate_futures(400, seed=seed) * rng.uniform(0.05, 0.4)
+    boundary = shapely.union_all([shapely.Polygon(p) for p in polys]).boundary
     for _ in range(3):
         x, y = centre + rng.normal(scale=3.0, size=2)
         yaw = float(rng.uniform(-math.pi, math.pi))
         got = dac_mask_exact_at_pose(area, local, x, y, yaw)
         placed = to_map_frame(local, np.array([x, y]), yaw)
-        union = shapely.union_all([shapely.Polygon(p) for p in polys])
         pts = placed.reshape(-1, 2)
-        clear = (shapely.distance(union.boundary, shapely.points(pts)) > 1e-9).reshape(
-            placed.shape[:2]
-        )
+        clear = (shapely.distance(boundary, shapely.points(pts)) > 1e-9).reshape(placed.shape[:2])
         rows = clear.all(axis=1)  # anchors with no point on the boundary itself
         want = dac_mask_shapely(polys, placed)
         np.testing.assert_array_equal(got[rows], want[rows])

@@ -7,8 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.motion_profiles import generate_futures
+from support.sets import write_builder_named_sets
 
-from trajset_ros.av2.scenarios import find_scenarios, load_focal_track
+from trajset_ros.argoverse.scenarios import find_scenarios, load_focal_track
 from trajset_ros.cli.main import main
 from trajset_ros.evaluate.choose import WindowScore, candidates, choose, rank_key
 from trajset_ros.evaluate.methods import METHODS
@@ -18,8 +20,6 @@ from trajset_ros.sets import metrics, registry
 from trajset_ros.sets.artifacts import load_manifest, load_set, save_set
 from trajset_ros.sets.kmeans import _medoids
 from trajset_ros.sets.provenance import BuildScenes
-from trajset_ros.testing.motion_profiles import generate_futures
-from trajset_ros.testing.sets import write_builder_named_sets
 
 K = 60
 

@@ -81,7 +81,7 @@ def test_rule_catches_a_dynamic_and_an_ament_import(tmp_path: Path) -> None:
         "        importlib.import_module(m)\n"
         "    importlib.import_module(n)\n"
         "    from ament_index_python.packages import get_package_prefix\n"
-        "    p = Path(__file__).parents[1] / 'trajset_ros/testing/hostile_maps.py'\n"
+        "    p = Path(__file__).parents[1] / 'trajset_ros/ros/node.py'\n"
     )
     bad = problems("core", ALLOWED["core"], mod)
     lines = ["line 4", "line 6", "line 7", "line 8", "line 9"]

@@ -7,9 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.fixture_map import FOCAL_XY, FOCAL_YAW
+from support.sets import write_state_fixture_sets
 from test_scene_type import lane_doc, make_map
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.classify.lane_graph import LaneGraph
 from trajset_ros.classify.maneuvers import goal_lane_key
 from trajset_ros.classify.scene_type import classify_scene
@@ -19,8 +21,6 @@ from trajset_ros.serve.anchor_service import AnchorService
 from trajset_ros.serve.settings import ServiceSettings
 from trajset_ros.sets.artifacts import load_manifest
 from trajset_ros.sets.clusters import ClusterScheme, ClusterSchemeError
-from trajset_ros.testing.fixture_map import FOCAL_XY, FOCAL_YAW
-from trajset_ros.testing.sets import write_state_fixture_sets
 
 MANEUVER = ClusterScheme.named("maneuver")
 

@@ -21,9 +21,22 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
+from support.fixture_map import (
+    AGAINST_XY,
+    AGAINST_YAW,
+    FOCAL_XY,
+    FOCAL_YAW,
+    STRAIGHT_XY,
+    STRAIGHT_YAW,
+    drivable_union,
+    exact_inside,
+    shifted_map_json,
+)
+from support.off_road import off_road_pose
+from support.sets import write_fixture_sets
 from visualization_msgs.msg import Marker
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.classify.settings import ClassifierSettings
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.ros.anchor_msgs import anchors_from_msg
@@ -36,19 +49,6 @@ from trajset_ros.ros.reference import cloud_to_arrays
 from trajset_ros.ros.topics import OUTPUT_MARKERS, OUTPUTS
 from trajset_ros.ros.track_msgs import odometry_msg
 from trajset_ros.sets.artifacts import ArtifactError, load_manifest
-from trajset_ros.testing.fixture_map import (
-    AGAINST_XY,
-    AGAINST_YAW,
-    FOCAL_XY,
-    FOCAL_YAW,
-    STRAIGHT_XY,
-    STRAIGHT_YAW,
-    drivable_union,
-    exact_inside,
-    shifted_map_json,
-)
-from trajset_ros.testing.off_road import off_road_pose
-from trajset_ros.testing.sets import write_fixture_sets
 
 SPEED = 1.85  # twist of every track state sent
 STRICT_DAC: dict[str, Any] = {  # the paper's rule

@@ -21,16 +21,16 @@ from typing import Any, Final
 
 import numpy as np
 
-from trajset_ros.av2.scenarios import find_scenarios, load_focal_track
-from trajset_ros.av2.sensor_convert import convert_sensor_log
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.scenarios import find_scenarios, load_focal_track
+from trajset_ros.argoverse.sensor_convert import convert_sensor_log
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.bag.scene_topics import TOPIC_FOCAL, TOPIC_MAP
 from trajset_ros.build.builder import build, format_summary
 from trajset_ros.build.config import BuildConfig
 from trajset_ros.core.atomic_io import atomic_write_bytes
 from trajset_ros.core.geometry import to_map_frame
 from trajset_ros.core.resources import fixtures_root
-from trajset_ros.evaluate.demo import evaluate_for_demo
+from trajset_ros.evaluate.demo_step import evaluate_for_demo
 from trajset_ros.report.scene_plot import plot_scene
 from trajset_ros.report.writer import write_report
 from trajset_ros.ros.bag.convert import collect_scenarios, convert_scene

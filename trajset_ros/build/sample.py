@@ -2,7 +2,7 @@
 
 The clusters are M_0 ``non_intersection``, M_1 ``intersection``, ``all`` (T_full) and, for the
 ``state`` scheme, each scene type x speed bin (``trajset_ros.sets.clusters``). A set
-is sampled from its cluster's in-sample pool (:mod:`.pools`) and cached as its indices into
+is sampled from its cluster's in-sample pool (:mod:`.sampling_pools`) and cached as its indices into
 that pool (or the reason it could not be built), so a killed stage resumes at the first set
 it had not finished. With ``--random-seeds N`` the Ran-Samp set of each (cluster, size) is
 drawn with each of N seeds and the seed of lowest LB.minADE on the pool is kept (the paper's
@@ -33,7 +33,7 @@ from trajset_ros.build.config import BuildConfig
 from trajset_ros.build.progress import StageTimes, progress_bar
 from trajset_ros.build.specs import RANDOM_FAMILY, SetSpec, sampler_params, set_seeds, set_specs
 from trajset_ros.core.array_types import NDArrayFloat
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.process_pool import TaskRunner
 from trajset_ros.sets.metrics import set_metrics
 from trajset_ros.sets.registry import sample
 

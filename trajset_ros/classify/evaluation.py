@@ -19,13 +19,17 @@ from typing import Any, Final
 
 import orjson
 
-from trajset_ros.av2.scan import read_scenario
-from trajset_ros.av2.scenarios import ScenarioFiles
+from trajset_ros.argoverse.scan import read_scenario
+from trajset_ros.argoverse.scenarios import ScenarioFiles
 from trajset_ros.classify.ground_truth import future_enters_intersection
 from trajset_ros.classify.lane_graph import get_lane_graph
 from trajset_ros.classify.scene_type import REASONS, SceneResult, classify_scene
-from trajset_ros.classify.settings import SETTING_PRESETS, ClassifierSettings
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.classify.settings import (
+    SETTING_PRESETS,
+    ClassifierSettings,
+    ClassifierSettingsError,
+)
+from trajset_ros.core.process_pool import TaskRunner
 
 SYNTH_META_PREFIX: Final[str] = "synth_meta_"
 """Synthetic scenes carry ``synth_meta_<id>.json`` beside the parquet (key
@@ -103,8 +107,8 @@ def classify_files(
     """Classify one scenario under each setting and compute its ground-truth label.
 
     Never raises on a bad scenario: what the scan policy
-    (:func:`~trajset_ros.av2.scan.read_scenario`) does not keep comes back with ``skip_reason``
-    set.
+    (:func:`~trajset_ros.argoverse.scan.read_scenario`) does not keep comes back with
+    ``skip_reason`` set.
 
     Args:
         files: the scenario's files.
@@ -156,7 +160,7 @@ def classify_many(
     """Classify scenarios in order, in ``jobs`` processes (1: in this process).
 
     Args:
-        scenarios: from :func:`~trajset_ros.av2.scenarios.find_scenarios`.
+        scenarios: from :func:`~trajset_ros.argoverse.scenarios.find_scenarios`.
         settings: setting name -> classifier settings.
         jobs: worker processes.
 
@@ -393,7 +397,7 @@ def resolve_settings(names: Iterable[str]) -> dict[str, ClassifierSettings]:
     out: dict[str, ClassifierSettings] = {}
     for name in names:
         if name not in SETTING_PRESETS:
-            raise ValueError(
+            raise ClassifierSettingsError(
                 f"unknown classifier setting {name!r}; presets: {', '.join(SETTING_PRESETS)}"
             )
         out[name] = SETTING_PRESETS[name]
@@ -402,7 +406,7 @@ def resolve_settings(names: Iterable[str]) -> dict[str, ClassifierSettings]:
 
 def scenarios_from_paths(paths: Iterable[Path | str]) -> list[ScenarioFiles]:
     """Every scenario under each path (a root, a folder or a parquet), in order, no repeats."""
-    from trajset_ros.av2.scenarios import find_scenarios
+    from trajset_ros.argoverse.scenarios import find_scenarios
 
     seen: set[Path] = set()
     out: list[ScenarioFiles] = []

@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from trajset_ros.core.pool import default_workers
+from trajset_ros.cli.argtypes import CommandLineError
+from trajset_ros.core.process_pool import default_workers
 from trajset_ros.evaluate.choice_table import format_choice
 
 
@@ -58,9 +59,9 @@ def run_choose(args: argparse.Namespace) -> int:
     from trajset_ros.evaluate.choose import choose
 
     if args.workers < 0:
-        raise ValueError(f"--workers: expected >= 0, got {args.workers}")
+        raise CommandLineError(f"--workers: expected >= 0, got {args.workers}")
     if args.min_windows < 1:
-        raise ValueError(f"--min-windows: expected >= 1, got {args.min_windows}")
+        raise CommandLineError(f"--min-windows: expected >= 1, got {args.min_windows}")
     refs, bags = scene_refs(list(args.data))
     if bags:
         from trajset_ros.apps.bag_scenes import bag_scene_refs

@@ -7,8 +7,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from trajset_ros.cli.argtypes import CommandLineError, flag_error
 from trajset_ros.cli.classifier_args import add_classifier_args, classifier_settings
-from trajset_ros.core.pool import default_workers
+from trajset_ros.core.process_pool import default_workers
 from trajset_ros.dac.raster import DEFAULT_RESOLUTION_M
 from trajset_ros.evaluate.scenes import SceneRef, av2_scene_refs
 from trajset_ros.serve.settings import (
@@ -92,7 +93,7 @@ def scene_refs(paths: list[Path]) -> tuple[list[SceneRef], list[Path]]:
     Raises:
         ScenarioError: a path that holds neither scenarios nor bags (names it).
     """
-    from trajset_ros.av2.scenarios import SCENARIO_GLOB, ScenarioError
+    from trajset_ros.argoverse.scenarios import SCENARIO_GLOB, ScenarioError
 
     refs: list[SceneRef] = []
     bags: list[Path] = []
@@ -123,7 +124,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from trajset_ros.serve.settings import ServiceSettings, ServiceSettingsError
 
     if args.workers < 0:
-        raise ValueError(f"--workers: expected >= 0, got {args.workers}")
+        raise CommandLineError(f"--workers: expected >= 0, got {args.workers}")
     try:
         settings = ServiceSettings(
             classifier=classifier_settings(args),
@@ -134,23 +135,22 @@ def run_evaluate(args: argparse.Namespace) -> int:
             dac_own_radius_m=args.dac_own_radius,
         )
     except ServiceSettingsError as exc:
-        flag = {
+        flags = {
             "raster_resolution_m": "--dac-resolution",
             "dac_margin_m": "--dac-margin",
             "dac_min_kept": "--dac-min-kept",
             "dac_own_radius_m": "--dac-own-radius",
         }
-        field, _, rest = str(exc).partition(":")
-        raise ValueError(f"{flag.get(field, field)}:{rest}") from None
+        raise flag_error(exc, flags) from None
     refs, bags = scene_refs(list(args.data))
     if args.through_node:
         if refs:
-            raise ValueError(
+            raise CommandLineError(
                 f"--through-node: replays bags only; {refs[0].path} is an AV2 scenario "
                 "(convert it with `trajset bag from-av2`)"
             )
         if settings != ServiceSettings(classifier=ClassifierSettings()):
-            raise ValueError(
+            raise CommandLineError(
                 "--through-node: the node runs its default settings; drop the classifier, "
                 "--dac-resolution, --dac-margin and --dac-min-kept flags to compare its answers"
             )

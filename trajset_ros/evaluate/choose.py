@@ -37,7 +37,7 @@ from trajset_ros.core.atomic_io import write_json_atomic
 from trajset_ros.core.constants import CLUSTER_ALL, CLUSTER_OF_SCENE_TYPE, SCENE_UNKNOWN
 from trajset_ros.core.errors import TrajsetError
 from trajset_ros.core.geometry import to_actor_frame
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.process_pool import TaskRunner
 from trajset_ros.evaluate.methods import fixed_rank_serve, load_listed_set
 from trajset_ros.evaluate.run import check_provenance, scene_chunks
 from trajset_ros.evaluate.scenes import SKIP_REJECTED_PREFIX, SceneRef, SceneSkipError

@@ -26,6 +26,7 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
+from trajset_ros.argoverse.focal import SKIP_BAD_MAP
 from trajset_ros.classify.ground_truth import future_enters_intersection
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat32, NDArrayFloat64
 from trajset_ros.core.constants import (
@@ -249,7 +250,7 @@ class Scorer:
         try:
             state = self.map_state(scene)
         except MapRejectedError as exc:
-            raise SceneSkipError("bad_map_file", str(exc)) from None
+            raise SceneSkipError(SKIP_BAD_MAP, str(exc)) from None
         t1 = time.perf_counter()
         res = self.answer(scene, state)
         t2 = time.perf_counter()
@@ -365,9 +366,3 @@ def scorer_for(spec: ScoreSpec) -> Scorer:
         _SCORERS.clear()
         _SCORERS[key] = Scorer(spec)
     return _SCORERS[key]
-
-
-def manifest_label(path: str | Path) -> str:
-    """The manifest file of a folder or path, as a string."""
-    p = Path(path)
-    return str(p / "manifest.json" if p.is_dir() else p)

@@ -16,6 +16,8 @@ from rclpy.node import Node
 from std_msgs.msg import Header
 
 from trajset_ros.core.array_types import NDArrayFloat64
+from trajset_ros.core.errors import ArgumentError
+from trajset_ros.core.summary import latency_summary_ms
 from trajset_ros.dac.modes import DAC_MODES
 from trajset_ros.ros.topics import LAZY_OUTPUTS, OUTPUTS
 from trajset_ros.serve.anchor_service import AnchorService
@@ -58,22 +60,13 @@ class LatencyWindow:
         """
         n = self._n - count
         if n < 0 or n > self._buf.size:
-            raise ValueError(f"latency window: {n} samples asked, {self._buf.size} held")
+            raise ArgumentError("count", f"{n} latencies asked, the window holds {self._buf.size}")
         idx = np.arange(count, self._n) % self._buf.size
         return self._buf[idx].copy()
 
     def percentiles_ms(self) -> dict[str, float]:
         """p50, p90, p99 and max of the window in milliseconds (empty when no sample)."""
-        filled = self._buf[: self.filled]
-        if filled.size == 0:
-            return {}
-        p50, p90, p99 = np.percentile(filled, [50.0, 90.0, 99.0]) * 1e3
-        return {
-            "p50": float(p50),
-            "p90": float(p90),
-            "p99": float(p99),
-            "max": float(filled.max() * 1e3),
-        }
+        return latency_summary_ms(self._buf[: self.filled])
 
 
 def _zeros(causes: tuple[str, ...]) -> dict[str, int]:

@@ -1,7 +1,7 @@
 """Writing synthetic scenes in the AV2 dataset layout, one by one or as a dataset.
 
 Files per scenario, under ``OUT/<scenario_id>/``: ``scenario_<id>.parquet`` (av2's serializer,
-or the ``fast`` writer of :mod:`trajset_ros.av2.parquet`: the same bytes),
+or the ``fast`` writer of :mod:`trajset_ros.argoverse.parquet`: the same bytes),
 ``log_map_archive_<id>.json`` (``VectorMap.to_json_dict()``) and the sidecar
 ``synth_meta_<id>.json`` (maneuver, ground truth ``enters_intersection`` and scene facts).
 """
@@ -15,9 +15,10 @@ from typing import Any, Final
 
 import orjson
 
-from trajset_ros.av2.parquet import WRITER_AV2, WRITER_FAST, write_scenario_parquet
+from trajset_ros.argoverse.parquet import WRITER_AV2, WRITER_FAST, write_scenario_parquet
 from trajset_ros.core.atomic_io import atomic_write_bytes
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.errors import ArgumentError
+from trajset_ros.core.process_pool import TaskRunner
 from trajset_ros.synth.scene import SyntheticScene, generate_scene
 
 WRITERS: Final[tuple[str, ...]] = (WRITER_AV2, WRITER_FAST)
@@ -39,7 +40,7 @@ def write_scene(scene: SyntheticScene, out_root: Path, writer: str = "av2") -> W
 
     The parquet file is written by av2's ``serialize_argoverse_scenario_parquet`` (``writer=
     "av2"``) or column-wise (``writer="fast"``: the same bytes, several times faster; both
-    :func:`~trajset_ros.av2.parquet.write_scenario_parquet`); the map by
+    :func:`~trajset_ros.argoverse.parquet.write_scenario_parquet`); the map by
     ``VectorMap.to_json_dict()`` (orjson, compact); the sidecar ``synth_meta_<id>.json``.
 
     Args:
@@ -54,7 +55,7 @@ def write_scene(scene: SyntheticScene, out_root: Path, writer: str = "av2") -> W
         ValueError: unknown writer.
     """
     if writer not in WRITERS:
-        raise ValueError(f"unknown writer {writer!r}; expected one of {WRITERS}")
+        raise ArgumentError("writer", f"unknown writer {writer!r}; expected one of {WRITERS}")
     sid = scene.scenario_id
     d = out_root / sid
     d.mkdir(parents=True, exist_ok=True)
@@ -96,11 +97,11 @@ def generate_dataset(
         Summary: counts per maneuver, map kind, placement and ground truth.
     """
     if num_scenes < 0:
-        raise ValueError(f"--scenes must be >= 0, got {num_scenes}")
+        raise ArgumentError("num_scenes", f"must be >= 0, got {num_scenes}")
     if workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
+        raise ArgumentError("workers", f"must be >= 1, got {workers}")
     if writer not in WRITERS:
-        raise ValueError(f"unknown writer {writer!r}; expected one of {WRITERS}")
+        raise ArgumentError("writer", f"unknown writer {writer!r}; expected one of {WRITERS}")
     out = Path(out_root)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(seed, start_index + i, str(out), writer) for i in range(num_scenes)]

@@ -17,6 +17,7 @@ from typing import Any, Final
 
 from rclpy.serialization import serialize_message
 
+from trajset_ros.bag.errors import BagError
 from trajset_ros.ros.bag.installed import message_class
 
 ORIGIN: Final[int] = 4
@@ -134,7 +135,7 @@ def padding(msg: Any, data: bytes) -> list[tuple[int, int]]:
     """(offset, length) of each padding run of ``data``, the CDR bytes of ``msg``.
 
     Raises:
-        ValueError: the walk does not end at the end of ``data`` (a layout not understood).
+        BagError: the walk does not end at the end of ``data`` (a layout not understood).
     """
     cls = type(msg)
     layout = _BY_CLASS.get(cls)
@@ -144,7 +145,7 @@ def padding(msg: Any, data: bytes) -> list[tuple[int, int]]:
     end = _walk(layout, data, ORIGIN, pads)
     tail = len(data) - end  # the serializer may pad the end to 4 bytes
     if not 0 <= tail < 4:
-        raise ValueError(f"CDR layout of {type(msg).__name__}: walked {end} of {len(data)} bytes")
+        raise BagError(f"CDR layout of {type(msg).__name__}: walked {end} of {len(data)} bytes")
     return [*pads, (end, tail)] if tail else pads
 
 

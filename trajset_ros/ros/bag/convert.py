@@ -3,9 +3,9 @@
 The topics and their content are those of :mod:`trajset_ros.bag.scene_topics`. Log time =
 header stamp = the scenario's timestamps (av2's ``linspace`` of start/end, rounded to integer
 nanoseconds). The scenario table is read with the data layer's pyarrow column reader
-(:func:`trajset_ros.av2.scenarios.read_scenario_columns`), never through av2's per-state
+(:func:`trajset_ros.argoverse.scenarios.read_scenario_columns`), never through av2's per-state
 objects, and :func:`convert_many` runs scenarios on the package's process pool
-(:class:`trajset_ros.core.pool.TaskRunner`).
+(:class:`trajset_ros.core.process_pool.TaskRunner`).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 import orjson
 
-from trajset_ros.av2.scenarios import (
+from trajset_ros.argoverse.scenarios import (
     METADATA_COLUMNS,
     TRACK_COLUMNS,
     ScenarioError,
@@ -51,7 +51,7 @@ from trajset_ros.bag.writer import BagWriter
 from trajset_ros.core.array_types import NDArrayFloat64, NDArrayInt
 from trajset_ros.core.constants import NUM_OBSERVED_STEPS
 from trajset_ros.core.errors import TrajsetError
-from trajset_ros.core.pool import TaskRunner, default_workers
+from trajset_ros.core.process_pool import TaskRunner, default_workers
 
 
 class ConversionError(TrajsetError):

@@ -25,6 +25,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 
+from trajset_ros.bag.errors import BagError
 from trajset_ros.bag.flushing import DEFAULT_FLUSH_INTERVAL_S
 from trajset_ros.bag.metadata import INFINITE_NSEC, INFINITE_SEC, QosProfile, TopicSpec
 from trajset_ros.bag.msg_defs import normalize_type_name
@@ -88,7 +89,7 @@ class BagRecorder:
         use_sim_time: bool = False,
     ) -> None:
         if not topics:
-            raise ValueError("bag record: no topic given")
+            raise BagError("bag record: no topic given")
         self.node = node
         self.use_sim_time = use_sim_time
         self.wanted = [resolve_topic(node, t, "topic") for t in topics]

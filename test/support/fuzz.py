@@ -6,7 +6,7 @@ documented error), ``exception`` (an error type outside the documented ones) or 
 (accepted although it must be refused, or a valid answer that is wrong). The test suite runs a
 few examples per target (test/test_fuzz.py); bench/fuzz.py runs thousands and prints the counts.
 The MCAP target's check reads bags, so it lives in the ROS layer
-(:mod:`trajset_ros.testing.fuzz_targets`); its strategy is here.
+(:mod:`support.fuzz_targets`); its strategy is here.
 
 Cases are built from small valid inputs by one or more mutations; a mutation that makes the
 input invalid by the product's rules is marked ``must_refuse``.
@@ -29,7 +29,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import seed as hypothesis_seed
 from hypothesis import strategies as st
 
-from trajset_ros.av2.vector_map import MAX_ABS_COORDINATE, MapFormatError, VectorMap
+from trajset_ros.argoverse.vector_map import MAX_ABS_COORDINATE, MapFormatError, VectorMap
 from trajset_ros.core.constants import SCENE_TYPES
 from trajset_ros.core.geometry import yaw_from_quaternion
 from trajset_ros.serve.anchor_service import AnchorService
@@ -565,7 +565,7 @@ def check_renamed_copy(source: Path, folder: Path) -> Callable[[Case], Verdict]:
     (:meth:`BuildScenes.overlap_ids` on the table's own ids); a damaged one may only raise
     :class:`ScenarioError` when read.
     """
-    from trajset_ros.av2.scenarios import ScenarioError, find_scenarios, scenario_ids_of
+    from trajset_ros.argoverse.scenarios import ScenarioError, find_scenarios, scenario_ids_of
     from trajset_ros.sets.provenance import BuildScenes
 
     files = find_scenarios(source)[0]

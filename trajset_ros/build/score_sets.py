@@ -3,7 +3,7 @@
 LB.minADE / LB.minFDE / miss rate of each set on its cluster's in-sample queries, of each
 T_full set on every cluster's (the paper's "LB.minADE w/ T_full"), and of each scene-type set
 on its speed clusters' (the state report's "w/ scene-type set"); the same on the held-out
-queries (:mod:`.pools`, the out-of-sample column). DAC on a seeded sample of
+queries (:mod:`.sampling_pools`, the out-of-sample column). DAC on a seeded sample of
 each paper cluster's scenes (a speed cluster's sample: its scenes in its scene-type cluster's
 sample, so the state scheme adds no scene to rasterize): each set placed at the scene's focal
 pose and tested with the node's exact definition (``trajset_ros.dac.exact``: every point inside
@@ -20,7 +20,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from trajset_ros.av2.vector_map import VectorMap
+from trajset_ros.argoverse.vector_map import VectorMap
 from trajset_ros.build.cache import (
     CACHE_VERSION,
     cached_pool,
@@ -31,14 +31,14 @@ from trajset_ros.build.cache import (
     write_checked_json,
 )
 from trajset_ros.build.config import BuildConfig
-from trajset_ros.build.pools import SplitPools
 from trajset_ros.build.progress import StageTimes, progress_bar
+from trajset_ros.build.sampling_pools import SplitPools
 from trajset_ros.build.scan import SceneIndex
 from trajset_ros.build.specs import SetSpec, derive_seed
 from trajset_ros.core.array_types import NDArrayBool, NDArrayFloat64, NDArrayInt
 from trajset_ros.core.atomic_io import save_npy_atomic
 from trajset_ros.core.constants import CLUSTER_ALL, CLUSTERS
-from trajset_ros.core.pool import TaskRunner
+from trajset_ros.core.process_pool import TaskRunner
 from trajset_ros.dac.exact import ExactDrivableArea
 from trajset_ros.dac.pose_kernel import arc_lengths, dac_mask_exact_at_pose
 from trajset_ros.sets.metrics import SetMetrics, query_minima, set_metrics
