@@ -61,12 +61,13 @@ class RosContext:
         thread.start()
 
     def _spin(self, executor: Executor) -> None:
-        while self.context.ok():
-            try:
-                executor.spin_once(timeout_sec=0.05)
-            except Exception:  # the context shut down while spinning
-                if not self.context.ok():
-                    return
+        # ``spin()``, not a loop of timed ``spin_once`` calls: each timed call builds its wait
+        # set and timeout guard anew, which slowed a client's service round trips measurably
+        # (bench/node_latency.py); ``spin()`` returns when the executor or context shuts down.
+        try:
+            executor.spin()
+        except Exception:  # the context shut down while spinning
+            if self.context.ok():
                 raise
 
     def node(self, name: str, **kwargs: Any) -> Node:
