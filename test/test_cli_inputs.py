@@ -151,6 +151,7 @@ def _run(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(_trajset(*args), env=_env(), capture_output=True, text=True, timeout=60)
 
 
+@pytest.mark.ros  # starts `trajset bag record` (rclpy) in a child process
 def test_record_refuses_a_folder_out_at_start(tmp_path: Path) -> None:
     folder = tmp_path / "out"
     folder.mkdir()
@@ -160,6 +161,7 @@ def test_record_refuses_a_folder_out_at_start(tmp_path: Path) -> None:
     assert "Traceback" not in proc.stderr and f"--out {folder}: is a folder" in proc.stderr
 
 
+@pytest.mark.ros  # starts `trajset bag record` (rclpy) in a child process
 @pytest.mark.parametrize(
     ("args", "needle"),
     [
@@ -178,6 +180,7 @@ def test_record_bad_names_are_one_line(tmp_path: Path, args: list[str], needle: 
     assert len(lines) == 1 and needle in lines[0]
 
 
+@pytest.mark.ros  # starts `trajset bag record` (rclpy) in a child process
 def test_sigkilled_record_leaves_no_temp_file_after_the_next_run(tmp_path: Path) -> None:
     out = tmp_path / "run.mcap"
     rec = subprocess.Popen(
@@ -194,6 +197,7 @@ def test_sigkilled_record_leaves_no_temp_file_after_the_next_run(tmp_path: Path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.mcap"]
 
 
+@pytest.mark.ros  # starts `trajset bag record` (rclpy) in a child process
 @pytest.mark.parametrize("kind", ["device", "fifo"])
 def test_record_never_replaces_anything_but_a_regular_file(
     tmp_path: Path, capsys: Any, kind: str

@@ -9,6 +9,7 @@ harness, a node command line typed out, a glob escaped by hand.
 from __future__ import annotations
 
 import ast
+import functools
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -38,6 +39,12 @@ def _calls(tree: ast.AST) -> Iterator[tuple[ast.Call, str]]:
             yield node, ".".join(reversed(parts))
 
 
+@functools.cache
+def _tree(path: Path) -> ast.Module:
+    """A file's syntax tree, parsed once per run (the checks only read it)."""
+    return ast.parse(path.read_text(), filename=str(path))
+
+
 def _offenders(
     paths: list[Path], homes: set[str], found: Callable[[ast.AST], list[int]]
 ) -> list[str]:
@@ -45,7 +52,7 @@ def _offenders(
     for path in paths:
         if _rel(path) in homes:
             continue
-        for line in found(ast.parse(path.read_text(), filename=str(path))):
+        for line in found(_tree(path)):
             out.append(f"{_rel(path)}:{line}")
     return out
 

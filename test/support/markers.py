@@ -72,6 +72,7 @@ def imports_ros(path: Path) -> bool:
             if is_ros_package(parts[0]) or parts[:2] in (
                 ["trajset_ros", "ros"],
                 ["trajset_ros", "node"],
+                ["trajset_ros", "apps"],  # the programs above the ROS shell (rclpy when run)
             ):
                 return True
     return False
