@@ -78,17 +78,18 @@ def main() -> None:
     keys = [svc.scheme.serve_key(svc.answer(q).scene_type, 5.0) for q in queries]
     local = [svc.sets[k].trajectories for k in keys]
     arcs = [svc.arcs[k] for k in keys]
-    min_kept, pool, parts = settings.dac_min_kept, svc.pool, settings.kernel_threads
+    reach = [svc.reach[k] for k in keys]
+    rule, pool, parts = settings.prune_rule, svc.pool, settings.kernel_threads
 
     def one_pass(i: int, cloud: bool = False) -> Any:
         x, y, yaw, _ = POSES[i]
         return prune_place(
-            area, local[i], x, y, yaw, arcs[i], min_kept, cloud=cloud, pool=pool, parts=parts
+            area, local[i], x, y, yaw, arcs[i], rule, reach[i], cloud=cloud, pool=pool, parts=parts
         )
 
     def two_pass(i: int, cloud: bool = False) -> Any:
         x, y, yaw, _ = POSES[i]
-        pruned = prune(area, local[i], x, y, yaw, arcs[i], min_kept, pool=pool, parts=parts)
+        pruned = prune(area, local[i], x, y, yaw, arcs[i], rule, reach[i], pool=pool, parts=parts)
         return place_kept(
             local[i], pruned.ids, (x, y, yaw), True, cloud=cloud, pool=pool, parts=parts
         )

@@ -38,7 +38,7 @@ from trajset_ros.dac.pose_kernel import (
     dac_mask_exact_at_pose,
     outside_counts_at_pose,
 )
-from trajset_ros.dac.prune import prune
+from trajset_ros.dac.prune import PruneRule, prune
 from trajset_ros.dac.raster import DrivableAreaRaster
 from trajset_ros.dac.reference import (
     dac_mask_exact_at_pose_per_point,
@@ -83,7 +83,8 @@ def tolerant_figures(
     m0, _ = timeit(lambda: dac_mask_exact_at_pose(strict, local, fx, fy, fh, arc), r)
     mm, _ = timeit(lambda: dac_mask_exact_at_pose(grown, local, fx, fy, fh, arc), r)
     cm, _ = timeit(lambda: outside_counts_at_pose(grown, local, fx, fy, fh, arc), r)
-    pm, _ = timeit(lambda: prune(grown, local, fx, fy, fh, arc, args.min_kept), r)
+    rule = PruneRule(min_kept=args.min_kept)  # the strict area, then the fewest-outside fallback
+    pm, _ = timeit(lambda: prune(grown, local, fx, fy, fh, arc, rule), r)
     counts = outside_counts_at_pose(grown, local, fx, fy, fh, arc)
     kept0 = int(dac_mask_exact_at_pose(strict, local, fx, fy, fh, arc).sum())
     keptm = int((counts == 0).sum())
